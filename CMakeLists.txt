@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+project(phongref VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# The renderer is built and run on the same machine (README's commands), so it may use every
+# instruction the machine has; switch off for a portable binary.
+option(PHONGREF_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(PHONGREF_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PHONGREF_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra)
+if(PHONGREF_NATIVE)
+  add_compile_options(-march=native)
+endif()
+# No errno from sqrt/pow lets the shading loops vectorise; NaN and Inf semantics are kept.
+add_compile_options(-fno-math-errno)
+
+find_package(PkgConfig REQUIRED)
+# Debian's OpenImageIO CMake config names /usr/include/opencv4 and breaks generation;
+# pkg-config is the working route (see docs/dependencies.md).
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tinyobjloader REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Scene model, loaders, image I/O: what every other part builds on.
+file(GLOB core_sources CONFIGURE_DEPENDS src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
+add_library(phongref_core STATIC ${core_sources})
+target_include_directories(phongref_core PUBLIC src)
+target_link_libraries(phongref_core PUBLIC PkgConfig::OIIO nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader)
+target_compile_definitions(phongref_core PUBLIC PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json")
+
+# The system of record: rasteriser and analytic reference.
+file(GLOB render_sources CONFIGURE_DEPENDS src/raster/*.cpp src/analytic/*.cpp src/shading/*.cpp)
+add_library(phongref_render STATIC ${render_sources})
+target_link_libraries(phongref_render PUBLIC phongref_core Threads::Threads)
+
+# Comparison metrics and the falloff and highlight checks (never includes the renderer).
+file(GLOB compare_sources CONFIGURE_DEPENDS src/compare/*.cpp)
+add_library(phongref_compare STATIC ${compare_sources})
+target_link_libraries(phongref_compare PUBLIC phongref_core)
+
+# Exporters read only the scene model.
+file(GLOB exporter_sources CONFIGURE_DEPENDS exporters/*/*.cpp)
+add_library(phongref_exporters STATIC ${exporter_sources})
+target_include_directories(phongref_exporters PUBLIC exporters)
+target_link_libraries(phongref_exporters PUBLIC phongref_core)
+
+file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
+add_executable(phongref ${cli_sources})
+target_link_libraries(phongref PRIVATE phongref_render phongref_compare phongref_exporters CLI11::CLI11)
+
+if(PHONGREF_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB test_sources CONFIGURE_DEPENDS tests/*_test.cpp)
+  foreach(test_source ${test_sources})
+    get_filename_component(test_name ${test_source} NAME_WE)
+    add_executable(${test_name} ${test_source} tests/support.cpp)
+    target_link_libraries(${test_name} PRIVATE phongref_render phongref_compare phongref_exporters GTest::gtest_main)
+    target_compile_definitions(${test_name} PRIVATE
+      PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+      PHONGREF_CLI="$<TARGET_FILE:phongref>")
+    add_dependencies(${test_name} phongref)
+    gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()
+
+if(PHONGREF_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_executable(phongref_bench bench/render_bench.cpp)
+  target_link_libraries(phongref_bench PRIVATE phongref_render benchmark::benchmark)
+  target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+endif()

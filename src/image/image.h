@@ -1,0 +1,44 @@
+// A float image in linear light and its file I/O. Free functions over a plain type, in the
+// spirit of OpenImageIO's ImageBufAlgo. Not for: rendering or comparison logic.
+#pragma once
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "scene/error.h"
+
+namespace phongref {
+
+// Interleaved channels, row 0 at the top. The only invariant is pixels.size() == w*h*c.
+class Image {
+public:
+    Image() = default;
+    Image(int width, int height, int channels, float fill = 0.0f)
+        : width_(width), height_(height), channels_(channels), pixels_(size_t(width) * height * channels, fill) {}
+    int width() const { return width_; }
+    int height() const { return height_; }
+    int channels() const { return channels_; }
+    float& at(int x, int y, int c = 0) { return pixels_[(size_t(y) * width_ + x) * channels_ + c]; }
+    float at(int x, int y, int c = 0) const { return pixels_[(size_t(y) * width_ + x) * channels_ + c]; }
+    float* data() { return pixels_.data(); }
+    const float* data() const { return pixels_.data(); }
+    size_t size() const { return pixels_.size(); }
+    friend bool operator==(const Image&, const Image&) = default;
+
+private:
+    int width_ = 0, height_ = 0, channels_ = 0;
+    std::vector<float> pixels_;
+};
+
+// Writes by extension: .png is sRGB-encoded, clamped to [0,1], 8 bits (16 with png16=true);
+// .exr keeps linear float values unclamped; .pfm likewise. The file appears complete or not at
+// all (written to a temporary name in the same folder, then renamed).
+Expected<bool> write_image(const std::string& path, const Image& image, bool png16 = false);
+// Reads any format OpenImageIO knows, as float. PNG/JPEG data are assumed sRGB-encoded and are
+// decoded to linear unless linear_png is set (POV-Ray with File_Gamma=1 writes linear PNG).
+Expected<Image> read_image(const std::string& path, bool linear_png = false);
+
+float srgb_encode(float linear);  // IEC 61966-2-1
+float srgb_decode(float encoded);
+
+}  // namespace phongref

@@ -1,0 +1,31 @@
+// Turns the scene's objects into world-space triangle meshes: the exact vertices, normals and
+// triangles that the rasteriser draws and that the exporters write out. Not for: clipping,
+// projection or anything per pixel.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "scene/scene.h"
+
+namespace phongref {
+
+struct WorldMesh {
+    int object = 0;    // index into Scene::objects
+    int material = 0;  // index into Scene::materials
+    std::vector<Vec3> positions;  // world space
+    std::vector<Vec3> normals;    // world space, unit, one per position
+    std::vector<std::array<uint32_t, 3>> triangles;  // counter-clockwise seen from outside
+};
+
+// Object-space tessellation of one shape (normals unit; computed where the shape has none).
+TriangleMesh tessellate(const Shape& shape);
+// Area-weighted smooth vertex normals; degenerate triangles contribute nothing, and a vertex
+// touched only by degenerate triangles gets (0, 1, 0) rather than NaN.
+std::vector<Vec3d> smooth_normals(const std::vector<Vec3d>& positions,
+                                  const std::vector<std::array<uint32_t, 3>>& triangles);
+// Every object of the scene in world space, in scene order.
+std::vector<WorldMesh> tessellate(const Scene& scene);
+size_t triangle_count(const std::vector<WorldMesh>& meshes);
+
+}  // namespace phongref
