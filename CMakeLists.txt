@@ -52,9 +52,14 @@ add_library(phongref_exporters STATIC ${exporter_sources})
 target_include_directories(phongref_exporters PUBLIC exporters)
 target_link_libraries(phongref_exporters PUBLIC phongref_core)
 
+# External runners and the cross-validation that drives renderer, exporters and comparison.
+file(GLOB crossval_sources CONFIGURE_DEPENDS src/crossval/*.cpp)
+add_library(phongref_crossval STATIC ${crossval_sources})
+target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters)
+
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})
-target_link_libraries(phongref PRIVATE phongref_render phongref_compare phongref_exporters CLI11::CLI11)
+target_link_libraries(phongref PRIVATE phongref_crossval CLI11::CLI11)
 
 if(PHONGREF_BUILD_TESTS)
   enable_testing()
@@ -64,7 +69,7 @@ if(PHONGREF_BUILD_TESTS)
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_executable(${test_name} ${test_source} tests/support.cpp)
-    target_link_libraries(${test_name} PRIVATE phongref_render phongref_compare phongref_exporters GTest::gtest_main)
+    target_link_libraries(${test_name} PRIVATE phongref_crossval GTest::gtest_main)
     target_compile_definitions(${test_name} PRIVATE
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")

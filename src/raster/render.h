@@ -1,0 +1,54 @@
+// The system of record's entry points: the scanline rasteriser and the analytic ray-cast
+// reference, both evaluating the model of docs/shading.md at the same pixel centres.
+// Not for: file I/O, exporters or comparison.
+#pragma once
+#include <optional>
+#include <vector>
+
+#include "image/image.h"
+#include "scene/error.h"
+#include "scene/scene.h"
+
+namespace phongref {
+
+struct RenderOptions {
+    int aa = 1;       // N: N x N ordered-grid samples per pixel, box-filtered
+    int threads = 0;  // 0: one per hardware thread
+    std::optional<ShadingMode> shading;  // overrides the scene's shading mode
+    bool passes = false;     // fill RenderResult::passes
+    bool per_light = false;  // also the per-light diffuse, specular and lambert passes
+};
+
+// Output passes (AOVs), each width x height, linear float, after the same box filter as the
+// colour (so colour == ambient + diffuse + specular up to rounding). Empty unless asked for.
+struct RenderPasses {
+    Image ambient;   // 3 ch: ke + ka (La_global + sum La_i)
+    Image diffuse;   // 3 ch: sum_i att_i spot_i kd Ld_i max(n.l_i, 0)
+    Image specular;  // 3 ch: sum_i att_i spot_i ks Ls_i S_i
+    std::vector<Image> diffuse_light, specular_light;  // per light, 3 ch (per_light only)
+    std::vector<Image> lambert_light;  // per light, 1 ch: max(n.l_i, 0), unattenuated (per_light only)
+    Image normal;    // 3 ch: world-space shading normal (after the two-sided flip), 0 where empty
+    Image depth;     // 1 ch: eye-space distance along the view axis, +inf where empty
+    Image coverage;  // 1 ch: fragments that passed the coverage test (before the depth test),
+                     // averaged over the samples of a pixel; 0 where empty
+};
+
+struct RenderStats {
+    size_t triangles_in = 0, triangles_drawn = 0;  // after culling and clipping
+    double seconds = 0;                            // wall time of the render call
+};
+
+struct RenderResult {
+    Image color;  // 3 ch linear
+    RenderPasses passes;
+    RenderStats stats;
+};
+
+// Rasterise the tessellated scene. Never fails for a validated scene.
+RenderResult render(const Scene& scene, const RenderOptions& options = {});
+// Ray-cast the exact spheres and planes in double precision through the same sample
+// positions. Fails (one line) for scenes with other shapes, shading modes other than phong,
+// or sphere transforms that are not similarities.
+Expected<RenderResult> render_analytic(const Scene& scene, const RenderOptions& options = {});
+
+}  // namespace phongref
