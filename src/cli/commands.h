@@ -1,0 +1,38 @@
+// The subcommands of `phongref`, one file each (CLI11's subcommands-in-files pattern): each
+// adds its options to the app and leaves the function that runs it in `action`. Only this
+// folder talks to the user and chooses exit codes.
+#pragma once
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "scene/error.h"
+#include "scene/scene.h"
+
+namespace phongref::cli {
+
+// Exit codes, documented in docs/cli.md.
+enum ExitCode : int {
+    kOk = 0,          // success; crossval: every check passed
+    kCheckFailed = 1, // crossval: a comparison exceeded its threshold
+    kUsage = 2,       // bad command line
+    kBadInput = 3,    // the scene or a file it names is invalid
+    kRuntime = 4,     // I/O failure, missing or failing external renderer, internal error
+};
+
+using Action = std::function<int()>;
+
+void add_render_command(CLI::App& app, Action& action);
+void add_info_command(CLI::App& app, Action& action);
+void add_export_command(CLI::App& app, Action& action);
+void add_crossval_command(CLI::App& app, Action& action);
+
+// Renders the embedded default scene to phongref-default.png: what `phongref` alone does.
+int render_default_scene();
+
+// Loads a scene file, or prints its one-line error; shared by every subcommand.
+Expected<Scene> load_scene_or_report(const std::string& path);
+void report_error(const std::string& message);
+
+}  // namespace phongref::cli

@@ -1,0 +1,139 @@
+// `phongref render`: rasterise (or ray-cast, --analytic) a scene to PNG or EXR, with passes.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli/commands.h"
+#include "image/image.h"
+#include "raster/render.h"
+#include "scene/load_scene.h"
+
+namespace phongref::cli {
+
+namespace {
+
+struct RenderCommand {
+    std::string scene, output, shading, passes_dir;
+    int aa = 1, threads = 0;
+    bool analytic = false, per_light = false, quiet = false;
+};
+
+bool has_extension(const std::string& path, const char* ext) {
+    return std::filesystem::path(path).extension() == ext;
+}
+
+// Writes the passes as linear float EXR files into dir (docs/cli.md lists the names).
+int write_passes(const RenderPasses& p, const std::string& dir) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) {
+        report_error(dir + ": cannot create the passes folder: " + ec.message());
+        return kRuntime;
+    }
+    std::vector<std::pair<std::string, const Image*>> files = {
+        {"ambient", &p.ambient}, {"diffuse", &p.diffuse}, {"specular", &p.specular},
+        {"normal", &p.normal},   {"depth", &p.depth},     {"coverage", &p.coverage}};
+    for (size_t i = 0; i < p.diffuse_light.size(); ++i) {
+        files.push_back({"diffuse_light" + std::to_string(i), &p.diffuse_light[i]});
+        files.push_back({"specular_light" + std::to_string(i), &p.specular_light[i]});
+        files.push_back({"lambert_light" + std::to_string(i), &p.lambert_light[i]});
+    }
+    for (const auto& [name, image] : files) {
+        auto written = write_image((std::filesystem::path(dir) / (name + ".exr")).string(), *image);
+        if (!written) {
+            report_error(written.error().message);
+            return kRuntime;
+        }
+    }
+    return kOk;
+}
+
+int run_render(const RenderCommand& cmd, const Scene& scene) {
+    RenderOptions options;
+    options.aa = cmd.aa;
+    options.threads = cmd.threads;
+    if (cmd.shading == "flat") options.shading = ShadingMode::flat;
+    if (cmd.shading == "gouraud") options.shading = ShadingMode::gouraud;
+    if (cmd.shading == "phong") options.shading = ShadingMode::phong;
+    options.passes = !cmd.passes_dir.empty();
+    options.per_light = cmd.per_light;
+    const int64_t samples = int64_t(scene.camera.width) * scene.camera.height * cmd.aa * cmd.aa;
+    if (samples > kMaxImagePixels) {
+        report_error("--aa " + std::to_string(cmd.aa) + " asks for " + std::to_string(samples) +
+                     " samples, more than the limit of " + std::to_string(kMaxImagePixels));
+        return kUsage;
+    }
+    RenderResult result;
+    if (cmd.analytic) {
+        auto r = render_analytic(scene, options);
+        if (!r) {
+            report_error(cmd.scene + ": " + r.error().message);
+            return kBadInput;
+        }
+        result = std::move(r.value());
+    } else {
+        result = render(scene, options);
+    }
+    auto written = write_image(cmd.output, result.color);
+    if (!written) {
+        report_error(written.error().message);
+        return kRuntime;
+    }
+    if (options.passes) {
+        if (int code = write_passes(result.passes, cmd.passes_dir); code != kOk) return code;
+    }
+    if (!cmd.quiet)
+        std::printf("wrote %s (%dx%d, %zu triangles, %s, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
+                    result.color.height(), result.stats.triangles_in, cmd.analytic ? "analytic" : "rasterised",
+                    result.stats.seconds * 1e3);
+    return kOk;
+}
+
+}  // namespace
+
+int render_default_scene() {
+    auto scene = load_scene_text(default_scene_json(), "<default scene>", ".");
+    if (!scene) {
+        report_error(scene.error().message);
+        return kRuntime;
+    }
+    RenderCommand cmd;
+    cmd.scene = "<default scene>";
+    cmd.output = "phongref-default.png";
+    return run_render(cmd, scene.value());
+}
+
+void add_render_command(CLI::App& app, Action& action) {
+    auto cmd = std::make_shared<RenderCommand>();
+    CLI::App* sub = app.add_subcommand("render", "Render a scene with the system-of-record rasteriser (or --analytic)");
+    sub->add_option("scene", cmd->scene, "Scene file (JSON, docs/scene-format.md); omit for the embedded default scene");
+    sub->add_option("-o,--output", cmd->output, "Output image: .png (sRGB, clamped) or .exr (linear float)")
+        ->required();
+    sub->add_option("--aa", cmd->aa, "N x N ordered-grid samples per pixel")->check(CLI::Range(1, 16));
+    sub->add_option("--threads", cmd->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+    sub->add_option("--shading", cmd->shading, "Override the scene's shading mode")
+        ->check(CLI::IsMember({"flat", "gouraud", "phong"}));
+    sub->add_option("--passes", cmd->passes_dir, "Also write the passes (AOVs) as EXR files into this folder");
+    sub->add_flag("--per-light", cmd->per_light, "With --passes: also per-light diffuse, specular and n.l passes");
+    sub->add_flag("--analytic", cmd->analytic, "Ray-cast the exact spheres and planes in double precision instead");
+    sub->add_flag("-q,--quiet", cmd->quiet, "Print nothing on success");
+    sub->callback([cmd, &action] {
+        action = [cmd] {
+            if (!has_extension(cmd->output, ".png") && !has_extension(cmd->output, ".exr")) {
+                report_error(cmd->output + ": output must end in .png or .exr");
+                return int(kUsage);
+            }
+            if (cmd->per_light && cmd->passes_dir.empty()) {
+                report_error("--per-light needs --passes DIR");
+                return int(kUsage);
+            }
+            Expected<Scene> scene = cmd->scene.empty() ? load_scene_text(default_scene_json(), "<default scene>", ".")
+                                                       : load_scene_or_report(cmd->scene);
+            if (!scene) return int(kBadInput);
+            if (cmd->scene.empty()) cmd->scene = "<default scene>";
+            return run_render(*cmd, scene.value());
+        };
+    });
+}
+
+}  // namespace phongref::cli
