@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "image/huge_pages.h"
 #include "scene/error.h"
 
 namespace phongref {
@@ -27,7 +28,7 @@ public:
 
 private:
     int width_ = 0, height_ = 0, channels_ = 0;
-    std::vector<float> pixels_;
+    BigVector<float> pixels_;
 };
 
 // Writes by extension: .png is sRGB-encoded, clamped to [0,1], 8 bits (16 with png16=true);

@@ -1,0 +1,41 @@
+// An allocator for large buffers (images, per-frame geometry) that asks the kernel for
+// transparent huge pages. On the virtual machines phongref is measured on, a 4 KiB page fault
+// costs ~20 us, so first touching a 1920x1080 float RGB image (25 MB) took ~120 ms; with 2 MiB
+// pages it takes ~8 ms (bench/README.md). Small buffers use the ordinary heap.
+#pragma once
+#include <sys/mman.h>
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+namespace phongref {
+
+template <class T>
+struct HugePageAllocator {
+    using value_type = T;
+    static constexpr size_t kHugePage = size_t(2) << 20;
+    HugePageAllocator() = default;
+    template <class U>
+    HugePageAllocator(const HugePageAllocator<U>&) {}
+    T* allocate(size_t n) {
+        const size_t bytes = n * sizeof(T);
+        if (bytes < kHugePage) {
+            if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
+            throw std::bad_alloc();
+        }
+        const size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+        void* p = std::aligned_alloc(kHugePage, rounded);
+        if (!p) throw std::bad_alloc();
+        madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP support it changes nothing
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, size_t) { std::free(p); }
+    friend bool operator==(const HugePageAllocator&, const HugePageAllocator&) { return true; }
+};
+
+template <class T>
+using BigVector = std::vector<T, HugePageAllocator<T>>;
+
+}  // namespace phongref

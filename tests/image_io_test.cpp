@@ -1,0 +1,225 @@
+// Tests for src/image/image_io.cpp: sRGB transfer function, PNG/EXR/PFM round trips, atomic writes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "image/image.h"
+#include "support.h"
+
+namespace fs = std::filesystem;
+using phongref::Image;
+
+namespace {
+
+// Closed form of IEC 61966-2-1 in double, written independently of the code under test.
+double srgb_encode_ref(double l) { return l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1 / 2.4) - 0.055; }
+
+// A float result of a double closed form: half an ulp of float at 1.0 is 6e-8; allow two float
+// ulps (the rounding of the input and of the output).
+constexpr double kFloatTol = 2.4e-7;
+
+int files_in(const std::string& dir) {
+    int n = 0;
+    for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
+    return n;
+}
+
+Image ramp(int w, int h, int c, float lo, float hi) {
+    Image im(w, h, c);
+    for (size_t i = 0; i < im.size(); ++i) im.data()[i] = lo + (hi - lo) * float(i) / float(im.size() - 1);
+    return im;
+}
+
+}  // namespace
+
+TEST(Srgb, KnownPoints) {
+    using phongref::srgb_decode;
+    using phongref::srgb_encode;
+    EXPECT_EQ(srgb_encode(0.0f), 0.0f);
+    EXPECT_NEAR(srgb_encode(1.0f), 1.0, kFloatTol);
+    // 0.5 -> 1.055 * 0.5^(1/2.4) - 0.055, evaluated to 16 digits.
+    EXPECT_NEAR(srgb_encode(0.5f), 0.7353569830524495, kFloatTol);
+    // At the break point both segments give 12.92 * 0.0031308 = 0.040449936.
+    EXPECT_NEAR(srgb_encode(0.0031308f), 0.040449936, kFloatTol);
+    EXPECT_NEAR(srgb_encode(0.001f), 0.01292, kFloatTol);  // linear segment: 12.92 * 0.001
+    EXPECT_NEAR(srgb_encode(0.18f), srgb_encode_ref(0.18), kFloatTol);
+    EXPECT_NEAR(srgb_decode(0.7353569830524495f), 0.5, kFloatTol);
+    EXPECT_NEAR(srgb_decode(0.04045f), 0.04045 / 12.92, kFloatTol);
+    EXPECT_NEAR(srgb_decode(0.5f), std::pow((0.5 + 0.055) / 1.055, 2.4), kFloatTol);
+    // Round trip over [0,1]; the curve's slope is at most 12.92, so an input rounding of a few
+    // float ulps may grow to ~13 ulps: 1e-6 covers it.
+    constexpr double kRoundTripTol = 1e-6;
+    for (int i = 0; i <= 1000; ++i) {
+        const float l = float(i) / 1000.0f;
+        EXPECT_NEAR(srgb_decode(srgb_encode(l)), l, kRoundTripTol) << "l = " << l;
+        EXPECT_NEAR(srgb_encode(l), srgb_encode_ref(l), kFloatTol) << "l = " << l;
+    }
+}
+
+TEST(ImageIo, ExrKeepsExactFloats) {
+    const std::string dir = phongref::test::make_temp_dir("exr");
+    for (int channels : {1, 2, 3, 4, 5, 12}) {
+        Image im = ramp(7, 5, channels, -3.5f, 1234.25f);
+        im.at(0, 0, 0) = 1e-30f;                 // tiny values survive in float, not in half
+        im.at(1, 0, 0) = 0.1f;                   // not representable in half
+        im.at(2, 0, 0) = 65504.0f * 4;           // beyond half's range
+        const std::string path = dir + "/im" + std::to_string(channels) + ".exr";
+        auto w = phongref::write_image(path, im);
+        ASSERT_TRUE(w) << w.error().message;
+        auto r = phongref::read_image(path);
+        ASSERT_TRUE(r) << r.error().message;
+        EXPECT_EQ(r->width(), 7);
+        EXPECT_EQ(r->height(), 5);
+        ASSERT_EQ(r->channels(), channels);
+        // Bit-exact: EXR FLOAT with lossless compression, no conversion anywhere.
+        for (size_t i = 0; i < im.size(); ++i)
+            ASSERT_EQ(r->data()[i], im.data()[i]) << "channels " << channels << " index " << i;
+    }
+}
+
+TEST(ImageIo, PfmKeepsExactFloats) {
+    const std::string dir = phongref::test::make_temp_dir("pfm");
+    for (int channels : {1, 3}) {
+        // A ramp is different in every row, so a lost bottom-to-top flip shows.
+        Image im = ramp(6, 4, channels, -2.0f, 7.5f);
+        const std::string path = dir + "/a" + std::to_string(channels) + ".pfm";
+        auto w = phongref::write_image(path, im);
+        ASSERT_TRUE(w) << w.error().message;
+        auto r = phongref::read_image(path);
+        ASSERT_TRUE(r) << r.error().message;
+        EXPECT_EQ(*r, im) << "channels " << channels;  // PFM stores raw 32-bit floats
+    }
+    EXPECT_FALSE(phongref::write_image(dir + "/b.pfm", Image(2, 2, 4)));  // PFM holds 1 or 3 channels
+}
+
+TEST(ImageIo, Png16LinearRoundTrip) {
+    const std::string dir = phongref::test::make_temp_dir("png16");
+    Image im = ramp(16, 8, 3, 0.0f, 1.0f);
+    auto w = phongref::write_image(dir + "/a.png", im, /*png16=*/true);
+    ASSERT_TRUE(w) << w.error().message;
+    auto r = phongref::read_image(dir + "/a.png");
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_TRUE(r->width() == 16 && r->height() == 8 && r->channels() == 3);
+    // Quantisation rounds the encoded value to half a 16-bit code (0.5/65535); decoding scales
+    // that by the decode slope, largest at e = 1: 2.4 / 1.055 * ((1 + 0.055) / 1.055)^1.4 = 2.27,
+    // rounded up to 2.4. Plus 1e-6 for float rounding in encode and decode.
+    constexpr double kTol = 2.4 * 0.5 / 65535 + 1e-6;
+    for (size_t i = 0; i < im.size(); ++i) ASSERT_NEAR(r->data()[i], im.data()[i], kTol) << "index " << i;
+
+    // Read as linear (POV-Ray's File_Gamma=1 case): the raw code / 65535 is the encoded value.
+    auto raw = phongref::read_image(dir + "/a.png", /*linear_png=*/true);
+    ASSERT_TRUE(raw);
+    constexpr double kHalfCode16 = 0.5 / 65535 + 1e-7;  // half a 16-bit step, plus float rounding
+    for (size_t i = 0; i < im.size(); ++i)
+        ASSERT_NEAR(raw->data()[i], phongref::srgb_encode(im.data()[i]), kHalfCode16) << "index " << i;
+}
+
+TEST(ImageIo, Png16LinearFileRoundTrip) {
+    // A linear PNG (what POV-Ray writes) read with linear_png: the value is code / 65535 within
+    // half a code. Made by writing the sRGB-decoded values so that the file holds v itself.
+    const std::string dir = phongref::test::make_temp_dir("png16lin");
+    Image v = ramp(32, 4, 1, 0.0f, 1.0f);
+    Image pre = v;
+    for (size_t i = 0; i < pre.size(); ++i) pre.data()[i] = phongref::srgb_decode(v.data()[i]);
+    ASSERT_TRUE(phongref::write_image(dir + "/lin.png", pre, true));
+    auto r = phongref::read_image(dir + "/lin.png", true);
+    ASSERT_TRUE(r) << r.error().message;
+    // Half of 1/65535, plus 1e-6 for the float decode/encode pair before quantisation.
+    constexpr double kTol = 0.5 / 65535 + 1e-6;
+    for (size_t i = 0; i < v.size(); ++i) ASSERT_NEAR(r->data()[i], v.data()[i], kTol) << "index " << i;
+}
+
+TEST(ImageIo, Png8ClampsAndQuantises) {
+    const std::string dir = phongref::test::make_temp_dir("png8");
+    Image im(4, 1, 1);
+    im.at(0, 0) = -0.5f;
+    im.at(1, 0) = 0.5f;
+    im.at(2, 0) = 1.0f;
+    im.at(3, 0) = 7.0f;
+    ASSERT_TRUE(phongref::write_image(dir + "/a.png", im));
+    auto r = phongref::read_image(dir + "/a.png", /*linear_png=*/true);
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->channels(), 1);
+    EXPECT_EQ(r->at(0, 0), 0.0f);                 // clamped below
+    EXPECT_EQ(r->at(1, 0), 188.0f / 255.0f);      // round(0.7353569830524495 * 255) = round(187.52) = 188
+    EXPECT_EQ(r->at(2, 0), 1.0f);
+    EXPECT_EQ(r->at(3, 0), 1.0f);                 // clamped above
+}
+
+TEST(ImageIo, PngAlphaIsLinearAndUnassociated) {
+    const std::string dir = phongref::test::make_temp_dir("pngalpha");
+    Image im(2, 1, 4);
+    for (int c = 0; c < 3; ++c) im.at(0, 0, c) = 0.5f;
+    im.at(0, 0, 3) = 0.25f;  // colour must not be divided or multiplied by alpha
+    im.at(1, 0, 3) = 1.0f;
+    ASSERT_TRUE(phongref::write_image(dir + "/a.png", im, true));
+    auto r = phongref::read_image(dir + "/a.png");
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_EQ(r->channels(), 4);
+    constexpr double kTol = 2.4 * 0.5 / 65535 + 1e-6;  // as in Png16LinearRoundTrip
+    EXPECT_NEAR(r->at(0, 0, 0), 0.5, kTol);
+    EXPECT_NEAR(r->at(0, 0, 3), 0.25, 0.5 / 65535 + 1e-7);  // alpha: raw code, half a 16-bit step
+
+    Image ga(3, 1, 2, 0.5f);  // grey + alpha, written as is
+    ASSERT_TRUE(phongref::write_image(dir + "/ga.png", ga));
+    auto rg = phongref::read_image(dir + "/ga.png");
+    ASSERT_TRUE(rg) << rg.error().message;
+    EXPECT_EQ(rg->channels(), 2);
+    // 8-bit: half a code (0.5/255) in encoded space, times the decode slope (<= 2.4).
+    EXPECT_NEAR(rg->at(0, 0, 0), 0.5, 2.4 * 0.5 / 255);
+    EXPECT_NEAR(rg->at(0, 0, 1), 0.5, 0.5 / 255 + 1e-7);
+}
+
+TEST(ImageIo, MissingFolderFailsAndLeavesNothing) {
+    const std::string dir = phongref::test::make_temp_dir("missing");
+    const std::string path = dir + "/no/such/folder/a.exr";
+    auto w = phongref::write_image(path, Image(2, 2, 3, 0.5f));
+    ASSERT_FALSE(w);
+    const std::string& msg = w.error().message;
+    EXPECT_EQ(msg.rfind(path + ": ", 0), 0u) << msg;  // "path: cause"
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;  // one line
+    EXPECT_FALSE(fs::exists(path));
+    EXPECT_EQ(files_in(dir), 0);
+}
+
+TEST(ImageIo, FailedRenameLeavesNoTempFile) {
+    // The target name is an existing non-empty folder: OIIO writes the temporary file fine, the
+    // rename onto the folder fails, and the temporary file must be gone.
+    const std::string dir = phongref::test::make_temp_dir("rename");
+    const std::string target = dir + "/taken.png";
+    fs::create_directories(target + "/inside");
+    auto w = phongref::write_image(target, Image(2, 2, 3, 0.5f));
+    ASSERT_FALSE(w);
+    EXPECT_EQ(w.error().message.rfind(target + ": ", 0), 0u) << w.error().message;
+    EXPECT_EQ(files_in(dir), 1) << "only the folder itself should remain";
+    EXPECT_TRUE(fs::is_directory(target));
+}
+
+TEST(ImageIo, RejectsWhatItCannotWrite) {
+    const std::string dir = phongref::test::make_temp_dir("reject");
+    EXPECT_FALSE(phongref::write_image(dir + "/a.bmp", Image(2, 2, 3)));  // unsupported extension
+    EXPECT_FALSE(phongref::write_image(dir + "/a.png", Image(2, 2, 5)));  // PNG has at most 4 channels
+    EXPECT_FALSE(phongref::write_image(dir + "/a.exr", Image()));         // empty image
+    EXPECT_EQ(files_in(dir), 0);
+}
+
+TEST(ImageIo, OverwriteReplacesWholeFile) {
+    const std::string dir = phongref::test::make_temp_dir("overwrite");
+    const std::string path = dir + "/a.exr";
+    ASSERT_TRUE(phongref::write_image(path, Image(64, 64, 4, 1.0f)));
+    ASSERT_TRUE(phongref::write_image(path, Image(2, 3, 1, 0.25f)));
+    auto r = phongref::read_image(path);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(*r, Image(2, 3, 1, 0.25f));
+    EXPECT_EQ(files_in(dir), 1);
+}
+
+TEST(ImageIo, ReadMissingFileIsOneLineError) {
+    const std::string path = phongref::test::make_temp_dir("readmissing") + "/nothing.png";
+    auto r = phongref::read_image(path);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().message.rfind(path + ": ", 0), 0u) << r.error().message;
+    EXPECT_EQ(r.error().message.find('\n'), std::string::npos) << r.error().message;
+}
