@@ -17,8 +17,11 @@ add_compile_options(-Wall -Wextra)
 if(PHONGREF_NATIVE)
   add_compile_options(-march=native)
 endif()
-# No errno from sqrt/pow lets the shading loops vectorise; NaN and Inf semantics are kept.
-add_compile_options(-fno-math-errno)
+# No errno from sqrt and no trapping floating-point exceptions let GCC if-convert and vectorise
+# the shading loops (a guarded 1/d is otherwise kept as a branch). Rounding, NaN and Inf
+# semantics are unchanged: this is not -ffast-math. -fopenmp-simd honours `#pragma omp simd`
+# (no OpenMP runtime), which the shading loops need past GCC 12's alias analysis.
+add_compile_options(-fno-math-errno -fno-trapping-math -fopenmp-simd)
 
 find_package(PkgConfig REQUIRED)
 # Debian's OpenImageIO CMake config names /usr/include/opencv4 and breaks generation;
@@ -82,5 +85,7 @@ if(PHONGREF_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(phongref_bench bench/render_bench.cpp)
   target_link_libraries(phongref_bench PRIVATE phongref_render benchmark::benchmark)
-  target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    PHONGREF_CLI="$<TARGET_FILE:phongref>")
+  add_dependencies(phongref_bench phongref)
 endif()

@@ -1,5 +1,6 @@
 // `phongref render`: rasterise (or ray-cast, --analytic) a scene to PNG or EXR, with passes.
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
@@ -82,6 +83,10 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
     if (options.passes) {
         if (int code = write_passes(result.passes, cmd.passes_dir); code != kOk) return code;
     }
+    if (std::getenv("PHONGREF_STAGE_TIMES"))
+        std::fprintf(stderr, "stages (ms): tessellate %.2f vertex %.2f setup %.2f tiles %.2f resolve %.2f\n",
+                     result.stats.tessellate_seconds * 1e3, result.stats.vertex_seconds * 1e3, result.stats.setup_seconds * 1e3,
+                     result.stats.tiles_seconds * 1e3, result.stats.resolve_seconds * 1e3);
     if (!cmd.quiet)
         std::printf("wrote %s (%dx%d, %zu triangles, %s, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
                     result.color.height(), result.stats.triangles_in, cmd.analytic ? "analytic" : "rasterised",

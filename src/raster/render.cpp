@@ -52,12 +52,13 @@ struct FrameContext {
 // Structure-of-arrays scratch for one batch of points.
 struct Batch {
     std::vector<float> px, py, pz, nx, ny, nz, vx, vy, vz;
-    std::vector<float> dr, dg, db, sr, sg, sb;
+    std::vector<float> dr, dg, db, sr, sg, sb, diffuse_factor, specular_factor;
     std::vector<float> light_terms;  // per light: lambert, diffuse rgb, specular rgb (7 arrays of capacity)
     int capacity = 0;
     void resize(int n, int lights) {
         capacity = n;
-        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb}) a->assign(n, 0.0f);
+        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &diffuse_factor, &specular_factor})
+            a->assign(n, 0.0f);
         light_terms.assign(size_t(n) * kPerLightFloats * lights, 0.0f);
     }
     PointBatch points(int offset) const {
@@ -66,7 +67,7 @@ struct Batch {
     }
     TermOutput totals(int offset) {
         return {dr.data() + offset, dg.data() + offset, db.data() + offset, sr.data() + offset, sg.data() + offset,
-                sb.data() + offset, nullptr};
+                sb.data() + offset, nullptr, diffuse_factor.data() + offset, specular_factor.data() + offset};
     }
     float* light_array(int light, int k) { return light_terms.data() + (size_t(light) * kPerLightFloats + k) * capacity; }
 };
@@ -88,7 +89,8 @@ void light_points(const FrameContext& fc, int material, Batch& b, int begin, int
         float* d[3] = {b.light_array(int(i), 1) + begin, b.light_array(int(i), 2) + begin, b.light_array(int(i), 3) + begin};
         float* s[3] = {b.light_array(int(i), 4) + begin, b.light_array(int(i), 5) + begin, b.light_array(int(i), 6) + begin};
         for (int k = 0; k < 7; ++k) std::fill_n(b.light_array(int(i), k) + begin, n, 0.0f);
-        shade_batch(L, b.points(begin), n, {d[0], d[1], d[2], s[0], s[1], s[2], lam});
+        shade_batch(L, b.points(begin), n,
+                    {d[0], d[1], d[2], s[0], s[1], s[2], lam, b.diffuse_factor.data() + begin, b.specular_factor.data() + begin});
         for (int j = 0; j < n; ++j) {
             b.dr[begin + j] += d[0][j]; b.dg[begin + j] += d[1][j]; b.db[begin + j] += d[2][j];
             b.sr[begin + j] += s[0][j]; b.sg[begin + j] += s[1][j]; b.sb[begin + j] += s[2][j];
@@ -96,21 +98,35 @@ void light_points(const FrameContext& fc, int material, Batch& b, int begin, int
     }
 }
 
-// Fills v (unit, towards the eye) and flips n towards it where two-sided and n.v < 0.
+// Renormalises the interpolated n, fills v (unit, towards the eye) and flips n towards it where
+// two-sided and n.v < 0. Opposite vertex normals can interpolate to zero: such a point keeps
+// n = 0 (no diffuse or specular) rather than NaN.
 void view_and_facing(const FrameContext& fc, Batch& b, int begin, int end) {
+    const bool perspective = fc.perspective, two_sided = fc.two_sided;
+    float* __restrict px = b.px.data();
+    float* __restrict py = b.py.data();
+    float* __restrict pz = b.pz.data();
+    float* __restrict nx_ = b.nx.data();
+    float* __restrict ny_ = b.ny.data();
+    float* __restrict nz_ = b.nz.data();
+    float* __restrict vx_ = b.vx.data();
+    float* __restrict vy_ = b.vy.data();
+    float* __restrict vz_ = b.vz.data();
+    const float ex = fc.eye.x, ey = fc.eye.y, ez = fc.eye.z, dx = fc.view_dir.x, dy = fc.view_dir.y, dz = fc.view_dir.z;
+#pragma omp simd
     for (int i = begin; i < end; ++i) {
-        float vx, vy, vz;
-        if (fc.perspective) {
-            vx = fc.eye.x - b.px[i]; vy = fc.eye.y - b.py[i]; vz = fc.eye.z - b.pz[i];
-            const float inv = 1.0f / std::sqrt(vx * vx + vy * vy + vz * vz);
-            vx *= inv; vy *= inv; vz *= inv;
-        } else {
-            vx = fc.view_dir.x; vy = fc.view_dir.y; vz = fc.view_dir.z;
-        }
-        b.vx[i] = vx; b.vy[i] = vy; b.vz[i] = vz;
-        const float n_dot_v = b.nx[i] * vx + b.ny[i] * vy + b.nz[i] * vz;
-        const float flip = (fc.two_sided && n_dot_v < 0.0f) ? -1.0f : 1.0f;
-        b.nx[i] *= flip; b.ny[i] *= flip; b.nz[i] *= flip;
+        float vx = ex - px[i], vy = ey - py[i], vz = ez - pz[i];
+        const float inv_v = 1.0f / std::sqrt(vx * vx + vy * vy + vz * vz);
+        vx = perspective ? vx * inv_v : dx;
+        vy = perspective ? vy * inv_v : dy;
+        vz = perspective ? vz * inv_v : dz;
+        vx_[i] = vx; vy_[i] = vy; vz_[i] = vz;
+        const float len2 = nx_[i] * nx_[i] + ny_[i] * ny_[i] + nz_[i] * nz_[i];
+        const float inv_n = len2 > 0.0f ? 1.0f / std::sqrt(len2) : 0.0f;
+        const float nx = nx_[i] * inv_n, ny = ny_[i] * inv_n, nz = nz_[i] * inv_n;
+        const float n_dot_v = nx * vx + ny * vy + nz * vz;
+        const float flip = (two_sided && n_dot_v < 0.0f) ? -1.0f : 1.0f;
+        nx_[i] = nx * flip; ny_[i] = ny * flip; nz_[i] = nz * flip;
     }
 }
 
@@ -330,13 +346,13 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             // lambda_{k+2} = E_k / area2; dividing by w and renormalising makes them
             // perspective-correct (beta_i = (lambda_i / w_i) / sum_j lambda_j / w_j).
             const int64_t X = int64_t(tx0 + x) * kSubpixelOne + half, Y = int64_t(ty0 + y) * kSubpixelOne + half;
-            double lambda[3];
+            float lambda[3];
             for (int e = 0; e < 3; ++e) {
                 const int j = (e + 1) % 3;
                 const int64_t E = (int64_t(t.x[j]) - t.x[e]) * (Y - t.y[e]) - (int64_t(t.y[j]) - t.y[e]) * (X - t.x[e]);
-                lambda[(e + 2) % 3] = double(E) / double(t.area2);
+                lambda[(e + 2) % 3] = float(E) * t.inv_area2;
             }
-            const float q0 = float(lambda[0]) * t.inv_w[0], q1 = float(lambda[1]) * t.inv_w[1], q2 = float(lambda[2]) * t.inv_w[2];
+            const float q0 = lambda[0] * t.inv_w[0], q1 = lambda[1] * t.inv_w[1], q2 = lambda[2] * t.inv_w[2];
             const float sum_q = q0 + q1 + q2;
             const float inv = 1.0f / sum_q;
             const float w0 = q0 * inv, w1 = q1 * inv, w2 = q2 * inv;
@@ -352,12 +368,7 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             }
             if (layout.lit_per_fragment) {
                 b.px[f] = lerp(kAttrPosition); b.py[f] = lerp(kAttrPosition + 1); b.pz[f] = lerp(kAttrPosition + 2);
-                float nx = lerp(kAttrPhongNormal), ny = lerp(kAttrPhongNormal + 1), nz = lerp(kAttrPhongNormal + 2);
-                // Opposite vertex normals can interpolate to zero: such a fragment gets n = 0 (no
-                // diffuse or specular) rather than NaN.
-                const float len2 = nx * nx + ny * ny + nz * nz;
-                const float inv_len = len2 > 0.0f ? 1.0f / std::sqrt(len2) : 0.0f;
-                b.nx[f] = nx * inv_len; b.ny[f] = ny * inv_len; b.nz[f] = nz * inv_len;
+                b.nx[f] = lerp(kAttrPhongNormal); b.ny[f] = lerp(kAttrPhongNormal + 1); b.nz[f] = lerp(kAttrPhongNormal + 2);
                 b.dr[f] = b.dg[f] = b.db[f] = b.sr[f] = b.sg[f] = b.sb[f] = 0.0f;
             } else {
                 b.dr[f] = lerp(kAttrDiffuse); b.dg[f] = lerp(kAttrDiffuse + 1); b.db[f] = lerp(kAttrDiffuse + 2);
@@ -409,8 +420,8 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
 }
 
 // Box filter of aa x aa samples into one pixel (depth: the nearest sample).
-Image resolve(const Image& samples, int aa, int threads, bool nearest = false) {
-    if (aa == 1) return samples;
+Image resolve(Image& samples, int aa, int threads, bool nearest = false) {
+    if (aa == 1) return std::move(samples);
     const int w = samples.width() / aa, h = samples.height() / aa, ch = samples.channels();
     Image out(w, h, ch);
     const float inv = 1.0f / float(aa * aa);
@@ -456,15 +467,32 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
 
 RenderResult render(const Scene& scene, const RenderOptions& options) {
     const auto start = std::chrono::steady_clock::now();
+    const std::vector<WorldMesh> meshes = tessellate(scene);
+    const double tessellate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    RenderResult result = render(scene, meshes, options);
+    result.stats.tessellate_seconds = tessellate_seconds;
+    result.stats.seconds += tessellate_seconds;
+    return result;
+}
+
+RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
     const int threads = resolve_thread_count(options.threads);
     const FrameContext fc = make_context(scene, options);
-    const std::vector<WorldMesh> meshes = tessellate(scene);
+    auto lap = [last = start]() mutable {
+        const auto now = std::chrono::steady_clock::now();
+        const double seconds = std::chrono::duration<double>(now - last).count();
+        last = now;
+        return seconds;
+    };
+    RenderResult result;
 
     AttributeLayout layout;
     layout.lit_per_fragment = fc.mode == ShadingMode::phong;
     layout.per_light = (!layout.lit_per_fragment && fc.want_per_light) ? int(scene.lights.size()) : 0;
     layout.stride = layout.lit_per_fragment ? 6 : kAttrPerLight + kPerLightFloats * layout.per_light;
     const VertexStream stream = build_vertex_stream(fc, meshes, layout, threads);
+    result.stats.vertex_seconds = lap();
 
     Viewport vp;
     vp.width = scene.camera.width * fc.aa;
@@ -479,6 +507,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options) {
         setup_chunk(stream, vp, !scene.two_sided, size_t(c) * kChunkTriangles,
                     std::min(triangles, size_t(c + 1) * kChunkTriangles), chunks[c]);
     });
+    result.stats.setup_seconds = lap();
     // Triangle ids pack (chunk, index in chunk); clipping makes at most 7 triangles of one.
     int local_bits = 1;
     while ((size_t(1) << local_bits) < kChunkTriangles * 7) ++local_bits;
@@ -500,7 +529,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options) {
     std::vector<TileScratch> scratch(threads);
     parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) { rasterize_tile(job, tile, scratch[worker]); });
 
-    RenderResult result;
+    result.stats.tiles_seconds = lap();
     result.color = resolve(targets.color, fc.aa, threads);
     if (fc.want_passes) {
         RenderPasses& p = result.passes;
@@ -516,6 +545,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options) {
             p.lambert_light.push_back(resolve(targets.lambert_light[L], fc.aa, threads));
         }
     }
+    result.stats.resolve_seconds = lap();
     result.stats.triangles_in = triangles;
     for (const SetupChunk& c : chunks) result.stats.triangles_drawn += c.triangles.size();
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -36,6 +36,9 @@ struct RenderPasses {
 struct RenderStats {
     size_t triangles_in = 0, triangles_drawn = 0;  // after culling and clipping
     double seconds = 0;                            // wall time of the render call
+    // Wall time of each stage, for the benchmark: tessellation, vertex stage, set-up and
+    // binning, coverage + fragments per tile, resolve of samples into pixels (and passes).
+    double tessellate_seconds = 0, vertex_seconds = 0, setup_seconds = 0, tiles_seconds = 0, resolve_seconds = 0;
 };
 
 struct RenderResult {
@@ -46,6 +49,10 @@ struct RenderResult {
 
 // Rasterise the tessellated scene. Never fails for a validated scene.
 RenderResult render(const Scene& scene, const RenderOptions& options = {});
+// The same with the scene's meshes already tessellated (tessellate(scene)), so repeated frames
+// of one scene, as the benchmark draws them, do not tessellate again.
+struct WorldMesh;
+RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options = {});
 // Ray-cast the exact spheres and planes in double precision through the same sample
 // positions. Fails (one line) for scenes with other shapes, shading modes other than phong,
 // or sphere transforms that are not similarities.

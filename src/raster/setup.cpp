@@ -98,6 +98,7 @@ void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_fa
         t.v[k] = in[order[k]].ref;
     }
     t.area2 = area2;
+    t.inv_area2 = float(1.0 / double(area2));
     for (int k = 0; k < 3; ++k) {
         const int j = (k + 1) % 3;
         t.bias[k] = is_top_left(t.x[k], t.y[k], t.x[j], t.y[j]) ? 0 : -1;

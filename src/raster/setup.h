@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "image/huge_pages.h"
 #include "scene/scene.h"
 #include "scene/tessellate.h"
 
@@ -29,6 +30,7 @@ struct SetupTriangle {
     int32_t x[3], y[3];   // snapped sample-space coordinates, ordered so area2 > 0
     int32_t bias[3];      // top-left rule: 0 on top and left edges, -1 on the others
     int64_t area2;        // twice the signed area in fixed point, > 0
+    float inv_area2;      // 1 / area2, for the fragment weights
     float z0, dz1, dz2;   // z_ndc = z0 + dz1 E2 + dz2 E0 (E_k the edge functions below)
     float inv_w[3];       // 1 / w_clip per vertex, for perspective-correct weights
     uint32_t v[3];        // vertex references
@@ -42,15 +44,15 @@ struct SetupTriangle {
 // Every vertex of the scene after the vertex stage: clip position and `stride` attribute floats.
 struct VertexStream {
     int stride = 0;
-    std::vector<float> clip;   // x y z w per vertex
-    std::vector<float> attr;   // stride floats per vertex
+    BigVector<float> clip;   // x y z w per vertex
+    BigVector<float> attr;   // stride floats per vertex
     std::vector<uint32_t> triangles;  // 3 vertex indices per triangle
     std::vector<int32_t> triangle_material;
 };
 
 // One chunk of input triangles after set-up, with its own clip-made vertices and tile bins.
 struct SetupChunk {
-    std::vector<SetupTriangle> triangles;
+    BigVector<SetupTriangle> triangles;
     std::vector<float> extra_clip, extra_attr;
     std::vector<uint32_t> bin_begin;   // per tile, into bin_items; size tiles + 1
     std::vector<uint32_t> bin_items;   // indices into triangles, in input order within a tile

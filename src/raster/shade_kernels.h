@@ -18,9 +18,11 @@ struct PointBatch {
     const float *px, *py, *pz, *nx, *ny, *nz, *vx, *vy, *vz;
 };
 // Where a light's terms go; each pointer to n floats, added to (+=). lambert may be null.
+// diffuse_factor and specular_factor are scratch of n floats each.
 struct TermOutput {
     float *dr, *dg, *db, *sr, *sg, *sb;
     float* lambert;
+    float *diffuse_factor, *specular_factor;
 };
 
 enum class KernelLightKind : uint8_t { point, directional, spot };

@@ -1,0 +1,52 @@
+// Runs POV-Ray 3.7 headless on exported SDL and reads the images back in linear light: finds
+// `povray` on PATH, gives it its own HOME (with an empty .povray/3.7/povray.conf), a time limit
+// and a log of its output, renders 16-bit linear PNG and sums an export's passes.
+// Not for: writing SDL (exporters/povray/) or comparing images (crossval.h, compare/).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "image/image.h"
+#include "povray/povray_export.h"
+#include "scene/error.h"
+
+namespace phongref {
+
+// The absolute path of `povray` on PATH, or an error saying how to install it.
+Expected<std::string> find_povray();
+
+struct PovrayRunOptions {
+    double timeout_seconds = 120;  // per POV-Ray process; killed (with its process group) after that
+    std::string work_dir;          // where the .pov, .png and log files go; empty: a fresh temp folder
+    bool keep_files = false;       // keep a temp work_dir (an explicit work_dir is never removed)
+};
+
+struct PovrayRun {
+    Image image;     // 3 channels, linear, row 0 at the top
+    double seconds = 0;  // wall time of the POV-Ray process, start-up included
+    std::string log;     // everything POV-Ray printed (its banner goes to stderr)
+};
+
+// Renders one SDL text. Errors: povray missing, cannot start, timeout, non-zero exit, missing or
+// unreadable output; the message ends with the tail of POV-Ray's output.
+Expected<PovrayRun> run_povray(const std::string& sdl, const std::string& name, int width, int height,
+                               const PovrayRunOptions& options = {});
+
+struct PovrayExportRun {
+    Image image;                      // the passes summed in linear light (channel-restricted passes
+                                      // contribute only their channel)
+    std::vector<PovrayRun> passes;    // in export order
+    double wall_seconds = 0;          // the passes run in parallel; this is the elapsed time
+    int64_t saturated_samples = 0;    // channel values at the PNG's maximum (clipped at 1 / exposure)
+};
+Expected<PovrayExportRun> run_povray_export(const PovrayExport& exported, const std::string& name_prefix,
+                                            const PovrayRunOptions& options = {});
+
+// Several exports at once (every pass of every export in parallel, at most `jobs` processes at a
+// time): the cross-validation's term-by-term renders cost one POV-Ray start-up instead of many.
+Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<PovrayExport>& exports,
+                                                          const std::vector<std::string>& name_prefixes,
+                                                          const PovrayRunOptions& options = {}, int jobs = 0);
+
+}  // namespace phongref

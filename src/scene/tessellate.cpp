@@ -1,0 +1,172 @@
+// Shape -> triangles. Every triangle is counter-clockwise seen from outside, i.e.
+// (p1 - p0) x (p2 - p0) points along the outward normal; tessellate_test checks this per shape.
+#include "scene/tessellate.h"
+
+#include <cmath>
+#include <numbers>
+#include <utility>
+
+namespace phongref {
+namespace {
+
+// UV sphere as scene.h documents it. Vertex directions
+//   d(theta, phi) = (sin theta cos phi, cos theta, sin theta sin phi),
+// theta = pi i / rings from the +Y pole (i = 1 .. rings-1 are the latitude rings; the poles are
+// single vertices), phi = 2 pi j / segments. Position c + r d, normal d (exact, unit).
+// With this parametrisation t_phi x t_theta = d (outward), so a triangle whose second vertex
+// steps in +phi and third in +theta from the first is counter-clockwise from outside.
+TriangleMesh uv_sphere(const Sphere& s) {
+    const int S = s.segments, R = s.rings;
+    TriangleMesh m;
+    m.positions.reserve(size_t(S) * (R - 1) + 2);
+    auto add = [&](Vec3d d) {
+        m.positions.push_back(s.center + s.radius * d);
+        m.normals.push_back(d);
+    };
+    add({0, 1, 0});  // north pole, index 0
+    for (int i = 1; i < R; ++i) {
+        double theta = std::numbers::pi * i / R;
+        for (int j = 0; j < S; ++j) {
+            double phi = 2 * std::numbers::pi * j / S;
+            add({std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)});
+        }
+    }
+    add({0, -1, 0});  // south pole, last index
+    const uint32_t south = uint32_t(m.positions.size() - 1);
+    auto ring = [&](int i, int j) { return uint32_t(1 + (i - 1) * S + (j % S)); };  // i in [1, R-1]
+
+    m.triangles.reserve(size_t(2) * S * (R - 1));
+    // North fan: pole, then +phi neighbour, then the vertex (the pole lies at -theta of the ring).
+    for (int j = 0; j < S; ++j) m.triangles.push_back({0, ring(1, j + 1), ring(1, j)});
+    // Bands between latitude rings i (upper) and i+1 (lower): two triangles per quad.
+    for (int i = 1; i + 1 < R; ++i)
+        for (int j = 0; j < S; ++j) {
+            m.triangles.push_back({ring(i, j), ring(i, j + 1), ring(i + 1, j)});
+            m.triangles.push_back({ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j)});
+        }
+    // South fan: ring vertex, +phi neighbour, pole (at +theta).
+    for (int j = 0; j < S; ++j) m.triangles.push_back({ring(R - 1, j), ring(R - 1, j + 1), south});
+    return m;
+}
+
+// Rectangle c +- (w/2) u +- (h/2) v with v = n x u, so (u, v, n) is right-handed and the
+// corners in the order (-,-), (+,-), (+,+), (-,+) wind counter-clockwise about n.
+TriangleMesh quad(const Quad& q) {
+    Vec3d n = normalize(q.normal);
+    Vec3d u = normalize(q.u - dot(q.u, n) * n);
+    Vec3d v = cross(n, u);
+    Vec3d a = u * (q.size[0] / 2), b = v * (q.size[1] / 2);
+    TriangleMesh m;
+    m.positions = {q.center - a - b, q.center + a - b, q.center + a + b, q.center - a + b};
+    m.normals = {n, n, n, n};
+    m.triangles = {{0, 1, 2}, {0, 2, 3}};
+    return m;
+}
+
+// Six faces with their own four vertices each (so normals stay flat), every face a quad as above
+// with tangents (u, v) chosen so that u x v is the outward axis.
+TriangleMesh box(const Box& b) {
+    struct Face {
+        int axis;
+        double sign;
+        int u, v;
+    };
+    // X x Y = Z, Y x Z = X, Z x X = Y, and swapping u and v flips the normal for the minus faces.
+    static constexpr Face faces[6] = {{0, +1, 1, 2}, {0, -1, 2, 1}, {1, +1, 2, 0},
+                                      {1, -1, 0, 2}, {2, +1, 0, 1}, {2, -1, 1, 0}};
+    Vec3d c = (b.min + b.max) * 0.5, h = (b.max - b.min) * 0.5;
+    TriangleMesh m;
+    for (const Face& f : faces) {
+        Vec3d n{0, 0, 0}, du{0, 0, 0}, dv{0, 0, 0};
+        n[f.axis] = f.sign;
+        du[f.u] = h[f.u];
+        dv[f.v] = h[f.v];
+        Vec3d fc = c;
+        fc[f.axis] += f.sign * h[f.axis];
+        uint32_t base = uint32_t(m.positions.size());
+        for (Vec3d p : {fc - du - dv, fc + du - dv, fc + du + dv, fc - du + dv}) {
+            m.positions.push_back(p);
+            m.normals.push_back(n);
+        }
+        m.triangles.push_back({base, base + 1, base + 2});
+        m.triangles.push_back({base, base + 2, base + 3});
+    }
+    return m;
+}
+
+TriangleMesh mesh(const TriangleMesh& in) {
+    TriangleMesh m = in;
+    if (m.normals.empty()) {
+        m.normals = smooth_normals(m.positions, m.triangles);
+    } else {
+        for (Vec3d& n : m.normals) n = normalize(n);
+    }
+    return m;
+}
+
+}  // namespace
+
+TriangleMesh tessellate(const Shape& shape) {
+    return std::visit(
+        [](const auto& s) -> TriangleMesh {
+            using T = std::decay_t<decltype(s)>;
+            if constexpr (std::is_same_v<T, Sphere>) return uv_sphere(s);
+            else if constexpr (std::is_same_v<T, Quad>) return quad(s);
+            else if constexpr (std::is_same_v<T, Box>) return box(s);
+            else return mesh(s);
+        },
+        shape);
+}
+
+// n_v = normalize(sum over triangles touching v of (p1 - p0) x (p2 - p0)); the cross product's
+// length is twice the triangle's area, which gives the area weighting for free and makes a
+// degenerate (zero-area) triangle contribute exactly nothing.
+std::vector<Vec3d> smooth_normals(const std::vector<Vec3d>& positions,
+                                  const std::vector<std::array<uint32_t, 3>>& triangles) {
+    std::vector<Vec3d> sum(positions.size(), Vec3d{0, 0, 0});
+    for (const auto& t : triangles) {
+        Vec3d c = cross(positions[t[1]] - positions[t[0]], positions[t[2]] - positions[t[0]]);
+        if (!is_finite(c)) continue;
+        for (uint32_t i : t) sum[i] += c;
+    }
+    for (Vec3d& n : sum) {
+        double len = length(n);
+        // A vertex with no (non-degenerate) triangle gets a fixed up vector instead of 0/0 = NaN.
+        n = (len > 0 && std::isfinite(len)) ? n / len : Vec3d{0, 1, 0};
+    }
+    return sum;
+}
+
+std::vector<WorldMesh> tessellate(const Scene& scene) {
+    std::vector<WorldMesh> out;
+    out.reserve(scene.objects.size());
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+        const Object& o = scene.objects[i];
+        TriangleMesh m = tessellate(o.shape);
+        const Mat4 nm = normal_matrix(o.transform);
+        // A mirroring transform (negative determinant) reverses the orientation of every
+        // triangle; swap two corners so the winding is counter-clockwise from outside again.
+        const bool flip = determinant3(o.transform) < 0;
+        WorldMesh w;
+        w.object = int(i);
+        w.material = o.material;
+        w.positions.reserve(m.positions.size());
+        w.normals.reserve(m.normals.size());
+        for (const Vec3d& p : m.positions) w.positions.push_back(cast<float>(transform_point(o.transform, p)));
+        // Normals transform by the inverse transpose (normal_matrix) and are renormalised in double.
+        for (const Vec3d& n : m.normals) w.normals.push_back(cast<float>(normalize(transform_vector(nm, n))));
+        w.triangles = std::move(m.triangles);
+        if (flip)
+            for (auto& t : w.triangles) std::swap(t[1], t[2]);
+        out.push_back(std::move(w));
+    }
+    return out;
+}
+
+size_t triangle_count(const std::vector<WorldMesh>& meshes) {
+    size_t n = 0;
+    for (const auto& m : meshes) n += m.triangles.size();
+    return n;
+}
+
+}  // namespace phongref
