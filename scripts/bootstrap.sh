@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Set-up for phongref on Debian 12: install the Debian packages it needs (only those missing,
+# so running it again changes nothing), configure and build, then either render the embedded
+# default scene (`run`) or run the whole test suite (`test`). Nothing is downloaded but Debian
+# packages. Usage: bash scripts/bootstrap.sh run|test
+set -euo pipefail
+
+mode=${1:-run}
+case "$mode" in run|test) ;; *) echo "usage: $0 run|test" >&2; exit 2 ;; esac
+
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here"
+
+packages=(
+  g++ make cmake pkg-config
+  libopenimageio-dev openimageio-tools
+  libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev
+  googletest libgtest-dev libbenchmark-dev
+  povray povray-includes blender
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "bootstrap: installing ${missing[*]}"
+  $sudo apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+jobs=$(nproc 2>/dev/null || echo 2)
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j"$jobs"
+
+if [ "$mode" = run ]; then
+  exec build/phongref
+fi
+ctest --test-dir build --output-on-failure -j"$jobs"
