@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
     add_render_command(app, action);
     add_info_command(app, action);
     add_export_command(app, action);
-    // add_crossval_command(app, action);  TEMP until src/crossval lands
+    add_crossval_command(app, action);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

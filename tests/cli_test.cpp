@@ -1,0 +1,125 @@
+// The phongref executable as a user meets it: exit codes, one-line errors, nothing half-written.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "image/image.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run;
+
+std::string cli() { return test::cli_path(); }
+std::string scene(const std::string& name) { return test::source_dir() + "/reference_scenes/" + name; }
+int line_count(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(Cli, NoArgumentsRendersTheDefaultScene) {
+    const std::string dir = test::make_temp_dir("cli-default");
+    const auto r = run("cd " + dir + " && " + cli());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto image = read_image(dir + "/phongref-default.png");
+    ASSERT_TRUE(image) << image.error().message;
+    EXPECT_EQ(image->width(), 640);
+    EXPECT_EQ(image->height(), 480);
+}
+
+TEST(Cli, EveryCommandHasHelp) {
+    for (const char* sub : {"", " render", " info", " export", " crossval"}) {
+        const auto r = run(cli() + sub + " --help");
+        EXPECT_EQ(r.exit_code, 0) << sub << ": " << r.output;
+        EXPECT_NE(r.output.find("Usage"), std::string::npos) << sub;
+    }
+}
+
+TEST(Cli, PngIsTheSrgbEncodingOfTheLinearExr) {
+    const std::string dir = test::make_temp_dir("cli-formats");
+    ASSERT_EQ(run(cli() + " render " + scene("lambert_sphere.json") + " -q -o " + dir + "/a.exr").exit_code, 0);
+    ASSERT_EQ(run(cli() + " render " + scene("lambert_sphere.json") + " -q -o " + dir + "/a.png").exit_code, 0);
+    auto exr = read_image(dir + "/a.exr");
+    auto png = read_image(dir + "/a.png", /*linear_png=*/true);  // the encoded values as stored
+    ASSERT_TRUE(exr && png);
+    ASSERT_EQ(exr->width(), png->width());
+    for (int y = 0; y < exr->height(); y += 7)
+        for (int x = 0; x < exr->width(); x += 7)
+            for (int c = 0; c < 3; ++c)
+                // 8-bit quantisation: at most half a code step.
+                ASSERT_NEAR(png->at(x, y, c), srgb_encode(std::clamp(exr->at(x, y, c), 0.0f, 1.0f)), 0.5 / 255 + 1e-6);
+}
+
+TEST(Cli, MissingSceneFileIsOneLineAndExitCode3) {
+    const auto r = run(cli() + " render /nonexistent/scene.json -o /tmp/x.png");
+    EXPECT_EQ(r.exit_code, 3) << r.output;
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find("/nonexistent/scene.json"), std::string::npos) << r.output;
+}
+
+TEST(Cli, MalformedJsonNamesLineAndColumn) {
+    const std::string dir = test::make_temp_dir("cli-json");
+    test::write_text(dir + "/bad.json", "{\n  \"image\": {\"width\": 64,, \"height\": 64}\n}\n");
+    const auto r = run(cli() + " info " + dir + "/bad.json");
+    EXPECT_EQ(r.exit_code, 3);
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find("bad.json:2:"), std::string::npos) << r.output;
+}
+
+TEST(Cli, UnknownKeySuggestsTheNearestOne) {
+    const std::string dir = test::make_temp_dir("cli-key");
+    std::string text = test::read_text(scene("lambert_sphere.json"));
+    text.replace(text.find("\"kd\""), 4, "\"kdd\"");
+    test::write_text(dir + "/typo.json", text);
+    const auto r = run(cli() + " render " + dir + "/typo.json -o " + dir + "/out.png");
+    EXPECT_EQ(r.exit_code, 3);
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find("did you mean 'kd'"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir + "/out.png"));
+}
+
+TEST(Cli, BadOutputNameIsAUsageError) {
+    const auto r = run(cli() + " render " + scene("lambert_sphere.json") + " -o /tmp/out.jpg");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+}
+
+TEST(Cli, UnwritableOutputLeavesNothingAndExitCode4) {
+    const std::string dir = test::make_temp_dir("cli-unwritable");
+    const auto r = run(cli() + " render " + scene("lambert_sphere.json") + " -o " + dir + "/missing/sub/out.png");
+    EXPECT_EQ(r.exit_code, 4) << r.output;
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+    EXPECT_FALSE(fs::exists(dir + "/missing"));
+}
+
+TEST(Cli, AnalyticModeRefusesMeshesWithAReason) {
+    const auto r = run(cli() + " render " + scene("obj_mesh.json") + " --analytic -o /tmp/phongref-cli-analytic.png");
+    EXPECT_EQ(r.exit_code, 3) << r.output;
+    EXPECT_NE(r.output.find("spheres and planes"), std::string::npos) << r.output;
+}
+
+TEST(Cli, PassesFolderHoldsEveryPass) {
+    const std::string dir = test::make_temp_dir("cli-passes");
+    const auto r = run(cli() + " render " + scene("two_lights.json") + " -q -o " + dir + "/c.exr --passes " + dir +
+                       "/p --per-light");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    for (const char* name : {"ambient", "diffuse", "specular", "normal", "depth", "coverage", "diffuse_light0",
+                             "specular_light1", "lambert_light1"})
+        EXPECT_TRUE(fs::exists(dir + "/p/" + name + ".exr")) << name;
+    // colour = ambient + diffuse + specular, pixel by pixel (float sums in a different order: 1e-6).
+    auto c = read_image(dir + "/c.exr"), a = read_image(dir + "/p/ambient.exr"), d = read_image(dir + "/p/diffuse.exr"),
+         s = read_image(dir + "/p/specular.exr");
+    ASSERT_TRUE(c && a && d && s);
+    for (size_t i = 0; i < c->size(); ++i)
+        ASSERT_NEAR(c->data()[i], a->data()[i] + d->data()[i] + s->data()[i], 1e-6) << "float " << i;
+}
+
+TEST(Cli, InfoSummarisesAValidScene) {
+    const auto r = run(cli() + " info " + scene("three_lights.json"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("valid"), std::string::npos);
+    EXPECT_NE(r.output.find("3 light(s)"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace phongref
