@@ -76,9 +76,10 @@ struct ScreenVertex {
 void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_faces, int32_t material,
                    SetupChunk& chunk) {
     int32_t x[3], y[3];
+    // Round to the nearest 1/256 (floor(v + 1/2), inline: llround is a libm call per vertex).
     for (int k = 0; k < 3; ++k) {
-        x[k] = int32_t(std::llround(in[k].sx * double(kSubpixelOne)));
-        y[k] = int32_t(std::llround(in[k].sy * double(kSubpixelOne)));
+        x[k] = int32_t(std::floor(in[k].sx * double(kSubpixelOne) + 0.5));
+        y[k] = int32_t(std::floor(in[k].sy * double(kSubpixelOne) + 0.5));
     }
     int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(y[1] - y[0]) * (x[2] - x[0]);
     if (area2 == 0) return;  // degenerate after snapping: covers no sample
