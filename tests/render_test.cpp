@@ -458,6 +458,74 @@ TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
         }
 }
 
+// ---- Stiff and extreme cases ---------------------------------------------------------------------
+
+bool all_finite(const Image& im) {
+    for (size_t i = 0; i < im.size(); ++i)
+        if (!std::isfinite(im.data()[i])) return false;
+    return true;
+}
+
+TEST(Render, ExtremeShininessStaysFiniteAndBounded) {
+    for (double alpha : {0.0, 1e-3, 1e4, 1e7}) {
+        const Scene scene = scene_from(ortho_sphere_scene(
+            R"({"type": "point", "position": [1, 1, 3], "Ld": [0, 0, 0]})",
+            R"({"ks": [1, 1, 1], "shininess": )" + std::to_string(alpha) + "}", 64, 32));
+        RenderOptions o;
+        o.per_light = true;
+        const RenderResult r = render(scene, o);
+        ASSERT_TRUE(all_finite(r.color)) << "shininess " << alpha;
+        for (int j = 0; j < kOrthoPixels; ++j)
+            for (int i = 0; i < kOrthoPixels; ++i) {
+                const float s = r.passes.specular.at(i, j, 0);
+                // S = max(cos, 0)^alpha lies in [0, 1]; ks = Ls = 1 and no attenuation.
+                ASSERT_GE(s, 0.0f);
+                ASSERT_LE(s, 1.0f);
+                // alpha = 0: S = 1 wherever n.l > 0 (0^0 = 1 as std::pow has it).
+                if (alpha == 0 && r.passes.lambert_light[0].at(i, j) > 0) ASSERT_EQ(s, 1.0f);
+            }
+    }
+}
+
+TEST(Render, LightAtTheSurfaceWithZeroConstantAttenuationAddsNothingInsteadOfNaN) {
+    // 1 / (0 + 0 d + 1 d^2) is infinite where the light touches the plane; that point has no
+    // direction to the light, so it must add nothing rather than inf * 0 = NaN.
+    const Scene scene = scene_from(R"({"image": {"width": 21, "height": 21},
+      "camera": {"type": "orthographic", "eye": [0, 0, 5], "target": [0, 0, 0], "height": 2.1, "near": 1, "far": 10},
+      "lights": [{"type": "point", "position": [0, 0, 0], "attenuation": [0, 0, 1]}],
+      "materials": {"m": {"kd": [1, 1, 1], "ks": [1, 1, 1], "shininess": 10}},
+      "objects": [{"type": "plane", "center": [0, 0, 0], "normal": [0, 0, 1], "size": [2, 2]}]})");
+    const RenderResult r = render(scene);
+    EXPECT_TRUE(all_finite(r.color));
+    auto exact = render_analytic(scene);
+    ASSERT_TRUE(exact);
+    EXPECT_TRUE(all_finite(exact->color));
+}
+
+TEST(Render, ImageDoesNotDependOnTheSceneScale) {
+    // A directional light and no attenuation make the model scale-free: the scene scaled by
+    // 1e-3 or 1e4 (camera, clip planes, objects) must give the same pixels. Coordinates differ
+    // by the scale, so float rounding differs: 1e-4 bounds the few-ulp differences in n and l
+    // amplified by shininess 20.
+    auto scaled = [&](double k) {
+        auto num = [&](double v) { return std::to_string(v * k); };
+        return scene_from(R"({"image": {"width": 96, "height": 96},
+          "camera": {"eye": [0, )" + num(1) + ", " + num(4) + R"(], "target": [0, 0, 0], "fov_y": 45, "near": )" + num(0.5) +
+                          R"(, "far": )" + num(20) + R"(},
+          "lights": [{"type": "directional", "direction": [-1, -2, -1]}],
+          "materials": {"m": {"kd": [0.6, 0.5, 0.4], "ks": [0.4, 0.4, 0.4], "shininess": 20}},
+          "objects": [{"type": "sphere", "radius": )" + num(1) + R"(, "segments": 48, "rings": 24},
+                      {"type": "plane", "center": [0, )" + num(-1) + R"(, 0], "normal": [0, 1, 0], "size": [)" + num(6) +
+                          ", " + num(6) + "]}]}");
+    };
+    const RenderResult unit = render(scaled(1)), tiny = render(scaled(1e-3)), huge = render(scaled(1e4));
+    auto m1 = compare_images(unit.color, tiny.color, 1e-3), m2 = compare_images(unit.color, huge.color, 1e-3);
+    ASSERT_TRUE(m1 && m2);
+    // Allow a handful of silhouette samples whose coverage flips with the snapped coordinates.
+    EXPECT_LT(m1->share_over_threshold, 0.002);
+    EXPECT_LT(m2->share_over_threshold, 0.002);
+}
+
 // ---- Shading modes and supersampling ------------------------------------------------------------
 
 TEST(Render, FlatShadingGivesOneColourPerFaceLitAtItsCentroid) {

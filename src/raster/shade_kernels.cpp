@@ -88,7 +88,8 @@ void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutp
             lx = tx * inv_d;
             ly = ty * inv_d;
             lz = tz * inv_d;
-            if constexpr (Attenuated) factor = 1.0f / (att_a + att_b * d + att_c * d2);
+            // A light at the point with a = 0 would give 1/0 times n.l = 0: NaN. It adds nothing.
+            if constexpr (Attenuated) factor = d > 0.0f ? 1.0f / (att_a + att_b * d + att_c * d2) : 0.0f;
             if constexpr (Kind == KernelLightKind::spot) {
                 const float cos_angle = -(lx * s0 + ly * s1 + lz * s2);
                 const float spot = fast_pow01(std::min(std::max(cos_angle, 0.0f), 1.0f), spot_exponent);

@@ -70,7 +70,7 @@ LightSample<T> sample_light(const Light& light, Vec3T<T> p) {
                 const Vec3T<T> to_light = cast<T>(k.position) - p;
                 const T d = length(to_light);
                 const Vec3T<T> l = d > T(0) ? to_light / d : Vec3T<T>{};
-                T factor = attenuation_factor(k.attenuation, d);
+                T factor = d > T(0) ? attenuation_factor(k.attenuation, d) : T(0);
                 if constexpr (std::is_same_v<K, SpotLight>) factor *= spot_factor(k, l);
                 return {l, d, factor};
             }
