@@ -386,6 +386,31 @@ TEST(Render, TessellatedSphereConvergesToTheAnalyticReference) {
 
 // ---- The shading kernels against the scalar formulas ----------------------------------------
 
+TEST(Shading, KernelsLeaveOutTermsTheSceneDoesNotUse) {
+    // The lighting loop is chosen per material and light: a zero product kd Ld or ks Ls removes
+    // the term from the loop altogether, and attenuation 1/(1 + 0 d + 0 d^2) is not evaluated.
+    Light point{"p", PointLight{{0, 1, 0}, {}}, {}};
+    Material diffuse_only;
+    diffuse_only.kd = {0.5, 0.5, 0.5};
+    KernelLight k = make_kernel_light(point, diffuse_only);
+    EXPECT_TRUE(k.diffuse);
+    EXPECT_EQ(k.specular, KernelSpecular::none);
+    EXPECT_FALSE(k.attenuated);
+    Material shiny = diffuse_only;
+    shiny.ks = {1, 1, 1};
+    shiny.model = SpecularModel::phong;
+    Light black_specular = point;
+    black_specular.colours.Ls = {0, 0, 0};
+    EXPECT_EQ(make_kernel_light(black_specular, shiny).specular, KernelSpecular::none);
+    EXPECT_EQ(make_kernel_light(point, shiny).specular, KernelSpecular::phong);
+    Light attenuated{"a", PointLight{{0, 1, 0}, {1, 0.5, 0}}, {}};
+    EXPECT_TRUE(make_kernel_light(attenuated, shiny).attenuated);
+    Material specular_only;
+    specular_only.ks = {1, 1, 1};
+    EXPECT_FALSE(make_kernel_light(point, specular_only).diffuse);
+    EXPECT_FALSE(make_kernel_light(point, Material{}).contributes());
+}
+
 TEST(Shading, FastPowMatchesStdPow) {
     // fast_pow's series are accurate to ~1e-9 in log2 and exp2; what is left is float rounding:
     // y = alpha log2 x is rounded (half an ulp of |y| <= 20 is 9.5e-7) and log2 x carries its
