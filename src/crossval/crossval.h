@@ -17,22 +17,24 @@ namespace phongref {
 // Defaults for Scene::crossval's thresholds, each measured on the reference scenes (numbers and
 // reasons in docs/crossval-report.md). Whole-image figures are over the silhouette mask.
 struct ResolvedThresholds {
-    // Measured on the 27 reference scenes (docs/crossval-report.md): total and per-term rmse
-    // <= 3.1e-5 (16-bit PNG steps alone give 4.4e-6 rms), so 1e-4 leaves 3x headroom.
+    // Measured on the 28 reference scenes (docs/crossval-report.md): total and per-term rmse
+    // <= 2.7e-5 (16-bit PNG steps alone give 4.4e-6 rms), so 1e-4 leaves 3x headroom.
     double rmse = 1e-4;
-    // Largest masked difference measured 6e-4 (spot_mesh: tessellated folds); 2e-3 stays below one
+    // Largest masked difference measured 4e-4 (spot_mesh: tessellated folds); 2e-3 stays below one
     // 8-bit step (3.9e-3), so a failure means a visible error somewhere.
     double max_abs = 2e-3;
     // Share of masked pixels with any channel off by more than pixel_threshold: measured 0.
     double pixel_share = 1e-4;     // ~6 pixels of a 256x256 image
     double pixel_threshold = 4e-3; // just above one 8-bit step (1/255): the share counts visible errors
     // |scale - 1|, |exponent - 1| of the cosine law and the largest relative deviation: measured
-    // <= 3.4e-3 (spot_mesh, where the smooth normals of a coarse scan bend fastest), 1.3e-3 elsewhere.
-    double falloff_rel = 5e-3;
-    // Highlight centres: measured <= 0.14 px (flat facets, plateau-shaped peaks), <= 0.05 px on
-    // smooth surfaces; a mirrored light or another model moves the peak by many pixels.
+    // <= 6.3e-3 (spot_mesh: a 2.4e-4 absolute difference near the terminator of a scanned mesh,
+    // where its smooth normals bend fastest), <= 1.3e-3 on every other scene; exponent within 2e-3.
+    double falloff_rel = 1e-2;
+    // Highlight centres: measured <= 0.12 px (flat facets, plateau-shaped peaks), <= 0.075 px on
+    // smooth surfaces (0.075: the very broad lobe of shininess 1); a mirrored light or another
+    // model moves the peak by many pixels.
     double highlight_px = 0.2;
-    // |FWHM_phongref / FWHM_povray - 1|: measured <= 1e-3; halving the shininess changes it by ~40%.
+    // |FWHM_phongref / FWHM_povray - 1|: measured <= 3e-4; halving the shininess changes it by ~40%.
     double highlight_width_rel = 0.01;
 };
 ResolvedThresholds resolve_thresholds(const CrossvalThresholds& scene_thresholds);

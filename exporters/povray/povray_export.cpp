@@ -1,0 +1,840 @@
+#include "povray/povray_export.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <system_error>
+
+#include <unistd.h>
+
+#include "scene/camera.h"
+#include "scene/tessellate.h"
+
+namespace phongref {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// ---- Text ---------------------------------------------------------------------------------------
+
+template <class T>
+std::string shortest(T v) {
+    if (v == 0) return "0";  // also turns -0 into 0
+    char buffer[64];
+    auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+    return std::string(buffer, r.ptr);
+}
+
+// Appending (not operator+ chains on temporaries) also avoids g++ 12's false -Wrestrict.
+template <class V>
+std::string vector_text(V v, const char* separator) {
+    std::string s = "<";
+    s += sdl_number(v.x);
+    s += separator;
+    s += sdl_number(v.y);
+    s += separator;
+    s += sdl_number(v.z);
+    s += '>';
+    return s;
+}
+std::string vec(Vec3d v) { return vector_text(v, ", "); }
+std::string vecf(Vec3 v) { return vector_text(v, ","); }
+std::string rgb(Rgbd c) {
+    if (c.r == c.g && c.g == c.b) return "rgb " + sdl_number(c.r);
+    return "rgb <" + sdl_number(c.r) + ", " + sdl_number(c.g) + ", " + sdl_number(c.b) + ">";
+}
+
+// ---- Scene analysis -----------------------------------------------------------------------------
+
+Rgbd la_total(const Scene& s) {
+    Rgbd la = s.ambient;
+    for (const Light& l : s.lights) la += l.colours.La;
+    return la;
+}
+
+bool is_grey(Rgbd c) { return c.r == c.g && c.g == c.b; }
+
+// k with b == k * a in every channel, if one exists (a channel where both are 0 fits any k).
+std::optional<double> common_ratio(Rgbd a, Rgbd b, std::optional<double> k) {
+    for (int c = 0; c < 3; ++c) {
+        if (a[c] == 0) {
+            if (b[c] != 0) return std::nullopt;
+            continue;
+        }
+        const double r = b[c] / a[c];
+        if (!k) k = r;
+        else if (std::abs(r - *k) > 1e-12 * std::max(1.0, std::abs(*k))) return std::nullopt;
+    }
+    return k ? k : std::optional<double>(1.0);
+}
+
+// Closest distance from p to triangle abc (Ericson, Real-Time Collision Detection, 5.1.5).
+double point_triangle_distance(Vec3d p, Vec3d a, Vec3d b, Vec3d c) {
+    const Vec3d ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) return length(p - a);
+    const Vec3d bp = p - b;
+    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) return length(p - b);
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) return length(p - (a + ab * (d1 / (d1 - d3))));
+    const Vec3d cp = p - c;
+    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) return length(p - c);
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) return length(p - (a + ac * (d2 / (d2 - d6))));
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+        return length(p - (b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))));
+    const double denom = 1 / (va + vb + vc);
+    return length(p - (a + ab * (vb * denom) + ac * (vc * denom)));
+}
+
+struct Range {
+    double lo = std::numeric_limits<double>::infinity(), hi = 0;
+};
+
+Range distance_range(Vec3d p, const std::vector<WorldMesh>& meshes) {
+    Range r;
+    for (const WorldMesh& m : meshes) {
+        for (const Vec3& v : m.positions) r.hi = std::max(r.hi, length(cast<double>(v) - p));
+        for (const auto& t : m.triangles)
+            r.lo = std::min(r.lo, point_triangle_distance(p, cast<double>(m.positions[t[0]]),
+                                                          cast<double>(m.positions[t[1]]),
+                                                          cast<double>(m.positions[t[2]])));
+    }
+    if (!(r.lo <= r.hi)) r = {0, 0};
+    return r;
+}
+
+struct Bounds {
+    Vec3d lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+};
+Bounds scene_bounds(const std::vector<WorldMesh>& meshes) {
+    Bounds b;
+    for (const WorldMesh& m : meshes)
+        for (const Vec3& v : m.positions)
+            for (int i = 0; i < 3; ++i) {
+                b.lo[i] = std::min(b.lo[i], double(v[i]));
+                b.hi[i] = std::max(b.hi[i], double(v[i]));
+            }
+    if (b.lo.x > b.hi.x) b = {{-1, -1, -1}, {1, 1, 1}};
+    return b;
+}
+
+// ---- Attenuation --------------------------------------------------------------------------------
+
+// 2 / (1 + (d / f)^p): POV-Ray 3.7's light fade (lighting.cpp, Attenuate_Light).
+double fade(double d, double f, double p) { return 2.0 / (1.0 + std::pow(d / f, p)); }
+
+// A fade distance small enough that 2 / (1 + (d/f)^p) = 2 (f/d)^p to relative (f/d)^p <= 1e-9
+// over the scene, but above POV-Ray's 1e-10 "no fade" guard.
+double tiny_fade_distance(double d_min, double p) {
+    return std::max(std::max(d_min, 1e-3) * std::pow(1e-9, 1.0 / p), 1e-8);
+}
+
+// 1 / (alpha + beta d) with alpha > 0: exact with fade_power 1 (notes: external-renderers.md).
+FadeTerm linear_term(double alpha, double beta, double weight) {
+    if (beta == 0) return {weight / alpha, 0, 0};
+    return {weight / (2 * alpha), alpha / beta, 1};
+}
+
+// Best single fade term s * 2 / (1 + (d/f)^p) for attenuation k over [lo, hi], minimising the
+// largest relative error: grid over (log f, p), then pattern search; for given (f, p) the best s
+// makes the extreme ratios symmetric about 1.
+FadeMapping fit_single_fade(const Attenuation& k, double lo, double hi) {
+    constexpr int kSamples = 257;  // the error curve is smooth; 257 points resolve it to < 1e-4 relative
+    std::vector<double> ds(kSamples), target(kSamples);
+    lo = std::max(lo, 1e-6);
+    hi = std::max(hi, lo * 1.0001);
+    for (int i = 0; i < kSamples; ++i) {
+        ds[i] = lo + (hi - lo) * i / (kSamples - 1);
+        target[i] = k.a + k.b * ds[i] + k.c * ds[i] * ds[i];
+    }
+    auto evaluate = [&](double log_f, double p, double* s_out) {
+        double rmin = 1e300, rmax = 0;
+        const double f = std::exp(log_f);
+        for (int i = 0; i < kSamples; ++i) {
+            const double r = fade(ds[i], f, p) * target[i];
+            rmin = std::min(rmin, r);
+            rmax = std::max(rmax, r);
+        }
+        if (s_out) *s_out = 2.0 / (rmin + rmax);
+        return (rmax - rmin) / (rmax + rmin);
+    };
+    double best_lf = 0, best_p = 2, best = 1e300;
+    const double mid = std::log(0.5 * (lo + hi));
+    for (int i = 0; i <= 60; ++i)
+        for (int j = 0; j <= 60; ++j) {
+            const double lf = mid - 8 + 16.0 * i / 60, p = 0.25 + 3.75 * j / 60;
+            const double e = evaluate(lf, p, nullptr);
+            if (e < best) best = e, best_lf = lf, best_p = p;
+        }
+    for (double step_f = 0.25, step_p = 0.06; step_f > 1e-7;) {
+        bool improved = false;
+        for (auto [df, dp] : {std::pair{step_f, 0.0}, {-step_f, 0.0}, {0.0, step_p}, {0.0, -step_p}}) {
+            if (best_p + dp <= 0.01) continue;
+            const double e = evaluate(best_lf + df, best_p + dp, nullptr);
+            if (e < best) best = e, best_lf += df, best_p += dp, improved = true;
+        }
+        if (!improved) step_f *= 0.5, step_p *= 0.5;
+    }
+    double s = 1;
+    evaluate(best_lf, best_p, &s);
+    FadeMapping m;
+    m.terms = {{s, std::exp(best_lf), best_p}};
+    m.max_relative_error = best;
+    return m;
+}
+
+// Two or three fade terms with fixed (f, p) from a grid and least-squares weights, the
+// combination with the smallest largest relative error. A sum of fade terms can follow
+// 1/(a + b d + c d^2) over a finite range far better than one term; weights of both signs are
+// allowed (negative lights), but a combination whose terms cancel by more than
+// kMaxCancellation is refused, so that POV-Ray's single-precision colours (~6e-8) lose no more
+// than ~1e-6 relative.
+FadeMapping fit_fade_sum(const Attenuation& k, double lo, double hi) {
+    constexpr int kSamples = 129;
+    constexpr double kMaxCancellation = 16;
+    lo = std::max(lo, 1e-6);
+    hi = std::max(hi, lo * 1.0001);
+    std::vector<double> ds(kSamples), A(kSamples);
+    for (int i = 0; i < kSamples; ++i) {
+        ds[i] = lo + (hi - lo) * i / (kSamples - 1);
+        A[i] = k.a + k.b * ds[i] + k.c * ds[i] * ds[i];
+    }
+    struct Basis {
+        double f, p;
+        std::vector<double> v;  // phi(d_i) * A(d_i)
+    };
+    std::vector<Basis> basis;
+    constexpr int kGrid = 12;  // fade distances lo/8 .. 8 hi, geometric
+    for (int g = 0; g < kGrid; ++g)
+        for (double p : {1.0, 2.0}) {
+            Basis b{lo / 8 * std::pow(64 * hi / lo, double(g) / (kGrid - 1)), p, std::vector<double>(kSamples)};
+            for (int i = 0; i < kSamples; ++i) b.v[i] = fade(ds[i], b.f, p) * A[i];
+            basis.push_back(std::move(b));
+        }
+    FadeMapping best;
+    best.max_relative_error = 1e300;
+    auto try_set = [&](const std::vector<int>& idx) {
+        const int n = int(idx.size());
+        double M[3][4] = {};
+        for (int r = 0; r < n; ++r) {
+            for (int c = 0; c < n; ++c)
+                for (int i = 0; i < kSamples; ++i) M[r][c] += basis[idx[r]].v[i] * basis[idx[c]].v[i];
+            for (int i = 0; i < kSamples; ++i) M[r][3] += basis[idx[r]].v[i];
+        }
+        for (int c = 0; c < n; ++c) {  // Gaussian elimination with partial pivoting
+            int piv = c;
+            for (int r = c + 1; r < n; ++r)
+                if (std::abs(M[r][c]) > std::abs(M[piv][c])) piv = r;
+            std::swap(M[c], M[piv]);
+            if (std::abs(M[c][c]) < 1e-300) return;
+            for (int r = 0; r < n; ++r) {
+                if (r == c) continue;
+                const double q = M[r][c] / M[c][c];
+                for (int cc = c; cc < 4; ++cc) M[r][cc] -= q * M[c][cc];
+            }
+        }
+        double w[3];
+        for (int r = 0; r < n; ++r) w[r] = M[r][3] / M[r][r];
+        double err = 0, cancel = 0;
+        for (int i = 0; i < kSamples; ++i) {
+            double sum = 0, mag = 0;
+            for (int r = 0; r < n; ++r) sum += w[r] * basis[idx[r]].v[i], mag += std::abs(w[r] * basis[idx[r]].v[i]);
+            err = std::max(err, std::abs(sum - 1));
+            cancel = std::max(cancel, mag / std::abs(sum));
+        }
+        if (!(err < best.max_relative_error) || cancel > kMaxCancellation) return;
+        best.max_relative_error = err;
+        best.terms.clear();
+        for (int r = 0; r < n; ++r) best.terms.push_back({w[r], basis[idx[r]].f, basis[idx[r]].p});
+    };
+    const int nb = int(basis.size());
+    for (int i = 0; i < nb; ++i)
+        for (int j = i + 1; j < nb; ++j) {
+            try_set({i, j});
+            for (int l = j + 1; l < nb; ++l) try_set({i, j, l});
+        }
+    if (best.terms.empty()) best.max_relative_error = 0;
+    return best;
+}
+
+}  // namespace
+
+std::string sdl_number(double v) { return shortest(v); }
+std::string sdl_number(float v) { return shortest(v); }
+
+std::string sdl_comment_text(const std::string& text) {
+    std::string out;
+    for (unsigned char ch : text) {
+        if (ch >= 0x20 && ch < 0x7f && ch != '\\' && ch != '/' && ch != '*' && ch != '"' && ch != '#') {
+            out += char(ch);
+        } else {
+            char buffer[8];
+            std::snprintf(buffer, sizeof buffer, "\\x%02X", ch);
+            out += buffer;
+        }
+    }
+    return out;
+}
+
+const char* to_string(PovrayTerms t) {
+    switch (t) {
+        case PovrayTerms::all: return "all";
+        case PovrayTerms::ambient: return "ambient";
+        case PovrayTerms::diffuse: return "diffuse";
+        case PovrayTerms::specular: return "specular";
+        case PovrayTerms::coverage: return "coverage";
+    }
+    return "?";
+}
+
+double evaluate_fade(const FadeMapping& m, double d) {
+    double s = 0;
+    for (const FadeTerm& t : m.terms) s += t.fade_power == 0 ? t.weight : t.weight * fade(d, t.fade_distance, t.fade_power);
+    return s;
+}
+
+// Cases, with A(d) = a + b d + c d^2 (a, b, c >= 0, not all 0):
+//   c = 0, a > 0:     1/(a + b d), fade_power 1, exact.
+//   b = 0, a, c > 0:  fade_power 2, fade_distance sqrt(a/c), weight 1/(2a), exact.
+//   a = 0:            d (b + c d): 1/(b d) and 1/(c d^2) with a tiny fade distance (relative error
+//                     <= 1e-9); both b, c > 0: partial fractions 1/(b d) - (c/b) / (b + c d).
+//   real distinct roots: A = c (d + r1)(d + r2), 1/A = (1/(d+r1) - 1/(d+r2)) / (c (r2 - r1)):
+//                     two fade_power-1 lights, the second with negative colour, exact.
+//   double or complex roots: no finite sum of fade terms with real parameters is exact; the best
+//                     single term s * 2/(1 + (d/f)^p) over the scene's distances, error stated.
+FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
+    FadeMapping m;
+    const double a = k.a, b = k.b, c = k.c;
+    if (c == 0 && a > 0) {
+        m.terms = {linear_term(a, b, 1)};
+        m.method = b == 0 ? "constant" : "fade_power 1 (exact)";
+        return m;
+    }
+    if (b == 0 && a > 0) {
+        m.terms = {{1 / (2 * a), std::sqrt(a / c), 2}};
+        m.method = "fade_power 2 (exact)";
+        return m;
+    }
+    if (a == 0) {
+        if (c == 0 || b == 0) {
+            const double p = c == 0 ? 1 : 2, coef = c == 0 ? b : c;
+            const double f = tiny_fade_distance(d_min, p);
+            m.terms = {{1 / (2 * coef * std::pow(f, p)), f, p}};
+            m.max_relative_error = std::pow(f / std::max(d_min, 1e-3), p);
+            m.method = "fade_power " + shortest(p) + " with fade_distance " + shortest(f) +
+                       " (2 (f/d)^p for 1/(coef d^p), relative error <= " + shortest(m.max_relative_error) + ")";
+            return m;
+        }
+        const double f = tiny_fade_distance(d_min, 1);
+        m.terms = {{1 / (2 * b * f), f, 1}, linear_term(b, c, -c / b)};
+        // The first term's relative error (f/d) grows by (b + c d)/b on the smaller total.
+        m.max_relative_error = f / std::max(d_min, 1e-3) + f * c / b;
+        m.method = "partial fractions 1/(b d) - (c/b)/(b + c d): two lights, the second with negative colour";
+        return m;
+    }
+    const double disc = b * b - 4 * a * c;
+    if (disc > 0) {
+        const double sq = std::sqrt(disc);
+        // Roots of c d^2 + b d + a are -r1 and -r2; the stable pair of formulas (Numerical Recipes 5.6).
+        const double q = 0.5 * (b + sq);
+        const double r1 = a / q, r2 = q / c;  // 0 < r1 < r2
+        const double w = 1 / (c * (r2 - r1));
+        m.terms = {linear_term(r1, 1, w), linear_term(r2, 1, -w)};
+        // Cancellation: the two terms are each up to (d + r2)/(r2 - r1) times their difference;
+        // POV-Ray computes in double, so the loss stays near 1e-16 times that.
+        m.method = "partial fractions over the real roots " + shortest(-r1) + ", " + shortest(-r2) +
+                   ": two fade_power-1 lights, the second with negative colour (exact)";
+        return m;
+    }
+    m = fit_single_fade(k, d_min, d_max);
+    FadeMapping sum = fit_fade_sum(k, d_min, d_max);
+    if (!sum.terms.empty() && sum.max_relative_error < m.max_relative_error) m = sum;
+    // The stated error, on a grid 16 times finer than the fits' own samples.
+    m.max_relative_error = 0;
+    constexpr int kCheck = 2049;
+    for (int i = 0; i < kCheck; ++i) {
+        const double d = d_min + (d_max - d_min) * i / (kCheck - 1);
+        m.max_relative_error = std::max(m.max_relative_error, std::abs(evaluate_fade(m, d) * (a + b * d + c * d * d) - 1));
+    }
+    std::string terms;
+    for (const FadeTerm& t : m.terms)
+        terms += (terms.empty() ? "" : ", ") + std::string("weight ") + shortest(t.weight) + " fade_distance " +
+                 shortest(t.fade_distance) + " fade_power " + shortest(t.fade_power);
+    m.method = std::string(disc == 0 ? "double root" : "complex roots") + ": approximated by " +
+               std::to_string(m.terms.size()) + (m.terms.size() == 1 ? " light" : " lights at the same place") + " (" +
+               terms + ") fitted over distances [" + shortest(d_min) + ", " + shortest(d_max) + "]";
+    return m;
+}
+
+std::vector<std::string> povray_arguments(const std::string& pov, const std::string& png, int width, int height) {
+    // -D: no display; -A: no antialiasing, so one ray through each pixel centre; +FN16: 16-bit
+    // PNG; File_Gamma=1.0 with assumed_gamma 1.0 in the file: linear output (external-renderers.md).
+    return {"-D", "+I" + pov, "+O" + png, "+FN16", "File_Gamma=1.0", "+W" + std::to_string(width),
+            "+H" + std::to_string(height), "-A", "+WT2"};
+}
+
+namespace {
+
+struct PassSpec {
+    std::string name;
+    bool ambient = false, diffuse = false, specular = false, coverage = false;
+    int channel = -1;         // specular amount from ks[channel], image channel kept
+    double spec_scale = 1;    // Ls_i = spec_scale Ld_i when specular shares the diffuse lights
+    int light = -1;
+    bool colour_is_ls = false;  // lights coloured Ls, diffuse amount diffuse_scale (Ld_i = diffuse_scale Ls_i)
+    double diffuse_scale = 1;
+};
+
+struct Context {
+    const Scene& scene;
+    const PovrayOptions& options;
+    std::vector<WorldMesh> meshes;
+    std::vector<FadeMapping> fades;  // per scene light
+    Bounds bounds;
+};
+
+std::string camera_sdl(const Camera& cam) {
+    const CameraFrame f = camera_frame(cam);
+    const double aspect = aspect_ratio(cam);
+    std::string s = "camera {\n";
+    // Explicit basis, no look_at: POV-Ray's ray through the centre of pixel (i, j) is then
+    // direction + ((i + 0.5)/W - 0.5) right + (0.5 - (j + 0.5)/H) up, the OpenGL look-at ray,
+    // with the scene's right-handed coordinates unchanged (right = forward x up, not mirrored).
+    if (const auto* p = std::get_if<PerspectiveCamera>(&cam.projection)) {
+        s += "  perspective\n  location " + vec(f.eye) + "\n  direction " + vec(f.forward) + "\n  right " +
+             vec(f.right * aspect) + "\n  up " + vec(f.up) + "\n";
+        // Horizontal angle (POV-Ray's `angle` is horizontal at any aspect ratio): sets the
+        // direction's length to 0.5 |right| / tan(angle / 2) = 0.5 / tan(fov_y / 2).
+        s += "  angle " + sdl_number(horizontal_fov(cam, *p)) + "\n";
+    } else {
+        const double h = std::get<OrthographicCamera>(cam.projection).height;
+        s += "  orthographic\n  location " + vec(f.eye) + "\n  direction " + vec(f.forward) + "\n  right " +
+             vec(f.right * (h * aspect)) + "\n  up " + vec(f.up * h) + "\n";
+    }
+    return s + "}\n";
+}
+
+bool light_in_pass(const PassSpec& p, int i) { return p.light < 0 || p.light == i; }
+
+std::string lights_sdl(const Context& ctx, const PassSpec& pass) {
+    std::string s;
+    if (!(pass.diffuse || pass.specular)) return s;
+    for (size_t i = 0; i < ctx.scene.lights.size(); ++i) {
+        if (!light_in_pass(pass, int(i))) continue;
+        const Light& light = ctx.scene.lights[i];
+        // The light's colour: Ld when the pass has diffuse (highlights then use spec_scale Ld = Ls).
+        const Rgbd colour = (pass.colour_is_ls || !pass.diffuse ? light.colours.Ls : light.colours.Ld) *
+                            ctx.options.exposure;
+        if (is_black(colour)) continue;
+        const std::string label = "// light " + std::to_string(i) + " \"" + sdl_comment_text(light.name) + "\"\n";
+        if (const auto* d = std::get_if<DirectionalLight>(&light.kind)) {
+            // Parallel light: constant direction point_at - location; placed outside the scene's
+            // bounds so that every object is in front of it. No fade (att = 1).
+            const Vec3d centre = (ctx.bounds.lo + ctx.bounds.hi) * 0.5;
+            const double radius = length(ctx.bounds.hi - ctx.bounds.lo) + 1;
+            const Vec3d from = centre - d->direction * (10 * radius);
+            s += label + "light_source { " + vec(from) + " color " + rgb(colour) + " parallel point_at " +
+                 vec(from + d->direction) + " }\n";
+            continue;
+        }
+        const Vec3d position = std::visit(
+            [](const auto& k) -> Vec3d {
+                if constexpr (std::is_same_v<std::decay_t<decltype(k)>, DirectionalLight>) return {};
+                else return k.position;
+            },
+            light.kind);
+        for (const FadeTerm& t : ctx.fades[i].terms) {
+            s += label + "light_source { " + vec(position) + " color " + rgb(colour * t.weight);
+            if (t.fade_power != 0)
+                s += " fade_distance " + sdl_number(t.fade_distance) + " fade_power " + sdl_number(t.fade_power);
+            if (const auto* sp = std::get_if<SpotLight>(&light.kind)) {
+                // radius == falloff: a hard edge at the cutoff half-angle; tightness: cos^exponent.
+                s += " spotlight radius " + sdl_number(sp->cutoff) + " falloff " + sdl_number(sp->cutoff) +
+                     " tightness " + sdl_number(sp->exponent) + " point_at " + vec(sp->position + sp->direction);
+            }
+            s += " }\n";
+        }
+    }
+    return s;
+}
+
+std::string texture_sdl(const Context& ctx, const PassSpec& pass, const Material& m, bool has_lights, int object) {
+    const Rgbd la = la_total(ctx.scene) * ctx.options.exposure;
+    Rgbd pigment{0, 0, 0};
+    std::string finish;
+    if (pass.coverage) {
+        pigment = {1, 1, 1};
+        finish = "emission rgb <" + sdl_number(double(object + 1) / double(ctx.scene.objects.size() + 1)) + ", 1, 0>";
+    } else if (pass.diffuse) {
+        pigment = m.kd;
+        if (has_lights && !is_black(m.kd)) finish += " diffuse " + sdl_number(pass.diffuse_scale);
+        if (pass.ambient) {
+            // POV-Ray ambient = pigment * ambient * ambient_light: divide by kd per channel
+            // (the pass exists only where kd_c = 0 implies ka_c La_c = ke_c = 0).
+            auto over_kd = [&](Rgbd x) {
+                Rgbd r;
+                for (int c = 0; c < 3; ++c) r[c] = m.kd[c] != 0 ? x[c] / m.kd[c] : 0;
+                return r;
+            };
+            if (!is_black(la)) finish += " ambient " + rgb(over_kd(m.ka));
+            if (!is_black(m.ke)) finish += " emission " + rgb(over_kd(m.ke * ctx.options.exposure));
+        }
+    } else if (pass.ambient) {
+        pigment = {1, 1, 1};
+        if (!is_black(la)) finish += " ambient " + rgb(m.ka);
+        if (!is_black(m.ke)) finish += " emission " + rgb(m.ke * ctx.options.exposure);
+    }
+    if (pass.specular && has_lights) {
+        const double amount = (pass.channel >= 0 ? m.ks[pass.channel] : m.ks.r) * pass.spec_scale;
+        if (amount != 0) {
+            if (m.model == SpecularModel::phong) {
+                finish += " phong " + sdl_number(amount) + " phong_size " + sdl_number(m.shininess);
+            } else {
+                // specular = amount * max(n.h, 0)^(1/roughness); shininess 0 -> roughness 1e300.
+                finish += " specular " + sdl_number(amount) + " roughness " +
+                          sdl_number(m.shininess > 0 ? 1 / m.shininess : 1e300);
+            }
+        }
+    }
+    if (!finish.empty() && finish[0] == ' ') finish.erase(0, 1);
+    std::string s = "texture { pigment { " + rgb(pigment) + " }";
+    if (!finish.empty()) s += " finish { " + finish + " }";
+    return s + " }";
+}
+
+void append_mesh(std::string& s, const WorldMesh& mesh, bool smooth, const std::string& texture,
+                 const Context& ctx) {
+    // Back-face culling for one-sided scenes: POV-Ray has none, so the triangles the rasteriser
+    // would cull from this camera are left out (front-facing: (p0 - eye).face_normal < 0).
+    std::vector<std::array<uint32_t, 3>> tris;
+    const CameraFrame f = camera_frame(ctx.scene.camera);
+    const bool ortho = std::holds_alternative<OrthographicCamera>(ctx.scene.camera.projection);
+    for (const auto& t : mesh.triangles) {
+        if (!ctx.scene.two_sided) {
+            const Vec3d p0 = cast<double>(mesh.positions[t[0]]);
+            const Vec3d n = cross(cast<double>(mesh.positions[t[1]]) - p0, cast<double>(mesh.positions[t[2]]) - p0);
+            const Vec3d view = ortho ? f.forward : p0 - f.eye;
+            if (!(dot(view, n) < 0)) continue;
+        }
+        tris.push_back(t);
+    }
+    if (tris.empty()) return;
+    s += "mesh2 {\n  vertex_vectors { " + std::to_string(mesh.positions.size());
+    for (const Vec3& p : mesh.positions) s += ",\n    " + vecf(p);
+    s += " }\n";
+    if (smooth) {
+        s += "  normal_vectors { " + std::to_string(mesh.normals.size());
+        for (const Vec3& n : mesh.normals) s += ",\n    " + vecf(n);
+        s += " }\n";
+    }
+    s += "  face_indices { " + std::to_string(tris.size());
+    for (const auto& t : tris)
+        s += ",\n    <" + std::to_string(t[0]) + "," + std::to_string(t[1]) + "," + std::to_string(t[2]) + ">";
+    s += " }\n  " + texture + "\n  no_shadow\n}\n";
+}
+
+std::string matrix_sdl(const Mat4& m) {
+    // POV-Ray's matrix acts on row vectors: <m00 m01 m02, m10 ..., translation> = our columns.
+    std::string s = "matrix <";
+    for (int col = 0; col < 4; ++col)
+        for (int row = 0; row < 3; ++row) s += (col || row ? ", " : "") + sdl_number(m(row, col));
+    return s + ">";
+}
+
+std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::string& header) {
+    const Scene& scene = ctx.scene;
+    std::string s = header;
+    s += "#version 3.7;\n";
+    const Rgbd la = la_total(scene) * ctx.options.exposure;
+    // ambient_light: La_global + sum La_i when the pass carries ambient; 0 otherwise, because
+    // POV-Ray's default finish has ambient 0.1. A pass with a black pigment needs neither.
+    std::string global = "assumed_gamma 1.0";
+    const bool black_pigment = pass.specular && !pass.diffuse && !pass.ambient && !pass.coverage;
+    if (pass.ambient && !is_black(la)) global += " ambient_light " + rgb(la);
+    else if (!black_pigment) global += " ambient_light 0";
+    s += "global_settings { " + global + " }\n";
+    s += camera_sdl(scene.camera);
+    const std::string lights = pass.coverage ? std::string() : lights_sdl(ctx, pass);
+    s += lights;
+    const bool has_lights = !lights.empty();
+    for (size_t oi = 0; oi < scene.objects.size(); ++oi) {
+        const Object& o = scene.objects[oi];
+        const Material& m = scene.materials[o.material];
+        const std::string texture = texture_sdl(ctx, pass, m, has_lights, int(oi));
+        s += "// object " + std::to_string(oi) + " \"" + sdl_comment_text(o.name) + "\", material \"" +
+             sdl_comment_text(m.name) + "\"\n";
+        if (ctx.options.analytic) {
+            if (const auto* sph = std::get_if<Sphere>(&o.shape)) {
+                s += "sphere { " + vec(sph->center) + ", " + sdl_number(sph->radius) + "\n  " + texture + "\n  " +
+                     matrix_sdl(o.transform) + "\n  no_shadow\n}\n";
+            } else {
+                const Quad& q = std::get<Quad>(o.shape);
+                const Vec3d w = cross(q.normal, q.u);
+                const Vec3d hu = q.u * (0.5 * q.size[0]), hw = w * (0.5 * q.size[1]);
+                const Vec3d corners[4] = {q.center - hu - hw, q.center + hu - hw, q.center + hu + hw, q.center - hu + hw};
+                s += "polygon { 4";
+                for (const Vec3d& c : corners) s += ", " + vec(transform_point(o.transform, c));
+                s += "\n  " + texture + "\n  no_shadow\n}\n";
+            }
+            continue;
+        }
+        const bool smooth = scene.shading != ShadingMode::flat;
+        append_mesh(s, ctx.meshes[oi], smooth, texture, ctx);
+    }
+    return s;
+}
+
+}  // namespace
+
+Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& options) {
+    if (options.light >= int(scene.lights.size()))
+        return Error{"povray export: light " + std::to_string(options.light) + " out of range (scene has " +
+                     std::to_string(scene.lights.size()) + ")"};
+    if (!(options.exposure > 0) || !std::isfinite(options.exposure))
+        return Error{"povray export: exposure must be positive and finite"};
+    if (options.analytic) {
+        if (scene.shading != ShadingMode::phong)
+            return Error{"povray export: analytic mode needs phong shading (render_analytic's rule)"};
+        for (const Object& o : scene.objects)
+            if (!std::holds_alternative<Sphere>(o.shape) && !std::holds_alternative<Quad>(o.shape))
+                return Error{"povray export: analytic mode supports only spheres and quads; object \"" + o.name +
+                             "\" is neither"};
+    }
+    Context ctx{scene, options, tessellate(scene), {}, {}};
+    ctx.bounds = scene_bounds(ctx.meshes);
+    PovrayExport out;
+    out.width = scene.camera.width;
+    out.height = scene.camera.height;
+    out.exposure = options.exposure;
+    auto note = [&](std::string s) { out.notes.push_back(std::move(s)); };
+
+    // Attenuation per light.
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        const Light& light = scene.lights[i];
+        const Attenuation* k = nullptr;
+        Vec3d position;
+        if (const auto* p = std::get_if<PointLight>(&light.kind)) k = &p->attenuation, position = p->position;
+        if (const auto* p = std::get_if<SpotLight>(&light.kind)) k = &p->attenuation, position = p->position;
+        FadeMapping m;
+        if (!k || k->is_none()) {
+            m.terms = {{1, 0, 0}};
+        } else {
+            const Range r = distance_range(position, ctx.meshes);
+            m = map_attenuation(*k, r.lo, r.hi);
+            if (m.terms.size() > 1 || m.max_relative_error > 0) {
+                std::string line = "light " + std::to_string(i) + " \"" + sdl_comment_text(light.name) +
+                                   "\": attenuation 1/(" + shortest(k->a) + " + " + shortest(k->b) + " d + " +
+                                   shortest(k->c) + " d^2): " + m.method;
+                if (m.max_relative_error > 0)
+                    line += "; largest relative error of the attenuation " + shortest(m.max_relative_error) +
+                            " over distances [" + shortest(r.lo) + ", " + shortest(r.hi) + "]";
+                note(line);
+            }
+        }
+        out.max_relative_error = std::max(out.max_relative_error, m.max_relative_error);
+        ctx.fades.push_back(std::move(m));
+    }
+
+    // What the scene uses.
+    std::vector<bool> used(scene.materials.size(), false);
+    for (const Object& o : scene.objects) used[o.material] = true;
+    const Rgbd la = la_total(scene);
+    bool has_ambient = false, has_specular = false, ks_grey = true, ambient_fits = true;
+    std::string ambient_reason, ks_reason;
+    for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
+        if (!used[mi]) continue;
+        const Material& m = scene.materials[mi];
+        const Rgbd amb = m.ka * la + m.ke;
+        if (!is_black(amb)) has_ambient = true;
+        for (int c = 0; c < 3; ++c)
+            if (m.kd[c] == 0 && amb[c] != 0 && ambient_fits) {
+                ambient_fits = false;
+                ambient_reason = "material \"" + sdl_comment_text(m.name) + "\" has kd channel " + std::to_string(c) +
+                                 " = 0 where ka La + ke is not";
+            }
+        if (!is_black(m.ks)) {
+            has_specular = true;
+            if (!is_grey(m.ks) && ks_grey) {
+                ks_grey = false;
+                ks_reason = "material \"" + sdl_comment_text(m.name) + "\" has ks " + rgb(m.ks) + ", not grey";
+            }
+        }
+    }
+    bool any_ls = false;
+    std::optional<double> ratio, inverse_ratio;
+    bool ls_fits = true, ld_fits = true;
+    std::string ls_reason;
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        if (options.light >= 0 && options.light != int(i)) continue;
+        const LightColours& c = scene.lights[i].colours;
+        if (!is_black(c.Ls)) any_ls = true;
+        if (ld_fits) {
+            auto q = common_ratio(c.Ls, c.Ld, inverse_ratio);
+            if (q) inverse_ratio = q;
+            else ld_fits = false;
+        }
+        auto r = common_ratio(c.Ld, c.Ls, ratio);
+        if (!r) {
+            if (ls_fits)
+                ls_reason = "light \"" + sdl_comment_text(scene.lights[i].name) + "\" has Ls " + rgb(c.Ls) +
+                            " not a common multiple of Ld " + rgb(c.Ld);
+            ls_fits = false;
+        } else {
+            ratio = r;
+        }
+    }
+    has_specular = has_specular && any_ls;
+    const bool has_diffuse = true;  // the main pass always carries the diffuse term (maybe black)
+
+    std::vector<PassSpec> specs;
+    auto specular_passes = [&](const std::string& prefix) {
+        if (ks_grey) {
+            specs.push_back({.name = prefix, .specular = true, .light = options.light});
+            return;
+        }
+        const char* suffix[3] = {"_r", "_g", "_b"};
+        for (int c = 0; c < 3; ++c) {
+            bool any = false;
+            for (size_t mi = 0; mi < scene.materials.size(); ++mi) any = any || (used[mi] && scene.materials[mi].ks[c] != 0);
+            if (any) specs.push_back({.name = prefix + suffix[c], .specular = true, .channel = c, .light = options.light});
+        }
+    };
+    switch (options.terms) {
+        case PovrayTerms::coverage: specs.push_back({.name = "coverage", .coverage = true}); break;
+        case PovrayTerms::ambient: specs.push_back({.name = "ambient", .ambient = true}); break;
+        case PovrayTerms::diffuse: specs.push_back({.name = "diffuse", .diffuse = true, .light = options.light}); break;
+        case PovrayTerms::specular:
+            if (!ks_grey) note("specular: " + ks_reason + "; POV-Ray's highlight is an amount times the light colour, "
+                               "so one pass per channel (amount ks_c, light colour Ls) renders it: exact");
+            specular_passes("specular");
+            break;
+        case PovrayTerms::all: {
+            // One light colour C_i serves both terms when Ls_i = k Ld_i (C = Ld, highlight amount
+            // k ks) or Ld_i = k Ls_i (C = Ls, diffuse amount k), k the same for every light.
+            const bool by_ls = !ls_fits && ld_fits;
+            const bool spec_in_main = has_specular && ks_grey && (ls_fits || ld_fits);
+            const bool amb_in_main = has_ambient && ambient_fits;
+            PassSpec main{.name = "main", .ambient = amb_in_main, .diffuse = has_diffuse, .specular = spec_in_main,
+                          .spec_scale = ls_fits ? ratio.value_or(1) : 1, .light = options.light};
+            if (spec_in_main && by_ls) main.colour_is_ls = true, main.diffuse_scale = inverse_ratio.value_or(1);
+            specs.push_back(main);
+            if (has_ambient && !ambient_fits) {
+                note("ambient: " + ambient_reason + "; POV-Ray's ambient and emission are scaled by the pigment, so "
+                     "they are rendered in a separate pass \"ambient\" with a white pigment and summed: exact");
+                specs.push_back({.name = "ambient", .ambient = true});
+            }
+            if (has_specular && !spec_in_main) {
+                if (!ks_grey)
+                    note("specular: " + ks_reason + "; POV-Ray's highlight is an amount times the light colour, so "
+                         "it is rendered in one pass per channel (amount ks_c, light colour Ls) and summed: exact");
+                else
+                    note("specular: " + ls_reason + "; a POV-Ray light has one colour, so the highlights are rendered "
+                         "in a separate pass \"specular\" with the lights coloured Ls and summed: exact");
+                specular_passes("specular");
+            }
+            break;
+        }
+    }
+
+    // Scene-wide notes about what POV-Ray does differently and cannot be decomposed.
+    if (scene.shading == ShadingMode::gouraud)
+        note("shading gouraud: POV-Ray interpolates normals per pixel (phong shading); not representable, the "
+             "difference is not bounded by the exporter (crossval compares against phongref's phong shading and "
+             "reports the gouraud difference separately)");
+    if (scene.shading == ShadingMode::flat)
+        note("shading flat: POV-Ray lights every pixel of a facet with its face normal, phongref each face once at its "
+             "centroid; not representable, the difference is not bounded by the exporter (crossval compares against "
+             "phongref's per-pixel lit facets and reports the flat difference separately)");
+    if (!scene.two_sided)
+        note("two_sided false: back-facing triangles left out (POV-Ray has no culling); POV-Ray still flips shading "
+             "normals that face away from the viewer, which differs at silhouette pixels only");
+    {
+        const CameraFrame f = camera_frame(scene.camera);
+        double zmin = 1e300, zmax = -1e300;
+        for (const WorldMesh& m : ctx.meshes)
+            for (const Vec3& p : m.positions) {
+                const double z = dot(cast<double>(p) - f.eye, f.forward);
+                zmin = std::min(zmin, z), zmax = std::max(zmax, z);
+            }
+        if (zmin < scene.camera.near || zmax > scene.camera.far)
+            note("camera: geometry reaches outside the near/far range [" + shortest(scene.camera.near) + ", " +
+                 shortest(scene.camera.far) + "] (depths [" + shortest(zmin) + ", " + shortest(zmax) +
+                 "]); POV-Ray does not clip, so the images differ where phongref clips");
+    }
+    for (size_t mi = 0; mi < scene.materials.size(); ++mi)
+        if (used[mi] && !is_black(scene.materials[mi].ks) && scene.materials[mi].shininess == 0)
+            note("material \"" + sdl_comment_text(scene.materials[mi].name) +
+                 "\": shininess 0 written as phong_size 0 / roughness 1e300; POV-Ray gives 0 where the cosine is <= 0, "
+                 "phongref 1 (pow(0, 0))");
+
+    // Header of each file: what it is, how to render it, what else to sum.
+    for (size_t pi = 0; pi < specs.size(); ++pi) {
+        const PassSpec& p = specs[pi];
+        std::string h = "// phongref export for POV-Ray 3.7, pass \"" + p.name + "\" (";
+        std::string terms;
+        if (p.coverage) terms += " coverage";
+        if (p.ambient) terms += " ambient";
+        if (p.diffuse) terms += " diffuse";
+        if (p.specular) terms += " specular";
+        h += terms.substr(terms.empty() ? 0 : 1);
+        if (p.light >= 0) h += ", light " + std::to_string(p.light) + " only";
+        if (p.channel >= 0) h += std::string(", channel ") + "RGB"[p.channel] + " only";
+        h += ")\n";
+        if (!scene.description.empty()) h += "// scene: " + sdl_comment_text(scene.description) + "\n";
+        h += "// render: povray";
+        for (const std::string& a : povray_arguments("<this file>", "<out>.png", out.width, out.height)) h += " " + a;
+        h += "\n";
+        if (pi == 0 && specs.size() > 1) {
+            h += "// the image is the sum in linear light of this pass and, next to this file as <stem>.<pass>.pov:\n";
+            for (size_t j = 1; j < specs.size(); ++j)
+                h += "//   " + specs[j].name + (specs[j].channel >= 0 ? std::string(" (channel ") + "RGB"[specs[j].channel] + " only)" : "") + "\n";
+        }
+        if (pi == 0)
+            for (const std::string& n : out.notes) h += "// note: " + n + "\n";
+        out.passes.push_back({p.name, build_sdl(ctx, p, h), p.channel});
+    }
+    return out;
+}
+
+Expected<bool> export_scene_povray(const Scene& scene, const std::string& out_path, const PovrayOptions& options) {
+    auto exported = export_povray(scene, options);
+    if (!exported) return exported.error();
+    namespace fs = std::filesystem;
+    const fs::path out(out_path);
+    const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    for (size_t i = 0; i < exported->passes.size(); ++i) {
+        const PovrayPass& p = exported->passes[i];
+        fs::path target = i == 0 ? out : dir / (out.stem().string() + "." + p.name + ".pov");
+        // Written to a temporary name in the same folder, then renamed: complete or absent.
+        fs::path temp = target;
+        temp += ".tmp" + std::to_string(getpid());
+        {
+            std::ofstream f(temp, std::ios::binary);
+            f << p.sdl;
+            f.close();
+            if (!f) {
+                std::error_code ec;
+                fs::remove(temp, ec);
+                return Error{target.string() + ": cannot write"};
+            }
+        }
+        std::error_code ec;
+        fs::rename(temp, target, ec);
+        if (ec) {
+            fs::remove(temp, ec);
+            return Error{target.string() + ": cannot write: " + ec.message()};
+        }
+    }
+    return true;
+}
+
+}  // namespace phongref
