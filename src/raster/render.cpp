@@ -236,6 +236,7 @@ struct SampleTargets {
 struct TileScratch {
     std::vector<float> depth;
     std::vector<uint32_t> id;
+    std::vector<float> edge0, edge2;  // E_0 and E_2 of the visible triangle at each sample
     std::vector<uint16_t> coverage;
     std::vector<int32_t> fragment_pixel, fragment_material;
     std::vector<float> fragment_depth;
@@ -268,6 +269,8 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     const int tw = tx1 - tx0 + 1, th = ty1 - ty0 + 1;
     ts.depth.assign(size_t(kTileSize) * kTileSize, INFINITY);
     ts.id.assign(size_t(kTileSize) * kTileSize, kNoTriangle);
+    ts.edge0.resize(size_t(kTileSize) * kTileSize);
+    ts.edge2.resize(size_t(kTileSize) * kTileSize);
     const bool count_coverage = job.fc->want_passes;
     if (count_coverage) ts.coverage.assign(size_t(kTileSize) * kTileSize, 0);
     const int64_t half = kSubpixelOne / 2;
@@ -296,6 +299,8 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
                 int64_t e0 = row[0], e1 = row[1], e2 = row[2];
                 float* depth = &ts.depth[size_t(y - ty0) * kTileSize - tx0];
                 uint32_t* ids = &ts.id[size_t(y - ty0) * kTileSize - tx0];
+                float* e2s = &ts.edge2[size_t(y - ty0) * kTileSize - tx0];
+                float* e0s = &ts.edge0[size_t(y - ty0) * kTileSize - tx0];
                 for (int x = x0; x <= x1; ++x) {
                     if ((e0 | e1 | e2) >= 0) {
                         // The bias (0 or -1) is part of e; remove it for the exact weights.
@@ -303,6 +308,10 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
                         if (z < depth[x]) {
                             depth[x] = z;
                             ids[x] = id;
+                            // The exact edge values at the sample (bias removed): the fragment
+                            // stage turns them into weights without evaluating edges again.
+                            e2s[x] = float(e2 - t.bias[2]);
+                            e0s[x] = float(e0 - t.bias[0]);
                         }
                         if (count_coverage) ++ts.coverage[size_t(y - ty0) * kTileSize + (x - tx0)];
                     }
@@ -342,17 +351,13 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             const SetupTriangle& t = triangle_of(id);
             const int f = slot[t.material]++;
             ts.fragment_pixel[f] = (ty0 + y) * vp.width + (tx0 + x);
-            // Exact edge functions at the sample centre give the screen-space weights
+            // The exact edge functions at the sample centre give the screen-space weights
             // lambda_{k+2} = E_k / area2; dividing by w and renormalising makes them
             // perspective-correct (beta_i = (lambda_i / w_i) / sum_j lambda_j / w_j).
-            const int64_t X = int64_t(tx0 + x) * kSubpixelOne + half, Y = int64_t(ty0 + y) * kSubpixelOne + half;
-            float lambda[3];
-            for (int e = 0; e < 3; ++e) {
-                const int j = (e + 1) % 3;
-                const int64_t E = (int64_t(t.x[j]) - t.x[e]) * (Y - t.y[e]) - (int64_t(t.y[j]) - t.y[e]) * (X - t.x[e]);
-                lambda[(e + 2) % 3] = float(E) * t.inv_area2;
-            }
-            const float q0 = lambda[0] * t.inv_w[0], q1 = lambda[1] * t.inv_w[1], q2 = lambda[2] * t.inv_w[2];
+            const size_t at = size_t(y) * kTileSize + x;
+            const float lambda1 = ts.edge2[at] * t.inv_area2, lambda2 = ts.edge0[at] * t.inv_area2;
+            const float lambda0 = 1.0f - lambda1 - lambda2;
+            const float q0 = lambda0 * t.inv_w[0], q1 = lambda1 * t.inv_w[1], q2 = lambda2 * t.inv_w[2];
             const float sum_q = q0 + q1 + q2;
             const float inv = 1.0f / sum_q;
             const float w0 = q0 * inv, w1 = q1 * inv, w2 = q2 * inv;
