@@ -254,11 +254,13 @@ struct TileJob {
     const Viewport* vp;
     int local_bits;
     SampleTargets* out;
+    // Per chunk, its triangles and its clip-made vertices' attributes: one indirection per lookup.
+    std::vector<const SetupTriangle*> chunk_triangles;
+    std::vector<const float*> chunk_extra_attr;
 };
 
 const float* vertex_attr(const TileJob& job, uint32_t chunk, uint32_t ref) {
-    if (ref & kExtraVertexBit)
-        return &(*job.chunks)[chunk].extra_attr[size_t(job.layout->stride) * (ref & ~kExtraVertexBit)];
+    if (ref & kExtraVertexBit) return job.chunk_extra_attr[chunk] + size_t(job.layout->stride) * (ref & ~kExtraVertexBit);
     return &job.stream->attr[size_t(job.layout->stride) * ref];
 }
 
@@ -329,13 +331,18 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     ts.material_count.assign(materials + 1, 0);
     const uint32_t local_mask = (1u << job.local_bits) - 1;
     auto triangle_of = [&](uint32_t id) -> const SetupTriangle& {
-        return (*job.chunks)[id >> job.local_bits].triangles[id & local_mask];
+        return job.chunk_triangles[id >> job.local_bits][id & local_mask];
     };
-    for (int y = 0; y < th; ++y)
-        for (int x = 0; x < tw; ++x) {
-            const uint32_t id = ts.id[size_t(y) * kTileSize + x];
-            if (id != kNoTriangle) ++ts.material_count[triangle_of(id).material + 1];
-        }
+    if (materials == 1) {
+        for (int y = 0; y < th; ++y)
+            for (int x = 0; x < tw; ++x) ts.material_count[1] += ts.id[size_t(y) * kTileSize + x] != kNoTriangle;
+    } else {
+        for (int y = 0; y < th; ++y)
+            for (int x = 0; x < tw; ++x) {
+                const uint32_t id = ts.id[size_t(y) * kTileSize + x];
+                if (id != kNoTriangle) ++ts.material_count[triangle_of(id).material + 1];
+            }
+    }
     for (int m = 0; m < materials; ++m) ts.material_count[m + 1] += ts.material_count[m];
     const int fragments = ts.material_count[materials];
     Batch& b = ts.batch;
@@ -530,7 +537,11 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
                 targets.lambert_light.emplace_back(vp.width, vp.height, 1, 0.0f);
             }
     }
-    const TileJob job{&fc, &layout, &stream, &chunks, &vp, local_bits, &targets};
+    TileJob job{&fc, &layout, &stream, &chunks, &vp, local_bits, &targets, {}, {}};
+    for (const SetupChunk& c : chunks) {
+        job.chunk_triangles.push_back(c.triangles.data());
+        job.chunk_extra_attr.push_back(c.extra_attr.data());
+    }
     std::vector<TileScratch> scratch(threads);
     parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) { rasterize_tile(job, tile, scratch[worker]); });
 
