@@ -1,0 +1,65 @@
+// Runs Blender 3.4 headless on exported scripts and reads the EXR images back: finds `blender`
+// on PATH, writes one driver script that renders a whole list of (scene script, pass, output)
+// jobs in ONE Blender process (start-up is ~2 s, a small render ~0.1 s), with a time limit and
+// a log of Blender's output that failures quote.
+// Not for: writing scene scripts (exporters/blender/) or comparing images (blender_crossval.h).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "image/image.h"
+#include "scene/error.h"
+
+namespace phongref {
+
+// The absolute path of `blender` on PATH, or an error saying how to install it.
+Expected<std::string> find_blender();
+
+struct BlenderJob {
+    std::string script;  // index into BlenderBatch::scripts
+    std::string pass = "all";  // all, ambient, diffuse, specular, coverage
+    int light = -1;            // >= 0: only that light
+    int samples = 1;           // Cycles samples per pixel (point lights and emission: noise-free at 1)
+    std::string output;        // EXR file name inside the work dir (empty: <script>.<pass>[.l<light>].exr)
+};
+
+struct BlenderScript {
+    std::string name;  // file name stem: [A-Za-z0-9_.-] only (the runner refuses others)
+    std::string text;  // an exported script (export_blender)
+};
+
+struct BlenderBatch {
+    std::vector<BlenderScript> scripts;
+    std::vector<BlenderJob> jobs;  // BlenderJob::script names one of the scripts
+};
+
+struct BlenderRunOptions {
+    double timeout_seconds = 300;  // for the whole batch; Blender is killed (with its group) after that
+    std::string work_dir;          // where scripts, images and the log go; empty: a fresh temp folder
+    bool keep_files = false;       // keep a temp work_dir (an explicit work_dir is never removed)
+    int threads = 0;               // Cycles render threads (0: Blender's choice, all cores)
+};
+
+struct BlenderJobResult {
+    Image image;          // 3 channels, linear, row 0 at the top
+    double seconds = 0;   // scene build + render + save inside Blender
+    std::string path;     // the EXR written
+};
+
+struct BlenderBatchRun {
+    std::vector<BlenderJobResult> jobs;  // in BlenderBatch::jobs order
+    double wall_seconds = 0;             // the whole Blender process, start-up included
+    std::string log;                     // everything Blender printed
+    std::string work_dir;
+};
+
+// Renders every job in one Blender process. Errors: blender missing, timeout, a failing job
+// (its Python traceback), non-zero exit, a missing or unreadable image; the message ends with
+// the tail of Blender's output.
+Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const BlenderRunOptions& options = {});
+
+// The driver script run_blender_batch writes (exposed for tests): for each job, runpy the scene
+// script without running its main, then call its run(output, samples, pass, light).
+std::string blender_driver_script(const BlenderBatch& batch, const std::string& work_dir);
+
+}  // namespace phongref

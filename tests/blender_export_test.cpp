@@ -1,0 +1,258 @@
+// The Blender exporter and runner: what the script contains for hand-checked scenes (camera
+// matrix, lights, powers, triangles), that hostile scene text stays inside its Python literals
+// (checked in Blender itself: the names come back byte for byte and nothing else runs), and that
+// the runner reports a missing Blender, a failing script and a time-out clearly.
+// Blender really runs; if it is missing the Blender tests FAIL (run `bash scripts/bootstrap.sh test`).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <regex>
+
+#include "blender/blender_export.h"
+#include "crossval/blender_runner.h"
+#include "raster/render.h"
+#include "scene/load_scene.h"
+#include "scene/tessellate.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kSetUp = "Blender 3.4 is needed for these tests: run `bash scripts/bootstrap.sh test`";
+
+Scene load_reference(const std::string& name) {
+    auto s = load_scene_file(test::source_dir() + "/reference_scenes/" + name);
+    if (!s) ADD_FAILURE() << s.error().message;
+    return s ? *s : Scene{};
+}
+
+std::string export_text(const Scene& s, BlenderMode mode = BlenderMode::physical) {
+    BlenderOptions o;
+    o.mode = mode;
+    auto e = export_blender(s, o);
+    if (!e) ADD_FAILURE() << e.error().message;
+    return e ? e->script : std::string{};
+}
+
+TEST(BlenderExport, NumbersAreShortestRoundTrip) {
+    EXPECT_EQ(py_number(0.1), "0.1");
+    EXPECT_EQ(py_number(0.1f), "0.1");  // the float's shortest form, which Blender reads back to the same float
+    EXPECT_EQ(py_number(1.0), "1.0");   // never a bare int
+    EXPECT_EQ(py_number(-0.0), "0.0");
+    EXPECT_EQ(py_number(1e-30), "1e-30");
+    EXPECT_EQ(std::strtod(py_number(2.0 / 3.0).c_str(), nullptr), 2.0 / 3.0);
+}
+
+TEST(BlenderExport, PythonStringKeepsOnlySafeBytes) {
+    const std::string evil = "a'b\"c\\d\ne\"\"\"f\x01\xc3\xa9');import os;os.system('x')#";
+    const std::string lit = python_string(evil);
+    const std::string prefix = "b'", suffix = "'.decode('utf-8', 'replace')";
+    ASSERT_EQ(lit.substr(0, prefix.size()), prefix);
+    ASSERT_EQ(lit.substr(lit.size() - suffix.size()), suffix);
+    const std::string body = lit.substr(prefix.size(), lit.size() - prefix.size() - suffix.size());
+    for (size_t i = 0; i < body.size(); ++i) {
+        const unsigned char c = body[i];
+        EXPECT_TRUE(c >= 0x20 && c < 0x7f) << "byte " << int(c) << " at " << i;
+        EXPECT_NE(c, '\'') << "an unescaped quote would end the literal, at " << i;
+        if (c == '\\') {  // the only escape written is \xNN
+            ASSERT_LT(i + 3, body.size());
+            EXPECT_EQ(body[i + 1], 'x');
+            i += 3;
+        }
+    }
+    EXPECT_EQ(python_string("plain"), "b'plain'.decode('utf-8', 'replace')");
+    EXPECT_EQ(python_string("a'b"), "b'a\\x27b'.decode('utf-8', 'replace')");
+}
+
+// lambert_sphere: eye (0, 0, 4) looking at the origin, 256x256, fov_y 45 -> horizontal 45 degrees.
+TEST(BlenderExport, CameraIsTheLookAtFrame) {
+    const std::string py = export_text(load_reference("lambert_sphere.json"));
+    EXPECT_NE(py.find("'matrix': ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 4.0), (0.0, 0.0, 0.0, 1.0))"),
+              std::string::npos);
+    EXPECT_NE(py.find("'type': 'perspective', 'angle': 0.7853981633974483"), std::string::npos);  // pi / 4
+    EXPECT_NE(py.find("'near': 0.1, 'far': 100.0"), std::string::npos);
+    EXPECT_NE(py.find("'width': 256,"), std::string::npos);
+}
+
+TEST(BlenderExport, OrthographicScaleIsTheViewWidth) {
+    const Scene s = load_reference("orthographic_box.json");
+    const auto& o = std::get<OrthographicCamera>(s.camera.projection);
+    const std::string py = export_text(s);
+    EXPECT_NE(py.find("'type': 'orthographic', 'ortho_scale': " + py_number(o.height * s.camera.width / s.camera.height)),
+              std::string::npos);
+}
+
+TEST(BlenderExport, LightsCarryTheModelsParameters) {
+    const std::string spot = export_text(load_reference("spot_light.json"));
+    EXPECT_NE(spot.find("'type': 'spot', 'position': (0.0, 3.0, 0.0), 'attenuation': (1.0, 0.0, 0.0), 'direction': "
+                        "(0.0, -1.0, 0.0), 'cutoff': 0.5235987755982988"),
+              std::string::npos);
+    EXPECT_NE(spot.find("'exponent': 8.0, 'exponent_extra': 7.0"), std::string::npos);
+    const std::string att = export_text(load_reference("attenuation_combined.json"));
+    EXPECT_NE(att.find("'attenuation': ("), std::string::npos);
+    // The power constants the docs derive.
+    EXPECT_NE(spot.find("POINT_POWER = 4.0 * PI * PI"), std::string::npos);
+    EXPECT_NE(spot.find("SUN_STRENGTH = PI"), std::string::npos);
+}
+
+TEST(BlenderExport, MeshesAreTheRasterisersTriangles) {
+    const Scene s = load_reference("obj_mesh.json");
+    const std::string py = export_text(s);
+    const auto meshes = tessellate(s);
+    ASSERT_EQ(meshes.size(), 1u);
+    const size_t start = py.find("'triangles': [");
+    ASSERT_NE(start, std::string::npos);
+    const size_t end = py.find(']', start);
+    const std::string list = py.substr(start, end - start);
+    const size_t commas = size_t(std::count(list.begin(), list.end(), ','));
+    EXPECT_EQ(commas, 3 * meshes[0].triangles.size());  // one comma after every index
+    const auto& p = meshes[0].positions[0];
+    EXPECT_NE(py.find("'positions': [" + py_number(p.x) + "," + py_number(p.y) + "," + py_number(p.z) + ","),
+              std::string::npos);
+}
+
+TEST(BlenderExport, FlatShadingIsSubstitutedWithANote) {
+    auto e = export_blender(load_reference("shading_flat.json"));
+    ASSERT_TRUE(e);
+    ASSERT_FALSE(e->notes.empty());
+    EXPECT_NE(e->notes[0].find("Phong shading"), std::string::npos);
+}
+
+TEST(BlenderExport, ScriptFileIsWrittenWhole) {
+    const std::string dir = test::make_temp_dir("blender-export");
+    const std::string out = dir + "/scene.py";
+    ASSERT_TRUE(export_scene_blender(load_reference("lambert_sphere.json"), out));
+    EXPECT_EQ(test::read_text(out), export_text(load_reference("lambert_sphere.json")));
+    for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "scene.py");  // no temp file left
+    EXPECT_FALSE(export_scene_blender(load_reference("lambert_sphere.json"), dir + "/missing/scene.py"));
+}
+
+// Hostile names and description: Blender builds the scene, and the names it holds are the
+// scene's bytes (Blender truncates names to 63 bytes, so they are kept short); a marker file the
+// injected code would create never appears.
+TEST(BlenderExport, HostileNamesStayInsideTheirLiterals) {
+    ASSERT_TRUE(find_blender()) << kSetUp;
+    const std::string dir = test::make_temp_dir("blender-quoting");
+    const std::string marker = dir + "/INJECTED";
+    const std::string inject = "\nopen('" + marker + "','w')\n";
+    Scene s = load_reference("lambert_sphere.json");
+    s.description = "d\"\"\"" + inject + "'''\\";
+    s.objects[0].name = "o'\"\\\n\"\"\"x";
+    s.materials[0].name = "m\\'" + std::string("\xc3\xa9");
+    s.lights[0].name = "l\"\"\");#";
+    for (BlenderMode mode : {BlenderMode::physical, BlenderMode::exact}) {
+        BlenderOptions o;
+        o.mode = mode;
+        const std::string script = dir + "/scene_" + to_string(mode) + ".py";
+        ASSERT_TRUE(export_scene_blender(s, script, o));
+        const std::string check = dir + "/check.py";
+        const std::string names = dir + "/names_" + to_string(mode) + ".json";
+        test::write_text(check,
+                         "import bpy, json, runpy, sys\n"
+                         "script, out = sys.argv[sys.argv.index('--') + 1:]\n"
+                         "g = runpy.run_path(script, run_name='phongref_job')\n"
+                         "g['build']('all', -1)\n"
+                         "json.dump({'description': g['SCENE']['description'],\n"
+                         "           'objects': sorted(o.name for o in bpy.data.objects),\n"
+                         "           'materials': sorted(m.name for m in bpy.data.materials)}, open(out, 'w'))\n");
+        auto blender = find_blender();
+        const auto r = test::run("cd '" + dir + "' && HOME='" + dir + "' '" + *blender +
+                                 "' -b --factory-startup -noaudio --python-exit-code 1 --python check.py -- '" + script +
+                                 "' '" + names + "' 2>&1");
+        ASSERT_EQ(r.exit_code, 0) << r.output;
+        const auto j = nlohmann::json::parse(test::read_text(names));
+        EXPECT_EQ(j["description"].get<std::string>(), s.description);
+        const auto objects = j["objects"].get<std::vector<std::string>>();
+        EXPECT_NE(std::find(objects.begin(), objects.end(), s.objects[0].name), objects.end()) << j.dump();
+        if (mode == BlenderMode::physical) {
+            EXPECT_NE(std::find(objects.begin(), objects.end(), s.lights[0].name + ".diffuse"), objects.end()) << j.dump();
+        }
+        const auto materials = j["materials"].get<std::vector<std::string>>();
+        EXPECT_NE(std::find(materials.begin(), materials.end(), s.materials[0].name), materials.end()) << j.dump();
+        EXPECT_FALSE(fs::exists(marker)) << "scene text ran as code";
+    }
+}
+
+TEST(BlenderRunner, MissingBlenderSaysHowToInstall) {
+    const char* old = std::getenv("PATH");
+    const std::string saved = old ? old : "";
+    setenv("PATH", "/nonexistent", 1);
+    auto found = find_blender();
+    BlenderBatch batch;
+    auto run = run_blender_batch(batch);
+    setenv("PATH", saved.c_str(), 1);
+    ASSERT_FALSE(found);
+    EXPECT_NE(found.error().message.find("bash scripts/bootstrap.sh test"), std::string::npos) << found.error().message;
+    ASSERT_FALSE(run);
+    EXPECT_NE(run.error().message.find("not found"), std::string::npos);
+}
+
+// One batch: a good job, then a script that raises. The error names the job and quotes the
+// traceback; the good job's image was still written.
+TEST(BlenderRunner, FailingScriptIsReportedWithItsOutput) {
+    ASSERT_TRUE(find_blender()) << kSetUp;
+    BlenderBatch batch;
+    batch.scripts.push_back({"good", export_text(load_reference("lambert_sphere.json"), BlenderMode::exact)});
+    batch.scripts.push_back({"bad", "def run(output, samples, pass_name, light):\n    raise RuntimeError('deliberate failure 1234')\n"});
+    batch.jobs.push_back({"good", "coverage", -1, 1, ""});
+    batch.jobs.push_back({"bad", "all", -1, 1, ""});
+    BlenderRunOptions o;
+    o.work_dir = test::make_temp_dir("blender-fail");
+    auto r = run_blender_batch(batch, o);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("deliberate failure 1234"), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find("Traceback"), std::string::npos) << r.error().message;
+    EXPECT_TRUE(fs::exists(o.work_dir + "/good.coverage.exr"));
+    // Unsafe names are refused before Blender starts.
+    batch.scripts[1].name = "../bad";
+    auto unsafe = run_blender_batch(batch, o);
+    ASSERT_FALSE(unsafe);
+    EXPECT_NE(unsafe.error().message.find("not a safe file name"), std::string::npos);
+}
+
+TEST(BlenderRunner, TimeOutKillsBlender) {
+    ASSERT_TRUE(find_blender()) << kSetUp;
+    BlenderBatch batch;
+    batch.scripts.push_back({"slow", "import time\ndef run(output, samples, pass_name, light):\n    time.sleep(120)\n"});
+    batch.jobs.push_back({"slow", "all", -1, 1, ""});
+    BlenderRunOptions o;
+    o.timeout_seconds = 4;  // Blender's start-up is ~2 s here
+    auto r = run_blender_batch(batch, o);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("timed out"), std::string::npos) << r.error().message;
+}
+
+// The script's own command line (as `phongref export --to blender` users run it), and the images
+// of one process's jobs: exact and coverage renders of the same scene agree where they must.
+TEST(BlenderRunner, StandaloneScriptRendersFromItsCommandLine) {
+    ASSERT_TRUE(find_blender()) << kSetUp;
+    const std::string dir = test::make_temp_dir("blender-standalone");
+    ASSERT_TRUE(export_scene_blender(load_reference("lambert_sphere.json"), dir + "/scene.py"));
+    const std::string base = "cd '" + dir + "' && HOME='" + dir + "' '" + *find_blender() + "'";
+    std::string cmd = base;
+    for (const std::string& a : blender_arguments("scene.py", {"--output", dir + "/out.exr", "--samples", "1", "--pass", "diffuse"}))
+        cmd += " '" + a + "'";
+    const auto r = test::run(cmd + " 2>&1");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto image = read_image(dir + "/out.exr");
+    ASSERT_TRUE(image) << image.error().message;
+    ASSERT_EQ(image->width(), 256);
+    ASSERT_EQ(image->height(), 256);
+    // The physical diffuse pass is phongref's diffuse pass (the power mapping is exact for a sun).
+    RenderOptions ro;
+    ro.passes = true;
+    const RenderResult pr = render(load_reference("lambert_sphere.json"), ro);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(image->at(128, 128, c), pr.passes.diffuse.at(128, 128, c), 1e-4);
+    // A bad argument fails with argparse's message and a non-zero exit.
+    const auto bad = test::run(base + " -b --factory-startup -noaudio --python-exit-code 1 --python scene.py -- --pass nonsense 2>&1");
+    EXPECT_NE(bad.exit_code, 0) << bad.output;
+    EXPECT_NE(bad.output.find("invalid choice"), std::string::npos) << bad.output;
+}
+
+}  // namespace
+}  // namespace phongref
