@@ -114,6 +114,29 @@ TEST(Cli, PassesFolderHoldsEveryPass) {
         ASSERT_NEAR(c->data()[i], a->data()[i] + d->data()[i] + s->data()[i], 1e-6) << "float " << i;
 }
 
+TEST(Cli, CrossvalWithBothRenderersWritesOneReport) {
+    // Two scenes against POV-Ray and Blender: Blender renders both in one process, and one
+    // crossval.json holds a report per scene and renderer.
+    const std::string dir = test::make_temp_dir("cli-crossval");
+    const auto r = run(cli() + " crossval " + scene("lambert_sphere.json") + " " + scene("shininess_phong_100.json") +
+                       " --with povray,blender --out " + dir);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::string report = test::read_text(dir + "/crossval.json");
+    EXPECT_NE(report.find("\"povray\": ["), std::string::npos);
+    EXPECT_NE(report.find("\"blender\": ["), std::string::npos);
+    // Blender's summary states the one shared process; both scenes name it.
+    EXPECT_NE(r.output.find("lambert_sphere.json: PASS"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("shininess_phong_100.json: PASS"), std::string::npos) << r.output;
+}
+
+TEST(Cli, ExportToBlenderWritesAScript) {
+    const std::string dir = test::make_temp_dir("cli-blender");
+    const auto r = run(cli() + " export " + scene("two_lights.json") + " --to blender --exact -o " + dir + "/s.py");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(test::read_text(dir + "/s.py").find("import bpy"), std::string::npos);
+    EXPECT_EQ(run(cli() + " export " + scene("two_lights.json") + " --to povray --exact -o " + dir + "/s.pov").exit_code, 2);
+}
+
 TEST(Cli, InfoSummarisesAValidScene) {
     const auto r = run(cli() + " info " + scene("three_lights.json"));
     EXPECT_EQ(r.exit_code, 0) << r.output;

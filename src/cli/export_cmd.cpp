@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/commands.h"
+#include "blender/blender_export.h"
 #include "povray/povray_export.h"
 
 namespace phongref::cli {
@@ -11,20 +12,18 @@ namespace {
 
 struct ExportCommand {
     std::string scene, target, output;
-    bool analytic = false;
+    bool analytic = false, exact = false;
 };
 
-int run_export(const ExportCommand& cmd) {
-    auto scene = load_scene_or_report(cmd.scene);
-    if (!scene) return kBadInput;
+int export_povray_file(const ExportCommand& cmd, const Scene& scene) {
     PovrayOptions options;
     options.analytic = cmd.analytic;
-    auto exported = export_povray(scene.value(), options);
+    auto exported = export_povray(scene, options);
     if (!exported) {
         report_error(cmd.scene + ": " + exported.error().message);
         return kBadInput;
     }
-    auto written = export_scene_povray(scene.value(), cmd.output, options);
+    auto written = export_scene_povray(scene, cmd.output, options);
     if (!written) {
         report_error(written.error().message);
         return kRuntime;
@@ -35,15 +34,50 @@ int run_export(const ExportCommand& cmd) {
     return kOk;
 }
 
+int export_blender_file(const ExportCommand& cmd, const Scene& scene) {
+    BlenderOptions options;
+    options.mode = cmd.exact ? BlenderMode::exact : BlenderMode::physical;
+    auto exported = export_blender(scene, options);
+    if (!exported) {
+        report_error(cmd.scene + ": " + exported.error().message);
+        return kBadInput;
+    }
+    auto written = export_scene_blender(scene, cmd.output, options);
+    if (!written) {
+        report_error(written.error().message);
+        return kRuntime;
+    }
+    std::printf("wrote %s (Blender script, %s mode)\n", cmd.output.c_str(), to_string(options.mode));
+    for (const std::string& note : exported->notes) std::printf("note: %s\n", note.c_str());
+    return kOk;
+}
+
+int run_export(const ExportCommand& cmd) {
+    if (cmd.analytic && cmd.target != "povray") {
+        report_error("--analytic applies to --to povray only");
+        return kUsage;
+    }
+    if (cmd.exact && cmd.target != "blender") {
+        report_error("--exact applies to --to blender only");
+        return kUsage;
+    }
+    auto scene = load_scene_or_report(cmd.scene);
+    if (!scene) return kBadInput;
+    return cmd.target == "povray" ? export_povray_file(cmd, scene.value()) : export_blender_file(cmd, scene.value());
+}
+
 }  // namespace
 
 void add_export_command(CLI::App& app, Action& action) {
     auto cmd = std::make_shared<ExportCommand>();
     CLI::App* sub = app.add_subcommand("export", "Translate a scene into another renderer's format");
     sub->add_option("scene", cmd->scene, "Scene file (JSON)")->required();
-    sub->add_option("--to", cmd->target, "Target format")->required()->check(CLI::IsMember({"povray"}));
-    sub->add_option("-o,--output", cmd->output, "Output file (.pov)")->required();
-    sub->add_flag("--analytic", cmd->analytic, "Exact spheres and planes instead of the rasteriser's triangles");
+    sub->add_option("--to", cmd->target, "Target: povray (SDL) or blender (a Python script for blender -b)")
+        ->required()
+        ->check(CLI::IsMember({"povray", "blender"}));
+    sub->add_option("-o,--output", cmd->output, "Output file (.pov for povray, .py for blender)")->required();
+    sub->add_flag("--analytic", cmd->analytic, "povray: exact spheres and planes instead of the rasteriser's triangles");
+    sub->add_flag("--exact", cmd->exact, "blender: the phongref formula built from shader nodes instead of lights and BSDFs");
     sub->callback([cmd, &action] { action = [cmd] { return run_export(*cmd); }; });
 }
 
