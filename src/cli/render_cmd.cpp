@@ -1,4 +1,5 @@
 // `phongref render`: rasterise (or ray-cast, --analytic) a scene to PNG or EXR, with passes.
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -19,8 +20,11 @@ struct RenderCommand {
     bool analytic = false, per_light = false, quiet = false;
 };
 
+// Case-insensitive, as the image writer treats extensions.
 bool has_extension(const std::string& path, const char* ext) {
-    return std::filesystem::path(path).extension() == ext;
+    std::string e = std::filesystem::path(path).extension().string();
+    for (char& ch : e) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    return e == ext;
 }
 
 // Writes the passes as linear float EXR files into dir (docs/cli.md lists the names).
@@ -87,10 +91,12 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
         std::fprintf(stderr, "stages (ms): tessellate %.2f vertex %.2f setup %.2f tiles %.2f resolve %.2f\n",
                      result.stats.tessellate_seconds * 1e3, result.stats.vertex_seconds * 1e3, result.stats.setup_seconds * 1e3,
                      result.stats.tiles_seconds * 1e3, result.stats.resolve_seconds * 1e3);
-    if (!cmd.quiet)
-        std::printf("wrote %s (%dx%d, %zu triangles, %s, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
-                    result.color.height(), result.stats.triangles_in, cmd.analytic ? "analytic" : "rasterised",
-                    result.stats.seconds * 1e3);
+    if (!cmd.quiet && cmd.analytic)
+        std::printf("wrote %s (%dx%d, analytic ray casting, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
+                    result.color.height(), result.stats.seconds * 1e3);
+    else if (!cmd.quiet)
+        std::printf("wrote %s (%dx%d, %zu triangles, rasterised, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
+                    result.color.height(), result.stats.triangles_in, result.stats.seconds * 1e3);
     return kOk;
 }
 
