@@ -1,17 +1,12 @@
 #include "blender/blender_export.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <system_error>
-
-#include <unistd.h>
 
 #include "scene/camera.h"
 #include "scene/tessellate.h"
+#include "scene/text_file.h"
 
 namespace phongref {
 
@@ -28,9 +23,7 @@ template <class T>
 std::string shortest(T v) {
     if (v == 0) return "0.0";  // also turns -0 into 0
     if (!std::isfinite(v)) return v > 0 ? "float('inf')" : v < 0 ? "float('-inf')" : "float('nan')";
-    char buffer[64];
-    auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
-    std::string s(buffer, r.ptr);
+    std::string s = format_shortest(v);
     // Python reads "1" as an int, which Blender's float properties accept; keep floats floats anyway.
     if (s.find_first_of(".e") == std::string::npos) s += ".0";
     return s;
@@ -266,28 +259,8 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
 Expected<bool> export_scene_blender(const Scene& scene, const std::string& out_path, const BlenderOptions& options) {
     auto exported = export_blender(scene, options);
     if (!exported) return exported.error();
-    namespace fs = std::filesystem;
-    const fs::path target(out_path);
-    // Written to a temporary name in the same folder, then renamed: complete or absent.
-    fs::path temp = target;
-    temp += ".tmp" + std::to_string(getpid());
-    {
-        std::ofstream f(temp, std::ios::binary);
-        f << exported->script;
-        f.close();
-        if (!f) {
-            std::error_code ec;
-            fs::remove(temp, ec);
-            return Error{target.string() + ": cannot write"};
-        }
-    }
-    std::error_code ec;
-    fs::rename(temp, target, ec);
-    if (ec) {
-        fs::remove(temp, ec);
-        return Error{target.string() + ": cannot write: " + ec.message()};
-    }
-    return true;
+    // Complete or absent: a temporary name in the same folder, then renamed.
+    return write_text_file_atomically(out_path, exported->script);
 }
 
 }  // namespace phongref

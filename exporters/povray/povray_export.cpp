@@ -1,18 +1,14 @@
 #include "povray/povray_export.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
-#include <system_error>
-
-#include <unistd.h>
 
 #include "scene/camera.h"
 #include "scene/tessellate.h"
+#include "scene/text_file.h"
 
 namespace phongref {
 
@@ -21,14 +17,6 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 // ---- Text ---------------------------------------------------------------------------------------
-
-template <class T>
-std::string shortest(T v) {
-    if (v == 0) return "0";  // also turns -0 into 0
-    char buffer[64];
-    auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
-    return std::string(buffer, r.ptr);
-}
 
 // Appending (not operator+ chains on temporaries) also avoids g++ 12's false -Wrestrict.
 template <class V>
@@ -268,8 +256,8 @@ FadeMapping fit_fade_sum(const Attenuation& k, double lo, double hi) {
 
 }  // namespace
 
-std::string sdl_number(double v) { return shortest(v); }
-std::string sdl_number(float v) { return shortest(v); }
+std::string sdl_number(double v) { return format_shortest(v); }
+std::string sdl_number(float v) { return format_shortest(v); }
 
 std::string sdl_comment_text(const std::string& text) {
     std::string out;
@@ -330,8 +318,8 @@ FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
             const double f = tiny_fade_distance(d_min, p);
             m.terms = {{1 / (2 * coef * std::pow(f, p)), f, p}};
             m.max_relative_error = std::pow(f / std::max(d_min, 1e-3), p);
-            m.method = "fade_power " + shortest(p) + " with fade_distance " + shortest(f) +
-                       " (2 (f/d)^p for 1/(coef d^p), relative error <= " + shortest(m.max_relative_error) + ")";
+            m.method = "fade_power " + format_shortest(p) + " with fade_distance " + format_shortest(f) +
+                       " (2 (f/d)^p for 1/(coef d^p), relative error <= " + format_shortest(m.max_relative_error) + ")";
             return m;
         }
         const double f = tiny_fade_distance(d_min, 1);
@@ -351,7 +339,7 @@ FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
         m.terms = {linear_term(r1, 1, w), linear_term(r2, 1, -w)};
         // Cancellation: the two terms are each up to (d + r2)/(r2 - r1) times their difference;
         // POV-Ray computes in double, so the loss stays near 1e-16 times that.
-        m.method = "partial fractions over the real roots " + shortest(-r1) + ", " + shortest(-r2) +
+        m.method = "partial fractions over the real roots " + format_shortest(-r1) + ", " + format_shortest(-r2) +
                    ": two fade_power-1 lights, the second with negative colour (exact)";
         return m;
     }
@@ -367,11 +355,11 @@ FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
     }
     std::string terms;
     for (const FadeTerm& t : m.terms)
-        terms += (terms.empty() ? "" : ", ") + std::string("weight ") + shortest(t.weight) + " fade_distance " +
-                 shortest(t.fade_distance) + " fade_power " + shortest(t.fade_power);
+        terms += (terms.empty() ? "" : ", ") + std::string("weight ") + format_shortest(t.weight) + " fade_distance " +
+                 format_shortest(t.fade_distance) + " fade_power " + format_shortest(t.fade_power);
     m.method = std::string(disc == 0 ? "double root" : "complex roots") + ": approximated by " +
                std::to_string(m.terms.size()) + (m.terms.size() == 1 ? " light" : " lights at the same place") + " (" +
-               terms + ") fitted over distances [" + shortest(d_min) + ", " + shortest(d_max) + "]";
+               terms + ") fitted over distances [" + format_shortest(d_min) + ", " + format_shortest(d_max) + "]";
     return m;
 }
 
@@ -632,11 +620,11 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
             m = map_attenuation(*k, r.lo, r.hi);
             if (m.terms.size() > 1 || m.max_relative_error > 0) {
                 std::string line = "light " + std::to_string(i) + " \"" + sdl_comment_text(light.name) +
-                                   "\": attenuation 1/(" + shortest(k->a) + " + " + shortest(k->b) + " d + " +
-                                   shortest(k->c) + " d^2): " + m.method;
+                                   "\": attenuation 1/(" + format_shortest(k->a) + " + " + format_shortest(k->b) + " d + " +
+                                   format_shortest(k->c) + " d^2): " + m.method;
                 if (m.max_relative_error > 0)
-                    line += "; largest relative error of the attenuation " + shortest(m.max_relative_error) +
-                            " over distances [" + shortest(r.lo) + ", " + shortest(r.hi) + "]";
+                    line += "; largest relative error of the attenuation " + format_shortest(m.max_relative_error) +
+                            " over distances [" + format_shortest(r.lo) + ", " + format_shortest(r.hi) + "]";
                 note(line);
             }
         }
@@ -766,8 +754,8 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
                 zmin = std::min(zmin, z), zmax = std::max(zmax, z);
             }
         if (zmin < scene.camera.near || zmax > scene.camera.far)
-            note("camera: geometry reaches outside the near/far range [" + shortest(scene.camera.near) + ", " +
-                 shortest(scene.camera.far) + "] (depths [" + shortest(zmin) + ", " + shortest(zmax) +
+            note("camera: geometry reaches outside the near/far range [" + format_shortest(scene.camera.near) + ", " +
+                 format_shortest(scene.camera.far) + "] (depths [" + format_shortest(zmin) + ", " + format_shortest(zmax) +
                  "]); POV-Ray does not clip, so the images differ where phongref clips");
     }
     for (size_t mi = 0; mi < scene.materials.size(); ++mi)
@@ -814,25 +802,8 @@ Expected<bool> export_scene_povray(const Scene& scene, const std::string& out_pa
     for (size_t i = 0; i < exported->passes.size(); ++i) {
         const PovrayPass& p = exported->passes[i];
         fs::path target = i == 0 ? out : dir / (out.stem().string() + "." + p.name + ".pov");
-        // Written to a temporary name in the same folder, then renamed: complete or absent.
-        fs::path temp = target;
-        temp += ".tmp" + std::to_string(getpid());
-        {
-            std::ofstream f(temp, std::ios::binary);
-            f << p.sdl;
-            f.close();
-            if (!f) {
-                std::error_code ec;
-                fs::remove(temp, ec);
-                return Error{target.string() + ": cannot write"};
-            }
-        }
-        std::error_code ec;
-        fs::rename(temp, target, ec);
-        if (ec) {
-            fs::remove(temp, ec);
-            return Error{target.string() + ": cannot write: " + ec.message()};
-        }
+        // Complete or absent: a temporary name in the same folder, then renamed.
+        if (auto ok = write_text_file_atomically(target.string(), p.sdl); !ok) return ok.error();
     }
     return true;
 }

@@ -1,22 +1,13 @@
 #include "crossval/povray_runner.h"
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdlib>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
+#include <optional>
 #include <thread>
 
-extern char** environ;
+#include "crossval/subprocess.h"
 
 namespace phongref {
 
@@ -25,32 +16,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int kLogTailLines = 30;  // enough for a POV-Ray parse error with its context lines
-
-std::string tail_lines(const std::string& text, int n) {
-    size_t pos = text.size();
-    for (int i = 0; i <= n && pos != std::string::npos && pos > 0; ++i) pos = text.rfind('\n', pos - 1);
-    return pos == std::string::npos ? text : text.substr(pos + 1);
-}
-
-std::string read_all(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-bool write_all(const fs::path& p, const std::string& text) {
-    std::ofstream f(p, std::ios::binary);
-    f << text;
-    return bool(f);
-}
-
-// A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp).
-Expected<std::string> make_temp_dir() {
-    std::string pattern = (fs::temp_directory_path() / "phongref-povray-XXXXXX").string();
-    if (!mkdtemp(pattern.data())) return Error{"povray: cannot create a temporary folder: " + std::string(std::strerror(errno))};
-    return pattern;
-}
 
 // POV-Ray reads $HOME/.povray/3.7/povray.conf and warns when it is missing; an empty one is
 // enough, and a private HOME keeps the user's own settings out of the comparison.
@@ -62,97 +27,18 @@ Expected<bool> prepare_home(const fs::path& home) {
     return true;
 }
 
-struct WorkDir {
-    std::string path;
-    bool remove = false;
-    ~WorkDir() {
-        if (remove) {
-            std::error_code ec;
-            fs::remove_all(path, ec);
-        }
-    }
-};
-
+// A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp), or
+// the requested one; either way with a private HOME inside.
 Expected<bool> setup_work_dir(WorkDir& w, const PovrayRunOptions& options) {
-    if (options.work_dir.empty()) {
-        auto t = make_temp_dir();
-        if (!t) return t.error();
-        w.path = *t;
-        w.remove = !options.keep_files;
-    } else {
-        std::error_code ec;
-        fs::create_directories(options.work_dir, ec);
-        w.path = fs::absolute(options.work_dir).string();
-    }
+    if (auto ok = open_work_dir(w, options.work_dir, options.keep_files, "povray"); !ok) return ok.error();
     return prepare_home(fs::path(w.path) / "home");
-}
-
-// fork/exec with a private HOME, cwd = work dir, stdout and stderr to log_path, its own process
-// group (so a timeout kills POV-Ray and anything it started). Returns the exit status or an error.
-Expected<int> run_process(const std::string& program, const std::vector<std::string>& args, const std::string& cwd,
-                          const std::string& home, const std::string& log_path, double timeout_seconds) {
-    // Everything the child needs is built before fork: after fork only async-signal-safe calls.
-    std::vector<std::string> argv_s{program};
-    argv_s.insert(argv_s.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::vector<std::string> env_s{"HOME=" + home};
-    for (char** e = environ; *e; ++e)
-        if (std::strncmp(*e, "HOME=", 5) != 0) env_s.emplace_back(*e);
-    std::vector<char*> envp;
-    for (auto& e : env_s) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (log_fd < 0) return Error{"povray: cannot write " + log_path};
-    const pid_t pid = fork();
-    if (pid < 0) {
-        close(log_fd);
-        return Error{"povray: fork failed: " + std::string(std::strerror(errno))};
-    }
-    if (pid == 0) {
-        setpgid(0, 0);
-        const int null_fd = open("/dev/null", O_RDONLY);
-        if (null_fd >= 0) dup2(null_fd, 0);
-        dup2(log_fd, 1);
-        dup2(log_fd, 2);
-        if (chdir(cwd.c_str()) != 0) _exit(126);
-        execve(argv[0], argv.data(), envp.data());
-        _exit(127);
-    }
-    close(log_fd);
-    setpgid(pid, pid);  // also from the parent, so the group exists before any kill below
-    const auto start = std::chrono::steady_clock::now();
-    int status = 0;
-    for (;;) {
-        const pid_t r = waitpid(pid, &status, WNOHANG);
-        if (r == pid) break;
-        if (r < 0 && errno != EINTR) return Error{"povray: waitpid failed: " + std::string(std::strerror(errno))};
-        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        if (elapsed > timeout_seconds) {
-            kill(-pid, SIGKILL);
-            waitpid(pid, &status, 0);
-            return Error{"povray: timed out after " + std::to_string(int(timeout_seconds)) + " s (killed)"};
-        }
-        // 2 ms polls: POV-Ray's start-up is ~0.7 s, so this costs well under 1% of a run.
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    if (WIFSIGNALED(status)) return Error{"povray: killed by signal " + std::to_string(WTERMSIG(status))};
-    return WEXITSTATUS(status);
 }
 
 }  // namespace
 
 Expected<std::string> find_povray() {
-    const char* path = std::getenv("PATH");
-    std::string p = path ? path : "/usr/local/bin:/usr/bin:/bin";
-    std::stringstream s(p);
-    std::string dir;
-    while (std::getline(s, dir, ':')) {
-        if (dir.empty()) dir.assign(1, '.');
-        const fs::path candidate = fs::path(dir) / "povray";
-        if (access(candidate.c_str(), X_OK) == 0 && fs::is_regular_file(candidate)) return fs::absolute(candidate).string();
-    }
+    std::string found = find_on_path("povray");
+    if (!found.empty()) return found;
     return Error{"povray: not found on PATH; install POV-Ray 3.7 as the README's set-up says "
                  "(apt-get install -y --no-install-recommends povray povray-includes)"};
 }
@@ -168,7 +54,15 @@ Expected<PovrayRun> run_in(const std::string& program, const std::string& dir, c
     fs::remove(d / png, ec);
     const auto start = std::chrono::steady_clock::now();
     // Relative names: POV-Ray resolves them against its cwd, which its I/O restrictions allow.
-    auto status = run_process(program, povray_arguments(pov, png, width, height), dir, (d / "home").string(), log, timeout);
+    std::vector<std::string> argv{program};
+    for (std::string& a : povray_arguments(pov, png, width, height)) argv.push_back(std::move(a));
+    // 2 ms polls: POV-Ray's start-up is ~0.7 s, so this costs well under 1% of a run.
+    auto status = run_process(argv, {.label = "povray",
+                                     .working_dir = dir,
+                                     .home = (d / "home").string(),
+                                     .log_path = log,
+                                     .timeout_seconds = timeout,
+                                     .poll_milliseconds = 2});
     PovrayRun run;
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.log = read_all(log);

@@ -1,0 +1,129 @@
+#include "crossval/subprocess.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
+
+namespace phongref {
+
+namespace fs = std::filesystem;
+
+std::string find_on_path(const std::string& name) {
+    const char* path = std::getenv("PATH");
+    std::string p = path ? path : "/usr/local/bin:/usr/bin:/bin";
+    std::stringstream s(p);
+    std::string dir;
+    while (std::getline(s, dir, ':')) {
+        if (dir.empty()) dir.assign(1, '.');
+        const fs::path candidate = fs::path(dir) / name;
+        if (access(candidate.c_str(), X_OK) == 0 && fs::is_regular_file(candidate)) return fs::absolute(candidate).string();
+    }
+    return {};
+}
+
+Expected<int> run_process(const std::vector<std::string>& argv_in, const ProcessOptions& options) {
+    const std::string& label = options.label;
+    // Everything the child needs is built before fork: after fork only async-signal-safe calls.
+    std::vector<std::string> argv_s = argv_in;
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::vector<std::string> env_s{"HOME=" + options.home};
+    for (char** e = environ; *e; ++e)
+        if (std::strncmp(*e, "HOME=", 5) != 0) env_s.emplace_back(*e);
+    std::vector<char*> envp;
+    for (auto& e : env_s) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    const std::string cwd = options.working_dir;
+    const int log_fd = open(options.log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (log_fd < 0) return Error{label + ": cannot write " + options.log_path};
+    const pid_t pid = fork();
+    if (pid < 0) {
+        close(log_fd);
+        return Error{label + ": fork failed: " + std::string(std::strerror(errno))};
+    }
+    if (pid == 0) {
+        setpgid(0, 0);
+        const int null_fd = open("/dev/null", O_RDONLY);
+        if (null_fd >= 0) dup2(null_fd, 0);
+        dup2(log_fd, 1);
+        dup2(log_fd, 2);
+        if (chdir(cwd.c_str()) != 0) _exit(126);
+        execve(argv[0], argv.data(), envp.data());
+        _exit(127);
+    }
+    close(log_fd);
+    setpgid(pid, pid);  // also from the parent, so the group exists before any kill below
+    const auto start = std::chrono::steady_clock::now();
+    int status = 0;
+    for (;;) {
+        const pid_t r = waitpid(pid, &status, WNOHANG);
+        if (r == pid) break;
+        if (r < 0 && errno != EINTR) return Error{label + ": waitpid failed: " + std::string(std::strerror(errno))};
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (elapsed > options.timeout_seconds) {
+            kill(-pid, SIGKILL);
+            waitpid(pid, &status, 0);
+            return Error{label + ": timed out after " + std::to_string(int(options.timeout_seconds)) + " s (killed)"};
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(options.poll_milliseconds));
+    }
+    if (WIFSIGNALED(status)) return Error{label + ": killed by signal " + std::to_string(WTERMSIG(status))};
+    return WEXITSTATUS(status);
+}
+
+std::string tail_lines(const std::string& text, int n) {
+    size_t pos = text.size();
+    for (int i = 0; i <= n && pos != std::string::npos && pos > 0; ++i) pos = text.rfind('\n', pos - 1);
+    return pos == std::string::npos ? text : text.substr(pos + 1);
+}
+
+std::string read_all(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+bool write_all(const std::string& path, const std::string& text) {
+    std::ofstream f(path, std::ios::binary);
+    f << text;
+    return bool(f);
+}
+
+WorkDir::~WorkDir() {
+    if (remove) {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+}
+
+Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep_files, const std::string& label) {
+    if (requested.empty()) {
+        std::string pattern = (fs::temp_directory_path() / ("phongref-" + label + "-XXXXXX")).string();
+        if (!mkdtemp(pattern.data()))
+            return Error{label + ": cannot create a temporary folder: " + std::string(std::strerror(errno))};
+        w.path = pattern;
+        w.remove = !keep_files;
+    } else {
+        std::error_code ec;
+        fs::create_directories(requested, ec);
+        w.path = fs::absolute(requested).string();
+    }
+    return true;
+}
+
+}  // namespace phongref

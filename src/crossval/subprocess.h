@@ -1,0 +1,47 @@
+// Running an external renderer as a child process: PATH lookup, a work folder (temp or given),
+// fork/exec in its own process group with a private HOME, a time limit, output to a log file.
+// Not for: what the renderer is asked to do or how its images are read (povray_runner, blender_runner).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "scene/error.h"
+
+namespace phongref {
+
+// The absolute path of an executable `name` on PATH (empty entries mean "."), or an empty string.
+std::string find_on_path(const std::string& name);
+
+struct ProcessOptions {
+    std::string label;          // error prefix, e.g. "povray" gives "povray: timed out ..."
+    std::string working_dir;    // the child's cwd
+    std::string home;           // the child's HOME (replaces the inherited one)
+    std::string log_path;       // stdout and stderr go here (truncated first); stdin is /dev/null
+    double timeout_seconds = 0; // the child's process group is killed (SIGKILL) after this
+    int poll_milliseconds = 5;  // how often the parent checks for exit and timeout
+};
+
+// Runs argv (argv[0] an absolute path) and returns its exit status. Errors: cannot open the log,
+// fork or waitpid failed, timed out (killed), killed by a signal.
+Expected<int> run_process(const std::vector<std::string>& argv, const ProcessOptions& options);
+
+// The last n lines of text (all of it when it has fewer), for quoting a log in an error.
+std::string tail_lines(const std::string& text, int n);
+
+// Whole-file read (empty when unreadable) and write (false on failure), binary.
+std::string read_all(const std::string& path);
+bool write_all(const std::string& path, const std::string& text);
+
+// A work folder: a fresh one under the system temp dir ("phongref-<label>-XXXXXX", removed on
+// destruction unless kept) or the requested one (created if missing, never removed).
+struct WorkDir {
+    std::string path;
+    bool remove = false;
+    WorkDir() = default;
+    WorkDir(const WorkDir&) = delete;
+    WorkDir& operator=(const WorkDir&) = delete;
+    ~WorkDir();
+};
+Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep_files, const std::string& label);
+
+}  // namespace phongref
