@@ -33,9 +33,10 @@ fi
 
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$jobs"
 
 if [ "$mode" = run ]; then
+  cmake --build build -j"$jobs" --target phongref   # the tool alone; `test` builds tests and benchmark too
   exec build/phongref
 fi
+cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
