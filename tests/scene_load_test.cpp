@@ -256,6 +256,20 @@ TEST(SceneLoad, NonFiniteNumbersAreRejected) {
     expect_error(j, "/lights/0/position/0", "must be a number, got null");
 }
 
+TEST(SceneLoad, NumbersBeyondTheSupportedMagnitudeAreRejected) {
+    // 1e39 is finite as a double but inf as the float the renderer uses; eye and target at
+    // -+1e308 would overflow target - eye to inf. Both are refused at load time.
+    json j = minimal_scene();
+    j["lights"][0]["position"][0] = 1e39;
+    expect_error(j, "/lights/0/position/0", "beyond the supported magnitude 1e12");
+    j = minimal_scene();
+    j["camera"]["eye"] = {-1e308, 0, 0};
+    expect_error(j, "/camera/eye/0", "beyond the supported magnitude");
+    j = minimal_scene();
+    j["lights"][0]["position"][0] = 1e12;  // the bound itself is accepted
+    EXPECT_TRUE(load_json(j)) << "1e12 is within the bound";
+}
+
 // Line and column of a syntax error, computed independently of the loader.
 std::pair<int, int> position_of(const std::string& text, size_t index) {
     int line = 1, col = 1;

@@ -30,6 +30,10 @@ struct LoadFailure {
 // Below this sine of the angle between up and the view direction the camera's right vector
 // cross(f, up) loses more than 6 of double's ~16 significant digits; call it parallel.
 constexpr double kParallelSine = 1e-6;
+// Largest magnitude of any number in a scene. The renderer works in float: with coordinates
+// below 1e12, squared distances (1e24) and their products with colours stay far from float's
+// 3.4e38, and no difference of two inputs (eye - target, say) can overflow a double either.
+constexpr double kMaxMagnitude = 1e12;
 // Singularity test for transforms, scale-invariant via Hadamard's inequality
 // |det M| <= |row0| |row1| |row2|: a ratio below 1e-12 means the 3x3 block is singular to within
 // the rounding of a few chained double operations (each ~1e-16 relative).
@@ -125,6 +129,8 @@ private:
         if (!j.is_number()) fail(p, name + " must be a number, got " + j.type_name());
         double d = j.get<double>();
         if (!std::isfinite(d)) fail(p, name + " is not a finite number");
+        if (std::abs(d) > kMaxMagnitude)
+            fail(p, name + " is " + format_number(d) + ", beyond the supported magnitude 1e12");
         return d;
     }
     double non_negative(const json& j, const std::string& p, const std::string& name) const {
@@ -620,7 +626,10 @@ TriangleMesh Reader::obj_mesh(const json& j, const std::string& p) const {
         if (inserted) {
             const float* v = &attrib.vertices[3 * size_t(idx.vertex_index)];
             Vec3d pos{v[0], v[1], v[2]};
-            if (!is_finite(pos)) fail(fp, "OBJ '" + path.string() + "': vertex " + std::to_string(idx.vertex_index + 1) + " is not finite");
+            if (!is_finite(pos) || std::abs(pos.x) > kMaxMagnitude || std::abs(pos.y) > kMaxMagnitude ||
+                std::abs(pos.z) > kMaxMagnitude)
+                fail(fp, "OBJ '" + path.string() + "': vertex " + std::to_string(idx.vertex_index + 1) +
+                             " is not finite or beyond the supported magnitude 1e12");
             m.positions.push_back(pos);
             if (use_normals) {
                 const float* n = &attrib.normals[3 * size_t(idx.normal_index)];
