@@ -59,6 +59,25 @@ std::vector<std::string> reference_scene_names() {
     return names;
 }
 
+// A missing or renamed folder would leave the parameterised suite below empty (and passing):
+// reference_scenes/ holds 28 scenes (docs/crossval-report.md's table), so fewer means some were lost.
+TEST(PovrayCrossval, ReferenceScenesAreAllThere) { ASSERT_GE(reference_scene_names().size(), 28u); }
+
+// The scene has a diffuse term and a light with Ld: an object whose material has kd and a light with Ld.
+bool has_diffuse_light(const Scene& s) {
+    bool kd = false, ld = false;
+    for (const Object& o : s.objects) kd |= !is_black(s.materials[o.material].kd);
+    for (const Light& l : s.lights) ld |= !is_black(l.colours.Ld);
+    return kd && ld;
+}
+
+// Scenes with a diffuse term that no light lights at a usable angle (crossval's falloff check
+// needs cos > kFalloffCosFloor = 0.05), by design: their falloff checks are not applicable.
+bool falloff_not_applicable_by_design(const std::string& name) {
+    return name == "grazing_light.json"  // n.l = 0.0499 everywhere, just under the floor
+           || name == "light_behind.json";  // n.l < 0 everywhere
+}
+
 class ReferenceScene : public testing::TestWithParam<std::string> {};
 
 TEST_P(ReferenceScene, AgreesWithPovray) {
@@ -77,6 +96,23 @@ TEST_P(ReferenceScene, AgreesWithPovray) {
     for (const std::string& f : r->failures) ADD_FAILURE() << GetParam() << ": " << f;
     // The mask must leave most of the covered image to compare (it is not what makes scenes pass).
     EXPECT_LE(r->coverage_disagreements, r->width + r->height) << "more than a silhouette's worth of coverage differs";
+    // Something was compared: pixels inside the mask, and the falloff law for at least one light.
+    EXPECT_GT(r->masked_pixels, 0);
+    if (has_diffuse_light(s)) {
+        size_t applicable = 0;
+        for (const FalloffCheck& f : r->falloff) {
+            applicable += f.applicable;
+            if (!f.applicable) {
+                EXPECT_FALSE(f.reason.empty()) << "light " << f.light;
+            }
+        }
+        EXPECT_FALSE(r->falloff.empty()) << "the scene has a diffuse term and a light but no falloff entry";
+        if (falloff_not_applicable_by_design(GetParam())) {
+            EXPECT_EQ(applicable, 0u) << "no longer a scene the falloff check cannot use: update the list";
+        } else {
+            EXPECT_GT(applicable, 0u) << "the scene has a lit diffuse term but no light's falloff was checked";
+        }
+    }
 }
 
 INSTANTIATE_TEST_SUITE_P(All, ReferenceScene, testing::ValuesIn(reference_scene_names()),
@@ -131,6 +167,9 @@ TEST(PovrayCrossvalFails, LightMirrored) {
         std::get<PointLight>(s.lights[0].kind).position.x *= -1;
     });
     EXPECT_FALSE(r.highlights_passed);
+    // Mirroring the light moves the highlight across the sphere, tens of pixels; 10 px is 50 times
+    // the highlight_px threshold (0.2) and far above any measured agreement (<= 0.12 px), so this
+    // shows the check sees a gross error, not that it barely trips.
     EXPECT_GT(r.highlights.max_distance_px, 10);
     EXPECT_FALSE(r.whole_image_passed);
     EXPECT_FALSE(r.passed);

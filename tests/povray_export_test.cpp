@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <regex>
 
 #include "povray/povray_export.h"
@@ -78,9 +79,12 @@ TEST(PovrayExport, DiffuseOnlySceneHasNothingElse) {
 // For every reference scene, each optional keyword appears exactly when the scene uses what it
 // expresses (in the whole export: all passes together).
 TEST(PovrayExport, ReferenceScenesUseOnlyWhatTheyNeed) {
-    for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/reference_scenes")) {
-        if (entry.path().extension() != ".json") continue;
-        const std::string name = entry.path().filename().string();
+    std::vector<std::string> names;
+    for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/reference_scenes"))
+        if (entry.path().extension() == ".json") names.push_back(entry.path().filename().string());
+    // reference_scenes/ holds 28 scenes: fewer means some were lost, and an empty loop would pass.
+    ASSERT_GE(names.size(), 28u);
+    for (const std::string& name : names) {
         const Scene s = load_reference(name);
         std::string code;
         for (const PovrayPass& p : exported(s).passes) code += code_of(p.sdl);
@@ -217,6 +221,8 @@ TEST(PovrayExport, AttenuationMappings) {
     for (Attenuation k : {Attenuation{0, 0, 1}, Attenuation{0, 1, 0}, Attenuation{0, 1, 1}}) {
         const FadeMapping m = map_attenuation(k, 0.5, 20);
         EXPECT_LT(m.max_relative_error, 1e-7) << m.method;
+        // The stated (f/d_min)^p is the exact error, reached at d_min (a grid point): measured
+        // within 3e-8 of it, the rounding of |v - 1| (~1e-16) on an error of ~1e-9. 1% covers that.
         EXPECT_LE(mapping_error(k, 0.5, 20), 1.01 * m.max_relative_error) << m.method;
     }
     // Complex and double roots: approximated, and the stated error is the real one.
@@ -224,6 +230,9 @@ TEST(PovrayExport, AttenuationMappings) {
         const FadeMapping m = map_attenuation(k, 1.5, 3.2);
         EXPECT_GT(m.max_relative_error, 0);
         EXPECT_LT(m.max_relative_error, 1e-3) << m.method;
+        // The stated error is measured on a 2049-point grid, this one on 1001 points: measured
+        // agreement within 4e-12 relative. 10% still says "the stated error is the real one" (not
+        // off by a factor); 1e-9 is absolute slack for a stated error near rounding level.
         EXPECT_NEAR(mapping_error(k, 1.5, 3.2), m.max_relative_error, 0.1 * m.max_relative_error + 1e-9) << m.method;
     }
 }
@@ -303,6 +312,24 @@ TEST(PovrayExport, TermsForTheRunner) {
     EXPECT_FALSE(contains(one_light, "// light 0"));
     o.light = 7;
     EXPECT_FALSE(export_povray(s, o));
+    o.light = -2;  // -1 is every light; anything lower is no light at all
+    EXPECT_FALSE(export_povray(s, o));
+}
+
+// A non-finite value never reaches the SDL: the export fails, naming it on one line.
+TEST(PovrayExport, RejectsNonFiniteValues) {
+    Scene s = load(kDecompositions);
+    s.materials[0].kd.g = std::numeric_limits<double>::quiet_NaN();
+    auto e = export_povray(s);
+    ASSERT_FALSE(e);
+    EXPECT_TRUE(contains(e.error().message, "material 0 kd")) << e.error().message;
+    EXPECT_TRUE(contains(e.error().message, "not finite")) << e.error().message;
+    EXPECT_FALSE(contains(e.error().message, "\n")) << e.error().message;
+    Scene l = load(kDecompositions);
+    l.lights[0].colours.Ld.r = std::numeric_limits<double>::infinity();
+    e = export_povray(l);
+    ASSERT_FALSE(e);
+    EXPECT_TRUE(contains(e.error().message, "light 0 Ld")) << e.error().message;
 }
 
 TEST(PovrayExport, AnalyticShapes) {

@@ -16,6 +16,53 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Non-finite numbers sdl_number was asked to write on this thread: export_povray counts them
+// around building its SDL and fails instead of returning text POV-Ray would misread.
+thread_local long t_nonfinite_numbers = 0;
+
+bool finite3(double a, double b, double c) { return std::isfinite(a) && std::isfinite(b) && std::isfinite(c); }
+std::string triple(double a, double b, double c) {
+    std::string s = "(";
+    s += format_shortest(a);
+    s += ", ";
+    s += format_shortest(b);
+    s += ", ";
+    s += format_shortest(c);
+    s += ")";
+    return s;
+}
+
+// The first non-finite vertex, normal or colour the SDL would carry, named; empty if none.
+std::string first_nonfinite(const Scene& scene, const std::vector<WorldMesh>& meshes) {
+    auto object_name = [&](int i) {
+        return i >= 0 && size_t(i) < scene.objects.size() ? "object \"" + scene.objects[size_t(i)].name + "\"" : "object " + std::to_string(i);
+    };
+    for (const WorldMesh& m : meshes) {
+        for (size_t v = 0; v < m.positions.size(); ++v)
+            if (const Vec3& p = m.positions[v]; !finite3(p.x, p.y, p.z))
+                return object_name(m.object) + " vertex " + std::to_string(v) + " " + triple(p.x, p.y, p.z);
+        for (size_t v = 0; v < m.normals.size(); ++v)
+            if (const Vec3& n = m.normals[v]; !finite3(n.x, n.y, n.z))
+                return object_name(m.object) + " normal " + std::to_string(v) + " " + triple(n.x, n.y, n.z);
+    }
+    auto colour = [](const Rgbd& c) { return finite3(c.r, c.g, c.b); };
+    if (!colour(scene.ambient)) return "the scene's ambient colour " + triple(scene.ambient.r, scene.ambient.g, scene.ambient.b);
+    for (size_t i = 0; i < scene.materials.size(); ++i) {
+        const Material& m = scene.materials[i];
+        const std::pair<const char*, const Rgbd*> cs[] = {{"ka", &m.ka}, {"kd", &m.kd}, {"ks", &m.ks}, {"ke", &m.ke}};
+        for (const auto& [name, c] : cs)
+            if (!colour(*c)) return "material " + std::to_string(i) + " " + name + " " + triple(c->r, c->g, c->b);
+        if (!std::isfinite(m.shininess)) return "material " + std::to_string(i) + " shininess " + format_shortest(m.shininess);
+    }
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        const LightColours& l = scene.lights[i].colours;
+        const std::pair<const char*, const Rgbd*> cs[] = {{"La", &l.La}, {"Ld", &l.Ld}, {"Ls", &l.Ls}};
+        for (const auto& [name, c] : cs)
+            if (!colour(*c)) return "light " + std::to_string(i) + " " + name + " " + triple(c->r, c->g, c->b);
+    }
+    return {};
+}
+
 // ---- Text ---------------------------------------------------------------------------------------
 
 // Appending (not operator+ chains on temporaries) also avoids g++ 12's false -Wrestrict.
@@ -256,8 +303,14 @@ FadeMapping fit_fade_sum(const Attenuation& k, double lo, double hi) {
 
 }  // namespace
 
-std::string sdl_number(double v) { return format_shortest(v); }
-std::string sdl_number(float v) { return format_shortest(v); }
+std::string sdl_number(double v) {
+    if (!std::isfinite(v)) ++t_nonfinite_numbers;
+    return format_shortest(v);
+}
+std::string sdl_number(float v) {
+    if (!std::isfinite(v)) ++t_nonfinite_numbers;
+    return format_shortest(v);
+}
 
 std::string sdl_comment_text(const std::string& text) {
     std::string out;
@@ -584,6 +637,8 @@ std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::strin
 }  // namespace
 
 Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& options) {
+    if (options.light < -1)
+        return Error{"povray export: light " + std::to_string(options.light) + " is invalid (-1 for every light, else an index)"};
     if (options.light >= int(scene.lights.size()))
         return Error{"povray export: light " + std::to_string(options.light) + " out of range (scene has " +
                      std::to_string(scene.lights.size()) + ")"};
@@ -598,6 +653,9 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
                              "\" is neither"};
     }
     Context ctx{scene, options, tessellate(scene), {}, {}};
+    if (const std::string bad = first_nonfinite(scene, ctx.meshes); !bad.empty())
+        return Error{"povray export: " + bad + " is not finite"};
+    const long nonfinite_before = t_nonfinite_numbers;
     ctx.bounds = scene_bounds(ctx.meshes);
     PovrayExport out;
     out.width = scene.camera.width;
@@ -790,6 +848,10 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
             for (const std::string& n : out.notes) h += "// note: " + n + "\n";
         out.passes.push_back({p.name, build_sdl(ctx, p, h), p.channel});
     }
+    // Whatever the checks above missed (a camera or light position, a colour times the exposure).
+    if (t_nonfinite_numbers != nonfinite_before)
+        return Error{"povray export: " + std::to_string(t_nonfinite_numbers - nonfinite_before) +
+                     " number(s) in the SDL would not be finite (a scene value or a value derived from it overflows)"};
     return out;
 }
 

@@ -154,6 +154,14 @@ void check_highlights(const Image& blender, const RenderResult& pr, const Blende
         hc.passed = false;
         rep.failures.push_back("highlights: phongref's specular pass has no highlight");
     }
+    // Matching pairs each of phongref's highlights with a Blender one; a surplus Blender highlight
+    // (a glint phongref does not have) is only caught by the counts.
+    if (hc.blender.size() != hc.phongref.size()) {
+        hc.passed = false;
+        std::snprintf(line, sizeof line, "highlights: phongref has %zu, Blender %zu", hc.phongref.size(),
+                      hc.blender.size());
+        rep.failures.push_back(line);
+    }
     for (const HighlightMatch& m : hc.matches) {
         hc.max_distance_px = std::max(hc.max_distance_px, m.distance_px);
         if (m.index_b >= 0) hc.max_width_rel = std::max(hc.max_width_rel, std::abs(m.width_rel_diff));
@@ -360,6 +368,12 @@ Expected<std::vector<BlenderCrossvalReport>> crossval_blender(const std::vector<
         if (!options.out_dir.empty())
             for (const BlenderJobResult& j : run->jobs)
                 if (j.path.find(fixed_name(i, "")) != std::string::npos) rep.files.push_back(j.path);
+        // A report that compared nothing (exact mode off, and no ambient term, no lit diffuse
+        // surface and no applicable highlight) must not pass.
+        const bool any_falloff = std::any_of(rep.falloff.begin(), rep.falloff.end(),
+                                             [](const BlenderFalloffCheck& f) { return f.applicable; });
+        if (!rep.exact_run && !rep.ambient_run && !any_falloff && !rep.highlights.applicable)
+            rep.failures.push_back("nothing to compare: no exact, ambient, falloff or highlight check applies");
         rep.passed = rep.exact_passed && rep.ambient_passed && rep.falloff_passed && rep.highlights_passed &&
                      rep.failures.empty();
         reports.push_back(std::move(rep));

@@ -108,6 +108,8 @@ struct BlenderCrossvalReport {
     double blender_job_seconds = 0;    // this scene's jobs inside Blender (build + render + save)
     double blender_wall_seconds = 0;   // the whole shared Blender process, start-up included
     std::vector<std::string> files;    // kept in out_dir
+    // passed also needs at least one applicable check (exact, ambient, a falloff or the
+    // highlights): a report that compared nothing fails with "nothing to compare".
     bool exact_passed = true, ambient_passed = true, falloff_passed = true, highlights_passed = true, passed = true;
     std::vector<std::string> failures;
 };

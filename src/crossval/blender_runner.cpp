@@ -84,15 +84,21 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
     }
     WorkDir w;
     if (auto ok = open_work_dir(w, options.work_dir, options.keep_files, "blender"); !ok) return ok.error();
+    // Every error below cites files in the work folder: keep it (a temp one would be removed) and say so.
+    auto kept = [&w](std::string m) {
+        w.remove = false;
+        if (!m.empty() && m.back() != '\n') m += "\n";
+        return Error{m + "blender: the work folder " + w.path + " was kept for inspection"};
+    };
     const fs::path d(w.path);
     for (const BlenderScript& sc : batch.scripts)
-        if (!write_all(d / (sc.name + ".py"), sc.text)) return Error{"blender: cannot write " + (d / (sc.name + ".py")).string()};
+        if (!write_all(d / (sc.name + ".py"), sc.text)) return kept("blender: cannot write " + (d / (sc.name + ".py")).string());
     for (const BlenderJob& j : batch.jobs) {
         std::error_code ec;
         fs::remove(d / job_output(j), ec);  // a stale image must not pass for a new one
     }
     const std::string driver = (d / "phongref_driver.py").string();
-    if (!write_all(driver, blender_driver_script(batch, w.path))) return Error{"blender: cannot write " + driver};
+    if (!write_all(driver, blender_driver_script(batch, w.path))) return kept("blender: cannot write " + driver);
     std::vector<std::string> argv{*program, "-b", "--factory-startup", "-noaudio"};
     if (options.threads > 0) argv.insert(argv.end(), {"-t", std::to_string(options.threads)});
     argv.insert(argv.end(), {"--python-exit-code", "1", "--python", driver});
@@ -111,7 +117,7 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
     run.log = read_all(log_path);
     run.work_dir = w.path;
     const std::string where = " (" + driver + "); Blender's output ends:\n" + tail_lines(run.log, kLogTailLines);
-    if (!status) return Error{status.error().message + where};
+    if (!status) return kept(status.error().message + where);
     // Per-job times and failures from the driver's PHONGREF_JOB lines.
     std::vector<double> seconds(batch.jobs.size(), -1);
     std::istringstream lines(run.log);
@@ -121,15 +127,15 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
         if (std::sscanf(line.c_str(), "PHONGREF_JOB %d OK %lf", &i, &s) == 2 && i >= 0 && size_t(i) < seconds.size())
             seconds[size_t(i)] = s;
     }
-    if (*status != 0) return Error{"blender: exited with status " + std::to_string(*status) + where};
+    if (*status != 0) return kept("blender: exited with status " + std::to_string(*status) + where);
     for (size_t i = 0; i < batch.jobs.size(); ++i) {
         const BlenderJob& j = batch.jobs[i];
         const fs::path out = d / job_output(j);
         if (seconds[i] < 0 || !fs::exists(out))
-            return Error{"blender: job " + std::to_string(i) + " (" + j.script + " --pass " + j.pass + ") wrote no image" + where};
+            return kept("blender: job " + std::to_string(i) + " (" + j.script + " --pass " + j.pass + ") wrote no image" + where);
         auto image = read_image(out.string());
-        if (!image) return Error{"blender: cannot read " + out.string() + ": " + image.error().message};
-        if (image->channels() < 3) return Error{"blender: " + out.string() + " has fewer than 3 channels"};
+        if (!image) return kept("blender: cannot read " + out.string() + ": " + image.error().message);
+        if (image->channels() < 3) return kept("blender: " + out.string() + " has fewer than 3 channels");
         BlenderJobResult r;
         r.seconds = seconds[i];
         r.path = out.string();

@@ -367,7 +367,9 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
             report.coverage_disagreements += a != b;
             report.masked_pixels += mask.at(x, y) != 0;
         }
-    const Image* mask_ptr = report.masked_pixels > 0 ? &mask : nullptr;
+    // An empty mask leaves nothing to compare: black against black must not pass.
+    const bool nothing_masked = report.masked_pixels == 0;
+    if (nothing_masked) fail(report, report.whole_image_passed, "nothing to compare: no pixel inside the mask");
 
     // ---- Whole-image metrics per term.
     const Image zero(report.width, report.height, 3);
@@ -387,11 +389,17 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
     for (const TermPair& p : pairs) {
         TermComparison tc;
         tc.term = p.name;
-        auto m = compare_images(p.pov, p.ref, th.pixel_threshold, mask_ptr);
         auto u = compare_images(p.pov, p.ref, th.pixel_threshold, nullptr);
-        if (!m || !u) return Error{"crossval: " + (m ? u.error() : m.error()).message};
-        tc.masked = *m;
+        if (!u) return Error{"crossval: " + u.error().message};
         tc.unmasked = *u;
+        if (nothing_masked) {  // failed above, once; the unmasked figures stay for information
+            tc.passed = false;
+            report.terms.push_back(std::move(tc));
+            continue;
+        }
+        auto m = compare_images(p.pov, p.ref, th.pixel_threshold, &mask);
+        if (!m) return Error{"crossval: " + m.error().message};
+        tc.masked = *m;
         if (tc.masked.rmse > th.rmse)
             tc.passed = false, report.failures.push_back(tc.term + ": rmse " + num(tc.masked.rmse) + " > " + num(th.rmse));
         if (tc.masked.max_abs > th.max_abs)
@@ -406,26 +414,54 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
     }
 
     // ---- Diffuse falloff, per light, over the whole per-light diffuse pass.
+    // A light with a diffuse term that cannot be checked is recorded as not applicable (with the
+    // reason). The diffuse term is lit when some light's diffuse, in either renderer, reaches
+    // masked pixels at cos > kFalloffCosFloor; a lit term with no light checked fails the run
+    // (nothing vouched for the falloff). Not lit: a light behind or grazing every surface.
+    bool any_lit = false, any_falloff_checked = false;
     for (size_t i = 0; i < scene.lights.size(); ++i) {
-        if (diffuse_light_job[i] == -1 || i >= ref.passes.lambert_light.size()) continue;
+        if (diffuse_light_job[i] == -1) continue;  // no diffuse term from this light
+        if (i >= ref.passes.lambert_light.size() || i >= ref.passes.diffuse_light.size()) {
+            FalloffCheck na;
+            na.light = int(i);
+            na.applicable = false;
+            na.reason = "phongref rendered no per-light diffuse pass for this light";
+            report.falloff.push_back(na);
+            any_lit = true;  // unknown: assume lit, so that this alone never passes
+            continue;
+        }
         const Image& pov = diffuse_light_job[i] == -2 ? term_image("diffuse") : (*runs)[diffuse_light_job[i]].image;
         const Image& ref_d = ref.passes.diffuse_light[i];
         const Image& cos = ref.passes.lambert_light[i];
         FalloffCheck fc;
         fc.light = int(i);
         Image normalised(report.width, report.height, 1);
+        int lit = 0;  // masked pixels at cos > floor that either renderer lights
         for (int y = 0; y < report.height; ++y)
             for (int x = 0; x < report.width; ++x) {
                 if (mask.at(x, y) == 0) continue;
                 const double r = luminance(ref_d, x, y), c = cos.at(x, y);
-                if (!(r > kDiffuseFloor) || !(c > kFalloffCosFloor)) continue;
+                if (!(c > kFalloffCosFloor)) continue;
                 const double p = luminance(pov, x, y);
+                lit += r > kDiffuseFloor || p > kDiffuseFloor;
+                if (!(r > kDiffuseFloor)) continue;
                 normalised.at(x, y) = float(p * c / r);
                 if (std::abs(p / r - 1) > fc.max_rel_deviation)
                     fc.max_rel_deviation = std::abs(p / r - 1), fc.worst_x = x, fc.worst_y = y;
                 ++fc.samples;
             }
-        if (fc.samples < 2) continue;  // the light reaches no masked pixel at a useful angle
+        any_lit = any_lit || lit > 0;
+        if (fc.samples < 2) {
+            fc.applicable = false;
+            if (lit == 0)
+                fc.reason = "the light reaches no masked pixel at cos > " + num(kFalloffCosFloor) + " (behind or grazing)";
+            else
+                fc.reason = "of " + std::to_string(lit) + " masked pixel(s) lit at cos > " + num(kFalloffCosFloor) + ", " +
+                            std::to_string(fc.samples) + " have phongref's diffuse > " + num(kDiffuseFloor) + " (2 needed)";
+            report.falloff.push_back(fc);
+            continue;
+        }
+        any_falloff_checked = true;
         auto fit = fit_falloff(normalised, 0, cos, kFalloffCosFloor, &mask);
         if (fit) {
             fc.fit = *fit;
@@ -443,6 +479,9 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
         report.falloff_passed = report.falloff_passed && fc.passed;
         report.falloff.push_back(fc);
     }
+    if (any_lit && !any_falloff_checked)
+        fail(report, report.falloff_passed,
+             "falloff: the scene has a lit diffuse term but no light could be checked (see each light's reason)");
     // ---- Diffuse profiles along a row and a column through each object.
     if (dif) {
         const auto meshes = tessellate(ref_scene);
@@ -456,6 +495,9 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
                 report.lines.push_back(lp);
             }
         }
+        if (report.lines.empty())
+            report.lines_reason = nothing_masked ? "no pixel inside the mask"
+                                                 : "no row or column through an object's centre has masked diffuse samples";
         if (report.line_max_rel_deviation > th.falloff_rel)
             fail(report, report.falloff_passed,
                  "falloff profiles: largest relative deviation " + num(report.line_max_rel_deviation) + " > " + num(th.falloff_rel));
@@ -465,11 +507,17 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
     HighlightCheck& hc = report.highlights;
     if (spe) {
         const Image& pov = term_image("specular");
-        double peak = 0;
+        double peak = 0, pov_peak = 0;
         for (int y = 0; y < report.height; ++y)
-            for (int x = 0; x < report.width; ++x) peak = std::max(peak, luminance(ref.passes.specular, x, y));
+            for (int x = 0; x < report.width; ++x) {
+                peak = std::max(peak, luminance(ref.passes.specular, x, y));
+                pov_peak = std::max(pov_peak, luminance(pov, x, y));
+            }
+        // phongref's peak sets the threshold; if phongref shows no highlight at all, POV-Ray's does,
+        // so that highlights only POV-Ray shows are still found (and fail the count check).
+        if (!(peak > 0)) peak = pov_peak;
+        hc.applicable = true;
         if (peak > 0) {
-            hc.applicable = true;
             const double min_peak = kHighlightMinPeakShare * peak;
             hc.phongref = find_highlights(ref.passes.specular, -1, min_peak, kHighlightSeparationPx);
             hc.povray = find_highlights(pov, -1, min_peak, kHighlightSeparationPx);
@@ -486,8 +534,8 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
                 fail(report, hc.passed, "highlights: centres " + num(hc.max_distance_px) + " px apart > " + num(th.highlight_px));
             if (hc.max_width_rel > th.highlight_width_rel)
                 fail(report, hc.passed, "highlights: FWHM differs by " + num(hc.max_width_rel) + " > " + num(th.highlight_width_rel));
-            report.highlights_passed = hc.passed;
         }
+        report.highlights_passed = hc.passed;
     }
 
     report.passed = report.whole_image_passed && report.falloff_passed && report.highlights_passed;
@@ -567,6 +615,8 @@ std::string report_json(const CrossvalReport& r) {
                            {"max_rel_deviation", f.max_rel_deviation},
                            {"samples", f.samples},
                            {"worst_pixel", {f.worst_x, f.worst_y}},
+                           {"applicable", f.applicable},
+                           {"reason", f.reason},
                            {"passed", f.passed}});
     json lines = json::array();
     for (const LineProfile& l : r.lines)
@@ -578,7 +628,7 @@ std::string report_json(const CrossvalReport& r) {
                          {"worst_index", l.deviation.worst_index},
                          {"samples", l.deviation.samples_compared}});
     j["falloff"] = {{"lights", falloff}, {"lines", lines}, {"line_max_rel_deviation", r.line_max_rel_deviation},
-                    {"cos_floor", kFalloffCosFloor}};
+                    {"lines_reason", r.lines_reason}, {"cos_floor", kFalloffCosFloor}};
     auto hl = [](const Highlight& h) {
         return json{{"x", h.x},           {"y", h.y},           {"peak", h.peak},
                     {"fwhm", h.fwhm},     {"fwhm_x", h.fwhm_x}, {"fwhm_y", h.fwhm_y},
@@ -619,10 +669,12 @@ std::string report_summary(const CrossvalReport& r) {
           << num(t.masked.psnr) << " dB, over " << num(r.thresholds.pixel_threshold) << ": "
           << num(100 * t.masked.share_over_threshold) << "%" << (t.passed ? "" : "  FAIL") << "\n";
     for (const FalloffCheck& f : r.falloff)
-        s << "  falloff light " << f.light << ": cos law scale " << num(f.fit.scale) << ", exponent " << num(f.fit.exponent)
+        if (!f.applicable) s << "  falloff light " << f.light << ": not checked: " << f.reason << "\n";
+        else s << "  falloff light " << f.light << ": cos law scale " << num(f.fit.scale) << ", exponent " << num(f.fit.exponent)
           << ", max rel dev " << num(f.max_rel_deviation) << " at (" << f.worst_x << ", " << f.worst_y << ")"
           << (f.passed ? "" : "  FAIL") << "\n";
     if (!r.lines.empty()) s << "  falloff profiles: " << r.lines.size() << " lines, max rel dev " << num(r.line_max_rel_deviation) << "\n";
+    if (!r.lines_reason.empty()) s << "  falloff profiles: none: " << r.lines_reason << "\n";
     if (r.highlights.applicable)
         s << "  highlights: " << r.highlights.phongref.size() << " phongref / " << r.highlights.povray.size()
           << " POV-Ray, max distance " << num(r.highlights.max_distance_px) << " px, max FWHM diff "

@@ -73,6 +73,10 @@ struct FalloffCheck {
     double max_rel_deviation = 0;  // max |I_povray / I_phongref - 1| where cos > kFalloffCosFloor
     int samples = 0;
     int worst_x = -1, worst_y = -1;
+    // false: the light has a diffuse term but nothing could be checked (reason says why); such a
+    // check neither passes nor fails, but a run where no light could be checked fails.
+    bool applicable = true;
+    std::string reason;
     bool passed = true;
 };
 
@@ -100,8 +104,9 @@ struct CrossvalReport {
     // rendered instead, and how far that is from phongref's own image (total, unmasked).
     std::string substitution;
     ImageMetrics substitution_metrics;
-    std::vector<FalloffCheck> falloff;       // per light with a diffuse term
+    std::vector<FalloffCheck> falloff;       // per light with a diffuse term (applicable or not)
     std::vector<LineProfile> lines;          // across each object on the whole diffuse pass
+    std::string lines_reason;                // non-empty: the scene has a diffuse term but no line had samples (why)
     double line_max_rel_deviation = 0;
     HighlightCheck highlights;
     double phongref_seconds = 0, povray_wall_seconds = 0, povray_process_seconds = 0, total_seconds = 0;

@@ -27,6 +27,14 @@ Expected<bool> prepare_home(const fs::path& home) {
     return true;
 }
 
+// An error message cites files in the work folder: keep it (a temp one would be removed) and say so.
+Error keep_for_error(WorkDir& w, const Error& e) {
+    w.remove = false;
+    std::string m = e.message;
+    if (!m.empty() && m.back() != '\n') m += "\n";
+    return Error{m + "povray: the work folder " + w.path + " was kept for inspection"};
+}
+
 // A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp), or
 // the requested one; either way with a private HOME inside.
 Expected<bool> setup_work_dir(WorkDir& w, const PovrayRunOptions& options) {
@@ -94,8 +102,10 @@ Expected<PovrayRun> run_povray(const std::string& sdl, const std::string& name, 
     auto program = find_povray();
     if (!program) return program.error();
     WorkDir w;
-    if (auto ok = setup_work_dir(w, options); !ok) return ok.error();
-    return run_in(*program, w.path, sdl, name, width, height, options.timeout_seconds);
+    if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_error(w, ok.error());
+    auto run = run_in(*program, w.path, sdl, name, width, height, options.timeout_seconds);
+    if (!run) return keep_for_error(w, run.error());
+    return run;
 }
 
 Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<PovrayExport>& exports,
@@ -104,7 +114,7 @@ Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<Povr
     auto program = find_povray();
     if (!program) return program.error();
     WorkDir w;
-    if (auto ok = setup_work_dir(w, options); !ok) return ok.error();
+    if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_error(w, ok.error());
     struct Job {
         size_t e, p;
     };
@@ -132,7 +142,7 @@ Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<Povr
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::vector<PovrayExportRun> out(exports.size());
     for (size_t j = 0; j < list.size(); ++j) {
-        if (!*results[j]) return results[j]->error();
+        if (!*results[j]) return keep_for_error(w, results[j]->error());
         PovrayExportRun& r = out[list[j].e];
         const PovrayExport& ex = exports[list[j].e];
         PovrayRun& run = results[j]->value();

@@ -50,29 +50,69 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
     const std::string cwd = options.working_dir;
     const int log_fd = open(options.log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (log_fd < 0) return Error{label + ": cannot write " + options.log_path};
+    // A chdir or execve failure in the child is reported through this pipe (which a successful
+    // execve closes, O_CLOEXEC): {stage, errno}, stage 1 chdir, 2 execve.
+    int err_pipe[2];
+    if (pipe2(err_pipe, O_CLOEXEC) != 0) {
+        const int e = errno;
+        close(log_fd);
+        return Error{label + ": pipe failed: " + std::string(std::strerror(e))};
+    }
     const pid_t pid = fork();
     if (pid < 0) {
+        const int e = errno;
         close(log_fd);
-        return Error{label + ": fork failed: " + std::string(std::strerror(errno))};
+        close(err_pipe[0]);
+        close(err_pipe[1]);
+        return Error{label + ": fork failed: " + std::string(std::strerror(e))};
     }
     if (pid == 0) {
         setpgid(0, 0);
+        close(err_pipe[0]);
         const int null_fd = open("/dev/null", O_RDONLY);
-        if (null_fd >= 0) dup2(null_fd, 0);
+        if (null_fd >= 0) {
+            dup2(null_fd, 0);
+            if (null_fd != 0) close(null_fd);
+        }
         dup2(log_fd, 1);
         dup2(log_fd, 2);
-        if (chdir(cwd.c_str()) != 0) _exit(126);
-        execve(argv[0], argv.data(), envp.data());
-        _exit(127);
+        int failure[2] = {1, 0};
+        if (chdir(cwd.c_str()) == 0) {
+            execve(argv[0], argv.data(), envp.data());
+            failure[0] = 2;
+        }
+        failure[1] = errno;
+        ssize_t ignored = write(err_pipe[1], failure, sizeof failure);
+        (void)ignored;
+        _exit(failure[0] == 1 ? 126 : 127);
     }
     close(log_fd);
+    close(err_pipe[1]);
+    int failure[2] = {0, 0};
+    ssize_t got;
+    do got = read(err_pipe[0], failure, sizeof failure);
+    while (got < 0 && errno == EINTR);
+    close(err_pipe[0]);
+    if (got == ssize_t(sizeof failure)) {
+        int ignored_status = 0;
+        while (waitpid(pid, &ignored_status, 0) < 0 && errno == EINTR) {
+        }
+        const std::string why(std::strerror(failure[1]));
+        if (failure[0] == 1) return Error{label + ": cannot enter working folder " + cwd + ": " + why};
+        return Error{label + ": cannot execute " + argv_s[0] + ": " + why};
+    }
     setpgid(pid, pid);  // also from the parent, so the group exists before any kill below
     const auto start = std::chrono::steady_clock::now();
     int status = 0;
     for (;;) {
         const pid_t r = waitpid(pid, &status, WNOHANG);
         if (r == pid) break;
-        if (r < 0 && errno != EINTR) return Error{label + ": waitpid failed: " + std::string(std::strerror(errno))};
+        if (r < 0 && errno != EINTR) {
+            const int e = errno;
+            kill(-pid, SIGKILL);  // do not leave the child running unwatched
+            waitpid(pid, &status, 0);
+            return Error{label + ": waitpid failed: " + std::string(std::strerror(e))};
+        }
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (elapsed > options.timeout_seconds) {
             kill(-pid, SIGKILL);
@@ -121,6 +161,7 @@ Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep
     } else {
         std::error_code ec;
         fs::create_directories(requested, ec);
+        if (ec) return Error{label + ": cannot create the folder " + requested + ": " + ec.message()};
         w.path = fs::absolute(requested).string();
     }
     return true;
