@@ -22,7 +22,8 @@ struct ProcessOptions {
 };
 
 // Runs argv (argv[0] an absolute path) and returns its exit status. Errors: cannot open the log,
-// fork or waitpid failed, timed out (killed), killed by a signal.
+// fork or waitpid failed, cannot enter the working folder or execute argv[0] (with the errno text),
+// timed out (killed), killed by a signal.
 Expected<int> run_process(const std::vector<std::string>& argv, const ProcessOptions& options);
 
 // The last n lines of text (all of it when it has fewer), for quoting a log in an error.
