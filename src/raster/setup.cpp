@@ -91,7 +91,19 @@ void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_fa
     } else if (cull_back_faces) {
         return;
     }
-    SetupTriangle t;
+    // Samples whose centre (i + 1/2) lies within the snapped bounding box; most triangles of a
+    // dense mesh cover none and stop here, before their record is written.
+    const int32_t bx0 = std::min({x[0], x[1], x[2]}), bx1 = std::max({x[0], x[1], x[2]});
+    const int32_t by0 = std::min({y[0], y[1], y[2]}), by1 = std::max({y[0], y[1], y[2]});
+    const int64_t half = kSubpixelOne / 2;
+    auto ceil_div = [](int64_t a, int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); };
+    auto floor_div = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+    const int32_t min_x = int32_t(std::max<int64_t>(0, ceil_div(bx0 - half, kSubpixelOne)));
+    const int32_t min_y = int32_t(std::max<int64_t>(0, ceil_div(by0 - half, kSubpixelOne)));
+    const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, floor_div(bx1 - half, kSubpixelOne)));
+    const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, floor_div(by1 - half, kSubpixelOne)));
+    if (min_x > max_x || min_y > max_y) return;
+    SetupTriangle& t = chunk.triangles.emplace_back();
     for (int k = 0; k < 3; ++k) {
         t.x[k] = x[order[k]];
         t.y[k] = y[order[k]];
@@ -99,28 +111,21 @@ void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_fa
         t.v[k] = in[order[k]].ref;
     }
     t.area2 = area2;
-    t.inv_area2 = float(1.0 / double(area2));
+    const double inv_area2 = 1.0 / double(area2);
+    t.inv_area2 = float(inv_area2);
     for (int k = 0; k < 3; ++k) {
         const int j = (k + 1) % 3;
         t.bias[k] = is_top_left(t.x[k], t.y[k], t.x[j], t.y[j]) ? 0 : -1;
     }
     const double z0 = in[order[0]].z, z1 = in[order[1]].z, z2 = in[order[2]].z;
     t.z0 = float(z0);
-    t.dz1 = float((z1 - z0) / double(area2));  // lambda_1 = E_2 / area2
-    t.dz2 = float((z2 - z0) / double(area2));  // lambda_2 = E_0 / area2
+    t.dz1 = float((z1 - z0) * inv_area2);  // lambda_1 = E_2 / area2
+    t.dz2 = float((z2 - z0) * inv_area2);  // lambda_2 = E_0 / area2
     t.material = material;
-    // Samples whose centre (i + 1/2) lies within the snapped bounding box.
-    const int32_t bx0 = std::min({t.x[0], t.x[1], t.x[2]}), bx1 = std::max({t.x[0], t.x[1], t.x[2]});
-    const int32_t by0 = std::min({t.y[0], t.y[1], t.y[2]}), by1 = std::max({t.y[0], t.y[1], t.y[2]});
-    const int64_t half = kSubpixelOne / 2;
-    auto ceil_div = [](int64_t a, int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); };
-    auto floor_div = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
-    t.min_x = int32_t(std::max<int64_t>(0, ceil_div(bx0 - half, kSubpixelOne)));
-    t.min_y = int32_t(std::max<int64_t>(0, ceil_div(by0 - half, kSubpixelOne)));
-    t.max_x = int32_t(std::min<int64_t>(vp.width - 1, floor_div(bx1 - half, kSubpixelOne)));
-    t.max_y = int32_t(std::min<int64_t>(vp.height - 1, floor_div(by1 - half, kSubpixelOne)));
-    if (t.min_x > t.max_x || t.min_y > t.max_y) return;
-    chunk.triangles.push_back(t);
+    t.min_x = min_x;
+    t.min_y = min_y;
+    t.max_x = max_x;
+    t.max_y = max_y;
 }
 
 ScreenVertex to_screen(const float* c, const Viewport& vp, uint32_t ref) {
