@@ -238,7 +238,7 @@ struct TileScratch {
     std::vector<uint32_t> id;
     std::vector<float> edge0, edge2;  // E_0 and E_2 of the visible triangle at each sample
     std::vector<uint16_t> coverage;
-    std::vector<int32_t> fragment_pixel, fragment_material;
+    std::vector<int32_t> fragment_pixel;
     std::vector<float> fragment_depth;
     std::vector<int> material_count;
     Batch batch;
