@@ -25,19 +25,30 @@ add_compile_options(-fno-math-errno -fno-trapping-math -fopenmp-simd)
 
 find_package(PkgConfig REQUIRED)
 # Debian's OpenImageIO CMake config names /usr/include/opencv4 and breaks generation;
-# pkg-config is the working route (see docs/dependencies.md).
+# pkg-config is the working route.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 # Scene model, loaders, image I/O: what every other part builds on.
+# Images are written with libpng and OpenEXR; OpenImageIO reads them, from a module loaded on
+# first use so that a process that only writes never loads its ~260 libraries (~0.45 s here).
+add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
+target_include_directories(phongref_oiio PRIVATE src)
+target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+
 file(GLOB core_sources CONFIGURE_DEPENDS src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
 add_library(phongref_core STATIC ${core_sources})
 target_include_directories(phongref_core PUBLIC src)
-target_link_libraries(phongref_core PUBLIC PkgConfig::OIIO nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader)
-target_compile_definitions(phongref_core PUBLIC PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json")
+target_link_libraries(phongref_core PUBLIC nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+  PRIVATE PkgConfig::OPENEXR PNG::PNG ${CMAKE_DL_LIBS})
+target_compile_definitions(phongref_core PUBLIC PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json"
+  PRIVATE PHONGREF_OIIO_MODULE="$<TARGET_FILE:phongref_oiio>")
+add_dependencies(phongref_core phongref_oiio)
 
 # The system of record: rasteriser and analytic reference.
 file(GLOB render_sources CONFIGURE_DEPENDS src/raster/*.cpp src/analytic/*.cpp src/shading/*.cpp)

@@ -13,7 +13,7 @@ cd "$here"
 
 packages=(
   g++ make cmake pkg-config
-  libopenimageio-dev openimageio-tools
+  libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev
   libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev
   googletest libgtest-dev libbenchmark-dev
   povray povray-includes blender

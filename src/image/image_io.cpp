@@ -1,8 +1,18 @@
-// Image file I/O through OpenImageIO: PNG (sRGB-encoded integers), EXR and PFM (linear float).
-// Not for: colour management beyond the sRGB transfer function, or any comparison logic.
+// Image file I/O: PNG (sRGB-encoded integers, libpng), EXR (linear float, OpenEXR) and PFM
+// written here; any format read through OpenImageIO, loaded as a module on first read
+// (image/oiio/oiio_read.cpp says why). Not for: colour management beyond the sRGB transfer
+// function, or any comparison logic.
+#include <dlfcn.h>
+#include <png.h>
 #include <unistd.h>
 
-#include <OpenImageIO/imageio.h>
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
+#include <csetjmp>
+#include <cstdio>
+#include <mutex>
 
 #include <algorithm>
 #include <atomic>
@@ -23,7 +33,6 @@
 namespace phongref {
 
 namespace fs = std::filesystem;
-namespace oiio = OIIO;
 
 // IEC 61966-2-1:1999 (sRGB), section 5.2, with the published constants: linear segment below
 // 0.0031308 (slope 12.92), otherwise 1.055 * L^(1/2.4) - 0.055. Computed in double so that the
@@ -72,14 +81,6 @@ std::vector<std::string> exr_channel_names(int channels) {
     return names;
 }
 
-std::string oiio_message(const std::string& local, const std::string& global) {
-    std::string m = !local.empty() ? local : global;
-    if (m.empty()) m = "unknown OpenImageIO error";
-    // One line: OIIO sometimes joins several messages with newlines.
-    std::replace(m.begin(), m.end(), '\n', ' ');
-    while (!m.empty() && m.back() == ' ') m.pop_back();
-    return m;
-}
 
 // Quantises to an unsigned integer code, rounding to nearest: a value v in [0,1] becomes
 // round(v * max_code). NaN becomes 0 (clamping cannot order it).
@@ -119,6 +120,106 @@ bool write_pfm(const fs::path& path, const Image& image, std::string& cause) {
         return false;
     }
     return true;
+}
+
+// PNG through libpng: 8 or 16 bits, grey, grey + alpha, RGB or RGBA, tagged sRGB. libpng reports
+// errors by longjmp, so this function holds no object with a destructor across png_* calls.
+bool write_png(const fs::path& path, const Image& image, bool png16, std::string& cause) {
+    const int w = image.width(), h = image.height(), ch = image.channels();
+    std::vector<uint8_t> bytes8;
+    std::vector<uint16_t> bytes16;
+    if (png16) bytes16 = quantise_png<uint16_t>(image, 65535.0);
+    else bytes8 = quantise_png<uint8_t>(image, 255.0);
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        cause = std::string("cannot open for writing: ") + std::strerror(errno);
+        return false;
+    }
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info || setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        std::fclose(f);
+        cause = "libpng failed to write the file";
+        return false;
+    }
+    png_init_io(png, f);
+    static const int kColourType[5] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
+                                       PNG_COLOR_TYPE_RGB_ALPHA};
+    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), png16 ? 16 : 8, kColourType[ch], PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    png_write_info(png, info);
+    if (png16) png_set_swap(png);  // PNG stores 16-bit samples big-endian; ours are host order
+    const size_t row_samples = size_t(w) * ch;
+    for (int y = 0; y < h; ++y) {
+        png_const_bytep row = png16 ? reinterpret_cast<png_const_bytep>(bytes16.data() + y * row_samples)
+                                    : bytes8.data() + y * row_samples;
+        png_write_row(png, row);
+    }
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    if (std::fclose(f) != 0) {
+        cause = std::string("cannot finish writing: ") + std::strerror(errno);
+        return false;
+    }
+    return true;
+}
+
+// EXR through OpenEXR: 32-bit FLOAT channels (half keeps 11 significant bits, too few for the
+// comparisons' tolerances).
+bool write_exr(const fs::path& path, const Image& image, std::string& cause) {
+    const int w = image.width(), h = image.height(), ch = image.channels();
+    try {
+        Imf::Header header(w, h);
+        // Uncompressed: zlib on 25 MB of float (1920x1080 RGB) costs 0.15-0.3 s here, more than
+        // the whole render; `oiiotool in.exr --compression zip -o out.exr` recompresses.
+        header.compression() = Imf::NO_COMPRESSION;
+        const std::vector<std::string> names = exr_channel_names(ch);
+        for (const std::string& name : names) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+        Imf::FrameBuffer frame;
+        char* base = reinterpret_cast<char*>(const_cast<float*>(image.data()));
+        for (int c = 0; c < ch; ++c)
+            frame.insert(names[c], Imf::Slice(Imf::FLOAT, base + sizeof(float) * c, sizeof(float) * ch,
+                                              sizeof(float) * size_t(ch) * w));
+        Imf::OutputFile file(path.c_str(), header);
+        file.setFrameBuffer(frame);
+        file.writePixels(h);
+    } catch (const std::exception& e) {
+        cause = e.what();
+        for (char& c : cause)
+            if (c == '\n' || c == '\r') c = ' ';
+        return false;
+    }
+    return true;
+}
+
+// The OpenImageIO reader module, loaded once per process: first the path CMake built it at, then
+// next to the running executable.
+using OiioRead = bool (*)(const std::string&, Image&, std::string&, std::string&);
+
+Expected<OiioRead> oiio_reader() {
+    static std::once_flag once;
+    static OiioRead read = nullptr;
+    static std::string load_error;
+    std::call_once(once, [] {
+        std::vector<std::string> candidates = {PHONGREF_OIIO_MODULE};
+        std::error_code ec;
+        const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+        if (!ec) candidates.push_back((exe.parent_path() / fs::path(PHONGREF_OIIO_MODULE).filename()).string());
+        for (const std::string& candidate : candidates) {
+            void* handle = dlopen(candidate.c_str(), RTLD_NOW | RTLD_LOCAL);
+            if (!handle) {
+                load_error = dlerror();
+                continue;
+            }
+            read = reinterpret_cast<OiioRead>(dlsym(handle, "phongref_oiio_read_image"));
+            if (read) return;
+            load_error = candidate + ": no phongref_oiio_read_image";
+        }
+    });
+    if (!read) return Error{"cannot load the image reader module (OpenImageIO): " + load_error};
+    return read;
 }
 
 }  // namespace
@@ -163,46 +264,9 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
         return true;
     }
 
-    auto out = oiio::ImageOutput::create(format);
-    if (!out) return Error{path + ": " + oiio_message("", oiio::geterror())};
-
-    oiio::ImageSpec spec;
-    std::vector<uint8_t> bytes8;
-    std::vector<uint16_t> bytes16;
-    std::vector<float> floats;
-    const void* pixels = nullptr;
-    if (format == "png") {
-        spec = oiio::ImageSpec(w, h, ch, png16 ? oiio::TypeDesc::UINT16 : oiio::TypeDesc::UINT8);
-        // Our alpha is unassociated; without this OIIO would divide colour by alpha on write.
-        spec.attribute("oiio:UnassociatedAlpha", 1);
-        spec.attribute("oiio:ColorSpace", "sRGB");
-        if (png16) {
-            bytes16 = quantise_png<uint16_t>(image, 65535.0);
-            pixels = bytes16.data();
-        } else {
-            bytes8 = quantise_png<uint8_t>(image, 255.0);
-            pixels = bytes8.data();
-        }
-    } else {
-        // FLOAT, not HALF: half keeps 11 significant bits, too few for the comparisons' tolerances.
-        spec = oiio::ImageSpec(w, h, ch, oiio::TypeDesc::FLOAT);
-        if (format == "openexr") {
-            spec.channelnames = exr_channel_names(ch);
-            spec.alpha_channel = ch == 4 ? 3 : -1;
-            spec.attribute("compression", "zip");  // lossless
-        }
-        spec.attribute("oiio:ColorSpace", "Linear");
-        floats.assign(image.data(), image.data() + image.size());
-        pixels = floats.data();
-    }
-
-    if (!out->open(tmp_path.string(), spec)) return fail(oiio_message(out->geterror(), oiio::geterror()));
-    const bool wrote = out->write_image(spec.format, pixels);
-    const std::string write_error = wrote ? std::string() : oiio_message(out->geterror(), oiio::geterror());
-    const bool closed = out->close();
-    if (!wrote) return fail(write_error);
-    if (!closed) return fail(oiio_message(out->geterror(), oiio::geterror()));
-    out.reset();
+    std::string cause;
+    const bool written = format == "png" ? write_png(tmp_path, image, png16, cause) : write_exr(tmp_path, image, cause);
+    if (!written) return fail(cause);
 
     std::error_code ec;
     fs::rename(tmp_path, final_path, ec);
@@ -211,19 +275,11 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
 }
 
 Expected<Image> read_image(const std::string& path, bool linear_png) {
-    // Ask for unassociated alpha so PNG colour is not premultiplied on read (we never premultiply).
-    oiio::ImageSpec config;
-    config.attribute("oiio:UnassociatedAlpha", 1);
-    auto in = oiio::ImageInput::open(path, &config);
-    if (!in) return Error{path + ": " + oiio_message("", oiio::geterror())};
-    const oiio::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.depth > 1)
-        return Error{path + ": unsupported image shape"};
-    Image image(spec.width, spec.height, spec.nchannels);
-    if (!in->read_image(0, 0, 0, spec.nchannels, oiio::TypeDesc::FLOAT, image.data()))
-        return Error{path + ": " + oiio_message(in->geterror(), oiio::geterror())};
-    const std::string format = in->format_name();
-    in->close();
+    auto reader = oiio_reader();
+    if (!reader) return Error{path + ": " + reader.error().message};
+    Image image;
+    std::string format, cause;
+    if (!(*reader.value())(path, image, format, cause)) return Error{path + ": " + cause};
 
     // The caller's flag decides, not oiio:ColorSpace: POV-Ray's linear PNGs still carry sRGB tags.
     if ((format == "png" || format == "jpeg") && !linear_png) {
