@@ -185,7 +185,7 @@ TEST(ImageIo, MissingFolderFailsAndLeavesNothing) {
 }
 
 TEST(ImageIo, FailedRenameLeavesNoTempFile) {
-    // The target name is an existing non-empty folder: OIIO writes the temporary file fine, the
+    // The target name is an existing non-empty folder: the temporary file is written fine, the
     // rename onto the folder fails, and the temporary file must be gone.
     const std::string dir = phongref::test::make_temp_dir("rename");
     const std::string target = dir + "/taken.png";

@@ -10,6 +10,7 @@
 #include "cli/commands.h"
 #include "crossval/blender_crossval.h"
 #include "crossval/crossval.h"
+#include "scene/text_file.h"
 
 namespace phongref::cli {
 
@@ -105,19 +106,9 @@ int run_crossval(const CrossvalCommand& cmd) {
         std::error_code ec;
         std::filesystem::create_directories(cmd.out_dir, ec);
         const std::string path = (std::filesystem::path(cmd.out_dir) / "crossval.json").string();
-        const std::string tmp = path + ".tmp";
-        {
-            std::ofstream f(tmp, std::ios::binary);
-            f << json.str() << "\n";
-            if (!f) {
-                std::filesystem::remove(tmp, ec);
-                report_error(path + ": cannot write the report");
-                return kRuntime;
-            }
-        }
-        std::filesystem::rename(tmp, path, ec);
-        if (ec) {
-            report_error(path + ": cannot write the report: " + ec.message());
+        auto written = write_text_file_atomically(path, json.str() + "\n");
+        if (!written) {
+            report_error(written.error().message);
             return kRuntime;
         }
     }

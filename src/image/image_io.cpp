@@ -4,7 +4,6 @@
 // function, or any comparison logic.
 #include <dlfcn.h>
 #include <png.h>
-#include <unistd.h>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -15,7 +14,6 @@
 #include <mutex>
 
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cerrno>
 #include <cmath>
@@ -29,6 +27,7 @@
 #include <vector>
 
 #include "image/image.h"
+#include "scene/text_file.h"
 
 namespace phongref {
 
@@ -229,7 +228,7 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
     std::string format;
     if (ext == ".png") format = "png";
     else if (ext == ".exr") format = "openexr";
-    else if (ext == ".pfm") format = "pfm";  // written here: OIIO 2.4 reads PFM but cannot write it
+    else if (ext == ".pfm") format = "pfm";
     else return Error{path + ": unsupported image extension '" + ext + "' (expected .png, .exr or .pfm)"};
 
     const int w = image.width(), h = image.height(), ch = image.channels();
@@ -241,37 +240,11 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
     if (format == "pfm" && ch != 1 && ch != 3)
         return Error{path + ": PFM holds 1 or 3 channels, image has " + std::to_string(ch)};
 
-    // Temporary name in the same folder (so rename is atomic on one file system), keeping the
-    // extension because some OIIO plugins look at it. pid + a per-process counter keeps two
-    // writers (processes or threads) of the same name from sharing a temporary file.
-    static std::atomic<unsigned> write_counter{0};
-    const fs::path final_path(path);
-    const fs::path tmp_path = final_path.parent_path() /
-                              ("." + final_path.stem().string() + ".tmp-" + std::to_string(getpid()) + "-" +
-                               std::to_string(write_counter++) + final_path.extension().string());
-    auto fail = [&](const std::string& cause) -> Expected<bool> {
-        std::error_code ec;
-        fs::remove(tmp_path, ec);  // best effort; the error reported is the original cause
-        return Error{path + ": " + cause};
-    };
-
-    if (format == "pfm") {
-        std::string cause;
-        if (!write_pfm(tmp_path, image, cause)) return fail(cause);
-        std::error_code ec;
-        fs::rename(tmp_path, final_path, ec);
-        if (ec) return fail("cannot rename temporary file: " + ec.message());
-        return true;
-    }
-
-    std::string cause;
-    const bool written = format == "png" ? write_png(tmp_path, image, png16, cause) : write_exr(tmp_path, image, cause);
-    if (!written) return fail(cause);
-
-    std::error_code ec;
-    fs::rename(tmp_path, final_path, ec);
-    if (ec) return fail("cannot rename temporary file: " + ec.message());
-    return true;
+    return write_file_atomically(path, [&](const std::string& temp, std::string& cause) {
+        if (format == "pfm") return write_pfm(temp, image, cause);
+        if (format == "png") return write_png(temp, image, png16, cause);
+        return write_exr(temp, image, cause);
+    });
 }
 
 Expected<Image> read_image(const std::string& path, bool linear_png) {

@@ -1,14 +1,21 @@
-// Writing generated text files (exported scenes, scripts): atomic replacement of a file, and
-// numbers in shortest round-trip form. Not for: reading files, or a format's own number syntax.
+// Writing generated files (images, exported scenes, scripts, reports): atomic replacement of a
+// file, and numbers in shortest round-trip form. Not for: reading files, or a format's own
+// number syntax.
 #pragma once
+#include <functional>
 #include <string>
 
 #include "scene/error.h"
 
 namespace phongref {
 
-// Writes text to a temporary name in path's folder, then renames it over path: afterwards the
-// file is complete or absent. Error: "<path>: cannot write[: <cause>]"; the temporary is removed.
+// Lets write_to fill a temporary name in path's folder (same file system, so the rename is
+// atomic; unique per process and call), then renames it over path: afterwards the file is
+// complete or absent. write_to returns false with a cause on failure. Error: "<path>: <cause>";
+// the temporary is removed.
+Expected<bool> write_file_atomically(const std::string& path,
+                                     const std::function<bool(const std::string& temp, std::string& cause)>& write_to);
+// The same for a text: error "<path>: cannot write[: <cause>]".
 Expected<bool> write_text_file_atomically(const std::string& path, const std::string& text);
 
 // Shortest decimal that reads back to the same value (std::to_chars); zero (also -0) is "0".
