@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+#include <utility>
 #include <vector>
 
 namespace phongref {
@@ -32,6 +33,16 @@ struct HugePageAllocator {
         return static_cast<T*>(p);
     }
     void deallocate(T* p, size_t) { std::free(p); }
+    // resize(n) default-initialises (leaves floats as they are) rather than zeroing: a frame's
+    // buffers are written whole by their producer, and zeroing 25 MB first cost ~2.5 ms.
+    template <class U>
+    void construct(U* p) noexcept(noexcept(U())) {
+        ::new (static_cast<void*>(p)) U;
+    }
+    template <class U, class... Args>
+    void construct(U* p, Args&&... args) {
+        ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
     friend bool operator==(const HugePageAllocator&, const HugePageAllocator&) { return true; }
 };
 

@@ -16,6 +16,15 @@ public:
     Image() = default;
     Image(int width, int height, int channels, float fill = 0.0f)
         : width_(width), height_(height), channels_(channels), pixels_(size_t(width) * height * channels, fill) {}
+    // Pixels left unset, for a producer that writes every one of them.
+    static Image uninitialized(int width, int height, int channels) {
+        Image image;
+        image.width_ = width;
+        image.height_ = height;
+        image.channels_ = channels;
+        image.pixels_.resize(size_t(width) * height * channels);
+        return image;
+    }
     int width() const { return width_; }
     int height() const { return height_; }
     int channels() const { return channels_; }

@@ -31,8 +31,16 @@ struct AttributeLayout {
 };
 // Gouraud/flat attribute offsets.
 constexpr int kAttrDiffuse = 0, kAttrSpecular = 3, kAttrNormal = 6, kAttrPerLight = 9, kPerLightFloats = 7;
-// Phong attribute offsets.
-constexpr int kAttrPosition = 0, kAttrPhongNormal = 3;
+// Phong attribute offset: the normal is all it interpolates (positions come from the view ray).
+constexpr int kAttrPhongNormal = 0;
+
+// The view ray through the centre of sample (X, Y) is affine in X and Y. Perspective: from
+// `origin` (the eye) along base + X dx + Y dy, scaled so its forward component is 1; then the
+// point at clip w is origin + w (base + X dx + Y dy). Orthographic: from base + X dx + Y dy
+// along `origin` (forward).
+struct RayPlane {
+    float origin[3], base[3], dx[3], dy[3];
+};
 
 struct FrameContext {
     const Scene* scene;
@@ -40,6 +48,7 @@ struct FrameContext {
     bool perspective;
     CameraFrame frame;
     Vec3 eye, view_dir;  // view_dir: -forward, the constant v of an orthographic camera
+    RayPlane rays;       // in sample space (aa x aa samples per pixel)
     bool two_sided;
     int aa;
     bool want_passes, want_per_light;
@@ -52,11 +61,12 @@ struct FrameContext {
 struct Batch {
     std::vector<float> px, py, pz, nx, ny, nz, vx, vy, vz;
     std::vector<float> dr, dg, db, sr, sg, sb, diffuse_factor, specular_factor;
+    std::vector<float> depth;  // eye-space distance along the view axis (fragments only)
     std::vector<float> light_terms;  // per light: lambert, diffuse rgb, specular rgb (7 arrays of capacity)
     int capacity = 0;
     void resize(int n, int lights) {
         capacity = n;
-        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &diffuse_factor, &specular_factor})
+        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &diffuse_factor, &specular_factor, &depth})
             a->assign(n, 0.0f);
         light_terms.assign(size_t(n) * kPerLightFloats * lights, 0.0f);
     }
@@ -69,6 +79,9 @@ struct Batch {
                 sb.data() + offset, nullptr, diffuse_factor.data() + offset, specular_factor.data() + offset};
     }
     float* light_array(int light, int k) { return light_terms.data() + (size_t(light) * kPerLightFloats + k) * capacity; }
+    const float* light_array(int light, int k) const {
+        return light_terms.data() + (size_t(light) * kPerLightFloats + k) * capacity;
+    }
 };
 
 // Points [begin, end) of the batch share `material`: add every light's terms. With per-light
@@ -133,11 +146,11 @@ void view_and_facing(const FrameContext& fc, Batch& b, int begin, int end) {
 // Vertex stage: world-space meshes -> clip positions and the attributes the fragments interpolate.
 
 VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& meshes, const AttributeLayout& layout,
-                                 int threads) {
+                                 const Viewport& vp, int threads) {
     const Camera& cam = fc.scene->camera;
-    const Mat4 vp = projection_matrix(cam) * view_matrix(cam);
+    const Mat4 view_projection = projection_matrix(cam) * view_matrix(cam);
     float m[16];
-    for (int i = 0; i < 16; ++i) m[i] = float(vp.m[i]);
+    for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]);
     VertexStream s;
     s.stride = layout.stride;
     const bool flat = fc.mode == ShadingMode::flat;
@@ -147,6 +160,7 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
         triangles += mesh.triangles.size();
     }
     s.clip.resize(4 * vertices);
+    s.screen.resize(vertices);
     s.attr.assign(size_t(s.stride) * vertices, 0.0f);
     s.triangles.resize(3 * triangles);
     s.triangle_material.resize(triangles);
@@ -172,14 +186,13 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
                 const Vec3& p = position_of(i);
                 float* c = &s.clip[4 * (vbase + i)];
                 for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p.x + m[4 * r + 1] * p.y + m[4 * r + 2] * p.z + m[4 * r + 3];
+                s.screen[vbase + i] = screen_vertex(c, vp);
             }
             float* attr = &s.attr[size_t(s.stride) * vbase];
             if (layout.lit_per_fragment) {
                 for (size_t i = first; i < last; ++i) {
                     float* a = attr + s.stride * i;
-                    const Vec3& p = mesh.positions[i];
                     const Vec3& n = mesh.normals[i];
-                    a[kAttrPosition] = p.x; a[kAttrPosition + 1] = p.y; a[kAttrPosition + 2] = p.z;
                     a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
                 }
                 return;
@@ -225,201 +238,353 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
 }
 
 // ---------------------------------------------------------------------------------------------
-// Per-tile work: coverage and depth, then fragments.
+// Per-tile work. Coverage and depth run triangle by triangle over 8-sample runs of a tile row
+// (GCC vector types: one AVX-512 or two AVX2 registers per run); a sample that passes the depth
+// test takes the triangle's material and its interpolation planes evaluated there, so the
+// fragment stage that follows reads every fragment's inputs from contiguous tile rows and
+// never looks a triangle up.
+
+using i64x8 = int64_t __attribute__((vector_size(64)));
+using i32x8 = int32_t __attribute__((vector_size(32)));
+using f32x8 = float __attribute__((vector_size(32)));
+using f32x16 = float __attribute__((vector_size(64)));
+constexpr int kLanes = 8;
+constexpr int32_t kNoMaterial = -1;
+
+using i32x16 = int32_t __attribute__((vector_size(64)));
+
+template <class V, class T>
+inline V load(const T* p) {
+    V v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+template <class V, class T>
+inline void store(T* p, const V& v) {
+    __builtin_memcpy(p, &v, sizeof v);
+}
+
+
+// Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them.
+inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
+    // Output vector k holds floats 16k .. 16k + 15, float i being channel i % 3 of pixel i / 3:
+    // the first shuffle places r and g, the second b.
+    constexpr i32x16 rg[3] = {{0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5},
+                              {21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26},
+                              {0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0}};
+    constexpr i32x16 with_b[3] = {{0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15},
+                                  {0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15},
+                                  {26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31}};
+    f32x16 v[3];
+    for (int k = 0; k < 3; ++k) v[k] = __builtin_shuffle(__builtin_shuffle(r, g, rg[k]), b, with_b[k]);
+    if (n == 16) __builtin_memcpy(out, v, sizeof v);
+    else __builtin_memcpy(out, v, sizeof(float) * 3 * size_t(n));
+}
+
+// Smallest and largest material among lanes [0, tw) of a tile row that something covers;
+// hi == kNoMaterial for an empty row.
+inline void material_range(const int32_t* material, int tw, int& lo, int& hi) {
+    const i32x16 lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    i32x16 vlo = i32x16{} + INT32_MAX, vhi = i32x16{} + kNoMaterial;
+    for (int x = 0; x < tw; x += 16) {
+        const i32x16 m = load<i32x16>(material + x);
+        const i32x16 valid = (lane + x < tw) & (m != kNoMaterial);
+        vlo = valid && m < vlo ? m : vlo;
+        vhi = valid && m > vhi ? m : vhi;
+    }
+    lo = INT32_MAX;
+    hi = kNoMaterial;
+    for (int i = 0; i < 16; ++i) {
+        lo = std::min(lo, vlo[i]);
+        hi = std::max(hi, vhi[i]);
+    }
+}
+
+inline f32x16 sqrt16(f32x16 v) {
+    for (int i = 0; i < 16; ++i) v[i] = std::sqrt(v[i]);  // GCC emits one vsqrtps
+    return v;
+}
 
 struct SampleTargets {
     Image color, ambient, diffuse, specular, normal, depth, coverage;
     std::vector<Image> diffuse_light, specular_light, lambert_light;
 };
 
-struct TileScratch {
-    std::vector<float> depth;
-    std::vector<uint32_t> id;
-    std::vector<float> edge0, edge2;  // E_0 and E_2 of the visible triangle at each sample
-    std::vector<uint16_t> coverage;
-    std::vector<int32_t> fragment_pixel;
-    std::vector<float> fragment_depth;
-    std::vector<int> material_count;
-    Batch batch;
-};
+constexpr int kTileSamples = kTileSize * kTileSize;
 
-inline uint32_t triangle_id(uint32_t chunk, uint32_t local, int local_bits) { return (chunk << local_bits) | local; }
+struct TileScratch {
+    std::vector<float> depth;        // z_ndc of the nearest fragment so far
+    std::vector<int32_t> material;   // its material, kNoMaterial where nothing covers the sample
+    std::vector<float> planes;       // planes 1.. of the layout evaluated there, one tile each
+    std::vector<int32_t> coverage;   // fragments that passed the coverage test (passes only)
+    Batch row, work, mixed;          // one tile row of fragments; `mixed` merges materials
+    std::vector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
+};
 
 struct TileJob {
     const FrameContext* fc;
     const AttributeLayout* layout;
-    const VertexStream* stream;
     const std::vector<SetupChunk>* chunks;
     const Viewport* vp;
-    int local_bits;
     SampleTargets* out;
-    // Per chunk, its triangles and its clip-made vertices' attributes: one indirection per lookup.
-    std::vector<const SetupTriangle*> chunk_triangles;
-    std::vector<const float*> chunk_extra_attr;
 };
 
-const float* vertex_attr(const TileJob& job, uint32_t chunk, uint32_t ref) {
-    if (ref & kExtraVertexBit) return job.chunk_extra_attr[chunk] + size_t(job.layout->stride) * (ref & ~kExtraVertexBit);
-    return &job.stream->attr[size_t(job.layout->stride) * ref];
+// Coverage, depth test and plane evaluation of one triangle over the part of its bounding box
+// inside the tile. Planes is the number of planes after depth (a compile-time constant for
+// Phong shading's four, 0 for "given at run time").
+template <int Planes, bool CountCoverage>
+void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_planes, int tx0, int ty0, int tx1, int ty1,
+                    TileScratch& ts) {
+    const int plane_n = Planes > 0 ? Planes : runtime_planes;
+    const int x0 = std::max(t.min_x, tx0), x1 = std::min(t.max_x, tx1);
+    const int y0 = std::max(t.min_y, ty0), y1 = std::min(t.max_y, ty1);
+    if (x0 > x1 || y0 > y1) return;
+    // Runs start on a multiple of 8 within the tile row. Lanes left of x0 or right of x1 are
+    // tested too: the edge functions are exact everywhere, so they cover only what the
+    // triangle covers.
+    const int run0 = (x0 - tx0) & ~(kLanes - 1), run1 = x1 - tx0;
+    const int64_t half = kSubpixelOne / 2;
+    const int64_t X = int64_t(tx0 + run0) * kSubpixelOne + half, Y = int64_t(y0) * kSubpixelOne + half;
+    const i64x8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
+    int64_t row[3];
+    i64x8 lane_step[3];
+    int64_t run_step[3], step_y[3];
+    for (int e = 0; e < 3; ++e) {
+        const int j = (e + 1) % 3;
+        const int64_t ex = int64_t(t.x[j]) - t.x[e], ey = int64_t(t.y[j]) - t.y[e];
+        row[e] = ex * (Y - t.y[e]) - ey * (X - t.x[e]) + t.bias[e];
+        lane_step[e] = lane * (-ey * kSubpixelOne);
+        run_step[e] = -ey * kSubpixelOne * kLanes;
+        step_y[e] = ex * kSubpixelOne;
+    }
+    // Plane k at a sample: c + gx (X - min_x) + gy (Y - min_y).
+    const f32x8 lane_f = {0, 1, 2, 3, 4, 5, 6, 7};
+    const f32x8 dx0 = lane_f + float(tx0 + run0 - t.min_x);
+    const i32x8 material = i32x8{} + t.material;
+    float row_c[1 + 32];
+    const int row_floats = 1 + plane_n;
+    for (int y = y0; y <= y1; ++y) {
+        const float dy = float(y - t.min_y);
+        for (int k = 0; k < row_floats && k < 33; ++k) row_c[k] = planes[3 * k] + planes[3 * k + 2] * dy;
+        i64x8 e0 = row[0] + lane_step[0], e1 = row[1] + lane_step[1], e2 = row[2] + lane_step[2];
+        f32x8 dx = dx0;
+        const size_t at_row = size_t(y - ty0) * kTileSize;
+        for (int r = run0; r <= run1; r += kLanes) {
+            const i32x8 inside = __builtin_convertvector((e0 | e1 | e2) >= 0, i32x8);
+            const size_t at = at_row + r;
+            if constexpr (CountCoverage) store(&ts.coverage[at], load<i32x8>(&ts.coverage[at]) - inside);
+            const f32x8 z = row_c[0] + planes[1] * dx;
+            const f32x8 depth = load<f32x8>(&ts.depth[at]);
+            const i32x8 pass = inside & (z < depth);
+            store(&ts.depth[at], pass ? z : depth);
+            store(&ts.material[at], pass ? material : load<i32x8>(&ts.material[at]));
+            for (int k = 0; k < plane_n; ++k) {
+                float* buffer = &ts.planes[size_t(k) * kTileSamples + at];
+                const f32x8 value = row_c[1 + k] + planes[3 * (1 + k) + 1] * dx;
+                store(buffer, pass ? value : load<f32x8>(buffer));
+            }
+            e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
+            dx += float(kLanes);
+        }
+        row[0] += step_y[0]; row[1] += step_y[1]; row[2] += step_y[2];
+    }
+}
+
+// The fragments of tile row y (lanes [0, tw)) as the lighting loops take them: Phong shading
+// turns 1/w and n/w into the world position on the view ray and the unit normal facing the
+// viewer; Gouraud and flat divide their lit terms by 1/w.
+void fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, const TileScratch& ts, int tx0, int ty0,
+                     int y, int tw, Batch& b) {
+    const size_t at = size_t(y) * kTileSize;
+    const float* inv_w = &ts.planes[size_t(kPlaneInvW - 1) * kTileSamples + at];
+    auto attribute = [&](int j) { return &ts.planes[size_t(kPlaneFirstAttribute - 1 + j) * kTileSamples + at]; };
+    const float* depth = &ts.depth[at];
+    const float Y = float(ty0 + y);
+    const float near = float(fc.near), far = float(fc.far);
+    if (!layout.lit_per_fragment) {
+        for (int x = 0; x < tw; ++x) {
+            const float w = 1.0f / inv_w[x];
+            b.dr[x] = attribute(kAttrDiffuse)[x] * w; b.dg[x] = attribute(kAttrDiffuse + 1)[x] * w;
+            b.db[x] = attribute(kAttrDiffuse + 2)[x] * w;
+            b.sr[x] = attribute(kAttrSpecular)[x] * w; b.sg[x] = attribute(kAttrSpecular + 1)[x] * w;
+            b.sb[x] = attribute(kAttrSpecular + 2)[x] * w;
+            b.nx[x] = attribute(kAttrNormal)[x] * w; b.ny[x] = attribute(kAttrNormal + 1)[x] * w;
+            b.nz[x] = attribute(kAttrNormal + 2)[x] * w;
+            b.depth[x] = fc.perspective ? w : 0.5f * ((far - near) * depth[x] + (far + near));
+        }
+        for (int L = 0; L < layout.per_light; ++L)
+            for (int k = 0; k < kPerLightFloats; ++k) {
+                const float* a = attribute(kAttrPerLight + kPerLightFloats * L + k);
+                float* out = b.light_array(L, k);
+                for (int x = 0; x < tw; ++x) out[x] = a[x] / inv_w[x];
+            }
+        return;
+    }
+    // A sample's world position: perspective, eye + w dir(X, Y) with dir's forward component 1
+    // (w_clip is the distance along the view axis), and v = -dir / |dir|; orthographic,
+    // origin(X, Y) + depth forward, and v = -forward. Then n = (n/w) / |n/w| (the 1/w cancels),
+    // flipped towards v where two-sided. Opposite vertex normals can interpolate to zero: such
+    // a point keeps n = 0 (no diffuse or specular) rather than NaN.
+    // Whole 16-lane runs: lanes past tw read finite leftovers and are discarded.
+    const float* nwx = attribute(kAttrPhongNormal);
+    const float* nwy = attribute(kAttrPhongNormal + 1);
+    const float* nwz = attribute(kAttrPhongNormal + 2);
+    const RayPlane& R = fc.rays;
+    const float bx = R.base[0] + Y * R.dy[0], by = R.base[1] + Y * R.dy[1], bz = R.base[2] + Y * R.dy[2];
+    const float ox = R.origin[0], oy = R.origin[1], oz = R.origin[2];
+    const f32x16 lane = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    const f32x16 zero = {}, one = zero + 1.0f;
+    for (int x = 0; x < tw; x += 16) {
+        const f32x16 X = lane + float(tx0 + x);
+        const f32x16 dx = bx + X * R.dx[0], dy = by + X * R.dx[1], dz = bz + X * R.dx[2];
+        f32x16 px, py, pz, vx, vy, vz, s;
+        if (fc.perspective) {
+            s = one / load<f32x16>(inv_w + x);
+            px = ox + s * dx; py = oy + s * dy; pz = oz + s * dz;
+            const f32x16 inv_len = one / sqrt16(dx * dx + dy * dy + dz * dz);
+            vx = -dx * inv_len; vy = -dy * inv_len; vz = -dz * inv_len;
+        } else {
+            s = 0.5f * ((far - near) * load<f32x16>(depth + x) + (far + near));
+            px = dx + s * ox; py = dy + s * oy; pz = dz + s * oz;
+            vx = zero - ox; vy = zero - oy; vz = zero - oz;
+        }
+        f32x16 nx = load<f32x16>(nwx + x), ny = load<f32x16>(nwy + x), nz = load<f32x16>(nwz + x);
+        const f32x16 len2 = nx * nx + ny * ny + nz * nz;
+        f32x16 inv_n = len2 > 0.0f ? one / sqrt16(len2) : zero;
+        if (fc.two_sided) inv_n = (nx * vx + ny * vy + nz * vz) < 0.0f ? -inv_n : inv_n;
+        nx *= inv_n; ny *= inv_n; nz *= inv_n;
+        store(&b.px[x], px); store(&b.py[x], py); store(&b.pz[x], pz);
+        store(&b.vx[x], vx); store(&b.vy[x], vy); store(&b.vz[x], vz);
+        store(&b.nx[x], nx); store(&b.ny[x], ny); store(&b.nz[x], nz);
+        store(&b.depth[x], s);
+        store(&b.dr[x], zero); store(&b.dg[x], zero); store(&b.db[x], zero);
+        store(&b.sr[x], zero); store(&b.sg[x], zero); store(&b.sb[x], zero);
+    }
+}
+
+// Lanes of `from` where material == m replace those of `to`: terms, normal and per-light terms.
+void merge_material(const Batch& from, const int32_t* material, int m, int tw, int lights, Batch& to) {
+    auto take = [&](const std::vector<float>& src, std::vector<float>& dst) {
+        for (int x = 0; x < tw; ++x) dst[x] = material[x] == m ? src[x] : dst[x];
+    };
+    take(from.dr, to.dr); take(from.dg, to.dg); take(from.db, to.db);
+    take(from.sr, to.sr); take(from.sg, to.sg); take(from.sb, to.sb);
+    take(from.nx, to.nx); take(from.ny, to.ny); take(from.nz, to.nz);
+    take(from.depth, to.depth);
+    for (int L = 0; L < lights; ++L)
+        for (int k = 0; k < kPerLightFloats; ++k) {
+            const float* src = from.light_array(L, k);
+            float* dst = to.light_array(L, k);
+            for (int x = 0; x < tw; ++x) dst[x] = material[x] == m ? src[x] : dst[x];
+        }
 }
 
 void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     const Viewport& vp = *job.vp;
+    const FrameContext& fc = *job.fc;
+    const AttributeLayout& layout = *job.layout;
     const int tx0 = (tile % vp.tiles_x) * kTileSize, ty0 = (tile / vp.tiles_x) * kTileSize;
     const int tx1 = std::min(tx0 + kTileSize, vp.width) - 1, ty1 = std::min(ty0 + kTileSize, vp.height) - 1;
     const int tw = tx1 - tx0 + 1, th = ty1 - ty0 + 1;
-    ts.depth.assign(size_t(kTileSize) * kTileSize, INFINITY);
-    ts.id.assign(size_t(kTileSize) * kTileSize, kNoTriangle);
-    ts.edge0.resize(size_t(kTileSize) * kTileSize);
-    ts.edge2.resize(size_t(kTileSize) * kTileSize);
-    const bool count_coverage = job.fc->want_passes;
-    if (count_coverage) ts.coverage.assign(size_t(kTileSize) * kTileSize, 0);
-    const int64_t half = kSubpixelOne / 2;
+    const int planes_after_depth = plane_count(layout.stride) - 1;
+    const int lights = fc.want_per_light ? int(fc.scene->lights.size()) : 0;
+    if (ts.depth.empty()) {
+        ts.depth.resize(kTileSamples);
+        ts.material.resize(kTileSamples);
+        // Samples nothing covers keep finite values from earlier tiles: the fragment stage runs
+        // over whole rows and discards them, and finite inputs keep its arithmetic defined.
+        ts.planes.assign(size_t(planes_after_depth) * kTileSamples, 1.0f);
+        ts.row.resize(kTileSize, lights);
+        ts.work.resize(kTileSize, lights);
+        ts.mixed.resize(kTileSize, lights);
+        ts.ambient.resize(3 * kTileSize);
+    }
+    std::fill(ts.depth.begin(), ts.depth.end(), INFINITY);
+    std::fill(ts.material.begin(), ts.material.end(), kNoMaterial);
+    const bool count_coverage = fc.want_passes;
+    if (count_coverage) ts.coverage.assign(kTileSamples, 0);
 
     // Coverage and depth test, triangles in input order; the strict z < depth keeps the first
     // of two equal depths, whatever thread runs the tile.
-    for (uint32_t c = 0; c < job.chunks->size(); ++c) {
-        const SetupChunk& chunk = (*job.chunks)[c];
+    const bool phong4 = layout.lit_per_fragment && planes_after_depth == 4;
+    const int plane_floats = 3 * plane_count(layout.stride);
+    for (const SetupChunk& chunk : *job.chunks) {
         for (uint32_t k = chunk.bin_begin[tile]; k < chunk.bin_begin[tile + 1]; ++k) {
             const uint32_t local = chunk.bin_items[k];
             const SetupTriangle& t = chunk.triangles[local];
-            const int x0 = std::max(t.min_x, tx0), x1 = std::min(t.max_x, tx1);
-            const int y0 = std::max(t.min_y, ty0), y1 = std::min(t.max_y, ty1);
-            if (x0 > x1 || y0 > y1) continue;
-            const int64_t X = int64_t(x0) * kSubpixelOne + half, Y = int64_t(y0) * kSubpixelOne + half;
-            int64_t row[3], step_x[3], step_y[3];
-            for (int e = 0; e < 3; ++e) {
-                const int j = (e + 1) % 3;
-                const int64_t ex = int64_t(t.x[j]) - t.x[e], ey = int64_t(t.y[j]) - t.y[e];
-                row[e] = ex * (Y - t.y[e]) - ey * (X - t.x[e]) + t.bias[e];
-                step_x[e] = -ey * kSubpixelOne;
-                step_y[e] = ex * kSubpixelOne;
-            }
-            const uint32_t id = triangle_id(c, local, job.local_bits);
-            for (int y = y0; y <= y1; ++y) {
-                int64_t e0 = row[0], e1 = row[1], e2 = row[2];
-                float* depth = &ts.depth[size_t(y - ty0) * kTileSize - tx0];
-                uint32_t* ids = &ts.id[size_t(y - ty0) * kTileSize - tx0];
-                float* e2s = &ts.edge2[size_t(y - ty0) * kTileSize - tx0];
-                float* e0s = &ts.edge0[size_t(y - ty0) * kTileSize - tx0];
-                for (int x = x0; x <= x1; ++x) {
-                    if ((e0 | e1 | e2) >= 0) {
-                        // The bias (0 or -1) is part of e; remove it for the exact weights.
-                        const float z = t.z0 + t.dz1 * float(e2 - t.bias[2]) + t.dz2 * float(e0 - t.bias[0]);
-                        if (z < depth[x]) {
-                            depth[x] = z;
-                            ids[x] = id;
-                            // The exact edge values at the sample (bias removed): the fragment
-                            // stage turns them into weights without evaluating edges again.
-                            e2s[x] = float(e2 - t.bias[2]);
-                            e0s[x] = float(e0 - t.bias[0]);
-                        }
-                        if (count_coverage) ++ts.coverage[size_t(y - ty0) * kTileSize + (x - tx0)];
-                    }
-                    e0 += step_x[0]; e1 += step_x[1]; e2 += step_x[2];
-                }
-                row[0] += step_y[0]; row[1] += step_y[1]; row[2] += step_y[2];
-            }
+            const float* planes = &chunk.planes[size_t(local) * plane_floats];
+            if (count_coverage) cover_triangle<0, true>(t, planes, planes_after_depth, tx0, ty0, tx1, ty1, ts);
+            else if (phong4) cover_triangle<4, false>(t, planes, 4, tx0, ty0, tx1, ty1, ts);
+            else cover_triangle<0, false>(t, planes, planes_after_depth, tx0, ty0, tx1, ty1, ts);
         }
     }
 
-    // Fragments: one per covered sample, grouped by material so each group runs one set of
-    // specialised lighting loops.
-    const FrameContext& fc = *job.fc;
-    const int materials = int(fc.ambient.size());
-    ts.material_count.assign(materials + 1, 0);
-    const uint32_t local_mask = (1u << job.local_bits) - 1;
-    auto triangle_of = [&](uint32_t id) -> const SetupTriangle& {
-        return job.chunk_triangles[id >> job.local_bits][id & local_mask];
-    };
-    if (materials == 1) {
-        for (int y = 0; y < th; ++y)
-            for (int x = 0; x < tw; ++x) ts.material_count[1] += ts.id[size_t(y) * kTileSize + x] != kNoTriangle;
-    } else {
-        for (int y = 0; y < th; ++y)
-            for (int x = 0; x < tw; ++x) {
-                const uint32_t id = ts.id[size_t(y) * kTileSize + x];
-                if (id != kNoTriangle) ++ts.material_count[triangle_of(id).material + 1];
-            }
-    }
-    for (int m = 0; m < materials; ++m) ts.material_count[m + 1] += ts.material_count[m];
-    const int fragments = ts.material_count[materials];
-    Batch& b = ts.batch;
-    const AttributeLayout& layout = *job.layout;
-    if (b.capacity < kTileSize * kTileSize) b.resize(kTileSize * kTileSize, fc.want_per_light ? int(fc.scene->lights.size()) : 0);
-    ts.fragment_pixel.resize(kTileSize * kTileSize);
-    ts.fragment_depth.resize(kTileSize * kTileSize);
-    std::vector<int> slot(ts.material_count.begin(), ts.material_count.end() - 1);
-    for (int y = 0; y < th; ++y)
-        for (int x = 0; x < tw; ++x) {
-            const uint32_t id = ts.id[size_t(y) * kTileSize + x];
-            if (id == kNoTriangle) continue;
-            const SetupTriangle& t = triangle_of(id);
-            const int f = slot[t.material]++;
-            ts.fragment_pixel[f] = (ty0 + y) * vp.width + (tx0 + x);
-            // The exact edge functions at the sample centre give the screen-space weights
-            // lambda_{k+2} = E_k / area2; dividing by w and renormalising makes them
-            // perspective-correct (beta_i = (lambda_i / w_i) / sum_j lambda_j / w_j).
-            const size_t at = size_t(y) * kTileSize + x;
-            const float lambda1 = ts.edge2[at] * t.inv_area2, lambda2 = ts.edge0[at] * t.inv_area2;
-            const float lambda0 = 1.0f - lambda1 - lambda2;
-            const float q0 = lambda0 * t.inv_w[0], q1 = lambda1 * t.inv_w[1], q2 = lambda2 * t.inv_w[2];
-            const float sum_q = q0 + q1 + q2;
-            const float inv = 1.0f / sum_q;
-            const float w0 = q0 * inv, w1 = q1 * inv, w2 = q2 * inv;
-            const uint32_t c = id >> job.local_bits;
-            const float* a0 = vertex_attr(job, c, t.v[0]);
-            const float* a1 = vertex_attr(job, c, t.v[1]);
-            const float* a2 = vertex_attr(job, c, t.v[2]);
-            auto lerp = [&](int k) { return w0 * a0[k] + w1 * a1[k] + w2 * a2[k]; };
-            if (fc.want_passes) {
-                const float z_ndc = ts.depth[size_t(y) * kTileSize + x];
-                ts.fragment_depth[f] = fc.perspective ? 1.0f / sum_q
-                                                      : float(0.5 * ((fc.far - fc.near) * z_ndc + (fc.far + fc.near)));
-            }
-            if (layout.lit_per_fragment) {
-                b.px[f] = lerp(kAttrPosition); b.py[f] = lerp(kAttrPosition + 1); b.pz[f] = lerp(kAttrPosition + 2);
-                b.nx[f] = lerp(kAttrPhongNormal); b.ny[f] = lerp(kAttrPhongNormal + 1); b.nz[f] = lerp(kAttrPhongNormal + 2);
-                b.dr[f] = b.dg[f] = b.db[f] = b.sr[f] = b.sg[f] = b.sb[f] = 0.0f;
-            } else {
-                b.dr[f] = lerp(kAttrDiffuse); b.dg[f] = lerp(kAttrDiffuse + 1); b.db[f] = lerp(kAttrDiffuse + 2);
-                b.sr[f] = lerp(kAttrSpecular); b.sg[f] = lerp(kAttrSpecular + 1); b.sb[f] = lerp(kAttrSpecular + 2);
-                b.nx[f] = lerp(kAttrNormal); b.ny[f] = lerp(kAttrNormal + 1); b.nz[f] = lerp(kAttrNormal + 2);
-                for (int L = 0; L < layout.per_light; ++L)
-                    for (int k = 0; k < kPerLightFloats; ++k)
-                        b.light_array(L, k)[f] = lerp(kAttrPerLight + kPerLightFloats * L + k);
-            }
-        }
-
-    if (layout.lit_per_fragment) {
-        view_and_facing(fc, b, 0, fragments);
-        for (int m = 0; m < materials; ++m) light_points(fc, m, b, ts.material_count[m], ts.material_count[m + 1]);
-    }
-
+    // Fragments, a tile row at a time: inputs, lighting (one set of specialised loops per
+    // material in the row), then colour and passes.
     SampleTargets& o = *job.out;
-    for (int m = 0; m < materials; ++m) {
-        const Rgb amb = fc.ambient[m];
-        for (int f = ts.material_count[m]; f < ts.material_count[m + 1]; ++f) {
-            float* px = o.color.data() + size_t(ts.fragment_pixel[f]) * 3;
-            px[0] = amb.r + b.dr[f] + b.sr[f];
-            px[1] = amb.g + b.dg[f] + b.sg[f];
-            px[2] = amb.b + b.db[f] + b.sb[f];
+    for (int y = 0; y < th; ++y) {
+        const int32_t* material = &ts.material[size_t(y) * kTileSize];
+        const size_t p0 = size_t(ty0 + y) * vp.width + tx0;
+        float* color = o.color.data() + 3 * p0;
+        int lo, hi;
+        material_range(material, tw, lo, hi);
+        if (hi == kNoMaterial) {
+            std::fill_n(color, 3 * tw, 0.0f);
+            continue;
+        }
+        fragment_inputs(fc, layout, ts, tx0, ty0, y, tw, ts.row);
+        if (layout.lit_per_fragment) {
+            if (lo == hi) {
+                light_points(fc, lo, ts.row, 0, tw);
+            } else {
+                // Several materials in one row: light the row once per material and keep each
+                // lane's own. Rare (material borders), so simple beats fast here.
+                for (int m = lo; m <= hi; ++m) {
+                    if (std::find(material, material + tw, m) == material + tw) continue;
+                    ts.work = ts.row;
+                    light_points(fc, m, ts.work, 0, tw);
+                    merge_material(ts.work, material, m, tw, lights, ts.mixed);
+                }
+                std::swap(ts.row, ts.mixed);
+            }
+        }
+        const Batch& b = ts.row;
+        float* amb = ts.ambient.data();  // 3 planes of kTileSize
+        if (lo == hi) {
+            const Rgb a = fc.ambient[lo];
+            std::fill_n(amb, kTileSize, a.r);
+            std::fill_n(amb + kTileSize, kTileSize, a.g);
+            std::fill_n(amb + 2 * kTileSize, kTileSize, a.b);
+        } else {
+            for (int x = 0; x < tw; ++x) {
+                const Rgb a = material[x] == kNoMaterial ? Rgb{0, 0, 0} : fc.ambient[material[x]];
+                amb[x] = a.r; amb[kTileSize + x] = a.g; amb[2 * kTileSize + x] = a.b;
+            }
+        }
+        for (int x = 0; x < tw; x += 16) {
+            const i32x16 covered = load<i32x16>(material + x) != kNoMaterial;
+            const f32x16 zero = {};
+            const f32x16 r = covered ? load<f32x16>(amb + x) + load<f32x16>(&b.dr[x]) + load<f32x16>(&b.sr[x]) : zero;
+            const f32x16 g = covered ? load<f32x16>(amb + kTileSize + x) + load<f32x16>(&b.dg[x]) + load<f32x16>(&b.sg[x]) : zero;
+            const f32x16 bl = covered ? load<f32x16>(amb + 2 * kTileSize + x) + load<f32x16>(&b.db[x]) + load<f32x16>(&b.sb[x]) : zero;
+            store_rgb(color + 3 * x, std::min(16, tw - x), r, g, bl);
         }
         if (!fc.want_passes) continue;
-        for (int f = ts.material_count[m]; f < ts.material_count[m + 1]; ++f) {
-            const size_t p = size_t(ts.fragment_pixel[f]);
-            float* a = o.ambient.data() + 3 * p; a[0] = amb.r; a[1] = amb.g; a[2] = amb.b;
-            float* d = o.diffuse.data() + 3 * p; d[0] = b.dr[f]; d[1] = b.dg[f]; d[2] = b.db[f];
-            float* s = o.specular.data() + 3 * p; s[0] = b.sr[f]; s[1] = b.sg[f]; s[2] = b.sb[f];
-            float* n = o.normal.data() + 3 * p; n[0] = b.nx[f]; n[1] = b.ny[f]; n[2] = b.nz[f];
-            o.depth.data()[p] = ts.fragment_depth[f];
-            for (size_t L = 0; fc.want_per_light && L < fc.scene->lights.size(); ++L) {
-                o.lambert_light[L].data()[p] = b.light_array(int(L), 0)[f];
+        for (int x = 0; x < tw; ++x) {
+            if (material[x] == kNoMaterial) continue;
+            const size_t p = p0 + x;
+            float* a = o.ambient.data() + 3 * p; a[0] = amb[x]; a[1] = amb[kTileSize + x]; a[2] = amb[2 * kTileSize + x];
+            float* d = o.diffuse.data() + 3 * p; d[0] = b.dr[x]; d[1] = b.dg[x]; d[2] = b.db[x];
+            float* s = o.specular.data() + 3 * p; s[0] = b.sr[x]; s[1] = b.sg[x]; s[2] = b.sb[x];
+            float* n = o.normal.data() + 3 * p; n[0] = b.nx[x]; n[1] = b.ny[x]; n[2] = b.nz[x];
+            o.depth.data()[p] = b.depth[x];
+            for (int L = 0; L < lights; ++L) {
+                o.lambert_light[L].data()[p] = b.light_array(L, 0)[x];
                 float* dl = o.diffuse_light[L].data() + 3 * p;
                 float* sl = o.specular_light[L].data() + 3 * p;
                 for (int k = 0; k < 3; ++k) {
-                    dl[k] = b.light_array(int(L), 1 + k)[f];
-                    sl[k] = b.light_array(int(L), 4 + k)[f];
+                    dl[k] = b.light_array(L, 1 + k)[x];
+                    sl[k] = b.light_array(L, 4 + k)[x];
                 }
             }
         }
@@ -465,6 +630,35 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
     fc.want_per_light = options.per_light;
     fc.near = scene.camera.near;
     fc.far = scene.camera.far;
+    {
+        const Camera& c = scene.camera;
+        const CameraFrame& f = fc.frame;
+        const double ws = double(c.width) * fc.aa, hs = double(c.height) * fc.aa, aspect = aspect_ratio(c);
+        // x_ndc = 2 (X + 1/2) / ws - 1, y_ndc = 1 - 2 (Y + 1/2) / hs (camera.h's sample positions).
+        double sx, sy;  // NDC to the right and up vectors' lengths
+        Vec3d origin, base;
+        if (const auto* p = std::get_if<PerspectiveCamera>(&c.projection)) {
+            const double t = std::tan(0.5 * p->fov_y * 3.14159265358979323846 / 180.0);
+            sx = t * aspect;
+            sy = t;
+            origin = f.eye;
+            base = f.forward;
+        } else {
+            const double half_h = 0.5 * std::get<OrthographicCamera>(c.projection).height;
+            sx = half_h * aspect;
+            sy = half_h;
+            origin = f.forward;
+            base = f.eye;
+        }
+        const Vec3d b = base + ((1.0 / ws - 1.0) * sx) * f.right + ((1.0 - 1.0 / hs) * sy) * f.up;
+        const Vec3d dx = (2.0 / ws * sx) * f.right, dy = (-2.0 / hs * sy) * f.up;
+        for (int k = 0; k < 3; ++k) {
+            fc.rays.origin[k] = float(origin[k]);
+            fc.rays.base[k] = float(b[k]);
+            fc.rays.dx[k] = float(dx[k]);
+            fc.rays.dy[k] = float(dy[k]);
+        }
+    }
     for (const Material& m : scene.materials) {
         fc.ambient.push_back(cast<float>(ambient_term(scene, m)));
         std::vector<KernelLight> ks;
@@ -501,15 +695,14 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     AttributeLayout layout;
     layout.lit_per_fragment = fc.mode == ShadingMode::phong;
     layout.per_light = (!layout.lit_per_fragment && fc.want_per_light) ? int(scene.lights.size()) : 0;
-    layout.stride = layout.lit_per_fragment ? 6 : kAttrPerLight + kPerLightFloats * layout.per_light;
-    const VertexStream stream = build_vertex_stream(fc, meshes, layout, threads);
-    result.stats.vertex_seconds = lap();
-
+    layout.stride = layout.lit_per_fragment ? 3 : kAttrPerLight + kPerLightFloats * layout.per_light;
     Viewport vp;
     vp.width = scene.camera.width * fc.aa;
     vp.height = scene.camera.height * fc.aa;
     vp.tiles_x = (vp.width + kTileSize - 1) / kTileSize;
     vp.tiles_y = (vp.height + kTileSize - 1) / kTileSize;
+    const VertexStream stream = build_vertex_stream(fc, meshes, layout, vp, threads);
+    result.stats.vertex_seconds = lap();
 
     const size_t triangles = stream.triangle_material.size();
     const size_t chunk_count = std::max<size_t>(1, (triangles + kChunkTriangles - 1) / kChunkTriangles);
@@ -519,12 +712,9 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
                     std::min(triangles, size_t(c + 1) * kChunkTriangles), chunks[c]);
     });
     result.stats.setup_seconds = lap();
-    // Triangle ids pack (chunk, index in chunk); clipping makes at most 7 triangles of one.
-    int local_bits = 1;
-    while ((size_t(1) << local_bits) < kChunkTriangles * 7) ++local_bits;
 
     SampleTargets targets;
-    targets.color = Image(vp.width, vp.height, 3, 0.0f);
+    targets.color = Image::uninitialized(vp.width, vp.height, 3);  // every tile writes all its pixels
     if (fc.want_passes) {
         targets.ambient = targets.diffuse = targets.specular = targets.normal = Image(vp.width, vp.height, 3, 0.0f);
         targets.depth = Image(vp.width, vp.height, 1, INFINITY);
@@ -536,11 +726,7 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
                 targets.lambert_light.emplace_back(vp.width, vp.height, 1, 0.0f);
             }
     }
-    TileJob job{&fc, &layout, &stream, &chunks, &vp, local_bits, &targets, {}, {}};
-    for (const SetupChunk& c : chunks) {
-        job.chunk_triangles.push_back(c.triangles.data());
-        job.chunk_extra_attr.push_back(c.extra_attr.data());
-    }
+    const TileJob job{&fc, &layout, &chunks, &vp, &targets};
     std::vector<TileScratch> scratch(threads);
     parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) { rasterize_tile(job, tile, scratch[worker]); });
 

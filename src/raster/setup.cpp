@@ -68,19 +68,36 @@ inline bool is_top_left(int32_t ax, int32_t ay, int32_t bx, int32_t by) {
     return (ay == by && bx > ax) || by < ay;
 }
 
-struct ScreenVertex {
-    double sx, sy, z, inv_w;
-    uint32_t ref;
+// A set-up vertex: snapped position, and the values its triangle's planes pass through.
+struct PlaneVertex {
+    int32_t x, y;
+    float z, inv_w;
+    const float* attr;  // stride floats (not yet divided by w)
 };
 
-void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk) {
-    int32_t x[3], y[3];
+inline int32_t snap(double v) {
     // Round to the nearest 1/256 (floor(v + 1/2), inline: llround is a libm call per vertex).
-    for (int k = 0; k < 3; ++k) {
-        x[k] = int32_t(std::floor(in[k].sx * double(kSubpixelOne) + 0.5));
-        y[k] = int32_t(std::floor(in[k].sy * double(kSubpixelOne) + 0.5));
-    }
+    return int32_t(std::floor(v * double(kSubpixelOne) + 0.5));
+}
+
+// The plane through (x_k, y_k, a_k), k = 0..2, as (value at the centre of sample (X0, Y0),
+// d/dX, d/dY) per sample. The gradient solves g . (P_k - P_0) = a_k - a_0 for k = 1, 2 (Cramer's
+// rule, whose determinant is area2); double keeps the cancellation in it harmless.
+inline void store_plane(const PlaneVertex* v, const double a[3], double area2, int32_t X0, int32_t Y0, float* out) {
+    const double dx1 = double(v[1].x) - v[0].x, dy1 = double(v[1].y) - v[0].y;
+    const double dx2 = double(v[2].x) - v[0].x, dy2 = double(v[2].y) - v[0].y;
+    const double u = a[1] - a[0], w = a[2] - a[0];
+    const double gx = (u * dy2 - w * dy1) / area2, gy = (w * dx1 - u * dx2) / area2;
+    const double ox = double(X0) * kSubpixelOne + kSubpixelOne / 2 - v[0].x;
+    const double oy = double(Y0) * kSubpixelOne + kSubpixelOne / 2 - v[0].y;
+    out[0] = float(a[0] + gx * ox + gy * oy);
+    out[1] = float(gx * kSubpixelOne);
+    out[2] = float(gy * kSubpixelOne);
+}
+
+void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
+                   SetupChunk& chunk) {
+    const int32_t x[3] = {in[0].x, in[1].x, in[2].x}, y[3] = {in[0].y, in[1].y, in[2].y};
     int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(y[1] - y[0]) * (x[2] - x[0]);
     if (area2 == 0) return;  // degenerate after snapping: covers no sample
     // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
@@ -104,34 +121,34 @@ void emit_triangle(const ScreenVertex* in, const Viewport& vp, bool cull_back_fa
     const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, floor_div(by1 - half, kSubpixelOne)));
     if (min_x > max_x || min_y > max_y) return;
     SetupTriangle& t = chunk.triangles.emplace_back();
+    const PlaneVertex v[3] = {in[order[0]], in[order[1]], in[order[2]]};
     for (int k = 0; k < 3; ++k) {
-        t.x[k] = x[order[k]];
-        t.y[k] = y[order[k]];
-        t.inv_w[k] = float(in[order[k]].inv_w);
-        t.v[k] = in[order[k]].ref;
+        t.x[k] = v[k].x;
+        t.y[k] = v[k].y;
     }
-    t.area2 = area2;
-    const double inv_area2 = 1.0 / double(area2);
-    t.inv_area2 = float(inv_area2);
     for (int k = 0; k < 3; ++k) {
         const int j = (k + 1) % 3;
         t.bias[k] = is_top_left(t.x[k], t.y[k], t.x[j], t.y[j]) ? 0 : -1;
     }
-    const double z0 = in[order[0]].z, z1 = in[order[1]].z, z2 = in[order[2]].z;
-    t.z0 = float(z0);
-    t.dz1 = float((z1 - z0) * inv_area2);  // lambda_1 = E_2 / area2
-    t.dz2 = float((z2 - z0) * inv_area2);  // lambda_2 = E_0 / area2
     t.material = material;
     t.min_x = min_x;
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
-}
 
-ScreenVertex to_screen(const float* c, const Viewport& vp, uint32_t ref) {
-    const double inv_w = 1.0 / double(c[3]);
-    return {(double(c[0]) * inv_w * 0.5 + 0.5) * vp.width, (0.5 - double(c[1]) * inv_w * 0.5) * vp.height,
-            double(c[2]) * inv_w, inv_w, ref};
+    const size_t at = chunk.planes.size();
+    chunk.planes.resize(at + 3 * size_t(plane_count(stride)));
+    float* planes = &chunk.planes[at];
+    const double d_area2 = double(area2);
+    const double z[3] = {v[0].z, v[1].z, v[2].z};
+    store_plane(v, z, d_area2, min_x, min_y, planes + 3 * kPlaneDepth);
+    const double inv_w[3] = {v[0].inv_w, v[1].inv_w, v[2].inv_w};
+    store_plane(v, inv_w, d_area2, min_x, min_y, planes + 3 * kPlaneInvW);
+    for (int j = 0; j < stride; ++j) {
+        const double a[3] = {double(v[0].attr[j]) * inv_w[0], double(v[1].attr[j]) * inv_w[1],
+                             double(v[2].attr[j]) * inv_w[2]};
+        store_plane(v, a, d_area2, min_x, min_y, planes + 3 * (kPlaneFirstAttribute + j));
+    }
 }
 
 void bin_triangles(const Viewport& vp, SetupChunk& chunk) {
@@ -150,48 +167,66 @@ void bin_triangles(const Viewport& vp, SetupChunk& chunk) {
     }
 }
 
+
+// The perspective divide and viewport transform of a clip position inside the guard band.
+ScreenVertex project(const float* c, const Viewport& vp) {
+    const double inv_w = 1.0 / double(c[3]);
+    ScreenVertex s;
+    s.x = snap((double(c[0]) * inv_w * 0.5 + 0.5) * vp.width);
+    s.y = snap((0.5 - double(c[1]) * inv_w * 0.5) * vp.height);
+    s.z = float(double(c[2]) * inv_w);
+    s.inv_w = float(inv_w);
+    return s;
+}
+
 }  // namespace
+
+ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
+    // Guard band in NDC units: |x/w| <= gx keeps sample coordinates within +-kGuardBandSamples.
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+    const uint32_t code = uint32_t(outcode(c, gx, gy));
+    if (code != 0) return {0, 0, 0, 0, code};
+    return project(c, vp);
+}
 
 void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
                  SetupChunk& chunk) {
     chunk.triangles.clear();
-    chunk.extra_clip.clear();
-    chunk.extra_attr.clear();
+    chunk.planes.clear();
     chunk.triangles.reserve(last - first);
-    // Guard band in NDC units: |x/w| <= gx keeps sample coordinates within +-kGuardBandSamples.
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+    const int stride = s.stride;
     ClipPolygon poly;
     for (size_t t = first; t < last; ++t) {
         const uint32_t* idx = &s.triangles[3 * t];
-        const float* c[3] = {&s.clip[4 * idx[0]], &s.clip[4 * idx[1]], &s.clip[4 * idx[2]]};
-        const int o0 = outcode(c[0], gx, gy), o1 = outcode(c[1], gx, gy), o2 = outcode(c[2], gx, gy);
+        const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
+        const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
         if (o0 & o1 & o2) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
-            const ScreenVertex sv[3] = {to_screen(c[0], vp, idx[0]), to_screen(c[1], vp, idx[1]),
-                                        to_screen(c[2], vp, idx[2])};
-            emit_triangle(sv, vp, cull_back_faces, material, chunk);
+            PlaneVertex pv[3];
+            for (int k = 0; k < 3; ++k)
+                pv[k] = {sv[k]->x, sv[k]->y, sv[k]->z, sv[k]->inv_w, &s.attr[size_t(stride) * idx[k]]};
+            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip, then fan the polygon.
         poly.count = 3;
         for (int k = 0; k < 3; ++k) {
-            poly.v[k].assign(c[k], c[k] + 4);
-            poly.v[k].insert(poly.v[k].end(), &s.attr[size_t(s.stride) * idx[k]],
-                             &s.attr[size_t(s.stride) * idx[k]] + s.stride);
+            const float* c = &s.clip[4 * idx[k]];
+            poly.v[k].assign(c, c + 4);
+            poly.v[k].insert(poly.v[k].end(), &s.attr[size_t(stride) * idx[k]], &s.attr[size_t(stride) * idx[k]] + stride);
         }
-        clip_polygon(poly, s.stride, o0 | o1 | o2, gx, gy);
+        clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
         if (poly.count < 3) continue;
-        ScreenVertex sv[kMaxPolygon + 1];
+        PlaneVertex pv[kMaxPolygon + 1];
         for (int k = 0; k < poly.count; ++k) {
-            const uint32_t ref = uint32_t(chunk.extra_clip.size() / 4) | kExtraVertexBit;
-            chunk.extra_clip.insert(chunk.extra_clip.end(), poly.v[k].begin(), poly.v[k].begin() + 4);
-            chunk.extra_attr.insert(chunk.extra_attr.end(), poly.v[k].begin() + 4, poly.v[k].end());
-            sv[k] = to_screen(poly.v[k].data(), vp, ref);
+            const ScreenVertex p = project(poly.v[k].data(), vp);
+            pv[k] = {p.x, p.y, p.z, p.inv_w, poly.v[k].data() + 4};
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
-            const ScreenVertex fan[3] = {sv[0], sv[k], sv[k + 1]};
-            emit_triangle(fan, vp, cull_back_faces, material, chunk);
+            const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
+            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk);
         }
     }
     bin_triangles(vp, chunk);
