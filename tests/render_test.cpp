@@ -455,7 +455,7 @@ TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
             m.model = model;
             constexpr int n = 257;
             std::vector<float> px(n), py(n), pz(n), nx(n), ny(n), nz(n), vx(n), vy(n), vz(n);
-            std::vector<float> d[3], s[3], lam(n, 0), df(n), sf(n);
+            std::vector<float> d[3], s[3], lam(n, 0);
             for (auto& a : d) a.assign(n, 0);
             for (auto& a : s) a.assign(n, 0);
             std::vector<SurfacePoint<double>> points;
@@ -470,7 +470,7 @@ TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
             }
             const KernelLight k = make_kernel_light(light, m);
             shade_batch(k, {px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data(), vx.data(), vy.data(), vz.data()},
-                        n, {d[0].data(), d[1].data(), d[2].data(), s[0].data(), s[1].data(), s[2].data(), lam.data(), df.data(), sf.data()});
+                        n, {d[0].data(), d[1].data(), d[2].data(), s[0].data(), s[1].data(), s[2].data(), lam.data()});
             for (int i = 0; i < n; ++i) {
                 const LightTerms<double> t = shade_light(light, m, points[i]);
                 // Float arithmetic on unit vectors: ~1e-6 relative in the cosines, times alpha = 37 in the power.

@@ -12,6 +12,7 @@
 #include "scene/camera.h"
 #include "scene/tessellate.h"
 #include "shading/phong.h"
+#include "shading/simd.h"
 
 namespace phongref {
 
@@ -59,14 +60,14 @@ struct FrameContext {
 
 // Structure-of-arrays scratch for one batch of points.
 struct Batch {
-    std::vector<float> px, py, pz, nx, ny, nz, vx, vy, vz;
-    std::vector<float> dr, dg, db, sr, sg, sb, diffuse_factor, specular_factor;
-    std::vector<float> depth;  // eye-space distance along the view axis (fragments only)
-    std::vector<float> light_terms;  // per light: lambert, diffuse rgb, specular rgb (7 arrays of capacity)
+    LineVector<float> px, py, pz, nx, ny, nz, vx, vy, vz;
+    LineVector<float> dr, dg, db, sr, sg, sb;
+    LineVector<float> depth;  // eye-space distance along the view axis (fragments only)
+    LineVector<float> light_terms;  // per light: lambert, diffuse rgb, specular rgb (7 arrays of capacity)
     int capacity = 0;
     void resize(int n, int lights) {
         capacity = n;
-        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &diffuse_factor, &specular_factor, &depth})
+        for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &depth})
             a->assign(n, 0.0f);
         light_terms.assign(size_t(n) * kPerLightFloats * lights, 0.0f);
     }
@@ -76,7 +77,7 @@ struct Batch {
     }
     TermOutput totals(int offset) {
         return {dr.data() + offset, dg.data() + offset, db.data() + offset, sr.data() + offset, sg.data() + offset,
-                sb.data() + offset, nullptr, diffuse_factor.data() + offset, specular_factor.data() + offset};
+                sb.data() + offset, nullptr};
     }
     float* light_array(int light, int k) { return light_terms.data() + (size_t(light) * kPerLightFloats + k) * capacity; }
     const float* light_array(int light, int k) const {
@@ -102,7 +103,7 @@ void light_points(const FrameContext& fc, int material, Batch& b, int begin, int
         float* s[3] = {b.light_array(int(i), 4) + begin, b.light_array(int(i), 5) + begin, b.light_array(int(i), 6) + begin};
         for (int k = 0; k < 7; ++k) std::fill_n(b.light_array(int(i), k) + begin, n, 0.0f);
         shade_batch(L, b.points(begin), n,
-                    {d[0], d[1], d[2], s[0], s[1], s[2], lam, b.diffuse_factor.data() + begin, b.specular_factor.data() + begin});
+                    {d[0], d[1], d[2], s[0], s[1], s[2], lam});
         for (int j = 0; j < n; ++j) {
             b.dr[begin + j] += d[0][j]; b.dg[begin + j] += d[1][j]; b.db[begin + j] += d[2][j];
             b.sr[begin + j] += s[0][j]; b.sg[begin + j] += s[1][j]; b.sb[begin + j] += s[2][j];
@@ -247,23 +248,8 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
 using i64x8 = int64_t __attribute__((vector_size(64)));
 using i32x8 = int32_t __attribute__((vector_size(32)));
 using f32x8 = float __attribute__((vector_size(32)));
-using f32x16 = float __attribute__((vector_size(64)));
 constexpr int kLanes = 8;
 constexpr int32_t kNoMaterial = -1;
-
-using i32x16 = int32_t __attribute__((vector_size(64)));
-
-template <class V, class T>
-inline V load(const T* p) {
-    V v;
-    __builtin_memcpy(&v, p, sizeof v);
-    return v;
-}
-template <class V, class T>
-inline void store(T* p, const V& v) {
-    __builtin_memcpy(p, &v, sizeof v);
-}
-
 
 // Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them.
 inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
@@ -300,10 +286,6 @@ inline void material_range(const int32_t* material, int tw, int& lo, int& hi) {
     }
 }
 
-inline f32x16 sqrt16(f32x16 v) {
-    for (int i = 0; i < 16; ++i) v[i] = std::sqrt(v[i]);  // GCC emits one vsqrtps
-    return v;
-}
 
 struct SampleTargets {
     Image color, ambient, diffuse, specular, normal, depth, coverage;
@@ -313,12 +295,12 @@ struct SampleTargets {
 constexpr int kTileSamples = kTileSize * kTileSize;
 
 struct TileScratch {
-    std::vector<float> depth;        // z_ndc of the nearest fragment so far
-    std::vector<int32_t> material;   // its material, kNoMaterial where nothing covers the sample
-    std::vector<float> planes;       // planes 1.. of the layout evaluated there, one tile each
-    std::vector<int32_t> coverage;   // fragments that passed the coverage test (passes only)
+    LineVector<float> depth;        // z_ndc of the nearest fragment so far
+    LineVector<int32_t> material;   // its material, kNoMaterial where nothing covers the sample
+    LineVector<float> planes;       // planes 1.. of the layout evaluated there, one tile each
+    LineVector<int32_t> coverage;   // fragments that passed the coverage test (passes only)
     Batch row, work, mixed;          // one tile row of fragments; `mixed` merges materials
-    std::vector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
+    LineVector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
 };
 
 struct TileJob {
@@ -441,7 +423,7 @@ void fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, cons
         if (fc.perspective) {
             s = one / load<f32x16>(inv_w + x);
             px = ox + s * dx; py = oy + s * dy; pz = oz + s * dz;
-            const f32x16 inv_len = one / sqrt16(dx * dx + dy * dy + dz * dz);
+            const f32x16 inv_len = one / sqrt(dx * dx + dy * dy + dz * dz);
             vx = -dx * inv_len; vy = -dy * inv_len; vz = -dz * inv_len;
         } else {
             s = 0.5f * ((far - near) * load<f32x16>(depth + x) + (far + near));
@@ -450,7 +432,7 @@ void fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, cons
         }
         f32x16 nx = load<f32x16>(nwx + x), ny = load<f32x16>(nwy + x), nz = load<f32x16>(nwz + x);
         const f32x16 len2 = nx * nx + ny * ny + nz * nz;
-        f32x16 inv_n = len2 > 0.0f ? one / sqrt16(len2) : zero;
+        f32x16 inv_n = len2 > 0.0f ? one / sqrt(len2) : zero;
         if (fc.two_sided) inv_n = (nx * vx + ny * vy + nz * vz) < 0.0f ? -inv_n : inv_n;
         nx *= inv_n; ny *= inv_n; nz *= inv_n;
         store(&b.px[x], px); store(&b.py[x], py); store(&b.pz[x], pz);
@@ -464,7 +446,7 @@ void fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, cons
 
 // Lanes of `from` where material == m replace those of `to`: terms, normal and per-light terms.
 void merge_material(const Batch& from, const int32_t* material, int m, int tw, int lights, Batch& to) {
-    auto take = [&](const std::vector<float>& src, std::vector<float>& dst) {
+    auto take = [&](const LineVector<float>& src, LineVector<float>& dst) {
         for (int x = 0; x < tw; ++x) dst[x] = material[x] == m ? src[x] : dst[x];
     };
     take(from.dr, to.dr); take(from.dg, to.dg); take(from.db, to.db);

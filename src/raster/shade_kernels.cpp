@@ -1,8 +1,14 @@
 #include "raster/shade_kernels.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace phongref {
+
+namespace {
+// Exponents that are whole numbers up to 4096 (12 squarings) are raised by repeated squaring.
+int integer_power(double e) { return e >= 0 && e <= 4096 && e == std::floor(e) ? int(e) : -1; }
+}  // namespace
 
 KernelLight make_kernel_light(const Light& light, const Material& m) {
     KernelLight k;
@@ -15,6 +21,7 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
         k.ks_Ls[c] = float(ks_Ls[c]);
     }
     k.shininess = float(m.shininess);
+    k.shininess_int = integer_power(m.shininess);
     std::visit(
         [&](const auto& kind) {
             using K = std::decay_t<decltype(kind)>;
@@ -32,6 +39,7 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
                     for (int c = 0; c < 3; ++c) k.spot_axis[c] = float(kind.direction[c]);
                     k.cos_cutoff = float(std::cos(kind.cutoff * 3.14159265358979323846 / 180.0));
                     k.spot_exponent = float(kind.exponent);
+                    k.spot_power_int = integer_power(kind.exponent);
                 }
             }
         },
@@ -41,99 +49,103 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
 
 namespace {
 
-// The loop body is branch-free (selects, not jumps) so GCC vectorises it; every `if constexpr`
-// is decided at compile time for one instantiation.
-template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Diffuse, bool Lambert>
-void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutput& out) {
-    const float* __restrict px = P.px;
-    const float* __restrict py = P.py;
-    const float* __restrict pz = P.pz;
-    const float* __restrict nx = P.nx;
-    const float* __restrict ny = P.ny;
-    const float* __restrict nz = P.nz;
-    const float* __restrict vx = P.vx;
-    const float* __restrict vy = P.vy;
-    const float* __restrict vz = P.vz;
-    float* __restrict dr = out.dr;
-    float* __restrict dg = out.dg;
-    float* __restrict db = out.db;
-    float* __restrict sr = out.sr;
-    float* __restrict sg = out.sg;
-    float* __restrict sb = out.sb;
-    float* __restrict lambert = out.lambert;
-    float* __restrict diffuse_factor = out.diffuse_factor;    // att spot max(n.l, 0)
-    float* __restrict specular_factor = out.specular_factor;  // att spot S
-    // Loop invariants in locals: GCC does not vectorise loads through L inside the loop.
-    const float alpha = L.shininess;
-    const float Lp0 = L.position[0], Lp1 = L.position[1], Lp2 = L.position[2];
-    const float Ll0 = L.l[0], Ll1 = L.l[1], Ll2 = L.l[2];
-    const float s0 = L.spot_axis[0], s1 = L.spot_axis[1], s2 = L.spot_axis[2];
-    const float cos_cutoff = L.cos_cutoff, spot_exponent = L.spot_exponent;
-    const float att_a = L.att_a, att_b = L.att_b, att_c = L.att_c;
-    const float kdLd0 = L.kd_Ld[0], kdLd1 = L.kd_Ld[1], kdLd2 = L.kd_Ld[2];
-    const float ksLs0 = L.ks_Ls[0], ksLs1 = L.ks_Ls[1], ksLs2 = L.ks_Ls[2];
-#pragma omp simd
-    for (int i = 0; i < n; ++i) {
-        float lx, ly, lz, factor = 1.0f;
-        if constexpr (Kind == KernelLightKind::directional) {
-            lx = Ll0;
-            ly = Ll1;
-            lz = Ll2;
-        } else {
-            const float tx = Lp0 - px[i], ty = Lp1 - py[i], tz = Lp2 - pz[i];
-            const float d2 = tx * tx + ty * ty + tz * tz;
-            const float d = std::sqrt(d2);
-            // A light exactly at the point has no direction: l = 0 makes n.l = 0, so it adds nothing.
-            const float inv_d = d > 0.0f ? 1.0f / d : 0.0f;
-            lx = tx * inv_d;
-            ly = ty * inv_d;
-            lz = tz * inv_d;
-            // A light at the point with a = 0 would give 1/0 times n.l = 0: NaN. It adds nothing.
-            if constexpr (Attenuated) factor = d > 0.0f ? 1.0f / (att_a + att_b * d + att_c * d2) : 0.0f;
-            if constexpr (Kind == KernelLightKind::spot) {
-                const float cos_angle = -(lx * s0 + ly * s1 + lz * s2);
-                const float spot = fast_pow01(std::min(std::max(cos_angle, 0.0f), 1.0f), spot_exponent);
-                factor *= cos_angle >= cos_cutoff ? spot : 0.0f;
-            }
-        }
-        const float n_dot_l_raw = nx[i] * lx + ny[i] * ly + nz[i] * lz;
-        const bool lit = n_dot_l_raw > 0.0f;
-        const float n_dot_l = lit ? n_dot_l_raw : 0.0f;
-        if constexpr (Lambert) lambert[i] += n_dot_l;
-        if constexpr (Diffuse) diffuse_factor[i] = factor * n_dot_l;
-        if constexpr (Spec != KernelSpecular::none) {
-            float c;
-            if constexpr (Spec == KernelSpecular::phong) {
-                // r.v with r = 2(n.l)n - l, expanded: 2 (n.l)(n.v) - l.v
-                const float n_dot_v = nx[i] * vx[i] + ny[i] * vy[i] + nz[i] * vz[i];
-                const float l_dot_v = lx * vx[i] + ly * vy[i] + lz * vz[i];
-                c = 2.0f * n_dot_l_raw * n_dot_v - l_dot_v;
-            } else {
-                // n.h with h = (l + v) / |l + v|
-                const float hx = lx + vx[i], hy = ly + vy[i], hz = lz + vz[i];
-                const float h2 = hx * hx + hy * hy + hz * hz;
-                const float inv_h = h2 > 0.0f ? 1.0f / std::sqrt(h2) : 0.0f;
-                c = (nx[i] * hx + ny[i] * hy + nz[i] * hz) * inv_h;
-            }
-            c = std::min(std::max(c, 0.0f), 1.0f);
-            const float S = lit ? fast_pow01(c, alpha) : 0.0f;
-            specular_factor[i] = factor * S;
+// Sixteen points in vector registers, and their terms for one light.
+struct Points16 {
+    f32x16 px, py, pz, nx, ny, nz, vx, vy, vz;
+};
+struct Terms16 {
+    f32x16 diffuse, specular, n_dot_l;  // att spot max(n.l, 0); att spot S; max(n.l, 0)
+};
+
+// Every `if constexpr` is decided at compile time for one instantiation, so a term the light
+// and material do not have is not in the loop.
+template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated>
+[[gnu::always_inline]] inline Terms16 shade16(const KernelLight& L, const Points16& P) {
+    const f32x16 zero = {}, one = zero + 1.0f;
+    f32x16 lx, ly, lz, factor = one;
+    if constexpr (Kind == KernelLightKind::directional) {
+        lx = zero + L.l[0];
+        ly = zero + L.l[1];
+        lz = zero + L.l[2];
+    } else {
+        const f32x16 tx = L.position[0] - P.px, ty = L.position[1] - P.py, tz = L.position[2] - P.pz;
+        const f32x16 d2 = tx * tx + ty * ty + tz * tz;
+        const f32x16 d = sqrt(d2);
+        // A light exactly at the point has no direction: l = 0 makes n.l = 0, so it adds nothing.
+        const f32x16 inv_d = d > 0.0f ? one / d : zero;
+        lx = tx * inv_d;
+        ly = ty * inv_d;
+        lz = tz * inv_d;
+        // A light at the point with a = 0 would give 1/0 times n.l = 0: NaN. It adds nothing.
+        if constexpr (Attenuated) factor = d > 0.0f ? one / (L.att_a + L.att_b * d + L.att_c * d2) : zero;
+        if constexpr (Kind == KernelLightKind::spot) {
+            const f32x16 cos_angle = -(lx * L.spot_axis[0] + ly * L.spot_axis[1] + lz * L.spot_axis[2]);
+            const f32x16 c = cos_angle < 0.0f ? zero : (cos_angle > 1.0f ? one : cos_angle);
+            const f32x16 spot = L.spot_power_int >= 0 ? pow_int(c, uint32_t(L.spot_power_int)) : fast_pow01(c, L.spot_exponent);
+            factor = cos_angle >= L.cos_cutoff ? factor * spot : zero;
         }
     }
-    // The colours last, in loops of their own: with all six colour streams in the loop above,
-    // GCC 12 gives up vectorising it.
-    if constexpr (Diffuse)
-        for (int i = 0; i < n; ++i) {
-            dr[i] += kdLd0 * diffuse_factor[i];
-            dg[i] += kdLd1 * diffuse_factor[i];
-            db[i] += kdLd2 * diffuse_factor[i];
+    const f32x16 n_dot_l_raw = P.nx * lx + P.ny * ly + P.nz * lz;
+    const auto lit = n_dot_l_raw > 0.0f;
+    Terms16 t;
+    t.n_dot_l = lit ? n_dot_l_raw : zero;
+    t.diffuse = factor * t.n_dot_l;
+    if constexpr (Spec != KernelSpecular::none) {
+        f32x16 c;
+        if constexpr (Spec == KernelSpecular::phong) {
+            // r.v with r = 2(n.l)n - l, expanded: 2 (n.l)(n.v) - l.v
+            const f32x16 n_dot_v = P.nx * P.vx + P.ny * P.vy + P.nz * P.vz;
+            const f32x16 l_dot_v = lx * P.vx + ly * P.vy + lz * P.vz;
+            c = 2.0f * n_dot_l_raw * n_dot_v - l_dot_v;
+        } else {
+            // n.h with h = (l + v) / |l + v|
+            const f32x16 hx = lx + P.vx, hy = ly + P.vy, hz = lz + P.vz;
+            const f32x16 h2 = hx * hx + hy * hy + hz * hz;
+            const f32x16 inv_h = h2 > 0.0f ? one / sqrt(h2) : zero;
+            c = (P.nx * hx + P.ny * hy + P.nz * hz) * inv_h;
         }
-    if constexpr (Spec != KernelSpecular::none)
-        for (int i = 0; i < n; ++i) {
-            sr[i] += ksLs0 * specular_factor[i];
-            sg[i] += ksLs1 * specular_factor[i];
-            sb[i] += ksLs2 * specular_factor[i];
+        c = c < 0.0f ? zero : (c > 1.0f ? one : c);
+        const f32x16 S = L.shininess_int >= 0 ? pow_int(c, uint32_t(L.shininess_int)) : fast_pow01(c, L.shininess);
+        t.specular = lit ? factor * S : zero;
+    } else {
+        t.specular = zero;
+    }
+    return t;
+}
+
+template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Diffuse, bool Lambert>
+void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutput& out) {
+    // Whole vectors, then the last n % 16 points through zero-padded copies.
+    auto run = [&](int i, int lanes) __attribute__((always_inline)) {
+        auto in = [&](const float* a) __attribute__((always_inline)) {
+            return lanes == kVectorLanes ? load<f32x16>(a + i) : load_first(a + i, lanes);
+        };
+        auto add = [&](float* a, f32x16 v) __attribute__((always_inline)) {
+            if (lanes == kVectorLanes) store(a + i, load<f32x16>(a + i) + v);
+            else store_first(a + i, lanes, load_first(a + i, lanes) + v);
+        };
+        Points16 p{in(P.px), in(P.py), in(P.pz), in(P.nx), in(P.ny), in(P.nz), {}, {}, {}};
+        if constexpr (Spec != KernelSpecular::none) {
+            p.vx = in(P.vx);
+            p.vy = in(P.vy);
+            p.vz = in(P.vz);
         }
+        const Terms16 t = shade16<Kind, Spec, Attenuated>(L, p);
+        if constexpr (Lambert) add(out.lambert, t.n_dot_l);
+        if constexpr (Diffuse) {
+            add(out.dr, L.kd_Ld[0] * t.diffuse);
+            add(out.dg, L.kd_Ld[1] * t.diffuse);
+            add(out.db, L.kd_Ld[2] * t.diffuse);
+        }
+        if constexpr (Spec != KernelSpecular::none) {
+            add(out.sr, L.ks_Ls[0] * t.specular);
+            add(out.sg, L.ks_Ls[1] * t.specular);
+            add(out.sb, L.ks_Ls[2] * t.specular);
+        }
+    };
+    int i = 0;
+    for (; i + kVectorLanes <= n; i += kVectorLanes) run(i, kVectorLanes);
+    if (i < n) run(i, n - i);
 }
 
 using LoopFn = void (*)(const KernelLight&, const PointBatch&, int, const TermOutput&);

@@ -10,6 +10,7 @@
 
 #include "scene/scene.h"
 #include "shading/fast_pow.h"
+#include "shading/simd.h"
 
 namespace phongref {
 
@@ -18,11 +19,9 @@ struct PointBatch {
     const float *px, *py, *pz, *nx, *ny, *nz, *vx, *vy, *vz;
 };
 // Where a light's terms go; each pointer to n floats, added to (+=). lambert may be null.
-// diffuse_factor and specular_factor are scratch of n floats each.
 struct TermOutput {
     float *dr, *dg, *db, *sr, *sg, *sb;
     float* lambert;
-    float *diffuse_factor, *specular_factor;
 };
 
 enum class KernelLightKind : uint8_t { point, directional, spot };
@@ -41,6 +40,7 @@ struct KernelLight {
     float att_a = 1, att_b = 0, att_c = 0;
     float kd_Ld[3] = {0, 0, 0}, ks_Ls[3] = {0, 0, 0};
     float shininess = 1;
+    int shininess_int = -1, spot_power_int = -1;  // >= 0: the exponent is this whole number
     bool contributes() const { return diffuse || specular != KernelSpecular::none; }
 };
 

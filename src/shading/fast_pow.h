@@ -1,45 +1,68 @@
-// x^alpha for x in [0, 1] and alpha >= 0, written as straight-line float code so the shading
-// loops vectorise (libm's powf is a call, which stops GCC from vectorising a loop).
+// x^alpha for x in [0, 1] and alpha >= 0, written as straight-line code over float or f32x16
+// so the shading loops stay vectorised (libm's powf is a call per lane).
 // x^alpha = 2^(alpha log2 x), with
 //   log2 x = e + log2 m, m in [sqrt(1/2), sqrt(2)), log2 m = (2 / ln 2) atanh(t), t = (m - 1) / (m + 1),
 //            atanh t = t + t^3/3 + t^5/5 + t^7/7 + t^9/9   (|t| <= 0.1716: next term < 4e-10)
 //   2^y    = 2^k 2^f, k = round(y), f in [-1/2, 1/2], 2^f by its Taylor series to f^7
 //            (remainder (ln2 / 2)^8 / 8! < 3e-9).
-// Relative error about 1e-6 at alpha |log2 x| <= 20 (tests/fast_pow_test.cpp measures it).
+// Relative error about 1e-6 at alpha |log2 x| <= 20 (tests/render_test.cpp measures it).
 // x = 0 is raised to FLT_MIN, so 0^0 = 1 as std::pow has it, and 0^alpha ~ 2^(-126 alpha) ~ 0.
+// Integer exponents, the common case in scenes, take pow_int instead.
 #pragma once
 #include <bit>
 #include <cstdint>
 
+#include "shading/simd.h"
+
 namespace phongref {
 
-inline float fast_log2(float x) {
+template <class F>
+[[gnu::always_inline]] inline F fast_log2(F x) {
+    using I = IntFor<F>;
     constexpr float kMinNormal = 1.17549435e-38f;
-    x = x < kMinNormal ? kMinNormal : x;
-    const uint32_t bits = std::bit_cast<uint32_t>(x);
+    x = x < kMinNormal ? splat<F>(kMinNormal) : x;
+    const I bits = std::bit_cast<I>(x);
     // Split so the mantissa m lies in [sqrt(1/2), sqrt(2)): subtract the bit pattern of sqrt(1/2).
-    const int32_t shifted = int32_t(bits) - int32_t(0x3f3504f3);
-    const int32_t e = shifted >> 23;
-    const float m = std::bit_cast<float>(uint32_t(int32_t(bits) - (e << 23)));
-    const float t = (m - 1.0f) / (m + 1.0f);
-    const float t2 = t * t;
-    const float series = t * (1.0f + t2 * (1.0f / 3 + t2 * (1.0f / 5 + t2 * (1.0f / 7 + t2 * (1.0f / 9)))));
-    return float(e) + 2.8853900817779268f * series;  // 2 / ln 2
+    const I shifted = bits - int32_t(0x3f3504f3);
+    const I e = shifted >> 23;
+    const F m = std::bit_cast<F>(I(bits - (e << 23)));
+    const F t = (m - 1.0f) / (m + 1.0f);
+    const F t2 = t * t;
+    const F series = t * (1.0f + t2 * (1.0f / 3 + t2 * (1.0f / 5 + t2 * (1.0f / 7 + t2 * (1.0f / 9)))));
+    return to_float<F>(e) + 2.8853900817779268f * series;  // 2 / ln 2
 }
 
-inline float fast_exp2(float y) {
+template <class F>
+[[gnu::always_inline]] inline F fast_exp2(F y) {
     // Below 2^-126 the result would be denormal; the shading flushes those to zero anyway.
-    const bool underflow = y < -126.0f;
-    y = underflow ? -126.0f : (y > 0.0f ? 0.0f : y);  // x <= 1 and alpha >= 0 keep y <= 0
-    const float k = __builtin_roundf(y);
-    const float f = y - k;
+    const auto underflow = y < -126.0f;
+    y = underflow ? splat<F>(-126.0f) : (y > 0.0f ? splat<F>(0.0f) : y);  // x <= 1, alpha >= 0: y <= 0
+    // Round to nearest by adding and removing 1.5 * 2^23 (exact for |y| <= 2^22).
+    const F k = (y + 12582912.0f) - 12582912.0f;
+    const F f = y - k;
     constexpr float c1 = 0.69314718056f, c2 = 0.24022650695f, c3 = 0.05550410866f, c4 = 0.00961812911f,
                     c5 = 0.00133335581f, c6 = 0.00015403530f, c7 = 0.00001525273f;
-    const float p = 1.0f + f * (c1 + f * (c2 + f * (c3 + f * (c4 + f * (c5 + f * (c6 + f * c7))))));
-    const float scale = std::bit_cast<float>(uint32_t(int32_t(k) + 127) << 23);
-    return underflow ? 0.0f : p * scale;
+    const F p = 1.0f + f * (c1 + f * (c2 + f * (c3 + f * (c4 + f * (c5 + f * (c6 + f * c7))))));
+    const F scale = std::bit_cast<F>(IntFor<F>((to_int(k) + 127) << 23));
+    return underflow ? splat<F>(0.0f) : p * scale;
 }
 
-inline float fast_pow01(float x, float alpha) { return fast_exp2(alpha * fast_log2(x)); }
+template <class F>
+[[gnu::always_inline]] inline F fast_pow01(F x, float alpha) {
+    return fast_exp2(alpha * fast_log2(x));
+}
+
+// x^n by repeated squaring: about log2 n + popcount n multiplications, each rounded once, so
+// the relative error stays near n ulp (the conditioning of x^n itself), with 0^0 = 1.
+template <class F>
+[[gnu::always_inline]] inline F pow_int(F x, uint32_t n) {
+    F result = splat<F>(1.0f);
+    while (n != 0) {
+        if (n & 1u) result *= x;
+        n >>= 1;
+        if (n != 0) x *= x;
+    }
+    return result;
+}
 
 }  // namespace phongref
