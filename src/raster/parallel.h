@@ -1,11 +1,10 @@
-// A minimal fork-join loop: items [0, count) handed out one at a time from an atomic counter to
-// `threads` workers (the calling thread among them). Each worker flushes denormals to zero, as
-// the shading assumes. What an item computes must not depend on which worker runs it; that is
-// what keeps images bit-identical for any thread count.
+// A fork-join loop over a persistent pool of workers: items [0, count) handed out one at a time
+// from an atomic counter to `threads` workers (the calling thread among them). Each worker
+// flushes denormals to zero while it works, as the shading assumes. What an item computes must
+// not depend on which worker runs it; that is what keeps images bit-identical for any thread
+// count. The pool outlives a call, so a frame's stages do not each pay for starting threads.
 #pragma once
-#include <atomic>
 #include <thread>
-#include <vector>
 #include <xmmintrin.h>
 
 namespace phongref {
@@ -21,21 +20,12 @@ inline int resolve_thread_count(int requested) {
     return hw == 0 ? 1 : int(hw);
 }
 
+// body(context, item, worker) for item in [0, count), worker in [0, threads).
+void parallel_run(int count, int threads, void* context, void (*body)(void*, int, int));
+
 template <class F>
 void parallel_for(int count, int threads, F&& body) {
-    std::atomic<int> next{0};
-    auto worker = [&](int worker_index) {
-        const unsigned saved = _mm_getcsr();
-        flush_denormals();
-        for (int i; (i = next.fetch_add(1, std::memory_order_relaxed)) < count;) body(i, worker_index);
-        _mm_setcsr(saved);
-    };
-    const int n = std::max(1, std::min(threads, count));
-    std::vector<std::thread> pool;
-    pool.reserve(n - 1);
-    for (int t = 1; t < n; ++t) pool.emplace_back(worker, t);
-    worker(0);
-    for (auto& t : pool) t.join();
+    parallel_run(count, threads, &body, [](void* f, int item, int worker) { (*static_cast<F*>(f))(item, worker); });
 }
 
 }  // namespace phongref

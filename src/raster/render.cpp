@@ -21,7 +21,7 @@ namespace {
 // Input triangles per set-up chunk: large enough that per-chunk bins stay few, small enough to
 // balance two threads on the 20k-triangle benchmark. Chunks depend only on the triangle count,
 // never on the thread count.
-constexpr size_t kChunkTriangles = 8192;
+constexpr size_t kChunkTriangles = 2048;
 
 // What the fragment stage interpolates per vertex. Phong shading: position and normal, lit per
 // fragment. Gouraud and flat: the lit terms themselves (flat: constant over the face).
