@@ -83,14 +83,15 @@ inline int32_t snap(double v) {
 // The plane through (x_k, y_k, a_k), k = 0..2, as (value at the centre of sample (X0, Y0),
 // d/dX, d/dY) per sample. The gradient solves g . (P_k - P_0) = a_k - a_0 for k = 1, 2 (Cramer's
 // rule, whose determinant is area2); double keeps the cancellation in it harmless.
-inline void store_plane(const PlaneVertex* v, const double a[3], double area2, int32_t X0, int32_t Y0, float* out) {
-    const double dx1 = double(v[1].x) - v[0].x, dy1 = double(v[1].y) - v[0].y;
-    const double dx2 = double(v[2].x) - v[0].x, dy2 = double(v[2].y) - v[0].y;
-    const double u = a[1] - a[0], w = a[2] - a[0];
-    const double gx = (u * dy2 - w * dy1) / area2, gy = (w * dx1 - u * dx2) / area2;
-    const double ox = double(X0) * kSubpixelOne + kSubpixelOne / 2 - v[0].x;
-    const double oy = double(Y0) * kSubpixelOne + kSubpixelOne / 2 - v[0].y;
-    out[0] = float(a[0] + gx * ox + gy * oy);
+struct PlaneFrame {
+    double dx1, dy1, dx2, dy2;  // P_1 - P_0 and P_2 - P_0, fixed point
+    double inv_area2;
+    double ox, oy;              // centre of sample (X0, Y0) - P_0, fixed point
+};
+inline void store_plane(const PlaneFrame& f, double a0, double a1, double a2, float* out) {
+    const double u = a1 - a0, w = a2 - a0;
+    const double gx = (u * f.dy2 - w * f.dy1) * f.inv_area2, gy = (w * f.dx1 - u * f.dx2) * f.inv_area2;
+    out[0] = float(a0 + gx * f.ox + gy * f.oy);
     out[1] = float(gx * kSubpixelOne);
     out[2] = float(gy * kSubpixelOne);
 }
@@ -139,16 +140,15 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     const size_t at = chunk.planes.size();
     chunk.planes.resize(at + 3 * size_t(plane_count(stride)));
     float* planes = &chunk.planes[at];
-    const double d_area2 = double(area2);
-    const double z[3] = {v[0].z, v[1].z, v[2].z};
-    store_plane(v, z, d_area2, min_x, min_y, planes + 3 * kPlaneDepth);
-    const double inv_w[3] = {v[0].inv_w, v[1].inv_w, v[2].inv_w};
-    store_plane(v, inv_w, d_area2, min_x, min_y, planes + 3 * kPlaneInvW);
-    for (int j = 0; j < stride; ++j) {
-        const double a[3] = {double(v[0].attr[j]) * inv_w[0], double(v[1].attr[j]) * inv_w[1],
-                             double(v[2].attr[j]) * inv_w[2]};
-        store_plane(v, a, d_area2, min_x, min_y, planes + 3 * (kPlaneFirstAttribute + j));
-    }
+    const PlaneFrame f{double(v[1].x) - v[0].x, double(v[1].y) - v[0].y, double(v[2].x) - v[0].x,
+                       double(v[2].y) - v[0].y, 1.0 / double(area2),
+                       double(min_x) * kSubpixelOne + kSubpixelOne / 2 - v[0].x,
+                       double(min_y) * kSubpixelOne + kSubpixelOne / 2 - v[0].y};
+    store_plane(f, v[0].z, v[1].z, v[2].z, planes + 3 * kPlaneDepth);
+    const double w0 = v[0].inv_w, w1 = v[1].inv_w, w2 = v[2].inv_w;
+    store_plane(f, w0, w1, w2, planes + 3 * kPlaneInvW);
+    for (int j = 0; j < stride; ++j)
+        store_plane(f, v[0].attr[j] * w0, v[1].attr[j] * w1, v[2].attr[j] * w2, planes + 3 * (kPlaneFirstAttribute + j));
 }
 
 void bin_triangles(const Viewport& vp, SetupChunk& chunk) {
@@ -194,6 +194,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     chunk.triangles.clear();
     chunk.planes.clear();
     chunk.triangles.reserve(last - first);
+    chunk.planes.reserve((last - first) * 3 * size_t(plane_count(s.stride)));
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     const int stride = s.stride;
     ClipPolygon poly;
