@@ -162,6 +162,8 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
     }
     s.clip.resize(4 * vertices);
     s.screen.resize(vertices);
+    const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(layout.stride);
+    s.plane_values.resize(values_per_vertex * vertices);
     s.attr.assign(size_t(s.stride) * vertices, 0.0f);
     s.triangles.resize(3 * triangles);
     s.triangle_material.resize(triangles);
@@ -196,41 +198,44 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
                     const Vec3& n = mesh.normals[i];
                     a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
                 }
-                return;
-            }
-            // Gouraud: light every vertex; flat: light each face once at its centroid with the
-            // face normal, and give its three vertices that one result.
-            const int n = int(last - first);
-            Batch b;
-            b.resize(n, layout.per_light);
-            for (int j = 0; j < n; ++j) {
-                const size_t i = first + j;
-                Vec3 p, nn;
-                if (flat) {
-                    const auto& tri = mesh.triangles[i / 3];
-                    const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
-                    p = (a + bb + c) * (1.0f / 3.0f);
-                    const Vec3 face = cross(bb - a, c - a);
-                    const float len = length(face);
-                    nn = len > 0 ? face / len : Vec3{0, 0, 0};
-                } else {
-                    p = mesh.positions[i];
-                    nn = mesh.normals[i];
+            } else {
+                // Gouraud: light every vertex; flat: light each face once at its centroid with the
+                // face normal, and give its three vertices that one result.
+                const int n = int(last - first);
+                Batch b;
+                b.resize(n, layout.per_light);
+                for (int j = 0; j < n; ++j) {
+                    const size_t i = first + j;
+                    Vec3 p, nn;
+                    if (flat) {
+                        const auto& tri = mesh.triangles[i / 3];
+                        const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
+                        p = (a + bb + c) * (1.0f / 3.0f);
+                        const Vec3 face = cross(bb - a, c - a);
+                        const float len = length(face);
+                        nn = len > 0 ? face / len : Vec3{0, 0, 0};
+                    } else {
+                        p = mesh.positions[i];
+                        nn = mesh.normals[i];
+                    }
+                    b.px[j] = p.x; b.py[j] = p.y; b.pz[j] = p.z;
+                    b.nx[j] = nn.x; b.ny[j] = nn.y; b.nz[j] = nn.z;
                 }
-                b.px[j] = p.x; b.py[j] = p.y; b.pz[j] = p.z;
-                b.nx[j] = nn.x; b.ny[j] = nn.y; b.nz[j] = nn.z;
+                view_and_facing(fc, b, 0, n);
+                light_points(fc, mesh.material, b, 0, n);
+                for (int j = 0; j < n; ++j) {
+                    float* a = attr + s.stride * (first + j);
+                    a[kAttrDiffuse] = b.dr[j]; a[kAttrDiffuse + 1] = b.dg[j]; a[kAttrDiffuse + 2] = b.db[j];
+                    a[kAttrSpecular] = b.sr[j]; a[kAttrSpecular + 1] = b.sg[j]; a[kAttrSpecular + 2] = b.sb[j];
+                    a[kAttrNormal] = b.nx[j]; a[kAttrNormal + 1] = b.ny[j]; a[kAttrNormal + 2] = b.nz[j];
+                    for (int L = 0; L < layout.per_light; ++L)
+                        for (int k = 0; k < kPerLightFloats; ++k)
+                            a[kAttrPerLight + kPerLightFloats * L + k] = b.light_array(L, k)[j];
+                }
             }
-            view_and_facing(fc, b, 0, n);
-            light_points(fc, mesh.material, b, 0, n);
-            for (int j = 0; j < n; ++j) {
-                float* a = attr + s.stride * (first + j);
-                a[kAttrDiffuse] = b.dr[j]; a[kAttrDiffuse + 1] = b.dg[j]; a[kAttrDiffuse + 2] = b.db[j];
-                a[kAttrSpecular] = b.sr[j]; a[kAttrSpecular + 1] = b.sg[j]; a[kAttrSpecular + 2] = b.sb[j];
-                a[kAttrNormal] = b.nx[j]; a[kAttrNormal + 1] = b.ny[j]; a[kAttrNormal + 2] = b.nz[j];
-                for (int L = 0; L < layout.per_light; ++L)
-                    for (int k = 0; k < kPerLightFloats; ++k)
-                        a[kAttrPerLight + kPerLightFloats * L + k] = b.light_array(L, k)[j];
-            }
+            for (size_t i = first; i < last; ++i)
+                plane_values(s.screen[vbase + i], attr + s.stride * i, s.stride,
+                             &s.plane_values[values_per_vertex * (vbase + i)]);
         });
         vbase += nv;
         tbase += mesh.triangles.size();
@@ -343,11 +348,14 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
     const f32x8 lane_f = {0, 1, 2, 3, 4, 5, 6, 7};
     const f32x8 dx0 = lane_f + float(tx0 + run0 - t.min_x);
     const i32x8 material = i32x8{} + t.material;
-    float row_c[1 + 32];
-    const int row_floats = 1 + plane_n;
+    // Depth and, for a compile-time plane count, every plane: value at the start of the row
+    // and step along X, in locals. A run-time count reads its planes in the run loop.
+    constexpr int kHeld = 1 + Planes;
+    float row_c[kHeld], step_x[kHeld];
+    for (int k = 0; k < kHeld; ++k) step_x[k] = plane_at(planes, k)[kPlaneGroup];
     for (int y = y0; y <= y1; ++y) {
         const float dy = float(y - t.min_y);
-        for (int k = 0; k < row_floats && k < 33; ++k) row_c[k] = planes[3 * k] + planes[3 * k + 2] * dy;
+        for (int k = 0; k < kHeld; ++k) row_c[k] = plane_at(planes, k)[0] + plane_at(planes, k)[2 * kPlaneGroup] * dy;
         i64x8 e0 = row[0] + lane_step[0], e1 = row[1] + lane_step[1], e2 = row[2] + lane_step[2];
         f32x8 dx = dx0;
         const size_t at_row = size_t(y - ty0) * kTileSize;
@@ -355,14 +363,20 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
             const i32x8 inside = __builtin_convertvector((e0 | e1 | e2) >= 0, i32x8);
             const size_t at = at_row + r;
             if constexpr (CountCoverage) store(&ts.coverage[at], load<i32x8>(&ts.coverage[at]) - inside);
-            const f32x8 z = row_c[0] + planes[1] * dx;
+            const f32x8 z = row_c[0] + step_x[0] * dx;
             const f32x8 depth = load<f32x8>(&ts.depth[at]);
             const i32x8 pass = inside & (z < depth);
             store(&ts.depth[at], pass ? z : depth);
             store(&ts.material[at], pass ? material : load<i32x8>(&ts.material[at]));
             for (int k = 0; k < plane_n; ++k) {
                 float* buffer = &ts.planes[size_t(k) * kTileSamples + at];
-                const f32x8 value = row_c[1 + k] + planes[3 * (1 + k) + 1] * dx;
+                f32x8 value;
+                if constexpr (Planes > 0) {
+                    value = row_c[1 + k] + step_x[1 + k] * dx;
+                } else {
+                    const float* q = plane_at(planes, 1 + k);
+                    value = (q[0] + q[2 * kPlaneGroup] * dy) + q[kPlaneGroup] * dx;
+                }
                 store(buffer, pass ? value : load<f32x8>(buffer));
             }
             e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
@@ -489,12 +503,12 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     // Coverage and depth test, triangles in input order; the strict z < depth keeps the first
     // of two equal depths, whatever thread runs the tile.
     const bool phong4 = layout.lit_per_fragment && planes_after_depth == 4;
-    const int plane_floats = 3 * plane_count(layout.stride);
+    const int floats_per_triangle = plane_floats(layout.stride);
     for (const SetupChunk& chunk : *job.chunks) {
         for (uint32_t k = chunk.bin_begin[tile]; k < chunk.bin_begin[tile + 1]; ++k) {
             const uint32_t local = chunk.bin_items[k];
             const SetupTriangle& t = chunk.triangles[local];
-            const float* planes = &chunk.planes[size_t(local) * plane_floats];
+            const float* planes = &chunk.planes[size_t(local) * floats_per_triangle];
             if (count_coverage) cover_triangle<0, true>(t, planes, planes_after_depth, tx0, ty0, tx1, ty1, ts);
             else if (phong4) cover_triangle<4, false>(t, planes, 4, tx0, ty0, tx1, ty1, ts);
             else cover_triangle<0, false>(t, planes, planes_after_depth, tx0, ty0, tx1, ty1, ts);

@@ -71,8 +71,7 @@ inline bool is_top_left(int32_t ax, int32_t ay, int32_t bx, int32_t by) {
 // A set-up vertex: snapped position, and the values its triangle's planes pass through.
 struct PlaneVertex {
     int32_t x, y;
-    float z, inv_w;
-    const float* attr;  // stride floats (not yet divided by w)
+    const float* values;  // plane_groups(stride) groups of kPlaneGroup
 };
 
 inline int32_t snap(double v) {
@@ -80,20 +79,35 @@ inline int32_t snap(double v) {
     return int32_t(std::floor(v * double(kSubpixelOne) + 0.5));
 }
 
-// The plane through (x_k, y_k, a_k), k = 0..2, as (value at the centre of sample (X0, Y0),
-// d/dX, d/dY) per sample. The gradient solves g . (P_k - P_0) = a_k - a_0 for k = 1, 2 (Cramer's
-// rule, whose determinant is area2); double keeps the cancellation in it harmless.
-struct PlaneFrame {
-    double dx1, dy1, dx2, dy2;  // P_1 - P_0 and P_2 - P_0, fixed point
-    double inv_area2;
-    double ox, oy;              // centre of sample (X0, Y0) - P_0, fixed point
-};
-inline void store_plane(const PlaneFrame& f, double a0, double a1, double a2, float* out) {
-    const double u = a1 - a0, w = a2 - a0;
-    const double gx = (u * f.dy2 - w * f.dy1) * f.inv_area2, gy = (w * f.dx1 - u * f.dx2) * f.inv_area2;
-    out[0] = float(a0 + gx * f.ox + gy * f.oy);
-    out[1] = float(gx * kSubpixelOne);
-    out[2] = float(gy * kSubpixelOne);
+using f64x8 = double __attribute__((vector_size(64)));
+using f32x8 = float __attribute__((vector_size(32)));
+
+// The planes through (x_k, y_k, a_k), k = 0..2, eight at a time: the gradient solves
+// g . (P_k - P_0) = a_k - a_0 for k = 1, 2 by Cramer's rule, whose determinant is area2, and
+// the value is moved to the centre of sample (X0, Y0). Double keeps the cancellation in the
+// gradient of a thin triangle harmless.
+void store_planes(const PlaneVertex* v, int groups, int64_t area2, int32_t X0, int32_t Y0, float* out) {
+    const double dx1 = double(v[1].x) - v[0].x, dy1 = double(v[1].y) - v[0].y;
+    const double dx2 = double(v[2].x) - v[0].x, dy2 = double(v[2].y) - v[0].y;
+    const double inv_area2 = 1.0 / double(area2);
+    const double ox = double(X0) * kSubpixelOne + kSubpixelOne / 2 - v[0].x;
+    const double oy = double(Y0) * kSubpixelOne + kSubpixelOne / 2 - v[0].y;
+    for (int g = 0; g < groups; ++g) {
+        auto values = [&](int k) {
+            f32x8 a;
+            __builtin_memcpy(&a, v[k].values + kPlaneGroup * g, sizeof a);
+            return __builtin_convertvector(a, f64x8);
+        };
+        const f64x8 a0 = values(0), u = values(1) - a0, w = values(2) - a0;
+        const f64x8 gx = (u * dy2 - w * dy1) * inv_area2, gy = (w * dx1 - u * dx2) * inv_area2;
+        const f32x8 c = __builtin_convertvector(a0 + gx * ox + gy * oy, f32x8);
+        const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
+        const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
+        float* o = out + 3 * kPlaneGroup * g;
+        __builtin_memcpy(o, &c, sizeof c);
+        __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
+        __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+    }
 }
 
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
@@ -121,34 +135,43 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, floor_div(bx1 - half, kSubpixelOne)));
     const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, floor_div(by1 - half, kSubpixelOne)));
     if (min_x > max_x || min_y > max_y) return;
-    SetupTriangle& t = chunk.triangles.emplace_back();
     const PlaneVertex v[3] = {in[order[0]], in[order[1]], in[order[2]]};
+    int32_t bias[3];
+    for (int k = 0; k < 3; ++k) {
+        const int j = (k + 1) % 3;
+        bias[k] = is_top_left(v[k].x, v[k].y, v[j].x, v[j].y) ? 0 : -1;
+    }
+    // Most triangles of a dense mesh span at most 2 x 2 sample centres: test those exactly
+    // here, so one that covers none costs no planes, bins or coverage work.
+    if (max_x - min_x <= 1 && max_y - min_y <= 1) {
+        bool any = false;
+        for (int32_t sy = min_y; sy <= max_y && !any; ++sy)
+            for (int32_t sx = min_x; sx <= max_x && !any; ++sx) {
+                const int64_t X = int64_t(sx) * kSubpixelOne + half, Y = int64_t(sy) * kSubpixelOne + half;
+                bool inside = true;
+                for (int k = 0; k < 3; ++k) {
+                    const int j = (k + 1) % 3;
+                    const int64_t e = int64_t(v[j].x - v[k].x) * (Y - v[k].y) - int64_t(v[j].y - v[k].y) * (X - v[k].x);
+                    inside = inside && e + bias[k] >= 0;
+                }
+                any = inside;
+            }
+        if (!any) return;
+    }
+    SetupTriangle& t = chunk.triangles.emplace_back();
     for (int k = 0; k < 3; ++k) {
         t.x[k] = v[k].x;
         t.y[k] = v[k].y;
-    }
-    for (int k = 0; k < 3; ++k) {
-        const int j = (k + 1) % 3;
-        t.bias[k] = is_top_left(t.x[k], t.y[k], t.x[j], t.y[j]) ? 0 : -1;
+        t.bias[k] = bias[k];
     }
     t.material = material;
     t.min_x = min_x;
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
-
     const size_t at = chunk.planes.size();
-    chunk.planes.resize(at + 3 * size_t(plane_count(stride)));
-    float* planes = &chunk.planes[at];
-    const PlaneFrame f{double(v[1].x) - v[0].x, double(v[1].y) - v[0].y, double(v[2].x) - v[0].x,
-                       double(v[2].y) - v[0].y, 1.0 / double(area2),
-                       double(min_x) * kSubpixelOne + kSubpixelOne / 2 - v[0].x,
-                       double(min_y) * kSubpixelOne + kSubpixelOne / 2 - v[0].y};
-    store_plane(f, v[0].z, v[1].z, v[2].z, planes + 3 * kPlaneDepth);
-    const double w0 = v[0].inv_w, w1 = v[1].inv_w, w2 = v[2].inv_w;
-    store_plane(f, w0, w1, w2, planes + 3 * kPlaneInvW);
-    for (int j = 0; j < stride; ++j)
-        store_plane(f, v[0].attr[j] * w0, v[1].attr[j] * w1, v[2].attr[j] * w2, planes + 3 * (kPlaneFirstAttribute + j));
+    chunk.planes.resize(at + size_t(plane_floats(stride)));
+    store_planes(v, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
 }
 
 void bin_triangles(const Viewport& vp, SetupChunk& chunk) {
@@ -181,6 +204,13 @@ ScreenVertex project(const float* c, const Viewport& vp) {
 
 }  // namespace
 
+void plane_values(const ScreenVertex& v, const float* attr, int stride, float* out) {
+    out[kPlaneDepth] = v.z;
+    out[kPlaneInvW] = v.inv_w;
+    for (int j = 0; j < stride; ++j) out[kPlaneFirstAttribute + j] = attr[j] * v.inv_w;
+    for (int k = plane_count(stride); k < kPlaneGroup * plane_groups(stride); ++k) out[k] = 0.0f;
+}
+
 ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
     // Guard band in NDC units: |x/w| <= gx keeps sample coordinates within +-kGuardBandSamples.
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
@@ -194,10 +224,11 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     chunk.triangles.clear();
     chunk.planes.clear();
     chunk.triangles.reserve(last - first);
-    chunk.planes.reserve((last - first) * 3 * size_t(plane_count(s.stride)));
+    chunk.planes.reserve((last - first) * size_t(plane_floats(s.stride)));
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     const int stride = s.stride;
     ClipPolygon poly;
+    std::vector<float> clipped_values;
     for (size_t t = first; t < last; ++t) {
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
@@ -205,9 +236,9 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         if (o0 & o1 & o2) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
+            const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
             PlaneVertex pv[3];
-            for (int k = 0; k < 3; ++k)
-                pv[k] = {sv[k]->x, sv[k]->y, sv[k]->z, sv[k]->inv_w, &s.attr[size_t(stride) * idx[k]]};
+            for (int k = 0; k < 3; ++k) pv[k] = {sv[k]->x, sv[k]->y, &s.plane_values[nv * idx[k]]};
             emit_triangle(pv, stride, vp, cull_back_faces, material, chunk);
             continue;
         }
@@ -221,9 +252,12 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
         if (poly.count < 3) continue;
         PlaneVertex pv[kMaxPolygon + 1];
+        const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+        clipped_values.resize(nv * poly.count);
         for (int k = 0; k < poly.count; ++k) {
             const ScreenVertex p = project(poly.v[k].data(), vp);
-            pv[k] = {p.x, p.y, p.z, p.inv_w, poly.v[k].data() + 4};
+            plane_values(p, poly.v[k].data() + 4, stride, &clipped_values[nv * k]);
+            pv[k] = {p.x, p.y, &clipped_values[nv * k]};
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
             const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};

@@ -34,9 +34,18 @@ struct SetupTriangle {
 
 // Every quantity a fragment needs is affine in screen space once divided by w (the divide is
 // undone per fragment): plane 0 is z_ndc, plane 1 is 1/w, plane 2 + j is attribute j / w.
-// A plane holds (value at the centre of sample (min_x, min_y), d/dX, d/dY), per sample.
+// A plane is (value at the centre of sample (min_x, min_y), d/dX, d/dY), per sample. Planes
+// are stored in groups of eight, as eight values, eight d/dX, eight d/dY, so that set-up
+// computes a group with one vector operation per step.
 inline constexpr int kPlaneDepth = 0, kPlaneInvW = 1, kPlaneFirstAttribute = 2;
+inline constexpr int kPlaneGroup = 8;
 inline int plane_count(int stride) { return kPlaneFirstAttribute + stride; }
+inline int plane_groups(int stride) { return (plane_count(stride) + kPlaneGroup - 1) / kPlaneGroup; }
+inline int plane_floats(int stride) { return 3 * kPlaneGroup * plane_groups(stride); }
+// Plane k of a triangle's planes: [0] its value, [kPlaneGroup] d/dX, [2 kPlaneGroup] d/dY.
+inline const float* plane_at(const float* planes, int k) {
+    return planes + 3 * kPlaneGroup * (k / kPlaneGroup) + k % kPlaneGroup;
+}
 
 // A vertex after the vertex stage, ready for set-up without a divide: its clip-volume outcode
 // (0: inside every plane, so the screen fields are valid) and its snapped screen position.
@@ -46,21 +55,24 @@ struct ScreenVertex {
     uint32_t outcode = 0;
 };
 
-// Every vertex of the scene after the vertex stage: clip position, screen position and
-// `stride` attribute floats.
+// Every vertex of the scene after the vertex stage: clip position, screen position, `stride`
+// attribute floats, and the values its triangles' planes pass through there.
 struct VertexStream {
     int stride = 0;
     BigVector<float> clip;             // x y z w per vertex
     BigVector<ScreenVertex> screen;    // per vertex
     BigVector<float> attr;             // stride floats per vertex
+    BigVector<float> plane_values;     // kPlaneGroup plane_groups(stride) floats per vertex
     std::vector<uint32_t> triangles;   // 3 vertex indices per triangle
     std::vector<int32_t> triangle_material;
 };
 
-// One chunk of input triangles after set-up, with their planes and tile bins.
-struct SetupChunk {
+// One chunk of input triangles after set-up, with their planes and tile bins. Aligned to a
+// cache line: set-up appends to a chunk's vectors per triangle, and two threads appending to
+// neighbouring chunks in one line doubled the cost of set-up.
+struct alignas(64) SetupChunk {
     BigVector<SetupTriangle> triangles;
-    BigVector<float> planes;           // 3 plane_count(stride) floats per triangle
+    BigVector<float> planes;           // plane_floats(stride) per triangle
     std::vector<uint32_t> bin_begin;   // per tile, into bin_items; size tiles + 1
     std::vector<uint32_t> bin_items;   // indices into triangles, in input order within a tile
 };
@@ -73,6 +85,8 @@ struct Viewport {
 // The outcode of a clip position against the near, far and guard-band planes, and its snapped
 // screen position (valid where the outcode is 0).
 ScreenVertex screen_vertex(const float* clip, const Viewport& vp);
+// The plane values at a vertex inside the clip volume: z_ndc, 1/w, attr_j / w, zero padding.
+void plane_values(const ScreenVertex& v, const float* attr, int stride, float* out);
 
 // Set-up of triangles [first, last) of the stream into chunk.
 void setup_chunk(const VertexStream& stream, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
