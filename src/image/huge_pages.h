@@ -23,7 +23,8 @@ struct HugePageAllocator {
     T* allocate(size_t n) {
         const size_t bytes = n * sizeof(T);
         if (bytes < kHugePage) {
-            if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
+            // Whole cache lines: vector stores stay aligned and two buffers never share a line.
+            if (void* p = std::aligned_alloc(64, (bytes + 63) / 64 * 64 + (bytes == 0) * 64)) return static_cast<T*>(p);
             throw std::bad_alloc();
         }
         const size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <immintrin.h>
 
 namespace phongref {
 
@@ -79,6 +81,15 @@ inline int32_t snap(double v) {
     return int32_t(std::floor(v * double(kSubpixelOne) + 0.5));
 }
 
+// 32 bytes to a 32-byte-aligned address, bypassing the cache where the machine can.
+inline void stream_store(float* to, const void* from) {
+#ifdef __AVX__
+    _mm256_stream_ps(to, _mm256_loadu_ps(static_cast<const float*>(from)));
+#else
+    std::memcpy(to, from, 32);
+#endif
+}
+
 using f64x8 = double __attribute__((vector_size(64)));
 using f32x8 = float __attribute__((vector_size(32)));
 
@@ -103,10 +114,12 @@ void store_planes(const PlaneVertex* v, int groups, int64_t area2, int32_t X0, i
         const f32x8 c = __builtin_convertvector(a0 + gx * ox + gy * oy, f32x8);
         const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
         const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
+        // Streaming stores: this memory was last read by whichever thread ran its tiles, and
+        // taking the lines back from that core's cache cost set-up as much as its arithmetic.
         float* o = out + 3 * kPlaneGroup * g;
-        __builtin_memcpy(o, &c, sizeof c);
-        __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
-        __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        stream_store(o, &c);
+        stream_store(o + kPlaneGroup, &sx);
+        stream_store(o + 2 * kPlaneGroup, &sy);
     }
 }
 
@@ -158,7 +171,7 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
             }
         if (!any) return;
     }
-    SetupTriangle& t = chunk.triangles.emplace_back();
+    SetupTriangle t;
     for (int k = 0; k < 3; ++k) {
         t.x[k] = v[k].x;
         t.y[k] = v[k].y;
@@ -169,6 +182,10 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
+    static_assert(sizeof(SetupTriangle) % 32 == 0);
+    float* to = reinterpret_cast<float*>(&chunk.triangles.emplace_back());
+    const float* from = reinterpret_cast<const float*>(&t);
+    for (size_t k = 0; k < sizeof t / 32; ++k) stream_store(to + 8 * k, from + 8 * k);
     const size_t at = chunk.planes.size();
     chunk.planes.resize(at + size_t(plane_floats(stride)));
     store_planes(v, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
@@ -264,6 +281,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             emit_triangle(fan, stride, vp, cull_back_faces, material, chunk);
         }
     }
+    _mm_sfence();  // the streaming stores above are visible before the tiles read them
     bin_triangles(vp, chunk);
 }
 

@@ -21,7 +21,7 @@ inline constexpr double kGuardBandSamples = double(1 << 19);
 // never share a cache line of output. 64 x 64 keeps a tile's buffers (4096 x 8 bytes) in L1/L2.
 inline constexpr int kTileSize = 64;
 
-struct SetupTriangle {
+struct alignas(32) SetupTriangle {
     int32_t x[3], y[3];   // snapped sample-space coordinates, ordered so area2 > 0
     int32_t bias[3];      // top-left rule: 0 on top and left edges, -1 on the others
     int32_t material;
