@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include "raster/parallel.h"
 #include "raster/render.h"
@@ -268,8 +269,11 @@ inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
                                   {26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31}};
     f32x16 v[3];
     for (int k = 0; k < 3; ++k) v[k] = __builtin_shuffle(__builtin_shuffle(r, g, rg[k]), b, with_b[k]);
-    if (n == 16) __builtin_memcpy(out, v, sizeof v);
-    else __builtin_memcpy(out, v, sizeof(float) * 3 * size_t(n));
+    if (n == 16) {
+        for (int k = 0; k < 3; ++k) store(out + 16 * k, v[k]);
+    } else {
+        std::memcpy(out, v, sizeof(float) * 3 * size_t(n));
+    }
 }
 
 // Smallest and largest material among lanes [0, tw) of a tile row that something covers;

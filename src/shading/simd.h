@@ -17,15 +17,19 @@ using f32x16 = float __attribute__((vector_size(64)));
 using i32x16 = int32_t __attribute__((vector_size(64)));
 inline constexpr int kVectorLanes = 16;
 
+// Unaligned vector loads and stores typed as the element (GCC gives a vector type its
+// element's alias set), so the compiler still knows they cannot change the pointers around
+// them; memcpy would be a char access that may alias anything, and every pointer would be
+// reloaded after each store.
 template <class V, class T>
 [[gnu::always_inline]] inline V load(const T* p) {
-    V v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
+    typedef V Unaligned __attribute__((aligned(alignof(T))));
+    return *reinterpret_cast<const Unaligned*>(p);
 }
 template <class V, class T>
 [[gnu::always_inline]] inline void store(T* p, const V& v) {
-    std::memcpy(p, &v, sizeof v);
+    typedef V Unaligned __attribute__((aligned(alignof(T))));
+    *reinterpret_cast<Unaligned*>(p) = v;
 }
 // The first n (< 16) lanes from p, zeros after: for a loop's last, partial vector.
 [[gnu::always_inline]] inline f32x16 load_first(const float* p, int n) {
