@@ -430,6 +430,29 @@ TEST(Shading, FastPowMatchesStdPow) {
     EXPECT_EQ(fast_pow01(1.0f, 1e6f), 1.0f);
 }
 
+TEST(Shading, PowIntMatchesStdPowToItsConditioning) {
+    // Whole-number shininess takes repeated squaring. x^n amplifies a relative error u in x
+    // n-fold, and a chain of squarings adds at most about n u more, each multiply rounding
+    // by u = 2^-24: so 2 n u (plus one rounding) bounds the error; measured well inside it.
+    for (uint32_t n : {0u, 1u, 2u, 7u, 64u, 100u, 500u, 4096u}) {
+        double worst = 0;
+        for (int k = 1; k <= 4000; ++k) {
+            const float x = 1.0f - float(k) / 8000.0f * (n > 100 ? 0.01f : 1.0f);
+            const double expected = std::pow(double(x), double(n));
+            if (expected < 1e-30) continue;
+            worst = std::max(worst, std::abs(pow_int(x, n) - expected) / expected);
+        }
+        EXPECT_LE(worst, (2.0 * n + 1.0) * std::ldexp(1.0, -24)) << "n = " << n;
+    }
+    EXPECT_EQ(pow_int(0.0f, 0u), 1.0f);  // 0^0 = 1, as std::pow
+    EXPECT_EQ(pow_int(0.0f, 3u), 0.0f);
+    // The vector form does the same multiplications lane by lane: bit for bit the scalar's.
+    f32x16 x;
+    for (int i = 0; i < 16; ++i) x[i] = 0.5f + 0.03f * float(i);
+    const f32x16 v = pow_int(x, 37u);
+    for (int i = 0; i < 16; ++i) EXPECT_EQ(v[i], pow_int(x[i], 37u));
+}
+
 TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
     // Every kernel specialisation (light kind x specular model x attenuation) against
     // shade_light in double, at random points, normals and views.
@@ -446,12 +469,15 @@ TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
     lights.push_back({"pa", PointLight{{-2, 1, 1}, {1, 0.3, 0.2}}, {{0, 0, 0}, {1, 1, 1}, {1, 1, 1}}});
     lights.push_back({"d", DirectionalLight{normalize(Vec3d{0.3, -1, -0.2})}, {{0, 0, 0}, {1, 0.5, 0.25}, {1, 1, 1}}});
     lights.push_back({"s", SpotLight{{0, 3, 0}, {0, -1, 0}, 50, 8, {1, 0.1, 0}}, {{0, 0, 0}, {1, 1, 1}, {1, 1, 1}}});
+    // Spot exponent 8 and shininess 37 take repeated squaring; 7.5 and 37.5 take exp2(log2).
+    lights.push_back({"s2", SpotLight{{0, 3, 0}, {0, -1, 0}, 50, 7.5, {1, 0.1, 0}}, {{0, 0, 0}, {1, 1, 1}, {1, 1, 1}}});
+    for (double shininess : {37.0, 37.5})
     for (SpecularModel model : {SpecularModel::phong, SpecularModel::blinn_phong})
         for (const Light& light : lights) {
             Material m;
             m.kd = {0.5, 0.6, 0.7};
             m.ks = {0.3, 0.3, 0.3};
-            m.shininess = 37;
+            m.shininess = shininess;
             m.model = model;
             constexpr int n = 257;
             std::vector<float> px(n), py(n), pz(n), nx(n), ny(n), nz(n), vx(n), vy(n), vz(n);
@@ -476,7 +502,8 @@ TEST(Shading, VectorisedKernelsMatchTheScalarModel) {
                 // Float arithmetic on unit vectors: ~1e-6 relative in the cosines, times alpha = 37 in the power.
                 for (int c = 0; c < 3; ++c) {
                     ASSERT_NEAR(d[c][i], t.diffuse[c], 2e-6) << light.name << " point " << i;
-                    ASSERT_NEAR(s[c][i], t.specular[c], 1e-4 * t.specular[c] + 1e-6) << light.name << " point " << i;
+                    ASSERT_NEAR(s[c][i], t.specular[c], 1e-4 * t.specular[c] + 1e-6)
+                        << light.name << " shininess " << shininess << " point " << i;
                 }
                 ASSERT_NEAR(lam[i], t.n_dot_l, 2e-6);
             }
@@ -593,6 +620,40 @@ TEST(Render, GouraudInterpolatesVertexColoursLinearlyOnAPlane) {
             if (std::min({b0, b1, b2}) < 0.01) continue;
             ASSERT_NEAR(r.color.at(i, j, 0), b0 * I[0] + b1 * I[1] + b2 * I[2], 1e-5) << "pixel " << i << "," << j;
         }
+}
+
+TEST(Render, MaterialsSharingARowEachKeepTheirOwnColour) {
+    // Two quads side by side in every row, different materials, lit head-on by a directional
+    // light (n.l = 1, no specular): each pixel is ka La + kd Ld of its own quad exactly, in the
+    // colour and in the per-light diffuse pass; the gap between them stays black.
+    const Scene scene = scene_from(R"({"image": {"width": 96, "height": 32},
+      "camera": {"type": "orthographic", "eye": [0, 0, 5], "target": [0, 0, 0], "height": 1, "near": 1, "far": 10},
+      "ambient": [0.1, 0.1, 0.1],
+      "lights": [{"type": "directional", "direction": [0, 0, -1], "Ld": [1, 0.5, 0.25]}],
+      "materials": {"a": {"ka": [1, 0, 0], "kd": [0.5, 0.25, 0]}, "b": {"ka": [0, 1, 0], "kd": [0, 0.5, 1]}},
+      "objects": [
+        {"type": "plane", "material": "a", "center": [-0.8, 0, 0], "normal": [0, 0, 1], "size": [1.2, 2]},
+        {"type": "plane", "material": "b", "center": [0.8, 0, 0], "normal": [0, 0, 1], "size": [1.2, 2]}]})");
+    RenderOptions o;
+    o.per_light = true;
+    const RenderResult r = render(scene, o);
+    const Rgbd a = Rgbd{0.1, 0, 0} + Rgbd{0.5, 0.125, 0}, b = Rgbd{0, 0.1, 0} + Rgbd{0, 0.25, 0.25};
+    int seen_a = 0, seen_b = 0, seen_gap = 0;
+    for (int j = 0; j < 32; ++j)
+        for (int i = 0; i < 96; ++i) {
+            // Pixel centre x = -1.5 + (i + 0.5) / 32: quad a spans [-1.4, -0.2], b [0.2, 1.4].
+            const double x = -1.5 + (i + 0.5) / 32.0;
+            const Rgbd expected = x > -1.4 && x < -0.2 ? a : (x > 0.2 && x < 1.4 ? b : Rgbd{0, 0, 0});
+            (x > -1.4 && x < -0.2 ? seen_a : x > 0.2 && x < 1.4 ? seen_b : seen_gap)++;
+            for (int c = 0; c < 3; ++c) {
+                ASSERT_NEAR(r.color.at(i, j, c), expected[c], 1e-6) << i << "," << j;
+                const double diffuse = expected[c] == 0 ? 0 : expected[c] - (x < 0 ? Rgbd{0.1, 0, 0} : Rgbd{0, 0.1, 0})[c];
+                ASSERT_NEAR(r.passes.diffuse_light[0].at(i, j, c), diffuse, 1e-6) << i << "," << j;
+            }
+        }
+    EXPECT_GT(seen_a, 1000);
+    EXPECT_GT(seen_b, 1000);
+    EXPECT_GT(seen_gap, 300);
 }
 
 TEST(Render, SupersamplingAveragesAnOrderedGridOfSamples) {
