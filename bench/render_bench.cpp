@@ -4,7 +4,9 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <map>
+#include <vector>
 
 #include <chrono>
 #include <cstdlib>
@@ -82,13 +84,60 @@ BENCHMARK(BM_Sphere1M)->ArgNames({"w", "h", "threads"})->Args({1920, 1080, 1})->
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ProcessToExr)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
 
+// The console table, then issue 2's figures side by side: each frame time (the median when
+// --benchmark_repetitions is given), the speed-up from one to two threads, and the target.
+class SummaryReporter : public benchmark::ConsoleReporter {
+public:
+    void ReportRuns(const std::vector<Run>& runs) override {
+        ConsoleReporter::ReportRuns(runs);
+        for (const Run& r : runs) {
+            if (r.error_occurred) continue;
+            if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
+            ms_[r.run_name.str()] = r.GetAdjustedRealTime();  // every benchmark here reports in ms
+        }
+    }
+    void Finalize() override {
+        ConsoleReporter::Finalize();
+        struct Row {
+            const char *label, *one, *two;
+            double target_ms;
+        };
+        const Row rows[] = {
+            {"20k triangles, 1920x1080", "BM_Sphere20k/w:1920/h:1080/threads:1/real_time",
+             "BM_Sphere20k/w:1920/h:1080/threads:2/real_time", 8},
+            {"20k triangles, 512x512", "BM_Sphere20k/w:512/h:512/threads:1/real_time",
+             "BM_Sphere20k/w:512/h:512/threads:2/real_time", 2},
+            {"1M triangles, 1920x1080", "BM_Sphere1M/w:1920/h:1080/threads:1/real_time",
+             "BM_Sphere1M/w:1920/h:1080/threads:2/real_time", 60},
+            {"process to EXR, 1920x1080", nullptr, "BM_ProcessToExr/iterations:10/real_time", 250},
+        };
+        std::printf("\n%-28s %10s %10s %9s %10s\n", "issue 2 figure", "1 thread", "2 threads", "speed-up", "target");
+        for (const Row& row : rows) {
+            const auto two = ms_.find(row.two);
+            if (two == ms_.end()) continue;
+            const auto one = row.one ? ms_.find(row.one) : ms_.end();
+            char one_text[32] = "", speedup[32] = "";
+            if (one != ms_.end()) {
+                std::snprintf(one_text, sizeof one_text, "%.2f ms", one->second);
+                std::snprintf(speedup, sizeof speedup, "%.2fx", one->second / two->second);
+            }
+            std::printf("%-28s %10s %7.2f ms %9s %7.0f ms  %s\n", row.label, one_text, two->second, speedup, row.target_ms,
+                        two->second <= row.target_ms ? "met" : "NOT met");
+        }
+    }
+
+private:
+    std::map<std::string, double> ms_;
+};
+
 int main(int argc, char** argv) {
     // A renderer that draws frame after frame keeps its buffers; tell glibc to keep freed
     // memory too, so each frame measures rendering, not the VM's page faults (bench/README.md).
     mallopt(M_MMAP_THRESHOLD, 1 << 30);
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
     benchmark::Initialize(&argc, argv);
-    benchmark::RunSpecifiedBenchmarks();
+    SummaryReporter reporter;
+    benchmark::RunSpecifiedBenchmarks(&reporter);
     benchmark::Shutdown();
     return 0;
 }

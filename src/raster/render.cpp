@@ -182,7 +182,7 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
                 s.triangles[3 * (tbase + t) + k] = uint32_t(vbase + (flat ? 3 * t + k : mesh.triangles[t][k]));
             s.triangle_material[tbase + t] = mesh.material;
         }
-        constexpr size_t kBlock = 4096;
+        constexpr size_t kBlock = 1024;  // ten blocks for the 20k scene's 10k vertices: two threads stay balanced
         const int blocks = int((nv + kBlock - 1) / kBlock);
         parallel_for(blocks, threads, [&](int block, int) {
             const size_t first = block * kBlock, last = std::min(nv, first + kBlock);
