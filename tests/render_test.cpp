@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <thread>
 
 #include "compare/compare.h"
 #include "raster/render.h"
@@ -352,6 +353,32 @@ TEST(Render, ImagesAreBitIdenticalForOneTwoAndFourThreads) {
         EXPECT_TRUE(one.passes.specular_light[1] == many.passes.specular_light[1]) << threads << " threads";
         EXPECT_TRUE(one.passes.depth == many.passes.depth) << threads << " threads";
     }
+}
+
+TEST(Render, AFrameDoesNotDependOnTheFramesBeforeIt) {
+    // render() keeps each thread's per-frame buffers for the next frame. Frames with other
+    // layouts in between (Gouraud with per-light terms, more lights, another size) must leave
+    // no trace: the same scene renders to the same bits before and after, and as on a thread
+    // that never rendered anything.
+    const Scene phong = scene_from(ortho_sphere_scene(R"({"type": "point", "position": [2, 3, 4]})",
+                                                      R"({"kd": [0.8, 0.3, 0.2], "ks": 0.5, "shininess": 20})", 48, 24));
+    Scene gouraud = scene_from(ortho_sphere_scene(
+        R"({"type": "point", "position": [2, 3, 4]}, {"type": "directional", "direction": [0, -1, 0]},
+           {"type": "spot", "position": [0, 3, 0], "direction": [0, -1, 0], "cutoff": 40})",
+        R"({"kd": [0.2, 0.3, 0.8], "ks": 0.2, "shininess": 5})", 20, 10));
+    gouraud.shading = ShadingMode::gouraud;
+    gouraud.camera.width = 130;
+    RenderOptions passes;
+    passes.per_light = true;
+    const RenderResult first = render(phong, passes);
+    render(gouraud, passes);
+    render(gouraud);
+    const RenderResult again = render(phong, passes);
+    EXPECT_EQ(first.color, again.color);
+    EXPECT_EQ(first.passes.specular_light[0], again.passes.specular_light[0]);
+    RenderResult fresh;
+    std::thread([&] { fresh = render(phong, passes); }).join();
+    EXPECT_EQ(first.color, fresh.color);
 }
 
 TEST(Render, TessellatedSphereConvergesToTheAnalyticReference) {

@@ -147,13 +147,13 @@ void view_and_facing(const FrameContext& fc, Batch& b, int begin, int end) {
 // ---------------------------------------------------------------------------------------------
 // Vertex stage: world-space meshes -> clip positions and the attributes the fragments interpolate.
 
-VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& meshes, const AttributeLayout& layout,
-                                 const Viewport& vp, int threads) {
+// Fills s, reusing its buffers' capacity from an earlier frame.
+void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& meshes, const AttributeLayout& layout,
+                         const Viewport& vp, int threads, VertexStream& s) {
     const Camera& cam = fc.scene->camera;
     const Mat4 view_projection = projection_matrix(cam) * view_matrix(cam);
     float m[16];
     for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]);
-    VertexStream s;
     s.stride = layout.stride;
     const bool flat = fc.mode == ShadingMode::flat;
     size_t vertices = 0, triangles = 0;
@@ -165,7 +165,7 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
     s.screen.resize(vertices);
     const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(layout.stride);
     s.plane_values.resize(values_per_vertex * vertices);
-    s.attr.assign(size_t(s.stride) * vertices, 0.0f);
+    s.attr.resize(size_t(s.stride) * vertices);  // every vertex's attributes are written below
     s.triangles.resize(3 * triangles);
     s.triangle_material.resize(triangles);
 
@@ -241,7 +241,6 @@ VertexStream build_vertex_stream(const FrameContext& fc, const std::vector<World
         vbase += nv;
         tbase += mesh.triangles.size();
     }
-    return s;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -310,6 +309,7 @@ struct TileScratch {
     LineVector<int32_t> coverage;   // fragments that passed the coverage test (passes only)
     Batch row, work, mixed;          // one tile row of fragments; `mixed` merges materials
     LineVector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
+    int lights = -1;                 // per-light terms the batches have room for
 };
 
 struct TileJob {
@@ -488,7 +488,9 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     const int tw = tx1 - tx0 + 1, th = ty1 - ty0 + 1;
     const int planes_after_depth = plane_count(layout.stride) - 1;
     const int lights = fc.want_per_light ? int(fc.scene->lights.size()) : 0;
-    if (ts.depth.empty()) {
+    if (ts.planes.size() != size_t(planes_after_depth) * kTileSamples || ts.lights != lights) {
+        // First use, or a frame with another layout than this scratch's last one.
+        ts.lights = lights;
         ts.depth.resize(kTileSamples);
         ts.material.resize(kTileSamples);
         // Samples nothing covers keep finite values from earlier tiles: the fragment stage runs
@@ -616,6 +618,12 @@ Image resolve(Image& samples, int aa, int threads, bool nearest = false) {
     return out;
 }
 
+struct FrameBuffers {
+    VertexStream stream;
+    std::vector<SetupChunk> chunks;
+    std::vector<TileScratch> scratch;  // per worker
+};
+
 FrameContext make_context(const Scene& scene, const RenderOptions& options) {
     FrameContext fc;
     fc.scene = &scene;
@@ -701,12 +709,18 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     vp.height = scene.camera.height * fc.aa;
     vp.tiles_x = (vp.width + kTileSize - 1) / kTileSize;
     vp.tiles_y = (vp.height + kTileSize - 1) / kTileSize;
-    const VertexStream stream = build_vertex_stream(fc, meshes, layout, vp, threads);
+    // A renderer drawing frame after frame keeps its per-frame buffers: first touching fresh
+    // pages costs ~20 us each on the VMs phongref is measured on (bench/README.md). Each thread
+    // keeps the buffers of its last frame; render() on another thread has its own.
+    static thread_local FrameBuffers buffers;
+    VertexStream& stream = buffers.stream;
+    build_vertex_stream(fc, meshes, layout, vp, threads, stream);
     result.stats.vertex_seconds = lap();
 
     const size_t triangles = stream.triangle_material.size();
     const size_t chunk_count = std::max<size_t>(1, (triangles + kChunkTriangles - 1) / kChunkTriangles);
-    std::vector<SetupChunk> chunks(chunk_count);
+    std::vector<SetupChunk>& chunks = buffers.chunks;
+    chunks.resize(chunk_count);
     parallel_for(int(chunk_count), threads, [&](int c, int) {
         setup_chunk(stream, vp, !scene.two_sided, size_t(c) * kChunkTriangles,
                     std::min(triangles, size_t(c + 1) * kChunkTriangles), chunks[c]);
@@ -727,7 +741,8 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
             }
     }
     const TileJob job{&fc, &layout, &chunks, &vp, &targets};
-    std::vector<TileScratch> scratch(threads);
+    std::vector<TileScratch>& scratch = buffers.scratch;
+    if (int(scratch.size()) < threads) scratch.resize(threads);
     parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) { rasterize_tile(job, tile, scratch[worker]); });
 
     result.stats.tiles_seconds = lap();

@@ -123,8 +123,14 @@ void store_planes(const PlaneVertex* v, int groups, int64_t area2, int32_t X0, i
     }
 }
 
+// The tiles a triangle's box touches, kept beside the chunk so binning never reads back the
+// records, which went out with streaming stores and are no longer in the cache.
+struct TileRect {
+    int32_t x0, y0, x1, y1;
+};
+
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk) {
+                   SetupChunk& chunk, std::vector<TileRect>& rects) {
     const int32_t x[3] = {in[0].x, in[1].x, in[2].x}, y[3] = {in[0].y, in[1].y, in[2].y};
     int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(y[1] - y[0]) * (x[2] - x[0]);
     if (area2 == 0) return;  // degenerate after snapping: covers no sample
@@ -182,6 +188,7 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
+    rects.push_back({min_x / kTileSize, min_y / kTileSize, max_x / kTileSize, max_y / kTileSize});
     static_assert(sizeof(SetupTriangle) % 32 == 0);
     float* to = reinterpret_cast<float*>(&chunk.triangles.emplace_back());
     const float* from = reinterpret_cast<const float*>(&t);
@@ -191,22 +198,19 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     store_planes(v, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
 }
 
-void bin_triangles(const Viewport& vp, SetupChunk& chunk) {
+void bin_triangles(const Viewport& vp, const std::vector<TileRect>& rects, SetupChunk& chunk) {
     const int tiles = vp.tiles_x * vp.tiles_y;
     chunk.bin_begin.assign(tiles + 1, 0);
-    for (const SetupTriangle& t : chunk.triangles)
-        for (int ty = t.min_y / kTileSize; ty <= t.max_y / kTileSize; ++ty)
-            for (int tx = t.min_x / kTileSize; tx <= t.max_x / kTileSize; ++tx) ++chunk.bin_begin[ty * vp.tiles_x + tx + 1];
+    for (const TileRect& r : rects)
+        for (int ty = r.y0; ty <= r.y1; ++ty)
+            for (int tx = r.x0; tx <= r.x1; ++tx) ++chunk.bin_begin[ty * vp.tiles_x + tx + 1];
     for (int i = 0; i < tiles; ++i) chunk.bin_begin[i + 1] += chunk.bin_begin[i];
     chunk.bin_items.resize(chunk.bin_begin[tiles]);
     std::vector<uint32_t> fill(chunk.bin_begin.begin(), chunk.bin_begin.end() - 1);
-    for (uint32_t i = 0; i < chunk.triangles.size(); ++i) {
-        const SetupTriangle& t = chunk.triangles[i];
-        for (int ty = t.min_y / kTileSize; ty <= t.max_y / kTileSize; ++ty)
-            for (int tx = t.min_x / kTileSize; tx <= t.max_x / kTileSize; ++tx) chunk.bin_items[fill[ty * vp.tiles_x + tx]++] = i;
-    }
+    for (uint32_t i = 0; i < rects.size(); ++i)
+        for (int ty = rects[i].y0; ty <= rects[i].y1; ++ty)
+            for (int tx = rects[i].x0; tx <= rects[i].x1; ++tx) chunk.bin_items[fill[ty * vp.tiles_x + tx]++] = i;
 }
-
 
 // The perspective divide and viewport transform of a clip position inside the guard band.
 ScreenVertex project(const float* c, const Viewport& vp) {
@@ -246,6 +250,8 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     const int stride = s.stride;
     ClipPolygon poly;
     std::vector<float> clipped_values;
+    std::vector<TileRect> rects;
+    rects.reserve(last - first);
     for (size_t t = first; t < last; ++t) {
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
@@ -256,7 +262,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
             PlaneVertex pv[3];
             for (int k = 0; k < 3; ++k) pv[k] = {sv[k]->x, sv[k]->y, &s.plane_values[nv * idx[k]]};
-            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk);
+            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, rects);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip, then fan the polygon.
@@ -278,11 +284,11 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
             const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk);
+            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, rects);
         }
     }
     _mm_sfence();  // the streaming stores above are visible before the tiles read them
-    bin_triangles(vp, chunk);
+    bin_triangles(vp, rects, chunk);
 }
 
 }  // namespace phongref
