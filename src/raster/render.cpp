@@ -286,12 +286,18 @@ inline void material_range(const int32_t* material, int tw, int& lo, int& hi) {
         vlo = valid && m < vlo ? m : vlo;
         vhi = valid && m > vhi ? m : vhi;
     }
-    lo = INT32_MAX;
-    hi = kNoMaterial;
-    for (int i = 0; i < 16; ++i) {
-        lo = std::min(lo, vlo[i]);
-        hi = std::max(hi, vhi[i]);
+    // Fold the 16 lanes in halves: 4 shuffle steps instead of 16 scalar ones per row.
+    constexpr i32x16 fold[4] = {{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7},
+                                {4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11},
+                                {2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13},
+                                {1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14}};
+    for (const i32x16& f : fold) {
+        const i32x16 other_lo = __builtin_shuffle(vlo, f), other_hi = __builtin_shuffle(vhi, f);
+        vlo = other_lo < vlo ? other_lo : vlo;
+        vhi = other_hi > vhi ? other_hi : vhi;
     }
+    lo = vlo[0];
+    hi = vhi[0];
 }
 
 
