@@ -292,6 +292,33 @@ TEST(SceneLoad, SyntaxErrorGivesLineAndColumn) {
     EXPECT_EQ(r.error().message.find('\n'), std::string::npos);
 }
 
+TEST(SceneLoad, ARepeatedKeyIsNamedWithItsPointer) {
+    // nlohmann would keep the second "kd" silently; the scene must say which key repeats where,
+    // also inside arrays (the light's index) and escaped per RFC 6901 ('/' becomes ~1).
+    const struct {
+        const char* text;
+        const char* pointer;
+    } cases[] = {
+        {R"({"materials": {"red": {"kd": [1, 0, 0], "ks": 0.5, "kd": [0, 1, 0]}}, "objects": []})", "/materials/red/kd"},
+        {R"({"lights": [{"type": "point", "position": [0, 1, 0]}, {"type": "point", "position": [1, 1, 0], "position": [2, 1, 0]}]})",
+         "/lights/1/position"},
+        {R"({"materials": {"a/b": {"ka": 1, "ka": 2}}})", "/materials/a~1b/ka"},
+        {R"({"image": {"width": 8, "height": 8}, "image": {"width": 9, "height": 9}})", "/image"},
+    };
+    for (const auto& c : cases) {
+        auto r = load_scene_text(c.text, kLabel, temp_dir());
+        ASSERT_FALSE(r) << c.text;
+        EXPECT_EQ(r.error().message.rfind(std::string(kLabel) + ": " + c.pointer + ": key '", 0), 0u) << r.error().message;
+        EXPECT_NE(r.error().message.find("appears twice"), std::string::npos) << r.error().message;
+        EXPECT_EQ(r.error().message.find('\n'), std::string::npos);
+    }
+    // The same key in two different objects is no repetition.
+    json two_materials = minimal_scene();
+    two_materials["materials"]["other"] = two_materials["materials"].begin().value();
+    auto r = load_json(two_materials);
+    EXPECT_TRUE(r) << r.error().message;
+}
+
 TEST(SceneLoad, TruncatedJsonGivesLineAndColumn) {
     const std::string text = "{\n  \"image\": {\"width\": 64";
     auto r = load_scene_text(text, kLabel, temp_dir());

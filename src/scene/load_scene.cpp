@@ -11,6 +11,8 @@
 #include <initializer_list>
 #include <limits>
 #include <map>
+#include <memory>
+#include <set>
 #include <sstream>
 #include <unordered_map>
 
@@ -671,12 +673,62 @@ std::string parse_cause(const std::string& what) {
     return one_line(bracket == std::string::npos ? what : what.substr(bracket + 2));
 }
 
+// A parser callback that notes the JSON pointer of the first key repeated within one object:
+// nlohmann keeps the last of two equal keys without a word, so a scene with "kd" twice would
+// silently lose the first. It tracks the path as the parser reports its events.
+struct RepeatedKey {
+    std::string pointer, key;  // the first key that appears twice in one object, if any
+};
+json::parser_callback_t duplicate_key_finder(RepeatedKey& duplicate) {
+    struct Level {
+        bool object;
+        std::set<std::string> keys;
+        std::string key;   // objects: the current key
+        long elements = 0; // arrays: elements begun so far
+    };
+    auto levels = std::make_shared<std::vector<Level>>();
+    return [levels, &duplicate](int, json::parse_event_t event, json& parsed) {
+        auto& L = *levels;
+        auto pointer = [&] {
+            std::string p;
+            for (const Level& l : L) p += "/" + (l.object ? escape_token(l.key) : std::to_string(l.elements - 1));
+            return p;
+        };
+        auto begin_element = [&] {
+            if (!L.empty() && !L.back().object) ++L.back().elements;
+        };
+        switch (event) {
+            case json::parse_event_t::object_start:
+            case json::parse_event_t::array_start:
+                begin_element();
+                L.push_back({event == json::parse_event_t::object_start, {}, {}, 0});
+                break;
+            case json::parse_event_t::object_end:
+            case json::parse_event_t::array_end:
+                if (!L.empty()) L.pop_back();
+                break;
+            case json::parse_event_t::key:
+                if (!L.empty()) {
+                    L.back().key = parsed.get<std::string>();
+                    if (!L.back().keys.insert(L.back().key).second && duplicate.pointer.empty())
+                        duplicate = {pointer(), L.back().key};
+                }
+                break;
+            case json::parse_event_t::value:
+                begin_element();
+                break;
+        }
+        return true;
+    };
+}
+
 }  // namespace
 
 Expected<Scene> load_scene_text(const std::string& json_text, const std::string& file_label, const std::string& base_dir) {
     json root;
+    RepeatedKey duplicate;
     try {
-        root = json::parse(json_text);
+        root = json::parse(json_text, duplicate_key_finder(duplicate));
     } catch (const json::parse_error& e) {
         auto [line, column] = line_column(json_text, e.byte);
         return Error{file_label + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + parse_cause(e.what())};
@@ -696,6 +748,9 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
         }
         return Error{file_label + ": " + cause};
     }
+    if (!duplicate.pointer.empty())
+        return Error{file_label + ": " + duplicate.pointer + ": key '" + duplicate.key +
+                     "' appears twice in this object (a JSON parser keeps only one of them)"};
     try {
         return Reader(file_label, base_dir).scene(root);
     } catch (const LoadFailure& f) {
