@@ -215,30 +215,11 @@ TEST(PovrayCrossval, SceneThresholdsOverrideTheDefaults) {
 // Non-grey ks (per-channel specular passes), Ls != Ld (specular pass), ambient and emission where kd
 // has a zero channel (ambient pass), attenuation with complex roots (approximated, error stated)
 // and with real roots (two lights, one negative), a spot light, a = 0 attenuation.
-constexpr const char* kDecompositions = R"({
-  "image": {"width": 128, "height": 128},
-  "camera": {"type": "perspective", "eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
-  "ambient": [0.1, 0.2, 0.3],
-  "lights": [
-    {"type": "point", "name": "complex", "position": [2, 2, 3], "Ld": [0.8, 0.7, 0.6], "Ls": [1, 1, 0.5],
-     "attenuation": [1, 0.5, 0.25]},
-    {"type": "spot", "name": "real", "position": [-2, 1, 3], "direction": [0.5, -0.2, -0.8], "cutoff": 40,
-     "exponent": 2, "Ld": [0.5, 0.5, 0.5], "Ls": [0.5, 0.5, 0.5], "attenuation": [1, 0.3, 0.02]},
-    {"type": "point", "name": "inverse", "position": [0, -3, 2], "Ld": [4, 4, 4], "Ls": [4, 4, 4],
-     "attenuation": [0, 0.5, 0.5]}
-  ],
-  "materials": {
-    "tinted": {"ka": [0.5, 0.5, 0.5], "kd": [0.9, 0, 0.2], "ks": [0.6, 0.3, 0.1], "ke": [0, 0.05, 0], "shininess": 40},
-    "grey": {"kd": [0.5, 0.5, 0.5], "ks": [0.2, 0.2, 0.2], "shininess": 8, "model": "phong"}
-  },
-  "objects": [
-    {"type": "sphere", "name": "ball", "material": "tinted", "center": [0.6, 0, 0], "segments": 64, "rings": 32},
-    {"type": "sphere", "name": "other", "material": "grey", "center": [-1, 0, -1], "radius": 0.7, "segments": 64, "rings": 32}
-  ]
-})";
+// The scene is tests/scenes/decompositions.json, shared with povray_export_test.
+std::string decompositions_scene() { return test::read_text(test::source_dir() + "/tests/scenes/decompositions.json"); }
 
 TEST(PovrayCrossval, EveryDecompositionAgrees) {
-    auto s = load_scene_text(kDecompositions, "decompositions.json", test::source_dir());
+    auto s = load_scene_text(decompositions_scene(), "decompositions.json", test::source_dir());
     ASSERT_TRUE(s) << s.error().message;
     const std::string dir = test::make_temp_dir("povray-crossval");
     CrossvalOptions o;

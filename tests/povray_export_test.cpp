@@ -237,25 +237,9 @@ TEST(PovrayExport, AttenuationMappings) {
     }
 }
 
-constexpr const char* kDecompositions = R"({
-  "image": {"width": 64, "height": 64},
-  "camera": {"type": "perspective", "eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
-  "ambient": [0.1, 0.2, 0.3],
-  "lights": [
-    {"type": "point", "name": "complex", "position": [2, 2, 3], "Ld": [0.8, 0.7, 0.6], "Ls": [1, 1, 0.5],
-     "attenuation": [1, 0.5, 0.25]},
-    {"type": "spot", "name": "real", "position": [-2, 1, 3], "direction": [0.5, -0.2, -0.8], "cutoff": 40,
-     "exponent": 2, "Ld": [0.5, 0.5, 0.5], "Ls": [0.5, 0.5, 0.5], "attenuation": [1, 0.3, 0.02]}
-  ],
-  "materials": {
-    "tinted": {"ka": [0.5, 0.5, 0.5], "kd": [0.9, 0, 0.2], "ks": [0.6, 0.3, 0.1], "ke": [0, 0.05, 0], "shininess": 40},
-    "grey": {"kd": [0.5, 0.5, 0.5], "ks": [0.2, 0.2, 0.2], "shininess": 8, "model": "phong"}
-  },
-  "objects": [
-    {"type": "sphere", "name": "ball", "material": "tinted", "center": [0.6, 0, 0], "segments": 32, "rings": 16},
-    {"type": "sphere", "name": "other", "material": "grey", "center": [-1, 0, -1], "radius": 0.7}
-  ]
-})";
+// Every case the exporter decomposes (tests/scenes/decompositions.json, shared with
+// povray_crossval_test, which renders it).
+const std::string kDecompositions = test::read_text(test::source_dir() + "/tests/scenes/decompositions.json");
 
 TEST(PovrayExport, DecomposesWhatOneFileCannotSay) {
     const PovrayExport e = exported(load(kDecompositions));
