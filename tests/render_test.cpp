@@ -333,6 +333,47 @@ TEST(Render, GroundPlaneCrossingTheNearPlaneIsClippedNotWrapped) {
         }
 }
 
+TEST(Render, AGrazingGroundPlaneMatchesTheExactPlaneEverywhere) {
+    // A plane is two triangles exactly, so the rasteriser and the analytic ray cast should agree
+    // on every pixel both cover: position from the view ray and clip w, the normal and all
+    // terms from the interpolation planes. This scene stresses those planes: each triangle spans
+    // depths 0.1 to ~140 and is clipped at the near plane and the guard band, the view grazes it
+    // (the horizon is in the image), and an attenuated point light with a sharp highlight sits
+    // just above it.
+    const Scene scene = scene_from(R"({"image": {"width": 160, "height": 120},
+      "camera": {"eye": [0, 0.4, 0], "target": [0, 0.25, -10], "fov_y": 50, "near": 0.1, "far": 1000},
+      "lights": [{"type": "point", "position": [0.5, 0.6, -3], "attenuation": [1, 0.2, 0.1]}],
+      "materials": {"m": {"ka": 0.02, "kd": [0.6, 0.5, 0.4], "ks": 0.8, "shininess": 200, "model": "blinn-phong"}},
+      "objects": [{"type": "plane", "center": [0, 0, -40], "normal": [0, 1, 0], "size": [200, 200]}]})");
+    RenderOptions o;
+    o.passes = true;
+    const RenderResult r = render(scene, o);
+    auto exact = render_analytic(scene, o);
+    ASSERT_TRUE(exact) << exact.error().message;
+    double worst = 0, peak = 0;
+    int compared = 0;
+    for (int j = 0; j < 120; ++j)
+        for (int i = 0; i < 160; ++i) {
+            if (r.passes.coverage.at(i, j) != 1.0f || exact->passes.coverage.at(i, j) != 1.0f) continue;
+            // Rows next to the plane's far edge (140 away, just under the horizon) differ in
+            // coverage by a sample's snapping; keep to rows well below it.
+            if (j < 60) continue;
+            for (int c = 0; c < 3; ++c) {
+                worst = std::max(worst, double(std::abs(r.color.at(i, j, c) - exact->color.at(i, j, c))));
+                peak = std::max(peak, double(exact->color.at(i, j, c)));
+            }
+            ++compared;
+        }
+    std::printf("grazing plane: %d pixels, largest difference %.3g (peak value %.3g)\n", compared, worst, peak);
+    EXPECT_GT(compared, 8000);
+    EXPECT_GT(peak, 0.5);  // the highlight is in view
+    // Float arithmetic against double: positions come out to ~1e-7 relative of distances up to
+    // ~100, and the shininess-200 highlight turns a cosine error e into 200 e. Measured 1.6e-5;
+    // 1e-4 leaves room for that and still catches an interpolation error of a sample's size
+    // (a sample's step in the highlight changes the colour by ~1e-2).
+    EXPECT_LT(worst, 1e-4);
+}
+
 // ---- Determinism and convergence --------------------------------------------------------------
 
 TEST(Render, ImagesAreBitIdenticalForOneTwoAndFourThreads) {
