@@ -370,7 +370,7 @@ TEST(Render, AGrazingGroundPlaneMatchesTheExactPlaneEverywhere) {
     // Float arithmetic against double: positions come out to ~1e-7 relative of distances up to
     // ~100, and the shininess-200 highlight turns a cosine error e into 200 e. Measured 1.6e-5;
     // 1e-4 leaves room for that and still catches an interpolation error of a sample's size
-    // (a sample's step in the highlight changes the colour by ~1e-2).
+    // (neighbouring pixels in the highlight differ by up to 0.08).
     EXPECT_LT(worst, 1e-4);
 }
 
