@@ -173,6 +173,11 @@ TEST(BlenderCrossval, ChecksFailForDeliberatelyWrongScenes) {
     Scene two_highlights = shiny;
     two_highlights.lights.push_back(shiny.lights.at(0));
     std::get<PointLight>(two_highlights.lights[1].kind).position = {-3, 3, 5};
+    // The scene's own thresholds reach the Blender checks: rmse 0 and max_abs 0 cannot be met
+    // by two renderers in float (measured here: rmse 4e-8, max 2e-7).
+    Scene tight = lambert;
+    tight.crossval.rmse = 0;
+    tight.crossval.max_abs = 0;
     Scene one_highlight = two_highlights;
     one_highlight.lights[1].colours.Ls = {0, 0, 0};
     std::vector<BlenderCrossvalCase> cases{
@@ -181,6 +186,7 @@ TEST(BlenderCrossval, ChecksFailForDeliberatelyWrongScenes) {
         {shiny, mirrored(shiny), "mirrored_camera"},
         {shiny, shifted_light(shiny, {0.25, 0, 0}), "shifted_light_highlight"},
         {lambert, shifted_light(lambert, {0.25, 0, 0}), "shifted_light_falloff"},
+        {tight, std::nullopt, "scene_thresholds"},
     };
     const auto reports = run_cases(cases, {});
     ASSERT_EQ(reports.size(), cases.size());
@@ -223,6 +229,15 @@ TEST(BlenderCrossval, ChecksFailForDeliberatelyWrongScenes) {
     EXPECT_NE(std::find(surplus->failures.begin(), surplus->failures.end(), "highlights: phongref has 1, Blender 2"),
               surplus->failures.end())
         << blender_report_summary(*surplus);
+
+    const BlenderCrossvalReport* own = find(reports, "scene_thresholds");
+    ASSERT_TRUE(own);
+    EXPECT_EQ(own->thresholds.exact_rmse, 0);
+    EXPECT_EQ(own->thresholds.exact_max_abs, 0);
+    EXPECT_EQ(own->thresholds.highlight_px, BlenderThresholds{}.highlight_px);  // unset: the default
+    EXPECT_TRUE(own->exact_run);
+    EXPECT_FALSE(own->exact_passed);
+    EXPECT_TRUE(own->falloff_passed);  // the physical checks keep their defaults and pass
 
     const BlenderCrossvalReport* fo = find(reports, "shifted_light_falloff");
     ASSERT_TRUE(fo && fo->falloff.size() == 1);

@@ -15,6 +15,16 @@
 
 namespace phongref {
 
+BlenderThresholds with_scene_thresholds(BlenderThresholds t, const CrossvalThresholds& s) {
+    if (s.rmse) t.exact_rmse = *s.rmse;
+    if (s.max_abs) t.exact_max_abs = *s.max_abs;
+    if (s.pixel_share) t.exact_pixel_share = *s.pixel_share;
+    if (s.falloff_rel) t.falloff_rel = *s.falloff_rel;
+    if (s.highlight_px) t.highlight_px = *s.highlight_px;
+    if (s.highlight_width_rel) t.highlight_width_rel = *s.highlight_width_rel;
+    return t;
+}
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -255,7 +265,7 @@ Expected<std::vector<BlenderCrossvalReport>> crossval_blender(const std::vector<
         const CasePlan& plan = plans[i];
         BlenderCrossvalReport rep;
         rep.scene_label = cases[i].label;
-        rep.thresholds = options.thresholds;
+        rep.thresholds = with_scene_thresholds(options.thresholds, cases[i].scene.crossval);
         rep.export_notes = plan.notes;
         rep.blender_wall_seconds = run->wall_seconds;
         const Scene& ps = cases[i].phongref_scene ? *cases[i].phongref_scene : cases[i].scene;
@@ -301,7 +311,7 @@ Expected<std::vector<BlenderCrossvalReport>> crossval_blender(const std::vector<
                 const bool a = pr.passes.coverage.at(x, y) >= kFullCoverage, b = blender_coverage.at(x, y, 0) >= 0.5f;
                 rep.coverage_disagreements += a != b;
             }
-        const BlenderThresholds& t = options.thresholds;
+        const BlenderThresholds& t = rep.thresholds;
         if (plan.exact_all >= 0) {
             rep.exact_run = true;
             const Image& bl = job(plan.exact_all).image;

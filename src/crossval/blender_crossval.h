@@ -48,6 +48,11 @@ struct BlenderThresholds {
     // lobe by 41% (FWHM ~ 1 / sqrt(exponent)).
     double highlight_width_rel = 0.15;
 };
+// The defaults with a scene's own `crossval` thresholds put in for the checks they name:
+// rmse, max_abs and pixel_share for the exact-mode image, falloff_rel for the largest deviation
+// from the Lambert law (not the fit's scale and exponent), highlight_px and highlight_width_rel.
+BlenderThresholds with_scene_thresholds(BlenderThresholds defaults, const CrossvalThresholds& scene);
+
 // Above this Glossy roughness (Blinn-Phong exponent below 2/0.4^4 - 2 = 76) the peak of the
 // Cycles lobe drifts from the Blinn-Phong peak (measured 0.25-0.84 px at 0.47-0.64, 1-1.8 px at
 // 0.76-0.9) and isolated one-pixel glints appear near silhouettes (two_lights, coloured_lights
