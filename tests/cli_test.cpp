@@ -98,6 +98,19 @@ TEST(Cli, AnalyticModeRefusesMeshesWithAReason) {
     EXPECT_NE(r.output.find("spheres and planes"), std::string::npos) << r.output;
 }
 
+TEST(Cli, AnalyticModeSaysItDoesNotShadeFlat) {
+    // shading_flat.json is a coarse sphere shaded flat; the exact sphere has no facets, so the
+    // analytic mode renders it per sample and must say that the scene's request was not honoured.
+    const auto r = run(cli() + " render " + scene("shading_flat.json") + " --analytic -o /tmp/phongref-cli-analytic-flat.png");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("note: "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("flat shading"), std::string::npos) << r.output;
+    const auto phong = run(cli() + " render " + scene("shading_phong.json") + " --analytic -o /tmp/phongref-cli-analytic-phong.png");
+    EXPECT_EQ(phong.output.find("note: "), std::string::npos) << phong.output;
+    std::remove("/tmp/phongref-cli-analytic-flat.png");
+    std::remove("/tmp/phongref-cli-analytic-phong.png");
+}
+
 TEST(Cli, PassesFolderHoldsEveryPass) {
     const std::string dir = test::make_temp_dir("cli-passes");
     const auto r = run(cli() + " render " + scene("two_lights.json") + " -q -o " + dir + "/c.exr --passes " + dir +

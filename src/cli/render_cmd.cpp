@@ -70,6 +70,11 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
     }
     RenderResult result;
     if (cmd.analytic) {
+        // The exact reference has no facets or vertices to shade flat or Gouraud: say so rather
+        // than let a scene that asks for them look as if it had been honoured.
+        if (!options.shading && scene.shading != ShadingMode::phong && !cmd.quiet)
+            std::printf("note: %s asks for %s shading; --analytic evaluates the model at every sample (Phong shading)\n",
+                        cmd.scene.c_str(), scene.shading == ShadingMode::flat ? "flat" : "Gouraud");
         auto r = render_analytic(scene, options);
         if (!r) {
             report_error(cmd.scene + ": " + r.error().message);
