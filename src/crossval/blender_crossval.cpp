@@ -9,6 +9,7 @@
 
 #include "blender/blender_export.h"
 #include "crossval/blender_runner.h"
+#include "crossval/crossval.h"
 #include "raster/render.h"
 #include "scene/camera.h"
 #include "shading/phong.h"
@@ -16,12 +17,8 @@
 namespace phongref {
 
 BlenderThresholds with_scene_thresholds(BlenderThresholds t, const CrossvalThresholds& s) {
-    if (s.rmse) t.exact_rmse = *s.rmse;
-    if (s.max_abs) t.exact_max_abs = *s.max_abs;
-    if (s.pixel_share) t.exact_pixel_share = *s.pixel_share;
-    if (s.falloff_rel) t.falloff_rel = *s.falloff_rel;
-    if (s.highlight_px) t.highlight_px = *s.highlight_px;
-    if (s.highlight_width_rel) t.highlight_width_rel = *s.highlight_width_rel;
+    apply_scene_thresholds(s, {&t.exact_rmse, &t.exact_max_abs, &t.exact_pixel_share, &t.falloff_rel, &t.highlight_px,
+                               &t.highlight_width_rel});
     return t;
 }
 

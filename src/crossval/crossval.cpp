@@ -212,14 +212,17 @@ double max_value(const Image& im) {
 
 }  // namespace
 
+void apply_scene_thresholds(const CrossvalThresholds& t, const ThresholdFields& f) {
+    const std::pair<const std::optional<double>*, double*> fields[] = {
+        {&t.rmse, f.rmse},         {&t.max_abs, f.max_abs},           {&t.pixel_share, f.pixel_share},
+        {&t.falloff_rel, f.falloff_rel}, {&t.highlight_px, f.highlight_px}, {&t.highlight_width_rel, f.highlight_width_rel}};
+    for (const auto& [value, field] : fields)
+        if (*value) *field = **value;
+}
+
 ResolvedThresholds resolve_thresholds(const CrossvalThresholds& t) {
     ResolvedThresholds r;
-    if (t.rmse) r.rmse = *t.rmse;
-    if (t.max_abs) r.max_abs = *t.max_abs;
-    if (t.pixel_share) r.pixel_share = *t.pixel_share;
-    if (t.falloff_rel) r.falloff_rel = *t.falloff_rel;
-    if (t.highlight_px) r.highlight_px = *t.highlight_px;
-    if (t.highlight_width_rel) r.highlight_width_rel = *t.highlight_width_rel;
+    apply_scene_thresholds(t, {&r.rmse, &r.max_abs, &r.pixel_share, &r.falloff_rel, &r.highlight_px, &r.highlight_width_rel});
     return r;
 }
 

@@ -39,6 +39,14 @@ struct ResolvedThresholds {
 };
 ResolvedThresholds resolve_thresholds(const CrossvalThresholds& scene_thresholds);
 
+// Where each of a scene's `crossval` thresholds goes in one renderer's set of thresholds; a
+// key the scene sets replaces that field, the others keep their defaults. POV-Ray's
+// (resolve_thresholds) and Blender's (with_scene_thresholds) both go through this.
+struct ThresholdFields {
+    double *rmse, *max_abs, *pixel_share, *falloff_rel, *highlight_px, *highlight_width_rel;
+};
+void apply_scene_thresholds(const CrossvalThresholds& scene_thresholds, const ThresholdFields& fields);
+
 struct CrossvalOptions {
     bool analytic = false;      // compare against render_analytic (spheres and quads only)
     std::string out_dir;        // empty: write nothing; else SDL, images, heat maps, report.json
