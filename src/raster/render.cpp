@@ -1,6 +1,6 @@
-// Orchestration of the rasteriser: vertex stage -> set-up and binning (raster/setup.cpp) ->
-// per tile: coverage and depth (a visibility buffer of triangle ids) -> fragment attributes ->
-// lighting (raster/shade_kernels.cpp) -> resolve of the N x N samples to pixels.
+// Orchestration of the rasteriser: vertex stage -> set-up, planes and binning (raster/setup.cpp)
+// -> per tile: coverage, depth and plane evaluation -> per tile row: fragment inputs, lighting
+// (raster/shade_kernels.cpp), colour -> resolve of the N x N samples to pixels.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,11 +24,11 @@ namespace {
 // never on the thread count.
 constexpr size_t kChunkTriangles = 2048;
 
-// What the fragment stage interpolates per vertex. Phong shading: position and normal, lit per
-// fragment. Gouraud and flat: the lit terms themselves (flat: constant over the face).
+// What the fragment stage interpolates per vertex. Phong shading: the normal, lit per fragment.
+// Gouraud and flat: the lit terms themselves (flat: constant over the face).
 struct AttributeLayout {
     bool lit_per_fragment = true;
-    int stride = 6;
+    int stride = 3;
     int per_light = 0;  // lights with per-light terms in the attributes (Gouraud/flat, per_light passes)
 };
 // Gouraud/flat attribute offsets.
