@@ -17,8 +17,9 @@ namespace phongref {
 inline constexpr int kSubpixelBits = 8;
 inline constexpr int64_t kSubpixelOne = int64_t(1) << kSubpixelBits;
 inline constexpr double kGuardBandSamples = double(1 << 19);
-// Square screen tiles, in samples: one worker owns a tile's depth, ids and pixels, so threads
-// never share a cache line of output. 64 x 64 keeps a tile's buffers (4096 x 8 bytes) in L1/L2.
+// Square screen tiles, in samples: one worker owns a tile's depth, materials and pixels, so threads
+// never share a cache line of output. 64 x 64 keeps a tile's buffers (4096 samples x 24 bytes:
+// depth, material and four planes for Phong shading) in L2.
 inline constexpr int kTileSize = 64;
 
 struct alignas(32) SetupTriangle {
