@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <memory>
 
 #include "raster/parallel.h"
 #include "raster/render.h"
@@ -627,7 +628,9 @@ Image resolve(Image& samples, int aa, int threads, bool nearest = false) {
 struct FrameBuffers {
     VertexStream stream;
     std::vector<SetupChunk> chunks;
-    std::vector<TileScratch> scratch;  // per worker
+    // Per worker, each allocated by the worker that uses it, so that its structure and arrays
+    // come from that thread's heap and share no cache line with another worker's.
+    std::vector<std::unique_ptr<TileScratch>> scratch;
 };
 
 FrameContext make_context(const Scene& scene, const RenderOptions& options) {
@@ -747,9 +750,12 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
             }
     }
     const TileJob job{&fc, &layout, &chunks, &vp, &targets};
-    std::vector<TileScratch>& scratch = buffers.scratch;
+    std::vector<std::unique_ptr<TileScratch>>& scratch = buffers.scratch;
     if (int(scratch.size()) < threads) scratch.resize(threads);
-    parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) { rasterize_tile(job, tile, scratch[worker]); });
+    parallel_for(vp.tiles_x * vp.tiles_y, threads, [&](int tile, int worker) {
+        if (!scratch[worker]) scratch[worker] = std::make_unique<TileScratch>();
+        rasterize_tile(job, tile, *scratch[worker]);
+    });
 
     result.stats.tiles_seconds = lap();
     result.color = resolve(targets.color, fc.aa, threads);
