@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <immintrin.h>
 #include <memory>
 
 #include "raster/parallel.h"
@@ -270,6 +271,15 @@ inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
     f32x16 v[3];
     for (int k = 0; k < 3; ++k) v[k] = __builtin_shuffle(__builtin_shuffle(r, g, rg[k]), b, with_b[k]);
     if (n == 16) {
+#ifdef __AVX512F__
+        // The image is written once and not read while rendering: streaming stores skip
+        // fetching its lines, which the other core may hold from the previous frame
+        // (interleaved A/B on two threads: 1080p frame -9%, 512x512 -4%).
+        if ((reinterpret_cast<uintptr_t>(out) & 63) == 0) {
+            for (int k = 0; k < 3; ++k) _mm512_stream_ps(out + 16 * k, __m512(v[k]));
+            return;
+        }
+#endif
         for (int k = 0; k < 3; ++k) store(out + 16 * k, v[k]);
     } else {
         std::memcpy(out, v, sizeof(float) * 3 * size_t(n));
@@ -602,6 +612,7 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
         for (int y = 0; y < th; ++y)
             for (int x = 0; x < tw; ++x)
                 o.coverage.data()[size_t(ty0 + y) * vp.width + tx0 + x] = float(ts.coverage[size_t(y) * kTileSize + x]);
+    _mm_sfence();  // the tile's streamed pixels are in memory before the frame is handed back
 }
 
 // Box filter of aa x aa samples into one pixel (depth: the nearest sample).
