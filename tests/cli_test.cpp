@@ -78,6 +78,23 @@ TEST(Cli, UnknownKeySuggestsTheNearestOne) {
     EXPECT_FALSE(fs::exists(dir + "/out.png"));
 }
 
+TEST(Cli, PassesBeyondTheMemoryLimitAreRefusedBeforeRendering) {
+    // 8192 x 8192 is the sample limit itself; per-light passes of 8 lights would need
+    // 2^26 x 4 x (3 + 14 + 56) bytes = 18.3 GiB of per-sample buffers, over kMaxRenderBytes.
+    const std::string dir = test::make_temp_dir("cli-memory");
+    std::string lights;
+    for (int i = 0; i < 8; ++i) lights += std::string(i ? ", " : "") + R"({"type": "point", "position": [0, 3, )" + std::to_string(i) + "]}";
+    test::write_text(dir + "/big.json", R"({"image": {"width": 8192, "height": 8192},
+      "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40}, "lights": [)" + lights + R"(],
+      "materials": {"m": {"kd": 0.5}}, "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1}]})");
+    const auto r = run(cli() + " render " + dir + "/big.json -o " + dir + "/out.exr --passes " + dir + "/p --per-light");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_EQ(line_count(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find("MiB"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir + "/out.exr"));
+    EXPECT_FALSE(fs::exists(dir + "/p"));
+}
+
 TEST(Cli, BadOutputNameIsAUsageError) {
     const auto r = run(cli() + " render " + scene("lambert_sphere.json") + " -o /tmp/out.jpg");
     EXPECT_EQ(r.exit_code, 2) << r.output;

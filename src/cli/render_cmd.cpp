@@ -68,6 +68,18 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
                      " samples, more than the limit of " + std::to_string(kMaxImagePixels));
         return kUsage;
     }
+    // Passes are kept per sample until the resolve: at the sample limit with per-light passes
+    // of many lights that alone would be tens of GB. Refuse before allocating rather than be
+    // killed half-way.
+    const int64_t floats_per_sample = 3 + (options.passes ? 14 : 0) + (options.per_light ? 7 * int64_t(scene.lights.size()) : 0);
+    const int64_t bytes = samples * floats_per_sample * int64_t(sizeof(float));
+    if (bytes > kMaxRenderBytes) {
+        report_error(cmd.scene + ": the " + (options.per_light ? "per-light passes" : options.passes ? "passes" : "image") +
+                     " at " + std::to_string(samples) + " samples need " + std::to_string(bytes >> 20) +
+                     " MiB of float buffers, more than the limit of " + std::to_string(kMaxRenderBytes >> 20) +
+                     " MiB (lower --aa, the image size or the number of lights)");
+        return kUsage;
+    }
     RenderResult result;
     if (cmd.analytic) {
         // The exact reference has no facets or vertices to shade flat or Gouraud: say so rather
