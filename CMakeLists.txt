@@ -20,7 +20,8 @@ endif()
 # No errno from sqrt and no trapping floating-point exceptions let GCC if-convert and vectorise
 # the shading loops (a guarded 1/d is otherwise kept as a branch). Rounding, NaN and Inf
 # semantics are unchanged: this is not -ffast-math. -fopenmp-simd honours `#pragma omp simd`
-# (no OpenMP runtime), which the shading loops need past GCC 12's alias analysis.
+# (no OpenMP runtime) on the loops still left to the auto-vectoriser (the vertex stage's); the
+# per-pixel loops are written on vector types (src/shading/simd.h).
 add_compile_options(-fno-math-errno -fno-trapping-math -fopenmp-simd)
 
 find_package(PkgConfig REQUIRED)
