@@ -79,8 +79,8 @@ TEST(Cli, UnknownKeySuggestsTheNearestOne) {
 }
 
 TEST(Cli, PassesBeyondTheMemoryLimitAreRefusedBeforeRendering) {
-    // 8192 x 8192 is the sample limit itself; per-light passes of 8 lights would need
-    // 2^26 x 4 x (3 + 14 + 56) bytes = 18.3 GiB of per-sample buffers, over kMaxRenderBytes.
+    // 8192 x 8192 is the pixel limit itself; per-light passes of 8 lights would need
+    // 2^26 x 4 x (3 + 14 + 56) bytes = 18.3 GiB of float images, over kMaxRenderBytes.
     const std::string dir = test::make_temp_dir("cli-memory");
     std::string lights;
     for (int i = 0; i < 8; ++i) lights += std::string(i ? ", " : "") + R"({"type": "point", "position": [0, 3, )" + std::to_string(i) + "]}";

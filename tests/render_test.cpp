@@ -394,6 +394,14 @@ TEST(Render, ImagesAreBitIdenticalForOneTwoAndFourThreads) {
         EXPECT_TRUE(one.passes.specular_light[1] == many.passes.specular_light[1]) << threads << " threads";
         EXPECT_TRUE(one.passes.depth == many.passes.depth) << threads << " threads";
     }
+    // 3 x 3 samples per pixel: tiles of 63 samples, which do not divide the image either.
+    o.aa = 3;
+    o.threads = 1;
+    const RenderResult one3 = render(scene, o);
+    o.threads = 2;
+    const RenderResult two3 = render(scene, o);
+    EXPECT_TRUE(one3.color == two3.color);
+    EXPECT_TRUE(one3.passes.lambert_light[0] == two3.passes.lambert_light[0]);
 }
 
 TEST(Render, AFrameDoesNotDependOnTheFramesBeforeIt) {
@@ -740,6 +748,21 @@ TEST(Render, SupersamplingAveragesAnOrderedGridOfSamples) {
     EXPECT_FLOAT_EQ(r.color.at(5, 5, 0), 0.75f);
     EXPECT_FLOAT_EQ(r.color.at(4, 5, 0), 0.0f);
     EXPECT_FLOAT_EQ(r.color.at(7, 5, 0), 1.0f);
+    // 3 x 3 samples at 1/6, 1/2, 5/6: two of three columns inside. Tiles are then 63 samples
+    // (21 pixels), so that each resolves whole pixels; a 100-pixel-wide image spans five.
+    Scene wide = scene;
+    wide.camera.width = 100;
+    wide.camera.height = 10;
+    std::get<OrthographicCamera>(wide.camera.projection).height = 10;
+    o.aa = 3;
+    const RenderResult r3 = render(wide, o);
+    // The view is now 100 wide at 1 per pixel, centred: the edge at x = 0.3 is raster 50.3.
+    for (int j = 0; j < 10; ++j) {
+        EXPECT_NEAR(r3.passes.coverage.at(50, j), 2.0 / 3.0, 1e-6) << j;
+        EXPECT_NEAR(r3.color.at(50, j, 0), 2.0 / 3.0, 1e-6) << j;
+        EXPECT_EQ(r3.color.at(49, j, 0), 0.0f) << j;
+        for (int i = 51; i < 54; ++i) EXPECT_FLOAT_EQ(r3.color.at(i, j, 1), 1.0f) << i << "," << j;
+    }
 }
 
 }  // namespace

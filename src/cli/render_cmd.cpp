@@ -68,16 +68,16 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
                      " samples, more than the limit of " + std::to_string(kMaxImagePixels));
         return kUsage;
     }
-    // Passes are kept per sample until the resolve: at the sample limit with per-light passes
-    // of many lights that alone would be tens of GB. Refuse before allocating rather than be
-    // killed half-way.
-    const int64_t floats_per_sample = 3 + (options.passes ? 14 : 0) + (options.per_light ? 7 * int64_t(scene.lights.size()) : 0);
-    const int64_t bytes = samples * floats_per_sample * int64_t(sizeof(float));
+    // Per-light passes of many lights at the pixel limit would be tens of GB of float images.
+    // Refuse before allocating rather than be killed half-way.
+    const int64_t pixels = int64_t(scene.camera.width) * scene.camera.height;
+    const int64_t floats_per_pixel = 3 + (options.passes ? 14 : 0) + (options.per_light ? 7 * int64_t(scene.lights.size()) : 0);
+    const int64_t bytes = pixels * floats_per_pixel * int64_t(sizeof(float));
     if (bytes > kMaxRenderBytes) {
         report_error(cmd.scene + ": the " + (options.per_light ? "per-light passes" : options.passes ? "passes" : "image") +
-                     " at " + std::to_string(samples) + " samples need " + std::to_string(bytes >> 20) +
-                     " MiB of float buffers, more than the limit of " + std::to_string(kMaxRenderBytes >> 20) +
-                     " MiB (lower --aa, the image size or the number of lights)");
+                     " at " + std::to_string(pixels) + " pixels need " + std::to_string(bytes >> 20) +
+                     " MiB of float images, more than the limit of " + std::to_string(kMaxRenderBytes >> 20) +
+                     " MiB (lower the image size or the number of lights)");
         return kUsage;
     }
     RenderResult result;

@@ -258,8 +258,9 @@ using f32x8 = float __attribute__((vector_size(32)));
 constexpr int kLanes = 8;
 constexpr int32_t kNoMaterial = -1;
 
-// Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them.
-inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
+// Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them;
+// `stream`: to memory that is not read again while rendering.
+inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b, bool stream) {
     // Output vector k holds floats 16k .. 16k + 15, float i being channel i % 3 of pixel i / 3:
     // the first shuffle places r and g, the second b.
     constexpr i32x16 rg[3] = {{0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5},
@@ -275,7 +276,7 @@ inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b) {
         // The image is written once and not read while rendering: streaming stores skip
         // fetching its lines, which the other core may hold from the previous frame
         // (interleaved A/B on two threads: 1080p frame -9%, 512x512 -4%).
-        if ((reinterpret_cast<uintptr_t>(out) & 63) == 0) {
+        if (stream && (reinterpret_cast<uintptr_t>(out) & 63) == 0) {
             for (int k = 0; k < 3; ++k) _mm512_stream_ps(out + 16 * k, __m512(v[k]));
             return;
         }
@@ -327,6 +328,9 @@ struct TileScratch {
     Batch row, work, mixed;          // one tile row of fragments; `mixed` merges materials
     LineVector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
     int lights = -1;                 // per-light terms the batches have room for
+    // With N x N samples per pixel: the tile's samples, resolved into pixels at its end.
+    SampleTargets samples;
+    bool samples_have_passes = false;
 };
 
 struct TileJob {
@@ -496,12 +500,45 @@ void merge_material(const Batch& from, const int32_t* material, int m, int tw, i
         }
 }
 
+// Box filter of the aa x aa samples of each of the tile's pixels (depth: the nearest sample),
+// summed in row order, from the tile's sample images into the frame's pixel images.
+void resolve_block(const Image& samples, int aa, int px0, int py0, int pw, int ph, bool nearest, Image& pixels) {
+    const int ch = samples.channels();
+    const float inv = 1.0f / float(aa * aa);
+    for (int y = 0; y < ph; ++y)
+        for (int x = 0; x < pw; ++x)
+            for (int c = 0; c < ch; ++c) {
+                float acc = nearest ? INFINITY : 0.0f;
+                for (int j = 0; j < aa; ++j)
+                    for (int i = 0; i < aa; ++i) {
+                        const float v = samples.at(x * aa + i, y * aa + j, c);
+                        acc = nearest ? std::min(acc, v) : acc + v;
+                    }
+                pixels.at(px0 + x, py0 + y, c) = nearest ? acc : acc * inv;
+            }
+}
+
+void resolve_tile(const SampleTargets& s, int aa, int tx0, int ty0, int tw, int th, SampleTargets& out) {
+    const int px0 = tx0 / aa, py0 = ty0 / aa, pw = tw / aa, ph = th / aa;
+    resolve_block(s.color, aa, px0, py0, pw, ph, false, out.color);
+    if (out.ambient.width() == 0) return;
+    for (auto [from, to] : {std::pair{&s.ambient, &out.ambient}, {&s.diffuse, &out.diffuse}, {&s.specular, &out.specular},
+                            {&s.normal, &out.normal}, {&s.coverage, &out.coverage}})
+        resolve_block(*from, aa, px0, py0, pw, ph, false, *to);
+    resolve_block(s.depth, aa, px0, py0, pw, ph, true, out.depth);
+    for (size_t L = 0; L < out.diffuse_light.size(); ++L) {
+        resolve_block(s.diffuse_light[L], aa, px0, py0, pw, ph, false, out.diffuse_light[L]);
+        resolve_block(s.specular_light[L], aa, px0, py0, pw, ph, false, out.specular_light[L]);
+        resolve_block(s.lambert_light[L], aa, px0, py0, pw, ph, false, out.lambert_light[L]);
+    }
+}
+
 void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     const Viewport& vp = *job.vp;
     const FrameContext& fc = *job.fc;
     const AttributeLayout& layout = *job.layout;
-    const int tx0 = (tile % vp.tiles_x) * kTileSize, ty0 = (tile / vp.tiles_x) * kTileSize;
-    const int tx1 = std::min(tx0 + kTileSize, vp.width) - 1, ty1 = std::min(ty0 + kTileSize, vp.height) - 1;
+    const int tx0 = (tile % vp.tiles_x) * vp.tile, ty0 = (tile / vp.tiles_x) * vp.tile;
+    const int tx1 = std::min(tx0 + vp.tile, vp.width) - 1, ty1 = std::min(ty0 + vp.tile, vp.height) - 1;
     const int tw = tx1 - tx0 + 1, th = ty1 - ty0 + 1;
     const int planes_after_depth = plane_count(layout.stride) - 1;
     const int lights = fc.want_per_light ? int(fc.scene->lights.size()) : 0;
@@ -518,6 +555,38 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
         ts.mixed.resize(kTileSize, lights);
         ts.ambient.resize(3 * kTileSize);
     }
+    // One sample per pixel: the tile writes straight into the frame's images. Otherwise into
+    // its own 64 x 64 sample images, which it then resolves into the frame's pixels.
+    const int aa = fc.aa;
+    if (aa > 1 && (ts.samples.color.width() == 0 || ts.samples_have_passes != fc.want_passes ||
+                   ts.samples.diffuse_light.size() != size_t(lights))) {
+        SampleTargets& t = ts.samples;
+        t = SampleTargets{};
+        t.color = Image(kTileSize, kTileSize, 3, 0.0f);
+        if (fc.want_passes) {
+            t.ambient = t.diffuse = t.specular = t.normal = Image(kTileSize, kTileSize, 3, 0.0f);
+            t.depth = t.coverage = Image(kTileSize, kTileSize, 1, 0.0f);
+            for (int L = 0; L < lights; ++L) {
+                t.diffuse_light.emplace_back(kTileSize, kTileSize, 3, 0.0f);
+                t.specular_light.emplace_back(kTileSize, kTileSize, 3, 0.0f);
+                t.lambert_light.emplace_back(kTileSize, kTileSize, 1, 0.0f);
+            }
+        }
+        ts.samples_have_passes = fc.want_passes;
+    }
+    if (aa > 1 && fc.want_passes) {
+        // Passes are written where a sample is covered only; the rest must read as empty.
+        SampleTargets& t = ts.samples;
+        for (Image* image : {&t.ambient, &t.diffuse, &t.specular, &t.normal})
+            std::fill(image->data(), image->data() + image->size(), 0.0f);
+        std::fill(t.depth.data(), t.depth.data() + t.depth.size(), INFINITY);
+        for (int L = 0; L < lights; ++L)
+            for (Image* image : {&t.diffuse_light[L], &t.specular_light[L], &t.lambert_light[L]})
+                std::fill(image->data(), image->data() + image->size(), 0.0f);
+    }
+    SampleTargets& o = aa == 1 ? *job.out : ts.samples;
+    const int stride = aa == 1 ? vp.width : kTileSize;  // of o's rows, in samples
+    const int ox = aa == 1 ? tx0 : 0, oy = aa == 1 ? ty0 : 0;  // the tile's origin in o
     std::fill(ts.depth.begin(), ts.depth.end(), INFINITY);
     std::fill(ts.material.begin(), ts.material.end(), kNoMaterial);
     const bool count_coverage = fc.want_passes;
@@ -540,10 +609,9 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
 
     // Fragments, a tile row at a time: inputs, lighting (one set of specialised loops per
     // material in the row), then colour and passes.
-    SampleTargets& o = *job.out;
     for (int y = 0; y < th; ++y) {
         const int32_t* material = &ts.material[size_t(y) * kTileSize];
-        const size_t p0 = size_t(ty0 + y) * vp.width + tx0;
+        const size_t p0 = size_t(oy + y) * stride + ox;
         float* color = o.color.data() + 3 * p0;
         int lo, hi;
         material_range(material, tw, lo, hi);
@@ -586,7 +654,7 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             const f32x16 r = covered ? load<f32x16>(amb + x) + load<f32x16>(&b.dr[x]) + load<f32x16>(&b.sr[x]) : zero;
             const f32x16 g = covered ? load<f32x16>(amb + kTileSize + x) + load<f32x16>(&b.dg[x]) + load<f32x16>(&b.sg[x]) : zero;
             const f32x16 bl = covered ? load<f32x16>(amb + 2 * kTileSize + x) + load<f32x16>(&b.db[x]) + load<f32x16>(&b.sb[x]) : zero;
-            store_rgb(color + 3 * x, std::min(16, tw - x), r, g, bl);
+            store_rgb(color + 3 * x, std::min(16, tw - x), r, g, bl, aa == 1);
         }
         if (!fc.want_passes) continue;
         for (int x = 0; x < tw; ++x) {
@@ -611,29 +679,9 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     if (fc.want_passes)
         for (int y = 0; y < th; ++y)
             for (int x = 0; x < tw; ++x)
-                o.coverage.data()[size_t(ty0 + y) * vp.width + tx0 + x] = float(ts.coverage[size_t(y) * kTileSize + x]);
+                o.coverage.data()[size_t(oy + y) * stride + ox + x] = float(ts.coverage[size_t(y) * kTileSize + x]);
+    if (aa > 1) resolve_tile(ts.samples, aa, tx0, ty0, tw, th, *job.out);
     _mm_sfence();  // the tile's streamed pixels are in memory before the frame is handed back
-}
-
-// Box filter of aa x aa samples into one pixel (depth: the nearest sample).
-Image resolve(Image& samples, int aa, int threads, bool nearest = false) {
-    if (aa == 1) return std::move(samples);
-    const int w = samples.width() / aa, h = samples.height() / aa, ch = samples.channels();
-    Image out(w, h, ch);
-    const float inv = 1.0f / float(aa * aa);
-    parallel_for(h, threads, [&](int y, int) {
-        for (int x = 0; x < w; ++x)
-            for (int c = 0; c < ch; ++c) {
-                float acc = nearest ? INFINITY : 0.0f;
-                for (int j = 0; j < aa; ++j)
-                    for (int i = 0; i < aa; ++i) {
-                        const float v = samples.at(x * aa + i, y * aa + j, c);
-                        acc = nearest ? std::min(acc, v) : acc + v;
-                    }
-                out.at(x, y, c) = nearest ? acc : acc * inv;
-            }
-    });
-    return out;
 }
 
 struct FrameBuffers {
@@ -727,8 +775,9 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     Viewport vp;
     vp.width = scene.camera.width * fc.aa;
     vp.height = scene.camera.height * fc.aa;
-    vp.tiles_x = (vp.width + kTileSize - 1) / kTileSize;
-    vp.tiles_y = (vp.height + kTileSize - 1) / kTileSize;
+    vp.tile = kTileSize / fc.aa * fc.aa;
+    vp.tiles_x = (vp.width + vp.tile - 1) / vp.tile;
+    vp.tiles_y = (vp.height + vp.tile - 1) / vp.tile;
     // A renderer drawing frame after frame keeps its per-frame buffers: first touching fresh
     // pages costs ~20 us each on the VMs phongref is measured on (bench/README.md). Each thread
     // keeps the buffers of its last frame; render() on another thread has its own.
@@ -747,17 +796,19 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     });
     result.stats.setup_seconds = lap();
 
+    // The frame's images, at pixel resolution: each tile resolves its own pixels.
+    const int W = scene.camera.width, H = scene.camera.height;
     SampleTargets targets;
-    targets.color = Image::uninitialized(vp.width, vp.height, 3);  // every tile writes all its pixels
+    targets.color = Image::uninitialized(W, H, 3);  // every tile writes all its pixels
     if (fc.want_passes) {
-        targets.ambient = targets.diffuse = targets.specular = targets.normal = Image(vp.width, vp.height, 3, 0.0f);
-        targets.depth = Image(vp.width, vp.height, 1, INFINITY);
-        targets.coverage = Image(vp.width, vp.height, 1, 0.0f);
+        targets.ambient = targets.diffuse = targets.specular = targets.normal = Image(W, H, 3, 0.0f);
+        targets.depth = Image(W, H, 1, INFINITY);
+        targets.coverage = Image(W, H, 1, 0.0f);
         if (fc.want_per_light)
             for (size_t L = 0; L < scene.lights.size(); ++L) {
-                targets.diffuse_light.emplace_back(vp.width, vp.height, 3, 0.0f);
-                targets.specular_light.emplace_back(vp.width, vp.height, 3, 0.0f);
-                targets.lambert_light.emplace_back(vp.width, vp.height, 1, 0.0f);
+                targets.diffuse_light.emplace_back(W, H, 3, 0.0f);
+                targets.specular_light.emplace_back(W, H, 3, 0.0f);
+                targets.lambert_light.emplace_back(W, H, 1, 0.0f);
             }
     }
     const TileJob job{&fc, &layout, &chunks, &vp, &targets};
@@ -769,20 +820,18 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     });
 
     result.stats.tiles_seconds = lap();
-    result.color = resolve(targets.color, fc.aa, threads);
+    result.color = std::move(targets.color);
     if (fc.want_passes) {
         RenderPasses& p = result.passes;
-        p.ambient = resolve(targets.ambient, fc.aa, threads);
-        p.diffuse = resolve(targets.diffuse, fc.aa, threads);
-        p.specular = resolve(targets.specular, fc.aa, threads);
-        p.normal = resolve(targets.normal, fc.aa, threads);
-        p.depth = resolve(targets.depth, fc.aa, threads, true);
-        p.coverage = resolve(targets.coverage, fc.aa, threads);
-        for (size_t L = 0; L < targets.diffuse_light.size(); ++L) {
-            p.diffuse_light.push_back(resolve(targets.diffuse_light[L], fc.aa, threads));
-            p.specular_light.push_back(resolve(targets.specular_light[L], fc.aa, threads));
-            p.lambert_light.push_back(resolve(targets.lambert_light[L], fc.aa, threads));
-        }
+        p.ambient = std::move(targets.ambient);
+        p.diffuse = std::move(targets.diffuse);
+        p.specular = std::move(targets.specular);
+        p.normal = std::move(targets.normal);
+        p.depth = std::move(targets.depth);
+        p.coverage = std::move(targets.coverage);
+        p.diffuse_light = std::move(targets.diffuse_light);
+        p.specular_light = std::move(targets.specular_light);
+        p.lambert_light = std::move(targets.lambert_light);
     }
     result.stats.resolve_seconds = lap();
     result.stats.triangles_in = triangles;

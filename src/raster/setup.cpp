@@ -188,7 +188,7 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
-    rects.push_back({min_x / kTileSize, min_y / kTileSize, max_x / kTileSize, max_y / kTileSize});
+    rects.push_back({min_x / vp.tile, min_y / vp.tile, max_x / vp.tile, max_y / vp.tile});
     static_assert(sizeof(SetupTriangle) % 32 == 0);
     float* to = reinterpret_cast<float*>(&chunk.triangles.emplace_back());
     const float* from = reinterpret_cast<const float*>(&t);

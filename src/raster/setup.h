@@ -80,6 +80,9 @@ struct alignas(64) SetupChunk {
 
 struct Viewport {
     int width = 0, height = 0;  // in samples
+    // Tile side in samples: kTileSize rounded down to a multiple of the samples per pixel, so
+    // that a tile holds whole pixels and resolves them itself.
+    int tile = kTileSize;
     int tiles_x = 0, tiles_y = 0;
 };
 

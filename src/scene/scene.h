@@ -18,7 +18,7 @@ namespace phongref {
 // fixed-point screen coordinates well inside the 64-bit edge-function bound (raster/setup.h).
 inline constexpr int kMaxImageSide = 16384;
 inline constexpr int64_t kMaxImagePixels = int64_t(1) << 26;  // 67M samples, 0.8 GB of float RGB+depth
-// The float buffers of one render (colour, and the passes asked for, per sample): 8 GiB.
+// The float images of one render (colour and the passes asked for, per pixel): 8 GiB.
 inline constexpr int64_t kMaxRenderBytes = int64_t(8) << 30;
 
 struct PerspectiveCamera {
