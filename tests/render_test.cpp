@@ -328,8 +328,12 @@ TEST(Render, GroundPlaneCrossingTheNearPlaneIsClippedNotWrapped) {
     for (int j = 0; j < 48; ++j)
         for (int i = 0; i < 64; ++i) {
             // The plane's far edge, 500 away, is 0.11 degrees below the horizon: under 0.1 px.
-            if (j + 0.5 > 24.5) ASSERT_NEAR(r.color.at(i, j, 0), 0.5f, 1e-6) << "pixel " << i << "," << j;
-            if (j + 0.5 < 23.5) ASSERT_EQ(r.passes.coverage.at(i, j), 0.0f) << "pixel " << i << "," << j;
+            if (j + 0.5 > 24.5) {
+                ASSERT_NEAR(r.color.at(i, j, 0), 0.5f, 1e-6) << "pixel " << i << "," << j;
+            }
+            if (j + 0.5 < 23.5) {
+                ASSERT_EQ(r.passes.coverage.at(i, j), 0.0f) << "pixel " << i << "," << j;
+            }
         }
 }
 
@@ -452,7 +456,9 @@ TEST(Render, TessellatedSphereConvergesToTheAnalyticReference) {
         auto m = compare_images(raster.color, exact->color, 0.01, &mask);
         ASSERT_TRUE(m) << m.error().message;
         std::printf("%d segments: RMSE against the exact sphere %.3g\n", segments, m->rmse);
-        if (std::isfinite(previous)) EXPECT_LT(m->rmse, previous / 2.5) << segments << " segments";
+        if (std::isfinite(previous)) {
+            EXPECT_LT(m->rmse, previous / 2.5) << segments << " segments";
+        }
         previous = m->rmse;
     }
     // Measured RMSE 1.0e-2, 2.5e-3, 6.4e-4, 1.6e-4: second order, as the facet error predicts.
@@ -610,7 +616,9 @@ TEST(Render, ExtremeShininessStaysFiniteAndBounded) {
                 ASSERT_GE(s, 0.0f);
                 ASSERT_LE(s, 1.0f);
                 // alpha = 0: S = 1 wherever n.l > 0 (0^0 = 1 as std::pow has it).
-                if (alpha == 0 && r.passes.lambert_light[0].at(i, j) > 0) ASSERT_EQ(s, 1.0f);
+                if (alpha == 0 && r.passes.lambert_light[0].at(i, j) > 0) {
+                    ASSERT_EQ(s, 1.0f);
+                }
             }
     }
 }

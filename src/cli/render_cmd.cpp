@@ -105,9 +105,9 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
         if (int code = write_passes(result.passes, cmd.passes_dir); code != kOk) return code;
     }
     if (std::getenv("PHONGREF_STAGE_TIMES"))
-        std::fprintf(stderr, "stages (ms): tessellate %.2f vertex %.2f setup %.2f tiles %.2f resolve %.2f\n",
+        std::fprintf(stderr, "stages (ms): tessellate %.2f vertex %.2f setup %.2f tiles %.2f\n",
                      result.stats.tessellate_seconds * 1e3, result.stats.vertex_seconds * 1e3, result.stats.setup_seconds * 1e3,
-                     result.stats.tiles_seconds * 1e3, result.stats.resolve_seconds * 1e3);
+                     result.stats.tiles_seconds * 1e3);
     if (!cmd.quiet && cmd.analytic)
         std::printf("wrote %s (%dx%d, analytic ray casting, %.1f ms)\n", cmd.output.c_str(), result.color.width(),
                     result.color.height(), result.stats.seconds * 1e3);

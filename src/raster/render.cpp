@@ -833,7 +833,6 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
         p.specular_light = std::move(targets.specular_light);
         p.lambert_light = std::move(targets.lambert_light);
     }
-    result.stats.resolve_seconds = lap();
     result.stats.triangles_in = triangles;
     for (const SetupChunk& c : chunks) result.stats.triangles_drawn += c.triangles.size();
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -37,8 +37,8 @@ struct RenderStats {
     size_t triangles_in = 0, triangles_drawn = 0;  // after culling and clipping
     double seconds = 0;                            // wall time of the render call
     // Wall time of each stage, for the benchmark: tessellation, vertex stage, set-up and
-    // binning, coverage + fragments per tile, resolve of samples into pixels (and passes).
-    double tessellate_seconds = 0, vertex_seconds = 0, setup_seconds = 0, tiles_seconds = 0, resolve_seconds = 0;
+    // binning, and per tile coverage, fragments and the resolve of samples into pixels.
+    double tessellate_seconds = 0, vertex_seconds = 0, setup_seconds = 0, tiles_seconds = 0;
 };
 
 struct RenderResult {
