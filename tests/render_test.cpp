@@ -378,6 +378,44 @@ TEST(Render, AGrazingGroundPlaneMatchesTheExactPlaneEverywhere) {
     EXPECT_LT(worst, 1e-4);
 }
 
+TEST(Render, ALongSliverInterpolatesItsNormalsAsTheBarycentricFormSays) {
+    // The interpolation planes are float and start from the corner of the triangle's box, so
+    // a sliver is where they lose most against barycentric weights: this one is 980 pixels
+    // long and at most 3 wide, and its normals swing by 74 degrees across that width. Every
+    // covered pixel must still match kd max(n.l, 0) with n = normalize(sum_i beta_i n_i),
+    // beta the barycentric coordinates of the pixel centre (orthographic: screen-space linear).
+    const Scene scene = scene_from(R"({"image": {"width": 980, "height": 20},
+      "camera": {"type": "orthographic", "eye": [0, 0, 5], "target": [0, 0, 0], "height": 2, "near": 1, "far": 10},
+      "lights": [{"type": "directional", "direction": [-0.3, 0, -1]}], "materials": {"m": {"kd": [1, 1, 1]}},
+      "objects": [{"type": "mesh", "positions": [[-49, 0, 0], [49, -0.1, 0], [49, 0.2, 0]],
+                   "normals": [[0, 0, 1], [0.6, 0, 0.8], [-0.6, 0, 0.8]], "triangles": [[0, 1, 2]]}]})");
+    RenderOptions o;
+    o.passes = true;
+    const RenderResult r = render(scene, o);
+    const Vec3d P[3] = {{-49, 0, 0}, {49, -0.1, 0}, {49, 0.2, 0}};
+    const Vec3d N[3] = {{0, 0, 1}, {0.6, 0, 0.8}, {-0.6, 0, 0.8}};
+    const Vec3d l = normalize(Vec3d{0.3, 0, 1});
+    double worst = 0;
+    int compared = 0;
+    for (int j = 0; j < 20; ++j)
+        for (int i = 0; i < 980; ++i) {
+            if (r.passes.coverage.at(i, j) == 0) continue;
+            const double x = -49 + (i + 0.5) * 0.1, y = 1 - (j + 0.5) * 0.1;
+            const double det = (P[1].x - P[0].x) * (P[2].y - P[0].y) - (P[2].x - P[0].x) * (P[1].y - P[0].y);
+            const double b1 = ((x - P[0].x) * (P[2].y - P[0].y) - (P[2].x - P[0].x) * (y - P[0].y)) / det;
+            const double b2 = ((P[1].x - P[0].x) * (y - P[0].y) - (x - P[0].x) * (P[1].y - P[0].y)) / det;
+            const Vec3d n = normalize(N[0] * (1 - b1 - b2) + N[1] * b1 + N[2] * b2);
+            worst = std::max(worst, std::abs(double(r.color.at(i, j, 0)) - std::max(dot(n, l), 0.0)));
+            ++compared;
+        }
+    std::printf("sliver: %d pixels, largest difference %.3g\n", compared, worst);
+    EXPECT_GT(compared, 500);
+    // Measured 1.5e-7 (float rounding: the planes are solved in double). Across the sliver the
+    // colour changes by up to 0.23 per pixel (measured), so an interpolation off by a hundredth
+    // of a pixel would show as ~2e-3; 1e-5 sits far from both.
+    EXPECT_LT(worst, 1e-5);
+}
+
 // ---- Determinism and convergence --------------------------------------------------------------
 
 TEST(Render, ImagesAreBitIdenticalForOneTwoAndFourThreads) {
