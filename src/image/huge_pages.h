@@ -5,6 +5,7 @@
 #pragma once
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdlib>
 #include <new>
@@ -24,7 +25,8 @@ struct HugePageAllocator {
         const size_t bytes = n * sizeof(T);
         if (bytes < kHugePage) {
             // Whole cache lines: vector stores stay aligned and two buffers never share a line.
-            if (void* p = std::aligned_alloc(64, (bytes + 63) / 64 * 64 + (bytes == 0) * 64)) return static_cast<T*>(p);
+            const size_t lines = std::max<size_t>(1, (bytes + 63) / 64);
+            if (void* p = std::aligned_alloc(64, 64 * lines)) return static_cast<T*>(p);
             throw std::bad_alloc();
         }
         const size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;

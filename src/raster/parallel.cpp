@@ -48,26 +48,17 @@ public:
             const int index = int(helpers_.size()) + 1;
             helpers_.emplace_back([this, index] { helper_loop(index); });
         }
-        if (helpers > 0) {
-            {
-                std::lock_guard<std::mutex> lock(mutex_);
-                job_.count = count;
-                job_.threads = helpers + 1;
-                job_.context = context;
-                job_.body = body;
-                job_.next.store(0);
-                job_.running.store(helpers);
-                generation_.fetch_add(1, std::memory_order_release);
-            }
-            wake_.notify_all();
-        } else {
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
             job_.count = count;
-            job_.threads = 1;
+            job_.threads = helpers + 1;
             job_.context = context;
             job_.body = body;
             job_.next.store(0);
-            job_.running.store(0);
+            job_.running.store(helpers);
+            if (helpers > 0) generation_.fetch_add(1, std::memory_order_release);
         }
+        if (helpers > 0) wake_.notify_all();
         work_on(job_, 0);
         // Helpers leave the job quickly once the counter runs out; wait for them so the job's
         // context (on the caller's stack) outlives every use.
