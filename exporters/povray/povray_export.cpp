@@ -514,7 +514,7 @@ std::string texture_sdl(const Context& ctx, const PassSpec& pass, const Material
     std::string finish;
     if (pass.coverage) {
         pigment = {1, 1, 1};
-        finish = "emission rgb <" + sdl_number(double(object + 1) / double(ctx.scene.objects.size() + 1)) + ", 1, 0>";
+        finish = "emission rgb <1, " + sdl_number(double(object + 1) / double(ctx.scene.objects.size() + 1)) + ", 0>";
     } else if (pass.diffuse) {
         pigment = m.kd;
         if (has_lights && !is_black(m.kd)) finish += " diffuse " + sdl_number(pass.diffuse_scale);
@@ -687,7 +687,8 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
             }
         }
         out.max_relative_error = std::max(out.max_relative_error, m.max_relative_error);
-        ctx.fades.push_back(std::move(m));
+        ctx.fades.push_back(m);
+        out.attenuation.push_back(std::move(m));
     }
 
     // What the scene uses.

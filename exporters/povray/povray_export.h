@@ -18,8 +18,9 @@ enum class PovrayTerms {
     ambient,   // ke + ka (La_global + sum La_i)            (RenderPasses::ambient)
     diffuse,   // sum_i att_i spot_i kd Ld_i max(n.l_i, 0)  (RenderPasses::diffuse)
     specular,  // sum_i att_i spot_i ks Ls_i S_i            (RenderPasses::specular)
-    coverage,  // green 1 on every object, 0 elsewhere (POV-Ray's silhouettes, for the comparison
-               // mask); red (i + 1) / (objects + 1) on object i (its occlusion boundaries)
+    coverage,  // red 1 on every object, 0 elsewhere (silhouettes, for the comparison mask); green
+               // (i + 1) / (objects + 1) on object i (occlusion boundaries): the same encoding as
+               // the Blender exporter's coverage pass
 };
 const char* to_string(PovrayTerms terms);
 
@@ -30,6 +31,19 @@ struct PovrayOptions {
     // Every light colour, ambient_light and emission times `exposure`, so that values above 1,
     // which a PNG clips, stay below it; whoever reads the images divides by it (the runner does).
     double exposure = 1;
+};
+
+// OpenGL attenuation 1 / (a + b d + c d^2) as a sum of POV-Ray fade terms
+// weight * 2 / (1 + (d / fade_distance)^fade_power) (fade_power 0: the constant weight).
+struct FadeTerm {
+    double weight = 1;
+    double fade_distance = 0;
+    double fade_power = 0;
+};
+struct FadeMapping {
+    std::vector<FadeTerm> terms;
+    double max_relative_error = 0;  // over [d_min, d_max]
+    std::string method;             // how the mapping was made, for the notes
 };
 
 // One POV-Ray file. Its rendered image, restricted to `channel` (-1: all three channels; 0..2:
@@ -46,6 +60,9 @@ struct PovrayExport {
     // the largest error over the scene's range); empty when the export is exact in one file.
     std::vector<std::string> notes;
     double max_relative_error = 0;  // largest relative error of any approximation (0: exact)
+    // Per scene light, the fade terms its attenuation became (a single {1, 0, 0} term: none),
+    // so that a comparison can evaluate what POV-Ray renders where the mapping approximates.
+    std::vector<FadeMapping> attenuation;
     int width = 0, height = 0;      // +W and +H to render with
     double exposure = 1;            // PovrayOptions::exposure: divide the images by it
 };
@@ -73,18 +90,6 @@ std::string sdl_comment_text(const std::string& text);
 std::string sdl_number(double v);
 std::string sdl_number(float v);
 
-// OpenGL attenuation 1 / (a + b d + c d^2) as a sum of POV-Ray fade terms
-// weight * 2 / (1 + (d / fade_distance)^fade_power) (fade_power 0: the constant weight).
-struct FadeTerm {
-    double weight = 1;
-    double fade_distance = 0;
-    double fade_power = 0;
-};
-struct FadeMapping {
-    std::vector<FadeTerm> terms;
-    double max_relative_error = 0;  // over [d_min, d_max]
-    std::string method;             // how the mapping was made, for the notes
-};
 FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max);
 double evaluate_fade(const FadeMapping& m, double d);  // the mapped attenuation at distance d
 

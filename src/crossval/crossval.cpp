@@ -165,7 +165,7 @@ Image same_object_mask(const Image& id_pass, int objects) {
     const int w = id_pass.width(), h = id_pass.height();
     Image ids(w, h, 1), mask(w, h, 1);
     for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) ids.at(x, y) = std::round(id_pass.at(x, y, 0) * (objects + 1));
+        for (int x = 0; x < w; ++x) ids.at(x, y) = std::round(id_pass.at(x, y, 1) * (objects + 1));
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             bool same = true;
@@ -359,7 +359,7 @@ Expected<CrossvalReport> crossval_povray(const Scene& scene, const CrossvalOptio
     const Image& cov_pov_rgb = (*runs)[find_job("coverage")].image;
     Image cov_pov(report.width, report.height, 1);
     for (int y = 0; y < report.height; ++y)
-        for (int x = 0; x < report.width; ++x) cov_pov.at(x, y) = cov_pov_rgb.at(x, y, 1);
+        for (int x = 0; x < report.width; ++x) cov_pov.at(x, y) = cov_pov_rgb.at(x, y, 0);
     Image mask = silhouette_mask(ref.passes.coverage, cov_pov, kErodePx);
     const Image same_object = same_object_mask(cov_pov_rgb, int(scene.objects.size()));
     const Image no_fold = depth_edge_mask(ref.passes.depth);
