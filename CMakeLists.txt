@@ -67,14 +67,24 @@ add_library(phongref_exporters STATIC ${exporter_sources})
 target_include_directories(phongref_exporters PUBLIC exporters)
 target_link_libraries(phongref_exporters PUBLIC phongref_core)
 
+# Seeded random scenes and scene mutations for the cross-validation (reads only the scene model).
+# -ffp-contract=off: no a * b + c fused into an FMA on one machine and not on another, so the
+# generated scene text is the same everywhere (src/scenegen/random_scene.cpp).
+file(GLOB scenegen_sources CONFIGURE_DEPENDS src/scenegen/*.cpp)
+add_library(phongref_scenegen STATIC ${scenegen_sources})
+target_link_libraries(phongref_scenegen PUBLIC phongref_core)
+target_compile_options(phongref_scenegen PRIVATE -ffp-contract=off)
+
 # External runners and the cross-validation that drives renderer, exporters and comparison.
 file(GLOB crossval_sources CONFIGURE_DEPENDS src/crossval/*.cpp)
 add_library(phongref_crossval STATIC ${crossval_sources})
-target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters)
+target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters phongref_scenegen)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})
 target_link_libraries(phongref PRIVATE phongref_crossval CLI11::CLI11)
+# `crossval --random` draws meshes from the repository's reference meshes unless --meshes says otherwise.
+target_compile_definitions(phongref PRIVATE PHONGREF_MESH_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference_scenes/meshes")
 
 if(PHONGREF_BUILD_TESTS)
   enable_testing()

@@ -192,8 +192,8 @@ TEST(BlenderRunner, MissingBlenderSaysHowToInstall) {
     EXPECT_NE(run.error().message.find("not found"), std::string::npos);
 }
 
-// One batch: a good job, then a script that raises. The error names the job and quotes the
-// traceback; the good job's image was still written.
+// One batch: a good job, then a script that raises. The failing job's error names it and quotes
+// the exception (the whole traceback is in the log); the good job's image was still written and read.
 TEST(BlenderRunner, FailingScriptIsReportedWithItsOutput) {
     ASSERT_TRUE(find_blender()) << kSetUp;
     BlenderBatch batch;
@@ -204,10 +204,14 @@ TEST(BlenderRunner, FailingScriptIsReportedWithItsOutput) {
     BlenderRunOptions o;
     o.work_dir = test::make_temp_dir("blender-fail");
     auto r = run_blender_batch(batch, o);
-    ASSERT_FALSE(r);
-    EXPECT_NE(r.error().message.find("deliberate failure 1234"), std::string::npos) << r.error().message;
-    EXPECT_NE(r.error().message.find("Traceback"), std::string::npos) << r.error().message;
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_EQ(r->jobs.size(), 2u);
+    EXPECT_TRUE(r->jobs[0].error.empty()) << r->jobs[0].error;
+    EXPECT_EQ(r->jobs[0].image.width(), 256);
     EXPECT_TRUE(fs::exists(o.work_dir + "/good.coverage.exr"));
+    EXPECT_NE(r->jobs[1].error.find("deliberate failure 1234"), std::string::npos) << r->jobs[1].error;
+    EXPECT_NE(r->jobs[1].error.find("job 1 (bad --pass all)"), std::string::npos) << r->jobs[1].error;
+    EXPECT_NE(r->log.find("Traceback"), std::string::npos) << r->log;
     // Unsafe names are refused before Blender starts.
     batch.scripts[1].name = "../bad";
     auto unsafe = run_blender_batch(batch, o);

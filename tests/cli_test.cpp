@@ -1,6 +1,11 @@
 // The phongref executable as a user meets it: exit codes, one-line errors, nothing half-written.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <set>
+
 #include <algorithm>
 #include <filesystem>
 
@@ -146,17 +151,39 @@ TEST(Cli, PassesFolderHoldsEveryPass) {
 
 TEST(Cli, CrossvalWithBothRenderersWritesOneReport) {
     // Two scenes against POV-Ray and Blender: Blender renders both in one process, and one
-    // crossval.json holds a report per scene and renderer.
+    // crossval.json holds a report per scene and renderer, each also in its own folder.
     const std::string dir = test::make_temp_dir("cli-crossval");
     const auto r = run(cli() + " crossval " + scene("lambert_sphere.json") + " " + scene("shininess_phong_100.json") +
                        " --with povray,blender --out " + dir);
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    const std::string report = test::read_text(dir + "/crossval.json");
-    EXPECT_NE(report.find("\"povray\": ["), std::string::npos);
-    EXPECT_NE(report.find("\"blender\": ["), std::string::npos);
-    // Blender's summary states the one shared process; both scenes name it.
-    EXPECT_NE(r.output.find("lambert_sphere.json: PASS"), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find("shininess_phong_100.json: PASS"), std::string::npos) << r.output;
+    const auto report = nlohmann::json::parse(test::read_text(dir + "/crossval.json"));
+    EXPECT_EQ(report["format"], "phongref-crossval-2");
+    ASSERT_EQ(report["reports"].size(), 4u);
+    std::set<std::string> seen;
+    for (const auto& rep : report["reports"]) {
+        seen.insert(rep["renderer"].get<std::string>() + " " + fs::path(rep["scene"].get<std::string>()).filename().string());
+        EXPECT_TRUE(rep["passed"].get<bool>()) << rep.dump(2);
+    }
+    EXPECT_EQ(seen, (std::set<std::string>{"povray lambert_sphere.json", "povray shininess_phong_100.json",
+                                           "blender lambert_sphere.json", "blender shininess_phong_100.json"}));
+    EXPECT_EQ(report["summary"]["passed"], 4);
+    for (const char* f : {"/lambert_sphere/povray/report.json", "/shininess_phong_100/blender/report.json"})
+        EXPECT_TRUE(fs::exists(dir + f)) << f;
+    EXPECT_NE(r.output.find("lambert_sphere.json 256x256: PASS"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("crossval: 4 passed, 0 failed, 0 errors"), std::string::npos) << r.output;
+}
+
+// --random takes a count in [1, 10000] and --seed a non-negative integer: anything else is a
+// usage error (exit 2) in one line, before anything renders.
+TEST(Cli, CrossvalRandomRefusesBadCountsAndSeeds) {
+    for (const char* args : {"--random 0", "--random 10001", "--random -3", "--random x", "--random 2 --seed -1",
+                             "--random 2 --seed 1.5", "--random 2 --seed abc", "--random 2 --seed 99999999999999999999999",
+                             "--random 2 --timeout nan", "--random 2 --timeout 0", "--random 2 --mutate sideways"}) {
+        const auto r = run(cli() + " crossval " + args);
+        EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+        EXPECT_FALSE(r.output.empty()) << args;
+        EXPECT_EQ(r.output.find("crossval povray"), std::string::npos) << args << ": something ran\n" << r.output;
+    }
 }
 
 TEST(Cli, ExportToBlenderWritesAScript) {

@@ -1,5 +1,6 @@
-// Tests for src/compare/compare.cpp against closed forms: metrics of constant images, masks of
-// rectangles, the falloff law on an analytic sphere, Gaussian and Phong highlight peaks.
+// Tests for src/compare/ against closed forms: metrics of constant images, masks of rectangles,
+// the falloff law on an analytic sphere and what it cannot determine, Gaussian and Phong
+// highlight peaks and the peaks that are not measurements (cut by an edge, too flat, too narrow).
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +11,8 @@
 #include <stdexcept>
 
 #include "compare/compare.h"
+#include "compare/falloff.h"
+#include "compare/highlights.h"
 
 using phongref::Image;
 
@@ -192,111 +195,162 @@ TEST(SilhouetteMask, BorderIsNotASilhouetteAndPartialCoverageIsExcluded) {
 
 namespace {
 
-// Diffuse pass I = kd * (n.l)^exponent and the cos pass n.l on the analytic sphere.
-void falloff_sphere(double kd, double exponent, Image& diffuse, Image& cos_theta) {
+// Samples of one light's diffuse ratio I_ext / I_ref on the analytic sphere, where the external
+// image follows I = kd (n.l)^exponent and phongref's I = kd n.l: ratio = (n.l)^(exponent - 1).
+std::vector<phongref::FalloffSample> sphere_samples(double scale, double exponent) {
     const int size = 96;
-    diffuse = Image(size, size, 1);
-    cos_theta = Image(size, size, 1);
     double l[3] = {0.3, 0.4, 0.8};
     normalize3(l);
+    std::vector<phongref::FalloffSample> out;
     for (int y = 0; y < size; ++y)
         for (int x = 0; x < size; ++x) {
             double n[3];
             if (!sphere_normal(x + 0.5, y + 0.5, 47.3, 48.1, 44.0, n)) continue;
-            const double c = std::max(dot3(n, l), 0.0);
-            cos_theta.at(x, y) = float(c);
-            // The law is applied to the stored (float) cosine, as a renderer's two passes would.
-            diffuse.at(x, y) = float(kd * std::pow(double(float(c)), exponent));
+            // The law is applied to the stored (float) cosine and both values are stored as
+            // floats, as a renderer's passes would be.
+            const double c = double(float(std::max(dot3(n, l), 0.0)));
+            if (!(c > phongref::kFalloffCosFloor)) continue;
+            const double ref = double(float(0.7 * c)), ext = double(float(scale * 0.7 * std::pow(c, exponent)));
+            out.push_back({c, ext / ref, x, y});
         }
+    return out;
 }
+
+// Float rounding of both values: 2 x 2^-24 relative per ratio.
+constexpr double kFloatRatioNoise = 2 * 0x1p-24;
 
 }  // namespace
 
-TEST(FalloffFit, RecoversLambertAndSquaredCosine) {
+TEST(Falloff, RecoversLambertAndSquaredCosine) {
     for (double exponent : {1.0, 2.0}) {
-        Image diffuse, cos_theta;
-        falloff_sphere(0.7, exponent, diffuse, cos_theta);
-        auto fit = phongref::fit_falloff(diffuse, 0, cos_theta);
-        ASSERT_TRUE(fit) << fit.error().message;
-        // The only error is rounding I to float: 6e-8 relative per sample, which the fit averages.
-        // 1e-6 leaves a 16x margin over one float ulp.
+        const auto samples = sphere_samples(1.0, exponent);
+        const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+        ASSERT_TRUE(m.exponent_determined) << m.exponent_reason;
+        // The only error is float storage (6e-8 relative per value), which the fit averages;
+        // 1e-6 leaves a 16x margin over one ulp.
         constexpr double kFitTol = 1e-6;
-        EXPECT_NEAR(fit->exponent, exponent, kFitTol);
-        EXPECT_NEAR(fit->scale, 0.7, kFitTol);
-        EXPECT_LT(fit->max_rel_deviation, kFitTol);
-        EXPECT_LT(fit->rms_rel_deviation, kFitTol);
+        EXPECT_NEAR(m.exponent, exponent, kFitTol);
+        // The scale is the ratios' geometric mean, i.e. the law's value at the samples' mean
+        // ln n.l: exactly 1 for Lambert, exp((e - 1) mean ln c) otherwise.
+        double mean_ln = 0;
+        for (const auto& s : samples) mean_ln += std::log(s.cos_theta);
+        mean_ln /= double(samples.size());
+        EXPECT_NEAR(m.scale, std::exp((exponent - 1) * mean_ln), kFitTol);
+        EXPECT_LT(m.exponent_se, 1e-6);  // thousands of samples over a wide spread of n.l
         // The disc has pi 44^2 = 6082 px; with l 32 degrees off the view the lit part covers
         // (1 + cos 32deg) / 2 = 92% of it (5515 px after the cos > 0.05 band): 5000 is a safe floor.
-        EXPECT_GT(fit->samples, 5000);
-    }
-}
-
-TEST(FalloffFit, DeviationShowsALawThatIsNotAPower) {
-    Image diffuse, cos_theta;
-    falloff_sphere(0.7, 1.0, diffuse, cos_theta);
-    // Add a constant 0.05 (as an ambient term leaking into the diffuse pass would): I = 0.7 c + 0.05.
-    for (size_t i = 0; i < diffuse.size(); ++i)
-        if (cos_theta.data()[i] > 0) diffuse.data()[i] += 0.05f;
-    auto fit = phongref::fit_falloff(diffuse, 0, cos_theta);
-    ASSERT_TRUE(fit);
-    // At the floor, 0.7*0.05 + 0.05 is 2.4x the pure law: no power law fits both ends within 10%.
-    EXPECT_GT(fit->max_rel_deviation, 0.1);
-    EXPECT_LT(fit->exponent, 0.95);  // the offset flattens the log-log slope below 1
-}
-
-TEST(FalloffFit, ErrorsWithoutEnoughSamples) {
-    Image diffuse(4, 4, 1, 0.5f), cos_theta(4, 4, 1, 0.5f);
-    EXPECT_FALSE(phongref::fit_falloff(diffuse, 0, cos_theta));  // one cosine: exponent undetermined
-    Image dark(4, 4, 1, 0.0f);
-    EXPECT_FALSE(phongref::fit_falloff(diffuse, 0, dark));  // nothing above the floor
-    EXPECT_FALSE(phongref::fit_falloff(diffuse, 0, Image(5, 4, 1)));  // size mismatch
-}
-
-TEST(Profiles, LargestRelativeDeviationAboveTheFloor) {
-    const std::vector<double> ref = {0.001, 0.2, 0.5, 1.0, 0.5};
-    std::vector<double> a = {0.5, 0.202, 0.49, 1.0, 0.5};  // 0.001 is below 5% of 1.0: ignored
-    const phongref::ProfileDeviation d = phongref::compare_profiles(a, ref);
-    EXPECT_NEAR(d.max_rel_deviation, 0.02, 1e-12);  // |0.49 - 0.5| / 0.5; double rounding only
-    EXPECT_EQ(d.worst_index, 2);
-    EXPECT_EQ(d.samples_compared, 4);
-    EXPECT_THROW(phongref::compare_profiles({1.0}, ref), std::invalid_argument);
-}
-
-TEST(Profiles, SampleLineIsExactOnALinearField) {
-    // Bilinear interpolation reproduces a linear function exactly between pixel centres.
-    Image im(16, 12, 2);
-    for (int y = 0; y < 12; ++y)
-        for (int x = 0; x < 16; ++x) {
-            im.at(x, y, 0) = float(2 * (x + 0.5) + 3 * (y + 0.5));
-            im.at(x, y, 1) = -1.0f;
+        EXPECT_GT(m.samples, 5000);
+        if (exponent == 1.0) {
+            EXPECT_LT(m.max_rel_deviation, kFitTol);
         }
-    const std::vector<double> p = phongref::sample_line(im, 0, 0.5, 0.5, 10.5, 5.5, 11);
-    ASSERT_EQ(p.size(), 11u);
-    for (int k = 0; k < 11; ++k) {
-        const double x = 0.5 + k, y = 0.5 + 0.5 * k;
-        EXPECT_NEAR(p[size_t(k)], 2 * x + 3 * y, 1e-5) << "k = " << k;  // float storage of values < 60: ~4e-6
     }
-    // Outside the centre lattice the edge value is held (clamp-to-edge).
-    EXPECT_NEAR(phongref::sample_line(im, 0, 0.0, 0.5, 0.0, 0.5, 1)[0], 2 * 0.5 + 3 * 0.5, 1e-6);
+}
+
+TEST(Falloff, DeviationShowsALawThatIsNotAPower) {
+    auto samples = sphere_samples(1.0, 1.0);
+    // An ambient term leaking into the external diffuse: I_ext = 0.7 c + 0.05 against 0.7 c.
+    for (auto& s : samples) s.ratio = (0.7 * s.cos_theta + 0.05) / (0.7 * s.cos_theta);
+    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    // At the floor, 0.7*0.05 + 0.05 is 2.4x the pure law: the largest deviation is 1.43.
+    EXPECT_GT(m.max_rel_deviation, 1.0);
+    EXPECT_GT(m.scale, 1.05);
+    // No power law fits both ends: the residuals' scatter (~0.1 in ln ratio) makes the slope's
+    // standard error ~9e-4, over three times a quarter of 1e-3, so the exponent is not reported as a
+    // figure; the deviation and the scale are what fail.
+    EXPECT_FALSE(m.exponent_determined);
+    EXPECT_GT(m.exponent_se, 2 * 0.25e-3);
+}
+
+// A directional light on a plane: n.l is the same at every pixel (up to float rounding of the
+// normals), so scale and exponent of scale cos^(e-1) cannot be told apart. The fit must say so
+// and fall back to the ratio, not report "scale 0.1455 exponent 0".
+TEST(Falloff, ConstantCosineIsARatioCheck) {
+    std::vector<phongref::FalloffSample> samples;
+    for (int i = 0; i < 5000; ++i) {
+        // n.l = 0.1455 with a float rounding of the normal (~6e-8 relative), the ratio 1 within float noise.
+        const double c = double(float(0.1455 * (1 + 6e-8 * std::sin(i * 0.37))));
+        const double ratio = 1 + 1e-7 * std::cos(i * 1.3);
+        samples.push_back({c, ratio, i % 100, i / 100});
+    }
+    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    EXPECT_FALSE(m.exponent_determined);
+    EXPECT_NE(m.exponent_reason.find("varies too little"), std::string::npos) << m.exponent_reason;
+    EXPECT_LT(m.ln_cos_spread, 1e-6);
+    EXPECT_NEAR(m.scale, 1.0, 1e-6);  // the ratio itself is measured: the mean of 1 +- 1e-7
+    EXPECT_LT(m.max_rel_deviation, 2e-7);
+    // The same plane lit 3% too bright: the ratio check sees it although the law's shape is unknown.
+    for (auto& s : samples) s.ratio *= 1.03;
+    const phongref::FalloffMeasure bright = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    EXPECT_FALSE(bright.exponent_determined);
+    EXPECT_NEAR(bright.scale, 1.03, 1e-6);
+}
+
+// The exponent is determined by the spread of n.l and the scatter of the ratio: a narrow band of
+// cosines with the ratio's noise at 1e-4 (a 16-bit PNG at 1/4 scale) leaves it undetermined.
+TEST(Falloff, ExponentNeedsSpreadAgainstNoise) {
+    std::vector<phongref::FalloffSample> narrow, wide;
+    for (int i = 0; i < 2000; ++i) {
+        const double noise = 1e-4 * std::sin(i * 12.9898);  // deterministic, uncorrelated with c
+        const double cn = 0.80 + 0.01 * (i % 50) / 50.0, cw = 0.1 + 0.9 * (i % 50) / 50.0;
+        narrow.push_back({cn, 1 + noise, i, 0});
+        wide.push_back({cw, 1 + noise, i, 0});
+    }
+    // se = sigma / sqrt(Sxx): ln c spans 0.0125 in the narrow band (sd 0.0036, Sxx 0.026 over
+    // 2000 samples): se = 7e-5 / 0.16 = 4e-4, above a quarter of a 1e-3 tolerance; the wide band
+    // (sd 0.6) gives se ~ 3e-6.
+    const auto n = phongref::measure_falloff(narrow, 1e-3, kFloatRatioNoise);
+    const auto w = phongref::measure_falloff(wide, 1e-3, kFloatRatioNoise);
+    EXPECT_FALSE(n.exponent_determined) << n.exponent_se;
+    ASSERT_TRUE(w.exponent_determined) << w.exponent_reason;
+    EXPECT_NEAR(w.exponent, 1.0, 4 * w.exponent_se);
+    EXPECT_GT(n.exponent_se, 0.25e-3);
+}
+
+TEST(Falloff, TooFewSamplesDetermineNothing) {
+    const phongref::FalloffMeasure none = phongref::measure_falloff({}, 1e-3, kFloatRatioNoise);
+    EXPECT_EQ(none.samples, 0);
+    EXPECT_FALSE(none.exponent_determined);
+    const phongref::FalloffMeasure two = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 1, 1, 0}}, 1e-3, kFloatRatioNoise);
+    EXPECT_FALSE(two.exponent_determined);  // a line through two points has no scatter to judge it by
+    // A zero ratio (the external image dark where phongref is lit) is a deviation of 1.
+    const phongref::FalloffMeasure dark = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 0, 3, 4}}, 1e-3, kFloatRatioNoise);
+    EXPECT_EQ(dark.max_rel_deviation, 1.0);
+    EXPECT_EQ(dark.worst_x, 3);
 }
 
 // ---- Highlights ---------------------------------------------------------------------------------
+
+namespace {
+
+// Precision of a float image (half an ulp), and a 16-bit PNG's at full scale.
+constexpr phongref::Precision kFloat{};
+constexpr phongref::Precision kPng16{0.5 / 65535, 0x1p-24};
+
+phongref::PeakFit strongest(const Image& im, double min_value, const Image* region = nullptr,
+                            phongref::Precision p = kFloat, double max_uncertainty = 0.02) {
+    const auto at = phongref::local_maxima(im, 0, min_value, 3, region);
+    if (at.empty()) return {};
+    return phongref::fit_peak(im, 0, at.front(), region, p, max_uncertainty);
+}
+
+}  // namespace
 
 TEST(Highlights, GaussianCentreAndWidth) {
     const double x0 = 20.3, y0 = 17.8, s = 2.5;
     Image im(48, 40, 1);
     add_gaussian(im, x0, y0, s, 1.0);
-    const std::vector<phongref::Highlight> found = phongref::find_highlights(im, 0, 0.1, 5);
+    const auto found = phongref::local_maxima(im, 0, 0.1, 5);
     ASSERT_EQ(found.size(), 1u);
-    const phongref::Highlight& h = found[0];
-    EXPECT_TRUE(h.found);
-    EXPECT_FALSE(h.width_clipped);
+    const phongref::PeakFit h = phongref::fit_peak(im, 0, found[0], nullptr, kFloat, 0.02);
+    ASSERT_TRUE(h.position_determined) << h.position_reason;
+    ASSERT_TRUE(h.width_determined) << h.width_reason;
     // The log of a Gaussian is exactly a parabola, so the 3-point fit is exact; the only error
     // is float storage (6e-8 relative per sample), amplified by 1/(2|A|) = s^2 = 6.25 in the
-    // vertex formula: < 1e-6 px. 1e-4 px leaves a wide margin.
+    // vertex formula: < 1e-6 px. 1e-4 px leaves a wide margin; the stated uncertainty bounds it.
     constexpr double kCentreTol = 1e-4;
     EXPECT_NEAR(h.x, x0, kCentreTol);
     EXPECT_NEAR(h.y, y0, kCentreTol);
+    EXPECT_LT(h.position_uncertainty_px, 1e-5);
     EXPECT_NEAR(h.peak, 1.0, 1e-5);  // exact vertex value, float storage only
     // FWHM = 2 sqrt(2 ln 2) s. Linear interpolation of each half-max crossing errs by at most
     // max|f''| / (8 |f'|) over the interval around it: |f''| <= 0.45 / s^2 there and
@@ -306,48 +360,23 @@ TEST(Highlights, GaussianCentreAndWidth) {
     EXPECT_NEAR(h.fwhm_x, fwhm, kWidthTol);
     EXPECT_NEAR(h.fwhm_y, fwhm, kWidthTol);
     EXPECT_NEAR(h.fwhm, fwhm, kWidthTol);
-    // Area of the half-max disc, pi fwhm^2 / 4 = 27.2 px; the pixel count is quantised by the
-    // ~pi * fwhm = 18 px perimeter, so within +-9 pixels.
-    EXPECT_NEAR(h.pixels_above_half, kPi * fwhm * fwhm / 4, 9);
 }
 
-TEST(Highlights, SeparationAndMatching) {
-    Image a(64, 32, 1), b(64, 32, 1);
+TEST(Highlights, LocalMaximaAreSeparatedAndOrdered) {
+    Image a(64, 32, 1);
     add_gaussian(a, 15.2, 16.4, 2.0, 1.0);
     add_gaussian(a, 45.7, 14.1, 3.0, 0.6);
-    add_gaussian(b, 15.2 + 0.3, 16.4 - 0.4, 2.0, 1.0);  // moved by (0.3, -0.4): 0.5 px
-    add_gaussian(b, 45.7, 14.1, 3.3, 0.6);                // same place, 10% wider
-    const auto ha = phongref::find_highlights(a, 0, 0.1, 8);
-    const auto hb = phongref::find_highlights(b, 0, 0.1, 8);
-    ASSERT_EQ(ha.size(), 2u);
-    ASSERT_EQ(hb.size(), 2u);
-    EXPECT_GT(ha[0].peak, ha[1].peak);  // strongest first
-    const auto m = phongref::match_highlights(ha, hb);
+    const auto m = phongref::local_maxima(a, 0, 0.1, 8);
     ASSERT_EQ(m.size(), 2u);
-    EXPECT_EQ(m[0].index_b, 0);
-    EXPECT_EQ(m[1].index_b, 1);
-    // The two Gaussians' tails overlap by exp(-(30 px)^2 / (2 * 3^2)) ~ 1e-22: no bias, so the
-    // centre tolerance of GaussianCentreAndWidth applies.
-    EXPECT_NEAR(m[0].distance_px, 0.5, 1e-4);
-    EXPECT_NEAR(m[1].distance_px, 0.0, 1e-4);
-    // (3 - 3.3) / 3.3 = -0.0909; each width carries the 0.095/s-per-side bound above, relative
-    // 0.19 / (2.355 s^2) = 0.9% at s = 3.
-    EXPECT_NEAR(m[1].width_rel_diff, 3.0 / 3.3 - 1.0, 0.01);
-    EXPECT_NEAR(m[0].width_rel_diff, 0.0, 0.01);
-
-    // A single highlight and a missing partner.
-    const auto one = phongref::match_highlights(ha, {hb[1]});
-    EXPECT_EQ(one[1].index_b, 0);
-    EXPECT_EQ(one[0].index_b, -1);
-    EXPECT_TRUE(std::isinf(one[0].distance_px));
-
-    // A ripple 3 px from the peak is a local maximum but closer than the separation.
+    EXPECT_EQ(m[0], (phongref::PixelXY{15, 16}));  // strongest first
+    EXPECT_EQ(m[1], (phongref::PixelXY{45, 14}));
+    // A ripple 3 px from the peak is a local maximum, but closer than a 5 px separation.
     Image ripple(32, 32, 1);
     add_gaussian(ripple, 16.5, 16.5, 2.0, 1.0);
     ripple.at(19, 16) += 0.3f;
-    EXPECT_EQ(phongref::find_highlights(ripple, 0, 0.1, 5).size(), 1u);
-    EXPECT_EQ(phongref::find_highlights(ripple, 0, 0.1, 1).size(), 2u);
-    EXPECT_FALSE(phongref::find_highlight(ripple, 0, 2.0).found);  // nothing reaches 2.0
+    EXPECT_EQ(phongref::local_maxima(ripple, 0, 0.1, 5).size(), 1u);
+    EXPECT_EQ(phongref::local_maxima(ripple, 0, 0.1, 1).size(), 2u);
+    EXPECT_TRUE(phongref::local_maxima(ripple, 0, 2.0, 1).empty());  // nothing reaches 2.0
 }
 
 TEST(Highlights, PhongLobeOnASphereWithLightAlongTheView) {
@@ -357,8 +386,8 @@ TEST(Highlights, PhongLobeOnASphereWithLightAlongTheView) {
     const double l[3] = {0, 0, 1};
     const double cx = 40.35, cy = 38.8, r_px = 40.0, shininess = 50.0;
     const Image im = phong_sphere(80, 80, cx, cy, r_px, l, shininess);
-    const phongref::Highlight h = phongref::find_highlight(im, 0, 0.5);
-    ASSERT_TRUE(h.found);
+    const phongref::PeakFit h = strongest(im, 0.5);
+    ASSERT_TRUE(h.position_determined) << h.position_reason;
     // ln I = n ln(1 - 2 rho^2) is a parabola to first order; its quartic term -2 n rho^4 (rho in
     // units of R) biases the 3-point vertex by about (quartic / quadratic) * offset ~
     // 2 (1.5 / 40)^2 * 0.5 = 1.4e-3 px at the samples +-1.5 px away; 5e-3 px allows for that
@@ -371,6 +400,7 @@ TEST(Highlights, PhongLobeOnASphereWithLightAlongTheView) {
     // Near its peak the lobe is a Gaussian of s = fwhm / 2.355 = 2.8 px, so the linear-crossing
     // bound of GaussianCentreAndWidth gives 0.19 / s = 0.07 px; 0.08 as there.
     constexpr double kWidthTol = 0.08;
+    ASSERT_TRUE(h.width_determined) << h.width_reason;
     EXPECT_NEAR(h.fwhm_x, fwhm, kWidthTol);
     EXPECT_NEAR(h.fwhm_y, fwhm, kWidthTol);
 }
@@ -384,18 +414,71 @@ TEST(Highlights, PhongLobeOffAxisPeaksWhereReflectionMeetsView) {
     normalize3(h_vec);
     const double cx = 40.0, cy = 40.0, r_px = 36.0;
     const Image im = phong_sphere(80, 80, cx, cy, r_px, l, 80.0);
-    const phongref::Highlight h = phongref::find_highlight(im, 0, 0.5);
-    ASSERT_TRUE(h.found);
+    const phongref::PeakFit h = strongest(im, 0.5);
+    ASSERT_TRUE(h.position_determined) << h.position_reason;
     const double px = cx + r_px * h_vec[0], py = cy - r_px * h_vec[1];
     // Off the disc's centre the sphere foreshortens the lobe (pixels map to angles nonlinearly),
     // so ln(r.v) is skewed in pixel space and the 3-point vertex is biased. The bias does not
     // depend on the exponent (ln I = n ln(r.v) only scales the parabola); for this light (h 13
     // degrees off the view) it is about 0.02 px. 0.05 px allows 2.5x that and stays 6x below the
-    // 0.3 px agreement between Cycles' Glossy peak and Blinn-Phong that the finder must resolve
-    // (external-renderers.md).
+    // 0.3 px agreement between Cycles' Glossy peak and Blinn-Phong that the fit must resolve
+    // (docs/blender.md).
     constexpr double kOffAxisTol = 0.05;
     EXPECT_NEAR(h.x, px, kOffAxisTol);
     EXPECT_NEAR(h.y, py, kOffAxisTol);
+}
+
+// A highlight cut by an edge (a spot cone, a silhouette) is a property of that edge: the fit
+// must not report a centre, a peak outside the samples or a negative width for it.
+TEST(Highlights, APeakCutByAnEdgeIsNotMeasurable) {
+    Image im(40, 40, 1);
+    add_gaussian(im, 20.9, 20.5, 6.0, 0.05);
+    for (int y = 0; y < 40; ++y)
+        for (int x = 21; x < 40; ++x) im.at(x, y) = 1e-6f;  // the cone ends between pixels 20 and 21
+    const phongref::PeakFit cut = strongest(im, 0.01);
+    EXPECT_FALSE(cut.position_determined);
+    EXPECT_NE(cut.position_reason.find("below 1/8"), std::string::npos) << cut.position_reason;
+    EXPECT_LE(cut.peak, 0.05);  // no extrapolated vertex: the brightest sample itself
+    // With a region that excludes the dark side, the edge is named as the reason.
+    Image region(40, 40, 1, 1.0f);
+    for (int y = 0; y < 40; ++y)
+        for (int x = 20; x < 40; ++x) region.at(x, y) = 0;
+    const phongref::PeakFit edged = strongest(im, 0.01, &region);
+    EXPECT_FALSE(edged.position_determined);
+    EXPECT_NE(edged.position_reason.find("edge of the compared region"), std::string::npos) << edged.position_reason;
+}
+
+// Too flat for its precision: a broad lobe in a 16-bit image moves by more than the allowed
+// uncertainty when its values move by half a step, so its centre is not a figure; the same lobe
+// in float is determined.
+TEST(Highlights, AFlatPeakIsNotMeasurableAtLowPrecision) {
+    Image im(200, 200, 1);
+    add_gaussian(im, 100.3, 99.8, 60.0, 0.5);  // curvature 1/(2 s^2) = 1.4e-4 per px^2 in log space
+    // Half a 16-bit step is 1.5e-5 relative at 0.5; the vertex moves by ~d / (2 |A|) = 0.05 px.
+    const phongref::PeakFit png = strongest(im, 0.1, nullptr, kPng16, 0.02);
+    EXPECT_FALSE(png.position_determined);
+    EXPECT_GT(png.position_uncertainty_px, 0.02);
+    const phongref::PeakFit flt = strongest(im, 0.1, nullptr, kFloat, 0.02);
+    EXPECT_TRUE(flt.position_determined) << flt.position_reason;
+    EXPECT_NEAR(flt.x, 100.3, 0.02);
+}
+
+// The width needs both half-maximum crossings inside the region and at least two samples across.
+TEST(Highlights, WidthNeedsItsCrossingsAndTwoSamples) {
+    Image im(40, 40, 1);
+    add_gaussian(im, 20.5, 20.5, 3.0, 1.0);
+    Image region(40, 40, 1, 1.0f);
+    for (int x = 0; x < 40; ++x) region.at(x, 24) = 0;  // a row 3.5 px below the centre
+    const phongref::PeakFit cut = strongest(im, 0.1, &region);
+    EXPECT_TRUE(cut.position_determined) << cut.position_reason;
+    EXPECT_FALSE(cut.width_determined);  // the half-maximum radius is 3.5 px: the crossing is at row 24
+    EXPECT_NE(cut.width_reason.find("(20, 24)"), std::string::npos) << cut.width_reason;
+    Image narrow(40, 40, 1);
+    add_gaussian(narrow, 20.5, 20.5, 0.7, 1.0);  // FWHM 1.65 px: neighbours at 0.36 of the peak
+    const phongref::PeakFit n = strongest(narrow, 0.1);
+    EXPECT_TRUE(n.position_determined) << n.position_reason;
+    EXPECT_FALSE(n.width_determined);
+    EXPECT_NE(n.width_reason.find("under 2 px"), std::string::npos) << n.width_reason;
 }
 
 // ---- Difference images --------------------------------------------------------------------------

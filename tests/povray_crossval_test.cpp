@@ -1,7 +1,7 @@
-// phongref against POV-Ray 3.7, POV-Ray really running (never mocked): every reference scene
-// agrees under the thresholds of crossval.h (or the scene's own), the checks fail when phongref
-// is deliberately wrong, and a scene that needs every decomposition still agrees.
-// If POV-Ray is missing these tests FAIL: run the README's set-up (apt-get install povray).
+// phongref against POV-Ray 3.7 through the cross-validation core, POV-Ray really running (never
+// mocked): every reference scene agrees under the POV-Ray adapter's thresholds (or the scene's
+// own), the checks fail when phongref is deliberately wrong, and a scene that needs every
+// decomposition still agrees. If POV-Ray is missing these tests FAIL: run the README's set-up.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -9,7 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "crossval/crossval.h"
+#include "crossval/core.h"
+#include "crossval/povray_adapter.h"
 #include "crossval/povray_runner.h"
 #include "scene/load_scene.h"
 #include "support.h"
@@ -28,18 +29,26 @@ Scene load_reference(const std::string& name) {
     return s ? *s : Scene{};
 }
 
-// Runs the cross-validation; a runtime error (POV-Ray missing or failing) fails the test.
-std::optional<CrossvalReport> crossval(const Scene& pov_scene, CrossvalOptions o = {}) {
-    if (!find_povray()) {
-        ADD_FAILURE() << kSetUp;
-        return std::nullopt;
-    }
-    auto r = crossval_povray(pov_scene, o);
-    if (!r) {
-        ADD_FAILURE() << r.error().message;
-        return std::nullopt;
-    }
-    return *r;
+// One case through the POV-Ray adapter; a render error (POV-Ray missing or failing) fails the test.
+Report crossval_one(const Scene& scene, const std::string& label, CrossvalOptions o = {},
+                    std::optional<Scene> phongref_scene = std::nullopt) {
+    if (!find_povray()) ADD_FAILURE() << kSetUp;
+    const std::vector<Report> r =
+        crossval(povray_adapter({.analytic = o.analytic}), {{scene, std::move(phongref_scene), label, "case", ""}}, o);
+    EXPECT_EQ(r.size(), 1u);
+    if (r.empty()) return {};
+    EXPECT_TRUE(r[0].error.empty()) << r[0].error;
+    std::cout << report_summary(r[0]);
+    return r[0];
+}
+
+const HighlightFigures* highlights(const Report& r, int light = 0) {
+    const CheckResult* c = r.find(CheckKind::highlights, light);
+    return c ? std::get_if<HighlightFigures>(&c->figures) : nullptr;
+}
+const FalloffFigures* falloff(const Report& r, int light = 0) {
+    const CheckResult* c = r.find(CheckKind::falloff, light);
+    return c ? std::get_if<FalloffFigures>(&c->figures) : nullptr;
 }
 
 TEST(PovrayCrossval, PovrayIsInstalled) {
@@ -63,17 +72,9 @@ std::vector<std::string> reference_scene_names() {
 // reference_scenes/ holds 28 scenes (docs/crossval-report.md's table), so fewer means some were lost.
 TEST(PovrayCrossval, ReferenceScenesAreAllThere) { ASSERT_GE(reference_scene_names().size(), 28u); }
 
-// The scene has a diffuse term and a light with Ld: an object whose material has kd and a light with Ld.
-bool has_diffuse_light(const Scene& s) {
-    bool kd = false, ld = false;
-    for (const Object& o : s.objects) kd |= !is_black(s.materials[o.material].kd);
-    for (const Light& l : s.lights) ld |= !is_black(l.colours.Ld);
-    return kd && ld;
-}
-
-// Scenes with a diffuse term that no light lights at a usable angle (crossval's falloff check
-// needs cos > kFalloffCosFloor = 0.05), by design: their falloff checks are not applicable.
-bool falloff_not_applicable_by_design(const std::string& name) {
+// Scenes with a diffuse term that no light lights at a usable angle (the falloff check needs
+// n.l > kFalloffCosFloor = 0.05), by design: their falloff checks are not measurable.
+bool falloff_not_measurable_by_design(const std::string& name) {
     return name == "grazing_light.json"  // n.l = 0.0499 everywhere, just under the floor
            || name == "light_behind.json";  // n.l < 0 everywhere
 }
@@ -82,35 +83,31 @@ class ReferenceScene : public testing::TestWithParam<std::string> {};
 
 TEST_P(ReferenceScene, AgreesWithPovray) {
     const Scene s = load_reference(GetParam());
-    CrossvalOptions o;
-    o.scene_label = GetParam();
-    auto r = crossval(s, o);
-    ASSERT_TRUE(r);
-    // Measured figures in the test log (and, through RecordProperty, in the XML output).
-    std::cout << report_summary(*r);
-    RecordProperty("total_rmse", std::to_string(r->terms[0].masked.rmse));
-    RecordProperty("total_max_abs", std::to_string(r->terms[0].masked.max_abs));
-    EXPECT_TRUE(r->whole_image_passed);
-    EXPECT_TRUE(r->falloff_passed);
-    EXPECT_TRUE(r->highlights_passed);
-    for (const std::string& f : r->failures) ADD_FAILURE() << GetParam() << ": " << f;
+    const Report r = crossval_one(s, GetParam());
+    RecordProperty("total_rmse", std::to_string(std::get<ImageFigures>(r.checks.at(0).figures).masked.rmse));
+    EXPECT_TRUE(r.passed);
+    for (const std::string& f : r.failures) ADD_FAILURE() << GetParam() << ": " << f;
     // The mask must leave most of the covered image to compare (it is not what makes scenes pass).
-    EXPECT_LE(r->coverage_disagreements, r->width + r->height) << "more than a silhouette's worth of coverage differs";
-    // Something was compared: pixels inside the mask, and the falloff law for at least one light.
-    EXPECT_GT(r->masked_pixels, 0);
-    if (has_diffuse_light(s)) {
-        size_t applicable = 0;
-        for (const FalloffCheck& f : r->falloff) {
-            applicable += f.applicable;
-            if (!f.applicable) {
-                EXPECT_FALSE(f.reason.empty()) << "light " << f.light;
+    EXPECT_LE(r.coverage_disagreements, r.width + r.height) << "more than a silhouette's worth of coverage differs";
+    EXPECT_GT(r.masked_pixels, 0);
+    // Something was measured: the whole image always, the falloff law for a lit diffuse term.
+    const CheckResult* total = r.find(CheckKind::image, -1, Term::total);
+    ASSERT_TRUE(total);
+    EXPECT_EQ(total->status, Status::pass);
+    const SceneTerms terms = scene_terms(s);
+    if (terms.any_diffuse()) {
+        int measured = 0;
+        for (const CheckResult& c : r.checks)
+            if (c.spec.kind == CheckKind::falloff) {
+                measured += c.status == Status::pass;
+                if (c.status == Status::not_measurable) {
+                    EXPECT_FALSE(c.reason.empty()) << c.name();
+                }
             }
-        }
-        EXPECT_FALSE(r->falloff.empty()) << "the scene has a diffuse term and a light but no falloff entry";
-        if (falloff_not_applicable_by_design(GetParam())) {
-            EXPECT_EQ(applicable, 0u) << "no longer a scene the falloff check cannot use: update the list";
+        if (falloff_not_measurable_by_design(GetParam())) {
+            EXPECT_EQ(measured, 0) << "no longer a scene the falloff check cannot use: update the list";
         } else {
-            EXPECT_GT(applicable, 0u) << "the scene has a lit diffuse term but no light's falloff was checked";
+            EXPECT_GT(measured, 0) << "the scene has a lit diffuse term but no light's falloff was measured";
         }
     }
 }
@@ -128,72 +125,65 @@ TEST(PovrayCrossval, AnalyticModeAgrees) {
     for (const char* name : {"lambert_sphere.json", "directional_light.json", "shininess_blinn_100.json"}) {
         CrossvalOptions o;
         o.analytic = true;
-        o.scene_label = name;
-        auto r = crossval(load_reference(name), o);
-        ASSERT_TRUE(r);
-        std::cout << report_summary(*r);
-        EXPECT_TRUE(r->passed) << report_summary(*r);
+        const Report r = crossval_one(load_reference(name), name, o);
+        EXPECT_TRUE(r.analytic);
+        EXPECT_TRUE(r.passed) << report_summary(r);
     }
 }
 
 // ---- The checks can fail ------------------------------------------------------------------------
 // POV-Ray renders the scene file; phongref renders a deliberately wrong variant.
 
-CrossvalReport mutated(const std::string& name, const std::function<void(Scene&)>& change) {
+Report mutated(const std::string& name, const std::function<void(Scene&)>& change) {
     const Scene s = load_reference(name);
-    CrossvalOptions o;
-    o.scene_label = name + " (mutated)";
-    o.phongref_scene = s;
-    change(*o.phongref_scene);
-    auto r = crossval(s, o);
-    if (!r) return {};
-    std::cout << report_summary(*r);
-    return *r;
+    Scene wrong = s;
+    change(wrong);
+    return crossval_one(s, name + " (mutated)", {}, wrong);
 }
 
 TEST(PovrayCrossvalFails, PhongWhereTheSceneSaysBlinnPhong) {
     // Same shininess on r.v instead of n.h: a narrower lobe (about half the width at alpha 100).
-    const CrossvalReport r = mutated("shininess_blinn_100.json", [](Scene& s) {
+    const Report r = mutated("shininess_blinn_100.json", [](Scene& s) {
         for (Material& m : s.materials) m.model = SpecularModel::phong;
     });
-    EXPECT_FALSE(r.highlights_passed);
-    EXPECT_GT(r.highlights.max_width_rel, 0.2);
+    EXPECT_FALSE(r.kind_passed(CheckKind::highlights));
+    ASSERT_TRUE(highlights(r));
+    EXPECT_GT(highlights(r)->max_width_rel, 0.2);
     EXPECT_FALSE(r.passed);
 }
 
 TEST(PovrayCrossvalFails, LightMirrored) {
     // The light at -x instead of +x: the highlight and the lit side move across the sphere.
-    const CrossvalReport r = mutated("shading_phong.json", [](Scene& s) {
-        std::get<PointLight>(s.lights[0].kind).position.x *= -1;
-    });
-    EXPECT_FALSE(r.highlights_passed);
+    const Report r = mutated("shading_phong.json", [](Scene& s) { std::get<PointLight>(s.lights[0].kind).position.x *= -1; });
+    EXPECT_FALSE(r.kind_passed(CheckKind::highlights));
+    ASSERT_TRUE(highlights(r));
     // Mirroring the light moves the highlight across the sphere, tens of pixels; 10 px is 50 times
     // the highlight_px threshold (0.2) and far above any measured agreement (<= 0.12 px), so this
     // shows the check sees a gross error, not that it barely trips.
-    EXPECT_GT(r.highlights.max_distance_px, 10);
-    EXPECT_FALSE(r.whole_image_passed);
+    EXPECT_GT(highlights(r)->max_distance_px, 10);
+    EXPECT_FALSE(r.kind_passed(CheckKind::image));
     EXPECT_FALSE(r.passed);
 }
 
 TEST(PovrayCrossvalFails, AttenuationOff) {
-    // phongref drops 1/(a + c d^2): POV-Ray / phongref = att, so the cosine law's scale and exponent are off.
-    const CrossvalReport r = mutated("attenuation_quadratic.json", [](Scene& s) {
-        std::get<PointLight>(s.lights[0].kind).attenuation = Attenuation{};
-    });
-    EXPECT_FALSE(r.falloff_passed);
-    ASSERT_FALSE(r.falloff.empty());
-    EXPECT_GT(std::abs(r.falloff[0].fit.scale - 1), 0.1);
+    // phongref drops 1/(a + c d^2): POV-Ray / phongref = att, so the ratio's scale is off.
+    const Report r = mutated("attenuation_quadratic.json",
+                             [](Scene& s) { std::get<PointLight>(s.lights[0].kind).attenuation = Attenuation{}; });
+    EXPECT_FALSE(r.kind_passed(CheckKind::falloff));
+    ASSERT_TRUE(falloff(r));
+    EXPECT_GT(std::abs(falloff(r)->law.scale - 1), 0.1);
     EXPECT_FALSE(r.passed);
 }
 
 TEST(PovrayCrossvalFails, ShininessHalved) {
     // FWHM ~ 1/sqrt(alpha): halving alpha widens phongref's highlight by ~40%; the peak stays put.
-    const CrossvalReport r = mutated("shininess_phong_100.json", [](Scene& s) {
+    const Report r = mutated("shininess_phong_100.json", [](Scene& s) {
         for (Material& m : s.materials) m.shininess *= 0.5;
     });
-    EXPECT_FALSE(r.highlights_passed);
-    EXPECT_GT(r.highlights.max_width_rel, 0.2);
-    EXPECT_LT(r.highlights.max_distance_px, 1.0);
+    EXPECT_FALSE(r.kind_passed(CheckKind::highlights));
+    ASSERT_TRUE(highlights(r));
+    EXPECT_GT(highlights(r)->max_width_rel, 0.2);
+    EXPECT_LT(highlights(r)->max_distance_px, 1.0);
     EXPECT_FALSE(r.passed);
 }
 
@@ -201,49 +191,57 @@ TEST(PovrayCrossval, SceneThresholdsOverrideTheDefaults) {
     // lambert_sphere agrees to rmse ~9e-6: a scene asking for 1e-9 must fail on it, and only there.
     Scene s = load_reference("lambert_sphere.json");
     s.crossval.rmse = 1e-9;
-    auto r = crossval(s);
-    ASSERT_TRUE(r);
-    EXPECT_EQ(r->thresholds.rmse, 1e-9);
-    EXPECT_EQ(r->thresholds.max_abs, ResolvedThresholds{}.max_abs);
-    EXPECT_FALSE(r->whole_image_passed);
-    EXPECT_TRUE(r->falloff_passed);
-    EXPECT_FALSE(r->passed);
+    const Report r = crossval_one(s, "lambert_sphere.json");
+    EXPECT_EQ(r.thresholds.rmse, 1e-9);
+    EXPECT_EQ(r.thresholds.max_abs, povray_thresholds().max_abs);
+    EXPECT_FALSE(r.kind_passed(CheckKind::image));
+    EXPECT_TRUE(r.kind_passed(CheckKind::falloff));
+    EXPECT_FALSE(r.passed);
 }
 
 // ---- Every decomposition, rendered --------------------------------------------------------------
 
 // Non-grey ks (per-channel specular passes), Ls != Ld (specular pass), ambient and emission where kd
-// has a zero channel (ambient pass), attenuation with complex roots (approximated, error stated)
-// and with real roots (two lights, one negative), a spot light, a = 0 attenuation.
+// has a zero channel (ambient pass), attenuation with complex roots (approximated: compared with
+// phongref rendering the approximated model, the distance reported) and with real roots (two
+// lights, one negative), a spot light, a = 0 attenuation.
 // The scene is tests/scenes/decompositions.json, shared with povray_export_test.
-std::string decompositions_scene() { return test::read_text(test::source_dir() + "/tests/scenes/decompositions.json"); }
-
 TEST(PovrayCrossval, EveryDecompositionAgrees) {
-    auto s = load_scene_text(decompositions_scene(), "decompositions.json", test::source_dir());
+    auto s = load_scene_text(test::read_text(test::source_dir() + "/tests/scenes/decompositions.json"), "decompositions.json",
+                             test::source_dir());
     ASSERT_TRUE(s) << s.error().message;
     const std::string dir = test::make_temp_dir("povray-crossval");
     CrossvalOptions o;
     o.out_dir = dir;
-    o.scene_label = "decompositions";
-    auto r = crossval(*s, o);
-    ASSERT_TRUE(r);
-    std::cout << report_summary(*r);
-    EXPECT_TRUE(r->passed) << report_summary(*r);
-    // The total is the exported file plus its extra passes (ambient, specular_r/g/b), summed.
-    int full_passes = 0;
-    for (const std::string& p : r->povray_passes) full_passes += p.rfind("full.", 0) == 0;
-    EXPECT_EQ(full_passes, 5);
-    EXPECT_GT(r->export_max_relative_error, 0);  // the complex-root attenuation is approximated
-    EXPECT_LT(r->export_max_relative_error, 1e-3);
+    const Report r = crossval_one(*s, "decompositions", o);
+    EXPECT_TRUE(r.passed) << report_summary(r);
+    // The whole image is the exported file plus its extra passes (ambient, specular_r/g/b), summed.
+    int total_files = 0;
+    for (const std::string& f : r.files) total_files += f.rfind("files/case.total.", 0) == 0;
+    EXPECT_EQ(total_files, 5);
+    // Two lights are approximated, each said once with its distance from the exact model over
+    // the image: the complex-root attenuation (the fit states 1.1e-4 relative over the scene's
+    // distances, so under 1e-3 of a value below 1) and the a = 0 one (a tiny fade distance,
+    // 1.4e-8 relative: below float rounding of the image).
+    ASSERT_EQ(r.approximations.size(), 2u);
+    for (const Approximation& a : r.approximations) {
+        const bool complex = a.what.find("complex") != std::string::npos;
+        if (complex) {
+            EXPECT_GT(a.distance.max_abs, 1e-6) << a.what;  // measured 4.6e-6: the fit is not exact
+        }
+        EXPECT_LT(a.distance.max_abs, complex ? 1e-3 : 1e-6) << a.what;
+    }
     // Files: the report parses and holds the figures; heat maps and the SDL are there.
-    const auto j = nlohmann::json::parse(test::read_text(dir + "/report.json"));
-    EXPECT_EQ(j["format"], "phongref-crossval-1");
-    EXPECT_EQ(j["passed"], r->passed);
-    EXPECT_EQ(j["terms"].size(), 4u);
-    EXPECT_TRUE(j["seconds"].contains("povray_wall"));
+    const auto j = nlohmann::json::parse(test::read_text(dir + "/case/povray/report.json"));
+    EXPECT_EQ(j["format"], "phongref-crossval-2");
+    EXPECT_EQ(j["renderer"], "povray");
+    EXPECT_EQ(j["passed"], r.passed);
+    EXPECT_EQ(j["checks"].size(), r.checks.size());
+    EXPECT_TRUE(j["seconds"].contains("external"));
     EXPECT_TRUE(j["seconds"].contains("phongref"));
-    for (const char* f : {"heat_total.png", "heat_specular.png", "scene.pov", "scene.specular_g.pov", "report.json"})
-        EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+    for (const char* f : {"heat_total.png", "heat_specular.png", "povray_total.exr", "phongref_total.exr",
+                          "files/case.total.main.pov", "files/case.total.specular_g.pov", "report.json"})
+        EXPECT_TRUE(fs::exists(dir + "/case/povray/" + f)) << f;
 }
 
 // ---- Failures of the tool itself ---------------------------------------------------------------
@@ -252,16 +250,17 @@ TEST(PovrayCrossval, MissingPovrayIsAClearError) {
     const char* old = std::getenv("PATH");
     const std::string saved = old ? old : "";
     setenv("PATH", "/nonexistent-phongref", 1);
-    auto r = crossval_povray(load_reference("lambert_sphere.json"));
+    const std::vector<Report> r = crossval(povray_adapter(), {{load_reference("lambert_sphere.json"), std::nullopt, "l", "l", ""}});
     setenv("PATH", saved.c_str(), 1);
-    ASSERT_FALSE(r);
-    EXPECT_NE(r.error().message.find("README"), std::string::npos) << r.error().message;
+    ASSERT_EQ(r.size(), 1u);
+    EXPECT_FALSE(r[0].passed);
+    EXPECT_NE(r[0].error.find("README"), std::string::npos) << r[0].error;
 }
 
 TEST(PovrayCrossval, BadInputIsRefusedBeforeRunning) {
     CrossvalOptions o;
     o.analytic = true;
-    EXPECT_FALSE(check_crossval_input(load_reference("obj_mesh.json"), o));
+    EXPECT_FALSE(check_crossval_input(povray_adapter({.analytic = true}), {load_reference("obj_mesh.json"), std::nullopt, "obj", "obj", ""}, o));
 }
 
 TEST(PovrayRunner, ParseErrorShowsPovraysOutput) {

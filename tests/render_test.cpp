@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "compare/compare.h"
+#include "compare/highlights.h"
 #include "raster/render.h"
 #include "raster/shade_kernels.h"
 #include "scene/camera.h"
@@ -101,7 +102,7 @@ TEST(Render, AnalyticModeMatchesTheCosineLawToRounding) {
 // Near the peak, with theta the angle between n and h, Blinn's S = cos^a(theta) while Phong's
 // r.v = cos(2 theta), so at the same shininess Phong's highlight is half as wide.
 struct Peak {
-    Highlight highlight;
+    PeakFit highlight;
     double expected_x, expected_y;
 };
 
@@ -113,13 +114,15 @@ Peak highlight_of(const std::string& model, double shininess) {
     o.passes = true;
     const RenderResult r = render(scene, o);
     const Vec3d h = half_vector(normalize(Vec3d{0.4, 0.5, 1}), Vec3d{0, 0, 1});
-    // Continuous raster coordinates (pixel centres at +0.5), as find_highlight reports them.
-    return {find_highlight(r.passes.specular, 0, 0.1), (h.x + kOrthoHeight / 2) / 0.01, (kOrthoHeight / 2 - h.y) / 0.01};
+    // Continuous raster coordinates (pixel centres at +0.5), as fit_peak reports them.
+    const std::vector<PixelXY> peaks = local_maxima(r.passes.specular, 0, 0.1, 3);
+    const PeakFit fit = peaks.empty() ? PeakFit{} : fit_peak(r.passes.specular, 0, peaks[0], nullptr, Precision{}, 0.02);
+    return {fit, (h.x + kOrthoHeight / 2) / 0.01, (kOrthoHeight / 2 - h.y) / 0.01};
 }
 
 TEST(Render, BlinnPhongHighlightPeaksWhereNormalEqualsHalfVector) {
     const Peak p = highlight_of("blinn-phong", 100);
-    ASSERT_TRUE(p.highlight.found);
+    ASSERT_TRUE(p.highlight.position_determined) << p.highlight.position_reason;
     // 512 segments leave normal errors ~ h^2/8 = 1.9e-5 rad, i.e. 0.002 px of peak shift; the
     // sub-pixel fit of a sampled peak is good to ~0.05 px (compare_test). Measured offsets are
     // below 0.04 px; 0.1 px bounds both with a margin, and a peak one pixel off fails.
@@ -129,7 +132,8 @@ TEST(Render, BlinnPhongHighlightPeaksWhereNormalEqualsHalfVector) {
 
 TEST(Render, PhongHighlightPeaksAtTheSamePointAndIsHalfAsWide) {
     const Peak phong = highlight_of("phong", 100), blinn = highlight_of("blinn-phong", 100);
-    ASSERT_TRUE(phong.highlight.found);
+    ASSERT_TRUE(phong.highlight.position_determined) << phong.highlight.position_reason;
+    ASSERT_TRUE(phong.highlight.width_determined) << phong.highlight.width_reason;
     EXPECT_NEAR(phong.highlight.x, phong.expected_x, 0.1);
     EXPECT_NEAR(phong.highlight.y, phong.expected_y, 0.1);
     // cos^a(2 theta) vs cos^a(theta): the half-maximum angle halves, and so does the width on

@@ -1,5 +1,5 @@
 // Image comparison for cross-validation (POV-Ray, Blender) and grading: error metrics, silhouette
-// masks, the diffuse falloff law, highlight position and width, difference images.
+// masks, difference images; the falloff law and highlights are in falloff.h and highlights.h.
 // Not for: rendering (never includes the rasteriser) or printing; results come back in structs.
 //
 // Conventions used throughout:
@@ -23,6 +23,21 @@
 namespace phongref {
 
 bool same_shape(const Image& a, const Image& b);  // width, height and channels all equal
+
+// Channel `channel` of pixel (x, y), or its Rec. 709 luminance for channel -1 (channel 0 of a
+// 1- or 2-channel image).
+double channel_value(const Image& image, int x, int y, int channel);
+
+// What one value of an image can be trusted to: |error| <= absolute + relative * |value|.
+// A float image (a render, an EXR): half an ulp, relative 2^-24. A 16-bit PNG read back and
+// divided by an exposure e: half a quantisation step, absolute 0.5 / (65535 e), on top.
+struct Precision {
+    double absolute = 0;
+    double relative = 0x1p-24;
+    double at(double value) const { return absolute + relative * (value < 0 ? -value : value); }
+};
+// The precision of a figure computed from two images' values: the errors add up.
+inline Precision combine(Precision a, Precision b) { return {a.absolute + b.absolute, a.relative + b.relative}; }
 
 // ---- Error metrics ------------------------------------------------------------------------------
 
@@ -61,89 +76,6 @@ inline constexpr double kFullCoverage = 1.0 - 1.0 / 512.0;
 // Neighbours outside the image are ignored (the border is not a silhouette). Coverage is read
 // from channel 0. Throws std::invalid_argument if the widths or heights differ.
 Image silhouette_mask(const Image& coverage_a, const Image& coverage_b, int erode_px);
-
-// ---- Diffuse falloff ----------------------------------------------------------------------------
-
-// Below this cosine the log-space fit is dominated by noise: log(cos) -> -inf at the terminator,
-// so an absolute error (16-bit quantisation 1.5e-5, tessellated normals) turns into a large
-// log error with a large lever arm. At 0.05 a 16-bit step on kd = 0.7 is still < 5e-4 relative.
-inline constexpr double kFalloffCosFloor = 0.05;
-
-struct FalloffFit {
-    double scale = 0;     // s in I = s * cos^e
-    double exponent = 0;  // e (1 for Lambert; POV-Ray's brilliance otherwise)
-    double max_rel_deviation = 0;  // max over samples of |I - s cos^e| / (s cos^e)
-    double rms_rel_deviation = 0;  // root mean square of the same
-    int samples = 0;
-};
-
-// Fits I = scale * cos_theta^exponent by least squares on ln I = ln scale + exponent ln cos over
-// pixels with cos_theta > cos_floor and I > 0 (and mask != 0 if a mask is given). diffuse is read
-// from `channel` (-1: luminance); cos_theta (n.l from the renderer's pass) and mask from channel 0.
-// Errors: shapes differ, fewer than 2 samples, or all samples share one cosine.
-Expected<FalloffFit> fit_falloff(const Image& diffuse, int channel, const Image& cos_theta,
-                                 double cos_floor = kFalloffCosFloor, const Image* mask = nullptr);
-
-struct ProfileDeviation {
-    double max_rel_deviation = 0;  // max |a[i] - b[i]| / |b[i]| over compared samples
-    int worst_index = -1;
-    int samples_compared = 0;
-};
-
-// Compares profile a against the reference b, sample by sample, where |b[i]| > floor_fraction *
-// max|b| (relative error is meaningless where the reference vanishes; 0.05 matches
-// kFalloffCosFloor for a cosine profile). Throws std::invalid_argument if the sizes differ.
-ProfileDeviation compare_profiles(const std::vector<double>& a, const std::vector<double>& b,
-                                  double floor_fraction = 0.05);
-
-// n samples (n >= 2: both end points included; n == 1: the start point) along the segment from
-// (x0, y0) to (x1, y1) in continuous pixel coordinates, bilinearly interpolated between pixel
-// centres, clamped to the edge pixels outside them. channel -1: luminance.
-std::vector<double> sample_line(const Image& image, int channel, double x0, double y0, double x1,
-                                double y1, int n);
-
-// ---- Highlights ---------------------------------------------------------------------------------
-
-struct Highlight {
-    bool found = false;
-    double x = 0, y = 0;  // sub-pixel centre, continuous pixel coordinates
-    double peak = 0;      // fitted peak value (the log-parabola vertex), >= the brightest pixel
-    double fwhm_x = 0, fwhm_y = 0;  // full width at half maximum along the row / column, pixels
-    double fwhm = 0;                // sqrt(fwhm_x * fwhm_y)
-    int pixels_above_half = 0;      // 4-connected pixels around the maximum with value >= peak / 2
-    bool width_clipped = false;     // a half-max crossing was not found before the image border
-};
-
-// Local maxima (>= their 8 neighbours) with value >= min_peak, strongest first; a weaker maximum
-// within min_separation_px (Euclidean, between pixel centres) of a stronger one is dropped.
-//
-// Sub-pixel centre: a 1D parabola through the logs of the maximum and its two neighbours, along x
-// and along y. Log space because a Gaussian is exactly a parabola there (so the fit is exact for
-// it) and a Phong lobe cos^n(a) ~ exp(-n a^2 / 2) is close to Gaussian near its peak; in linear
-// space the same 3-point fit is biased towards the pixel centre. Falls back to the linear-value
-// parabola when a neighbour is <= 0 or outside the image. Offsets are clamped to half a pixel.
-// The vertex of ln(cos^n) = n ln(cos) does not depend on n. A flat (clipped) top has no vertex:
-// the offset is then 0, so measure highlights on unclamped float images (EXR, not 8-bit PNG).
-//
-// Width: along the maximum's row (column), half of that row's (column's) fitted maximum, crossing
-// located by linear interpolation between the samples on each side. For a separable peak such as
-// a Gaussian this gives the true FWHM even when the row misses the centre. fwhm is the geometric
-// mean: the diameter of the circle whose area equals the half-max ellipse (pi/4 fwhm_x fwhm_y);
-// chosen over 2 sqrt(pixels_above_half / pi) because the pixel count is quantised by whole pixels.
-std::vector<Highlight> find_highlights(const Image& specular, int channel, double min_peak,
-                                       int min_separation_px);
-// The strongest highlight, found = false if none reaches min_peak.
-Highlight find_highlight(const Image& specular, int channel, double min_peak);
-
-struct HighlightMatch {
-    double distance_px = 0;     // between the two centres; +infinity if a has no partner
-    double width_rel_diff = 0;  // (a.fwhm - b.fwhm) / b.fwhm, signed; NaN if no partner
-    int index_a = -1, index_b = -1;
-};
-
-// Pairs highlights one to one, closest pairs first (greedy on distance). One entry per element
-// of a, in a's order; entries without a partner (b ran out) have index_b = -1.
-std::vector<HighlightMatch> match_highlights(const std::vector<Highlight>& a, const std::vector<Highlight>& b);
 
 // ---- Difference images --------------------------------------------------------------------------
 

@@ -32,6 +32,16 @@ std::string job_output(const BlenderJob& j) {
     return s + ".exr";
 }
 
+// The folder of a script (and of its jobs' images).
+fs::path script_dir(const BlenderScript& sc, const std::string& work_dir) {
+    return sc.dir.empty() ? fs::path(work_dir) : fs::absolute(sc.dir);
+}
+const BlenderScript* find_script(const BlenderBatch& batch, const std::string& name) {
+    for (const BlenderScript& sc : batch.scripts)
+        if (sc.name == name) return &sc;
+    return nullptr;
+}
+
 }  // namespace
 
 Expected<std::string> find_blender() {
@@ -47,9 +57,10 @@ std::string blender_driver_script(const BlenderBatch& batch, const std::string& 
         "import runpy, sys, time, traceback\n"
         "JOBS = [\n";
     for (const BlenderJob& j : batch.jobs) {
-        s += "    (" + python_string((fs::path(work_dir) / (j.script + ".py")).string()) + ", " +
-             python_string((fs::path(work_dir) / job_output(j)).string()) + ", " + std::to_string(j.samples) + ", " +
-             python_string(j.pass) + ", " + std::to_string(j.light) + "),\n";
+        const BlenderScript* sc = find_script(batch, j.script);
+        const fs::path dir = sc ? script_dir(*sc, work_dir) : fs::path(work_dir);
+        s += "    (" + python_string((dir / (j.script + ".py")).string()) + ", " + python_string((dir / job_output(j)).string()) +
+             ", " + std::to_string(j.samples) + ", " + python_string(j.pass) + ", " + std::to_string(j.light) + "),\n";
     }
     s += "]\n"
          "failed = 0\n"
@@ -85,18 +96,18 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
     WorkDir w;
     if (auto ok = open_work_dir(w, options.work_dir, options.keep_files, "blender"); !ok) return ok.error();
     // Every error below cites files in the work folder: keep it (a temp one would be removed) and say so.
-    auto kept = [&w](std::string m) {
-        w.remove = false;
-        if (!m.empty() && m.back() != '\n') m += "\n";
-        return Error{m + "blender: the work folder " + w.path + " was kept for inspection"};
-    };
-    const fs::path d(w.path);
-    for (const BlenderScript& sc : batch.scripts)
-        if (!write_all(d / (sc.name + ".py"), sc.text)) return kept("blender: cannot write " + (d / (sc.name + ".py")).string());
+    auto kept = [&w](const std::string& m) { return keep_for_inspection(w, "blender", Error{m}); };
+    for (const BlenderScript& sc : batch.scripts) {
+        const fs::path dir = script_dir(sc, w.path);
+        std::error_code ec;
+        fs::create_directories(dir, ec);
+        if (ec || !write_all(dir / (sc.name + ".py"), sc.text)) return kept("blender: cannot write " + (dir / (sc.name + ".py")).string());
+    }
     for (const BlenderJob& j : batch.jobs) {
         std::error_code ec;
-        fs::remove(d / job_output(j), ec);  // a stale image must not pass for a new one
+        fs::remove(script_dir(*find_script(batch, j.script), w.path) / job_output(j), ec);  // a stale image must not pass for a new one
     }
+    const fs::path d(w.path);
     const std::string driver = (d / "phongref_driver.py").string();
     if (!write_all(driver, blender_driver_script(batch, w.path))) return kept("blender: cannot write " + driver);
     std::vector<std::string> argv{*program, "-b", "--factory-startup", "-noaudio"};
@@ -120,35 +131,45 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
     if (!status) return kept(status.error().message + where);
     // Per-job times and failures from the driver's PHONGREF_JOB lines.
     std::vector<double> seconds(batch.jobs.size(), -1);
+    std::vector<std::string> cause(batch.jobs.size());  // a failed job's last traceback line
     std::istringstream lines(run.log);
+    int reported = 0, failing = -1;
     for (std::string line; std::getline(lines, line);) {
         int i = -1;
         double s = 0;
-        if (std::sscanf(line.c_str(), "PHONGREF_JOB %d OK %lf", &i, &s) == 2 && i >= 0 && size_t(i) < seconds.size())
-            seconds[size_t(i)] = s;
+        char word[16] = {};
+        if (std::sscanf(line.c_str(), "PHONGREF_JOB %d %15s %lf", &i, word, &s) >= 2 && i >= 0 && size_t(i) < seconds.size()) {
+            ++reported;
+            failing = -1;
+            if (std::string(word) == "OK") seconds[size_t(i)] = s;
+            else failing = i;
+        } else if (failing >= 0 && !line.empty() && line[0] != ' ') {
+            cause[size_t(failing)] = line;  // the traceback's last unindented line is the exception
+        }
     }
-    if (*status != 0) return kept("blender: exited with status " + std::to_string(*status) + where);
+    if (*status != 0 && reported < int(batch.jobs.size()))
+        return kept("blender: exited with status " + std::to_string(*status) + " after " + std::to_string(reported) + " of " +
+                    std::to_string(batch.jobs.size()) + " jobs" + where);
+    bool any_failed = false;
     for (size_t i = 0; i < batch.jobs.size(); ++i) {
         const BlenderJob& j = batch.jobs[i];
-        const fs::path out = d / job_output(j);
-        if (seconds[i] < 0 || !fs::exists(out))
-            return kept("blender: job " + std::to_string(i) + " (" + j.script + " --pass " + j.pass + ") wrote no image" + where);
-        auto image = read_image(out.string());
-        if (!image) return kept("blender: cannot read " + out.string() + ": " + image.error().message);
-        if (image->channels() < 3) return kept("blender: " + out.string() + " has fewer than 3 channels");
+        const fs::path out = script_dir(*find_script(batch, j.script), w.path) / job_output(j);
         BlenderJobResult r;
-        r.seconds = seconds[i];
         r.path = out.string();
-        if (image->channels() == 3) {
-            r.image = std::move(*image);
-        } else {  // drop an alpha channel
-            r.image = Image(image->width(), image->height(), 3);
-            for (int y = 0; y < image->height(); ++y)
-                for (int x = 0; x < image->width(); ++x)
-                    for (int c = 0; c < 3; ++c) r.image.at(x, y, c) = image->at(x, y, c);
+        r.seconds = std::max(seconds[i], 0.0);
+        if (seconds[i] < 0) {
+            r.error = "blender: job " + std::to_string(i) + " (" + j.script + " --pass " + j.pass +
+                      (j.light >= 0 ? " --light " + std::to_string(j.light) : "") + ") failed" +
+                      (cause[i].empty() ? std::string() : ": " + cause[i]) + "; its traceback is in " + log_path;
+        } else {
+            auto image = read_rgb_output(out.string(), 0, 0, /*linear_png=*/false, "blender");
+            if (image) r.image = std::move(*image);
+            else r.error = image.error().message;
         }
+        any_failed = any_failed || !r.error.empty();
         run.jobs.push_back(std::move(r));
     }
+    if (any_failed) w.remove = false;  // the failing jobs' files and the log stay for inspection
     return run;
 }
 

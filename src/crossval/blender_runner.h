@@ -26,6 +26,7 @@ struct BlenderJob {
 struct BlenderScript {
     std::string name;  // file name stem: [A-Za-z0-9_.-] only (the runner refuses others)
     std::string text;  // an exported script (export_blender)
+    std::string dir;   // where the script and its jobs' images go; empty: the batch's work folder
 };
 
 struct BlenderBatch {
@@ -41,6 +42,7 @@ struct BlenderRunOptions {
 };
 
 struct BlenderJobResult {
+    std::string error;    // non-empty: this job failed (its traceback is in the log); the rest is unset
     Image image;          // 3 channels, linear, row 0 at the top
     double seconds = 0;   // scene build + render + save inside Blender
     std::string path;     // the EXR written
@@ -53,9 +55,10 @@ struct BlenderBatchRun {
     std::string work_dir;
 };
 
-// Renders every job in one Blender process. Errors: blender missing, timeout, a failing job
-// (its Python traceback), non-zero exit, a missing or unreadable image; the message ends with
-// the tail of Blender's output.
+// Renders every job in one Blender process. Errors, for the whole batch: blender missing, the
+// process timed out, was killed or never started its jobs; the message ends with the tail of
+// Blender's output. A job that fails (a Python traceback, a missing or unreadable image) has its
+// own error and leaves the other jobs alone; the work folder is then kept.
 Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const BlenderRunOptions& options = {});
 
 // The driver script run_blender_batch writes (exposed for tests): for each job, runpy the scene

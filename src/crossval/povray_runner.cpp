@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -25,14 +26,6 @@ Expected<bool> prepare_home(const fs::path& home) {
     if (ec || !write_all(home / ".povray" / "3.7" / "povray.conf", ""))
         return Error{"povray: cannot prepare " + home.string()};
     return true;
-}
-
-// An error message cites files in the work folder: keep it (a temp one would be removed) and say so.
-Error keep_for_error(WorkDir& w, const Error& e) {
-    w.remove = false;
-    std::string m = e.message;
-    if (!m.empty() && m.back() != '\n') m += "\n";
-    return Error{m + "povray: the work folder " + w.path + " was kept for inspection"};
 }
 
 // A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp), or
@@ -78,20 +71,9 @@ Expected<PovrayRun> run_in(const std::string& program, const std::string& dir, c
     if (!status) return Error{status.error().message + where};
     if (*status != 0) return Error{"povray: exited with status " + std::to_string(*status) + where};
     if (!fs::exists(d / png)) return Error{"povray: wrote no image" + where};
-    auto image = read_image((d / png).string(), /*linear_png=*/true);
-    if (!image) return Error{"povray: cannot read its image: " + image.error().message};
-    if (image->width() != width || image->height() != height || image->channels() < 3)
-        return Error{"povray: image is " + std::to_string(image->width()) + "x" + std::to_string(image->height()) +
-                     "x" + std::to_string(image->channels()) + ", expected " + std::to_string(width) + "x" +
-                     std::to_string(height) + "x3"};
-    if (image->channels() == 3) {
-        run.image = std::move(*image);
-    } else {  // drop an alpha channel
-        run.image = Image(width, height, 3);
-        for (int y = 0; y < height; ++y)
-            for (int x = 0; x < width; ++x)
-                for (int c = 0; c < 3; ++c) run.image.at(x, y, c) = image->at(x, y, c);
-    }
+    auto image = read_rgb_output((d / png).string(), width, height, /*linear_png=*/true, "povray");
+    if (!image) return image.error();
+    run.image = std::move(*image);
     return run;
 }
 
@@ -102,75 +84,115 @@ Expected<PovrayRun> run_povray(const std::string& sdl, const std::string& name, 
     auto program = find_povray();
     if (!program) return program.error();
     WorkDir w;
-    if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_error(w, ok.error());
+    if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_inspection(w, "povray", ok.error());
     auto run = run_in(*program, w.path, sdl, name, width, height, options.timeout_seconds);
-    if (!run) return keep_for_error(w, run.error());
+    if (!run) return keep_for_inspection(w, "povray", run.error());
     return run;
 }
 
-Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<PovrayExport>& exports,
-                                                          const std::vector<std::string>& name_prefixes,
-                                                          const PovrayRunOptions& options, int jobs) {
+std::vector<Expected<PovrayExportRun>> run_povray_batch(const std::vector<PovrayBatchItem>& items,
+                                                        const PovrayRunOptions& options, int jobs) {
+    std::vector<Expected<PovrayExportRun>> out;
     auto program = find_povray();
-    if (!program) return program.error();
-    WorkDir w;
-    if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_error(w, ok.error());
+    if (!program) {
+        for (size_t i = 0; i < items.size(); ++i) out.push_back(program.error());
+        return out;
+    }
+    // One work folder per distinct work_dir (the batch's temporary one for items without).
+    std::vector<std::unique_ptr<WorkDir>> dirs;
+    std::vector<std::string> dir_names;
+    std::vector<size_t> dir_of(items.size());
+    std::vector<std::optional<Error>> dir_error;
+    for (size_t i = 0; i < items.size(); ++i) {
+        const std::string want = items[i].work_dir.empty() ? options.work_dir : items[i].work_dir;
+        size_t d = 0;
+        while (d < dir_names.size() && dir_names[d] != want) ++d;
+        if (d == dir_names.size()) {
+            dir_names.push_back(want);
+            dirs.push_back(std::make_unique<WorkDir>());
+            PovrayRunOptions o = options;
+            o.work_dir = want;
+            auto ok = setup_work_dir(*dirs.back(), o);
+            dir_error.push_back(ok ? std::nullopt : std::optional<Error>(ok.error()));
+        }
+        dir_of[i] = d;
+    }
     struct Job {
-        size_t e, p;
+        size_t item, pass;
     };
     std::vector<Job> list;
-    for (size_t e = 0; e < exports.size(); ++e)
-        for (size_t p = 0; p < exports[e].passes.size(); ++p) list.push_back({e, p});
-    std::vector<std::optional<Expected<PovrayRun>>> results(list.size());
-    // POV-Ray start-up is ~0.7 s of mostly single-threaded parsing and set-up, so the passes run
-    // side by side; 4 at a time unless told otherwise keeps a small machine responsive.
-    if (jobs <= 0) jobs = int(std::clamp(std::thread::hardware_concurrency(), 2u, 4u));
+    for (size_t i = 0; i < items.size(); ++i)
+        if (!dir_error[dir_of[i]])
+            for (size_t p = 0; p < items[i].exported.passes.size(); ++p) list.push_back({i, p});
+    struct Done {
+        std::optional<Expected<PovrayRun>> run;
+        std::chrono::steady_clock::time_point start, end;
+    };
+    std::vector<Done> results(list.size());
+    if (jobs <= 0) jobs = int(std::clamp(4 * std::thread::hardware_concurrency(), 2u, 16u));
     std::atomic<size_t> next{0};
-    const auto start = std::chrono::steady_clock::now();
     std::vector<std::thread> workers;
-    for (int t = 0; t < jobs; ++t)
+    for (int t = 0; t < std::min<int>(jobs, int(list.size())); ++t)
         workers.emplace_back([&] {
             for (size_t j; (j = next++) < list.size();) {
-                const PovrayExport& ex = exports[list[j].e];
-                const PovrayPass& pass = ex.passes[list[j].p];
-                const std::string prefix = list[j].e < name_prefixes.size() ? name_prefixes[list[j].e] : "export" + std::to_string(list[j].e);
-                results[j] = run_in(*program, w.path, pass.sdl, prefix + "." + pass.name, ex.width, ex.height,
-                                    options.timeout_seconds);
+                const PovrayBatchItem& item = items[list[j].item];
+                const PovrayPass& pass = item.exported.passes[list[j].pass];
+                results[j].start = std::chrono::steady_clock::now();
+                results[j].run = run_in(*program, dirs[dir_of[list[j].item]]->path, pass.sdl, item.name + "." + pass.name,
+                                        item.exported.width, item.exported.height, options.timeout_seconds);
+                results[j].end = std::chrono::steady_clock::now();
             }
         });
     for (auto& t : workers) t.join();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::vector<PovrayExportRun> out(exports.size());
+    std::vector<std::optional<Error>> failed(items.size());
+    std::vector<PovrayExportRun> runs(items.size());
+    std::vector<std::chrono::steady_clock::time_point> first(items.size(), std::chrono::steady_clock::time_point::max()),
+        last(items.size(), std::chrono::steady_clock::time_point::min());
     for (size_t j = 0; j < list.size(); ++j) {
-        if (!*results[j]) return keep_for_error(w, results[j]->error());
-        PovrayExportRun& r = out[list[j].e];
-        const PovrayExport& ex = exports[list[j].e];
-        PovrayRun& run = results[j]->value();
+        const size_t i = list[j].item;
+        if (failed[i]) continue;
+        if (!*results[j].run) {
+            failed[i] = keep_for_inspection(*dirs[dir_of[i]], "povray", results[j].run->error());
+            continue;
+        }
+        PovrayExportRun& r = runs[i];
+        const PovrayExport& ex = items[i].exported;
+        PovrayRun& run = results[j].run->value();
         if (r.image.size() == 0) r.image = Image(ex.width, ex.height, 3);
-        const int channel = ex.passes[list[j].p].channel;
+        const int channel = ex.passes[list[j].pass].channel;
         const float inverse_exposure = float(1.0 / ex.exposure);
         for (int y = 0; y < ex.height; ++y)
             for (int x = 0; x < ex.width; ++x)
                 for (int c = 0; c < 3; ++c) {
+                    if (channel >= 0 && channel != c) continue;
                     const float v = run.image.at(x, y, c);
                     // 16-bit PNG tops out at 1: a saturated value says the exposure was too high.
-                    if (v >= 1.0f && (channel < 0 || channel == c)) ++r.saturated_samples;
-                    if (channel < 0 || channel == c) r.image.at(x, y, c) += v * inverse_exposure;
+                    if (v >= 1.0f) ++r.saturated_samples;
+                    r.image.at(x, y, c) += v * inverse_exposure;
                 }
+        r.process_seconds += run.seconds;
+        first[i] = std::min(first[i], results[j].start);
+        last[i] = std::max(last[i], results[j].end);
         r.passes.push_back(std::move(run));
     }
-    for (size_t e = 0; e < exports.size(); ++e) {
-        out[e].wall_seconds = wall;
-        if (out[e].image.size() == 0) out[e].image = Image(exports[e].width, exports[e].height, 3);
+    for (size_t i = 0; i < items.size(); ++i) {
+        if (dir_error[dir_of[i]]) {
+            out.push_back(*dir_error[dir_of[i]]);
+        } else if (failed[i]) {
+            out.push_back(*failed[i]);
+        } else {
+            if (runs[i].image.size() == 0) runs[i].image = Image(items[i].exported.width, items[i].exported.height, 3);
+            if (!runs[i].passes.empty()) runs[i].wall_seconds = std::chrono::duration<double>(last[i] - first[i]).count();
+            out.push_back(std::move(runs[i]));
+        }
     }
     return out;
 }
 
 Expected<PovrayExportRun> run_povray_export(const PovrayExport& exported, const std::string& name_prefix,
                                             const PovrayRunOptions& options) {
-    auto r = run_povray_exports({exported}, {name_prefix}, options);
-    if (!r) return r.error();
-    return std::move(r->front());
+    auto r = run_povray_batch({{exported, name_prefix, ""}}, options);
+    return std::move(r.front());
 }
 
 }  // namespace phongref

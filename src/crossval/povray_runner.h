@@ -35,18 +35,29 @@ Expected<PovrayRun> run_povray(const std::string& sdl, const std::string& name, 
 
 struct PovrayExportRun {
     Image image;                      // the passes summed in linear light (channel-restricted passes
-                                      // contribute only their channel)
+                                      // contribute only their channel), divided by the exposure
     std::vector<PovrayRun> passes;    // in export order
-    double wall_seconds = 0;          // the passes run in parallel; this is the elapsed time
+    double wall_seconds = 0;          // from its first pass's start to its last pass's end
+    double process_seconds = 0;       // its passes' processes, summed
     int64_t saturated_samples = 0;    // channel values at the PNG's maximum (clipped at 1 / exposure)
 };
+
+// One export of a batch, rendered in `work_dir` (empty: the batch's temporary folder) with its
+// files named <name>.<pass>.{pov,png,log}.
+struct PovrayBatchItem {
+    PovrayExport exported;
+    std::string name;      // [A-Za-z0-9_.-] only, unique within one work folder
+    std::string work_dir;
+};
+
+// Every pass of every item, at most `jobs` POV-Ray processes at a time (0: four per hardware
+// thread, at most 16: POV-Ray's start-up is ~0.7 s of which ~0.03 s is CPU time, so processes
+// side by side cost little more than one; measured: 8 at once in 1.0 s on 2 cores, 16 in 1.4 s).
+// One result per item: an item whose pass fails (POV-Ray missing, timed out, exited non-zero, no
+// image) gets that error, and its folder is kept; the others are unaffected.
+std::vector<Expected<PovrayExportRun>> run_povray_batch(const std::vector<PovrayBatchItem>& items,
+                                                        const PovrayRunOptions& options = {}, int jobs = 0);
 Expected<PovrayExportRun> run_povray_export(const PovrayExport& exported, const std::string& name_prefix,
                                             const PovrayRunOptions& options = {});
-
-// Several exports at once (every pass of every export in parallel, at most `jobs` processes at a
-// time): the cross-validation's term-by-term renders cost one POV-Ray start-up instead of many.
-Expected<std::vector<PovrayExportRun>> run_povray_exports(const std::vector<PovrayExport>& exports,
-                                                          const std::vector<std::string>& name_prefixes,
-                                                          const PovrayRunOptions& options = {}, int jobs = 0);
 
 }  // namespace phongref

@@ -126,9 +126,17 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
 }
 
 std::string tail_lines(const std::string& text, int n) {
-    size_t pos = text.size();
-    for (int i = 0; i <= n && pos != std::string::npos && pos > 0; ++i) pos = text.rfind('\n', pos - 1);
-    return pos == std::string::npos ? text : text.substr(pos + 1);
+    // A final newline ends the last line rather than starting an empty one.
+    size_t end = text.size();
+    if (end > 0 && text[end - 1] == '\n') --end;
+    size_t pos = end;
+    for (int i = 0; i < n; ++i) {
+        if (pos == 0) return text;
+        const size_t nl = text.rfind('\n', pos - 1);
+        if (nl == std::string::npos) return text;
+        pos = nl;
+    }
+    return text.substr(pos + 1);
 }
 
 std::string read_all(const std::string& path) {
@@ -149,6 +157,30 @@ WorkDir::~WorkDir() {
         std::error_code ec;
         fs::remove_all(path, ec);
     }
+}
+
+Error keep_for_inspection(WorkDir& w, const std::string& label, const Error& e) {
+    w.remove = false;
+    std::string m = e.message;
+    if (!m.empty() && m.back() != '\n') m += "\n";
+    return Error{m + label + ": the work folder " + w.path + " was kept for inspection"};
+}
+
+Expected<Image> read_rgb_output(const std::string& path, int width, int height, bool linear_png, const std::string& label) {
+    if (!fs::exists(path)) return Error{label + ": wrote no image " + path};
+    auto image = read_image(path, linear_png);
+    if (!image) return Error{label + ": cannot read its image: " + image.error().message};
+    const int w = width > 0 ? width : image->width(), h = height > 0 ? height : image->height();
+    if (image->width() != w || image->height() != h || image->channels() < 3)
+        return Error{label + ": " + path + " is " + std::to_string(image->width()) + "x" + std::to_string(image->height()) +
+                     "x" + std::to_string(image->channels()) + ", expected " + std::to_string(w) + "x" +
+                     std::to_string(h) + "x3"};
+    if (image->channels() == 3) return image;
+    Image rgb(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) rgb.at(x, y, c) = image->at(x, y, c);
+    return rgb;
 }
 
 Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep_files, const std::string& label) {

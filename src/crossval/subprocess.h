@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "image/image.h"
 #include "scene/error.h"
 
 namespace phongref {
@@ -44,5 +45,14 @@ struct WorkDir {
     ~WorkDir();
 };
 Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep_files, const std::string& label);
+
+// Every runner's failure goes through this: the error with a line saying that the work folder
+// (whose files the message cites) was kept for inspection; a temporary one is then not removed.
+Error keep_for_inspection(WorkDir& w, const std::string& label, const Error& e);
+
+// A renderer's output image as 3 linear channels (an alpha channel dropped), checked to be
+// width x height (either <= 0: any): errors name the file. linear_png as read_image's.
+Expected<Image> read_rgb_output(const std::string& path, int width, int height, bool linear_png,
+                                const std::string& label);
 
 }  // namespace phongref

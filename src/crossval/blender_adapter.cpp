@@ -1,0 +1,258 @@
+// The Blender adapter (blender_adapter.h).
+#include "crossval/blender_adapter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "blender/blender_export.h"
+#include "compare/falloff.h"
+#include "crossval/blender_runner.h"
+#include "scene/camera.h"
+#include "shading/phong.h"
+
+namespace phongref {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* kExact = "exact";
+const char* kPhysical = "physical";
+
+const char* pass_name(Term t) {
+    switch (t) {
+        case Term::total: return "all";
+        case Term::ambient: return "ambient";
+        case Term::diffuse: return "diffuse";
+        case Term::specular: return "specular";
+    }
+    return "all";
+}
+
+// The largest Glossy roughness among the used materials with a specular term under `light`.
+double max_roughness(const Scene& s, int light) {
+    double r = 0;
+    for (const Object& o : s.objects) {
+        const Material& m = s.materials[size_t(o.material)];
+        if (!is_black(m.ks * s.lights[size_t(light)].colours.Ls)) r = std::max(r, blender_glossy_roughness(m));
+    }
+    return r;
+}
+
+std::vector<CheckSpec> blender_checks(const Scene& s, const SceneTerms& t, const BlenderAdapterOptions& o) {
+    std::vector<CheckSpec> c;
+    if (o.exact) c.push_back(check_spec(CheckKind::image, Term::total, -1, kExact));
+    if (!o.physical) return c;
+    if (t.ambient) c.push_back(check_spec(CheckKind::image, Term::ambient, -1, kPhysical));
+    for (size_t i = 0; i < s.lights.size(); ++i)
+        if (t.diffuse[i]) c.push_back(check_spec(CheckKind::falloff, Term::diffuse, int(i), kPhysical));
+    for (size_t i = 0; i < s.lights.size(); ++i) {
+        if (!t.specular[i]) continue;
+        CheckSpec h = check_spec(CheckKind::highlights, Term::specular, int(i), kPhysical);
+        const double r = max_roughness(s, int(i));
+        if (r > kMaxHighlightRoughness) {
+            std::ostringstream why;
+            why.precision(3);
+            why << "Glossy roughness " << r << " > " << kMaxHighlightRoughness
+                << ": the Cycles lobe's peak drifts from the model's (docs/blender.md)";
+            h.not_measurable = why.str();
+        }
+        c.push_back(h);
+    }
+    return c;
+}
+
+// Where Cycles' Diffuse BSDF deliberately departs from the Lambert law of the shading normal
+// (docs/blender.md, "What Cycles changes"):
+// - ensure_valid_reflection (Cycles kernel/closure/bsdf_util.h): with R = 2 (n.I) n - I, when
+//   Ng.R < min(0.9 Ng.I, 0.01) the shading normal is bent towards Ng (grazing views of smooth
+//   normals on coarse facets);
+// - a light below the geometric face (Ng.l <= 0) is evaluated as transmission, which a Diffuse
+//   BSDF does not have, however positive n.l is (the terminator of smooth normals on facets).
+// Ng comes from Blender's geometric_normal pass (encoded (Ng + 1) / 2, turned to the viewer).
+int cycles_lambert_exclusions(const Scene& scene, int light, const Reference& ref, const ExternalImages& ext, Image& mask) {
+    const Image* ng_pass = ext.extra("geometric_normal");
+    if (!ng_pass) return 0;
+    const CameraFrame frame = camera_frame(scene.camera);
+    const RenderPasses& p = ref.render.passes;
+    int excluded = 0;
+    for (int y = 0; y < mask.height(); ++y)
+        for (int x = 0; x < mask.width(); ++x) {
+            // Only where the falloff check would look: a lit pixel above the cosine floor.
+            if (mask.at(x, y) == 0 || !(p.lambert_light[size_t(light)].at(x, y) > kFalloffCosFloor)) continue;
+            const Ray ray = primary_ray(scene.camera, frame, x + 0.5, y + 0.5);
+            const Vec3d n{p.normal.at(x, y, 0), p.normal.at(x, y, 1), p.normal.at(x, y, 2)};
+            const Vec3d ng = normalize(Vec3d{2.0 * ng_pass->at(x, y, 0) - 1.0, 2.0 * ng_pass->at(x, y, 1) - 1.0,
+                                             2.0 * ng_pass->at(x, y, 2) - 1.0});
+            const Vec3d i = -ray.dir;
+            const Vec3d r = n * (2.0 * dot(n, i)) - i;
+            const Vec3d pos{ref.positions.at(x, y, 0), ref.positions.at(x, y, 1), ref.positions.at(x, y, 2)};
+            const LightSample<double> ls = sample_light(scene.lights[size_t(light)], pos);
+            if (dot(ng, r) < std::min(0.9 * dot(ng, i), 0.01) || dot(ng, ls.l) <= 0) {
+                mask.at(x, y) = 0;
+                ++excluded;
+            }
+        }
+    return excluded;
+}
+
+BatchResult blender_render(const std::vector<RenderRequest>& requests, const RunSettings& settings,
+                           const BlenderAdapterOptions& o) {
+    BatchResult out;
+    out.scenes.resize(requests.size());
+    BlenderBatch batch;
+    struct Slot {
+        size_t request;
+        int pass;  // index into the request's passes; -1 coverage, -2 geometric normal
+    };
+    std::vector<Slot> slots;
+    for (size_t r = 0; r < requests.size(); ++r) {
+        const RenderRequest& q = requests[r];
+        ExternalImages& ext = out.scenes[r];
+        const std::string dir = q.work_dir;
+        std::vector<std::string> scripts;  // variants exported for this scene
+        auto script_for = [&](const std::string& variant) -> std::string {
+            const std::string name = q.name + "." + variant;
+            if (std::find(scripts.begin(), scripts.end(), variant) != scripts.end()) return name;
+            BlenderOptions eo;
+            eo.mode = variant == kExact ? BlenderMode::exact : BlenderMode::physical;
+            auto e = export_blender(*q.scene, eo);
+            if (!e) {
+                ext.error = "blender export: " + e.error().message;
+                return "";
+            }
+            for (const std::string& n : e->notes)
+                if (std::find(ext.notes.begin(), ext.notes.end(), n) == ext.notes.end()) ext.notes.push_back(n);
+            batch.scripts.push_back({name, std::move(e->script), dir});
+            scripts.push_back(variant);
+            return name;
+        };
+        auto add_job = [&](const std::string& variant, const char* pass, int light, int slot) {
+            const std::string script = script_for(variant);
+            if (script.empty()) return false;
+            batch.jobs.push_back({script, pass, light, o.samples, ""});
+            slots.push_back({r, slot});
+            return true;
+        };
+        bool ok = add_job(kExact, "coverage", -1, -1);
+        for (size_t i = 0; ok && i < q.passes.size(); ++i)
+            ok = add_job(q.passes[i].variant.empty() ? kExact : q.passes[i].variant, pass_name(q.passes[i].term),
+                         q.passes[i].light, int(i));
+        if (ok && q.falloff_extras) add_job(kPhysical, "geometric_normal", -1, -2);
+        if (!ext.error.empty()) {
+            // Drop this scene's jobs: nothing of it is rendered.
+            while (!slots.empty() && slots.back().request == r) slots.pop_back(), batch.jobs.pop_back();
+        }
+    }
+    if (batch.jobs.empty()) return out;
+    BlenderRunOptions ro;
+    // One process for the whole batch: the per-scene allowance times the scenes in it.
+    ro.timeout_seconds = settings.timeout_seconds * double(std::max<size_t>(requests.size(), 1));
+    ro.threads = settings.threads;
+    ro.keep_files = settings.keep_files;
+    auto run = run_blender_batch(batch, ro);
+    if (!run) {
+        for (ExternalImages& ext : out.scenes)
+            if (ext.error.empty()) ext.error = run.error().message;
+        return out;
+    }
+    out.wall_seconds = run->wall_seconds;
+    for (size_t k = 0; k < slots.size(); ++k) {
+        const Slot& s = slots[k];
+        ExternalImages& ext = out.scenes[s.request];
+        BlenderJobResult& job = run->jobs[k];
+        if (!ext.error.empty()) continue;
+        if (!job.error.empty()) {
+            ext.error = job.error;
+            continue;
+        }
+        ext.seconds += job.seconds;
+        ext.process_seconds += job.seconds;
+        if (!requests[s.request].work_dir.empty())
+            ext.files.push_back((fs::path("files") / fs::path(job.path).filename()).string());
+        if (s.pass == -1) {
+            // Coverage: red 1 on every object, green (i + 1) / (objects + 1) on object i.
+            const int w = job.image.width(), h = job.image.height();
+            const int objects = int(requests[s.request].scene->objects.size());
+            ext.coverage = Image(w, h, 1);
+            ext.object_id = Image(w, h, 1);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const bool hit = job.image.at(x, y, 0) >= 0.5f;
+                    ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
+                    ext.object_id.at(x, y) = hit ? std::round(job.image.at(x, y, 1) * (objects + 1)) : 0.0f;
+                }
+        } else if (s.pass == -2) {
+            ext.extras.push_back({"geometric_normal", std::move(job.image)});
+        } else {
+            if (ext.passes.size() <= size_t(s.pass)) ext.passes.resize(size_t(s.pass) + 1), ext.precision.resize(size_t(s.pass) + 1);
+            ext.passes[size_t(s.pass)] = std::move(job.image);
+            ext.precision[size_t(s.pass)] = {0, 0x1p-24};  // 32-bit float EXR
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+Thresholds blender_thresholds() {
+    Thresholds t;
+    // Exact mode, masked: both renderers evaluate the same float formula at the same pixel
+    // centre; what differs is float rounding of the hit point, the interpolation and pow().
+    // Measured over the 28 reference scenes: rmse <= 1.9e-5, except 3.2e-5 on spot_mesh.
+    t.rmse = 1e-4;
+    // Measured max <= 4.1e-4 (shininess 500: a 1e-7 change of n.h is 5e-5 relative), except
+    // 1.9e-3 on spot_mesh at a fold of the scanned mesh where the image changes by 0.2 per pixel:
+    // the rasteriser snaps vertices to 1/256 px (raster/setup.h), Cycles intersects in float.
+    // 3e-3 stays below one 8-bit step (3.9e-3).
+    t.max_abs = 3e-3;
+    t.pixel_share = 1e-4;
+    t.pixel_threshold = 4e-3;
+    // Physical mode Lambert law (point, sun and spot lights are exact in Cycles: no sampling
+    // noise): the largest per-pixel deviation <= 1e-3 on 21 of 22 lights, 7.4e-3 on spot_mesh
+    // next to a fold; the ratio's scale and exponent within 1.5e-4 of 1. A wrong power (4 pi
+    // instead of 4 pi^2) is a factor 1/pi; a light moved by 0.25 deviates 19%.
+    t.falloff_rel = 1e-2;
+    t.falloff_fit_rel = 1e-3;
+    // Highlight centres against the model's peak: Cycles' Glossy lobe carries Fresnel, shadowing
+    // and 1 / (4 n.l n.v) terms whose gradient drags its peak a little: measured <= 0.24 px at
+    // roughness <= kMaxHighlightRoughness.
+    t.highlight_px = 0.5;
+    // The Ashikhmin-Shirley lobe of the mapped roughness is not the model's, so the width
+    // agrees only roughly: measured <= 0.058 (Phong through the 4 alpha mapping), <= 0.03 for
+    // Blinn-Phong; halving the exponent widens the lobe by 41%.
+    t.highlight_width_rel = 0.15;
+    return t;
+}
+
+Adapter blender_adapter(const BlenderAdapterOptions& options) {
+    Adapter a;
+    a.name = "blender";
+    a.display_name = "Blender";
+    a.thresholds = blender_thresholds();
+    // A microfacet lobe's magnitude is not the model's (Fresnel, masking, 1 / (4 n.l n.v)): an
+    // external peak counts as surplus only at half the brightest, so a grazing lobe that Cycles
+    // brightens is not taken for a highlight phongref lacks.
+    a.surplus_highlight_share = 0.5;
+    a.validate = [options](const Scene& s) -> Expected<bool> {
+        BlenderOptions eo;
+        eo.mode = options.exact ? BlenderMode::exact : BlenderMode::physical;
+        auto e = export_blender(s, eo);
+        if (!e) return e.error();
+        return true;
+    };
+    a.checks = [options](const Scene& s, const SceneTerms& t) { return blender_checks(s, t, options); };
+    a.substitute = [](const Scene& s) -> std::optional<std::pair<Scene, std::string>> {
+        if (s.shading == ShadingMode::phong) return std::nullopt;
+        Scene p = s;
+        p.shading = ShadingMode::phong;
+        return std::pair{std::move(p), std::string("Cycles shades every pixel: compared with phongref's phong shading")};
+    };
+    a.render = [options](const std::vector<RenderRequest>& r, const RunSettings& s) { return blender_render(r, s, options); };
+    a.falloff_exclusions = cycles_lambert_exclusions;
+    return a;
+}
+
+}  // namespace phongref

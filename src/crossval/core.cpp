@@ -1,0 +1,741 @@
+// The cross-validation pipeline (core.h): plan, reference, external batch, masks, checks, report.
+#include "crossval/core.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "crossval/masks.h"
+#include "scene/text_file.h"
+#include "shading/phong.h"
+
+namespace phongref {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Silhouette margin: pixels within 1 px of a partly covered pixel are left out. A silhouette
+// pixel's single sample may hit the object in one renderer and miss in the other (same
+// triangles, different intersection arithmetic), and its neighbours' normals come from the
+// grazing end of the interpolation.
+constexpr int kErodePx = 1;
+// phongref's own values: float kernels within 1e-6 relative of the double model on smooth
+// surfaces (tests/conformance_test.cpp measures the kernels against phong.h), so 1e-6 is the
+// precision its images are taken to have when a fit asks how far noise can move it.
+constexpr Precision kPhongrefPrecision{0, 1e-6};
+// A falloff sample is used where the two images' precision moves the ratio by at most a tenth
+// of the tolerance: noise then cannot account for a failure.
+constexpr double kFalloffNoiseShare = 0.1;
+// A light's falloff needs this many samples to say anything: with fewer the law is a handful
+// of pixels, which a single mis-sampled one could decide.
+constexpr int kMinFalloffSamples = 8;
+// Highlights: phongref's local maxima above this share of its brightest specular value of the
+// light (inside the compared region) are compared; weaker ones are dominated by tessellation
+// ripple and quantisation of the external image.
+constexpr double kHighlightPeakShare = 0.1;
+// An external highlight counts as surplus only where phongref's value is below this share of
+// its own brightest value: clearly no highlight there (a quarter of the peak share, so a peak
+// near the threshold in one image and just under it in the other is never a failure).
+constexpr double kHighlightAbsentShare = 0.025;
+// Maxima closer than this are one highlight (ripple on a lobe's flank).
+constexpr double kHighlightSeparationPx = 3;
+// The external image's peak must lie within max(this, phongref's FWHM) of phongref's: farther,
+// it is another highlight, or none.
+constexpr double kHighlightWindowPx = 3;
+// A fitted centre counts when the images' precision moves it by at most this share of the
+// distance threshold.
+constexpr double kHighlightUncertaintyShare = 0.1;
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+std::string num(double v) {
+    std::ostringstream s;
+    s.precision(3);
+    s << v;
+    return s.str();
+}
+std::string pixel(int x, int y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
+std::string point(double x, double y) { return "(" + num(x) + ", " + num(y) + ")"; }
+
+double max_luminance(const Image& im, const Image* region = nullptr) {
+    double m = 0;
+    for (int y = 0; y < im.height(); ++y)
+        for (int x = 0; x < im.width(); ++x)
+            if (!region || region->at(x, y) != 0) m = std::max(m, channel_value(im, x, y, -1));
+    return m;
+}
+double max_value(const Image& im) {
+    double m = 0;
+    for (size_t i = 0; i < im.size(); ++i) m = std::max(m, double(im.data()[i]));
+    return m;
+}
+
+// The light index a term image really needs: with one light, light 0 is every light.
+int normalised_light(const Scene& s, int light) { return s.lights.size() == 1 ? -1 : light; }
+
+struct CasePlan {
+    std::vector<CheckSpec> checks;
+    std::vector<TermPass> passes;
+    std::vector<int> pass_of_check;  // index into passes, -1 for checks not measurable
+    bool falloff = false;
+};
+
+CasePlan plan_case(const Adapter& adapter, const Scene& scene, const RenderResult& ref) {
+    CasePlan p;
+    p.checks = adapter.checks(scene, scene_terms(scene));
+    for (const CheckSpec& c : p.checks) {
+        if (!c.not_measurable.empty()) {
+            p.pass_of_check.push_back(-1);
+            continue;
+        }
+        TermPass t{c.term, c.kind == CheckKind::image ? -1 : normalised_light(scene, c.light), c.variant, 0};
+        t.expected_peak = max_value(term_image(ref, t.term, t.light));
+        int index = -1;
+        for (size_t i = 0; i < p.passes.size(); ++i)
+            if (p.passes[i].same_image(t)) index = int(i);
+        if (index < 0) index = int(p.passes.size()), p.passes.push_back(t);
+        p.pass_of_check.push_back(index);
+        p.falloff = p.falloff || c.kind == CheckKind::falloff;
+    }
+    return p;
+}
+
+// phongref's reference for a case: the adapter's substitute (or the scene), rendered with
+// per-light passes, then the lights the export approximates multiplied by its factor.
+struct ReferenceRun {
+    Reference ref;
+    double seconds = 0;
+    std::string substitution;
+    std::optional<ImageMetrics> substitution_distance;
+    std::vector<Approximation> approximations;
+};
+
+Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCase& c, const CrossvalOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    ReferenceRun out;
+    const Scene& own = c.phongref_scene ? *c.phongref_scene : c.scene;
+    std::optional<std::pair<Scene, std::string>> sub = adapter.substitute ? adapter.substitute(own) : std::nullopt;
+    RenderOptions ro;
+    ro.threads = o.run.threads;
+    ro.passes = true;
+    ro.per_light = true;
+    if (o.analytic) {
+        auto r = render_analytic(own, ro);
+        if (!r) return r.error();
+        out.ref.render = std::move(*r);
+    } else {
+        out.ref.render = render(sub ? sub->first : own, ro);
+    }
+    if (sub && !o.analytic) {
+        RenderOptions plain;
+        plain.threads = o.run.threads;
+        const RenderResult mine = render(own, plain);
+        out.substitution = sub->second;
+        if (auto m = compare_images(out.ref.render.color, mine.color, 4e-3); m) out.substitution_distance = *m;
+    }
+    RenderResult& r = out.ref.render;
+    out.ref.positions = world_positions(own.camera, r.passes.depth);
+    // Approximated lights: what the renderer was asked for, times its factor, per pixel.
+    const std::vector<LightApproximation> approx = adapter.approximations ? adapter.approximations(c.scene) : std::vector<LightApproximation>{};
+    if (!approx.empty()) {
+        const int w = r.color.width(), h = r.color.height();
+        Image covered(w, h, 1);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) covered.at(x, y) = std::isnan(out.ref.positions.at(x, y, 0)) ? 0.0f : 1.0f;
+        for (const LightApproximation& a : approx) {
+            if (a.light < 0 || size_t(a.light) >= r.passes.diffuse_light.size()) continue;
+            Image& d = r.passes.diffuse_light[size_t(a.light)];
+            Image& s = r.passes.specular_light[size_t(a.light)];
+            // The light's whole share before and after, so that the distance is the
+            // approximation's alone (weighted to where the scene's pixels are), not rounding.
+            Image before(w, h, 3), after(w, h, 3);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const float px = out.ref.positions.at(x, y, 0);
+                    const float f = std::isnan(px) ? 1.0f
+                                                   : float(a.factor({px, out.ref.positions.at(x, y, 1), out.ref.positions.at(x, y, 2)}));
+                    for (int ch = 0; ch < 3; ++ch) {
+                        before.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
+                        d.at(x, y, ch) *= f, s.at(x, y, ch) *= f;
+                        after.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
+                    }
+                }
+            Approximation ap{a.what, {}};
+            if (auto m = compare_images(after, before, 4e-3, &covered); m) ap.distance = *m;
+            out.approximations.push_back(ap);
+        }
+        // The terms again from their parts.
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                for (int ch = 0; ch < 3; ++ch) {
+                    float dsum = 0, ssum = 0;
+                    for (size_t l = 0; l < r.passes.diffuse_light.size(); ++l)
+                        dsum += r.passes.diffuse_light[l].at(x, y, ch), ssum += r.passes.specular_light[l].at(x, y, ch);
+                    r.passes.diffuse.at(x, y, ch) = dsum;
+                    r.passes.specular.at(x, y, ch) = ssum;
+                    r.color.at(x, y, ch) = r.passes.ambient.at(x, y, ch) + dsum + ssum;
+                }
+    }
+    out.seconds = seconds_since(start);
+    return out;
+}
+
+// ---- Masks ----------------------------------------------------------------------------------
+
+struct CaseMasks {
+    Image base;                           // silhouettes, occlusions, folds, grazing normals
+    std::vector<LightContinuity> lights;  // per light
+};
+
+CaseMasks build_masks(const Scene& scene, const Reference& ref, const ExternalImages& ext, Report& report) {
+    const RenderPasses& p = ref.render.passes;
+    CaseMasks m;
+    m.base = silhouette_mask(p.coverage, ext.coverage, kErodePx);
+    multiply_into(m.base, same_object_mask(ext.object_id));
+    multiply_into(m.base, fold_mask(p.depth));
+    if (scene.two_sided) multiply_into(m.base, grazing_mask(scene.camera, ref.positions, p.normal));
+    for (int y = 0; y < p.coverage.height(); ++y)
+        for (int x = 0; x < p.coverage.width(); ++x)
+            report.coverage_disagreements += (p.coverage.at(x, y) >= kFullCoverage) != (ext.coverage.at(x, y) >= kFullCoverage);
+    for (const Light& l : scene.lights) m.lights.push_back(light_continuity(l, ref.positions, p.normal));
+    report.masked_pixels = count_nonzero(m.base);
+    Image all = m.base;
+    for (const LightContinuity& c : m.lights) multiply_into(all, c.cone), multiply_into(all, c.terminator);
+    report.discontinuity_pixels = report.masked_pixels - count_nonzero(all);
+    return m;
+}
+
+// The compared region of a check: the base mask and the discontinuities that term has.
+Image region_for(const CaseMasks& m, const SceneTerms& terms, Term term, int light) {
+    Image r = m.base;
+    if (term == Term::ambient) return r;
+    for (size_t i = 0; i < m.lights.size(); ++i) {
+        if (light >= 0 && int(i) != light) continue;
+        if (terms.diffuse[i] || terms.specular[i]) multiply_into(r, m.lights[i].cone);
+        if (terms.specular[i] && term != Term::diffuse) multiply_into(r, m.lights[i].terminator);
+    }
+    return r;
+}
+
+// ---- Checks ---------------------------------------------------------------------------------
+
+void fail(CheckResult& c, std::string line) {
+    c.status = Status::fail;
+    c.failures.push_back(std::move(line));
+}
+
+CheckResult image_check(const CheckSpec& spec, const Image& ext, const Image& ref, const Image& region,
+                        const Thresholds& t) {
+    CheckResult c;
+    c.spec = spec;
+    ImageFigures f;
+    if (auto u = compare_images(ext, ref, t.pixel_threshold); u) f.unmasked = *u;
+    auto m = compare_images(ext, ref, t.pixel_threshold, &region);
+    if (!m) {
+        c.reason = "no pixel inside the mask (every covered pixel is at a silhouette, an occlusion, a fold or a "
+                   "discontinuity of the model)";
+        c.figures = f;
+        return c;
+    }
+    f.masked = *m;
+    c.status = Status::pass;
+    const std::string who = c.name() + ": ";
+    if (m->rmse > t.rmse) fail(c, who + "rmse " + num(m->rmse) + " > " + num(t.rmse));
+    if (m->max_abs > t.max_abs)
+        fail(c, who + "max |difference| " + num(m->max_abs) + " at " + pixel(m->worst_x, m->worst_y) + " > " + num(t.max_abs));
+    if (m->share_over_threshold > t.pixel_share)
+        fail(c, who + "share of pixels off by more than " + num(t.pixel_threshold) + " is " + num(m->share_over_threshold) +
+                    " > " + num(t.pixel_share));
+    c.figures = f;
+    return c;
+}
+
+CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const Scene& scene, const Reference& ref,
+                          const ExternalImages& ext, const Image& ext_diffuse, Precision ext_precision, Image region,
+                          const Thresholds& t) {
+    CheckResult c;
+    c.spec = spec;
+    FalloffFigures f;
+    const int light = spec.light;
+    if (adapter.falloff_exclusions) f.excluded = adapter.falloff_exclusions(scene, light, ref, ext, region);
+    const Image& ip = ref.render.passes.diffuse_light[size_t(light)];
+    const Image& cosine = ref.render.passes.lambert_light[size_t(light)];
+    const Precision noise = combine(ext_precision, kPhongrefPrecision);
+    // Smallest value whose ratio the precision moves by at most kFalloffNoiseShare of the tolerance.
+    const double tol = kFalloffNoiseShare * t.falloff_rel;
+    const double floor = noise.relative < tol ? noise.absolute / (tol - noise.relative) : INFINITY;
+    std::vector<FalloffSample> samples;
+    int lit = 0;
+    double below_dev = 0;
+    int below_x = -1, below_y = -1;
+    for (int y = 0; y < ip.height(); ++y)
+        for (int x = 0; x < ip.width(); ++x) {
+            if (region.at(x, y) == 0 || !(cosine.at(x, y) > kFalloffCosFloor)) continue;
+            ++lit;
+            const double r = channel_value(ip, x, y, -1), e = channel_value(ext_diffuse, x, y, -1);
+            if (!(r >= floor) || !(r > 0)) {
+                // Too dim for a ratio: compared in units of the floor instead, so that light where
+                // phongref has none (a misplaced spot cone, a moved light) still counts.
+                ++f.below_floor;
+                const double dev = std::isfinite(floor) ? std::abs(e - r) / floor : 0;
+                if (dev > below_dev) below_dev = dev, below_x = x, below_y = y;
+                continue;
+            }
+            samples.push_back({cosine.at(x, y), e / r, x, y});
+            for (int ch = 0; ch < 3; ++ch) {
+                const double rc = ip.at(x, y, ch);
+                if (!(rc >= floor)) continue;
+                const double dev = std::abs(ext_diffuse.at(x, y, ch) / rc - 1);
+                if (dev > f.channel_max_rel_deviation || f.channel_worst < 0)
+                    f.channel_max_rel_deviation = dev, f.channel_worst_x = x, f.channel_worst_y = y, f.channel_worst = ch;
+            }
+        }
+    const std::string who = c.name() + ": ";
+    if (int(samples.size()) < kMinFalloffSamples) {
+        if (lit == 0)
+            c.reason = "the light reaches no compared pixel at n.l > " + num(kFalloffCosFloor) + " (behind, grazing or masked)";
+        else
+            c.reason = "of " + std::to_string(lit) + " compared pixel(s) at n.l > " + num(kFalloffCosFloor) + ", " +
+                       std::to_string(samples.size()) + " are bright enough for a ratio within the images' precision (" +
+                       std::to_string(kMinFalloffSamples) + " needed)";
+        if (below_dev > t.falloff_rel)
+            fail(c, who + "the external image is lit where phongref's is dark: |difference| " + num(below_dev) +
+                        " of the precision floor " + num(floor) + " at " + pixel(below_x, below_y));
+        c.figures = f;
+        return c;
+    }
+    f.law = measure_falloff(samples, t.falloff_fit_rel, noise.relative * 2);
+    if (below_dev > f.law.max_rel_deviation) f.law.max_rel_deviation = below_dev, f.law.worst_x = below_x, f.law.worst_y = below_y;
+    c.status = Status::pass;
+    if (std::abs(f.law.scale - 1) > t.falloff_fit_rel)
+        fail(c, who + "ratio scale " + num(f.law.scale) + ", expected 1 within " + num(t.falloff_fit_rel));
+    if (f.law.exponent_determined && std::abs(f.law.exponent - 1) > t.falloff_fit_rel)
+        fail(c, who + "cosine exponent " + num(f.law.exponent) + " (+- " + num(f.law.exponent_se) + "), expected 1 within " +
+                    num(t.falloff_fit_rel));
+    if (f.law.max_rel_deviation > t.falloff_rel)
+        fail(c, who + "largest relative deviation " + num(f.law.max_rel_deviation) + " at " +
+                    pixel(f.law.worst_x, f.law.worst_y) + " > " + num(t.falloff_rel));
+    if (f.channel_max_rel_deviation > t.falloff_rel)
+        fail(c, who + "channel " + std::string(1, "RGB"[std::max(f.channel_worst, 0)]) + " deviates by " +
+                    num(f.channel_max_rel_deviation) + " at " + pixel(f.channel_worst_x, f.channel_worst_y) + " > " +
+                    num(t.falloff_rel));
+    c.figures = f;
+    return c;
+}
+
+CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const Image& ext_specular,
+                            Precision ext_precision, const Image& ref_specular, const Image& region, const Thresholds& t) {
+    CheckResult c;
+    c.spec = spec;
+    HighlightFigures f;
+    const Precision noise = combine(ext_precision, kPhongrefPrecision);
+    const double max_uncertainty = kHighlightUncertaintyShare * t.highlight_px;
+    const double ref_max = max_luminance(ref_specular, &region), ext_max = max_luminance(ext_specular, &region);
+    const std::string who = c.name() + ": ";
+    std::vector<PixelXY> candidates;
+    if (ref_max > 0) candidates = local_maxima(ref_specular, -1, kHighlightPeakShare * ref_max, kHighlightSeparationPx, &region);
+    std::vector<std::pair<PixelXY, double>> windows;  // every phongref candidate occupies its window
+    std::string first_reason;
+    for (const PixelXY& at : candidates) {
+        HighlightPair pair;
+        pair.phongref = fit_peak(ref_specular, -1, at, &region, noise, max_uncertainty);
+        const double window = std::max(kHighlightWindowPx, pair.phongref.width_determined ? pair.phongref.fwhm : 0.0);
+        windows.push_back({at, window});
+        if (!pair.phongref.position_determined) {
+            if (first_reason.empty()) first_reason = pair.phongref.position_reason;
+            f.pairs.push_back(std::move(pair));
+            continue;
+        }
+        ++f.measured;
+        // The external image's peak of the same hill: climb from phongref's brightest pixel to
+        // the brightest 8-neighbour inside the region while it rises. (The brightest pixel of a
+        // window would jump to another bump of a scanned mesh's lobe.)
+        PixelXY top = at;
+        for (bool rising = true; rising;) {
+            rising = false;
+            PixelXY next = top;
+            double v = channel_value(ext_specular, top.x, top.y, -1);
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int x = top.x + dx, y = top.y + dy;
+                    if (x < 0 || y < 0 || x >= region.width() || y >= region.height() || region.at(x, y) == 0) continue;
+                    const double u = channel_value(ext_specular, x, y, -1);
+                    if (u > v) v = u, next = {x, y}, rising = true;
+                }
+            top = next;
+            if (std::hypot(double(top.x - at.x), double(top.y - at.y)) > window) break;
+        }
+        const double top_value = channel_value(ext_specular, top.x, top.y, -1);
+        const std::string where = "phongref's highlight at " + point(pair.phongref.x, pair.phongref.y);
+        if (!(top_value >= kHighlightAbsentShare * ext_max) || std::hypot(double(top.x - at.x), double(top.y - at.y)) > window) {
+            // Not here: how far is the external image's nearest highlight, if it has one?
+            pair.distance_px = std::numeric_limits<double>::infinity();
+            for (const PixelXY& e : local_maxima(ext_specular, -1, kHighlightPeakShare * ext_max, kHighlightSeparationPx, &region)) {
+                const PeakFit fe = fit_peak(ext_specular, -1, e, &region, noise, max_uncertainty);
+                const double d = std::hypot(fe.x - pair.phongref.x, fe.y - pair.phongref.y);
+                if (d < pair.distance_px) pair.distance_px = d, pair.external = fe;
+            }
+            f.max_distance_px = std::max(f.max_distance_px, pair.distance_px);
+            pair.failure = who + "no external highlight within " + num(window) + " px of " + where +
+                           (pair.external ? "; the nearest is " + num(pair.distance_px) + " px away at " +
+                                                point(pair.external->x, pair.external->y)
+                                          : std::string("; the external image has none"));
+        } else {
+            pair.external = fit_peak(ext_specular, -1, top, &region, noise, max_uncertainty);
+            if (!pair.external->position_determined) {
+                pair.failure = who + "the external image has no measurable peak near " + where + ": " + pair.external->position_reason;
+            } else {
+                pair.distance_px = std::hypot(pair.phongref.x - pair.external->x, pair.phongref.y - pair.external->y);
+                f.max_distance_px = std::max(f.max_distance_px, pair.distance_px);
+                if (pair.distance_px > t.highlight_px)
+                    pair.failure = who + "centres " + num(pair.distance_px) + " px apart > " + num(t.highlight_px) + " (" +
+                                   where + ", external " + point(pair.external->x, pair.external->y) + ")";
+                if (pair.phongref.width_determined && pair.external->width_determined) {
+                    pair.width_rel = pair.phongref.fwhm / pair.external->fwhm - 1;
+                    ++f.widths_measured;
+                    f.max_width_rel = std::max(f.max_width_rel, std::abs(*pair.width_rel));
+                    if (std::abs(*pair.width_rel) > t.highlight_width_rel && pair.failure.empty())
+                        pair.failure = who + "FWHM " + num(pair.phongref.fwhm) + " px against the external " +
+                                       num(pair.external->fwhm) + " px: differs by " + num(*pair.width_rel) + ", more than " +
+                                       num(t.highlight_width_rel) + " (" + where + ")";
+                }
+            }
+        }
+        if (!pair.failure.empty()) fail(c, pair.failure);
+        f.pairs.push_back(std::move(pair));
+    }
+    // External highlights where phongref has none.
+    if (ext_max > 0)
+        for (const PixelXY& at : local_maxima(ext_specular, -1, adapter.surplus_highlight_share * ext_max,
+                                              kHighlightSeparationPx, &region)) {
+            bool claimed = false;
+            for (const auto& [p, w] : windows)
+                if (std::hypot(double(p.x - at.x), double(p.y - at.y)) <= w) claimed = true;
+            if (claimed || (ref_max > 0 && channel_value(ref_specular, at.x, at.y, -1) >= kHighlightAbsentShare * ref_max)) continue;
+            const PeakFit e = fit_peak(ext_specular, -1, at, &region, ext_precision, max_uncertainty);
+            if (!e.position_determined) continue;  // not a highlight, a step at the region's edge
+            f.surplus.push_back(e);
+            fail(c, who + "the external image has a highlight at " + point(e.x, e.y) + " where phongref's value is " +
+                        num(ref_max > 0 ? channel_value(ref_specular, at.x, at.y, -1) / ref_max : 0) + " of its peak");
+        }
+    if (c.status != Status::fail) {
+        if (f.measured > 0) {
+            c.status = Status::pass;
+        } else if (candidates.empty()) {
+            c.reason = "phongref's specular term of this light has no highlight inside the compared region";
+        } else {
+            c.reason = "none of phongref's " + std::to_string(candidates.size()) +
+                       " highlight(s) is measurable; the brightest: " + first_reason;
+        }
+    }
+    c.figures = std::move(f);
+    return c;
+}
+
+// ---- One case -------------------------------------------------------------------------------
+
+void finish_report(Report& r) {
+    bool any_measured = false;
+    for (const CheckResult& c : r.checks) {
+        any_measured = any_measured || c.status != Status::not_measurable;
+        for (const std::string& f : c.failures) r.failures.push_back(f);
+    }
+    if (r.error.empty() && !any_measured) {
+        std::string why;
+        for (const CheckResult& c : r.checks)
+            if (!c.reason.empty()) {
+                why = " (" + c.name() + ": " + c.reason + ")";
+                break;
+            }
+        r.failures.push_back(std::string(kNothingToCompare) + ": no check is measurable on this scene" + why);
+    }
+    r.passed = r.error.empty() && r.failures.empty();
+}
+
+Expected<bool> write_outputs(const std::string& dir, const Report& r, const ExternalImages& ext, const CasePlan& plan,
+                             const Reference& ref, double heat_scale, std::vector<std::string>& files) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) return Error{dir + ": cannot create: " + ec.message()};
+    for (size_t i = 0; i < plan.passes.size() && i < ext.passes.size(); ++i) {
+        const TermPass& t = plan.passes[i];
+        std::string stem = to_string(t.term);
+        if (t.light >= 0) stem += "_light" + std::to_string(t.light);
+        if (!t.variant.empty()) stem += "_" + t.variant;
+        const Image& mine = term_image(ref.render, t.term, t.light);
+        const std::pair<std::string, const Image*> images[] = {
+            {r.renderer + "_" + stem + ".exr", &ext.passes[i]}, {"phongref_" + stem + ".exr", &mine}};
+        for (const auto& [name, im] : images) {
+            if (auto ok = write_image((fs::path(dir) / name).string(), *im); !ok) return ok.error();
+            files.push_back(name);
+        }
+        const std::string heat = "heat_" + stem + ".png";
+        if (auto ok = write_image((fs::path(dir) / heat).string(), heat_map(ext.passes[i], mine, heat_scale)); !ok)
+            return ok.error();
+        files.push_back(heat);
+    }
+    return true;
+}
+
+Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan& plan, const ReferenceRun& rr,
+                  const ExternalImages& ext) {
+    Report r;
+    r.renderer = adapter.name;
+    r.scene_label = cs.label;
+    r.mutation = cs.mutation;
+    r.width = cs.scene.camera.width;
+    r.height = cs.scene.camera.height;
+    r.thresholds = apply_scene_thresholds(adapter.thresholds, cs.scene.crossval);
+    r.substitution = rr.substitution;
+    r.substitution_distance = rr.substitution_distance;
+    r.approximations = rr.approximations;
+    r.phongref_seconds = rr.seconds;
+    r.notes = ext.notes;
+    r.external_seconds = ext.seconds;
+    r.external_process_seconds = ext.process_seconds;
+    r.files = ext.files;
+    if (!ext.error.empty()) {
+        r.error = ext.error;
+        return r;
+    }
+    const Scene& scene = cs.scene;
+    const Reference& ref = rr.ref;
+    // Every image the renderer returned must be the scene's size (a wrong camera set-up or
+    // resolution in an export): the masks and checks compare pixel for pixel.
+    auto sized = [&](const Image& im, int channels) { return im.width() == r.width && im.height() == r.height && im.channels() == channels; };
+    bool shapes_ok = sized(ext.coverage, 1) && sized(ext.object_id, 1) && ext.passes.size() == plan.passes.size();
+    for (const Image& im : ext.passes) shapes_ok = shapes_ok && sized(im, 3);
+    if (!shapes_ok) {
+        r.error = adapter.display_name + " returned images of another size or fewer than asked for (the scene is " +
+                  std::to_string(r.width) + "x" + std::to_string(r.height) + ")";
+        return r;
+    }
+    const CaseMasks masks = build_masks(scene, ref, ext, r);
+    if (ext.clipped_samples > 0)
+        r.failures.push_back(adapter.display_name + "'s output reached its format's maximum in " +
+                             std::to_string(ext.clipped_samples) + " samples (clipped even after the exposure)");
+    const SceneTerms terms = scene_terms(scene);
+    const Thresholds& t = r.thresholds;
+    for (size_t i = 0; i < plan.checks.size(); ++i) {
+        const CheckSpec& spec = plan.checks[i];
+        const int pi = plan.pass_of_check[i];
+        if (pi < 0) {
+            CheckResult c;
+            c.spec = spec;
+            c.reason = spec.not_measurable;
+            r.checks.push_back(std::move(c));
+            continue;
+        }
+        const Image& e = ext.passes[size_t(pi)];
+        const Precision prec = ext.precision[size_t(pi)];
+        switch (spec.kind) {
+            case CheckKind::image:
+                r.checks.push_back(image_check(spec, e, term_image(ref.render, spec.term, -1),
+                                               region_for(masks, terms, spec.term, -1), t));
+                break;
+            case CheckKind::falloff:
+                r.checks.push_back(falloff_check(spec, adapter, scene, ref, ext, e, prec,
+                                                 region_for(masks, terms, Term::diffuse, spec.light), t));
+                break;
+            case CheckKind::highlights:
+                r.checks.push_back(highlight_check(spec, adapter, e, prec, term_image(ref.render, Term::specular, spec.light),
+                                                   region_for(masks, terms, Term::specular, spec.light), t));
+                break;
+        }
+    }
+    return r;
+}
+
+}  // namespace
+
+// ---- Public ---------------------------------------------------------------------------------
+
+const Image& term_image(const RenderResult& r, Term term, int light) {
+    switch (term) {
+        case Term::total: return r.color;
+        case Term::ambient: return r.passes.ambient;
+        case Term::diffuse: return light >= 0 ? r.passes.diffuse_light[size_t(light)] : r.passes.diffuse;
+        case Term::specular: return light >= 0 ? r.passes.specular_light[size_t(light)] : r.passes.specular;
+    }
+    return r.color;
+}
+
+const char* to_string(Term t) {
+    switch (t) {
+        case Term::total: return "total";
+        case Term::ambient: return "ambient";
+        case Term::diffuse: return "diffuse";
+        case Term::specular: return "specular";
+    }
+    return "?";
+}
+const char* to_string(CheckKind k) {
+    switch (k) {
+        case CheckKind::image: return "image";
+        case CheckKind::falloff: return "falloff";
+        case CheckKind::highlights: return "highlights";
+    }
+    return "?";
+}
+const char* to_string(Status s) {
+    switch (s) {
+        case Status::pass: return "pass";
+        case Status::fail: return "fail";
+        case Status::not_measurable: return "not_measurable";
+    }
+    return "?";
+}
+
+Thresholds apply_scene_thresholds(Thresholds t, const CrossvalThresholds& s) {
+    const std::pair<const std::optional<double>*, double*> fields[] = {
+        {&s.rmse, &t.rmse},           {&s.max_abs, &t.max_abs},           {&s.pixel_share, &t.pixel_share},
+        {&s.falloff_rel, &t.falloff_rel}, {&s.highlight_px, &t.highlight_px}, {&s.highlight_width_rel, &t.highlight_width_rel}};
+    for (const auto& [value, field] : fields)
+        if (*value) *field = **value;
+    return t;
+}
+
+bool SceneTerms::any_diffuse() const { return std::find(diffuse.begin(), diffuse.end(), true) != diffuse.end(); }
+bool SceneTerms::any_specular() const { return std::find(specular.begin(), specular.end(), true) != specular.end(); }
+
+SceneTerms scene_terms(const Scene& s) {
+    SceneTerms t;
+    t.diffuse.assign(s.lights.size(), false);
+    t.specular.assign(s.lights.size(), false);
+    for (const Object& o : s.objects) {
+        const Material& m = s.materials[size_t(o.material)];
+        t.ambient = t.ambient || !is_black(ambient_term(s, m));
+        for (size_t i = 0; i < s.lights.size(); ++i) {
+            t.diffuse[i] = t.diffuse[i] || !is_black(m.kd * s.lights[i].colours.Ld);
+            t.specular[i] = t.specular[i] || !is_black(m.ks * s.lights[i].colours.Ls);
+        }
+    }
+    return t;
+}
+
+const Image* ExternalImages::extra(const std::string& name) const {
+    for (const auto& [n, im] : extras)
+        if (n == name) return &im;
+    return nullptr;
+}
+
+std::string CheckResult::name() const {
+    std::string s = to_string(spec.kind);
+    if (spec.kind == CheckKind::image) s += std::string(" ") + to_string(spec.term);
+    else s += " light " + std::to_string(spec.light);
+    if (!spec.variant.empty()) s += " (" + spec.variant + ")";
+    return s;
+}
+
+std::string CheckResult::worst() const {
+    if (const auto* f = std::get_if<ImageFigures>(&figures); f && status != Status::not_measurable)
+        return "rmse " + num(f->masked.rmse) + ", max " + num(f->masked.max_abs);
+    if (const auto* f = std::get_if<FalloffFigures>(&figures); f && status != Status::not_measurable)
+        return "max dev " + num(std::max(f->law.max_rel_deviation, f->channel_max_rel_deviation));
+    if (const auto* f = std::get_if<HighlightFigures>(&figures); f && status != Status::not_measurable)
+        return num(f->max_distance_px) + " px" + (f->widths_measured ? ", width " + num(f->max_width_rel) : "");
+    return "";
+}
+
+const CheckResult* Report::find(CheckKind kind, int light, std::optional<Term> term) const {
+    for (const CheckResult& c : checks)
+        if (c.spec.kind == kind && (light < 0 || c.spec.light == light) && (!term || c.spec.term == *term)) return &c;
+    return nullptr;
+}
+
+bool Report::kind_passed(CheckKind kind) const {
+    for (const CheckResult& c : checks)
+        if (c.spec.kind == kind && c.status == Status::fail) return false;
+    return true;
+}
+
+Expected<bool> check_crossval_input(const Adapter& adapter, const CrossvalCase& c, const CrossvalOptions& o) {
+    if (adapter.validate)
+        if (auto ok = adapter.validate(c.scene); !ok) return Error{c.label + ": " + ok.error().message};
+    const Scene& own = c.phongref_scene ? *c.phongref_scene : c.scene;
+    if (own.camera.width != c.scene.camera.width || own.camera.height != c.scene.camera.height)
+        return Error{c.label + ": the phongref scene's image size differs from the external renderer's"};
+    if (o.analytic)
+        for (const Object& obj : own.objects)
+            if (!std::holds_alternative<Sphere>(obj.shape) && !std::holds_alternative<Quad>(obj.shape))
+                return Error{c.label + ": --analytic supports only spheres and planes; object \"" + obj.name + "\" is neither"};
+    return true;
+}
+
+std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalCase>& cases, const CrossvalOptions& o) {
+    std::vector<Report> reports(cases.size());
+    std::vector<std::optional<ReferenceRun>> refs(cases.size());
+    std::vector<CasePlan> plans(cases.size());
+    std::vector<RenderRequest> requests;
+    std::vector<int> request_of(cases.size(), -1);
+    auto case_dir = [&](size_t i) {
+        return o.out_dir.empty() ? std::string() : (fs::path(o.out_dir) / cases[i].name / adapter.name).string();
+    };
+    for (size_t i = 0; i < cases.size(); ++i) {
+        Report& r = reports[i];
+        r.renderer = adapter.name;
+        r.scene_label = cases[i].label;
+        r.mutation = cases[i].mutation;
+        r.analytic = o.analytic;
+        r.width = cases[i].scene.camera.width;
+        r.height = cases[i].scene.camera.height;
+        r.thresholds = apply_scene_thresholds(adapter.thresholds, cases[i].scene.crossval);
+        if (auto ok = check_crossval_input(adapter, cases[i], o); !ok) {
+            r.error = ok.error().message;
+            continue;
+        }
+        auto rr = render_reference(adapter, cases[i], o);
+        if (!rr) {
+            r.error = cases[i].label + ": " + rr.error().message;
+            continue;
+        }
+        refs[i] = std::move(*rr);
+        plans[i] = plan_case(adapter, cases[i].scene, refs[i]->ref.render);
+        RenderRequest q;
+        q.scene = &cases[i].scene;
+        q.name = cases[i].name.empty() ? "scene" + std::to_string(i) : cases[i].name;
+        q.passes = plans[i].passes;
+        q.falloff_extras = plans[i].falloff;
+        if (!o.out_dir.empty()) q.work_dir = (fs::path(case_dir(i)) / "files").string();
+        request_of[i] = int(requests.size());
+        requests.push_back(std::move(q));
+    }
+    BatchResult batch;
+    if (!requests.empty()) batch = adapter.render(requests, o.run);
+    for (size_t i = 0; i < cases.size(); ++i) {
+        if (request_of[i] < 0) {
+            finish_report(reports[i]);
+            continue;
+        }
+        const ExternalImages& ext = batch.scenes.at(size_t(request_of[i]));
+        Report r = check_case(adapter, cases[i], plans[i], *refs[i], ext);
+        r.analytic = o.analytic;
+        r.batch_wall_seconds = batch.wall_seconds;
+        finish_report(r);
+        if (!o.out_dir.empty() && r.error.empty()) {
+            std::vector<std::string> files;
+            auto ok = write_outputs(case_dir(i), r, ext, plans[i], refs[i]->ref, o.heat_scale, files);
+            if (!ok) {
+                r.error = ok.error().message;
+                r.passed = false;
+            } else {
+                for (std::string& f : files) r.files.push_back(std::move(f));
+                r.files.push_back("report.json");
+                if (auto w = write_text_file_atomically((fs::path(case_dir(i)) / "report.json").string(), report_json(r)); !w) {
+                    r.error = w.error().message;
+                    r.passed = false;
+                }
+            }
+        }
+        reports[i] = std::move(r);
+    }
+    return reports;
+}
+
+}  // namespace phongref

@@ -1,0 +1,125 @@
+// The cross-validation core: one pipeline for every external renderer (docs/architecture.md).
+//   1. plan      the adapter's checks for the scene's terms -> the term images they need
+//   2. reference phongref renders the scene (or the adapter's substitute) with per-light passes;
+//                lights the export approximates are multiplied by the adapter's factor
+//   3. external  the adapter renders every scene of the batch
+//   4. masks     silhouettes, occlusions, folds, and per light the pixels next to a
+//                discontinuity of the model (spot cone edges, the highlight's cut at the
+//                terminator, a two-sided normal flip): where a sample landing a hair apart
+//                in the two renderers would change the value by a step
+//   5. checks    whole images, falloff, highlights: each a measurement that says when the data
+//                cannot determine it ("not measurable"), which is neither a pass nor a failure
+//   6. report    one format for every renderer (docs/crossval-report.md)
+// Not for: exporting, running processes (adapters and runners) or the command line.
+#pragma once
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "compare/falloff.h"
+#include "compare/highlights.h"
+#include "crossval/adapter.h"
+
+namespace phongref {
+
+// A report that compares nothing fails: a check must have vouched for something.
+inline constexpr const char* kNothingToCompare = "nothing to compare";
+
+struct CrossvalOptions {
+    bool analytic = false;     // phongref's reference is render_analytic (spheres and planes only)
+    std::string out_dir;       // empty: write nothing; else images, heat maps and report.json per scene
+    RunSettings run;
+    double heat_scale = 100;   // heat maps: white at |difference| = 1 / heat_scale
+};
+
+struct CrossvalCase {
+    Scene scene;                          // what the external renderer renders
+    std::optional<Scene> phongref_scene;  // what phongref renders, when deliberately different
+    std::string label;                    // for the report (a file's path, "random 7/12")
+    std::string name;                     // file-name-safe stem for the out_dir subfolder
+    std::string mutation;                 // what phongref_scene changes, for the report ("" none)
+};
+
+enum class Status { pass, fail, not_measurable };
+const char* to_string(Status status);
+
+struct ImageFigures {
+    ImageMetrics masked;    // over the compared pixels
+    ImageMetrics unmasked;  // every pixel, for information
+};
+
+struct FalloffFigures {
+    FalloffMeasure law;                  // on luminance
+    double channel_max_rel_deviation = 0;  // max over channels with phongref's value above the floor
+    int channel_worst_x = -1, channel_worst_y = -1, channel_worst = -1;
+    int excluded = 0;         // pixels the adapter leaves out on purpose (falloff_exclusions)
+    int below_floor = 0;      // lit pixels left out because the value is too small for its precision
+};
+
+struct HighlightPair {
+    PeakFit phongref;
+    std::optional<PeakFit> external;  // the external image's peak near phongref's
+    double distance_px = 0;
+    std::optional<double> width_rel;  // FWHM_phongref / FWHM_ext - 1, where both widths are determined
+    std::string failure;              // empty: this pair agrees (or was not measurable)
+};
+
+struct HighlightFigures {
+    std::vector<HighlightPair> pairs;     // one per phongref highlight
+    std::vector<PeakFit> surplus;         // external highlights where phongref has none
+    int measured = 0;                     // pairs whose phongref centre is determined
+    double max_distance_px = 0;
+    double max_width_rel = 0;
+    int widths_measured = 0;
+};
+
+struct CheckResult {
+    CheckSpec spec;
+    Status status = Status::not_measurable;
+    std::string reason;                 // not measurable: why
+    std::vector<std::string> failures;  // fail: one line each
+    std::variant<std::monostate, ImageFigures, FalloffFigures, HighlightFigures> figures;
+    std::string name() const;           // "image total", "falloff light 1", "highlights light 0"
+    std::string worst() const;          // the deciding figure, short, for tables
+};
+
+struct Approximation {
+    std::string what;
+    ImageMetrics distance;  // phongref's image of the approximated model against the exact one
+};
+
+struct Report {
+    std::string renderer, scene_label, mutation;
+    int width = 0, height = 0;
+    bool analytic = false;
+    Thresholds thresholds;
+    std::vector<std::string> notes;        // the export's decompositions and approximations
+    std::string substitution;              // what phongref rendered instead, and why
+    std::optional<ImageMetrics> substitution_distance;  // from phongref's own image of the scene
+    std::vector<Approximation> approximations;
+    int64_t masked_pixels = 0, coverage_disagreements = 0, discontinuity_pixels = 0;
+    std::vector<CheckResult> checks;
+    std::string error;                     // non-empty: the external render failed; no checks ran
+    std::vector<std::string> failures;     // every failing line, checks' and the report's own
+    bool passed = false;                   // no error, no failure, and at least one check measured
+    double phongref_seconds = 0, external_seconds = 0, external_process_seconds = 0, batch_wall_seconds = 0;
+    std::vector<std::string> files;        // written into the scene's out_dir folder
+    // The first check of a kind (and light, if >= 0; and term, if given), or nullptr.
+    const CheckResult* find(CheckKind kind, int light = -1, std::optional<Term> term = std::nullopt) const;
+    // Every check of a kind passed or was not measurable, and none failed.
+    bool kind_passed(CheckKind kind) const;
+};
+
+// Refuses scenes the adapter cannot handle (bad input): the message names the scene's label.
+Expected<bool> check_crossval_input(const Adapter& adapter, const CrossvalCase& c, const CrossvalOptions& options);
+
+// Runs the whole pipeline over a batch; one report per case, in order. A case whose external
+// render fails gets a report with `error` set; the rest still run.
+std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalCase>& cases,
+                             const CrossvalOptions& options = {});
+
+std::string report_json(const Report& report);     // docs/crossval-report.md
+std::string report_summary(const Report& report);  // a few lines for a terminal
+
+}  // namespace phongref

@@ -1,0 +1,55 @@
+// The phongref adapter (phongref_adapter.h).
+#include "crossval/phongref_adapter.h"
+
+#include <chrono>
+
+namespace phongref {
+
+namespace {
+
+BatchResult phongref_render(const std::vector<RenderRequest>& requests, const RunSettings& settings) {
+    BatchResult out;
+    const auto start = std::chrono::steady_clock::now();
+    for (const RenderRequest& q : requests) {
+        RenderOptions o;
+        o.threads = settings.threads;
+        o.passes = true;
+        o.per_light = true;
+        const RenderResult r = render(*q.scene, o);
+        ExternalImages ext;
+        ext.seconds = ext.process_seconds = r.stats.seconds;
+        const int w = r.color.width(), h = r.color.height();
+        ext.coverage = Image(w, h, 1);
+        // No object-id pass: every covered pixel is one object, so only silhouettes are masked
+        // (both sides of the comparison are phongref's, their occlusions agree).
+        ext.object_id = Image(w, h, 1);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const bool hit = r.passes.coverage.at(x, y) >= kFullCoverage;
+                ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
+                ext.object_id.at(x, y) = hit ? 1.0f : 0.0f;
+            }
+        for (const TermPass& t : q.passes) {
+            ext.passes.push_back(term_image(r, t.term, t.light));
+            ext.precision.push_back({0, 1e-6});  // the float kernels (core.cpp's kPhongrefPrecision)
+        }
+        out.scenes.push_back(std::move(ext));
+    }
+    out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+}
+
+}  // namespace
+
+Adapter phongref_adapter(const Adapter& policy) {
+    Adapter a;
+    a.name = policy.name;
+    a.display_name = "phongref (" + policy.display_name + "'s checks)";
+    a.thresholds = policy.thresholds;
+    a.surplus_highlight_share = policy.surplus_highlight_share;
+    a.checks = policy.checks;
+    a.render = phongref_render;
+    return a;
+}
+
+}  // namespace phongref

@@ -1,0 +1,234 @@
+// The POV-Ray adapter (povray_adapter.h).
+#include "crossval/povray_adapter.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "crossval/povray_runner.h"
+#include "povray/povray_export.h"
+#include "scene/tessellate.h"
+
+namespace phongref {
+
+namespace {
+
+// Brightest expected value after exposure: phongref's peak of the same term at half of the
+// PNG's range, so that a POV-Ray image up to twice as bright (a check that should fail) still
+// does not clip.
+constexpr double kExposurePeak = 0.5;
+
+PovrayTerms povray_terms(Term t) {
+    switch (t) {
+        case Term::total: return PovrayTerms::all;
+        case Term::ambient: return PovrayTerms::ambient;
+        case Term::diffuse: return PovrayTerms::diffuse;
+        case Term::specular: return PovrayTerms::specular;
+    }
+    return PovrayTerms::all;
+}
+
+double exposure_for(double peak) { return peak > kExposurePeak ? kExposurePeak / peak : 1.0; }
+
+// POV-Ray cannot light once per face (flat) or per vertex (Gouraud); it lights every pixel. The
+// comparison therefore runs against phongref rendering what POV-Ray can: flat -> the same facets
+// with their face normal as every vertex normal, lit per pixel; Gouraud -> Phong shading.
+std::optional<std::pair<Scene, std::string>> lit_per_pixel(const Scene& s) {
+    if (s.shading == ShadingMode::phong) return std::nullopt;
+    Scene out = s;
+    out.shading = ShadingMode::phong;
+    if (s.shading == ShadingMode::gouraud)
+        return std::pair{std::move(out), std::string("gouraud shading: compared with phongref's phong shading of the same mesh")};
+    for (Object& o : out.objects) {
+        const TriangleMesh tm = tessellate(o.shape);
+        TriangleMesh facets;
+        for (const auto& t : tm.triangles) {
+            const Vec3d p0 = tm.positions[t[0]], p1 = tm.positions[t[1]], p2 = tm.positions[t[2]];
+            const Vec3d c = cross(p1 - p0, p2 - p0);
+            const double len = length(c);
+            const Vec3d n = len > 0 ? c / len : Vec3d{0, 1, 0};  // degenerate faces cover no pixel
+            const uint32_t base = uint32_t(facets.positions.size());
+            for (const Vec3d& p : {p0, p1, p2}) facets.positions.push_back(p), facets.normals.push_back(n);
+            facets.triangles.push_back({base, base + 1, base + 2});
+        }
+        o.shape = std::move(facets);
+    }
+    return std::pair{std::move(out),
+                     std::string("flat shading: compared with phongref's phong shading of the same facets with face normals")};
+}
+
+std::vector<CheckSpec> povray_checks(const Scene& s, const SceneTerms& t) {
+    std::vector<CheckSpec> c{check_spec(CheckKind::image, Term::total)};
+    if (t.ambient) c.push_back(check_spec(CheckKind::image, Term::ambient));
+    if (t.any_diffuse()) c.push_back(check_spec(CheckKind::image, Term::diffuse));
+    if (t.any_specular()) c.push_back(check_spec(CheckKind::image, Term::specular));
+    for (size_t i = 0; i < s.lights.size(); ++i)
+        if (t.diffuse[i]) c.push_back(check_spec(CheckKind::falloff, Term::diffuse, int(i)));
+    for (size_t i = 0; i < s.lights.size(); ++i)
+        if (t.specular[i]) c.push_back(check_spec(CheckKind::highlights, Term::specular, int(i)));
+    return c;
+}
+
+std::vector<LightApproximation> povray_approximations(const Scene& s, bool analytic) {
+    PovrayOptions po;
+    po.analytic = analytic;
+    po.terms = PovrayTerms::coverage;  // the cheapest export: the fade mappings are the same for every term
+    auto e = export_povray(s, po);
+    std::vector<LightApproximation> out;
+    if (!e) return out;
+    for (size_t i = 0; i < s.lights.size() && i < e->attenuation.size(); ++i) {
+        const FadeMapping& m = e->attenuation[i];
+        if (!(m.max_relative_error > 0)) continue;
+        const Attenuation k = std::visit(
+            [](const auto& l) {
+                if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DirectionalLight>) return Attenuation{};
+                else return l.attenuation;
+            },
+            s.lights[i].kind);
+        const Vec3d position = std::visit(
+            [](const auto& l) {
+                if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DirectionalLight>) return Vec3d{};
+                else return l.position;
+            },
+            s.lights[i].kind);
+        LightApproximation a;
+        a.light = int(i);
+        a.what = "light " + std::to_string(i) + " \"" + s.lights[i].name + "\": POV-Ray's fade " + m.method;
+        // What POV-Ray applies over what the scene asks for: fade(d) * (a + b d + c d^2).
+        a.factor = [m, k, position](Vec3d p) {
+            const double d = length(p - position);
+            return evaluate_fade(m, d) * (k.a + k.b * d + k.c * d * d);
+        };
+        out.push_back(std::move(a));
+    }
+    return out;
+}
+
+BatchResult povray_render(const std::vector<RenderRequest>& requests, const RunSettings& settings, bool analytic, int jobs) {
+    BatchResult out;
+    out.scenes.resize(requests.size());
+    std::vector<PovrayBatchItem> items;
+    struct Slot {
+        size_t request;
+        int pass;  // index into the request's passes; -1 coverage
+        double exposure;
+        int passes;  // POV-Ray files summed
+    };
+    std::vector<Slot> slots;
+    for (size_t r = 0; r < requests.size(); ++r) {
+        const RenderRequest& q = requests[r];
+        ExternalImages& ext = out.scenes[r];
+        auto add = [&](PovrayOptions po, const std::string& name, int pass) -> bool {
+            po.analytic = analytic;
+            auto e = export_povray(*q.scene, po);
+            if (!e) {
+                ext.error = "povray export: " + e.error().message;
+                return false;
+            }
+            if (po.terms == PovrayTerms::all) ext.notes = e->notes;  // what `phongref export` writes
+            slots.push_back({r, pass, po.exposure, int(e->passes.size())});
+            items.push_back({std::move(*e), q.name + "." + name, q.work_dir});
+            return true;
+        };
+        if (!add({.terms = PovrayTerms::coverage}, "coverage", -1)) continue;
+        for (size_t i = 0; i < q.passes.size(); ++i) {
+            const TermPass& t = q.passes[i];
+            std::string name = to_string(t.term);
+            if (t.light >= 0) name += "_light" + std::to_string(t.light);
+            if (!add({.terms = povray_terms(t.term), .light = t.light, .exposure = exposure_for(t.expected_peak)}, name, int(i)))
+                break;
+        }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    PovrayRunOptions ro;
+    ro.timeout_seconds = settings.timeout_seconds;
+    ro.keep_files = settings.keep_files;
+    auto runs = run_povray_batch(items, ro, jobs);
+    out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    for (size_t k = 0; k < slots.size(); ++k) {
+        const Slot& s = slots[k];
+        ExternalImages& ext = out.scenes[s.request];
+        if (!ext.error.empty()) continue;
+        if (!runs[k]) {
+            ext.error = runs[k].error().message;
+            continue;
+        }
+        PovrayExportRun& run = *runs[k];
+        ext.process_seconds += run.process_seconds;
+        ext.seconds = std::max(ext.seconds, run.wall_seconds);
+        const std::string& dir = requests[s.request].work_dir;
+        if (!dir.empty())
+            for (const PovrayPass& p : items[k].exported.passes)
+                ext.files.push_back((std::filesystem::path("files") / (items[k].name + "." + p.name + ".pov")).string());
+        if (s.pass < 0) {
+            // Coverage: red 1 on every object, green (i + 1) / (objects + 1) on object i.
+            const int w = run.image.width(), h = run.image.height();
+            const int objects = int(requests[s.request].scene->objects.size());
+            ext.coverage = Image(w, h, 1);
+            ext.object_id = Image(w, h, 1);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const bool hit = run.image.at(x, y, 0) >= 0.5f;
+                    ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
+                    ext.object_id.at(x, y) = hit ? std::round(run.image.at(x, y, 1) * (objects + 1)) : 0.0f;
+                }
+            continue;
+        }
+        ext.clipped_samples += run.saturated_samples;
+        if (ext.passes.size() <= size_t(s.pass)) ext.passes.resize(size_t(s.pass) + 1), ext.precision.resize(size_t(s.pass) + 1);
+        ext.passes[size_t(s.pass)] = std::move(run.image);
+        // Half a 16-bit step per summed file, over the exposure; POV-Ray's colours are floats.
+        ext.precision[size_t(s.pass)] = {s.passes * 0.5 / (65535.0 * s.exposure), 0x1p-24};
+    }
+    return out;
+}
+
+}  // namespace
+
+Thresholds povray_thresholds() {
+    Thresholds t;
+    // Measured on the 28 reference scenes (docs/crossval-report.md): total and per-term rmse
+    // <= 2.7e-5 (16-bit PNG steps alone give 4.4e-6 rms), so 1e-4 leaves 3x headroom.
+    t.rmse = 1e-4;
+    // Largest masked difference measured 4e-4 (spot_mesh: tessellated folds); 2e-3 stays below
+    // one 8-bit step (3.9e-3), so a failure means a visible error somewhere.
+    t.max_abs = 2e-3;
+    t.pixel_share = 1e-4;  // measured 0; ~6 pixels of a 256x256 image
+    t.pixel_threshold = 4e-3;
+    // Lambert ratio: measured <= 6.3e-3 (spot_mesh near a fold), <= 1.3e-3 elsewhere.
+    t.falloff_rel = 1e-2;
+    t.falloff_fit_rel = 1e-2;
+    // Highlight centres: measured <= 0.12 px (flat facets), <= 0.075 px on smooth surfaces; a
+    // mirrored light or another model moves the peak by many pixels.
+    t.highlight_px = 0.2;
+    // |FWHM ratio - 1|: measured <= 3e-4; halving the shininess changes it by ~40%.
+    t.highlight_width_rel = 0.01;
+    return t;
+}
+
+Adapter povray_adapter(const PovrayAdapterOptions& options) {
+    Adapter a;
+    a.name = "povray";
+    a.display_name = "POV-Ray";
+    a.thresholds = povray_thresholds();
+    // POV-Ray's highlight magnitudes are the model's: a surplus peak a tenth of the brightest is real.
+    a.surplus_highlight_share = 0.1;
+    const bool analytic = options.analytic;
+    a.validate = [analytic](const Scene& s) -> Expected<bool> {
+        PovrayOptions po;
+        po.analytic = analytic;
+        po.terms = PovrayTerms::coverage;  // the cheapest export that runs every validity check
+        auto e = export_povray(s, po);
+        if (!e) return e.error();
+        return true;
+    };
+    a.checks = povray_checks;
+    a.substitute = lit_per_pixel;
+    a.approximations = [analytic](const Scene& s) { return povray_approximations(s, analytic); };
+    a.render = [analytic, jobs = options.jobs](const std::vector<RenderRequest>& r, const RunSettings& s) {
+        return povray_render(r, s, analytic, jobs);
+    };
+    return a;
+}
+
+}  // namespace phongref
