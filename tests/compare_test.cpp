@@ -224,7 +224,7 @@ constexpr double kFloatRatioNoise = 2 * 0x1p-24;
 TEST(Falloff, RecoversLambertAndSquaredCosine) {
     for (double exponent : {1.0, 2.0}) {
         const auto samples = sphere_samples(1.0, exponent);
-        const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+        const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise, 0);
         ASSERT_TRUE(m.exponent_determined) << m.exponent_reason;
         // The only error is float storage (6e-8 relative per value), which the fit averages;
         // 1e-6 leaves a 16x margin over one ulp.
@@ -250,7 +250,7 @@ TEST(Falloff, DeviationShowsALawThatIsNotAPower) {
     auto samples = sphere_samples(1.0, 1.0);
     // An ambient term leaking into the external diffuse: I_ext = 0.7 c + 0.05 against 0.7 c.
     for (auto& s : samples) s.ratio = (0.7 * s.cos_theta + 0.05) / (0.7 * s.cos_theta);
-    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise, 0);
     // At the floor, 0.7*0.05 + 0.05 is 2.4x the pure law: the largest deviation is 1.43.
     EXPECT_GT(m.max_rel_deviation, 1.0);
     EXPECT_GT(m.scale, 1.05);
@@ -272,7 +272,7 @@ TEST(Falloff, ConstantCosineIsARatioCheck) {
         const double ratio = 1 + 1e-7 * std::cos(i * 1.3);
         samples.push_back({c, ratio, i % 100, i / 100});
     }
-    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure m = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise, 0);
     EXPECT_FALSE(m.exponent_determined);
     EXPECT_NE(m.exponent_reason.find("varies too little"), std::string::npos) << m.exponent_reason;
     EXPECT_LT(m.ln_cos_spread, 1e-6);
@@ -280,7 +280,7 @@ TEST(Falloff, ConstantCosineIsARatioCheck) {
     EXPECT_LT(m.max_rel_deviation, 2e-7);
     // The same plane lit 3% too bright: the ratio check sees it although the law's shape is unknown.
     for (auto& s : samples) s.ratio *= 1.03;
-    const phongref::FalloffMeasure bright = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure bright = phongref::measure_falloff(samples, 1e-3, kFloatRatioNoise, 0);
     EXPECT_FALSE(bright.exponent_determined);
     EXPECT_NEAR(bright.scale, 1.03, 1e-6);
 }
@@ -298,22 +298,43 @@ TEST(Falloff, ExponentNeedsSpreadAgainstNoise) {
     // se = sigma / sqrt(Sxx): ln c spans 0.0125 in the narrow band (sd 0.0036, Sxx 0.026 over
     // 2000 samples): se = 7e-5 / 0.16 = 4e-4, above a quarter of a 1e-3 tolerance; the wide band
     // (sd 0.6) gives se ~ 3e-6.
-    const auto n = phongref::measure_falloff(narrow, 1e-3, kFloatRatioNoise);
-    const auto w = phongref::measure_falloff(wide, 1e-3, kFloatRatioNoise);
+    const auto n = phongref::measure_falloff(narrow, 1e-3, kFloatRatioNoise, 0);
+    const auto w = phongref::measure_falloff(wide, 1e-3, kFloatRatioNoise, 0);
     EXPECT_FALSE(n.exponent_determined) << n.exponent_se;
     ASSERT_TRUE(w.exponent_determined) << w.exponent_reason;
     EXPECT_NEAR(w.exponent, 1.0, 4 * w.exponent_se);
     EXPECT_GT(n.exponent_se, 0.25e-3);
 }
 
+// Seen on a generated scene: n.l spanning 0.95..1 and the two renderers' ratio tilting by 5e-5
+// across it (float rounding, smooth over the image). Noise alone pins the slope to 2e-5, so the
+// fit "measures" exponent 1.01 -- outside a 1e-2 tolerance while no pixel deviates by more than
+// 5.5e-5. With the ratio's systematic precision (1e-4, core.cpp) the exponent is undetermined.
+TEST(Falloff, ASmoothTiltOverANarrowSpreadDoesNotFixTheExponent) {
+    std::vector<phongref::FalloffSample> samples;
+    for (int i = 0; i < 2200; ++i) {
+        const double c = 0.95 + 0.05 * (i % 110) / 110.0;
+        samples.push_back({c, std::pow(c / 0.975, 0.01), i % 110, i / 110});  // exponent 1.01
+    }
+    const auto naive = phongref::measure_falloff(samples, 1e-2, kFloatRatioNoise, 0);
+    ASSERT_TRUE(naive.exponent_determined);
+    EXPECT_NEAR(naive.exponent, 1.01, 1e-6);
+    EXPECT_LT(naive.max_rel_deviation, 3e-4);
+    const auto honest = phongref::measure_falloff(samples, 1e-2, kFloatRatioNoise, 1e-4);
+    EXPECT_FALSE(honest.exponent_determined);
+    // sd(ln n.l) over 0.95..1 is 0.0148: 1e-4 / 0.0148 = 6.8e-3, above a quarter of 1e-2.
+    EXPECT_NEAR(honest.exponent_se, 1e-4 / honest.ln_cos_spread, 1e-4);
+    EXPECT_NEAR(honest.scale, 1.0, 1e-4);  // the ratio itself is still measured
+}
+
 TEST(Falloff, TooFewSamplesDetermineNothing) {
-    const phongref::FalloffMeasure none = phongref::measure_falloff({}, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure none = phongref::measure_falloff({}, 1e-3, kFloatRatioNoise, 0);
     EXPECT_EQ(none.samples, 0);
     EXPECT_FALSE(none.exponent_determined);
-    const phongref::FalloffMeasure two = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 1, 1, 0}}, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure two = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 1, 1, 0}}, 1e-3, kFloatRatioNoise, 0);
     EXPECT_FALSE(two.exponent_determined);  // a line through two points has no scatter to judge it by
     // A zero ratio (the external image dark where phongref is lit) is a deviation of 1.
-    const phongref::FalloffMeasure dark = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 0, 3, 4}}, 1e-3, kFloatRatioNoise);
+    const phongref::FalloffMeasure dark = phongref::measure_falloff({{0.5, 1, 0, 0}, {0.9, 0, 3, 4}}, 1e-3, kFloatRatioNoise, 0);
     EXPECT_EQ(dark.max_rel_deviation, 1.0);
     EXPECT_EQ(dark.worst_x, 3);
 }

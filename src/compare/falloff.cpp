@@ -8,7 +8,7 @@
 namespace phongref {
 
 FalloffMeasure measure_falloff(const std::vector<FalloffSample>& samples, double exponent_tolerance,
-                               double ratio_noise) {
+                               double ratio_noise, double ratio_bias) {
     FalloffMeasure m;
     m.samples = int(samples.size());
     m.exponent_se = std::numeric_limits<double>::infinity();
@@ -47,7 +47,7 @@ FalloffMeasure measure_falloff(const std::vector<FalloffSample>& samples, double
     }
     // Standard error of an OLS slope: sigma / sqrt(Sxx), sigma^2 = SS_res / (n - 2).
     const double sigma = std::max(std::sqrt(ss_res / (n - 2)), ratio_noise);
-    m.exponent_se = sigma / std::sqrt(sxx);
+    m.exponent_se = std::hypot(sigma / std::sqrt(sxx), ratio_bias / m.ln_cos_spread);
     if (m.exponent_se <= 0.25 * exponent_tolerance) {
         m.exponent_determined = true;
         m.exponent = 1 + slope;
@@ -56,7 +56,7 @@ FalloffMeasure measure_falloff(const std::vector<FalloffSample>& samples, double
     std::ostringstream why;
     why.precision(3);
     why << "n.l varies too little over the samples (standard deviation of ln n.l " << m.ln_cos_spread
-        << ") to fix the exponent: its standard error " << m.exponent_se << " exceeds a quarter of the tolerance "
+        << ") to fix the exponent: its uncertainty " << m.exponent_se << " exceeds a quarter of the tolerance "
         << exponent_tolerance << "; checked as a ratio";
     m.exponent_reason = why.str();
     return m;

@@ -32,20 +32,24 @@ struct FalloffMeasure {
     double ln_cos_spread = 0;     // standard deviation of ln(n.l) over the samples
     bool exponent_determined = false;
     double exponent = 0;          // 1 + the slope of ln ratio against ln n.l (when determined)
-    double exponent_se = 0;       // its standard error (+inf when n.l does not vary)
+    double exponent_se = 0;       // its uncertainty (+inf when n.l does not vary), see measure_falloff
     std::string exponent_reason;  // why the exponent is not determined (empty when it is)
 };
 
-// Least squares on ln ratio = ln scale + (exponent - 1) ln cos. The exponent counts as
-// determined when its standard error is at most a quarter of exponent_tolerance: a correct
-// renderer then lands outside the tolerance by noise alone only beyond 4 standard errors.
-// The residual scatter used for the standard error is at least ratio_noise (the relative
-// precision of the ratio: float rounding of both images at the least), so that a fit through
-// a few nearly equal cosines is not taken as exact. Under a constant n.l (a directional light on
-// a plane) the exponent is undetermined and the check is a ratio check: scale and the largest
-// deviation still say whether the two renderers agree. Samples with a non-positive or
-// non-finite ratio count in max_rel_deviation (as a deviation of 1 or more) but not in the fit.
+// Least squares on ln ratio = ln scale + (exponent - 1) ln cos. The exponent's uncertainty
+// combines two parts:
+//   noise       the slope's standard error sigma / sqrt(Sxx), the residual scatter sigma taken
+//               as at least ratio_noise (the relative precision of the ratio), so that a fit
+//               through a few nearly equal cosines is not taken as exact;
+//   systematic  ratio_bias / sd(ln n.l): a smooth disagreement of the ratio by ratio_bias
+//               (both renderers right, in float) tilts the fit by that much over the spread.
+// The exponent counts as determined when the two, added in quadrature, are at most a quarter of
+// exponent_tolerance: a correct renderer then lands outside the tolerance only beyond four
+// times its uncertainty. Under a constant n.l (a directional light on a plane) the exponent is
+// undetermined and the check is a ratio check: the scale and the largest deviation still say
+// whether the renderers agree. Samples with a non-positive or non-finite ratio count in
+// max_rel_deviation (as a deviation of 1 or more) but not in the fit.
 FalloffMeasure measure_falloff(const std::vector<FalloffSample>& samples, double exponent_tolerance,
-                               double ratio_noise);
+                               double ratio_noise, double ratio_bias);
 
 }  // namespace phongref

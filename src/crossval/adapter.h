@@ -134,12 +134,19 @@ struct RunSettings {
 struct Reference {
     RenderResult render;  // colour and passes (per light), after any approximation is applied
     Image positions;      // 3 ch: world position of each covered pixel (NaN where empty)
+    Image object_id;      // 1 ch: the visible object's index + 1, 0 where empty (object_id_image)
 };
 
 struct Adapter {
     std::string name;          // "povray", "blender": report and file names
     std::string display_name;  // "POV-Ray", "Blender": messages
     Thresholds thresholds;     // defaults (documented beside each adapter)
+    // How far apart phongref and this renderer may sample one pixel, in pixels: phongref's
+    // fragments come from vertices snapped to 1/256 px (raster/setup.h), so its samples sit up to
+    // 1/512 px per axis from the exact ones (0.003 px); the renderer's own offset adds to that.
+    // A pixel where the image changes faster than a fraction of the thresholds per that distance
+    // is not compared (sensitivity_mask).
+    double sample_offset_px = 0.003;
     // An external highlight counts as one phongref lacks when it reaches this share of the
     // external image's brightest value: lower for renderers whose highlight magnitudes are the
     // model's, higher where they are only shaped like it (microfacet lobes).

@@ -236,6 +236,9 @@ Adapter blender_adapter(const BlenderAdapterOptions& options) {
     // external peak counts as surplus only at half the brightest, so a grazing lobe that Cycles
     // brightens is not taken for a highlight phongref lacks.
     a.surplus_highlight_share = 0.5;
+    // Cycles' 0.01 px Gaussian pixel filter (exporters/blender) places its sample up to 0.005 px
+    // from the pixel centre, on top of phongref's 0.003 px.
+    a.sample_offset_px = 0.008;
     a.validate = [options](const Scene& s) -> Expected<bool> {
         BlenderOptions eo;
         eo.mode = options.exact ? BlenderMode::exact : BlenderMode::physical;

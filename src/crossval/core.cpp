@@ -30,6 +30,19 @@ constexpr Precision kPhongrefPrecision{0, 1e-6};
 // A falloff sample is used where the two images' precision moves the ratio by at most a tenth
 // of the tolerance: noise then cannot account for a failure.
 constexpr double kFalloffNoiseShare = 0.1;
+// The ratio's smooth disagreement where both renderers are right: phongref's float kernels
+// and the external image's values agree in n.l to ~1e-5 (float normals and light vectors, also
+// at the generator's 1e3 scene scales), and the exponent fits on random scenes show slopes of up
+// to 6e-4 per unit spread of ln n.l with every other figure in agreement: 1e-4 bounds the
+// exponent's systematic part by 1e-4 / sd(ln n.l) (measure_falloff).
+constexpr double kFalloffRatioBias = 1e-4;
+// A pixel is compared where the sample offset of the two renderers cannot move its value by
+// more than this share of the threshold (sensitivity_mask): a quarter, so that the agreement the
+// threshold demands is the renderers', not an accident of where each sampled.
+constexpr double kSteepShare = 0.25;
+// The shift of the two probe renders (sensitivity_mask): 8 of phongref's 1/256 px snapping steps,
+// so that the snapping does not swallow it; their changes are scaled to the adapter's offset.
+constexpr double kProbePx = 1.0 / 32.0;
 // A light's falloff needs this many samples to say anything: with fewer the law is a handful
 // of pixels, which a single mis-sampled one could decide.
 constexpr int kMinFalloffSamples = 8;
@@ -110,78 +123,99 @@ CasePlan plan_case(const Adapter& adapter, const Scene& scene, const RenderResul
 // per-light passes, then the lights the export approximates multiplied by its factor.
 struct ReferenceRun {
     Reference ref;
+    Scene scene;  // what phongref rendered (the adapter's substitute, or the case's own scene)
+    // The same render with the camera shifted by kProbePx along x and along y: how much each
+    // pixel's value depends on exactly where it is sampled (sensitivity_mask).
+    RenderResult shifted_x, shifted_y;
     double seconds = 0;
     std::string substitution;
     std::optional<ImageMetrics> substitution_distance;
     std::vector<Approximation> approximations;
 };
 
+// Multiplies each approximated light's per-light terms by the adapter's factor and rebuilds the
+// terms; with `report`, also says how far each approximation moves the image.
+void apply_approximations(RenderResult& r, const Image& positions, const std::vector<LightApproximation>& approx,
+                          std::vector<Approximation>* report) {
+    if (approx.empty()) return;
+    const int w = r.color.width(), h = r.color.height();
+    Image covered(w, h, 1);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) covered.at(x, y) = std::isnan(positions.at(x, y, 0)) ? 0.0f : 1.0f;
+    for (const LightApproximation& a : approx) {
+        if (a.light < 0 || size_t(a.light) >= r.passes.diffuse_light.size()) continue;
+        Image& d = r.passes.diffuse_light[size_t(a.light)];
+        Image& s = r.passes.specular_light[size_t(a.light)];
+        // The light's whole share before and after, so that the distance is the
+        // approximation's alone (weighted to where the scene's pixels are), not rounding.
+        Image before(w, h, 3), after(w, h, 3);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const float px = positions.at(x, y, 0);
+                const float f = std::isnan(px) ? 1.0f : float(a.factor({px, positions.at(x, y, 1), positions.at(x, y, 2)}));
+                for (int ch = 0; ch < 3; ++ch) {
+                    before.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
+                    d.at(x, y, ch) *= f, s.at(x, y, ch) *= f;
+                    after.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
+                }
+            }
+        if (report) {
+            Approximation ap{a.what, {}};
+            if (auto m = compare_images(after, before, 4e-3, &covered); m) ap.distance = *m;
+            report->push_back(ap);
+        }
+    }
+    // The terms again from their parts.
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int ch = 0; ch < 3; ++ch) {
+                float dsum = 0, ssum = 0;
+                for (size_t l = 0; l < r.passes.diffuse_light.size(); ++l)
+                    dsum += r.passes.diffuse_light[l].at(x, y, ch), ssum += r.passes.specular_light[l].at(x, y, ch);
+                r.passes.diffuse.at(x, y, ch) = dsum;
+                r.passes.specular.at(x, y, ch) = ssum;
+                r.color.at(x, y, ch) = r.passes.ambient.at(x, y, ch) + dsum + ssum;
+            }
+}
+
 Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCase& c, const CrossvalOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     ReferenceRun out;
     const Scene& own = c.phongref_scene ? *c.phongref_scene : c.scene;
-    std::optional<std::pair<Scene, std::string>> sub = adapter.substitute ? adapter.substitute(own) : std::nullopt;
+    std::optional<std::pair<Scene, std::string>> sub = adapter.substitute && !o.analytic ? adapter.substitute(own) : std::nullopt;
+    out.scene = sub ? sub->first : own;
     RenderOptions ro;
     ro.threads = o.run.threads;
     ro.passes = true;
     ro.per_light = true;
-    if (o.analytic) {
-        auto r = render_analytic(own, ro);
+    auto draw = [&](const Scene& s) -> Expected<RenderResult> {
+        if (o.analytic) return render_analytic(s, ro);
+        return render(s, ro);
+    };
+    auto main = draw(out.scene);
+    if (!main) return main.error();
+    out.ref.render = std::move(*main);
+    for (int axis = 0; axis < 2; ++axis) {
+        Scene shifted = out.scene;
+        shifted.camera = shifted_camera(out.scene.camera, axis == 0 ? kProbePx : 0, axis == 1 ? kProbePx : 0);
+        auto r = draw(shifted);
         if (!r) return r.error();
-        out.ref.render = std::move(*r);
-    } else {
-        out.ref.render = render(sub ? sub->first : own, ro);
+        (axis == 0 ? out.shifted_x : out.shifted_y) = std::move(*r);
     }
-    if (sub && !o.analytic) {
+    if (sub) {
         RenderOptions plain;
         plain.threads = o.run.threads;
         const RenderResult mine = render(own, plain);
         out.substitution = sub->second;
         if (auto m = compare_images(out.ref.render.color, mine.color, 4e-3); m) out.substitution_distance = *m;
     }
-    RenderResult& r = out.ref.render;
-    out.ref.positions = world_positions(own.camera, r.passes.depth);
+    out.ref.positions = world_positions(out.scene.camera, out.ref.render.passes.depth);
+    out.ref.object_id = object_id_image(out.scene, o.run.threads);
     // Approximated lights: what the renderer was asked for, times its factor, per pixel.
     const std::vector<LightApproximation> approx = adapter.approximations ? adapter.approximations(c.scene) : std::vector<LightApproximation>{};
-    if (!approx.empty()) {
-        const int w = r.color.width(), h = r.color.height();
-        Image covered(w, h, 1);
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) covered.at(x, y) = std::isnan(out.ref.positions.at(x, y, 0)) ? 0.0f : 1.0f;
-        for (const LightApproximation& a : approx) {
-            if (a.light < 0 || size_t(a.light) >= r.passes.diffuse_light.size()) continue;
-            Image& d = r.passes.diffuse_light[size_t(a.light)];
-            Image& s = r.passes.specular_light[size_t(a.light)];
-            // The light's whole share before and after, so that the distance is the
-            // approximation's alone (weighted to where the scene's pixels are), not rounding.
-            Image before(w, h, 3), after(w, h, 3);
-            for (int y = 0; y < h; ++y)
-                for (int x = 0; x < w; ++x) {
-                    const float px = out.ref.positions.at(x, y, 0);
-                    const float f = std::isnan(px) ? 1.0f
-                                                   : float(a.factor({px, out.ref.positions.at(x, y, 1), out.ref.positions.at(x, y, 2)}));
-                    for (int ch = 0; ch < 3; ++ch) {
-                        before.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
-                        d.at(x, y, ch) *= f, s.at(x, y, ch) *= f;
-                        after.at(x, y, ch) = d.at(x, y, ch) + s.at(x, y, ch);
-                    }
-                }
-            Approximation ap{a.what, {}};
-            if (auto m = compare_images(after, before, 4e-3, &covered); m) ap.distance = *m;
-            out.approximations.push_back(ap);
-        }
-        // The terms again from their parts.
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x)
-                for (int ch = 0; ch < 3; ++ch) {
-                    float dsum = 0, ssum = 0;
-                    for (size_t l = 0; l < r.passes.diffuse_light.size(); ++l)
-                        dsum += r.passes.diffuse_light[l].at(x, y, ch), ssum += r.passes.specular_light[l].at(x, y, ch);
-                    r.passes.diffuse.at(x, y, ch) = dsum;
-                    r.passes.specular.at(x, y, ch) = ssum;
-                    r.color.at(x, y, ch) = r.passes.ambient.at(x, y, ch) + dsum + ssum;
-                }
-    }
+    apply_approximations(out.ref.render, out.ref.positions, approx, &out.approximations);
+    apply_approximations(out.shifted_x, out.ref.positions, approx, nullptr);
+    apply_approximations(out.shifted_y, out.ref.positions, approx, nullptr);
     out.seconds = seconds_since(start);
     return out;
 }
@@ -193,16 +227,26 @@ struct CaseMasks {
     std::vector<LightContinuity> lights;  // per light
 };
 
+// `scene` is what phongref rendered: its geometry and lights place the discontinuities.
 CaseMasks build_masks(const Scene& scene, const Reference& ref, const ExternalImages& ext, Report& report) {
     const RenderPasses& p = ref.render.passes;
     CaseMasks m;
-    m.base = silhouette_mask(p.coverage, ext.coverage, kErodePx);
-    multiply_into(m.base, same_object_mask(ext.object_id));
+    // phongref's coverage counts fragments before the depth test, so it holds geometry that the
+    // near or far plane then clips; what the image shows is where a depth was kept.
+    Image shown = p.coverage;
+    for (int y = 0; y < shown.height(); ++y)
+        for (int x = 0; x < shown.width(); ++x)
+            if (!std::isfinite(p.depth.at(x, y))) shown.at(x, y) = 0;
+    m.base = silhouette_mask(shown, ext.coverage, kErodePx);
+    multiply_into(m.base, same_object_mask(ref.object_id, ext.object_id));
     multiply_into(m.base, fold_mask(p.depth));
-    if (scene.two_sided) multiply_into(m.base, grazing_mask(scene.camera, ref.positions, p.normal));
+    multiply_into(m.base, crease_mask(scene));
+    multiply_into(m.base, grazing_mask(scene.camera, ref.positions, p.normal));
     for (int y = 0; y < p.coverage.height(); ++y)
-        for (int x = 0; x < p.coverage.width(); ++x)
-            report.coverage_disagreements += (p.coverage.at(x, y) >= kFullCoverage) != (ext.coverage.at(x, y) >= kFullCoverage);
+        for (int x = 0; x < p.coverage.width(); ++x) {
+            report.coverage_disagreements += (shown.at(x, y) >= kFullCoverage) != (ext.coverage.at(x, y) >= kFullCoverage);
+            report.object_disagreements += ref.object_id.at(x, y) != ext.object_id.at(x, y);
+        }
     for (const Light& l : scene.lights) m.lights.push_back(light_continuity(l, ref.positions, p.normal));
     report.masked_pixels = count_nonzero(m.base);
     Image all = m.base;
@@ -310,7 +354,7 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
         c.figures = f;
         return c;
     }
-    f.law = measure_falloff(samples, t.falloff_fit_rel, noise.relative * 2);
+    f.law = measure_falloff(samples, t.falloff_fit_rel, noise.relative * 2, kFalloffRatioBias);
     if (below_dev > f.law.max_rel_deviation) f.law.max_rel_deviation = below_dev, f.law.worst_x = below_x, f.law.worst_y = below_y;
     c.status = Status::pass;
     if (std::abs(f.law.scale - 1) > t.falloff_fit_rel)
@@ -459,10 +503,14 @@ void finish_report(Report& r) {
 }
 
 Expected<bool> write_outputs(const std::string& dir, const Report& r, const ExternalImages& ext, const CasePlan& plan,
-                             const Reference& ref, double heat_scale, std::vector<std::string>& files) {
+                             const Reference& ref, const Image& mask, double heat_scale, std::vector<std::string>& files) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) return Error{dir + ": cannot create: " + ec.message()};
+    if (mask.size() > 0) {
+        if (auto ok = write_image((fs::path(dir) / "mask.png").string(), mask); !ok) return ok.error();
+        files.push_back("mask.png");
+    }
     for (size_t i = 0; i < plan.passes.size() && i < ext.passes.size(); ++i) {
         const TermPass& t = plan.passes[i];
         std::string stem = to_string(t.term);
@@ -483,8 +531,9 @@ Expected<bool> write_outputs(const std::string& dir, const Report& r, const Exte
     return true;
 }
 
+// `mask_out`, if given, receives the base mask with every light's discontinuities taken out.
 Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan& plan, const ReferenceRun& rr,
-                  const ExternalImages& ext) {
+                  const ExternalImages& ext, Image* mask_out) {
     Report r;
     r.renderer = adapter.name;
     r.scene_label = cs.label;
@@ -516,7 +565,11 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
                   std::to_string(r.width) + "x" + std::to_string(r.height) + ")";
         return r;
     }
-    const CaseMasks masks = build_masks(scene, ref, ext, r);
+    const CaseMasks masks = build_masks(rr.scene, ref, ext, r);
+    if (mask_out) {
+        *mask_out = masks.base;
+        for (const LightContinuity& c : masks.lights) multiply_into(*mask_out, c.cone), multiply_into(*mask_out, c.terminator);
+    }
     if (ext.clipped_samples > 0)
         r.failures.push_back(adapter.display_name + "'s output reached its format's maximum in " +
                              std::to_string(ext.clipped_samples) + " samples (clipped even after the exposure)");
@@ -535,14 +588,23 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
         const Image& e = ext.passes[size_t(pi)];
         const Precision prec = ext.precision[size_t(pi)];
         switch (spec.kind) {
-            case CheckKind::image:
-                r.checks.push_back(image_check(spec, e, term_image(ref.render, spec.term, -1),
-                                               region_for(masks, terms, spec.term, -1), t));
+            case CheckKind::image: {
+                const Image& mine = term_image(ref.render, spec.term, -1);
+                Image region = region_for(masks, terms, spec.term, -1);
+                multiply_into(region, sensitivity_mask(mine, term_image(rr.shifted_x, spec.term, -1), term_image(rr.shifted_y, spec.term, -1),
+                                                       adapter.sample_offset_px, kProbePx, kSteepShare * t.max_abs, 0));
+                r.checks.push_back(image_check(spec, e, mine, region, t));
                 break;
-            case CheckKind::falloff:
-                r.checks.push_back(falloff_check(spec, adapter, scene, ref, ext, e, prec,
-                                                 region_for(masks, terms, Term::diffuse, spec.light), t));
+            }
+            case CheckKind::falloff: {
+                Image region = region_for(masks, terms, Term::diffuse, spec.light);
+                const Image& mine = term_image(ref.render, Term::diffuse, spec.light);
+                multiply_into(region, sensitivity_mask(mine, term_image(rr.shifted_x, Term::diffuse, spec.light),
+                                                       term_image(rr.shifted_y, Term::diffuse, spec.light), adapter.sample_offset_px,
+                                                       kProbePx, 0, kSteepShare * t.falloff_rel));
+                r.checks.push_back(falloff_check(spec, adapter, scene, ref, ext, e, prec, region, t));
                 break;
+            }
             case CheckKind::highlights:
                 r.checks.push_back(highlight_check(spec, adapter, e, prec, term_image(ref.render, Term::specular, spec.light),
                                                    region_for(masks, terms, Term::specular, spec.light), t));
@@ -714,13 +776,14 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
             continue;
         }
         const ExternalImages& ext = batch.scenes.at(size_t(request_of[i]));
-        Report r = check_case(adapter, cases[i], plans[i], *refs[i], ext);
+        Image mask;
+        Report r = check_case(adapter, cases[i], plans[i], *refs[i], ext, o.out_dir.empty() ? nullptr : &mask);
         r.analytic = o.analytic;
         r.batch_wall_seconds = batch.wall_seconds;
         finish_report(r);
         if (!o.out_dir.empty() && r.error.empty()) {
             std::vector<std::string> files;
-            auto ok = write_outputs(case_dir(i), r, ext, plans[i], refs[i]->ref, o.heat_scale, files);
+            auto ok = write_outputs(case_dir(i), r, ext, plans[i], refs[i]->ref, mask, o.heat_scale, files);
             if (!ok) {
                 r.error = ok.error().message;
                 r.passed = false;

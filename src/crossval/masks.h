@@ -12,19 +12,26 @@ namespace phongref {
 // the view axis) and the primary ray through the pixel centre; NaN where the depth is +inf.
 Image world_positions(const Camera& camera, const Image& depth);
 
-// 1 where the pixel and its 8 neighbours hold the same value of `object_id` (channel 0):
-// occlusion boundaries inside covered areas, where which surface a pixel centre sees is
-// decided by float rounding of depth in either renderer.
-Image same_object_mask(const Image& object_id);
+// Which object each pixel of phongref's image shows: the object's index + 1, 0 where empty
+// (1 channel). Rendered with every object given an emission-only material of its own, so the
+// visibility is the rasteriser's own (coplanar surfaces, z-fighting and clipping included).
+Image object_id_image(const Scene& scene, int threads);
+
+// 1 where both images show the same object at the pixel and at its 8 neighbours: where two
+// surfaces coincide (a box resting on a plane, seen from below) or touch, which one a pixel
+// centre sees is decided by rounding, differently in each renderer.
+Image same_object_mask(const Image& ids_a, const Image& ids_b);
 
 // 1 where the inverse depth (linear in screen space on any plane) has no kink at the pixel or
 // its neighbours: folds of one object in front of itself (a leg over a body), which neither
 // the coverage nor the object id shows.
 Image fold_mask(const Image& depth);
 
-// 1 where the shading normal is not grazing: with two-sided shading the normal flips where the
-// interpolated n.v crosses 0, a step in every term that a sample 1/512 px away (phongref's
-// vertex snapping) or 0.01 px away (Cycles' filter) lands on the other side of.
+// 1 where the shading normal faces the viewer and is not grazing. With two-sided shading the
+// normal flips where the interpolated n.v crosses 0, a step in every term that a sample 1/512 px
+// away (phongref's vertex snapping) or 0.01 px away (Cycles' filter) lands on the other side of;
+// with one-sided shading a smooth normal can face away on a front face, where POV-Ray flips it
+// and phongref does not (docs/povray.md).
 Image grazing_mask(const Camera& camera, const Image& positions, const Image& normals);
 
 // Light `light`'s discontinuities of the model, each mask 0 on both sides of the step:
@@ -36,6 +43,27 @@ struct LightContinuity {
     Image cone, terminator;
 };
 LightContinuity light_continuity(const Light& light, const Image& positions, const Image& normals);
+
+// 0 within 1 px of every edge of the tessellated scene (tessellate.h) where the shading jumps:
+// where the two triangles sharing the edge carry different normals at its ends (a box's edges,
+// an OBJ's split normals, facets lit with their face normals) or, with flat shading, different
+// face normals. Which face a pixel centre next to such an edge samples is decided by phongref's
+// 1/256 px vertex snapping in one renderer and by float intersection in the other, and the
+// value steps by the whole jump. Edges are drawn whether or not something hides them.
+Image crease_mask(const Scene& scene);
+
+// The camera whose pixel (x, y) samples what `camera`'s pixel (x + dx, y + dy) samples (to first
+// order in the shift: perspective cameras turn, orthographic ones move).
+Camera shifted_camera(const Camera& camera, double dx_px, double dy_px);
+
+// 1 where moving the sample by offset_px cannot move `image` by more than
+// abs_tolerance + rel_tolerance * |value| in any channel, measured rather than estimated:
+// `shifted_x` and `shifted_y` are the same term rendered with the camera shifted by probe_px
+// along x and along y (shifted_camera), and the larger change, scaled by offset_px / probe_px,
+// is the pixel's sensitivity. A mesh folded below the pixel size, a glint on a detail smaller
+// than a pixel, the flank of a highlight sharper than a pixel all change steeply under the shift.
+Image sensitivity_mask(const Image& image, const Image& shifted_x, const Image& shifted_y, double offset_px,
+                       double probe_px, double abs_tolerance, double rel_tolerance);
 
 // a * b per pixel (in place into a).
 void multiply_into(Image& a, const Image& b);

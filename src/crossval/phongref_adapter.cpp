@@ -2,6 +2,9 @@
 #include "crossval/phongref_adapter.h"
 
 #include <chrono>
+#include <cmath>
+
+#include "crossval/masks.h"
 
 namespace phongref {
 
@@ -20,15 +23,10 @@ BatchResult phongref_render(const std::vector<RenderRequest>& requests, const Ru
         ext.seconds = ext.process_seconds = r.stats.seconds;
         const int w = r.color.width(), h = r.color.height();
         ext.coverage = Image(w, h, 1);
-        // No object-id pass: every covered pixel is one object, so only silhouettes are masked
-        // (both sides of the comparison are phongref's, their occlusions agree).
-        ext.object_id = Image(w, h, 1);
         for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                const bool hit = r.passes.coverage.at(x, y) >= kFullCoverage;
-                ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
-                ext.object_id.at(x, y) = hit ? 1.0f : 0.0f;
-            }
+            for (int x = 0; x < w; ++x)
+                ext.coverage.at(x, y) = r.passes.coverage.at(x, y) >= kFullCoverage && std::isfinite(r.passes.depth.at(x, y)) ? 1.0f : 0.0f;
+        ext.object_id = object_id_image(*q.scene, settings.threads);
         for (const TermPass& t : q.passes) {
             ext.passes.push_back(term_image(r, t.term, t.light));
             ext.precision.push_back({0, 1e-6});  // the float kernels (core.cpp's kPhongrefPrecision)

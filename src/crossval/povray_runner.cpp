@@ -17,6 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int kLogTailLines = 30;  // enough for a POV-Ray parse error with its context lines
+constexpr int kCrashRetries = 2;
 
 // POV-Ray reads $HOME/.povray/3.7/povray.conf and warns when it is missing; an empty one is
 // enough, and a private HOME keeps the user's own settings out of the comparison.
@@ -58,17 +59,23 @@ Expected<PovrayRun> run_in(const std::string& program, const std::string& dir, c
     std::vector<std::string> argv{program};
     for (std::string& a : povray_arguments(pov, png, width, height)) argv.push_back(std::move(a));
     // 2 ms polls: POV-Ray's start-up is ~0.7 s, so this costs well under 1% of a run.
-    auto status = run_process(argv, {.label = "povray",
-                                     .working_dir = dir,
-                                     .home = (d / "home").string(),
-                                     .log_path = log,
-                                     .timeout_seconds = timeout,
-                                     .poll_milliseconds = 2});
+    const ProcessOptions po{.label = "povray",
+                            .working_dir = dir,
+                            .home = (d / "home").string(),
+                            .log_path = log,
+                            .timeout_seconds = timeout,
+                            .poll_milliseconds = 2,
+                            .signal_as_status = true};
+    auto status = run_process(argv, po);
+    // POV-Ray 3.7.0.10 now and then dies of SIGSEGV while starting, when many run side by side
+    // (seen once in ~2,000 runs; the same file then renders): a crash is run again, twice at most.
+    for (int retry = 0; retry < kCrashRetries && status && *status > 128; ++retry) status = run_process(argv, po);
     PovrayRun run;
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.log = read_all(log);
     const std::string where = " (" + (d / pov).string() + "); POV-Ray's output ends:\n" + tail_lines(run.log, kLogTailLines);
     if (!status) return Error{status.error().message + where};
+    if (*status > 128) return Error{"povray: killed by signal " + std::to_string(*status - 128) + where};
     if (*status != 0) return Error{"povray: exited with status " + std::to_string(*status) + where};
     if (!fs::exists(d / png)) return Error{"povray: wrote no image" + where};
     auto image = read_rgb_output((d / png).string(), width, height, /*linear_png=*/true, "povray");

@@ -121,7 +121,10 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(options.poll_milliseconds));
     }
-    if (WIFSIGNALED(status)) return Error{label + ": killed by signal " + std::to_string(WTERMSIG(status))};
+    if (WIFSIGNALED(status)) {
+        if (options.signal_as_status) return 128 + WTERMSIG(status);
+        return Error{label + ": killed by signal " + std::to_string(WTERMSIG(status))};
+    }
     return WEXITSTATUS(status);
 }
 

@@ -20,6 +20,9 @@ struct ProcessOptions {
     std::string log_path;       // stdout and stderr go here (truncated first); stdin is /dev/null
     double timeout_seconds = 0; // the child's process group is killed (SIGKILL) after this
     int poll_milliseconds = 5;  // how often the parent checks for exit and timeout
+    // A child killed by a signal (other than the time limit's) returns 128 + the signal, as a
+    // shell reports it, instead of an error: for callers that retry a crash.
+    bool signal_as_status = false;
 };
 
 // Runs argv (argv[0] an absolute path) and returns its exit status. Errors: cannot open the log,
