@@ -7,12 +7,11 @@
 #include "scene/camera.h"
 #include "scene/tessellate.h"
 #include "scene/text_file.h"
+#include "shading/phong.h"
 
 namespace phongref {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // The fixed part of every script (Python), after the generated SCENE data.
 constexpr const char* kScriptBody =
@@ -45,16 +44,10 @@ struct Writer {
     }
 };
 
-Rgbd la_total(const Scene& s) {
-    Rgbd la = s.ambient;
-    for (const Light& l : s.lights) la += l.colours.La;
-    return la;
-}
-
 }  // namespace
 
 // Ashikhmin-Shirley roughness for a lobe (n.h)^e: Cycles uses e = 2 / alpha^2 - 2 with
-// alpha = roughness^2 (docs/blender.md), so roughness = (2 / (e + 2))^(1/4). Phong's (r.v)^a is
+// alpha = roughness^2 (docs/blender.md, "Specular lobe"), so roughness = (2 / (e + 2))^(1/4). Phong's (r.v)^a is
 // close to (n.h)^(4a) near its peak (the angle between r and v is twice that between n and h).
 double blender_glossy_roughness(const Material& m) {
     const double e = m.model == SpecularModel::phong ? 4.0 * m.shininess : m.shininess;
@@ -71,7 +64,7 @@ void write_camera(Writer& w, const Camera& c) {
             using P = std::decay_t<decltype(p)>;
             if constexpr (std::is_same_v<P, PerspectiveCamera>) {
                 w.out += "        'type': 'perspective', 'angle': ";
-                w.num(horizontal_fov(c, p) * kPi / 180.0);
+                w.num(radians(horizontal_fov(c, p)));
             } else {
                 w.out += "        'type': 'orthographic', 'ortho_scale': ";
                 w.num(p.height * aspect_ratio(c));
@@ -121,12 +114,12 @@ void write_light(Writer& w, const Light& light, int index, std::vector<std::stri
                     w.out += ", 'direction': ";
                     w.vec(k.direction);
                     w.out += ", 'cutoff': ";
-                    w.num(k.cutoff * kPi / 180.0);
+                    w.num(radians(k.cutoff));
                     w.out += ", 'cos_cutoff': ";
-                    w.num(std::cos(k.cutoff * kPi / 180.0));
+                    w.num(cos_cutoff(k));
                     w.out += ", 'exponent': ";
                     w.num(k.exponent);
-                    // Cycles' spot already applies one power of the cosine (docs/blender.md).
+                    // Cycles' spot already applies one power of the cosine (docs/blender.md, "Spot light").
                     w.out += ", 'exponent_extra': ";
                     w.num(k.exponent - 1.0);
                     if (k.exponent < 1.0)
@@ -213,11 +206,11 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
         w.out += ", 'ks': ";
         w.rgb(m.ks);
         w.out += ", 'ambient': ";
-        w.rgb(m.ke + m.ka * la);  // ke + ka (La_global + sum La_i), constant per material
+        w.rgb(ambient_term(m, la));  // ke + ka (La_global + sum La_i), constant per material
         w.out += ",\n         'kd_Ld': [";
-        for (const Light& l : scene.lights) w.rgb(m.kd * l.colours.Ld), w.out += ", ";
+        for (const Light& l : scene.lights) w.rgb(kd_Ld(m, l)), w.out += ", ";
         w.out += "], 'ks_Ls': [";
-        for (const Light& l : scene.lights) w.rgb(m.ks * l.colours.Ls), w.out += ", ";
+        for (const Light& l : scene.lights) w.rgb(ks_Ls(m, l)), w.out += ", ";
         w.out += "]},\n";
     }
     w.out += "    ],\n";

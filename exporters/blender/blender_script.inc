@@ -9,11 +9,13 @@ import bpy
 from mathutils import Matrix
 
 PI = math.pi
-# Point and spot light: a white Lambert surface returns albedo * P * cos / (4 pi^2 d^2) for power P
-# (P / (4 pi) W/sr radiant intensity, the BSDF albedo / pi). The Light Falloff node's Constant
-# output (strength * d^2) cancels the d^2, so P = 4 pi^2 Ld gives kd * Ld * cos exactly.
+# Point and spot light (docs/blender.md, "Point light power"): a white Lambert surface returns
+# albedo * P * cos / (4 pi^2 d^2) for power P (P / (4 pi) W/sr radiant intensity, the BSDF
+# albedo / pi). The Light Falloff node's Constant output (strength * d^2) cancels the d^2, so
+# P = 4 pi^2 Ld gives kd * Ld * cos exactly.
 POINT_POWER = 4.0 * PI * PI
-# Sun: irradiance S (W/m^2) on a Lambert surface gives albedo * S * cos / pi, so S = pi * Ld.
+# Sun (docs/blender.md, "Directional light"): irradiance S (W/m^2) on a Lambert surface gives
+# albedo * S * cos / pi, so S = pi * Ld.
 SUN_STRENGTH = PI
 # coverage: red 1 on every object, green its index (the comparison's mask), whatever the mode.
 # geometric_normal: (Ng + 1) / 2 with Ng the face normal turned towards the viewer, as Cycles' BSDFs use it.
@@ -49,6 +51,9 @@ def setup_render(scene, samples):
     c.caustics_reflective = False
     c.caustics_refractive = False
     c.sample_clamp_direct = 0.0
+    # Cycles drops light samples whose contribution is below this threshold (default 0.01) at
+    # random and boosts the rest: dim light came out as 0 or 1.3x at one sample. Zero keeps every one.
+    c.light_sampling_threshold = 0.0
     c.sample_clamp_indirect = 0.0
     # A Gaussian of width 0.01 px puts every sample at the pixel centre (the rasteriser's sample
     # position); the box filter would integrate the whole pixel.
@@ -197,7 +202,9 @@ def new_material(name):
 
 def exact_material(m, pass_name, lights):
     """phongref's model (docs/shading.md) as nodes: ke + ka La + sum_i att_i spot_i
-    (kd Ld_i max(n.l, 0) + ks Ls_i S_i), S_i = 0 where n.l <= 0; emitted with strength 1."""
+    (kd Ld_i max(n.l, 0) + ks Ls_i S_i), S_i = 0 where n.l <= 0; emitted with strength 1.
+    The constants (ambient, kd_Ld, ks_Ls, cos_cutoff) come from phongref's src/shading/phong.h;
+    each node group below names the phong.h formula it spells out per pixel."""
     mat = new_material(m['name'])
     g = Nodes(mat.node_tree)
     geo, n, v = shading_normal(g)
@@ -227,10 +234,11 @@ def exact_material(m, pass_name, lights):
             a, b, c = light['attenuation']
             if (a, b, c) == (1.0, 0.0, 0.0):
                 factor = None
-            else:  # 1 / (a + d (b + c d))
+            else:  # light_attenuation: 1 / (a + d (b + c d))
                 factor = g.math('DIVIDE', 1.0, g.math('MULTIPLY_ADD', d, g.math('MULTIPLY_ADD', d, c, b), a))
             if light['type'] == 'spot':
                 cos_angle = g.vmath('DOT_PRODUCT', l, tuple(-x for x in light['direction']))
+                # inside_spot_cone: -l.s >= cos(cutoff), boundary included
                 inside = g.math('SUBTRACT', 1.0, g.math('LESS_THAN', cos_angle, light['cos_cutoff']))
                 spot = inside
                 if light['exponent'] != 0:
@@ -238,17 +246,17 @@ def exact_material(m, pass_name, lights):
                                   g.math('POWER', g.math('MAXIMUM', cos_angle, 0.0), light['exponent']))
                 factor = spot if factor is None else g.math('MULTIPLY', factor, spot)
         n_dot_l = g.vmath('DOT_PRODUCT', n, l)
-        lit = g.math('GREATER_THAN', n_dot_l, 0.0)
+        lit = g.math('GREATER_THAN', n_dot_l, 0.0)  # is_lit: n.l > 0
         gate = lit if factor is None else g.math('MULTIPLY', lit, factor)
         if want_d:
             add(g.vmath('SCALE', tuple(kd_ld), scale=g.math('MULTIPLY', gate, n_dot_l)))
         if want_s:
-            if m['model'] == 'phong':  # r = 2 (n.l) n - l, S = max(r.v, 0)^alpha
+            if m['model'] == 'phong':  # phong_cosine: r = 2 (n.l) n - l, S = max(r.v, 0)^alpha
                 r = g.vmath('SUBTRACT', g.vmath('SCALE', n, scale=g.math('MULTIPLY', n_dot_l, 2.0)), l)
                 cosine = g.vmath('DOT_PRODUCT', r, v)
-            else:  # h = normalize(l + v), S = max(n.h, 0)^alpha
+            else:  # blinn_phong_cosine: h = normalize(l + v), S = max(n.h, 0)^alpha
                 cosine = g.vmath('DOT_PRODUCT', n, g.vmath('NORMALIZE', g.vmath('ADD', l, v)))
-            clamped = g.math('MAXIMUM', cosine, 0.0, clamp=True)  # clamp to [0, 1] like phong.h
+            clamped = g.math('MAXIMUM', cosine, 0.0, clamp=True)  # clamp_cosine: to [0, 1]
             S = g.math('POWER', clamped, m['shininess'])
             add(g.vmath('SCALE', tuple(ks_ls), scale=g.math('MULTIPLY', gate, S)))
     shader = None
@@ -351,7 +359,8 @@ def physical_light(scene, light, colour, role):
             matrix = frame_matrix(tuple(-x for x in light['direction']), light['position'])
         else:
             matrix = frame_matrix((0.0, 0.0, 1.0), light['position'])
-        # OpenGL attenuation through the light's own shader: the Light Falloff node's Constant
+        # OpenGL attenuation through the light's own shader (docs/blender.md, "OpenGL attenuation:
+        # Light Falloff node"): the Light Falloff node's Constant
         # output is strength * d^2, which cancels Cycles' inverse square law; dividing by
         # a + b d + c d^2 (d from Linear = strength * d with strength 1) leaves phongref's att.
         data.use_nodes = True
@@ -368,7 +377,7 @@ def physical_light(scene, light, colour, role):
             strength = g.math('DIVIDE', strength, g.math('MULTIPLY_ADD', d, g.math('MULTIPLY_ADD', d, c, b), a))
         if kind == 'spot' and light['exponent_extra'] != 0:
             # Cycles' spot already multiplies by cos(angle to the axis) inside the cone (measured,
-            # docs/blender.md); the rest of max(-l.s, 0)^exponent comes from the emission
+            # docs/blender.md, "Spot light"); the rest of max(-l.s, 0)^exponent comes from the emission
             # direction: the Normal of Texture Coordinate is the light-space direction of the
             # emitted ray, whose -z is the cosine to the spot axis.
             tc = t.nodes.new('ShaderNodeTexCoord')

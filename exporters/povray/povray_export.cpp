@@ -9,12 +9,11 @@
 #include "scene/camera.h"
 #include "scene/tessellate.h"
 #include "scene/text_file.h"
+#include "shading/phong.h"
 
 namespace phongref {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Non-finite numbers sdl_number was asked to write on this thread: export_povray counts them
 // around building its SDL and fails instead of returning text POV-Ray would misread.
@@ -85,12 +84,6 @@ std::string rgb(Rgbd c) {
 }
 
 // ---- Scene analysis -----------------------------------------------------------------------------
-
-Rgbd la_total(const Scene& s) {
-    Rgbd la = s.ambient;
-    for (const Light& l : s.lights) la += l.colours.La;
-    return la;
-}
 
 bool is_grey(Rgbd c) { return c.r == c.g && c.g == c.b; }
 
@@ -337,6 +330,8 @@ const char* to_string(PovrayTerms t) {
     return "?";
 }
 
+double povray_roughness(double shininess) { return shininess > 0 ? 1 / shininess : 1e300; }
+
 double evaluate_fade(const FadeMapping& m, double d) {
     double s = 0;
     for (const FadeTerm& t : m.terms) s += t.fade_power == 0 ? t.weight : t.weight * fade(d, t.fade_distance, t.fade_power);
@@ -538,11 +533,10 @@ std::string texture_sdl(const Context& ctx, const PassSpec& pass, const Material
         const double amount = (pass.channel >= 0 ? m.ks[pass.channel] : m.ks.r) * pass.spec_scale;
         if (amount != 0) {
             if (m.model == SpecularModel::phong) {
+                // phong = amount * max(R.l, 0)^phong_size, the model's (r.v)^alpha (docs/povray.md).
                 finish += " phong " + sdl_number(amount) + " phong_size " + sdl_number(m.shininess);
             } else {
-                // specular = amount * max(n.h, 0)^(1/roughness); shininess 0 -> roughness 1e300.
-                finish += " specular " + sdl_number(amount) + " roughness " +
-                          sdl_number(m.shininess > 0 ? 1 / m.shininess : 1e300);
+                finish += " specular " + sdl_number(amount) + " roughness " + sdl_number(povray_roughness(m.shininess));
             }
         }
     }
@@ -700,7 +694,7 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
     for (size_t mi = 0; mi < scene.materials.size(); ++mi) {
         if (!used[mi]) continue;
         const Material& m = scene.materials[mi];
-        const Rgbd amb = m.ka * la + m.ke;
+        const Rgbd amb = ambient_term(m, la);
         if (!is_black(amb)) has_ambient = true;
         for (int c = 0; c < 3; ++c)
             if (m.kd[c] == 0 && amb[c] != 0 && ambient_fits) {

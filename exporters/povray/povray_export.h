@@ -90,6 +90,11 @@ std::string sdl_comment_text(const std::string& text);
 std::string sdl_number(double v);
 std::string sdl_number(float v);
 
+// POV-Ray's Blinn-Phong highlight is specular * max(n.h, 0)^(1/roughness) (POV-Ray 3.7 finish
+// `specular`; docs/povray.md), so the model's exponent alpha becomes roughness 1/alpha. alpha = 0
+// is written as 1e300 (exponent 1e-300: 1 wherever the cosine is positive).
+double povray_roughness(double shininess);
+
 FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max);
 double evaluate_fade(const FadeMapping& m, double d);  // the mapped attenuation at distance d
 

@@ -121,8 +121,11 @@ Expected<RenderResult> render_analytic(const Scene& scene, const RenderOptions& 
     const bool passes = options.passes || options.per_light, per_light = options.per_light;
     const int w = cam.width, h = cam.height;
     const size_t lights = scene.lights.size();
+    // ke + ka (La_global + sum La_i) per material, and kd Ld, ks Ls, att and spot per point
+    // inside shade_light: every formula from shading/phong.h.
+    const Rgbd La = la_total(scene);
     std::vector<Rgbd> ambient;
-    for (const Material& m : scene.materials) ambient.push_back(ambient_term(scene, m));
+    for (const Material& m : scene.materials) ambient.push_back(ambient_term(m, La));
 
     RenderResult r;
     r.color = Image(w, h, 3);

@@ -36,7 +36,7 @@ double max_roughness(const Scene& s, int light) {
     double r = 0;
     for (const Object& o : s.objects) {
         const Material& m = s.materials[size_t(o.material)];
-        if (!is_black(m.ks * s.lights[size_t(light)].colours.Ls)) r = std::max(r, blender_glossy_roughness(m));
+        if (!is_black(ks_Ls(m, s.lights[size_t(light)]))) r = std::max(r, blender_glossy_roughness(m));
     }
     return r;
 }

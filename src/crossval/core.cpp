@@ -37,8 +37,10 @@ constexpr double kFalloffNoiseShare = 0.1;
 // exponent's systematic part by 1e-4 / sd(ln n.l) (measure_falloff).
 constexpr double kFalloffRatioBias = 1e-4;
 // A pixel is compared where the sample offset of the two renderers cannot move its value by
-// more than this share of the threshold (sensitivity_mask): a quarter, so that the agreement the
-// threshold demands is the renderers', not an accident of where each sampled.
+// more than this share of the adapter's default threshold (sensitivity_mask): a quarter, so that
+// the agreement the threshold demands is the renderers', not an accident of where each sampled.
+// (The default, not a scene's own: a scene asking for a tighter figure must fail, not leave
+// nothing to compare.)
 constexpr double kSteepShare = 0.25;
 // The shift of the two probe renders (sensitivity_mask): 8 of phongref's 1/256 px snapping steps,
 // so that the snapping does not swallow it; their changes are scaled to the adapter's offset.
@@ -592,7 +594,7 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
                 const Image& mine = term_image(ref.render, spec.term, -1);
                 Image region = region_for(masks, terms, spec.term, -1);
                 multiply_into(region, sensitivity_mask(mine, term_image(rr.shifted_x, spec.term, -1), term_image(rr.shifted_y, spec.term, -1),
-                                                       adapter.sample_offset_px, kProbePx, kSteepShare * t.max_abs, 0));
+                                                       adapter.sample_offset_px, kProbePx, kSteepShare * adapter.thresholds.max_abs, 0));
                 r.checks.push_back(image_check(spec, e, mine, region, t));
                 break;
             }
@@ -601,7 +603,7 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
                 const Image& mine = term_image(ref.render, Term::diffuse, spec.light);
                 multiply_into(region, sensitivity_mask(mine, term_image(rr.shifted_x, Term::diffuse, spec.light),
                                                        term_image(rr.shifted_y, Term::diffuse, spec.light), adapter.sample_offset_px,
-                                                       kProbePx, 0, kSteepShare * t.falloff_rel));
+                                                       kProbePx, 0, kSteepShare * adapter.thresholds.falloff_rel));
                 r.checks.push_back(falloff_check(spec, adapter, scene, ref, ext, e, prec, region, t));
                 break;
             }
@@ -670,12 +672,12 @@ SceneTerms scene_terms(const Scene& s) {
     SceneTerms t;
     t.diffuse.assign(s.lights.size(), false);
     t.specular.assign(s.lights.size(), false);
+    t.ambient = has_ambient_term(s);
     for (const Object& o : s.objects) {
         const Material& m = s.materials[size_t(o.material)];
-        t.ambient = t.ambient || !is_black(ambient_term(s, m));
         for (size_t i = 0; i < s.lights.size(); ++i) {
-            t.diffuse[i] = t.diffuse[i] || !is_black(m.kd * s.lights[i].colours.Ld);
-            t.specular[i] = t.specular[i] || !is_black(m.ks * s.lights[i].colours.Ls);
+            t.diffuse[i] = t.diffuse[i] || !is_black(kd_Ld(m, s.lights[i]));
+            t.specular[i] = t.specular[i] || !is_black(ks_Ls(m, s.lights[i]));
         }
     }
     return t;

@@ -164,14 +164,14 @@ LightContinuity light_continuity(const Light& light, const Image& positions, con
     const int w = positions.width(), h = positions.height();
     std::vector<signed char> lit(size_t(w) * h, -1), in_cone(size_t(w) * h, -1);
     const SpotLight* spot = std::get_if<SpotLight>(&light.kind);
-    const double cos_cut = spot ? std::cos(spot->cutoff * 3.14159265358979323846 / 180.0) : 0;
+    const double cos_cut = spot ? cos_cutoff(*spot) : 0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             if (!covered(positions, x, y)) continue;
             const LightSample<double> ls = sample_light(light, at3(positions, x, y));
             const size_t i = size_t(y) * w + x;
-            lit[i] = dot(at3(normals, x, y), ls.l) > 0;
-            if (spot) in_cone[i] = -dot(ls.l, spot->direction) >= cos_cut;
+            lit[i] = is_lit(dot(at3(normals, x, y), ls.l));
+            if (spot) in_cone[i] = inside_spot_cone(-dot(ls.l, spot->direction), cos_cut);
         }
     LightContinuity c;
     c.terminator = flag_steps(lit, positions);

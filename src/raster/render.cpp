@@ -735,8 +735,11 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
             fc.rays.dy[k] = float(dy[k]);
         }
     }
+    // The per-draw constants of shading/phong.h: ke + ka La per material, and per material and
+    // light the kernels' folded colours and cone (make_kernel_light).
+    const Rgbd La = la_total(scene);
     for (const Material& m : scene.materials) {
-        fc.ambient.push_back(cast<float>(ambient_term(scene, m)));
+        fc.ambient.push_back(cast<float>(ambient_term(m, La)));
         std::vector<KernelLight> ks;
         for (const Light& light : scene.lights) ks.push_back(make_kernel_light(light, m));
         fc.kernels.push_back(std::move(ks));

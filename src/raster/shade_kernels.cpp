@@ -3,25 +3,24 @@
 #include <algorithm>
 #include <cmath>
 
+#include "shading/phong.h"
+
 namespace phongref {
 
-namespace {
-// Exponents that are whole numbers up to 4096 (12 squarings) are raised by repeated squaring.
-int integer_power(double e) { return e >= 0 && e <= 4096 && e == std::floor(e) ? int(e) : -1; }
-}  // namespace
-
+// Everything constant per material and light is formed here once, in double, from phong.h,
+// and rounded to float; the per-point formulas below are phong.h's, inlined into the loops.
 KernelLight make_kernel_light(const Light& light, const Material& m) {
     KernelLight k;
-    const Rgbd kd_Ld = m.kd * light.colours.Ld, ks_Ls = m.ks * light.colours.Ls;
-    k.diffuse = !is_black(kd_Ld);
-    if (!is_black(ks_Ls))
+    const Rgbd diffuse = kd_Ld(m, light), specular = ks_Ls(m, light);
+    k.diffuse = !is_black(diffuse);
+    if (!is_black(specular))
         k.specular = m.model == SpecularModel::phong ? KernelSpecular::phong : KernelSpecular::blinn_phong;
     for (int c = 0; c < 3; ++c) {
-        k.kd_Ld[c] = float(kd_Ld[c]);
-        k.ks_Ls[c] = float(ks_Ls[c]);
+        k.kd_Ld[c] = float(diffuse[c]);
+        k.ks_Ls[c] = float(specular[c]);
     }
     k.shininess = float(m.shininess);
-    k.shininess_int = integer_power(m.shininess);
+    k.shininess_int = repeated_squaring_exponent(m.shininess);
     std::visit(
         [&](const auto& kind) {
             using K = std::decay_t<decltype(kind)>;
@@ -37,9 +36,9 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
                 k.att_c = float(kind.attenuation.c);
                 if constexpr (std::is_same_v<K, SpotLight>) {
                     for (int c = 0; c < 3; ++c) k.spot_axis[c] = float(kind.direction[c]);
-                    k.cos_cutoff = float(std::cos(kind.cutoff * 3.14159265358979323846 / 180.0));
+                    k.cos_cutoff = float(cos_cutoff(kind));
                     k.spot_exponent = float(kind.exponent);
-                    k.spot_power_int = integer_power(kind.exponent);
+                    k.spot_power_int = repeated_squaring_exponent(kind.exponent);
                 }
             }
         },
@@ -76,35 +75,34 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated>
         lx = tx * inv_d;
         ly = ty * inv_d;
         lz = tz * inv_d;
-        // A light at the point with a = 0 would give 1/0 times n.l = 0: NaN. It adds nothing.
-        if constexpr (Attenuated) factor = d > 0.0f ? one / (L.att_a + L.att_b * d + L.att_c * d2) : zero;
+        if constexpr (Attenuated) factor = light_attenuation(L.att_a, L.att_b, L.att_c, d, d2);
         if constexpr (Kind == KernelLightKind::spot) {
-            const f32x16 cos_angle = -(lx * L.spot_axis[0] + ly * L.spot_axis[1] + lz * L.spot_axis[2]);
-            const f32x16 c = cos_angle < 0.0f ? zero : (cos_angle > 1.0f ? one : cos_angle);
+            const f32x16 cos_angle = -(lx * L.spot_axis[0] + ly * L.spot_axis[1] + lz * L.spot_axis[2]);  // -l.s
+            const f32x16 c = clamp_cosine(cos_angle);
             const f32x16 spot = L.spot_power_int >= 0 ? pow_int(c, uint32_t(L.spot_power_int)) : fast_pow01(c, L.spot_exponent);
-            factor = cos_angle >= L.cos_cutoff ? factor * spot : zero;
+            factor = inside_spot_cone(cos_angle, L.cos_cutoff) ? factor * spot : zero;
         }
     }
     const f32x16 n_dot_l_raw = P.nx * lx + P.ny * ly + P.nz * lz;
-    const auto lit = n_dot_l_raw > 0.0f;
+    const auto lit = is_lit(n_dot_l_raw);
     Terms16 t;
     t.n_dot_l = lit ? n_dot_l_raw : zero;
     t.diffuse = factor * t.n_dot_l;
     if constexpr (Spec != KernelSpecular::none) {
         f32x16 c;
         if constexpr (Spec == KernelSpecular::phong) {
-            // r.v with r = 2(n.l)n - l, expanded: 2 (n.l)(n.v) - l.v
             const f32x16 n_dot_v = P.nx * P.vx + P.ny * P.vy + P.nz * P.vz;
             const f32x16 l_dot_v = lx * P.vx + ly * P.vy + lz * P.vz;
-            c = 2.0f * n_dot_l_raw * n_dot_v - l_dot_v;
+            c = phong_cosine(n_dot_l_raw, n_dot_v, l_dot_v);
         } else {
-            // n.h with h = (l + v) / |l + v|
+            // l + v = 0 gives 1/|l + v| = 0, so S = 0^alpha: phong.h's S = 0 but for alpha = 0, and
+            // such a point is lit only where a one-sided normal faces away (n.v < 0).
             const f32x16 hx = lx + P.vx, hy = ly + P.vy, hz = lz + P.vz;
             const f32x16 h2 = hx * hx + hy * hy + hz * hz;
             const f32x16 inv_h = h2 > 0.0f ? one / sqrt(h2) : zero;
-            c = (P.nx * hx + P.ny * hy + P.nz * hz) * inv_h;
+            c = blinn_phong_cosine(P.nx * hx + P.ny * hy + P.nz * hz, inv_h);
         }
-        c = c < 0.0f ? zero : (c > 1.0f ? one : c);
+        c = clamp_cosine(c);
         const f32x16 S = L.shininess_int >= 0 ? pow_int(c, uint32_t(L.shininess_int)) : fast_pow01(c, L.shininess);
         t.specular = lit ? factor * S : zero;
     } else {

@@ -2,7 +2,10 @@
 // a mesh's vertices for Gouraud, its faces for flat shading). One specialised loop per
 // (light kind, specular model, attenuation, diffuse) combination, chosen once per material and
 // light, so a scene without specular, attenuation or spots never evaluates them per point.
-// The formulas are those of shading/phong.h; tests hold the two to each other.
+// The formulas are shading/phong.h's: its constants (kd Ld, ks Ls, cos(cutoff)) are formed once
+// per material and light, its per-point formulas are inlined into the loops; only the powers
+// differ (shading/fast_pow.h here, std::pow in double). tests/conformance_test.cpp holds the two
+// to each other term by term.
 #pragma once
 #include <cmath>
 #include <cstdint>
@@ -27,7 +30,7 @@ struct TermOutput {
 enum class KernelLightKind : uint8_t { point, directional, spot };
 enum class KernelSpecular : uint8_t { none, phong, blinn_phong };
 
-// A light as the kernels see it, with the material's colours folded in (kd Ld, ks Ls).
+// A light as the kernels see it, with the material's colours folded in (phong.h's kd_Ld, ks_Ls).
 struct KernelLight {
     KernelLightKind kind = KernelLightKind::point;
     KernelSpecular specular = KernelSpecular::none;

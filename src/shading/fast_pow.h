@@ -6,21 +6,26 @@
 //   2^y    = 2^k 2^f, k = round(y), f in [-1/2, 1/2], 2^f by its Taylor series to f^7
 //            (remainder (ln2 / 2)^8 / 8! < 3e-9).
 // Relative error about 1e-6 at alpha |log2 x| <= 20 (tests/render_test.cpp measures it).
-// x = 0 is raised to FLT_MIN, so 0^0 = 1 as std::pow has it, and 0^alpha ~ 2^(-126 alpha) ~ 0.
+// x = 0 gives 0^alpha = 0 for alpha > 0 and 0^0 = 1, as std::pow has it.
 // Integer exponents, the common case in scenes, take pow_int instead.
 #pragma once
 #include <bit>
+#include <cmath>
 #include <cstdint>
 
 #include "shading/simd.h"
 
 namespace phongref {
 
+// log2 x for x >= FLT_MIN. Below (0, and denormals, which DAZ reads as 0 anyway) it gives
+// -3e38, a finite stand-in for -inf: alpha log2 x then underflows fast_exp2 to 0 for every
+// alpha > 4e-37 and is 0 for alpha = 0, so that 0^alpha = 0 and 0^0 = 1 as std::pow has them.
+// (Flooring x at FLT_MIN instead would make 0^alpha = 2^(-126 alpha): 0.42 for alpha = 0.01.)
 template <class F>
 [[gnu::always_inline]] inline F fast_log2(F x) {
     using I = IntFor<F>;
     constexpr float kMinNormal = 1.17549435e-38f;
-    x = x < kMinNormal ? splat<F>(kMinNormal) : x;
+    const auto tiny = x < kMinNormal;  // the bit manipulation below is meaningless there
     const I bits = std::bit_cast<I>(x);
     // Split so the mantissa m lies in [sqrt(1/2), sqrt(2)): subtract the bit pattern of sqrt(1/2).
     const I shifted = bits - int32_t(0x3f3504f3);
@@ -29,7 +34,7 @@ template <class F>
     const F t = (m - 1.0f) / (m + 1.0f);
     const F t2 = t * t;
     const F series = t * (1.0f + t2 * (1.0f / 3 + t2 * (1.0f / 5 + t2 * (1.0f / 7 + t2 * (1.0f / 9)))));
-    return to_float<F>(e) + 2.8853900817779268f * series;  // 2 / ln 2
+    return tiny ? splat<F>(-3e38f) : to_float<F>(e) + 2.8853900817779268f * series;  // 2 / ln 2
 }
 
 template <class F>
@@ -51,6 +56,10 @@ template <class F>
 [[gnu::always_inline]] inline F fast_pow01(F x, float alpha) {
     return fast_exp2(alpha * fast_log2(x));
 }
+
+// Exponents that are whole numbers up to 4096 (12 squarings) are raised by pow_int, any other by
+// fast_pow01 (docs/shading.md, "Powers in the rasteriser"): the exponent pow_int takes, or -1.
+inline int repeated_squaring_exponent(double e) { return e >= 0 && e <= 4096 && e == std::floor(e) ? int(e) : -1; }
 
 // x^n by repeated squaring: about log2 n + popcount n multiplications, each rounded once, so
 // the relative error stays near n ulp (the conditioning of x^n itself), with 0^0 = 1.

@@ -1,6 +1,14 @@
-// The local illumination model of docs/shading.md as pure functions of one surface point,
-// templated on the scalar so the analytic reference (double) and the tests share the exact
-// formulas the rasteriser's vectorised kernels (raster/shade_kernels.h) implement.
+// The local illumination model of docs/shading.md, written once. Three layers:
+//   1. constants of a scene, a material and a light (double, formed once per draw): the ambient
+//      sum, kd Ld and ks Ls, cos(cutoff). The rasteriser's kernels, the analytic reference and
+//      both exporters take them from here.
+//   2. per-point formulas generic over the scalar: double here and in the tests, 16 float lanes
+//      (shading/simd.h's f32x16) in the rasteriser's kernels, which inline them into their
+//      vectorised loops. They use only + - * /, comparisons and ?:, which GCC's vector types
+//      take lane by lane, so both instantiate one expression.
+//   3. the model at one surface point in double (sample_light, shade_light), built from 1 and 2,
+//      with std::pow where the kernels use shading/fast_pow.h.
+// Depends only on the scene model, so the exporters may include it (never the renderer).
 // Not for: anything about pixels, triangles or files.
 #pragma once
 #include <cmath>
@@ -8,6 +16,100 @@
 #include "scene/scene.h"
 
 namespace phongref {
+
+// ---- 1. Constants of a scene, material and light ----------------------------------------------
+
+// The scene's angles are in degrees (docs/scene-format.md), the formulas' in radians.
+inline double radians(double degrees) { return degrees * 3.14159265358979323846 / 180.0; }
+
+// La = La_global + sum_i La_i: every light's ambient row joins the scene's ambient light
+// unattenuated, whatever the light's position (lecture "Ambient Reflection": "the same at every
+// point"; docs/shading.md "Ambient is not attenuated", where phongref departs from OpenGL).
+inline Rgbd la_total(const Scene& scene) {
+    Rgbd La = scene.ambient;
+    for (const Light& light : scene.lights) La += light.colours.La;
+    return La;
+}
+
+// The ambient and emission part, the same at every point of a material: ke + ka La
+// (lecture "Ambient Reflection": I_a = ka La; glMaterial GL_EMISSION adds ke unlit).
+inline Rgbd ambient_term(const Material& m, const Rgbd& La) { return m.ke + m.ka * La; }
+inline Rgbd ambient_term(const Scene& scene, const Material& m) { return ambient_term(m, la_total(scene)); }
+
+// Whether the ambient pass of the scene is non-black: some object's material has
+// ke + ka La != 0 (materials no object uses do not count).
+inline bool has_ambient_term(const Scene& scene) {
+    const Rgbd La = la_total(scene);
+    for (const Object& o : scene.objects)
+        if (!is_black(ambient_term(scene.materials[size_t(o.material)], La))) return true;
+    return false;
+}
+
+// The per-channel products of the lecture's "Phong Reflection Model" (I = sum R (x) L): the
+// diffuse row kd (x) Ld_i and the specular row ks (x) Ls_i, constant per material and light.
+inline Rgbd kd_Ld(const Material& m, const Light& light) { return m.kd * light.colours.Ld; }
+inline Rgbd ks_Ls(const Material& m, const Light& light) { return m.ks * light.colours.Ls; }
+
+// cos(cutoff), the spot cone's bound on -l.s (glLight GL_SPOT_CUTOFF, a half-angle in degrees).
+inline double cos_cutoff(const SpotLight& s) { return std::cos(radians(s.cutoff)); }
+
+// ---- 2. Per-point formulas, generic over the scalar --------------------------------------------
+
+// The distance term's denominator a + b d + c d^2 (lecture "Diffuse Reflection"; glLight
+// GL_CONSTANT/LINEAR/QUADRATIC_ATTENUATION). d2 = d^2 is passed in: the kernels have |p_light - p|^2
+// before the square root, which is also the more accurate square.
+template <class T, class K>
+[[gnu::always_inline]] inline T attenuation_denominator(K a, K b, K c, T d, T d2) {
+    return a + b * d + c * d2;
+}
+
+// att = 1 / (a + b d + c d^2), and 0 where d = 0: a light at the point has no direction (l = 0,
+// so n.l = 0), and with a = 0 the 1/0 would turn that 0 into NaN (docs/shading.md, "Light at the
+// surface point").
+template <class T, class K>
+[[gnu::always_inline]] inline T light_attenuation(K a, K b, K c, T d, T d2) {
+    return d > 0 ? 1 / attenuation_denominator(a, b, c, d, d2) : T{};
+}
+
+// The spot cone test -l.s >= cos(cutoff), boundary included (docs/shading.md, "The spot edge is
+// hard"). A bool for double, a lane mask for vectors.
+template <class T, class K>
+[[gnu::always_inline]] inline auto inside_spot_cone(T cos_angle, K cos_cutoff_value) {
+    return cos_angle >= cos_cutoff_value;
+}
+
+// "Lit": n.l > 0, strictly. Where n.l <= 0 a light adds neither diffuse nor specular
+// (docs/shading.md, "No highlight where the light is behind the surface").
+template <class T>
+[[gnu::always_inline]] inline auto is_lit(T n_dot_l) {
+    return n_dot_l > 0;
+}
+
+// A cosine clamped to [0, 1] before it is raised to a power: rounding can push r.v, n.h or -l.s a
+// few ulp above 1, which a large exponent would turn into a visible overshoot (docs/shading.md,
+// "Cosine before the power").
+template <class T>
+[[gnu::always_inline]] inline T clamp_cosine(T c) {
+    return c < 0 ? T{} : (c > 1 ? T{} + 1 : c);
+}
+
+// Phong's cosine r.v with r = 2(n.l)n - l, the mirror reflection of l about n (Phong 1975;
+// lecture "How to compute the reflection vector?"), expanded to 2(n.l)(n.v) - l.v so that no
+// vector r is formed.
+template <class T>
+[[gnu::always_inline]] inline T phong_cosine(T n_dot_l, T n_dot_v, T l_dot_v) {
+    return 2 * n_dot_l * n_dot_v - l_dot_v;
+}
+
+// Blinn-Phong's cosine n.h with the halfway vector h = (l + v) / |l + v| (Blinn 1977; lecture
+// "Shiny materials (specularity)"), from n.(l + v) and 1 / |l + v|: the caller takes the square
+// root (std::sqrt or the vector one) and decides what l + v = 0 gives.
+template <class T>
+[[gnu::always_inline]] inline T blinn_phong_cosine(T n_dot_sum, T inv_sum_length) {
+    return n_dot_sum * inv_sum_length;
+}
+
+// ---- 3. The model at one surface point, double ------------------------------------------------
 
 template <class T>
 struct SurfacePoint {
@@ -19,36 +121,33 @@ struct SurfacePoint {
 // OpenGL fixed-function attenuation (glLight GL_*_ATTENUATION): att = 1 / (a + b d + c d^2).
 template <class T>
 T attenuation_factor(const Attenuation& k, T d) {
-    return T(1) / (T(k.a) + T(k.b) * d + T(k.c) * d * d);
+    return T(1) / attenuation_denominator(T(k.a), T(k.b), T(k.c), d, d * d);
 }
 
-// OpenGL spot factor: (max(-l.s, 0))^exponent inside the cone, 0 outside
+// OpenGL spot factor: max(-l.s, 0)^exponent inside the cone, 0 outside
 // (glLight GL_SPOT_EXPONENT / GL_SPOT_CUTOFF). l points from the surface to the light.
 template <class T>
 T spot_factor(const SpotLight& s, Vec3T<T> l) {
     const T cos_angle = -dot(l, cast<T>(s.direction));
-    if (cos_angle < T(std::cos(s.cutoff * 3.14159265358979323846 / 180.0))) return T(0);
-    return s.exponent == 0 ? T(1) : T(std::pow(std::max(cos_angle, T(0)), T(s.exponent)));
+    if (!inside_spot_cone(cos_angle, T(cos_cutoff(s)))) return T(0);
+    return std::pow(clamp_cosine(cos_angle), T(s.exponent));  // pow(x, 0) = 1: exponent 0 gives 1
 }
 
 // Specular factor S for unit n, l, v with n.l > 0 (zero otherwise, the caller's job):
-//   Phong (Phong 1975; lecture "Specular Reflection"): S = max(r.v, 0)^alpha, r = 2(n.l)n - l
-//   Blinn-Phong (Blinn 1977; lecture "Halfway vector"): S = max(n.h, 0)^alpha, h = normalize(l + v)
-// The cosine is clamped to 1 as well: rounding can push it a few ulp above 1, which a large
-// alpha would turn into a visible overshoot.
+//   Phong (Phong 1975; lecture "Specular Reflection"): S = clamp(r.v, 0, 1)^alpha
+//   Blinn-Phong (Blinn 1977; lecture "Halfway vector"): S = clamp(n.h, 0, 1)^alpha
 template <class T>
 T specular_factor(SpecularModel model, T shininess, Vec3T<T> n, Vec3T<T> l, Vec3T<T> v) {
     T c;
     if (model == SpecularModel::phong) {
-        c = dot(reflect(l, n), v);
+        c = phong_cosine(dot(n, l), dot(n, v), dot(l, v));
     } else {
         const Vec3T<T> sum = l + v;
-        const T len = length(sum);
-        if (!(len > T(0))) return T(0);  // l = -v: no half vector, and n.l > 0 cannot hold with n.v >= 0
-        c = dot(n, sum / len);
+        const T sum2 = dot(sum, sum);
+        if (!(sum2 > T(0))) return T(0);  // l = -v: no half vector, and n.l > 0 cannot hold with n.v >= 0
+        c = blinn_phong_cosine(dot(n, sum), T(1) / std::sqrt(sum2));
     }
-    c = std::min(std::max(c, T(0)), T(1));
-    return std::pow(c, shininess);
+    return std::pow(clamp_cosine(c), shininess);
 }
 
 // Direction to the light, distance, and the light's scalar factor att * spot at point p.
@@ -68,9 +167,10 @@ LightSample<T> sample_light(const Light& light, Vec3T<T> p) {
                 return {-cast<T>(k.direction), T(INFINITY), T(1)};
             } else {
                 const Vec3T<T> to_light = cast<T>(k.position) - p;
-                const T d = length(to_light);
+                const T d2 = dot(to_light, to_light);
+                const T d = std::sqrt(d2);
                 const Vec3T<T> l = d > T(0) ? to_light / d : Vec3T<T>{};
-                T factor = d > T(0) ? attenuation_factor(k.attenuation, d) : T(0);
+                T factor = light_attenuation(T(k.attenuation.a), T(k.attenuation.b), T(k.attenuation.c), d, d2);
                 if constexpr (std::is_same_v<K, SpotLight>) factor *= spot_factor(k, l);
                 return {l, d, factor};
             }
@@ -90,20 +190,12 @@ LightTerms<T> shade_light(const Light& light, const Material& m, const SurfacePo
     LightTerms<T> t;
     const LightSample<T> ls = sample_light(light, s.p);
     const T n_dot_l = dot(s.n, ls.l);
-    if (!(n_dot_l > T(0))) return t;  // S_i = 0 and no diffuse where n.l <= 0
+    if (!is_lit(n_dot_l)) return t;
     t.n_dot_l = n_dot_l;
-    t.diffuse = cast<T>(m.kd * light.colours.Ld) * (ls.factor * n_dot_l);
+    t.diffuse = cast<T>(kd_Ld(m, light)) * (ls.factor * n_dot_l);
     const T S = specular_factor(m.model, T(m.shininess), s.n, ls.l, s.v);
-    t.specular = cast<T>(m.ks * light.colours.Ls) * (ls.factor * S);
+    t.specular = cast<T>(ks_Ls(m, light)) * (ls.factor * S);
     return t;
-}
-
-// The ambient and emission part, the same at every point of a material:
-// ke + ka (La_global + sum_i La_i). Ambient is not attenuated (the lecture: "the same at every point").
-inline Rgbd ambient_term(const Scene& scene, const Material& m) {
-    Rgbd La = scene.ambient;
-    for (const Light& light : scene.lights) La += light.colours.La;
-    return m.ke + m.ka * La;
 }
 
 }  // namespace phongref
