@@ -117,9 +117,8 @@ TEST(BlenderCrossval, PhysicalFalloffAndHighlights) {
     ASSERT_EQ(reports.size(), cases.size());
     int falloff_checks = 0, highlight_checks = 0, ambient_checks = 0, nothing_to_compare = 0;
     for (const auto& r : reports) {
-        // Without exact mode some scenes have nothing physical to measure (grazing_light: n.l ~
-        // 0.05 below the cosine floor; phong_vs_blinn, shininess_{blinn,phong}_{1,10}: specular
-        // only, with Glossy roughness > kMaxHighlightRoughness): they fail with "nothing to compare".
+        // Without exact mode a scene can have nothing physical to measure (grazing_light: n.l ~
+        // 0.05 below the cosine floor, and no specular term): it fails with "nothing to compare".
         const bool nothing = r.failures.size() == 1 && r.failures[0].rfind(kNothingToCompare, 0) == 0;
         nothing_to_compare += nothing;
         if (!nothing) {
@@ -141,11 +140,12 @@ TEST(BlenderCrossval, PhysicalFalloffAndHighlights) {
     // What the reference scenes exercise, each bound the measured count (a scene change that drops
     // a check shows up here): ambient 3 (ambient_only, coloured_lights, light_behind); falloff 20
     // of 22 lit-diffuse lights (grazing_light and light_behind have no lit pixel above the cosine
-    // floor); highlights 4 (shininess_{blinn,phong}_{100,500}, roughness <= 0.4).
+    // floor); highlights 17, every light with a specular term but light_behind's (held to Cycles'
+    // own Glossy lobe, every roughness qualifies).
     EXPECT_GE(ambient_checks, 3);
     EXPECT_GE(falloff_checks, 20);
-    EXPECT_GE(highlight_checks, 4);
-    EXPECT_LE(nothing_to_compare, 6);
+    EXPECT_GE(highlight_checks, 17);
+    EXPECT_LE(nothing_to_compare, 1);
 }
 
 // The world mirrored in x: rendered from the mirrored camera, its image is the original's mirror

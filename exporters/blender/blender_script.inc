@@ -101,6 +101,10 @@ def build_camera(scene):
     data.shift_x = 0.0
     data.shift_y = 0.0
     ob = bpy.data.objects.new('phongref_camera', data)
+    # Blender keeps matrix_world as location, rotation and scale: in its default XYZ Euler mode a
+    # camera whose right vector is near +-Z decomposes at gimbal lock, where float asin loses
+    # ~1e-4 rad (measured: the image 0.06 px off). A quaternion decomposes stably everywhere.
+    ob.rotation_mode = 'QUATERNION'
     ob.matrix_world = Matrix(cam['matrix'])  # rows; a bare tuple would be read column-major
     scene.collection.objects.link(ob)
     scene.camera = ob
@@ -165,19 +169,18 @@ def shading_normal(g):
 def finish(g, mat, shader):
     out = g.nodes.new('ShaderNodeOutputMaterial')
     out.target = 'CYCLES'
-    if not SCENE['two_sided'] and shader is not None:
+    if shader is None:  # nothing in this pass: black, but still opaque from the front
+        black = g.nodes.new('ShaderNodeEmission')
+        black.inputs['Strength'].default_value = 0.0
+        shader = black.outputs[0]
+    if not SCENE['two_sided']:  # culled back faces let what is behind show, in every pass
         geo = g.nodes.new('ShaderNodeNewGeometry')
         mix = g.nodes.new('ShaderNodeMixShader')
         g.links.new(geo.outputs['Backfacing'], mix.inputs[0])
         g.links.new(shader, mix.inputs[1])
         g.links.new(g.nodes.new('ShaderNodeBsdfTransparent').outputs[0], mix.inputs[2])
         shader = mix.outputs[0]
-    if shader is not None:
-        g.links.new(shader, out.inputs['Surface'])
-    else:  # nothing in this pass: black, but still opaque
-        black = g.nodes.new('ShaderNodeEmission')
-        black.inputs['Strength'].default_value = 0.0
-        g.links.new(black.outputs[0], out.inputs['Surface'])
+    g.links.new(shader, out.inputs['Surface'])
 
 
 def add_shader(g, a, b):
@@ -387,6 +390,7 @@ def physical_light(scene, light, colour, role):
             strength = g.math('MULTIPLY', strength, g.math('POWER', cosine, light['exponent_extra']))
         t.links.new(strength, emission.inputs['Strength'])
     ob = bpy.data.objects.new(data.name, data)
+    ob.rotation_mode = 'QUATERNION'  # as the camera's: no Euler gimbal lock for any direction
     ob.matrix_world = Matrix(matrix)
     if role == 'diffuse':
         ob.visible_glossy = False

@@ -161,6 +161,12 @@ struct Adapter {
     // Lights whose factor the export approximates (may be empty).
     std::function<std::vector<LightApproximation>(const Scene&)> approximations;
     std::function<BatchResult(const std::vector<RenderRequest>&, const RunSettings&)> render;
+    // Optional: the renderer's own lobe for light `light`'s specular term at each pixel (3 ch),
+    // computed from phongref's geometry (`scene` is what phongref rendered), for renderers whose
+    // highlight is not the model's lobe but a documented stand-in (Cycles' Glossy BSDF). The
+    // highlight check then holds the renderer to its documented mapping of the model, and the
+    // peaks it compares are where that lobe has them; without it, to phongref's specular pass.
+    std::function<Image(const Scene& scene, int light, const Reference& ref)> specular_lobe;
     // Optional: zeroes pixels of `mask` where the renderer departs from the Lambert law of
     // light `light` on purpose; returns how many were left out.
     std::function<int(const Scene&, int light, const Reference&, const ExternalImages&, Image& mask)> falloff_exclusions;

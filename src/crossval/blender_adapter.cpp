@@ -31,16 +31,6 @@ const char* pass_name(Term t) {
     return "all";
 }
 
-// The largest Glossy roughness among the used materials with a specular term under `light`.
-double max_roughness(const Scene& s, int light) {
-    double r = 0;
-    for (const Object& o : s.objects) {
-        const Material& m = s.materials[size_t(o.material)];
-        if (!is_black(ks_Ls(m, s.lights[size_t(light)]))) r = std::max(r, blender_glossy_roughness(m));
-    }
-    return r;
-}
-
 std::vector<CheckSpec> blender_checks(const Scene& s, const SceneTerms& t, const BlenderAdapterOptions& o) {
     std::vector<CheckSpec> c;
     if (o.exact) c.push_back(check_spec(CheckKind::image, Term::total, -1, kExact));
@@ -48,19 +38,8 @@ std::vector<CheckSpec> blender_checks(const Scene& s, const SceneTerms& t, const
     if (t.ambient) c.push_back(check_spec(CheckKind::image, Term::ambient, -1, kPhysical));
     for (size_t i = 0; i < s.lights.size(); ++i)
         if (t.diffuse[i]) c.push_back(check_spec(CheckKind::falloff, Term::diffuse, int(i), kPhysical));
-    for (size_t i = 0; i < s.lights.size(); ++i) {
-        if (!t.specular[i]) continue;
-        CheckSpec h = check_spec(CheckKind::highlights, Term::specular, int(i), kPhysical);
-        const double r = max_roughness(s, int(i));
-        if (r > kMaxHighlightRoughness) {
-            std::ostringstream why;
-            why.precision(3);
-            why << "Glossy roughness " << r << " > " << kMaxHighlightRoughness
-                << ": the Cycles lobe's peak drifts from the model's (docs/blender.md)";
-            h.not_measurable = why.str();
-        }
-        c.push_back(h);
-    }
+    for (size_t i = 0; i < s.lights.size(); ++i)
+        if (t.specular[i]) c.push_back(check_spec(CheckKind::highlights, Term::specular, int(i), kPhysical));
     return c;
 }
 
@@ -96,6 +75,49 @@ int cycles_lambert_exclusions(const Scene& scene, int light, const Reference& re
             }
         }
     return excluded;
+}
+
+// Cycles' Glossy BSDF with the Ashikhmin-Shirley distribution, as the exporter maps a material
+// onto it (exporters/blender: roughness r = (2 / (e + 2))^(1/4), e = shininess for Blinn-Phong and
+// 4 shininess for Phong) and lit as the exporter lights it (point and spot power 4 pi^2 Ls, sun
+// strength pi Ls, OpenGL attenuation and spot factor through the light's node tree). Cycles'
+// bsdf_ashikhmin_shirley_eval (kernel/closure/bsdf_ashikhmin_shirley.h), isotropic, with
+// alpha = r^2 and its exponent e' = 2 / alpha^2 - 2, returns
+//   f cos = (e' + 1) / (8 pi) (n.h)^e' (n.l) / ((h.v) max(n.l, n.v)),   0 unless n.l, n.v > 0,
+// and the light brings pi Ls att spot (the 1 / (4 pi) of a point light's power, or the sun's
+// strength), so a pixel holds
+//   ks Ls att spot (n.h)^e' (e' + 1) / 8 (n.l) / ((h.v) max(n.l, n.v)).
+// For Blinn-Phong e' = shininess: the model's lobe times Cycles' envelope, which drags the peak
+// and narrows or widens the lobe wherever n.l and n.v vary across it (measured up to 0.5 px and
+// 17% of the width on generated scenes); for Phong the lobe itself is only close to the model's.
+Image cycles_glossy_lobe(const Scene& scene, int light, const Reference& ref) {
+    const RenderPasses& p = ref.render.passes;
+    const int w = p.normal.width(), h = p.normal.height();
+    Image out(w, h, 3);
+    const CameraFrame frame = camera_frame(scene.camera);
+    const Light& L = scene.lights[size_t(light)];
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const size_t id = size_t(ref.object_id.at(x, y));
+            if (id == 0 || id > scene.objects.size() || std::isnan(ref.positions.at(x, y, 0))) continue;
+            const Material& m = scene.materials[size_t(scene.objects[id - 1].material)];
+            const Rgbd colour = ks_Ls(m, L);
+            if (is_black(colour)) continue;
+            const Vec3d pos{ref.positions.at(x, y, 0), ref.positions.at(x, y, 1), ref.positions.at(x, y, 2)};
+            const Vec3d n = normalize(Vec3d{p.normal.at(x, y, 0), p.normal.at(x, y, 1), p.normal.at(x, y, 2)});
+            const Vec3d v = -primary_ray(scene.camera, frame, x + 0.5, y + 0.5).dir;
+            const LightSample<double> ls = sample_light(L, pos);
+            const double n_dot_l = dot(n, ls.l), n_dot_v = dot(n, v);
+            if (!(n_dot_l > 0 && n_dot_v > 0) || !(ls.factor > 0)) continue;
+            const Vec3d hv = half_vector(ls.l, v);
+            const double alpha = std::pow(blender_glossy_roughness(m), 2);
+            const double e = 2 / (alpha * alpha) - 2;
+            const double lobe = std::pow(std::max(dot(hv, n), 1e-6), e);
+            const double envelope = (e + 1) / 8 * n_dot_l / (std::max(std::abs(dot(hv, v)), 1e-6) * std::max(n_dot_l, n_dot_v));
+            const double s = ls.factor * lobe * envelope;
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = float(colour[c] * s);
+        }
+    return out;
 }
 
 BatchResult blender_render(const std::vector<RenderRequest>& requests, const RunSettings& settings,
@@ -216,14 +238,13 @@ Thresholds blender_thresholds() {
     // instead of 4 pi^2) is a factor 1/pi; a light moved by 0.25 deviates 19%.
     t.falloff_rel = 1e-2;
     t.falloff_fit_rel = 1e-3;
-    // Highlight centres against the model's peak: Cycles' Glossy lobe carries Fresnel, shadowing
-    // and 1 / (4 n.l n.v) terms whose gradient drags its peak a little: measured <= 0.24 px at
-    // roughness <= kMaxHighlightRoughness.
-    t.highlight_px = 0.5;
-    // The Ashikhmin-Shirley lobe of the mapped roughness is not the model's, so the width
-    // agrees only roughly: measured <= 0.058 (Phong through the 4 alpha mapping), <= 0.03 for
-    // Blinn-Phong; halving the exponent widens the lobe by 41%.
-    t.highlight_width_rel = 0.15;
+    // Highlights against Cycles' own lobe of the mapped material (cycles_glossy_lobe): the
+    // centres agree to <= 5e-3 px and the widths to <= 3e-4 on the reference and generated
+    // scenes, as POV-Ray's do against the model's lobe, so the POV-Ray thresholds apply (a
+    // mirrored light or another model moves a peak by pixels; halving the exponent widens the
+    // lobe by 41%).
+    t.highlight_px = 0.2;
+    t.highlight_width_rel = 0.01;
     return t;
 }
 
@@ -232,10 +253,9 @@ Adapter blender_adapter(const BlenderAdapterOptions& options) {
     a.name = "blender";
     a.display_name = "Blender";
     a.thresholds = blender_thresholds();
-    // A microfacet lobe's magnitude is not the model's (Fresnel, masking, 1 / (4 n.l n.v)): an
-    // external peak counts as surplus only at half the brightest, so a grazing lobe that Cycles
-    // brightens is not taken for a highlight phongref lacks.
-    a.surplus_highlight_share = 0.5;
+    // Highlights are held to Cycles' own lobe (magnitudes included), so a surplus peak a tenth of
+    // its object's brightest is real, as for POV-Ray.
+    a.surplus_highlight_share = 0.1;
     // Cycles' 0.01 px Gaussian pixel filter (exporters/blender) places its sample up to 0.005 px
     // from the pixel centre, on top of phongref's 0.003 px.
     a.sample_offset_px = 0.008;
@@ -255,6 +275,7 @@ Adapter blender_adapter(const BlenderAdapterOptions& options) {
     };
     a.render = [options](const std::vector<RenderRequest>& r, const RunSettings& s) { return blender_render(r, s, options); };
     a.falloff_exclusions = cycles_lambert_exclusions;
+    a.specular_lobe = cycles_glossy_lobe;
     return a;
 }
 

@@ -17,9 +17,4 @@ struct BlenderAdapterOptions {
 Adapter blender_adapter(const BlenderAdapterOptions& options = {});
 Thresholds blender_thresholds();
 
-// Above this Glossy roughness (Blinn-Phong exponent below 2/0.4^4 - 2 = 76) the peak of the
-// Cycles lobe drifts from the Blinn-Phong peak (measured 0.25-0.84 px at 0.47-0.64, 1-1.8 px at
-// 0.76-0.9), so a light's highlights are not measurable there in physical mode.
-inline constexpr double kMaxHighlightRoughness = 0.4;
-
 }  // namespace phongref

@@ -375,17 +375,48 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
     return c;
 }
 
+// The brightest value of each object (by phongref's object ids) inside the region. Highlight
+// shares are taken per object: a microfacet lobe's peak grows with its exponent ((e + 1) / 8 for
+// Cycles' Ashikhmin-Shirley), so a sharp highlight on one object can outshine another object's by
+// thousands of times in the external image while the model's peaks are alike.
+std::vector<double> object_maxima(const Image& im, const Image& ids, const Image& region) {
+    std::vector<double> m;
+    for (int y = 0; y < im.height(); ++y)
+        for (int x = 0; x < im.width(); ++x) {
+            if (region.at(x, y) == 0) continue;
+            const size_t id = size_t(ids.at(x, y));
+            if (id >= m.size()) m.resize(id + 1, 0.0);
+            m[id] = std::max(m[id], channel_value(im, x, y, -1));
+        }
+    return m;
+}
+
 CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const Image& ext_specular,
-                            Precision ext_precision, const Image& ref_specular, const Image& region, const Thresholds& t) {
+                            Precision ext_precision, const Image& ref_specular, const Image& ids, const Image& region,
+                            const Thresholds& t) {
     CheckResult c;
     c.spec = spec;
     HighlightFigures f;
     const Precision noise = combine(ext_precision, kPhongrefPrecision);
     const double max_uncertainty = kHighlightUncertaintyShare * t.highlight_px;
-    const double ref_max = max_luminance(ref_specular, &region), ext_max = max_luminance(ext_specular, &region);
+    const std::vector<double> ref_maxima = object_maxima(ref_specular, ids, region), ext_maxima = object_maxima(ext_specular, ids, region);
+    auto of = [&](const std::vector<double>& maxima, PixelXY p) {
+        const size_t id = size_t(ids.at(p.x, p.y));
+        return id < maxima.size() ? maxima[id] : 0.0;
+    };
+    // Local maxima at or above `share` of their object's brightest value.
+    auto peaks = [&](const Image& im, const std::vector<double>& maxima, double share) {
+        double lowest = INFINITY;
+        for (double m : maxima)
+            if (m > 0) lowest = std::min(lowest, share * m);
+        std::vector<PixelXY> out;
+        if (!std::isfinite(lowest)) return out;
+        for (const PixelXY& p : local_maxima(im, -1, lowest, kHighlightSeparationPx, &region))
+            if (channel_value(im, p.x, p.y, -1) >= share * of(maxima, p)) out.push_back(p);
+        return out;
+    };
     const std::string who = c.name() + ": ";
-    std::vector<PixelXY> candidates;
-    if (ref_max > 0) candidates = local_maxima(ref_specular, -1, kHighlightPeakShare * ref_max, kHighlightSeparationPx, &region);
+    const std::vector<PixelXY> candidates = peaks(ref_specular, ref_maxima, kHighlightPeakShare);
     std::vector<std::pair<PixelXY, double>> windows;  // every phongref candidate occupies its window
     std::string first_reason;
     for (const PixelXY& at : candidates) {
@@ -419,10 +450,10 @@ CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const
         }
         const double top_value = channel_value(ext_specular, top.x, top.y, -1);
         const std::string where = "phongref's highlight at " + point(pair.phongref.x, pair.phongref.y);
-        if (!(top_value >= kHighlightAbsentShare * ext_max) || std::hypot(double(top.x - at.x), double(top.y - at.y)) > window) {
+        if (!(top_value >= kHighlightAbsentShare * of(ext_maxima, at)) || std::hypot(double(top.x - at.x), double(top.y - at.y)) > window) {
             // Not here: how far is the external image's nearest highlight, if it has one?
             pair.distance_px = std::numeric_limits<double>::infinity();
-            for (const PixelXY& e : local_maxima(ext_specular, -1, kHighlightPeakShare * ext_max, kHighlightSeparationPx, &region)) {
+            for (const PixelXY& e : peaks(ext_specular, ext_maxima, kHighlightPeakShare)) {
                 const PeakFit fe = fit_peak(ext_specular, -1, e, &region, noise, max_uncertainty);
                 const double d = std::hypot(fe.x - pair.phongref.x, fe.y - pair.phongref.y);
                 if (d < pair.distance_px) pair.distance_px = d, pair.external = fe;
@@ -457,19 +488,18 @@ CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const
         f.pairs.push_back(std::move(pair));
     }
     // External highlights where phongref has none.
-    if (ext_max > 0)
-        for (const PixelXY& at : local_maxima(ext_specular, -1, adapter.surplus_highlight_share * ext_max,
-                                              kHighlightSeparationPx, &region)) {
-            bool claimed = false;
-            for (const auto& [p, w] : windows)
-                if (std::hypot(double(p.x - at.x), double(p.y - at.y)) <= w) claimed = true;
-            if (claimed || (ref_max > 0 && channel_value(ref_specular, at.x, at.y, -1) >= kHighlightAbsentShare * ref_max)) continue;
-            const PeakFit e = fit_peak(ext_specular, -1, at, &region, ext_precision, max_uncertainty);
-            if (!e.position_determined) continue;  // not a highlight, a step at the region's edge
-            f.surplus.push_back(e);
-            fail(c, who + "the external image has a highlight at " + point(e.x, e.y) + " where phongref's value is " +
-                        num(ref_max > 0 ? channel_value(ref_specular, at.x, at.y, -1) / ref_max : 0) + " of its peak");
-        }
+    for (const PixelXY& at : peaks(ext_specular, ext_maxima, adapter.surplus_highlight_share)) {
+        bool claimed = false;
+        for (const auto& [p, w] : windows)
+            if (std::hypot(double(p.x - at.x), double(p.y - at.y)) <= w) claimed = true;
+        const double ref_max = of(ref_maxima, at);
+        if (claimed || (ref_max > 0 && channel_value(ref_specular, at.x, at.y, -1) >= kHighlightAbsentShare * ref_max)) continue;
+        const PeakFit e = fit_peak(ext_specular, -1, at, &region, ext_precision, max_uncertainty);
+        if (!e.position_determined) continue;  // not a highlight, a step at the region's edge
+        f.surplus.push_back(e);
+        fail(c, who + "the external image has a highlight at " + point(e.x, e.y) + " where phongref's value is " +
+                    num(ref_max > 0 ? channel_value(ref_specular, at.x, at.y, -1) / ref_max : 0) + " of its object's peak");
+    }
     if (c.status != Status::fail) {
         if (f.measured > 0) {
             c.status = Status::pass;
@@ -608,7 +638,9 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
                 break;
             }
             case CheckKind::highlights:
-                r.checks.push_back(highlight_check(spec, adapter, e, prec, term_image(ref.render, Term::specular, spec.light),
+                const Image lobe = adapter.specular_lobe ? adapter.specular_lobe(rr.scene, spec.light, ref)
+                                                         : term_image(ref.render, Term::specular, spec.light);
+                r.checks.push_back(highlight_check(spec, adapter, e, prec, lobe, ref.object_id,
                                                    region_for(masks, terms, Term::specular, spec.light), t));
                 break;
         }
