@@ -484,6 +484,52 @@ TEST(Highlights, AFlatPeakIsNotMeasurableAtLowPrecision) {
     EXPECT_NEAR(flt.x, 100.3, 0.02);
 }
 
+// A peak centred on a pixel boundary has two equally bright pixels; a change of 1e-5 in the values
+// picks one or the other. The figures must not flip with it (a fitted width that does is not a
+// figure to compare): the width is measured on the lines through the fitted centre, and a second
+// image is fitted with the first one's stencil.
+TEST(Highlights, APeakOnAPixelBoundaryDoesNotFlip) {
+    auto lobe = [](Image& im, double x0, double y0, double scale) {
+        for (int y = 0; y < im.height(); ++y)
+            for (int x = 0; x < im.width(); ++x) {
+                const double dx = x + 0.5 - x0, dy = y + 0.5 - y0;
+                // Elongated, tilted and lopsided (steeper above the centre than below): the rows
+                // on either side of the centre are not alike, so a width along the brightest
+                // pixel's row depends on which row that is.
+                const double q = (dx * dx + 1.2 * dx * dy + (dy < 0 ? 2.5 : 1.5) * dy * dy) / (2 * 2.2 * 2.2);
+                im.at(x, y) = float(scale * std::exp(-q - 0.15 * q * q));
+            }
+    };
+    Image a(40, 40, 1), b(40, 40, 1);
+    lobe(a, 20.5, 20.0, 1.0);  // y = 20.0: near the boundary between rows 19 and 20
+    // Tie the two candidates exactly, then let a 1e-5 change pick row 19 in a and row 20 in b.
+    a.at(20, 19) = a.at(20, 20) = std::max(a.at(20, 19), a.at(20, 20));
+    b = a;
+    a.at(20, 20) *= 1 - 1e-5f;
+    b.at(20, 19) *= 1 - 1e-5f;
+    const auto pa = phongref::local_maxima(a, 0, 0.5, 3), pb = phongref::local_maxima(b, 0, 0.5, 3);
+    ASSERT_EQ(pa.size(), 1u);
+    ASSERT_EQ(pb.size(), 1u);
+    ASSERT_NE(pa[0], pb[0]) << "the test needs the two images to disagree on the brightest pixel";
+    const phongref::PeakFit fa = phongref::fit_peak(a, 0, pa[0], nullptr, kFloat, 0.02);
+    const phongref::PeakFit own = phongref::fit_peak(b, 0, pb[0], nullptr, kFloat, 0.02);
+    const phongref::PeakFit same = phongref::fit_peak(b, 0, pa[0], nullptr, kFloat, 0.02, true);
+    ASSERT_TRUE(fa.position_determined && fa.width_determined) << fa.position_reason << fa.width_reason;
+    ASSERT_TRUE(own.position_determined && own.width_determined) << own.position_reason << own.width_reason;
+    ASSERT_TRUE(same.position_determined && same.width_determined) << same.position_reason << same.width_reason;
+    // A 1e-5 change of the values moves a log-parabola vertex by ~1e-5 / |A| ~ 1e-4 px and the
+    // crossings by as little: 1e-3 (px, and relative for widths) is a hundred times the effect of
+    // the change, and a flip between the rows' widths (they differ by ~10% here) would be 100x that.
+    constexpr double kStable = 1e-3;
+    EXPECT_NEAR(same.x, fa.x, kStable);
+    EXPECT_NEAR(same.y, fa.y, kStable);
+    EXPECT_NEAR(same.fwhm / fa.fwhm, 1.0, kStable);
+    // Fitted from its own brightest pixel, b's lopsided lobe gets another 3-point vertex (it is
+    // not a log-parabola), and the width on the line through that centre moves with it (0.7%
+    // here): why the cross-validation fits the second image with the first one's stencil.
+    EXPECT_GT(std::abs(own.y - fa.y), 10 * std::abs(same.y - fa.y) + 1e-4);
+}
+
 // The width needs both half-maximum crossings inside the region and at least two samples across.
 TEST(Highlights, WidthNeedsItsCrossingsAndTwoSamples) {
     Image im(40, 40, 1);

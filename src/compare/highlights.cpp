@@ -18,12 +18,14 @@ bool usable(const Image& im, const Image* region, int x, int y) {
 std::string pixel_text(int x, int y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
 
 // Vertex offset of the parabola through (-1, lm), (0, lc), (1, lp); NaN when it has no maximum
-// (A >= 0) or the maximum lies outside the middle sample's pixel.
+// (A >= 0) or the maximum lies beyond the outer samples (the parabola would extrapolate). A
+// middle sample that is the largest gives |t| <= 0.5; the wider range keeps a vertex on a pixel
+// boundary, and its perturbations, defined.
 double vertex_offset(double lm, double lc, double lp) {
     const double B = 0.5 * (lp - lm), A = 0.5 * (lp - 2 * lc + lm);
     if (!(A < 0)) return std::numeric_limits<double>::quiet_NaN();
     const double t = -B / (2 * A);
-    return std::abs(t) <= 0.5 ? t : std::numeric_limits<double>::quiet_NaN();
+    return std::abs(t) <= 1 ? t : std::numeric_limits<double>::quiet_NaN();
 }
 double vertex_log_value(double lm, double lc, double lp) {
     const double B = 0.5 * (lp - lm), A = 0.5 * (lp - 2 * lc + lm);
@@ -37,14 +39,14 @@ struct AxisFit {
 };
 
 // One axis of fit_peak: m, c, p are the values at -1, 0, +1.
-AxisFit fit_axis(double m, double c, double p, Precision precision) {
+AxisFit fit_axis(double m, double c, double p, Precision precision, bool neighbour_may_be_brighter) {
     AxisFit f;
     if (!(m >= kMinNeighbourShare * c) || !(p >= kMinNeighbourShare * c)) {
         f.reason = "a neighbour of the brightest pixel is below 1/8 of it: the lobe is too narrow for one sample per "
                    "pixel, or cut by an edge";
         return f;
     }
-    if (m > c || p > c) {
+    if (!neighbour_may_be_brighter && (m > c || p > c)) {
         f.reason = "the pixel is not a maximum along this axis";
         return f;
     }
@@ -72,22 +74,85 @@ AxisFit fit_axis(double m, double c, double p, Precision precision) {
     return f;
 }
 
-// From `from` along (dx, dy) to where the values fall below `half`, linearly interpolated:
-// the signed distance in pixels, or NaN with `why` if the walk leaves the region first.
-double half_crossing(const Image& im, int channel, const Image* region, PixelXY from, int dx, int dy, double half,
-                     std::string& why) {
-    double v0 = channel_value(im, from.x, from.y, channel);
-    for (int k = 1;; ++k) {
-        const int x = from.x + k * dx, y = from.y + k * dy;
-        if (!usable(im, region, x, y)) {
-            why = "the half-maximum crossing leaves the compared region at " + pixel_text(x, y) +
+// The image sampled along the horizontal or vertical line through (cx, cy): sample i of the line
+// lies at pixel centre i + 0.5 along it, interpolated linearly across it between the two
+// nearest rows (columns). Through the fitted centre rather than along the brightest pixel's row:
+// the row would jump when two pixels are nearly equally bright (a centre on a pixel boundary),
+// and an elongated lobe is narrower off its centre.
+struct LineSampler {
+    const Image& im;
+    int channel;
+    const Image* region;
+    bool horizontal;
+    int j0;
+    double t;
+    LineSampler(const Image& image, int ch, const Image* reg, double cx, double cy, bool horiz)
+        : im(image), channel(ch), region(reg), horizontal(horiz) {
+        const double across = (horiz ? cy : cx) - 0.5;
+        j0 = int(std::floor(across));
+        t = across - j0;
+    }
+    // NaN (and `why`) where a pixel it needs lies outside the region.
+    double operator()(int i, std::string& why) const {
+        const int x0 = horizontal ? i : j0, y0 = horizontal ? j0 : i;
+        const int x1 = horizontal ? i : j0 + 1, y1 = horizontal ? j0 + 1 : i;
+        if (!usable(im, region, x0, y0) || (t > 0 && !usable(im, region, x1, y1))) {
+            why = "the half-maximum crossing leaves the compared region near " + pixel_text(x0, y0) +
                   " (a silhouette, an occlusion or spot cone edge, the terminator or the image border)";
             return std::numeric_limits<double>::quiet_NaN();
         }
-        const double v1 = channel_value(im, x, y, channel);
-        if (v1 < half) return (k - 1) + (v0 - half) / (v0 - v1);  // v0 >= half > v1: fraction in (0, 1]
-        v0 = v1;
+        return (1 - t) * channel_value(im, x0, y0, channel) + (t > 0 ? t * channel_value(im, x1, y1, channel) : 0.0);
     }
+};
+
+// Full width at half maximum of the line through the centre, at `along` (the centre's coordinate
+// along it). The half level is half of the line's own maximum: the log-parabola vertex through
+// three samples around the centre (exact for a Gaussian), blended linearly between the two
+// triplets that bracket the centre so that it does not jump as the centre crosses a sample.
+// Each crossing is interpolated linearly between the samples on either side, walking out from
+// the two samples that bracket the centre. NaN with `why` if a sample leaves the region.
+double line_fwhm(const LineSampler& line, double along, std::string& why) {
+    const double a = along - 0.5;
+    const int lo = int(std::floor(a));
+    const double frac = a - lo;
+    double v[4];
+    for (int k = 0; k < 4; ++k) {
+        v[k] = line(lo - 1 + k, why);
+        if (std::isnan(v[k])) return v[k];
+    }
+    auto vertex = [](double m, double c, double p) {
+        if (m > 0 && c > 0 && p > 0) {
+            const double lm = std::log(m), lc = std::log(c), lp = std::log(p);
+            if (!std::isnan(vertex_offset(lm, lc, lp))) return std::exp(vertex_log_value(lm, lc, lp));
+        }
+        return std::max({m, c, p});
+    };
+    const double top = (1 - frac) * vertex(v[0], v[1], v[2]) + frac * vertex(v[1], v[2], v[3]);
+    const double half = 0.5 * top;
+    double width = 0;
+    for (int dir : {-1, 1}) {
+        // From the bracketing sample on this side, or, if that one is already below half (a lobe
+        // about as narrow as a pixel), from the one on the other side.
+        const bool near_ok = (dir < 0 ? v[1] : v[2]) >= half;
+        int i = (dir < 0) == near_ok ? lo : lo + 1;
+        double v0 = i == lo ? v[1] : v[2];
+        if (v0 < half) {
+            why = "the line through the fitted centre is below half of its maximum on both sides of the centre";
+            return std::numeric_limits<double>::quiet_NaN();
+        }
+        for (;;) {
+            const double v1 = line(i + dir, why);
+            if (std::isnan(v1)) return v1;
+            if (v1 < half) {
+                const double crossing = i + 0.5 + dir * (v0 - half) / (v0 - v1);  // v0 >= half > v1
+                width += dir * (crossing - along);
+                break;
+            }
+            i += dir;
+            v0 = v1;
+        }
+    }
+    return width;
 }
 
 }  // namespace
@@ -126,7 +191,7 @@ std::vector<PixelXY> local_maxima(const Image& image, int channel, double min_va
 }
 
 PeakFit fit_peak(const Image& image, int channel, PixelXY at, const Image* region, Precision precision,
-                 double max_uncertainty_px) {
+                 double max_uncertainty_px, bool neighbour_may_be_brighter) {
     PeakFit f;
     f.pixel = at;
     f.x = at.x + 0.5, f.y = at.y + 0.5;
@@ -141,7 +206,8 @@ PeakFit fit_peak(const Image& image, int channel, PixelXY at, const Image* regio
             return f;
         }
     auto v = [&](int dx, int dy) { return channel_value(image, at.x + dx, at.y + dy, channel); };
-    const AxisFit fx = fit_axis(v(-1, 0), c, v(1, 0), precision), fy = fit_axis(v(0, -1), c, v(0, 1), precision);
+    const AxisFit fx = fit_axis(v(-1, 0), c, v(1, 0), precision, neighbour_may_be_brighter),
+                  fy = fit_axis(v(0, -1), c, v(0, 1), precision, neighbour_may_be_brighter);
     if (!fx.ok || !fy.ok) {
         f.position_reason = "at " + pixel_text(at.x, at.y) + ", " + (fx.ok ? "column" : "row") + ": " + (fx.ok ? fy.reason : fx.reason);
         f.width_reason = f.position_reason;
@@ -162,16 +228,13 @@ PeakFit fit_peak(const Image& image, int channel, PixelXY at, const Image* regio
         f.position_reason = why.str();
     }
     std::string why;
-    const double left = half_crossing(image, channel, region, at, -1, 0, 0.5 * fx.value, why);
-    const double right = std::isnan(left) ? left : half_crossing(image, channel, region, at, 1, 0, 0.5 * fx.value, why);
-    const double up = std::isnan(right) ? right : half_crossing(image, channel, region, at, 0, -1, 0.5 * fy.value, why);
-    const double down = std::isnan(up) ? up : half_crossing(image, channel, region, at, 0, 1, 0.5 * fy.value, why);
-    if (std::isnan(down)) {
+    f.fwhm_x = line_fwhm(LineSampler(image, channel, region, f.x, f.y, true), f.x, why);
+    f.fwhm_y = std::isnan(f.fwhm_x) ? f.fwhm_x : line_fwhm(LineSampler(image, channel, region, f.x, f.y, false), f.y, why);
+    if (std::isnan(f.fwhm_y)) {
         f.width_reason = why;
+        f.fwhm_x = f.fwhm_y = 0;
         return f;
     }
-    f.fwhm_x = left + right;
-    f.fwhm_y = up + down;
     f.fwhm = std::sqrt(f.fwhm_x * f.fwhm_y);
     if (f.fwhm_x < kMinResolvedFwhmPx || f.fwhm_y < kMinResolvedFwhmPx) {
         std::ostringstream w;

@@ -59,14 +59,18 @@ inline constexpr double kMinNeighbourShare = 1.0 / 8.0;
 // centre is determined only when
 //   - the pixel and its four neighbours lie inside the region (a peak cut by a silhouette, a
 //     spot cone's edge or the terminator is a property of that edge, not of the lobe);
-//   - both neighbours are no brighter than the pixel and at least kMinNeighbourShare of it, with
-//     A < 0 (a real, resolved maximum along both axes);
+//   - both neighbours are no brighter than the pixel (unless neighbour_may_be_brighter) and at
+//     least kMinNeighbourShare of it, with A < 0 (a real, resolved maximum along both axes);
 //   - moving each of the three values by its precision (precision.at(value), both signs) moves
 //     the vertex by at most max_uncertainty_px, and never makes A >= 0.
-// Width: along the pixel's row and column, where the values fall below half of that axis's
-// vertex value, linearly interpolated; determined only when both crossings are reached inside
-// the region and both widths are >= kMinResolvedFwhmPx.
+// Width: along the horizontal and the vertical line through the fitted centre (interpolated
+// linearly across each line), where the values fall below half of that line's own maximum (its
+// log-parabola vertex), linearly interpolated between samples; determined only when every
+// sample used lies inside the region and both widths are >= kMinResolvedFwhmPx. For a separable
+// peak such as a Gaussian this is the true FWHM wherever the centre falls in its pixel.
+// neighbour_may_be_brighter: fit at `at` even where a neighbour is brighter (the vertex may then
+// lie up to a pixel away), to measure another image's peak with the same stencil as the first's.
 PeakFit fit_peak(const Image& image, int channel, PixelXY at, const Image* region, Precision precision,
-                 double max_uncertainty_px);
+                 double max_uncertainty_px, bool neighbour_may_be_brighter = false);
 
 }  // namespace phongref

@@ -98,7 +98,7 @@ struct RenderRequest {
     const Scene* scene = nullptr;  // what the renderer renders
     std::string name;              // file-name-safe stem, unique in the batch ([A-Za-z0-9_.-])
     std::vector<TermPass> passes;  // the images wanted, besides coverage and object ids
-    bool falloff_extras = false;   // also whatever falloff_exclusions needs
+    bool exclusion_extras = false; // also whatever shading_exclusions needs
     std::string work_dir;          // where this scene's files go; empty: a temporary folder
 };
 
@@ -167,9 +167,11 @@ struct Adapter {
     // highlight check then holds the renderer to its documented mapping of the model, and the
     // peaks it compares are where that lobe has them; without it, to phongref's specular pass.
     std::function<Image(const Scene& scene, int light, const Reference& ref)> specular_lobe;
-    // Optional: zeroes pixels of `mask` where the renderer departs from the Lambert law of
-    // light `light` on purpose; returns how many were left out.
-    std::function<int(const Scene&, int light, const Reference&, const ExternalImages&, Image& mask)> falloff_exclusions;
+    // Optional: zeroes pixels of `mask` where the renderer departs on purpose from the model's
+    // shading under light `light` (Cycles bends grazing shading normals and treats light below
+    // the geometric face as transmission); returns how many were left out. The falloff and
+    // highlight checks of that light both leave them out.
+    std::function<int(const Scene&, int light, const Reference&, const ExternalImages&, Image& mask)> shading_exclusions;
 };
 
 }  // namespace phongref

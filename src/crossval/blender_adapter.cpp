@@ -43,15 +43,16 @@ std::vector<CheckSpec> blender_checks(const Scene& s, const SceneTerms& t, const
     return c;
 }
 
-// Where Cycles' Diffuse BSDF deliberately departs from the Lambert law of the shading normal
-// (docs/blender.md, "What Cycles changes"):
+// Where Cycles' BSDFs deliberately depart from the model's shading normal (docs/blender.md,
+// "What Cycles changes"):
 // - ensure_valid_reflection (Cycles kernel/closure/bsdf_util.h): with R = 2 (n.I) n - I, when
 //   Ng.R < min(0.9 Ng.I, 0.01) the shading normal is bent towards Ng (grazing views of smooth
 //   normals on coarse facets);
 // - a light below the geometric face (Ng.l <= 0) is evaluated as transmission, which a Diffuse
-//   BSDF does not have, however positive n.l is (the terminator of smooth normals on facets).
+//   or Glossy BSDF does not have, however positive n.l is (the terminator of smooth normals on
+//   facets).
 // Ng comes from Blender's geometric_normal pass (encoded (Ng + 1) / 2, turned to the viewer).
-int cycles_lambert_exclusions(const Scene& scene, int light, const Reference& ref, const ExternalImages& ext, Image& mask) {
+int cycles_shading_exclusions(const Scene& scene, int light, const Reference& ref, const ExternalImages& ext, Image& mask) {
     const Image* ng_pass = ext.extra("geometric_normal");
     if (!ng_pass) return 0;
     const CameraFrame frame = camera_frame(scene.camera);
@@ -59,8 +60,8 @@ int cycles_lambert_exclusions(const Scene& scene, int light, const Reference& re
     int excluded = 0;
     for (int y = 0; y < mask.height(); ++y)
         for (int x = 0; x < mask.width(); ++x) {
-            // Only where the falloff check would look: a lit pixel above the cosine floor.
-            if (mask.at(x, y) == 0 || !(p.lambert_light[size_t(light)].at(x, y) > kFalloffCosFloor)) continue;
+            // Only where the light shades the surface (n.l > 0) in phongref's image.
+            if (mask.at(x, y) == 0 || !(p.lambert_light[size_t(light)].at(x, y) > 0)) continue;
             const Ray ray = primary_ray(scene.camera, frame, x + 0.5, y + 0.5);
             const Vec3d n{p.normal.at(x, y, 0), p.normal.at(x, y, 1), p.normal.at(x, y, 2)};
             const Vec3d ng = normalize(Vec3d{2.0 * ng_pass->at(x, y, 0) - 1.0, 2.0 * ng_pass->at(x, y, 1) - 1.0,
@@ -162,7 +163,7 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
         for (size_t i = 0; ok && i < q.passes.size(); ++i)
             ok = add_job(q.passes[i].variant.empty() ? kExact : q.passes[i].variant, pass_name(q.passes[i].term),
                          q.passes[i].light, int(i));
-        if (ok && q.falloff_extras) add_job(kPhysical, "geometric_normal", -1, -2);
+        if (ok && q.exclusion_extras) add_job(kPhysical, "geometric_normal", -1, -2);
         if (!ext.error.empty()) {
             // Drop this scene's jobs: nothing of it is rendered.
             while (!slots.empty() && slots.back().request == r) slots.pop_back(), batch.jobs.pop_back();
@@ -274,7 +275,7 @@ Adapter blender_adapter(const BlenderAdapterOptions& options) {
         return std::pair{std::move(p), std::string("Cycles shades every pixel: compared with phongref's phong shading")};
     };
     a.render = [options](const std::vector<RenderRequest>& r, const RunSettings& s) { return blender_render(r, s, options); };
-    a.falloff_exclusions = cycles_lambert_exclusions;
+    a.shading_exclusions = cycles_shading_exclusions;
     a.specular_lobe = cycles_glossy_lobe;
     return a;
 }

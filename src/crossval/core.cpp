@@ -98,7 +98,7 @@ struct CasePlan {
     std::vector<CheckSpec> checks;
     std::vector<TermPass> passes;
     std::vector<int> pass_of_check;  // index into passes, -1 for checks not measurable
-    bool falloff = false;
+    bool exclusions = false;  // some check needs the adapter's shading exclusions
 };
 
 CasePlan plan_case(const Adapter& adapter, const Scene& scene, const RenderResult& ref) {
@@ -116,7 +116,7 @@ CasePlan plan_case(const Adapter& adapter, const Scene& scene, const RenderResul
             if (p.passes[i].same_image(t)) index = int(i);
         if (index < 0) index = int(p.passes.size()), p.passes.push_back(t);
         p.pass_of_check.push_back(index);
-        p.falloff = p.falloff || c.kind == CheckKind::falloff;
+        p.exclusions = p.exclusions || c.kind == CheckKind::falloff || c.kind == CheckKind::highlights;
     }
     return p;
 }
@@ -309,7 +309,7 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
     c.spec = spec;
     FalloffFigures f;
     const int light = spec.light;
-    if (adapter.falloff_exclusions) f.excluded = adapter.falloff_exclusions(scene, light, ref, ext, region);
+    if (adapter.shading_exclusions) f.excluded = adapter.shading_exclusions(scene, light, ref, ext, region);
     const Image& ip = ref.render.passes.diffuse_light[size_t(light)];
     const Image& cosine = ref.render.passes.lambert_light[size_t(light)];
     const Precision noise = combine(ext_precision, kPhongrefPrecision);
@@ -464,7 +464,10 @@ CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const
                                                 point(pair.external->x, pair.external->y)
                                           : std::string("; the external image has none"));
         } else {
-            pair.external = fit_peak(ext_specular, -1, top, &region, noise, max_uncertainty);
+            // The same peak: measured with phongref's stencil, so that two nearly equal brightest
+            // pixels (a centre on a pixel boundary) cannot pick different ones in the two images.
+            const bool same_pixel_area = std::abs(top.x - at.x) <= 1 && std::abs(top.y - at.y) <= 1;
+            pair.external = fit_peak(ext_specular, -1, same_pixel_area ? at : top, &region, noise, max_uncertainty, same_pixel_area);
             if (!pair.external->position_determined) {
                 pair.failure = who + "the external image has no measurable peak near " + where + ": " + pair.external->position_reason;
             } else {
@@ -640,8 +643,10 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
             case CheckKind::highlights:
                 const Image lobe = adapter.specular_lobe ? adapter.specular_lobe(rr.scene, spec.light, ref)
                                                          : term_image(ref.render, Term::specular, spec.light);
-                r.checks.push_back(highlight_check(spec, adapter, e, prec, lobe, ref.object_id,
-                                                   region_for(masks, terms, Term::specular, spec.light), t));
+                Image region = region_for(masks, terms, Term::specular, spec.light);
+                const int excluded = adapter.shading_exclusions ? adapter.shading_exclusions(scene, spec.light, ref, ext, region) : 0;
+                r.checks.push_back(highlight_check(spec, adapter, e, prec, lobe, ref.object_id, region, t));
+                std::get<HighlightFigures>(r.checks.back().figures).excluded = excluded;
                 break;
         }
     }
@@ -797,7 +802,7 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
         q.scene = &cases[i].scene;
         q.name = cases[i].name.empty() ? "scene" + std::to_string(i) : cases[i].name;
         q.passes = plans[i].passes;
-        q.falloff_extras = plans[i].falloff;
+        q.exclusion_extras = plans[i].exclusions;
         if (!o.out_dir.empty()) q.work_dir = (fs::path(case_dir(i)) / "files").string();
         request_of[i] = int(requests.size());
         requests.push_back(std::move(q));

@@ -53,7 +53,7 @@ struct FalloffFigures {
     FalloffMeasure law;                  // on luminance
     double channel_max_rel_deviation = 0;  // max over channels with phongref's value above the floor
     int channel_worst_x = -1, channel_worst_y = -1, channel_worst = -1;
-    int excluded = 0;         // pixels the adapter leaves out on purpose (falloff_exclusions)
+    int excluded = 0;         // pixels the adapter leaves out on purpose (shading_exclusions)
     int below_floor = 0;      // lit pixels left out because the value is too small for its precision
 };
 
@@ -72,6 +72,7 @@ struct HighlightFigures {
     double max_distance_px = 0;
     double max_width_rel = 0;
     int widths_measured = 0;
+    int excluded = 0;                     // pixels the adapter leaves out on purpose (shading_exclusions)
 };
 
 struct CheckResult {

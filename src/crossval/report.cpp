@@ -78,6 +78,7 @@ json figures_json(const CheckResult& c) {
                 {"measured", f->measured},
                 {"max_distance_px", number(f->max_distance_px)},
                 {"widths_measured", f->widths_measured},
+                {"excluded", f->excluded},
                 {"max_width_rel", number(f->max_width_rel)}};
     }
     return json::object();
