@@ -527,7 +527,7 @@ TEST(Highlights, APeakOnAPixelBoundaryDoesNotFlip) {
     // Fitted from its own brightest pixel, b's lopsided lobe gets another 3-point vertex (it is
     // not a log-parabola), and the width on the line through that centre moves with it (0.7%
     // here): why the cross-validation fits the second image with the first one's stencil.
-    EXPECT_GT(std::abs(own.y - fa.y), 10 * std::abs(same.y - fa.y) + 1e-4);
+    EXPECT_GT(std::hypot(own.x - fa.x, own.y - fa.y), 10 * std::hypot(same.x - fa.x, same.y - fa.y) + 1e-4);
 }
 
 // The width needs both half-maximum crossings inside the region and at least two samples across.
