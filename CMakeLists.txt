@@ -99,7 +99,13 @@ if(PHONGREF_BUILD_TESTS)
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")
     add_dependencies(${test_name} phongref)
-    gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    # Generated scenes against the external renderers carry a label of their own
+    # (`ctest -L random`, `ctest -LE random`); they run in the normal suite too.
+    set(test_labels "")
+    if(test_name STREQUAL "random_crossval_test")
+      set(test_labels "random")
+    endif()
+    gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${test_labels}")
   endforeach()
 endif()
 

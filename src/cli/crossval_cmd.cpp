@@ -13,7 +13,7 @@
 #include "cli/commands.h"
 #include "crossval/blender_adapter.h"
 #include "crossval/core.h"
-#include "crossval/phongref_adapter.h"
+#include "crossval/mutation_run.h"
 #include "crossval/povray_adapter.h"
 #include "scene/load_scene.h"
 #include "scene/text_file.h"
@@ -70,7 +70,9 @@ std::optional<uint64_t> parse_seed(const std::string& s) {
 }
 
 struct MutationTally {
-    int scenes = 0, significant = 0, caught = 0, false_passes = 0, caught_insignificant = 0;
+    int scenes = 0;
+    int detectable = 0, caught = 0, passes_beyond_threshold = 0;  // beyond the thresholds
+    int clear = 0, false_passes = 0;                               // beyond twice the thresholds
     std::vector<std::string> false_pass_labels;
 };
 
@@ -125,27 +127,21 @@ int run_crossval(const CrossvalCommand& cmd) {
     }
     // ---- Mutations: the external renderer draws the mutated scene, phongref the original.
     if (!cmd.mutate.empty()) {
-        std::vector<Input> mutated;
-        for (size_t i = 0; i < inputs.size(); ++i) {
-            const size_t first = only_mutation ? 0 : i % std::size(kAllMutations);
-            for (size_t k = 0; k < (only_mutation ? 1 : std::size(kAllMutations)); ++k) {
-                const Mutation m = only_mutation ? *only_mutation : kAllMutations[(first + k) % std::size(kAllMutations)];
-                auto ms = mutate(inputs[i].c.scene, m, *seed * 1000003u + i);
-                if (!ms) continue;
-                Input in = inputs[i];
-                in.c.phongref_scene = in.c.scene;
-                in.c.scene = std::move(ms->scene);
-                in.c.mutation = std::string(to_string(m)) + ": " + ms->what;
-                in.c.name += "-" + std::string(to_string(m));
-                mutated.push_back(std::move(in));
-                break;
-            }
-        }
+        std::vector<CrossvalCase> cases;
+        for (const Input& in : inputs) cases.push_back(in.c);
+        std::vector<CrossvalCase> mutated = mutated_cases(cases, only_mutation, *seed);
         if (mutated.empty()) {
             report_error("crossval: no scene admits the mutation " + cmd.mutate);
             return kBadInput;
         }
-        inputs = std::move(mutated);
+        std::vector<Input> kept_inputs;
+        for (CrossvalCase& c : mutated) {
+            std::string json;
+            for (const Input& in : inputs)
+                if (in.c.label == c.label) json = in.json;
+            kept_inputs.push_back({std::move(c), std::move(json)});
+        }
+        inputs = std::move(kept_inputs);
     }
 
     std::vector<std::unique_ptr<Adapter>> adapters;
@@ -176,12 +172,13 @@ int run_crossval(const CrossvalCommand& cmd) {
         std::vector<CrossvalCase> batch;
         for (size_t i = begin; i < end; ++i) batch.push_back(inputs[i].c);
         for (const auto& a : adapters) {
-            const std::vector<Report> reports = crossval(*a, batch, options);
-            std::vector<Report> self;
-            if (!cmd.mutate.empty()) {
-                CrossvalOptions so = options;
-                so.out_dir.clear();
-                self = crossval(phongref_adapter(*a), batch, so);
+            std::vector<Report> reports;
+            std::vector<MutationVerdict> verdicts;
+            if (cmd.mutate.empty()) {
+                reports = crossval(*a, batch, options);
+            } else {
+                verdicts = judge_mutations(*a, batch, options);
+                for (const MutationVerdict& v : verdicts) reports.push_back(v.report);
             }
             for (size_t k = 0; k < reports.size(); ++k) {
                 const Report& r = reports[k];
@@ -190,28 +187,32 @@ int run_crossval(const CrossvalCommand& cmd) {
                 if (!r.error.empty()) ++errors;
                 else if (r.passed) ++passed;
                 else ++failed;
+                bool false_pass = false;
                 if (!cmd.mutate.empty()) {
-                    const Report& s = self[k];
-                    bool significant = false;
-                    for (const CheckResult& c : s.checks) significant = significant || c.status == Status::fail;
-                    j["mutation_significant"] = significant;
-                    MutationTally& t = tally[r.renderer + " " + r.mutation.substr(0, r.mutation.find(':'))];
+                    const MutationVerdict& v = verdicts[k];
+                    j["mutation"] = {{"detectable", v.detectable}, {"clearly_detectable", v.clearly_detectable}, {"false_pass", v.false_pass}};
+                    MutationTally& t = tally[r.renderer + " " + v.mutation_class];
                     ++t.scenes;
-                    t.significant += significant;
-                    if (significant && r.error.empty()) {
-                        if (r.passed) ++t.false_passes, t.false_pass_labels.push_back(r.scene_label);
-                        else ++t.caught;
-                    } else if (!significant && !r.passed) {
-                        ++t.caught_insignificant;
-                    }
+                    t.detectable += v.detectable;
+                    t.clear += v.clearly_detectable;
+                    false_pass = v.false_pass;
+                    if (v.false_pass) t.false_pass_labels.push_back(r.scene_label);
+                    t.false_passes += v.false_pass;
+                    t.passes_beyond_threshold += v.detectable && v.passed;
+                    t.caught += v.detectable && !v.passed;
                     if (!cmd.json)
-                        std::printf("  mutation %s by %s's own checks: %s\n", significant ? "detectable" : "below the thresholds",
-                                    "phongref", significant ? (r.passed ? "FALSE PASS" : "caught") : "not counted");
+                        std::printf("  mutation: %s; %s\n",
+                                    v.clearly_detectable ? "beyond twice the thresholds"
+                                    : v.detectable       ? "beyond the thresholds"
+                                                         : "within the thresholds (not counted)",
+                                    v.false_pass ? "FALSE PASS" : v.passed ? "passed" : "caught");
                 }
                 all.push_back(std::move(j));
-                // A generated scene that fails is kept, so that it can be run again by itself.
+                // A generated scene that fails (with --mutate: whose detectable mutation passed)
+                // is kept, so that it can be run again by itself.
                 const Input& in = inputs[begin + k];
-                if (!in.json.empty() && !r.passed && !cmd.out_dir.empty()) {
+                const bool keep = cmd.mutate.empty() ? !r.passed : false_pass;
+                if (!in.json.empty() && keep && !cmd.out_dir.empty()) {
                     const std::string path = (fs::path(cmd.out_dir) / "failed" / (in.c.name + ".json")).string();
                     std::error_code ec;
                     fs::create_directories(fs::path(path).parent_path(), ec);
@@ -227,11 +228,12 @@ int run_crossval(const CrossvalCommand& cmd) {
         nlohmann::json m = nlohmann::json::object();
         for (const auto& [k, t] : tally)
             m[k] = {{"scenes", t.scenes},
-                    {"significant", t.significant},
-                    {"caught", t.caught},
+                    {"beyond_thresholds", t.detectable},
+                    {"caught_beyond_thresholds", t.caught},
+                    {"passed_beyond_thresholds", t.passes_beyond_threshold},
+                    {"beyond_twice_thresholds", t.clear},
                     {"false_passes", t.false_passes},
-                    {"false_pass_scenes", t.false_pass_labels},
-                    {"failed_below_thresholds", t.caught_insignificant}};
+                    {"false_pass_scenes", t.false_pass_labels}};
         summary["mutations"] = m;
     }
     if (cmd.random > 0) summary["random"] = {{"count", cmd.random}, {"seed", *seed}, {"kept_failures", kept}};
@@ -241,9 +243,11 @@ int run_crossval(const CrossvalCommand& cmd) {
         std::printf("crossval: %d passed, %d failed, %d errors (%zu scenes x %zu renderers)\n", passed, failed, errors,
                     inputs.size(), adapters.size());
         if (!cmd.mutate.empty()) {
-            std::printf("%-36s %7s %12s %7s %12s\n", "renderer mutation", "scenes", "detectable", "caught", "false passes");
+            std::printf("%-32s %7s %9s %7s %7s %10s %12s\n", "renderer mutation", "scenes", "beyond 1x", "caught", "passed",
+                        "beyond 2x", "false passes");
             for (const auto& [k, t] : tally)
-                std::printf("%-36s %7d %12d %7d %12d\n", k.c_str(), t.scenes, t.significant, t.caught, t.false_passes);
+                std::printf("%-32s %7d %9d %7d %7d %10d %12d\n", k.c_str(), t.scenes, t.detectable, t.caught,
+                            t.passes_beyond_threshold, t.clear, t.false_passes);
         }
         if (!kept.empty()) std::printf("crossval: %zu failing generated scene(s) kept in %s/failed\n", kept.size(), cmd.out_dir.c_str());
     }

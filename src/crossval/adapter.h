@@ -151,6 +151,10 @@ struct Adapter {
     // external image's brightest value: lower for renderers whose highlight magnitudes are the
     // model's, higher where they are only shaped like it (microfacet lobes).
     double surplus_highlight_share = 0.1;
+    // The precision of the image the renderer returns for a term pass of a scene (its output
+    // format and exposure), so that phongref held to this renderer's checks (phongref_adapter.h)
+    // is judged with the data the renderer can give; nullptr: float values.
+    std::function<Precision(const Scene&, const TermPass&)> precision;
     // Refuses scenes the renderer cannot handle at all in this mode (bad input, exit code 3).
     std::function<Expected<bool>(const Scene&)> validate;
     // The checks this renderer supports on a scene, given its terms.

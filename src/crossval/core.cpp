@@ -222,6 +222,13 @@ Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCa
     return out;
 }
 
+Thresholds scaled(Thresholds t, double k) {
+    for (double* f : {&t.rmse, &t.max_abs, &t.pixel_share, &t.pixel_threshold, &t.falloff_rel, &t.falloff_fit_rel,
+                      &t.highlight_px, &t.highlight_width_rel})
+        *f *= k;
+    return t;
+}
+
 // ---- Masks ----------------------------------------------------------------------------------
 
 struct CaseMasks {
@@ -314,7 +321,7 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
     const Image& cosine = ref.render.passes.lambert_light[size_t(light)];
     const Precision noise = combine(ext_precision, kPhongrefPrecision);
     // Smallest value whose ratio the precision moves by at most kFalloffNoiseShare of the tolerance.
-    const double tol = kFalloffNoiseShare * t.falloff_rel;
+    const double tol = kFalloffNoiseShare * adapter.thresholds.falloff_rel;  // the data's, not a scene's own figure
     const double floor = noise.relative < tol ? noise.absolute / (tol - noise.relative) : INFINITY;
     std::vector<FalloffSample> samples;
     int lit = 0;
@@ -356,7 +363,7 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
         c.figures = f;
         return c;
     }
-    f.law = measure_falloff(samples, t.falloff_fit_rel, noise.relative * 2, kFalloffRatioBias);
+    f.law = measure_falloff(samples, adapter.thresholds.falloff_fit_rel, noise.relative * 2, kFalloffRatioBias);
     if (below_dev > f.law.max_rel_deviation) f.law.max_rel_deviation = below_dev, f.law.worst_x = below_x, f.law.worst_y = below_y;
     c.status = Status::pass;
     if (std::abs(f.law.scale - 1) > t.falloff_fit_rel)
@@ -398,7 +405,9 @@ CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const
     c.spec = spec;
     HighlightFigures f;
     const Precision noise = combine(ext_precision, kPhongrefPrecision);
-    const double max_uncertainty = kHighlightUncertaintyShare * t.highlight_px;
+    // Measurability is a property of the data: judged against the adapter's default, not a
+    // scene's (or a mutation run's) own threshold.
+    const double max_uncertainty = kHighlightUncertaintyShare * adapter.thresholds.highlight_px;
     const std::vector<double> ref_maxima = object_maxima(ref_specular, ids, region), ext_maxima = object_maxima(ext_specular, ids, region);
     auto of = [&](const std::vector<double>& maxima, PixelXY p) {
         const size_t id = size_t(ids.at(p.x, p.y));
@@ -568,14 +577,14 @@ Expected<bool> write_outputs(const std::string& dir, const Report& r, const Exte
 
 // `mask_out`, if given, receives the base mask with every light's discontinuities taken out.
 Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan& plan, const ReferenceRun& rr,
-                  const ExternalImages& ext, Image* mask_out) {
+                  const ExternalImages& ext, double threshold_scale, Image* mask_out) {
     Report r;
     r.renderer = adapter.name;
     r.scene_label = cs.label;
     r.mutation = cs.mutation;
     r.width = cs.scene.camera.width;
     r.height = cs.scene.camera.height;
-    r.thresholds = apply_scene_thresholds(adapter.thresholds, cs.scene.crossval);
+    r.thresholds = scaled(apply_scene_thresholds(adapter.thresholds, cs.scene.crossval), threshold_scale);
     r.substitution = rr.substitution;
     r.substitution_distance = rr.substitution_distance;
     r.approximations = rr.approximations;
@@ -786,7 +795,7 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
         r.analytic = o.analytic;
         r.width = cases[i].scene.camera.width;
         r.height = cases[i].scene.camera.height;
-        r.thresholds = apply_scene_thresholds(adapter.thresholds, cases[i].scene.crossval);
+        r.thresholds = scaled(apply_scene_thresholds(adapter.thresholds, cases[i].scene.crossval), o.threshold_scale);
         if (auto ok = check_crossval_input(adapter, cases[i], o); !ok) {
             r.error = ok.error().message;
             continue;
@@ -816,7 +825,7 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
         }
         const ExternalImages& ext = batch.scenes.at(size_t(request_of[i]));
         Image mask;
-        Report r = check_case(adapter, cases[i], plans[i], *refs[i], ext, o.out_dir.empty() ? nullptr : &mask);
+        Report r = check_case(adapter, cases[i], plans[i], *refs[i], ext, o.threshold_scale, o.out_dir.empty() ? nullptr : &mask);
         r.analytic = o.analytic;
         r.batch_wall_seconds = batch.wall_seconds;
         finish_report(r);

@@ -31,6 +31,9 @@ struct CrossvalOptions {
     std::string out_dir;       // empty: write nothing; else images, heat maps and report.json per scene
     RunSettings run;
     double heat_scale = 100;   // heat maps: white at |difference| = 1 / heat_scale
+    // Every threshold of the checks times this (after the scene's own): mutation runs ask
+    // whether a change exceeds twice the thresholds. The masks keep the adapter's defaults.
+    double threshold_scale = 1;
 };
 
 struct CrossvalCase {

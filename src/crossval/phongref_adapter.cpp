@@ -10,7 +10,8 @@ namespace phongref {
 
 namespace {
 
-BatchResult phongref_render(const std::vector<RenderRequest>& requests, const RunSettings& settings) {
+BatchResult phongref_render(const std::vector<RenderRequest>& requests, const RunSettings& settings,
+                            const std::function<Precision(const Scene&, const TermPass&)>& precision) {
     BatchResult out;
     const auto start = std::chrono::steady_clock::now();
     for (const RenderRequest& q : requests) {
@@ -29,7 +30,9 @@ BatchResult phongref_render(const std::vector<RenderRequest>& requests, const Ru
         ext.object_id = object_id_image(*q.scene, settings.threads);
         for (const TermPass& t : q.passes) {
             ext.passes.push_back(term_image(r, t.term, t.light));
-            ext.precision.push_back({0, 1e-6});  // the float kernels (core.cpp's kPhongrefPrecision)
+            // The policy's renderer's precision where it states one (a 16-bit PNG), else the
+            // float kernels' (core.cpp's kPhongrefPrecision).
+            ext.precision.push_back(precision ? precision(*q.scene, t) : Precision{0, 1e-6});
         }
         out.scenes.push_back(std::move(ext));
     }
@@ -45,8 +48,14 @@ Adapter phongref_adapter(const Adapter& policy) {
     a.display_name = "phongref (" + policy.display_name + "'s checks)";
     a.thresholds = policy.thresholds;
     a.surplus_highlight_share = policy.surplus_highlight_share;
+    // The policy's sampling offset too: the masks, and so what a mutation can be seen in, must
+    // be the ones the renderer's own run uses.
+    a.sample_offset_px = policy.sample_offset_px;
     a.checks = policy.checks;
-    a.render = phongref_render;
+    a.precision = policy.precision;
+    a.render = [precision = policy.precision](const std::vector<RenderRequest>& r, const RunSettings& s) {
+        return phongref_render(r, s, precision);
+    };
     return a;
 }
 

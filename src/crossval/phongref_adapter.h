@@ -8,8 +8,9 @@
 
 namespace phongref {
 
-// The policy's name, thresholds and checks; phongref renders. The policy's substitutions and
-// approximations are dropped (phongref renders what it is given); its falloff exclusions too.
+// The policy's name, thresholds, checks, sampling offset and output precision; phongref renders.
+// The policy's substitutions and approximations are dropped (phongref renders what it is
+// given); its shading exclusions and specular lobe too.
 Adapter phongref_adapter(const Adapter& policy);
 
 }  // namespace phongref

@@ -30,6 +30,9 @@ PovrayTerms povray_terms(Term t) {
 
 double exposure_for(double peak) { return peak > kExposurePeak ? kExposurePeak / peak : 1.0; }
 
+// Half a 16-bit step per summed file, over the exposure; POV-Ray's colours are floats.
+Precision png16_precision(int files, double exposure) { return {files * 0.5 / (65535.0 * exposure), 0x1p-24}; }
+
 // POV-Ray cannot light once per face (flat) or per vertex (Gouraud); it lights every pixel. The
 // comparison therefore runs against phongref rendering what POV-Ray can: flat -> the same facets
 // with their face normal as every vertex normal, lit per pixel; Gouraud -> Phong shading.
@@ -178,7 +181,7 @@ BatchResult povray_render(const std::vector<RenderRequest>& requests, const RunS
         if (ext.passes.size() <= size_t(s.pass)) ext.passes.resize(size_t(s.pass) + 1), ext.precision.resize(size_t(s.pass) + 1);
         ext.passes[size_t(s.pass)] = std::move(run.image);
         // Half a 16-bit step per summed file, over the exposure; POV-Ray's colours are floats.
-        ext.precision[size_t(s.pass)] = {s.passes * 0.5 / (65535.0 * s.exposure), 0x1p-24};
+        ext.precision[size_t(s.pass)] = png16_precision(s.passes, s.exposure);
     }
     return out;
 }
@@ -225,6 +228,15 @@ Adapter povray_adapter(const PovrayAdapterOptions& options) {
     a.checks = povray_checks;
     a.substitute = lit_per_pixel;
     a.approximations = [analytic](const Scene& s) { return povray_approximations(s, analytic); };
+    a.precision = [analytic](const Scene& s, const TermPass& t) {
+        PovrayOptions po;
+        po.analytic = analytic;
+        po.terms = povray_terms(t.term);
+        po.light = t.light;
+        po.exposure = exposure_for(t.expected_peak);
+        auto e = export_povray(s, po);
+        return png16_precision(e ? int(e->passes.size()) : 1, po.exposure);
+    };
     a.render = [analytic, jobs = options.jobs](const std::vector<RenderRequest>& r, const RunSettings& s) {
         return povray_render(r, s, analytic, jobs);
     };

@@ -66,10 +66,16 @@ Expected<PovrayRun> run_in(const std::string& program, const std::string& dir, c
                             .timeout_seconds = timeout,
                             .poll_milliseconds = 2,
                             .signal_as_status = true};
+    // POV-Ray 3.7.0.10 now and then fails while starting when many run side by side on a loaded
+    // machine: SIGSEGV (seen once in ~2,000 runs), or exit status 1 with "Timed out waiting for
+    // worker thread startup" (its own start-up limit). The same file then renders: such a
+    // failure is run again, twice at most.
+    auto failed_to_start = [&](const Expected<int>& st) {
+        if (!st) return false;
+        return *st > 128 || (*st == 1 && read_all(log).find("Timed out waiting for worker thread startup") != std::string::npos);
+    };
     auto status = run_process(argv, po);
-    // POV-Ray 3.7.0.10 now and then dies of SIGSEGV while starting, when many run side by side
-    // (seen once in ~2,000 runs; the same file then renders): a crash is run again, twice at most.
-    for (int retry = 0; retry < kCrashRetries && status && *status > 128; ++retry) status = run_process(argv, po);
+    for (int retry = 0; retry < kCrashRetries && failed_to_start(status); ++retry) status = run_process(argv, po);
     PovrayRun run;
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.log = read_all(log);
@@ -136,7 +142,7 @@ std::vector<Expected<PovrayExportRun>> run_povray_batch(const std::vector<Povray
         std::chrono::steady_clock::time_point start, end;
     };
     std::vector<Done> results(list.size());
-    if (jobs <= 0) jobs = int(std::clamp(4 * std::thread::hardware_concurrency(), 2u, 16u));
+    if (jobs <= 0) jobs = int(std::clamp(4 * std::thread::hardware_concurrency(), 2u, 8u));
     std::atomic<size_t> next{0};
     std::vector<std::thread> workers;
     for (int t = 0; t < std::min<int>(jobs, int(list.size())); ++t)

@@ -51,8 +51,9 @@ struct PovrayBatchItem {
 };
 
 // Every pass of every item, at most `jobs` POV-Ray processes at a time (0: four per hardware
-// thread, at most 16: POV-Ray's start-up is ~0.7 s of which ~0.03 s is CPU time, so processes
-// side by side cost little more than one; measured: 8 at once in 1.0 s on 2 cores, 16 in 1.4 s).
+// thread, at most 8: POV-Ray's start-up is ~0.7 s of which ~0.03 s is CPU time, so processes
+// side by side cost little more than one; measured: 8 at once in 1.0 s on 2 cores, 16 in 1.4 s,
+// but 16 beside other work made POV-Ray time out waiting for its own worker threads).
 // One result per item: an item whose pass fails (POV-Ray missing, timed out, exited non-zero, no
 // image) gets that error, and its folder is kept; the others are unaffected.
 std::vector<Expected<PovrayExportRun>> run_povray_batch(const std::vector<PovrayBatchItem>& items,
