@@ -209,7 +209,7 @@ double mapping_error(const Attenuation& k, double lo, double hi) {
 }
 
 TEST(PovrayExport, AttenuationMappings) {
-    // Exact cases (external-renderers.md) to rounding: 1e-12 relative.
+    // Exact cases (docs/povray.md, "Attenuation") to rounding: 1e-12 relative.
     constexpr double kExact = 1e-12;
     EXPECT_LT(mapping_error({2, 0, 0}, 0.5, 20), kExact);
     EXPECT_LT(mapping_error({1, 0.7, 0}, 0.5, 20), kExact);

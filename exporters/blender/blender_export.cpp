@@ -215,9 +215,21 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
     }
     w.out += "    ],\n";
     // The rasteriser's own triangles: positions and unit normals in world space, as floats.
+    const std::vector<WorldMesh> world = tessellate(scene);
+    {
+        // The coverage pass's depth channel: (Position - eye).forward / range (tessellate.h).
+        const CameraFrame f = camera_frame(scene.camera);
+        w.out += "    'coverage_depth': {'eye': ";
+        w.vec(f.eye);
+        w.out += ", 'forward': ";
+        w.vec(f.forward);
+        w.out += ", 'range': ";
+        w.num(coverage_depth_range(scene.camera, world));
+        w.out += "},\n";
+    }
     w.out += "    'meshes': [\n";
     int degenerate = 0;
-    for (const WorldMesh& mesh : tessellate(scene)) {
+    for (const WorldMesh& mesh : world) {
         const std::string& name = scene.objects[size_t(mesh.object)].name;
         w.out += "        {'name': " + python_string(name.empty() ? "object" + std::to_string(mesh.object) : name);
         w.out += ", 'material': " + std::to_string(mesh.material) + ",\n         'positions': [";

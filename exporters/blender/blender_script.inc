@@ -274,11 +274,20 @@ def exact_material(m, pass_name, lights):
 
 def coverage_material(name, index, count):
     """Red 1 wherever an object is hit (the comparison's silhouette mask), green (i + 1) / (n + 1)
-    on object i of n (its occlusion boundaries)."""
+    on object i of n (its occlusion boundaries), blue the eye-space depth over the encoded range
+    (which surface the pixel shows)."""
     mat = new_material(name)
     g = Nodes(mat.node_tree)
+    cd = SCENE['coverage_depth']
+    geo = g.nodes.new('ShaderNodeNewGeometry')
+    depth = g.math('DIVIDE', g.vmath('DOT_PRODUCT', g.vmath('SUBTRACT', geo.outputs['Position'], tuple(cd['eye'])),
+                                     tuple(cd['forward'])), cd['range'])
+    rgb = g.nodes.new('ShaderNodeCombineXYZ')
+    rgb.inputs[0].default_value = 1.0
+    rgb.inputs[1].default_value = (index + 1.0) / (count + 1.0)
+    g.links.new(depth, rgb.inputs[2])
     em = g.nodes.new('ShaderNodeEmission')
-    em.inputs['Color'].default_value = (1.0, (index + 1.0) / (count + 1.0), 0.0, 1.0)
+    g.links.new(rgb.outputs[0], em.inputs['Color'])
     em.inputs['Strength'].default_value = 1.0
     finish(g, mat, em.outputs[0])
     return mat

@@ -166,7 +166,7 @@ double tiny_fade_distance(double d_min, double p) {
     return std::max(std::max(d_min, 1e-3) * std::pow(1e-9, 1.0 / p), 1e-8);
 }
 
-// 1 / (alpha + beta d) with alpha > 0: exact with fade_power 1 (notes: external-renderers.md).
+// 1 / (alpha + beta d) with alpha > 0: exact with fade_power 1 (docs/povray.md, "Attenuation").
 FadeTerm linear_term(double alpha, double beta, double weight) {
     if (beta == 0) return {weight / alpha, 0, 0};
     return {weight / (2 * alpha), alpha / beta, 1};
@@ -413,7 +413,7 @@ FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
 
 std::vector<std::string> povray_arguments(const std::string& pov, const std::string& png, int width, int height) {
     // -D: no display; -A: no antialiasing, so one ray through each pixel centre; +FN16: 16-bit
-    // PNG; File_Gamma=1.0 with assumed_gamma 1.0 in the file: linear output (external-renderers.md).
+    // PNG; File_Gamma=1.0 with assumed_gamma 1.0 in the file: linear output (docs/povray.md, "linear light").
     return {"-D", "+I" + pov, "+O" + png, "+FN16", "File_Gamma=1.0", "+W" + std::to_string(width),
             "+H" + std::to_string(height), "-A", "+WT2"};
 }
@@ -508,8 +508,16 @@ std::string texture_sdl(const Context& ctx, const PassSpec& pass, const Material
     Rgbd pigment{0, 0, 0};
     std::string finish;
     if (pass.coverage) {
-        pigment = {1, 1, 1};
-        finish = "emission rgb <1, " + sdl_number(double(object + 1) / double(ctx.scene.objects.size() + 1)) + ", 0>";
+        // Red 1, green the object's id, blue its eye-space depth over coverage_depth_range: a
+        // function pigment ramps blue from 0 to 1 and emission passes each channel through.
+        const CameraFrame f = camera_frame(ctx.scene.camera);
+        const double range = coverage_depth_range(ctx.scene.camera, ctx.meshes);
+        const std::string depth = "((x - " + sdl_number(f.eye.x) + ") * " + sdl_number(f.forward.x) + " + (y - " +
+                                  sdl_number(f.eye.y) + ") * " + sdl_number(f.forward.y) + " + (z - " + sdl_number(f.eye.z) +
+                                  ") * " + sdl_number(f.forward.z) + ") / " + sdl_number(range);
+        return "texture { pigment { function { " + depth + " } color_map { [0 rgb <1, 1, 0>] [1 rgb <1, 1, 1>] } } "
+               "finish { emission rgb <1, " + sdl_number(double(object + 1) / double(ctx.scene.objects.size() + 1)) +
+               ", 1> diffuse 0 } }";
     } else if (pass.diffuse) {
         pigment = m.kd;
         if (has_lights && !is_black(m.kd)) finish += " diffuse " + sdl_number(pass.diffuse_scale);
@@ -609,8 +617,10 @@ std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::strin
              sdl_comment_text(m.name) + "\"\n";
         if (ctx.options.analytic) {
             if (const auto* sph = std::get_if<Sphere>(&o.shape)) {
-                s += "sphere { " + vec(sph->center) + ", " + sdl_number(sph->radius) + "\n  " + texture + "\n  " +
-                     matrix_sdl(o.transform) + "\n  no_shadow\n}\n";
+                // The texture after the matrix: in world space, so the coverage pass's depth
+                // function reads world coordinates (the other passes' textures are uniform).
+                s += "sphere { " + vec(sph->center) + ", " + sdl_number(sph->radius) + "\n  " + matrix_sdl(o.transform) +
+                     "\n  " + texture + "\n  no_shadow\n}\n";
             } else {
                 const Quad& q = std::get<Quad>(o.shape);
                 const Vec3d w = cross(q.normal, q.u);

@@ -19,8 +19,9 @@ enum class PovrayTerms {
     diffuse,   // sum_i att_i spot_i kd Ld_i max(n.l_i, 0)  (RenderPasses::diffuse)
     specular,  // sum_i att_i spot_i ks Ls_i S_i            (RenderPasses::specular)
     coverage,  // red 1 on every object, 0 elsewhere (silhouettes, for the comparison mask); green
-               // (i + 1) / (objects + 1) on object i (occlusion boundaries): the same encoding as
-               // the Blender exporter's coverage pass
+               // (i + 1) / (objects + 1) on object i (occlusion boundaries); blue the eye-space depth
+               // over coverage_depth_range (which surface is seen): the same encoding as the Blender
+               // exporter's coverage pass
 };
 const char* to_string(PovrayTerms terms);
 

@@ -107,6 +107,8 @@ struct ExternalImages {
     std::string error;             // non-empty: this scene's render failed (the rest is unset)
     Image coverage;                // 1 ch: 1 where a primary ray hits an object, 0 elsewhere
     Image object_id;               // 1 ch: the object index + 1, 0 where empty
+    Image depth;                   // 1 ch: eye-space depth of the surface seen (as phongref's depth
+                                   // pass), NaN where empty; empty image: the renderer gives none
     std::vector<Image> passes;     // 3 ch linear, in RenderRequest::passes order
     std::vector<Precision> precision;  // per pass
     std::vector<std::pair<std::string, Image>> extras;  // e.g. Blender's geometric normals

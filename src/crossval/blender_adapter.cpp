@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <sstream>
 
@@ -10,6 +11,7 @@
 #include "compare/falloff.h"
 #include "crossval/blender_runner.h"
 #include "scene/camera.h"
+#include "scene/tessellate.h"
 #include "shading/phong.h"
 
 namespace phongref {
@@ -199,13 +201,17 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
             // Coverage: red 1 on every object, green (i + 1) / (objects + 1) on object i.
             const int w = job.image.width(), h = job.image.height();
             const int objects = int(requests[s.request].scene->objects.size());
+            // Blue: the depth over coverage_depth_range, as the exporter wrote it.
+            const double range = coverage_depth_range(requests[s.request].scene->camera, tessellate(*requests[s.request].scene));
             ext.coverage = Image(w, h, 1);
             ext.object_id = Image(w, h, 1);
+            ext.depth = Image(w, h, 1, std::numeric_limits<float>::quiet_NaN());
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
                     const bool hit = job.image.at(x, y, 0) >= 0.5f;
                     ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
                     ext.object_id.at(x, y) = hit ? std::round(job.image.at(x, y, 1) * (objects + 1)) : 0.0f;
+                    if (hit) ext.depth.at(x, y) = float(job.image.at(x, y, 2) * range);
                 }
         } else if (s.pass == -2) {
             ext.extras.push_back({"geometric_normal", std::move(job.image)});

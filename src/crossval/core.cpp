@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "crossval/masks.h"
+#include "scene/tessellate.h"
 #include "scene/text_file.h"
 #include "shading/phong.h"
 
@@ -45,6 +46,11 @@ constexpr double kSteepShare = 0.25;
 // The shift of the two probe renders (sensitivity_mask): 8 of phongref's 1/256 px snapping steps,
 // so that the snapping does not swallow it; their changes are scaled to the adapter's offset.
 constexpr double kProbePx = 1.0 / 32.0;
+// Below this share of a light's brightest diffuse value a ratio is not taken, even from float
+// images: a relative deviation there is invisible (1e-4 of a 0.5 peak is 1/80 of an 8-bit step),
+// and a spot's cos^e or an attenuation can drive the values into float's denormal range, where
+// the ratio of two correct renderers is anything.
+constexpr double kFalloffFloorShare = 1e-4;
 // A light's falloff needs this many samples to say anything: with fewer the law is a handful
 // of pixels, which a single mis-sampled one could decide.
 constexpr int kMinFalloffSamples = 8;
@@ -248,6 +254,10 @@ CaseMasks build_masks(const Scene& scene, const Reference& ref, const ExternalIm
             if (!std::isfinite(p.depth.at(x, y))) shown.at(x, y) = 0;
     m.base = silhouette_mask(shown, ext.coverage, kErodePx);
     multiply_into(m.base, same_object_mask(ref.object_id, ext.object_id));
+    if (ext.depth.size() > 0) {
+        const double range = coverage_depth_range(scene.camera, tessellate(scene));
+        multiply_into(m.base, same_surface_mask(p.depth, ext.depth, range, report.depth_disagreements));
+    }
     multiply_into(m.base, fold_mask(p.depth));
     multiply_into(m.base, crease_mask(scene));
     multiply_into(m.base, grazing_mask(scene.camera, ref.positions, p.normal));
@@ -320,9 +330,14 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
     const Image& ip = ref.render.passes.diffuse_light[size_t(light)];
     const Image& cosine = ref.render.passes.lambert_light[size_t(light)];
     const Precision noise = combine(ext_precision, kPhongrefPrecision);
-    // Smallest value whose ratio the precision moves by at most kFalloffNoiseShare of the tolerance.
+    // Smallest value whose ratio the precision moves by at most kFalloffNoiseShare of the tolerance,
+    // and at least kFalloffFloorShare of the light's brightest value in the region.
     const double tol = kFalloffNoiseShare * adapter.thresholds.falloff_rel;  // the data's, not a scene's own figure
-    const double floor = noise.relative < tol ? noise.absolute / (tol - noise.relative) : INFINITY;
+    double peak = 0;
+    for (int y = 0; y < ip.height(); ++y)
+        for (int x = 0; x < ip.width(); ++x)
+            if (region.at(x, y) != 0) peak = std::max(peak, channel_value(ip, x, y, -1));
+    const double floor = std::max(noise.relative < tol ? noise.absolute / (tol - noise.relative) : INFINITY, kFalloffFloorShare * peak);
     std::vector<FalloffSample> samples;
     int lit = 0;
     double below_dev = 0;
@@ -343,8 +358,9 @@ CheckResult falloff_check(const CheckSpec& spec, const Adapter& adapter, const S
             samples.push_back({cosine.at(x, y), e / r, x, y});
             for (int ch = 0; ch < 3; ++ch) {
                 const double rc = ip.at(x, y, ch);
-                if (!(rc >= floor)) continue;
-                const double dev = std::abs(ext_diffuse.at(x, y, ch) / rc - 1);
+                if (!(rc > 0) || !(rc >= floor)) continue;
+                double dev = std::abs(ext_diffuse.at(x, y, ch) / rc - 1);
+                if (std::isnan(dev)) dev = std::numeric_limits<double>::infinity();  // a NaN in the external image fails
                 if (dev > f.channel_max_rel_deviation || f.channel_worst < 0)
                     f.channel_max_rel_deviation = dev, f.channel_worst_x = x, f.channel_worst_y = y, f.channel_worst = ch;
             }

@@ -104,6 +104,7 @@ struct Report {
     std::vector<Approximation> approximations;
     int64_t masked_pixels = 0, coverage_disagreements = 0, discontinuity_pixels = 0;
     int64_t object_disagreements = 0;  // pixels where the two renderers show different objects
+    int64_t depth_disagreements = 0;   // ... the same object at another depth (a crack, a fold)
     std::vector<CheckResult> checks;
     std::string error;                     // non-empty: the external render failed; no checks ran
     std::vector<std::string> failures;     // every failing line, checks' and the report's own

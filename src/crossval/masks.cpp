@@ -115,6 +115,26 @@ Image same_object_mask(const Image& ids_a, const Image& ids_b) {
     return mask;
 }
 
+Image same_surface_mask(const Image& depth, const Image& ext_depth, double range, int64_t& disagreements) {
+    const int w = depth.width(), h = depth.height();
+    std::vector<signed char> differs(size_t(w) * h, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double a = depth.at(x, y), b = ext_depth.at(x, y);
+            if (!std::isfinite(a) || std::isnan(b)) continue;  // empty in one: the coverage masks decide
+            if (std::abs(a - b) > 4 * range / 65535 + 1e-3 * a) differs[size_t(y) * w + x] = 1, ++disagreements;
+        }
+    Image mask(w, h, 1, 1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && differs[size_t(yy) * w + xx]) mask.at(x, y) = 0;
+                }
+    return mask;
+}
+
 Image fold_mask(const Image& depth) {
     const int w = depth.width(), h = depth.height();
     std::vector<signed char> kink(size_t(w) * h, 0);

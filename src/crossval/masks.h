@@ -22,6 +22,15 @@ Image object_id_image(const Scene& scene, int threads);
 // centre sees is decided by rounding, differently in each renderer.
 Image same_object_mask(const Image& ids_a, const Image& ids_b);
 
+// 1 where the external renderer's depth (its coverage pass's blue channel) is phongref's, and at
+// the 8 neighbours: the two see the same surface. Elsewhere one of them sees another part of the
+// same object (a ray slipping through a crack between two of a mesh's triangles, as POV-Ray's
+// mesh2 intersection now and then lets one, and hitting the far side). Tolerance: four 16-bit
+// steps of the encoded range plus 1e-3 of the depth (what two renderers' float intersections
+// differ by is far less; the next surface of a closed object lies much farther). Counts the
+// disagreeing pixels into `disagreements`.
+Image same_surface_mask(const Image& depth, const Image& ext_depth, double range, int64_t& disagreements);
+
 // 1 where the inverse depth (linear in screen space on any plane) has no kink at the pixel or
 // its neighbours: folds of one object in front of itself (a leg over a body), which neither
 // the coverage nor the object id shows.

@@ -130,6 +130,7 @@ std::string report_json(const Report& r) {
     j["mask"] = {{"masked_pixels", r.masked_pixels},
                  {"coverage_disagreements", r.coverage_disagreements},
                  {"object_disagreements", r.object_disagreements},
+                 {"depth_disagreements", r.depth_disagreements},
                  {"discontinuity_pixels", r.discontinuity_pixels}};
     json checks = json::array();
     for (const CheckResult& c : r.checks) {

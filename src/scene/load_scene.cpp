@@ -41,7 +41,7 @@ constexpr double kMaxMagnitude = 1e12;
 // the rounding of a few chained double operations (each ~1e-16 relative).
 constexpr double kSingularRatio = 1e-12;
 
-// Shortest round-trip form ("0.5", "180", "1e+300"), as the style guide asks of written numbers.
+// Shortest round-trip form ("0.5", "180", "1e+300"), so that a number quoted in a message reads back to the same value.
 std::string format_number(double d) {
     char buf[32];
     auto r = std::to_chars(buf, buf + sizeof buf, d);

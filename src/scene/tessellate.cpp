@@ -163,6 +163,14 @@ std::vector<WorldMesh> tessellate(const Scene& scene) {
     return out;
 }
 
+double coverage_depth_range(const Camera& camera, const std::vector<WorldMesh>& meshes) {
+    const Vec3d eye = camera.eye, forward = normalize(camera.target - camera.eye);
+    double far = camera.near;
+    for (const WorldMesh& m : meshes)
+        for (const Vec3& p : m.positions) far = std::max(far, dot(cast<double>(p) - eye, forward));
+    return std::min(far, camera.far);
+}
+
 size_t triangle_count(const std::vector<WorldMesh>& meshes) {
     size_t n = 0;
     for (const auto& m : meshes) n += m.triangles.size();

@@ -28,4 +28,9 @@ std::vector<Vec3d> smooth_normals(const std::vector<Vec3d>& positions,
 std::vector<WorldMesh> tessellate(const Scene& scene);
 size_t triangle_count(const std::vector<WorldMesh>& meshes);
 
+// The eye-space depth (along the view axis, as phongref's depth pass) up to which the exporters'
+// coverage passes encode depth in their blue channel as depth / range: the farthest vertex, at
+// most the far plane, at least the near plane. What a renderer shows lies in [0, range].
+double coverage_depth_range(const Camera& camera, const std::vector<WorldMesh>& meshes);
+
 }  // namespace phongref
