@@ -226,30 +226,26 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
 
 }  // namespace
 
+// The reasons are here; what each figure measures on the reference and generated scenes is in
+// docs/crossval-report.md ("Thresholds"), the one place for measured figures.
 Thresholds blender_thresholds() {
     Thresholds t;
-    // Exact mode, masked: both renderers evaluate the same float formula at the same pixel
-    // centre; what differs is float rounding of the hit point, the interpolation and pow().
-    // Measured over the 28 reference scenes: rmse <= 1.9e-5, except 3.2e-5 on spot_mesh.
+    // Exact mode: both renderers evaluate the same float formula at the same pixel centre; what
+    // differs is float rounding of the hit point, the interpolation and pow().
     t.rmse = 1e-4;
-    // Measured max <= 4.1e-4 (shininess 500: a 1e-7 change of n.h is 5e-5 relative), except
-    // 1.9e-3 on spot_mesh at a fold of the scanned mesh where the image changes by 0.2 per pixel:
-    // the rasteriser snaps vertices to 1/256 px (raster/setup.h), Cycles intersects in float.
-    // 3e-3 stays below one 8-bit step (3.9e-3).
+    // Below one 8-bit step (3.9e-3); a little above POV-Ray's because Cycles intersects in float
+    // where phongref snaps vertices to 1/256 px, which shows next to a scanned mesh's folds.
     t.max_abs = 3e-3;
     t.pixel_share = 1e-4;
     t.pixel_threshold = 4e-3;
-    // Physical mode Lambert law (point, sun and spot lights are exact in Cycles: no sampling
-    // noise): the largest per-pixel deviation <= 1e-3 on 21 of 22 lights, 7.4e-3 on spot_mesh
-    // next to a fold; the ratio's scale and exponent within 1.5e-4 of 1. A wrong power (4 pi
-    // instead of 4 pi^2) is a factor 1/pi; a light moved by 0.25 deviates 19%.
+    // Physical mode, Lambert law: point, sun and spot lights are exact in Cycles (no sampling
+    // noise at one sample), so the ratio's scale is held tighter than POV-Ray's 16-bit one; a
+    // wrong power (4 pi instead of 4 pi^2) is a factor 1/pi, a light moved by 2% several percent.
     t.falloff_rel = 1e-2;
     t.falloff_fit_rel = 1e-3;
-    // Highlights against Cycles' own lobe of the mapped material (cycles_glossy_lobe): the
-    // centres agree to <= 5e-3 px and the widths to <= 3e-4 on the reference and generated
-    // scenes, as POV-Ray's do against the model's lobe, so the POV-Ray thresholds apply (a
-    // mirrored light or another model moves a peak by pixels; halving the exponent widens the
-    // lobe by 41%).
+    // Highlights against Cycles' own lobe of the mapped material (cycles_glossy_lobe), as POV-Ray's
+    // against the model's: a mirrored light or another model moves a peak by pixels; halving the
+    // exponent widens the lobe by 41%.
     t.highlight_px = 0.2;
     t.highlight_width_rel = 0.01;
     return t;

@@ -193,23 +193,22 @@ BatchResult povray_render(const std::vector<RenderRequest>& requests, const RunS
 
 }  // namespace
 
+// The reasons are here; what each figure measures on the reference and generated scenes is in
+// docs/crossval-report.md ("Thresholds"), the one place for measured figures.
 Thresholds povray_thresholds() {
     Thresholds t;
-    // Measured on the 28 reference scenes (docs/crossval-report.md): total and per-term rmse
-    // <= 2.7e-5 (16-bit PNG steps alone give 4.4e-6 rms), so 1e-4 leaves 3x headroom.
+    // 16-bit PNG steps alone give 4.4e-6 rms; the worst measured rmse is a quarter of 1e-4.
     t.rmse = 1e-4;
-    // Largest masked difference measured 4e-4 (spot_mesh: tessellated folds); 2e-3 stays below
-    // one 8-bit step (3.9e-3), so a failure means a visible error somewhere.
+    // Below one 8-bit step (3.9e-3): a failure means a visible error somewhere.
     t.max_abs = 2e-3;
-    t.pixel_share = 1e-4;  // measured 0; ~6 pixels of a 256x256 image
-    t.pixel_threshold = 4e-3;
-    // Lambert ratio: measured <= 6.3e-3 (spot_mesh near a fold), <= 1.3e-3 elsewhere.
+    t.pixel_share = 1e-4;       // ~6 pixels of a 256x256 image visibly off
+    t.pixel_threshold = 4e-3;   // just above one 8-bit step
+    // A light moved by 2% of its distance changes the ratio by several percent.
     t.falloff_rel = 1e-2;
     t.falloff_fit_rel = 1e-2;
-    // Highlight centres: measured <= 0.12 px (flat facets), <= 0.075 px on smooth surfaces; a
-    // mirrored light or another model moves the peak by many pixels.
+    // A mirrored light or the other specular model moves a peak by pixels.
     t.highlight_px = 0.2;
-    // |FWHM ratio - 1|: measured <= 3e-4; halving the shininess changes it by ~40%.
+    // Halving the shininess widens the lobe by ~40%.
     t.highlight_width_rel = 0.01;
     return t;
 }
