@@ -120,6 +120,11 @@ struct ExternalImages {
     const Image* extra(const std::string& name) const;
 };
 
+// Decodes the coverage pass both exporters write (red 1 on every object, green (i + 1) /
+// (objects + 1) on object i, blue the eye-space depth over coverage_depth_range) into
+// ext.coverage, ext.object_id and ext.depth.
+void decode_coverage(const Image& rgb, const Scene& scene, ExternalImages& ext);
+
 struct BatchResult {
     std::vector<ExternalImages> scenes;  // in request order
     double wall_seconds = 0;             // the whole batch, start-up included

@@ -198,21 +198,7 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
         if (!requests[s.request].work_dir.empty())
             ext.files.push_back((fs::path("files") / fs::path(job.path).filename()).string());
         if (s.pass == -1) {
-            // Coverage: red 1 on every object, green (i + 1) / (objects + 1) on object i.
-            const int w = job.image.width(), h = job.image.height();
-            const int objects = int(requests[s.request].scene->objects.size());
-            // Blue: the depth over coverage_depth_range, as the exporter wrote it.
-            const double range = coverage_depth_range(requests[s.request].scene->camera, tessellate(*requests[s.request].scene));
-            ext.coverage = Image(w, h, 1);
-            ext.object_id = Image(w, h, 1);
-            ext.depth = Image(w, h, 1, std::numeric_limits<float>::quiet_NaN());
-            for (int y = 0; y < h; ++y)
-                for (int x = 0; x < w; ++x) {
-                    const bool hit = job.image.at(x, y, 0) >= 0.5f;
-                    ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
-                    ext.object_id.at(x, y) = hit ? std::round(job.image.at(x, y, 1) * (objects + 1)) : 0.0f;
-                    if (hit) ext.depth.at(x, y) = float(job.image.at(x, y, 2) * range);
-                }
+            decode_coverage(job.image, *requests[s.request].scene, ext);
         } else if (s.pass == -2) {
             ext.extras.push_back({"geometric_normal", std::move(job.image)});
         } else {

@@ -84,13 +84,6 @@ std::string num(double v) {
 std::string pixel(int x, int y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
 std::string point(double x, double y) { return "(" + num(x) + ", " + num(y) + ")"; }
 
-double max_luminance(const Image& im, const Image* region = nullptr) {
-    double m = 0;
-    for (int y = 0; y < im.height(); ++y)
-        for (int x = 0; x < im.width(); ++x)
-            if (!region || region->at(x, y) != 0) m = std::max(m, channel_value(im, x, y, -1));
-    return m;
-}
 double max_value(const Image& im) {
     double m = 0;
     for (size_t i = 0; i < im.size(); ++i) m = std::max(m, double(im.data()[i]));
@@ -743,6 +736,22 @@ SceneTerms scene_terms(const Scene& s) {
         }
     }
     return t;
+}
+
+void decode_coverage(const Image& rgb, const Scene& scene, ExternalImages& ext) {
+    const int w = rgb.width(), h = rgb.height();
+    const int objects = int(scene.objects.size());
+    const double range = coverage_depth_range(scene.camera, tessellate(scene));
+    ext.coverage = Image(w, h, 1);
+    ext.object_id = Image(w, h, 1);
+    ext.depth = Image(w, h, 1, std::numeric_limits<float>::quiet_NaN());
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const bool hit = rgb.at(x, y, 0) >= 0.5f;
+            ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
+            ext.object_id.at(x, y) = hit ? std::round(rgb.at(x, y, 1) * (objects + 1)) : 0.0f;
+            if (hit) ext.depth.at(x, y) = float(rgb.at(x, y, 2) * range);
+        }
 }
 
 const Image* ExternalImages::extra(const std::string& name) const {

@@ -59,6 +59,19 @@ Image flag_steps(const std::vector<signed char>& flag, const Image& positions) {
     return out;
 }
 
+// 0 at every pixel whose 3x3 neighbourhood holds a flagged pixel, 1 elsewhere.
+Image zero_around(const std::vector<signed char>& flagged, int w, int h) {
+    Image mask(w, h, 1, 1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && flagged[size_t(yy) * w + xx] == 1) mask.at(x, y) = 0;
+                }
+    return mask;
+}
+
 }  // namespace
 
 Image world_positions(const Camera& camera, const Image& depth) {
@@ -124,15 +137,7 @@ Image same_surface_mask(const Image& depth, const Image& ext_depth, double range
             if (!std::isfinite(a) || std::isnan(b)) continue;  // empty in one: the coverage masks decide
             if (std::abs(a - b) > 4 * range / 65535 + 1e-3 * a) differs[size_t(y) * w + x] = 1, ++disagreements;
         }
-    Image mask(w, h, 1, 1.0f);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && differs[size_t(yy) * w + xx]) mask.at(x, y) = 0;
-                }
-    return mask;
+    return zero_around(differs, w, h);
 }
 
 Image fold_mask(const Image& depth) {
@@ -146,15 +151,7 @@ Image fold_mask(const Image& depth) {
             const double dy = std::abs(inv(x, y - 1) - 2 * c + inv(x, y + 1));
             if (std::max(dx, dy) > kDepthKink * c) kink[size_t(y) * w + x] = 1;
         }
-    Image mask(w, h, 1, 1.0f);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && kink[size_t(yy) * w + xx]) mask.at(x, y) = 0;
-                }
-    return mask;
+    return zero_around(kink, w, h);
 }
 
 Image grazing_mask(const Camera& camera, const Image& positions, const Image& normals) {
@@ -168,16 +165,7 @@ Image grazing_mask(const Camera& camera, const Image& positions, const Image& no
             const Vec3d v = ortho ? -frame.forward : normalize(frame.eye - at3(positions, x, y));
             grazing[size_t(y) * w + x] = dot(at3(normals, x, y), v) < kGrazingNdotV;
         }
-    // The grazing pixels themselves and their neighbours.
-    Image mask(w, h, 1, 1.0f);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx >= 0 && yy >= 0 && xx < w && yy < h && grazing[size_t(yy) * w + xx] == 1) mask.at(x, y) = 0;
-                }
-    return mask;
+    return zero_around(grazing, w, h);  // the grazing pixels themselves and their neighbours
 }
 
 LightContinuity light_continuity(const Light& light, const Image& positions, const Image& normals) {

@@ -165,21 +165,7 @@ BatchResult povray_render(const std::vector<RenderRequest>& requests, const RunS
             for (const PovrayPass& p : items[k].exported.passes)
                 ext.files.push_back((std::filesystem::path("files") / (items[k].name + "." + p.name + ".pov")).string());
         if (s.pass < 0) {
-            // Coverage: red 1 on every object, green (i + 1) / (objects + 1) on object i.
-            const int w = run.image.width(), h = run.image.height();
-            const int objects = int(requests[s.request].scene->objects.size());
-            // Blue: the depth over coverage_depth_range, as the exporter wrote it.
-            const double range = coverage_depth_range(requests[s.request].scene->camera, tessellate(*requests[s.request].scene));
-            ext.coverage = Image(w, h, 1);
-            ext.object_id = Image(w, h, 1);
-            ext.depth = Image(w, h, 1, std::numeric_limits<float>::quiet_NaN());
-            for (int y = 0; y < h; ++y)
-                for (int x = 0; x < w; ++x) {
-                    const bool hit = run.image.at(x, y, 0) >= 0.5f;
-                    ext.coverage.at(x, y) = hit ? 1.0f : 0.0f;
-                    ext.object_id.at(x, y) = hit ? std::round(run.image.at(x, y, 1) * (objects + 1)) : 0.0f;
-                    if (hit) ext.depth.at(x, y) = float(run.image.at(x, y, 2) * range);
-                }
+            decode_coverage(run.image, *requests[s.request].scene, ext);
             continue;
         }
         ext.clipped_samples += run.saturated_samples;
