@@ -100,6 +100,7 @@ struct RenderRequest {
     std::vector<TermPass> passes;  // the images wanted, besides coverage and object ids
     bool exclusion_extras = false; // also whatever shading_exclusions needs
     std::string work_dir;          // where this scene's files go; empty: a temporary folder
+    int case_index = -1;           // the case's index in the core's batch
 };
 
 // What came back for one scene.

@@ -803,7 +803,8 @@ Expected<bool> check_crossval_input(const Adapter& adapter, const CrossvalCase& 
     return true;
 }
 
-std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalCase>& cases, const CrossvalOptions& o) {
+std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalCase>& cases, const CrossvalOptions& o,
+                             std::vector<ExternalImages>* externals) {
     std::vector<Report> reports(cases.size());
     std::vector<std::optional<ReferenceRun>> refs(cases.size());
     std::vector<CasePlan> plans(cases.size());
@@ -837,6 +838,7 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
         q.name = cases[i].name.empty() ? "scene" + std::to_string(i) : cases[i].name;
         q.passes = plans[i].passes;
         q.exclusion_extras = plans[i].exclusions;
+        q.case_index = int(i);
         if (!o.out_dir.empty()) q.work_dir = (fs::path(case_dir(i)) / "files").string();
         request_of[i] = int(requests.size());
         requests.push_back(std::move(q));
@@ -870,6 +872,11 @@ std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalC
             }
         }
         reports[i] = std::move(r);
+    }
+    if (externals) {
+        externals->assign(cases.size(), ExternalImages{});
+        for (size_t i = 0; i < cases.size(); ++i)
+            if (request_of[i] >= 0) (*externals)[i] = std::move(batch.scenes[size_t(request_of[i])]);
     }
     return reports;
 }

@@ -122,8 +122,10 @@ Expected<bool> check_crossval_input(const Adapter& adapter, const CrossvalCase& 
 
 // Runs the whole pipeline over a batch; one report per case, in order. A case whose external
 // render fails gets a report with `error` set; the rest still run.
+// With `externals`, also what the renderer returned, per case (empty for a case that did not
+// reach the renderer): mutation runs hold phongref to the renderer's visibility.
 std::vector<Report> crossval(const Adapter& adapter, const std::vector<CrossvalCase>& cases,
-                             const CrossvalOptions& options = {});
+                             const CrossvalOptions& options = {}, std::vector<ExternalImages>* externals = nullptr);
 
 std::string report_json(const Report& report);     // docs/crossval-report.md
 std::string report_summary(const Report& report);  // a few lines for a terminal

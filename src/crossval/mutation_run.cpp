@@ -31,10 +31,13 @@ std::vector<CrossvalCase> mutated_cases(const std::vector<CrossvalCase>& inputs,
 
 std::vector<MutationVerdict> judge_mutations(const Adapter& adapter, const std::vector<CrossvalCase>& mutated,
                                              const CrossvalOptions& options) {
-    std::vector<Report> reports = crossval(adapter, mutated, options);
+    auto externals = std::make_shared<std::vector<ExternalImages>>();
+    std::vector<Report> reports = crossval(adapter, mutated, options, externals.get());
     CrossvalOptions quiet = options;
     quiet.out_dir.clear();  // phongref's own side writes no files
-    const Adapter own = phongref_adapter(adapter);
+    // phongref with the renderer's checks and what the renderer saw: only what the renderer's
+    // run could compare counts towards a mutation being detectable.
+    const Adapter own = phongref_adapter(adapter, externals);
     std::vector<Report> self = crossval(own, mutated, quiet);
     CrossvalOptions doubled = quiet;
     doubled.threshold_scale = kClearMargin;

@@ -11,7 +11,8 @@ namespace phongref {
 namespace {
 
 BatchResult phongref_render(const std::vector<RenderRequest>& requests, const RunSettings& settings,
-                            const std::function<Precision(const Scene&, const TermPass&)>& precision) {
+                            const std::function<Precision(const Scene&, const TermPass&)>& precision,
+                            const std::vector<ExternalImages>* visibility) {
     BatchResult out;
     const auto start = std::chrono::steady_clock::now();
     for (const RenderRequest& q : requests) {
@@ -23,11 +24,23 @@ BatchResult phongref_render(const std::vector<RenderRequest>& requests, const Ru
         ExternalImages ext;
         ext.seconds = ext.process_seconds = r.stats.seconds;
         const int w = r.color.width(), h = r.color.height();
-        ext.coverage = Image(w, h, 1);
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x)
-                ext.coverage.at(x, y) = r.passes.coverage.at(x, y) >= kFullCoverage && std::isfinite(r.passes.depth.at(x, y)) ? 1.0f : 0.0f;
-        ext.object_id = object_id_image(*q.scene, settings.threads);
+        const ExternalImages* seen = visibility && q.case_index >= 0 && size_t(q.case_index) < visibility->size() &&
+                                             (*visibility)[size_t(q.case_index)].coverage.size() > 0
+                                         ? &(*visibility)[size_t(q.case_index)]
+                                         : nullptr;
+        if (seen) {
+            ext.coverage = seen->coverage;
+            ext.object_id = seen->object_id;
+            ext.depth = seen->depth;
+            ext.extras = seen->extras;
+        } else {
+            ext.coverage = Image(w, h, 1);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x)
+                    ext.coverage.at(x, y) =
+                        r.passes.coverage.at(x, y) >= kFullCoverage && std::isfinite(r.passes.depth.at(x, y)) ? 1.0f : 0.0f;
+            ext.object_id = object_id_image(*q.scene, settings.threads);
+        }
         for (const TermPass& t : q.passes) {
             ext.passes.push_back(term_image(r, t.term, t.light));
             // The policy's renderer's precision where it states one (a 16-bit PNG), else the
@@ -42,7 +55,7 @@ BatchResult phongref_render(const std::vector<RenderRequest>& requests, const Ru
 
 }  // namespace
 
-Adapter phongref_adapter(const Adapter& policy) {
+Adapter phongref_adapter(const Adapter& policy, std::shared_ptr<const std::vector<ExternalImages>> visibility) {
     Adapter a;
     a.name = policy.name;
     a.display_name = "phongref (" + policy.display_name + "'s checks)";
@@ -53,8 +66,9 @@ Adapter phongref_adapter(const Adapter& policy) {
     a.sample_offset_px = policy.sample_offset_px;
     a.checks = policy.checks;
     a.precision = policy.precision;
-    a.render = [precision = policy.precision](const std::vector<RenderRequest>& r, const RunSettings& s) {
-        return phongref_render(r, s, precision);
+    if (visibility) a.shading_exclusions = policy.shading_exclusions;
+    a.render = [precision = policy.precision, visibility](const std::vector<RenderRequest>& r, const RunSettings& s) {
+        return phongref_render(r, s, precision, visibility.get());
     };
     return a;
 }

@@ -4,6 +4,8 @@
 // checks against phongref's render of the original. Not for: validating phongref (it agrees
 // with itself by construction).
 #pragma once
+#include <memory>
+
 #include "crossval/adapter.h"
 
 namespace phongref {
@@ -11,6 +13,10 @@ namespace phongref {
 // The policy's name, thresholds, checks, sampling offset and output precision; phongref renders.
 // The policy's substitutions and approximations are dropped (phongref renders what it is
 // given); its shading exclusions and specular lobe too.
-Adapter phongref_adapter(const Adapter& policy);
+// With `visibility` (what the policy's renderer returned for the same cases, by case index),
+// the coverage, object ids, depth and extras come from there, and the policy's shading
+// exclusions apply: the masks are then exactly the renderer's run's.
+Adapter phongref_adapter(const Adapter& policy,
+                         std::shared_ptr<const std::vector<ExternalImages>> visibility = nullptr);
 
 }  // namespace phongref
