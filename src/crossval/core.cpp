@@ -486,6 +486,10 @@ CheckResult highlight_check(const CheckSpec& spec, const Adapter& adapter, const
             // pixels (a centre on a pixel boundary) cannot pick different ones in the two images.
             const bool same_pixel_area = std::abs(top.x - at.x) <= 1 && std::abs(top.y - at.y) <= 1;
             pair.external = fit_peak(ext_specular, -1, same_pixel_area ? at : top, &region, noise, max_uncertainty, same_pixel_area);
+            // phongref's stencil does not straddle the external peak when it lies a pixel over
+            // (a curve that does not turn down there): measure the external peak on its own.
+            if (!pair.external->position_determined && same_pixel_area && !(top.x == at.x && top.y == at.y))
+                pair.external = fit_peak(ext_specular, -1, top, &region, noise, max_uncertainty);
             if (!pair.external->position_determined) {
                 pair.failure = who + "the external image has no measurable peak near " + where + ": " + pair.external->position_reason;
             } else {
