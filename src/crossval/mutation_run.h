@@ -21,8 +21,8 @@ std::vector<CrossvalCase> mutated_cases(const std::vector<CrossvalCase>& inputs,
                                         uint64_t seed);
 
 // A mutation is clearly detectable when phongref's own render of it fails the renderer's checks
-// even with every threshold doubled. The renderers' agreement on correct scenes uses up to ~2/3
-// of a threshold (docs/crossval-report.md: spot_mesh's falloff 6.3e-3 of 1e-2), so a change of
+// even with every threshold doubled. The renderers' agreement on correct scenes uses at most 0.40
+// of a threshold (docs/crossval-report.md, over 200 generated scenes per renderer), so a change of
 // more than twice the threshold cannot hide behind it; between once and twice the threshold a
 // correct renderer's own error can cancel part of the change, and those are counted apart.
 inline constexpr double kClearMargin = 2.0;
