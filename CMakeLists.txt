@@ -83,13 +83,19 @@ file(GLOB crossval_sources CONFIGURE_DEPENDS src/crossval/*.cpp)
 add_library(phongref_crossval STATIC ${crossval_sources})
 target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters phongref_scenegen)
 
+# The coursework grader: assignments, the rubric's measurements, the mistake diagnosis, reports.
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+file(GLOB grade_sources CONFIGURE_DEPENDS src/grade/*.cpp)
+add_library(phongref_grade STATIC ${grade_sources})
+target_link_libraries(phongref_grade PUBLIC phongref_crossval phongref_runreport PRIVATE PkgConfig::TOMLPP)
+
 file(GLOB runreport_sources CONFIGURE_DEPENDS src/runreport/*.cpp)
 add_library(phongref_runreport STATIC ${runreport_sources})
 target_link_libraries(phongref_runreport PUBLIC phongref_core)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})
-target_link_libraries(phongref PRIVATE phongref_crossval phongref_runreport CLI11::CLI11)
+target_link_libraries(phongref PRIVATE phongref_crossval phongref_grade phongref_runreport CLI11::CLI11)
 target_compile_definitions(phongref PRIVATE PHONGREF_VERSION="${PROJECT_VERSION}")
 # `crossval --random` draws meshes from the repository's reference meshes unless --meshes says otherwise.
 target_compile_definitions(phongref PRIVATE PHONGREF_MESH_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference_scenes/meshes")
@@ -102,7 +108,7 @@ if(PHONGREF_BUILD_TESTS)
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_executable(${test_name} ${test_source} tests/support.cpp)
-    target_link_libraries(${test_name} PRIVATE phongref_crossval phongref_runreport GTest::gtest_main)
+    target_link_libraries(${test_name} PRIVATE phongref_crossval phongref_grade phongref_runreport GTest::gtest_main)
     target_compile_definitions(${test_name} PRIVATE
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")

@@ -14,7 +14,7 @@ cd "$here"
 packages=(
   g++ make cmake pkg-config
   libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev
-  libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev
+  libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev libtomlplusplus-dev
   googletest libgtest-dev libbenchmark-dev
   povray povray-includes blender chromium
   clang-14 libclang-rt-14-dev

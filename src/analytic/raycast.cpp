@@ -111,6 +111,10 @@ Expected<std::vector<ExactObject>> exact_objects(const Scene& scene) {
 
 Expected<RenderResult> render_analytic(const Scene& scene, const RenderOptions& options) {
     const auto start = std::chrono::steady_clock::now();
+    // The reference answers "what is right"; a mistaken image comes from the rasteriser only,
+    // and ignoring the request would hand back a correct image labelled as a mistaken one.
+    if (!options.mistakes.empty())
+        return Error{"the analytic mode renders the model as specified; mistakes (--mistake) are options of the rasteriser only"};
     if (options.shading && *options.shading != ShadingMode::phong)
         return Error{"the analytic mode evaluates the model per sample (Phong shading); flat and Gouraud need a mesh"};
     auto objects = exact_objects(scene);

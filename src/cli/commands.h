@@ -3,6 +3,8 @@
 // folder talks to the user and chooses exit codes.
 #pragma once
 #include <functional>
+#include <optional>
+#include <utility>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -30,6 +32,10 @@ void add_export_command(CLI::App& app, Action& action);
 void add_crossval_command(CLI::App& app, Action& action);
 void add_convert_command(CLI::App& app, Action& action);
 void add_compare_command(CLI::App& app, Action& action);
+void add_grade_command(CLI::App& app, Action& action);
+
+// --shard I/N of the batch commands: 1 <= I <= N, or nullopt.
+std::optional<std::pair<long, long>> parse_shard(const std::string& s);
 
 // How every command reads scene files (--allow-outside, --strict, --scene: options of the app,
 // accepted after any subcommand).

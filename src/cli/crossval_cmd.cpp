@@ -73,14 +73,6 @@ std::optional<uint64_t> parse_seed(const std::string& s) {
     return v;
 }
 
-// --shard I/N: 1 <= I <= N.
-std::optional<std::pair<long, long>> parse_shard(const std::string& s) {
-    const size_t slash = s.find('/');
-    if (slash == std::string::npos) return std::nullopt;
-    const auto i = parse_seed(s.substr(0, slash)), n = parse_seed(s.substr(slash + 1));
-    if (!i || !n || *i < 1 || *n < 1 || *i > *n || *n > uint64_t(kMaxRandomScenes) * 10) return std::nullopt;
-    return std::pair<long, long>{long(*i), long(*n)};
-}
 
 // One scene of the run, before it is loaded: the run's document lists them all, shards too.
 struct Planned {
@@ -416,6 +408,14 @@ int run_merge(const MergeCommand& cmd) {
 }
 
 }  // namespace
+
+std::optional<std::pair<long, long>> parse_shard(const std::string& s) {
+    const size_t slash = s.find('/');
+    if (slash == std::string::npos) return std::nullopt;
+    const auto i = parse_seed(s.substr(0, slash)), n = parse_seed(s.substr(slash + 1));
+    if (!i || !n || *i < 1 || *n < 1 || *i > *n || *n > uint64_t(kMaxRandomScenes) * 10) return std::nullopt;
+    return std::pair<long, long>{long(*i), long(*n)};
+}
 
 void add_crossval_command(CLI::App& app, Action& action) {
     auto cmd = std::make_shared<CrossvalCommand>();

@@ -46,6 +46,12 @@ void Progress::finished(const std::string& scene, const std::string& renderer, c
     draw(true);
 }
 
+void Progress::counted() {
+    std::lock_guard lock(mutex_);
+    ++finished_;
+    draw(false);
+}
+
 void Progress::close() {
     std::lock_guard lock(mutex_);
     if (enabled_ && tty_ && !closed_) std::fprintf(stderr, "\r\033[K");

@@ -17,6 +17,7 @@ public:
     ~Progress();
     void rendered();  // a unit's external render is back (counts half a unit in the estimate)
     void finished(const std::string& scene, const std::string& renderer, const std::string& verdict, const std::string& worst);
+    void counted();   // a unit is done, with no line of its own (a student's scene before the last)
     void close();     // clears the bar (a terminal) so that the table prints on a clean line
 
 private:

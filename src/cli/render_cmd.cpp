@@ -1,5 +1,6 @@
 // `phongref render`: rasterise (or ray-cast, --analytic) a scene to PNG or EXR, with passes.
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include "image/image.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
+#include "scene/text_file.h"
 
 namespace phongref::cli {
 
@@ -18,7 +20,47 @@ struct RenderCommand {
     std::string scene, output, shading, passes_dir;
     int aa = 1, threads = 0;
     bool analytic = false, per_light = false, quiet = false;
+    std::vector<std::string> mistake_names;
+    double shininess_factor = 1;
+    bool shininess_factor_given = false;
+    Mistakes mistakes;  // from the two above
 };
+
+// --mistake NAME (repeatable) and --shininess-factor X into a Mistakes; false after reporting.
+bool parse_mistakes(RenderCommand& cmd) {
+    for (const std::string& name : cmd.mistake_names) {
+        const std::optional<Mistake> m = parse_mistake(name);
+        if (!m) {
+            std::string known;
+            for (Mistake k : kAllMistakes) known += (known.empty() ? "" : ", ") + std::string(mistake_name(k));
+            report_error("--mistake " + name + ": unknown mistake; known: " + known);
+            return false;
+        }
+        cmd.mistakes.add(*m);
+    }
+    const bool scaled = cmd.mistakes.has(Mistake::shininess_scaled);
+    if (cmd.shininess_factor_given && !scaled) {
+        report_error("--shininess-factor needs --mistake shininess-scaled");
+        return false;
+    }
+    if (scaled && !cmd.shininess_factor_given) {
+        report_error("--mistake shininess-scaled needs --shininess-factor X");
+        return false;
+    }
+    if (cmd.shininess_factor_given) {
+        const double f = cmd.shininess_factor;
+        if (!(f >= 0) || !std::isfinite(f)) {
+            report_error("--shininess-factor " + format_shortest(f) + ": must be a finite number >= 0");
+            return false;
+        }
+        cmd.mistakes.shininess_factor = f;
+    }
+    if (cmd.analytic && !cmd.mistakes.empty()) {
+        report_error("--mistake is an option of the rasteriser; --analytic renders the model as specified");
+        return false;
+    }
+    return true;
+}
 
 // Case-insensitive, as the image writer treats extensions.
 bool has_extension(const std::string& path, const char* ext) {
@@ -62,6 +104,7 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
     if (cmd.shading == "phong") options.shading = ShadingMode::phong;
     options.passes = !cmd.passes_dir.empty();
     options.per_light = cmd.per_light;
+    options.mistakes = cmd.mistakes;
     const int64_t samples = int64_t(scene.camera.width) * scene.camera.height * cmd.aa * cmd.aa;
     if (samples > kMaxImagePixels) {
         report_error("--aa " + std::to_string(cmd.aa) + " asks for " + std::to_string(samples) +
@@ -144,9 +187,15 @@ void add_render_command(CLI::App& app, Action& action) {
     sub->add_option("--passes", cmd->passes_dir, "Also write the passes (AOVs) as EXR files into this folder");
     sub->add_flag("--per-light", cmd->per_light, "With --passes: also per-light diffuse, specular and n.l passes");
     sub->add_flag("--analytic", cmd->analytic, "Ray-cast the exact spheres and planes in double precision instead");
+    sub->add_option("--mistake", cmd->mistake_names,
+                    "Inject a common student mistake (repeatable; docs/mistakes.md lists the names)")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    CLI::Option* factor_option = sub->add_option("--shininess-factor", cmd->shininess_factor,
+                                                 "With --mistake shininess-scaled: the factor on every shininess");
     sub->add_flag("-q,--quiet", cmd->quiet, "Print nothing on success");
-    sub->callback([cmd, &action] {
-        action = [cmd] {
+    sub->callback([cmd, factor_option, &action] {
+        action = [cmd, factor_option] {
             if (!has_extension(cmd->output, ".png") && !has_extension(cmd->output, ".exr")) {
                 report_error(cmd->output + ": output must end in .png or .exr");
                 return int(kUsage);
@@ -155,6 +204,8 @@ void add_render_command(CLI::App& app, Action& action) {
                 report_error("--per-light needs --passes DIR");
                 return int(kUsage);
             }
+            cmd->shininess_factor_given = factor_option->count() > 0;
+            if (!parse_mistakes(*cmd)) return int(kUsage);
             Expected<Scene> scene = cmd->scene.empty() ? load_scene_text(default_scene_json(), "<default scene>", ".")
                                                        : load_scene_or_report(cmd->scene);
             if (!scene) return int(kBadInput);

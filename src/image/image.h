@@ -2,6 +2,7 @@
 // spirit of OpenImageIO's ImageBufAlgo. Not for: rendering or comparison logic.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,18 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
 // Reads any format OpenImageIO knows, as float. PNG/JPEG data are assumed sRGB-encoded and are
 // decoded to linear unless linear_png is set (POV-Ray with File_Gamma=1 writes linear PNG).
 Expected<Image> read_image(const std::string& path, bool linear_png = false);
+// What a file held, as read_image found it.
+struct ImageFileInfo {
+    std::string format;  // OpenImageIO's name: "png", "openexr", ...
+    int width = 0, height = 0, channels = 0;
+    int bits = 0;        // per channel: 8, 16, 32 ...
+    bool is_float = false;
+    bool too_large = false;  // refused from the header: more than max_pixels
+};
+// The same, describing the file in info, and refusing from its header an image of more than
+// max_pixels before any pixel is decoded.
+Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileInfo* info,
+                           int64_t max_pixels = int64_t(1) << 26);
 
 float srgb_encode(float linear);  // IEC 61966-2-1
 float srgb_decode(float encoded);

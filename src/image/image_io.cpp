@@ -195,7 +195,7 @@ bool write_exr(const fs::path& path, const Image& image, std::string& cause) {
 
 // The OpenImageIO reader module, loaded once per process: first the path CMake built it at, then
 // next to the running executable.
-using OiioRead = bool (*)(const std::string&, Image&, std::string&, std::string&);
+using OiioRead = bool (*)(const std::string&, int64_t, Image&, ImageFileInfo&, std::string&);
 
 Expected<OiioRead> oiio_reader() {
     static std::once_flag once;
@@ -212,9 +212,9 @@ Expected<OiioRead> oiio_reader() {
                 load_error = dlerror();
                 continue;
             }
-            read = reinterpret_cast<OiioRead>(dlsym(handle, "phongref_oiio_read_image"));
+            read = reinterpret_cast<OiioRead>(dlsym(handle, "phongref_oiio_read_image_v2"));
             if (read) return;
-            load_error = candidate + ": no phongref_oiio_read_image";
+            load_error = candidate + ": no phongref_oiio_read_image_v2";
         }
     });
     if (!read) return Error{"cannot load the image reader module (OpenImageIO): " + load_error};
@@ -247,12 +247,18 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
     });
 }
 
-Expected<Image> read_image(const std::string& path, bool linear_png) {
+Expected<Image> read_image(const std::string& path, bool linear_png) { return read_image(path, linear_png, nullptr); }
+
+Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileInfo* info, int64_t max_pixels) {
     auto reader = oiio_reader();
     if (!reader) return Error{path + ": " + reader.error().message};
     Image image;
-    std::string format, cause;
-    if (!(*reader.value())(path, image, format, cause)) return Error{path + ": " + cause};
+    ImageFileInfo local;
+    ImageFileInfo& file = info ? *info : local;
+    file = {};
+    std::string cause;
+    if (!(*reader.value())(path, max_pixels, image, file, cause)) return Error{path + ": " + cause};
+    const std::string& format = file.format;
 
     // The caller's flag decides, not oiio:ColorSpace: POV-Ray's linear PNGs still carry sRGB tags.
     if ((format == "png" || format == "jpeg") && !linear_png) {

@@ -32,6 +32,7 @@ struct AttributeLayout {
     bool lit_per_fragment = true;
     int stride = 3;
     int per_light = 0;  // lights with per-light terms in the attributes (Gouraud/flat, per_light passes)
+    int ambient = -1;   // Gouraud/flat with the attenuated_ambient mistake: offset of its 3 floats
 };
 // Gouraud/flat attribute offsets.
 constexpr int kAttrDiffuse = 0, kAttrSpecular = 3, kAttrNormal = 6, kAttrPerLight = 9, kPerLightFloats = 7;
@@ -59,6 +60,14 @@ struct FrameContext {
     std::vector<Rgb> ambient;  // per material: ke + ka (La_global + sum La_i)
     std::vector<std::vector<KernelLight>> kernels;  // per material, per light
     double near, far;
+    // Mistakes (docs/mistakes.md) outside the kernels, each set only where it changes something;
+    // mistaken_fragment_inputs runs when `mistaken_inputs`.
+    bool unnormalised_normal = false;  // Phong shading
+    bool fixed_view = false;           // perspective cameras (orthographic ones have v fixed anyway)
+    bool flat_normals = false;
+    bool ambient_per_point = false;    // some kernel light has attenuated_ambient
+    bool mistaken_inputs = false;
+    bool gamma_missing = false, gamma_twice = false;
 };
 
 // Structure-of-arrays scratch for one batch of points.
@@ -67,20 +76,30 @@ struct Batch {
     LineVector<float> dr, dg, db, sr, sg, sb;
     LineVector<float> depth;  // eye-space distance along the view axis (fragments only)
     LineVector<float> light_terms;  // per light: lambert, diffuse rgb, specular rgb (7 arrays of capacity)
+    LineVector<float> ar, ag, ab;   // ambient that varies per point (attenuated_ambient only, else empty)
     int capacity = 0;
-    void resize(int n, int lights) {
+    void resize(int n, int lights, bool ambient_per_point = false) {
         capacity = n;
         for (auto* a : {&px, &py, &pz, &nx, &ny, &nz, &vx, &vy, &vz, &dr, &dg, &db, &sr, &sg, &sb, &depth})
             a->assign(n, 0.0f);
         light_terms.assign(size_t(n) * kPerLightFloats * lights, 0.0f);
+        for (auto* a : {&ar, &ag, &ab}) a->assign(ambient_per_point ? n : 0, 0.0f);
     }
     PointBatch points(int offset) const {
         return {px.data() + offset, py.data() + offset, pz.data() + offset, nx.data() + offset, ny.data() + offset,
                 nz.data() + offset, vx.data() + offset, vy.data() + offset, vz.data() + offset};
     }
     TermOutput totals(int offset) {
-        return {dr.data() + offset, dg.data() + offset, db.data() + offset, sr.data() + offset, sg.data() + offset,
-                sb.data() + offset, nullptr};
+        TermOutput t{dr.data() + offset, dg.data() + offset, db.data() + offset, sr.data() + offset, sg.data() + offset,
+                     sb.data() + offset, nullptr};
+        add_ambient(t, offset);
+        return t;
+    }
+    void add_ambient(TermOutput& t, int offset) {
+        if (ar.empty()) return;
+        t.ar = ar.data() + offset;
+        t.ag = ag.data() + offset;
+        t.ab = ab.data() + offset;
     }
     float* light_array(int light, int k) { return light_terms.data() + (size_t(light) * kPerLightFloats + k) * capacity; }
     const float* light_array(int light, int k) const {
@@ -105,8 +124,9 @@ void light_points(const FrameContext& fc, int material, Batch& b, int begin, int
         float* d[3] = {b.light_array(int(i), 1) + begin, b.light_array(int(i), 2) + begin, b.light_array(int(i), 3) + begin};
         float* s[3] = {b.light_array(int(i), 4) + begin, b.light_array(int(i), 5) + begin, b.light_array(int(i), 6) + begin};
         for (int k = 0; k < 7; ++k) std::fill_n(b.light_array(int(i), k) + begin, n, 0.0f);
-        shade_batch(L, b.points(begin), n,
-                    {d[0], d[1], d[2], s[0], s[1], s[2], lam});
+        TermOutput out{d[0], d[1], d[2], s[0], s[1], s[2], lam};
+        b.add_ambient(out, begin);  // not per light: the ambient pass has no per-light images
+        shade_batch(L, b.points(begin), n, out);
         for (int j = 0; j < n; ++j) {
             b.dr[begin + j] += d[0][j]; b.dg[begin + j] += d[1][j]; b.db[begin + j] += d[2][j];
             b.sr[begin + j] += s[0][j]; b.sg[begin + j] += s[1][j]; b.sb[begin + j] += s[2][j];
@@ -146,6 +166,15 @@ void view_and_facing(const FrameContext& fc, Batch& b, int begin, int end) {
     }
 }
 
+// fixed_view_vector (docs/mistakes.md): v becomes the camera's backward axis once the correct
+// inputs are formed, so the facing test keeps the true v (a student's two-sided lighting flips by
+// gl_FrontFacing, not by the v of the lighting) and the correct path stays as it is.
+void fix_view_vector(const FrameContext& fc, Batch& b, int begin, int end) {
+    std::fill(b.vx.data() + begin, b.vx.data() + end, fc.view_dir.x);
+    std::fill(b.vy.data() + begin, b.vy.data() + end, fc.view_dir.y);
+    std::fill(b.vz.data() + begin, b.vz.data() + end, fc.view_dir.z);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Vertex stage: world-space meshes -> clip positions and the attributes the fragments interpolate.
 
@@ -158,9 +187,17 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]);
     s.stride = layout.stride;
     const bool flat = fc.mode == ShadingMode::flat;
+    // Three vertices per face: flat shading's, and the flat_normals mistake's on meshes whose
+    // vertex normals are not their face normals already (quads and boxes are drawn with theirs).
+    auto face_vertices = [&](const WorldMesh& mesh) {
+        if (flat) return true;
+        if (!fc.flat_normals) return false;
+        const Shape& shape = fc.scene->objects[size_t(mesh.object)].shape;
+        return std::holds_alternative<Sphere>(shape) || std::holds_alternative<TriangleMesh>(shape);
+    };
     size_t vertices = 0, triangles = 0;
     for (const WorldMesh& mesh : meshes) {
-        vertices += flat ? 3 * mesh.triangles.size() : mesh.positions.size();
+        vertices += face_vertices(mesh) ? 3 * mesh.triangles.size() : mesh.positions.size();
         triangles += mesh.triangles.size();
     }
     s.clip.resize(4 * vertices);
@@ -174,14 +211,23 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     size_t vbase = 0, tbase = 0;
     for (const WorldMesh& mesh : meshes) {
         // Positions the vertices of this mesh occupy in the stream: shared for smooth modes,
-        // three per face for flat shading.
-        const size_t nv = flat ? 3 * mesh.triangles.size() : mesh.positions.size();
+        // three per face for flat shading (and flat_normals).
+        const bool per_face = face_vertices(mesh), face_normals = per_face && !flat;
+        const size_t nv = per_face ? 3 * mesh.triangles.size() : mesh.positions.size();
         auto position_of = [&](size_t i) -> const Vec3& {
-            return flat ? mesh.positions[mesh.triangles[i / 3][i % 3]] : mesh.positions[i];
+            return per_face ? mesh.positions[mesh.triangles[i / 3][i % 3]] : mesh.positions[i];
+        };
+        // The geometric normal normalize((b - a) x (c - a)) of face t, as flat shading takes it.
+        auto face_normal = [&](size_t t) {
+            const auto& tri = mesh.triangles[t];
+            const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
+            const Vec3 face = cross(bb - a, c - a);
+            const float len = length(face);
+            return len > 0 ? face / len : Vec3{0, 0, 0};
         };
         for (size_t t = 0; t < mesh.triangles.size(); ++t) {
             for (int k = 0; k < 3; ++k)
-                s.triangles[3 * (tbase + t) + k] = uint32_t(vbase + (flat ? 3 * t + k : mesh.triangles[t][k]));
+                s.triangles[3 * (tbase + t) + k] = uint32_t(vbase + (per_face ? 3 * t + k : mesh.triangles[t][k]));
             s.triangle_material[tbase + t] = mesh.material;
         }
         constexpr size_t kBlock = 1024;  // ten blocks for the 20k scene's 10k vertices: two threads stay balanced
@@ -195,7 +241,13 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                 s.screen[vbase + i] = screen_vertex(c, vp);
             }
             float* attr = &s.attr[size_t(s.stride) * vbase];
-            if (layout.lit_per_fragment) {
+            if (layout.lit_per_fragment && face_normals) {
+                for (size_t i = first; i < last; ++i) {
+                    float* a = attr + s.stride * i;
+                    const Vec3 n = face_normal(i / 3);
+                    a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
+                }
+            } else if (layout.lit_per_fragment) {
                 for (size_t i = first; i < last; ++i) {
                     float* a = attr + s.stride * i;
                     const Vec3& n = mesh.normals[i];
@@ -206,7 +258,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                 // face normal, and give its three vertices that one result.
                 const int n = int(last - first);
                 Batch b;
-                b.resize(n, layout.per_light);
+                b.resize(n, layout.per_light, layout.ambient >= 0);
                 for (int j = 0; j < n; ++j) {
                     const size_t i = first + j;
                     Vec3 p, nn;
@@ -214,9 +266,10 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                         const auto& tri = mesh.triangles[i / 3];
                         const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
                         p = (a + bb + c) * (1.0f / 3.0f);
-                        const Vec3 face = cross(bb - a, c - a);
-                        const float len = length(face);
-                        nn = len > 0 ? face / len : Vec3{0, 0, 0};
+                        nn = face_normal(i / 3);
+                    } else if (face_normals) {
+                        p = position_of(i);  // Gouraud with flat_normals: each face's own vertices
+                        nn = face_normal(i / 3);
                     } else {
                         p = mesh.positions[i];
                         nn = mesh.normals[i];
@@ -225,6 +278,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                     b.nx[j] = nn.x; b.ny[j] = nn.y; b.nz[j] = nn.z;
                 }
                 view_and_facing(fc, b, 0, n);
+                if (fc.fixed_view) fix_view_vector(fc, b, 0, n);
                 light_points(fc, mesh.material, b, 0, n);
                 for (int j = 0; j < n; ++j) {
                     float* a = attr + s.stride * (first + j);
@@ -234,6 +288,9 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                     for (int L = 0; L < layout.per_light; ++L)
                         for (int k = 0; k < kPerLightFloats; ++k)
                             a[kAttrPerLight + kPerLightFloats * L + k] = b.light_array(L, k)[j];
+                    if (layout.ambient >= 0) {
+                        a[layout.ambient] = b.ar[j]; a[layout.ambient + 1] = b.ag[j]; a[layout.ambient + 2] = b.ab[j];
+                    }
                 }
             }
             for (size_t i = first; i < last; ++i)
@@ -328,6 +385,7 @@ struct TileScratch {
     Batch row, work, mixed;          // one tile row of fragments; `mixed` merges materials
     LineVector<float> ambient;      // 3 x kTileSize: ke + ka (...) per fragment of the row
     int lights = -1;                 // per-light terms the batches have room for
+    bool ambient_per_point = false;  // whether the batches have the ar, ag, ab arrays
     // With N x N samples per pixel: the tile's samples, resolved into pixels at its end.
     SampleTargets samples;
     bool samples_have_passes = false;
@@ -483,6 +541,40 @@ void fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, cons
     }
 }
 
+// The mistakes' changes to a tile row's fragment inputs (docs/mistakes.md), made after
+// fragment_inputs so that the correct path stays as it is and what a mistake leaves alone keeps
+// its exact value.
+void mistaken_fragment_inputs(const FrameContext& fc, const AttributeLayout& layout, const TileScratch& ts, int y, int tw,
+                              Batch& b) {
+    const size_t at = size_t(y) * kTileSize;
+    const float* inv_w = &ts.planes[size_t(kPlaneInvW - 1) * kTileSamples + at];
+    auto attribute = [&](int j) { return &ts.planes[size_t(kPlaneFirstAttribute - 1 + j) * kTileSamples + at]; };
+    if (!layout.lit_per_fragment) {
+        if (layout.ambient >= 0)  // attenuated_ambient: its interpolated per-vertex share
+            for (int k = 0; k < 3; ++k) {
+                const float* a = attribute(layout.ambient + k);
+                float* out = (k == 0 ? b.ar : k == 1 ? b.ag : b.ab).data();
+                for (int x = 0; x < tw; ++x) out[x] = a[x] / inv_w[x];
+            }
+        return;
+    }
+    if (fc.unnormalised_normal) {
+        // n = (n/w) / (1/w): the perspective-correct interpolation of the vertex normals, shorter
+        // than 1 inside a face of a curved mesh; the facing flip as fragment_inputs decided it.
+        const float* nwx = attribute(kAttrPhongNormal);
+        const float* nwy = attribute(kAttrPhongNormal + 1);
+        const float* nwz = attribute(kAttrPhongNormal + 2);
+        for (int x = 0; x < tw; ++x) {
+            const float w = 1.0f / inv_w[x];
+            const float flip = b.nx[x] * nwx[x] + b.ny[x] * nwy[x] + b.nz[x] * nwz[x] < 0.0f ? -w : w;
+            b.nx[x] = nwx[x] * flip; b.ny[x] = nwy[x] * flip; b.nz[x] = nwz[x] * flip;
+        }
+    }
+    if (fc.fixed_view) fix_view_vector(fc, b, 0, tw);
+    if (fc.ambient_per_point)
+        for (auto* a : {&b.ar, &b.ag, &b.ab}) std::fill_n(a->data(), tw, 0.0f);
+}
+
 // Lanes of `from` where material == m replace those of `to`: terms, normal and per-light terms.
 void merge_material(const Batch& from, const int32_t* material, int m, int tw, int lights, Batch& to) {
     auto take = [&](const LineVector<float>& src, LineVector<float>& dst) {
@@ -492,6 +584,9 @@ void merge_material(const Batch& from, const int32_t* material, int m, int tw, i
     take(from.sr, to.sr); take(from.sg, to.sg); take(from.sb, to.sb);
     take(from.nx, to.nx); take(from.ny, to.ny); take(from.nz, to.nz);
     take(from.depth, to.depth);
+    if (!from.ar.empty()) {
+        take(from.ar, to.ar); take(from.ag, to.ag); take(from.ab, to.ab);
+    }
     for (int L = 0; L < lights; ++L)
         for (int k = 0; k < kPerLightFloats; ++k) {
             const float* src = from.light_array(L, k);
@@ -542,17 +637,19 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     const int tw = tx1 - tx0 + 1, th = ty1 - ty0 + 1;
     const int planes_after_depth = plane_count(layout.stride) - 1;
     const int lights = fc.want_per_light ? int(fc.scene->lights.size()) : 0;
-    if (ts.planes.size() != size_t(planes_after_depth) * kTileSamples || ts.lights != lights) {
+    if (ts.planes.size() != size_t(planes_after_depth) * kTileSamples || ts.lights != lights ||
+        ts.ambient_per_point != fc.ambient_per_point) {
         // First use, or a frame with another layout than this scratch's last one.
         ts.lights = lights;
+        ts.ambient_per_point = fc.ambient_per_point;
         ts.depth.resize(kTileSamples);
         ts.material.resize(kTileSamples);
         // Samples nothing covers keep finite values from earlier tiles: the fragment stage runs
         // over whole rows and discards them, and finite inputs keep its arithmetic defined.
         ts.planes.assign(size_t(planes_after_depth) * kTileSamples, 1.0f);
-        ts.row.resize(kTileSize, lights);
-        ts.work.resize(kTileSize, lights);
-        ts.mixed.resize(kTileSize, lights);
+        ts.row.resize(kTileSize, lights, fc.ambient_per_point);
+        ts.work.resize(kTileSize, lights, fc.ambient_per_point);
+        ts.mixed.resize(kTileSize, lights, fc.ambient_per_point);
         ts.ambient.resize(3 * kTileSize);
     }
     // One sample per pixel: the tile writes straight into the frame's images. Otherwise into
@@ -620,6 +717,7 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             continue;
         }
         fragment_inputs(fc, layout, ts, tx0, ty0, y, tw, ts.row);
+        if (fc.mistaken_inputs) mistaken_fragment_inputs(fc, layout, ts, y, tw, ts.row);
         if (layout.lit_per_fragment) {
             if (lo == hi) {
                 light_points(fc, lo, ts.row, 0, tw);
@@ -648,6 +746,10 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
                 amb[x] = a.r; amb[kTileSize + x] = a.g; amb[2 * kTileSize + x] = a.b;
             }
         }
+        if (fc.ambient_per_point)  // attenuated_ambient: the lights' attenuated share, per point
+            for (int x = 0; x < tw; ++x) {
+                amb[x] += b.ar[x]; amb[kTileSize + x] += b.ag[x]; amb[2 * kTileSize + x] += b.ab[x];
+            }
         for (int x = 0; x < tw; x += 16) {
             const i32x16 covered = load<i32x16>(material + x) != kNoMaterial;
             const f32x16 zero = {};
@@ -737,14 +839,70 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
     }
     // The per-draw constants of shading/phong.h: ke + ka La per material, and per material and
     // light the kernels' folded colours and cone (make_kernel_light).
-    const Rgbd La = la_total(scene);
+    const Mistakes& mistakes = options.mistakes;
+    if (mistakes.empty()) {
+        const Rgbd La = la_total(scene);
+        for (const Material& m : scene.materials) {
+            fc.ambient.push_back(cast<float>(ambient_term(m, La)));
+            std::vector<KernelLight> ks;
+            for (const Light& light : scene.lights) ks.push_back(make_kernel_light(light, m));
+            fc.kernels.push_back(std::move(ks));
+        }
+        return fc;
+    }
+    // light_in_view_space: the light is put where the student's shader sees it, its position and
+    // directions in eye space, while the points stay in world space.
+    std::vector<Light> lights = scene.lights;
+    if (mistakes.has(Mistake::light_in_view_space)) {
+        const Mat4 view = view_matrix(scene.camera);
+        for (Light& light : lights)
+            std::visit(
+                [&](auto& k) {
+                    using K = std::decay_t<decltype(k)>;
+                    if constexpr (std::is_same_v<K, DirectionalLight>) {
+                        k.direction = transform_vector(view, k.direction);
+                    } else {
+                        k.position = transform_point(view, k.position);
+                        if constexpr (std::is_same_v<K, SpotLight>) k.direction = transform_vector(view, k.direction);
+                    }
+                },
+                light.kind);
+    }
     for (const Material& m : scene.materials) {
-        fc.ambient.push_back(cast<float>(ambient_term(m, La)));
         std::vector<KernelLight> ks;
-        for (const Light& light : scene.lights) ks.push_back(make_kernel_light(light, m));
+        // attenuated_ambient: a light whose kernel adds ka La_i att_i spot_i per point leaves
+        // the constant sum (same order of addition as la_total otherwise).
+        Rgbd La = scene.ambient;
+        for (const Light& light : lights) {
+            ks.push_back(make_kernel_light(light, m, mistakes));
+            if (ks.back().attenuated_ambient) fc.ambient_per_point = true;
+            else La += light.colours.La;
+        }
+        fc.ambient.push_back(cast<float>(ambient_term(m, La)));
         fc.kernels.push_back(std::move(ks));
     }
+    fc.unnormalised_normal = mistakes.has(Mistake::unnormalised_normal) && fc.mode == ShadingMode::phong;
+    fc.fixed_view = mistakes.has(Mistake::fixed_view_vector) && fc.perspective;
+    fc.flat_normals = mistakes.has(Mistake::flat_normals) && fc.mode != ShadingMode::flat;
+    fc.mistaken_inputs = fc.unnormalised_normal || fc.fixed_view || fc.ambient_per_point;
+    fc.gamma_missing = mistakes.has(Mistake::gamma_missing);
+    fc.gamma_twice = mistakes.has(Mistake::gamma_twice);
     return fc;
+}
+
+// gamma_missing and gamma_twice: what a grader reading the student's 8-bit sRGB file back sees,
+// clamped as the file clamped it (NaN -> 0, as write_image). Missing: the linear value stored
+// as if encoded, so decoding gives decode(c). Twice: encode(encode(c)) decoded once, encode(c).
+// Both: decode first, then encode, which gives back clamp(c) up to rounding.
+void apply_gamma_mistakes(const FrameContext& fc, Image& color) {
+    if (!fc.gamma_missing && !fc.gamma_twice) return;
+    float* c = color.data();
+    for (size_t i = 0; i < color.size(); ++i) {
+        float v = std::isnan(c[i]) ? 0.0f : std::clamp(c[i], 0.0f, 1.0f);
+        if (fc.gamma_missing) v = srgb_decode(v);
+        if (fc.gamma_twice) v = srgb_encode(v);
+        c[i] = v;
+    }
 }
 
 }  // namespace
@@ -775,6 +933,10 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     layout.lit_per_fragment = fc.mode == ShadingMode::phong;
     layout.per_light = (!layout.lit_per_fragment && fc.want_per_light) ? int(scene.lights.size()) : 0;
     layout.stride = layout.lit_per_fragment ? 3 : kAttrPerLight + kPerLightFloats * layout.per_light;
+    if (!layout.lit_per_fragment && fc.ambient_per_point) {
+        layout.ambient = layout.stride;
+        layout.stride += 3;
+    }
     Viewport vp;
     vp.width = scene.camera.width * fc.aa;
     vp.height = scene.camera.height * fc.aa;
@@ -824,6 +986,7 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
 
     result.stats.tiles_seconds = lap();
     result.color = std::move(targets.color);
+    apply_gamma_mistakes(fc, result.color);
     if (fc.want_passes) {
         RenderPasses& p = result.passes;
         p.ambient = std::move(targets.ambient);

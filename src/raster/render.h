@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "image/image.h"
+#include "raster/mistakes.h"
 #include "scene/error.h"
 #include "scene/scene.h"
 
@@ -17,10 +18,15 @@ struct RenderOptions {
     std::optional<ShadingMode> shading;  // overrides the scene's shading mode
     bool passes = false;     // fill RenderResult::passes
     bool per_light = false;  // also the per-light diffuse, specular and lambert passes
+    // Student mistakes to inject (raster/mistakes.h, docs/mistakes.md); empty: the model as
+    // specified, through the very same code as without the field.
+    Mistakes mistakes;
 };
 
 // Output passes (AOVs), each width x height, linear float, after the same box filter as the
 // colour (so colour == ambient + diffuse + specular up to rounding). Empty unless asked for.
+// With mistakes the passes hold the mistaken terms, so that sum still holds, except for
+// gamma_missing and gamma_twice, which change the colour image only.
 struct RenderPasses {
     Image ambient;   // 3 ch: ke + ka (La_global + sum La_i)
     Image diffuse;   // 3 ch: sum_i att_i spot_i kd Ld_i max(n.l_i, 0)
@@ -55,7 +61,15 @@ struct WorldMesh;
 RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options = {});
 // Ray-cast the exact spheres and planes in double precision through the same sample
 // positions. Fails (one line) for scenes with other shapes, shading modes other than phong,
-// or sphere transforms that are not similarities.
+// sphere transforms that are not similarities, or a non-empty options.mistakes.
 Expected<RenderResult> render_analytic(const Scene& scene, const RenderOptions& options = {});
+
+// Whether mistake m can change the colour image render(scene, options + m) by more than float
+// rounding: a cheap structural test of the scene (lights, materials, shapes, camera) and of
+// options.shading and options.mistakes.shininess_factor, not a render. false: the image is
+// bit-identical to the correct one (for unnormalised_normal on quads and boxes only, equal up to
+// rounding), so a grader may skip that variant; true: it may differ. docs/mistakes.md says, per
+// mistake, what a scene needs to show it.
+bool mistake_changes_scene(const Scene& scene, Mistake m, const RenderOptions& options = {});
 
 }  // namespace phongref

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "shading/phong.h"
 
@@ -9,18 +10,29 @@ namespace phongref {
 
 // Everything constant per material and light is formed here once, in double, from phong.h,
 // and rounded to float; the per-point formulas below are phong.h's, inlined into the loops.
-KernelLight make_kernel_light(const Light& light, const Material& m) {
+KernelLight make_kernel_light(const Light& light, const Material& m, const Mistakes& mistakes) {
     KernelLight k;
-    const Rgbd diffuse = kd_Ld(m, light), specular = ks_Ls(m, light);
+    // ld_ls_swapped: the rows as the student paired them, kd Ls and ks Ld.
+    const bool rows_swapped = mistakes.has(Mistake::ld_ls_swapped);
+    const Rgbd diffuse = rows_swapped ? m.kd * light.colours.Ls : kd_Ld(m, light);
+    const Rgbd specular = rows_swapped ? m.ks * light.colours.Ld : ks_Ls(m, light);
+    const bool model_swapped = mistakes.has(Mistake::swapped_model);
+    const bool phong_model = (m.model == SpecularModel::phong) != model_swapped;
     k.diffuse = !is_black(diffuse);
-    if (!is_black(specular))
-        k.specular = m.model == SpecularModel::phong ? KernelSpecular::phong : KernelSpecular::blinn_phong;
+    if (!is_black(specular)) k.specular = phong_model ? KernelSpecular::phong : KernelSpecular::blinn_phong;
     for (int c = 0; c < 3; ++c) {
         k.kd_Ld[c] = float(diffuse[c]);
         k.ks_Ls[c] = float(specular[c]);
     }
-    k.shininess = float(m.shininess);
-    k.shininess_int = repeated_squaring_exponent(m.shininess);
+    double shininess = m.shininess;
+    if (mistakes.has(Mistake::shininess_scaled)) {
+        // A factor outside [0, inf) has no meaning (the CLI refuses it); an exponent past float's
+        // range would make inf * log2(1) = NaN in fast_pow01, so it stops at FLT_MAX.
+        const double f = mistakes.shininess_factor;
+        if (f >= 0 && std::isfinite(f) && f != 1) shininess = std::min(shininess * f, double(std::numeric_limits<float>::max()));
+    }
+    k.shininess = float(shininess);
+    k.shininess_int = repeated_squaring_exponent(shininess);
     std::visit(
         [&](const auto& kind) {
             using K = std::decay_t<decltype(kind)>;
@@ -30,10 +42,12 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
             } else {
                 k.kind = std::is_same_v<K, SpotLight> ? KernelLightKind::spot : KernelLightKind::point;
                 for (int c = 0; c < 3; ++c) k.position[c] = float(kind.position[c]);
-                k.attenuated = !kind.attenuation.is_none();
-                k.att_a = float(kind.attenuation.a);
-                k.att_b = float(kind.attenuation.b);
-                k.att_c = float(kind.attenuation.c);
+                if (!mistakes.has(Mistake::no_attenuation)) {
+                    k.attenuated = !kind.attenuation.is_none();
+                    k.att_a = float(kind.attenuation.a);
+                    k.att_b = float(kind.attenuation.b);
+                    k.att_c = float(kind.attenuation.c);
+                }
                 if constexpr (std::is_same_v<K, SpotLight>) {
                     for (int c = 0; c < 3; ++c) k.spot_axis[c] = float(kind.direction[c]);
                     k.cos_cutoff = float(cos_cutoff(kind));
@@ -43,6 +57,19 @@ KernelLight make_kernel_light(const Light& light, const Material& m) {
             }
         },
         light.kind);
+    // The per-point mistakes, each only where its term exists, so that a light and material
+    // that cannot show a mistake keep the loops of the correct model (and its exact result).
+    const bool lit_terms = k.contributes();
+    k.unclamped_n_dot_l = mistakes.has(Mistake::unclamped_n_dot_l) && k.diffuse;
+    k.highlight_behind = mistakes.has(Mistake::highlight_behind) && k.specular != KernelSpecular::none;
+    k.reversed_light = mistakes.has(Mistake::reversed_light) && lit_terms;
+    k.unnormalised_half_vector =
+        mistakes.has(Mistake::unnormalised_half_vector) && k.specular == KernelSpecular::blinn_phong;
+    const Rgbd ka_La = m.ka * light.colours.La;
+    for (int c = 0; c < 3; ++c) k.ka_La[c] = float(ka_La[c]);
+    // att_i spot_i is 1 everywhere for directional and unattenuated point lights.
+    k.attenuated_ambient = mistakes.has(Mistake::attenuated_ambient) && !is_black(ka_La) &&
+                           (k.attenuated || k.kind == KernelLightKind::spot);
     return k;
 }
 
@@ -54,11 +81,29 @@ struct Points16 {
 };
 struct Terms16 {
     f32x16 diffuse, specular, n_dot_l;  // att spot max(n.l, 0); att spot S; max(n.l, 0)
+    f32x16 ambient;                     // att spot, for attenuated_ambient (Mistaken loops only)
 };
 
+// The unnormalised half vector's power: n.(l + v) reaches 2, where fast_pow01 (x <= 1) does not
+// go. 2^y for y > 0 as 1 / 2^-y keeps fast_exp2's range; past 2^126 that is 1/0 = inf, and S
+// stops at 2^64 so that the image stays finite (GLSL's pow would give inf, an 8-bit image 1).
+[[gnu::always_inline]] inline f32x16 unnormalised_half_power(const KernelLight& L, f32x16 x) {
+    constexpr float kCap = 18446744073709551616.0f;  // 2^64, docs/mistakes.md
+    f32x16 S;
+    if (L.shininess_int >= 0) {
+        S = pow_int(x, uint32_t(L.shininess_int));
+    } else {
+        const f32x16 y = L.shininess * fast_log2(x);
+        S = y > 0.0f ? 1.0f / fast_exp2(-y) : fast_exp2(y);
+    }
+    return S > kCap ? f32x16{} + kCap : S;
+}
+
 // Every `if constexpr` is decided at compile time for one instantiation, so a term the light
-// and material do not have is not in the loop.
-template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated>
+// and material do not have is not in the loop. Mistaken: the per-point mistakes of KernelLight
+// are tested (at run time, once per 16 points); the correct model's loops are the instances
+// with Mistaken = false, which contain none of it.
+template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mistaken>
 [[gnu::always_inline]] inline Terms16 shade16(const KernelLight& L, const Points16& P) {
     const f32x16 zero = {}, one = zero + 1.0f;
     f32x16 lx, ly, lz, factor = one;
@@ -83,10 +128,17 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated>
             factor = inside_spot_cone(cos_angle, L.cos_cutoff) ? factor * spot : zero;
         }
     }
+    Terms16 t;
+    if constexpr (Mistaken) {
+        t.ambient = factor;
+        // The student's l points from the light; the cone above was tested with the right one.
+        if (L.reversed_light) lx = -lx, ly = -ly, lz = -lz;
+    }
     const f32x16 n_dot_l_raw = P.nx * lx + P.ny * ly + P.nz * lz;
     const auto lit = is_lit(n_dot_l_raw);
-    Terms16 t;
     t.n_dot_l = lit ? n_dot_l_raw : zero;
+    if constexpr (Mistaken)
+        if (L.unclamped_n_dot_l) t.n_dot_l = n_dot_l_raw;
     t.diffuse = factor * t.n_dot_l;
     if constexpr (Spec != KernelSpecular::none) {
         f32x16 c;
@@ -98,20 +150,38 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated>
             // l + v = 0 gives 1/|l + v| = 0, so S = 0^alpha: phong.h's S = 0 but for alpha = 0, and
             // such a point is lit only where a one-sided normal faces away (n.v < 0).
             const f32x16 hx = lx + P.vx, hy = ly + P.vy, hz = lz + P.vz;
+            if constexpr (Mistaken) {
+                if (L.unnormalised_half_vector) {
+                    // S = max(n.(l + v), 0)^alpha: no 1/|l + v| and no clamp at 1.
+                    const f32x16 n_dot_sum = P.nx * hx + P.ny * hy + P.nz * hz;
+                    const f32x16 S = unnormalised_half_power(L, n_dot_sum > 0.0f ? n_dot_sum : zero);
+                    const f32x16 specular = factor * S;
+                    t.specular = L.highlight_behind ? specular : (lit ? specular : zero);
+                    return t;
+                }
+            }
             const f32x16 h2 = hx * hx + hy * hy + hz * hz;
             const f32x16 inv_h = h2 > 0.0f ? one / sqrt(h2) : zero;
             c = blinn_phong_cosine(P.nx * hx + P.ny * hy + P.nz * hz, inv_h);
         }
         c = clamp_cosine(c);
         const f32x16 S = L.shininess_int >= 0 ? pow_int(c, uint32_t(L.shininess_int)) : fast_pow01(c, L.shininess);
-        t.specular = lit ? factor * S : zero;
+        if constexpr (Mistaken) {
+            const f32x16 specular = factor * S;
+            t.specular = L.highlight_behind ? specular : (lit ? specular : zero);
+        } else {
+            t.specular = lit ? factor * S : zero;
+        }
     } else {
         t.specular = zero;
     }
     return t;
 }
 
-template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Diffuse, bool Lambert>
+// Mistaken: one loop per (kind, specular, attenuation) for every mistaken light, Diffuse and
+// Lambert then meaning "decided at run time" (L.diffuse, out.lambert), so the mistakes add
+// 15 loops rather than doubling the correct model's.
+template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Diffuse, bool Lambert, bool Mistaken = false>
 void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutput& out) {
     // Whole vectors, then the last n % 16 points through zero-padded copies.
     auto run = [&](int i, int lanes) __attribute__((always_inline)) {
@@ -128,17 +198,27 @@ void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutp
             p.vy = in(P.vy);
             p.vz = in(P.vz);
         }
-        const Terms16 t = shade16<Kind, Spec, Attenuated>(L, p);
-        if constexpr (Lambert) add(out.lambert, t.n_dot_l);
+        const Terms16 t = shade16<Kind, Spec, Attenuated, Mistaken>(L, p);
+        if constexpr (Lambert)
+            if (!Mistaken || out.lambert) add(out.lambert, t.n_dot_l);
         if constexpr (Diffuse) {
-            add(out.dr, L.kd_Ld[0] * t.diffuse);
-            add(out.dg, L.kd_Ld[1] * t.diffuse);
-            add(out.db, L.kd_Ld[2] * t.diffuse);
+            if (!Mistaken || L.diffuse) {
+                add(out.dr, L.kd_Ld[0] * t.diffuse);
+                add(out.dg, L.kd_Ld[1] * t.diffuse);
+                add(out.db, L.kd_Ld[2] * t.diffuse);
+            }
         }
         if constexpr (Spec != KernelSpecular::none) {
             add(out.sr, L.ks_Ls[0] * t.specular);
             add(out.sg, L.ks_Ls[1] * t.specular);
             add(out.sb, L.ks_Ls[2] * t.specular);
+        }
+        if constexpr (Mistaken) {
+            if (L.attenuated_ambient) {
+                add(out.ar, L.ka_La[0] * t.ambient);
+                add(out.ag, L.ka_La[1] * t.ambient);
+                add(out.ab, L.ka_La[2] * t.ambient);
+            }
         }
     };
     int i = 0;
@@ -171,10 +251,33 @@ LoopFn pick_specular(const KernelLight& L, bool lambert) {
     }
 }
 
+template <KernelLightKind K, KernelSpecular S>
+LoopFn pick_mistaken_attenuation(bool attenuated) {
+    if constexpr (K == KernelLightKind::directional) return shade_loop<K, S, false, true, true, true>;
+    else return attenuated ? shade_loop<K, S, true, true, true, true> : shade_loop<K, S, false, true, true, true>;
+}
+template <KernelLightKind K>
+LoopFn pick_mistaken(const KernelLight& L) {
+    switch (L.specular) {
+        case KernelSpecular::phong: return pick_mistaken_attenuation<K, KernelSpecular::phong>(L.attenuated);
+        case KernelSpecular::blinn_phong: return pick_mistaken_attenuation<K, KernelSpecular::blinn_phong>(L.attenuated);
+        default: return pick_mistaken_attenuation<K, KernelSpecular::none>(L.attenuated);
+    }
+}
+
 }  // namespace
 
 void shade_batch(const KernelLight& L, const PointBatch& points, int n, const TermOutput& out) {
     LoopFn fn;
+    if (L.mistaken()) {
+        switch (L.kind) {
+            case KernelLightKind::directional: fn = pick_mistaken<KernelLightKind::directional>(L); break;
+            case KernelLightKind::spot: fn = pick_mistaken<KernelLightKind::spot>(L); break;
+            default: fn = pick_mistaken<KernelLightKind::point>(L); break;
+        }
+        fn(L, points, n, out);
+        return;
+    }
     switch (L.kind) {
         case KernelLightKind::directional: fn = pick_specular<KernelLightKind::directional>(L, out.lambert); break;
         case KernelLightKind::spot: fn = pick_specular<KernelLightKind::spot>(L, out.lambert); break;

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "raster/mistakes.h"
 #include "scene/scene.h"
 #include "shading/fast_pow.h"
 #include "shading/simd.h"
@@ -22,9 +23,12 @@ struct PointBatch {
     const float *px, *py, *pz, *nx, *ny, *nz, *vx, *vy, *vz;
 };
 // Where a light's terms go; each pointer to n floats, added to (+=). lambert may be null.
+// ar, ag, ab: the part of the ambient term that varies per point, which only the
+// attenuated_ambient mistake has (KernelLight::attenuated_ambient); null otherwise.
 struct TermOutput {
     float *dr, *dg, *db, *sr, *sg, *sb;
     float* lambert;
+    float *ar = nullptr, *ag = nullptr, *ab = nullptr;
 };
 
 enum class KernelLightKind : uint8_t { point, directional, spot };
@@ -44,11 +48,23 @@ struct KernelLight {
     float kd_Ld[3] = {0, 0, 0}, ks_Ls[3] = {0, 0, 0};
     float shininess = 1;
     int shininess_int = -1, spot_power_int = -1;  // >= 0: the exponent is this whole number
-    bool contributes() const { return diffuse || specular != KernelSpecular::none; }
+    // Mistakes evaluated per point (docs/mistakes.md), each set only where this light and
+    // material can show it; with none set shade_batch takes the loops that do not test them.
+    bool unclamped_n_dot_l = false, highlight_behind = false, reversed_light = false;
+    bool unnormalised_half_vector = false;  // specular == blinn_phong only
+    bool attenuated_ambient = false;        // adds ka La_i att_i spot_i to TermOutput's ar, ag, ab
+    float ka_La[3] = {0, 0, 0};
+    bool mistaken() const {
+        return unclamped_n_dot_l || highlight_behind || reversed_light || unnormalised_half_vector || attenuated_ambient;
+    }
+    bool contributes() const { return diffuse || specular != KernelSpecular::none || attenuated_ambient; }
 };
 
-// Folds a light and a material into a KernelLight, deciding which terms exist at all.
-KernelLight make_kernel_light(const Light& light, const Material& material);
+// Folds a light and a material into a KernelLight, deciding which terms exist at all. With
+// mistakes, the light and material as the student used them: swapped model, scaled shininess,
+// no attenuation, Ld and Ls swapped, and the per-point flags above. light_in_view_space is the
+// caller's (it needs the camera): it passes the light already moved.
+KernelLight make_kernel_light(const Light& light, const Material& material, const Mistakes& mistakes = {});
 
 // Adds light's diffuse and specular terms for points [0, n) of the batch into out.
 void shade_batch(const KernelLight& light, const PointBatch& points, int n, const TermOutput& out);

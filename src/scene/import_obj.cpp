@@ -5,6 +5,7 @@
 // must be read correctly rounded (std::from_chars), so that an exported scene reads back bit for
 // bit. Failures are thrown as a private ImportFailure and become one Error at the entry point.
 #include "scene/import_obj.h"
+#include "scene/read_file.h"
 
 #include <algorithm>
 #include <array>
@@ -98,15 +99,13 @@ std::string name_list(const std::vector<std::string>& names) {
 }
 
 std::string read_file(const fs::path& path, const std::string& label) {
-    std::error_code ec;
-    if (!fs::exists(path, ec)) fail(label, "cannot open: file does not exist");
-    if (fs::is_directory(path, ec)) fail(label, "cannot open: is a directory");
-    std::ifstream in(path, std::ios::binary);
-    if (!in) fail(label, "cannot open: file is not readable");
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) fail(label, "cannot read: I/O error");
-    return text.str();
+    auto text = read_regular_file(path.string());
+    if (!text) {
+        // read_regular_file names the path; the label is what the reader knows the file as.
+        const std::string& m = text.error().message;
+        fail(label, m.substr(std::min(m.size(), path.string().size() + 2)));
+    }
+    return std::move(*text);
 }
 
 // Calls f(line, content) for each statement: the comment (from '#') removed, blanks trimmed, and

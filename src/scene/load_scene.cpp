@@ -2,6 +2,7 @@
 // Validation failures are thrown as a private LoadFailure inside this file and turned into one
 // Error at the entry points, so a scene is either complete or not returned at all.
 #include "scene/load_scene.h"
+#include "scene/read_file.h"
 
 #include <algorithm>
 #include <charconv>
@@ -770,15 +771,10 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
 }
 
 Expected<Scene> load_scene_file(const std::string& path, const LoadOptions& options) {
-    std::error_code ec;
-    if (!fs::exists(path, ec)) return Error{path + ": cannot open: file does not exist"};
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return Error{path + ": cannot open: file is not readable"};
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) return Error{path + ": cannot read: I/O error"};
+    auto text = read_regular_file(path);
+    if (!text) return text.error();
     fs::path dir = fs::path(path).parent_path();
-    return load_scene_text(text.str(), path, dir.empty() ? std::string(".") : dir.string(), options);
+    return load_scene_text(*text, path, dir.empty() ? std::string(".") : dir.string(), options);
 }
 
 const char* default_scene_json() {

@@ -20,10 +20,11 @@ std::string oiio_message(const std::string& local, const std::string& global) {
 
 }  // namespace
 
-// Reads path into image (float, all channels) and names its format ("png", "openexr", ...).
-// Returns false with a one-line cause in error.
-extern "C" bool phongref_oiio_read_image(const std::string& path, phongref::Image& image, std::string& format,
-                                          std::string& error) {
+// Reads path into image (float, all channels) and describes the file in info. An image of more
+// than max_pixels is refused from its header, before any pixel is decoded (a file can claim
+// 100000 x 100000 in a few bytes). Returns false with a one-line cause in error.
+extern "C" bool phongref_oiio_read_image_v2(const std::string& path, int64_t max_pixels, phongref::Image& image,
+                                             phongref::ImageFileInfo& info, std::string& error) {
     namespace oiio = OIIO;
     // Ask for unassociated alpha so PNG colour is not premultiplied on read (we never premultiply).
     oiio::ImageSpec config;
@@ -34,8 +35,20 @@ extern "C" bool phongref_oiio_read_image(const std::string& path, phongref::Imag
         return false;
     }
     const oiio::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.depth > 1) {
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.depth > 1 || spec.nchannels > 64) {
         error = "unsupported image shape";
+        return false;
+    }
+    info.width = spec.width;
+    info.height = spec.height;
+    info.channels = spec.nchannels;
+    info.bits = int(spec.format.size()) * 8;
+    info.is_float = spec.format.is_floating_point();
+    info.format = in->format_name();
+    if (int64_t(spec.width) * spec.height > max_pixels) {
+        info.too_large = true;
+        error = "the image is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                ", more than the limit of " + std::to_string(max_pixels) + " pixels";
         return false;
     }
     image = phongref::Image(spec.width, spec.height, spec.nchannels);
@@ -43,7 +56,6 @@ extern "C" bool phongref_oiio_read_image(const std::string& path, phongref::Imag
         error = oiio_message(in->geterror(), oiio::geterror());
         return false;
     }
-    format = in->format_name();
     in->close();
     return true;
 }

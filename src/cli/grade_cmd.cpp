@@ -1,0 +1,182 @@
+// `phongref grade ASSIGNMENT SUBMISSIONS --out DIR`: a class of students' renders against the
+// assignment's scenes (src/grade, docs/grading.md), and `phongref grade merge` for shards.
+// Exit 0 when every student was graded (whatever the grades), 3 for a bad assignment or
+// submissions folder, 4 when the outputs cannot be written.
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli/commands.h"
+#include "cli/progress.h"
+#include "grade/grade_report.h"
+#include "scene/read_file.h"
+
+namespace phongref::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct GradeCommand {
+    std::string assignment, submissions, out_dir, shard;
+    int threads = 0;
+    bool quiet = false, json = false;
+};
+
+struct GradeMergeCommand {
+    std::vector<std::string> dirs;
+    std::string out_dir;
+    bool json = false;
+};
+
+void print_summary(const nlohmann::json& doc) {
+    std::printf("%-24s %10s  %s\n", "student", "points", "diagnosis");
+    for (const auto& st : doc["students"]) {
+        std::string diag;
+        for (const auto& sc : st["scenes"]) {
+            if (sc.contains("diagnosis") && sc["diagnosis"].value("diagnosed", false))
+                diag += (diag.empty() ? "" : "; ") + sc["scene"].get<std::string>() + ": " + sc["diagnosis"]["best"].get<std::string>();
+            if (!sc.value("graded", false)) diag += (diag.empty() ? "" : "; ") + sc["scene"].get<std::string>() + ": not graded";
+        }
+        char pts[48];
+        std::snprintf(pts, sizeof pts, "%.2f/%.2f", st.value("score", 0.0), st.value("possible", 0.0));
+        std::printf("%-24s %10s  %s\n", st.value("id", std::string()).c_str(), pts, diag.c_str());
+    }
+}
+
+int run_grade(const GradeCommand& cmd) {
+    std::pair<long, long> shard{1, 1};
+    if (!cmd.shard.empty()) {
+        auto sh = parse_shard(cmd.shard);
+        if (!sh) {
+            report_error("grade: --shard must be I/N with 1 <= I <= N, not '" + cmd.shard + "'");
+            return kUsage;
+        }
+        shard = *sh;
+    }
+    auto a = load_assignment(cmd.assignment);
+    if (!a) {
+        report_error(a.error().message);
+        return kBadInput;
+    }
+    std::error_code ec;
+    if (!fs::is_directory(cmd.submissions, ec)) {
+        report_error(cmd.submissions + ": not a folder of student folders");
+        return kBadInput;
+    }
+    size_t students = 0;
+    for (const auto& e : fs::directory_iterator(cmd.submissions, ec))
+        if (e.is_directory(ec)) ++students;
+    const size_t mine = (students + size_t(shard.second) - size_t(shard.first)) / size_t(shard.second);
+    Progress progress(mine * a->scenes.size(), !cmd.json && !cmd.quiet);
+    GradeOptions o;
+    o.threads = cmd.threads;
+    o.shard_index = int(shard.first - 1);
+    o.shard_count = int(shard.second);
+    o.keep_images = true;
+    o.on_graded = [&](const StudentGrade& student, size_t scene) {
+        progress.rendered();
+        if (scene + 1 < a->scenes.size()) return progress.counted();
+        double score = 0, possible = 0;
+        for (const SceneGrade& g : student.scenes) score += g.score, possible += g.possible;
+        char pts[64];
+        std::snprintf(pts, sizeof pts, "%.2f/%.2f points", score, possible);
+        progress.finished(student.id, "", pts, "");
+    };
+    auto graded = grade_class(*a, cmd.submissions, o);
+    progress.close();
+    if (!graded) {
+        report_error("grade: " + graded.error().message);
+        return kBadInput;
+    }
+    const nlohmann::json doc = class_doc(*a, *graded, o.shard_index, o.shard_count);
+    if (auto w = write_class_images(*a, *graded, cmd.out_dir, cmd.threads); !w) {
+        report_error("grade: " + w.error().message);
+        return kRuntime;
+    }
+    if (auto w = write_class_outputs(doc, cmd.out_dir); !w) {
+        report_error("grade: " + w.error().message);
+        return kRuntime;
+    }
+    if (cmd.json) {
+        std::printf("%s\n", doc.dump(2).c_str());
+    } else {
+        print_summary(doc);
+        std::printf("graded %zu students x %zu scenes in %.1f s; %s/index.html, gradebook.csv, students/\n", graded->students.size(),
+                    a->scenes.size(), graded->seconds, cmd.out_dir.c_str());
+    }
+    return kOk;
+}
+
+int run_grade_merge(const GradeMergeCommand& cmd) {
+    std::vector<nlohmann::json> docs;
+    for (const std::string& d : cmd.dirs) {
+        auto text = read_regular_file((fs::path(d) / "grades.json").string());
+        if (!text) {
+            report_error("grade merge: " + d + ": no grades.json (not a grade --out folder?)");
+            return kBadInput;
+        }
+        try {
+            docs.push_back(nlohmann::json::parse(*text));
+        } catch (const nlohmann::json::parse_error& e) {
+            report_error("grade merge: " + d + "/grades.json: " + one_line(e.what()));
+            return kBadInput;
+        }
+    }
+    auto merged = merge_class_docs(docs, cmd.dirs);
+    if (!merged) {
+        report_error(merged.error().message);
+        return kBadInput;
+    }
+    std::error_code ec;
+    for (const std::string& d : cmd.dirs) {
+        if (fs::equivalent(d, cmd.out_dir, ec)) continue;
+        const fs::path images = fs::path(d) / "images";
+        if (!fs::exists(images)) continue;
+        fs::create_directories(fs::path(cmd.out_dir) / "images", ec);
+        fs::copy(images, fs::path(cmd.out_dir) / "images", fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
+        if (ec) {
+            report_error("grade merge: cannot copy " + images.string() + " into " + cmd.out_dir + ": " + ec.message());
+            return kRuntime;
+        }
+    }
+    if (auto w = write_class_outputs(*merged, cmd.out_dir); !w) {
+        report_error("grade merge: " + w.error().message);
+        return kRuntime;
+    }
+    if (cmd.json) std::printf("%s\n", merged->dump(2).c_str());
+    else print_summary(*merged);
+    return kOk;
+}
+
+}  // namespace
+
+void add_grade_command(CLI::App& app, Action& action) {
+    auto cmd = std::make_shared<GradeCommand>();
+    CLI::App* sub = app.add_subcommand("grade", "Grade a class's renders against an assignment's scenes: scores per rubric "
+                                                "criterion, the mistake each image shows, gradebook and report page");
+    sub->add_option("assignment", cmd->assignment, "The assignment file (.toml or .json, docs/grading.md)");
+    sub->add_option("submissions", cmd->submissions, "Folder with one folder of images per student");
+    sub->add_option("--out", cmd->out_dir, "Folder for the reports (created)");
+    sub->add_option("--threads", cmd->threads, "Threads (0: all cores)")->check(CLI::Range(0, 256));
+    sub->add_option("--shard", cmd->shard, "Grade every N-th student starting at the I-th (I/N, 1-based); join the folders "
+                                           "with `phongref grade merge`");
+    sub->add_flag("--quiet", cmd->quiet, "No progress, only the summary");
+    sub->add_flag("--json", cmd->json, "Print the class document as JSON (no progress, no summary)");
+    auto merge = std::make_shared<GradeMergeCommand>();
+    CLI::App* m = sub->add_subcommand("merge", "Join the --out folders of shards into one gradebook and page");
+    m->add_option("dirs", merge->dirs, "The shards' --out folders")->required();
+    m->add_option("--out", merge->out_dir, "Folder for the merged reports")->required();
+    m->add_flag("--json", merge->json, "Print the merged document as JSON");
+    m->callback([merge, &action] { action = [merge] { return run_grade_merge(*merge); }; });
+    sub->callback([cmd, m, &action] {
+        if (m->parsed()) return;
+        if (cmd->assignment.empty() || cmd->submissions.empty() || cmd->out_dir.empty())
+            throw CLI::RequiredError("grade needs ASSIGNMENT SUBMISSIONS --out DIR");
+        action = [cmd] { return run_grade(*cmd); };
+    });
+}
+
+}  // namespace phongref::cli

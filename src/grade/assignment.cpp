@@ -1,0 +1,317 @@
+#include "grade/assignment.h"
+
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "scene/import_scene.h"
+#include "scene/read_file.h"
+
+namespace phongref {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+const char* criterion_name(CriterionKind kind) {
+    switch (kind) {
+        case CriterionKind::overall: return "overall";
+        case CriterionKind::falloff: return "falloff";
+        case CriterionKind::highlight_position: return "highlight-position";
+        case CriterionKind::highlight_size: return "highlight-size";
+        case CriterionKind::ambient: return "ambient";
+        case CriterionKind::attenuation: return "attenuation";
+        case CriterionKind::specular_model: return "specular-model";
+        case CriterionKind::term_colours: return "term-colours";
+    }
+    return "?";
+}
+
+std::optional<CriterionKind> parse_criterion(const std::string& name) {
+    for (CriterionKind k : kAllCriteria)
+        if (name == criterion_name(k)) return k;
+    return std::nullopt;
+}
+
+// docs/grading.md, "Tolerances", says where each value comes from.
+double default_tolerance(CriterionKind kind) {
+    switch (kind) {
+        case CriterionKind::overall: return 0.01;             // share of compared pixels outside the band
+        case CriterionKind::falloff: return 0.1;              // |exponent - 1|
+        case CriterionKind::highlight_position: return 1.5;   // px
+        case CriterionKind::highlight_size: return 0.15;      // |FWHM / FWHM_ref - 1|
+        case CriterionKind::ambient: return 0.1;              // relative, plus one quantisation step
+        case CriterionKind::attenuation: return 0.3;          // share of the slope a missing attenuation gives
+        case CriterionKind::specular_model: return 0.5;       // share of the way to the other model
+        case CriterionKind::term_colours: return 0.1;         // relative, per channel
+    }
+    return 0;
+}
+
+const char* problem_name(ImageProblem problem) {
+    switch (problem) {
+        case ImageProblem::missing: return "missing";
+        case ImageProblem::unreadable: return "unreadable";
+        case ImageProblem::too_large: return "too-large";
+        case ImageProblem::wrong_size: return "wrong-size";
+        case ImageProblem::channels: return "channels";
+        case ImageProblem::alpha: return "alpha";
+        case ImageProblem::depth: return "depth";
+        case ImageProblem::nonfinite: return "nonfinite";
+        case ImageProblem::outside: return "outside";
+    }
+    return "?";
+}
+
+double Assignment::total_points() const {
+    double t = 0;
+    for (const Criterion& c : rubric) t += c.points;
+    return t * double(scenes.size());
+}
+
+namespace {
+
+// TOML's tables, arrays, strings, numbers and booleans as JSON, so one reader checks both.
+Expected<json> toml_to_json(const toml::node& node, const std::string& where) {
+    if (const auto* t = node.as_table()) {
+        json j = json::object();
+        for (const auto& [key, value] : *t) {
+            auto v = toml_to_json(value, where + "." + std::string(key.str()));
+            if (!v) return v;
+            j[std::string(key.str())] = std::move(*v);
+        }
+        return j;
+    }
+    if (const auto* a = node.as_array()) {
+        json j = json::array();
+        for (size_t i = 0; i < a->size(); ++i) {
+            auto v = toml_to_json(*a->get(i), where + "[" + std::to_string(i) + "]");
+            if (!v) return v;
+            j.push_back(std::move(*v));
+        }
+        return j;
+    }
+    if (auto s = node.value_exact<std::string>()) return json(*s);
+    if (auto i = node.value_exact<int64_t>()) return json(*i);
+    if (auto d = node.value_exact<double>()) return json(*d);
+    if (auto b = node.value_exact<bool>()) return json(*b);
+    return Error{where + ": dates and times are not part of an assignment"};
+}
+
+struct Reader {
+    std::string file;
+    Error error(const std::string& place, const std::string& cause) const {
+        return Error{file + ": " + place + ": " + cause};
+    }
+};
+
+// Every key of `j` is one of `allowed`: a misspelt key would otherwise be ignored silently.
+std::optional<Error> only_keys(const Reader& r, const json& j, const std::string& place,
+                               std::initializer_list<const char*> allowed) {
+    for (const auto& [key, value] : j.items()) {
+        bool known = false;
+        for (const char* a : allowed) known = known || key == a;
+        if (!known) return r.error(place.empty() ? key : place + "." + key, "unknown key");
+    }
+    return std::nullopt;
+}
+
+Expected<double> positive_number(const Reader& r, const json& j, const std::string& place, bool zero_ok) {
+    if (!j.is_number()) return r.error(place, "expected a number");
+    const double v = j.get<double>();
+    if (!std::isfinite(v) || v < 0 || (!zero_ok && v == 0) || v > 1e9)
+        return r.error(place, zero_ok ? "expected a number in [0, 1e9]" : "expected a number in (0, 1e9]");
+    return v;
+}
+
+Expected<std::string> string_at(const Reader& r, const json& j, const std::string& place) {
+    if (!j.is_string()) return r.error(place, "expected a string");
+    return j.get<std::string>();
+}
+
+// A name that is safe as a file name, a CSV column and an HTML id: letters, digits, - _ .
+bool is_plain_name(const std::string& s) {
+    if (s.empty() || s.size() > 64 || s[0] == '.') return false;
+    for (unsigned char c : s)
+        if (!(std::isalnum(c) || c == '-' || c == '_' || c == '.')) return false;
+    return true;
+}
+
+Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder) {
+    if (!j.is_object()) return r.error("(top)", "expected a table of settings");
+    if (auto e = only_keys(r, j, "", {"title", "encoding", "width", "height", "scenes", "rubric", "rules", "diagnosis"}))
+        return *e;
+    Assignment a;
+    a.path = r.file;
+    if (j.contains("title")) {
+        auto t = string_at(r, j["title"], "title");
+        if (!t) return t.error();
+        a.title = *t;
+    }
+    if (j.contains("encoding")) {
+        auto e = string_at(r, j["encoding"], "encoding");
+        if (!e) return e.error();
+        if (*e == "srgb-png") a.encoding = Encoding::srgb_png;
+        else if (*e == "linear-exr") a.encoding = Encoding::linear_exr;
+        else return r.error("encoding", "expected \"srgb-png\" or \"linear-exr\", not \"" + *e + "\"");
+    }
+    for (const char* key : {"width", "height"}) {
+        if (!j.contains(key)) continue;
+        const json& v = j[key];
+        if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > kMaxImageSide)
+            return r.error(key, "expected a whole number from 1 to " + std::to_string(kMaxImageSide));
+        (std::string(key) == "width" ? a.width : a.height) = int(v.get<int64_t>());
+    }
+    if (int64_t(a.width) * a.height > kMaxImagePixels) return r.error("width", "the image is too large");
+
+    if (!j.contains("scenes") || !j["scenes"].is_array() || j["scenes"].empty())
+        return r.error("scenes", "expected a non-empty list of scenes");
+    std::set<std::string> names, images;
+    for (size_t i = 0; i < j["scenes"].size(); ++i) {
+        const json& s = j["scenes"][i];
+        const std::string place = "scenes[" + std::to_string(i) + "]";
+        if (!s.is_object()) return r.error(place, "expected a table with file and image");
+        if (auto e = only_keys(r, s, place, {"name", "file", "image"})) return *e;
+        if (!s.contains("file")) return r.error(place + ".file", "missing");
+        if (!s.contains("image")) return r.error(place + ".image", "missing");
+        AssignmentScene scene;
+        auto file = string_at(r, s["file"], place + ".file");
+        if (!file) return file.error();
+        auto image = string_at(r, s["image"], place + ".image");
+        if (!image) return image.error();
+        scene.image = *image;
+        if (!is_plain_name(scene.image))
+            return r.error(place + ".image", "expected a plain file name (letters, digits, - _ .), not \"" + scene.image + "\"");
+        const std::string ext = fs::path(scene.image).extension().string();
+        if (ext != ".png" && ext != ".exr") return r.error(place + ".image", "expected a .png or .exr file name");
+        scene.name = fs::path(scene.image).stem().string();
+        if (s.contains("name")) {
+            auto n = string_at(r, s["name"], place + ".name");
+            if (!n) return n.error();
+            scene.name = *n;
+        }
+        if (!is_plain_name(scene.name))
+            return r.error(place + ".name", "expected a plain name (letters, digits, - _ .), not \"" + scene.name + "\"");
+        if (!names.insert(scene.name).second) return r.error(place + ".name", "scene name \"" + scene.name + "\" used twice");
+        if (!images.insert(scene.image).second) return r.error(place + ".image", "image \"" + scene.image + "\" used twice");
+        fs::path p = *file;
+        if (p.is_relative()) p = folder / p;
+        scene.file = p.lexically_normal().string();
+        auto loaded = import_scene(scene.file);
+        if (!loaded) return Error{loaded.error().message};
+        scene.scene = std::move(loaded->scene);
+        // Students render at the assignment's size; the scene's own is replaced (docs/grading.md).
+        scene.scene.camera.width = a.width;
+        scene.scene.camera.height = a.height;
+        a.scenes.push_back(std::move(scene));
+    }
+
+    if (!j.contains("rubric") || !j["rubric"].is_object() || j["rubric"].empty())
+        return r.error("rubric", "expected a table of criteria with points");
+    for (const auto& [key, value] : j["rubric"].items()) {
+        const std::string place = "rubric." + key;
+        auto kind = parse_criterion(key);
+        if (!kind) return r.error(place, "unknown criterion (docs/grading.md lists them)");
+        Criterion c{*kind, 0, default_tolerance(*kind)};
+        if (value.is_number()) {
+            auto p = positive_number(r, value, place, true);
+            if (!p) return p.error();
+            c.points = *p;
+        } else if (value.is_object()) {
+            if (auto e = only_keys(r, value, place, {"points", "tolerance"})) return *e;
+            if (!value.contains("points")) return r.error(place + ".points", "missing");
+            auto p = positive_number(r, value["points"], place + ".points", true);
+            if (!p) return p.error();
+            c.points = *p;
+            if (value.contains("tolerance")) {
+                auto t = positive_number(r, value["tolerance"], place + ".tolerance", false);
+                if (!t) return t.error();
+                c.tolerance = *t;
+            }
+        } else {
+            return r.error(place, "expected points, or a table with points and tolerance");
+        }
+        a.rubric.push_back(c);
+    }
+    // Criteria in the documented order, whatever order the file lists them in.
+    std::sort(a.rubric.begin(), a.rubric.end(), [](const Criterion& x, const Criterion& y) { return x.kind < y.kind; });
+
+    // By default what can be read is graded and what cannot scores zero.
+    for (ImageProblem p : kAllImageProblems)
+        a.rules[size_t(p)] = (p == ImageProblem::alpha || p == ImageProblem::depth || p == ImageProblem::channels)
+                                 ? ProblemRule::grade
+                                 : ProblemRule::zero;
+    if (j.contains("rules")) {
+        if (!j["rules"].is_object()) return r.error("rules", "expected a table");
+        for (const auto& [key, value] : j["rules"].items()) {
+            const std::string place = "rules." + key;
+            std::optional<ImageProblem> problem;
+            for (ImageProblem p : kAllImageProblems)
+                if (key == problem_name(p)) problem = p;
+            if (!problem) return r.error(place, "unknown problem (docs/grading.md lists them)");
+            auto v = string_at(r, value, place);
+            if (!v) return v.error();
+            if (*v == "zero") a.rules[size_t(*problem)] = ProblemRule::zero;
+            else if (*v == "grade") a.rules[size_t(*problem)] = ProblemRule::grade;
+            else return r.error(place, "expected \"zero\" or \"grade\"");
+            const bool ungradable = *problem == ImageProblem::missing || *problem == ImageProblem::unreadable ||
+                                    *problem == ImageProblem::too_large || *problem == ImageProblem::wrong_size ||
+                                    *problem == ImageProblem::outside;
+            if (ungradable && *v == "grade") return r.error(place, "such an image cannot be graded; the rule must be \"zero\"");
+        }
+    }
+    if (j.contains("diagnosis")) {
+        const json& d = j["diagnosis"];
+        if (!d.is_object()) return r.error("diagnosis", "expected a table");
+        if (auto e = only_keys(r, d, "diagnosis", {"shininess_factors"})) return *e;
+        if (d.contains("shininess_factors")) {
+            const json& f = d["shininess_factors"];
+            if (!f.is_array() || f.size() > 8) return r.error("diagnosis.shininess_factors", "expected a list of at most 8 factors");
+            a.shininess_factors.clear();
+            for (size_t i = 0; i < f.size(); ++i) {
+                const std::string place = "diagnosis.shininess_factors[" + std::to_string(i) + "]";
+                auto v = positive_number(r, f[i], place, false);
+                if (!v) return v.error();
+                if (*v == 1 || *v < 1e-3 || *v > 1e3) return r.error(place, "expected a factor in [1e-3, 1e3] other than 1");
+                a.shininess_factors.push_back(*v);
+            }
+        }
+    }
+    return a;
+}
+
+}  // namespace
+
+Expected<Assignment> load_assignment(const std::string& path) {
+    auto text = read_regular_file(path);
+    if (!text) return text.error();
+    const Reader r{path};
+    const fs::path folder = fs::path(path).parent_path();
+    const std::string ext = fs::path(path).extension().string();
+    json j;
+    if (ext == ".toml") {
+        toml::table parsed;
+        try {
+            parsed = toml::parse(*text, path);
+        } catch (const toml::parse_error& e) {
+            return Error{path + ":" + std::to_string(e.source().begin.line) + ":" +
+                         std::to_string(e.source().begin.column) + ": " + one_line(std::string(e.description()))};
+        }
+        auto converted = toml_to_json(parsed, "(top)");
+        if (!converted) return Error{path + ": " + converted.error().message};
+        j = std::move(*converted);
+    } else if (ext == ".json") {
+        try {
+            j = json::parse(*text);
+        } catch (const json::parse_error& e) {
+            return Error{path + ": " + one_line(e.what())};
+        }
+    } else {
+        return Error{path + ": an assignment is a .toml or .json file"};
+    }
+    return read_assignment(r, j, folder);
+}
+
+}  // namespace phongref

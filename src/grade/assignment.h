@@ -1,0 +1,81 @@
+// A coursework assignment as the grader reads it (docs/grading.md): the scenes students render,
+// the image each is handed in as, the colour encoding and size asked for, the rubric of criteria
+// with points and tolerances, and the rules for what students hand in that cannot be graded as
+// asked. Read from TOML or JSON; one schema for both. Not for: grading (grade.h).
+#pragma once
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "scene/error.h"
+#include "scene/scene.h"
+
+namespace phongref {
+
+// What students are told to hand in: sRGB-encoded 8-bit PNG, or linear float EXR.
+enum class Encoding { srgb_png, linear_exr };
+
+// The rubric's criteria, each a measurement of the student's image against phongref's render.
+enum class CriterionKind {
+    overall,             // share of pixels outside the tolerance band
+    falloff,             // the cosine law: exponent of the diffuse term's dependence on n.l
+    highlight_position,  // distance of each highlight's centre from phongref's
+    highlight_size,      // FWHM of each highlight against phongref's (the shininess)
+    ambient,             // the level where no light reaches
+    attenuation,         // how the diffuse term falls with the distance to an attenuated light
+    specular_model,      // Phong's r.v against Blinn-Phong's n.h
+    term_colours,        // Ld on the diffuse term and Ls on the specular, channel by channel
+};
+inline constexpr std::array<CriterionKind, 8> kAllCriteria = {
+    CriterionKind::overall, CriterionKind::falloff, CriterionKind::highlight_position,
+    CriterionKind::highlight_size, CriterionKind::ambient, CriterionKind::attenuation,
+    CriterionKind::specular_model, CriterionKind::term_colours};
+const char* criterion_name(CriterionKind kind);  // "overall", "highlight-position", ...
+std::optional<CriterionKind> parse_criterion(const std::string& name);
+// The default tolerance of each criterion; docs/grading.md gives the reason for each value.
+double default_tolerance(CriterionKind kind);
+
+struct Criterion {
+    CriterionKind kind = CriterionKind::overall;
+    double points = 0;
+    double tolerance = 0;
+};
+
+// Problems with a handed-in image, and how the rubric scores them: `zero` gives the scene's
+// criteria no points, `grade` grades what can be read (alpha dropped, grey taken as R = G = B,
+// 16-bit and float values used as they are; a wrong size is never gradable).
+enum class ImageProblem { missing, unreadable, too_large, wrong_size, channels, alpha, depth, nonfinite, outside };
+inline constexpr std::array<ImageProblem, 9> kAllImageProblems = {
+    ImageProblem::missing, ImageProblem::unreadable, ImageProblem::too_large, ImageProblem::wrong_size,
+    ImageProblem::channels, ImageProblem::alpha, ImageProblem::depth, ImageProblem::nonfinite,
+    ImageProblem::outside};
+const char* problem_name(ImageProblem problem);  // "missing", "wrong-size", ...
+enum class ProblemRule { zero, grade };
+
+struct AssignmentScene {
+    std::string name;    // the key of the scene in reports and the gradebook
+    std::string file;    // the scene file, resolved against the assignment's folder
+    std::string image;   // the file name each student's folder holds for it
+    Scene scene;         // loaded, with the assignment's image size
+};
+
+struct Assignment {
+    std::string title;
+    std::string path;    // the assignment file
+    Encoding encoding = Encoding::srgb_png;
+    int width = 512, height = 512;
+    std::vector<AssignmentScene> scenes;
+    std::vector<Criterion> rubric;
+    std::array<ProblemRule, kAllImageProblems.size()> rules{};  // indexed by ImageProblem
+    // The shininess factors tried by the diagnosis ("shininess off by a factor").
+    std::vector<double> shininess_factors = {0.25, 0.5, 2, 4};
+    ProblemRule rule(ImageProblem p) const { return rules[size_t(p)]; }
+    double total_points() const;
+};
+
+// Loads a .toml or .json assignment and every scene it names. Errors: one line
+// "<file>: <key>: <cause>".
+Expected<Assignment> load_assignment(const std::string& path);
+
+}  // namespace phongref

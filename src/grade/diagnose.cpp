@@ -1,0 +1,109 @@
+#include "grade/diagnose.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace phongref {
+
+std::vector<Variant> single_variants(const Scene& scene, const std::vector<double>& shininess_factors) {
+    std::vector<Variant> out;
+    for (Mistake m : kAllMistakes) {
+        if (m == Mistake::shininess_scaled) {
+            for (double f : shininess_factors) {
+                RenderOptions o;
+                o.mistakes.shininess_factor = f;
+                if (!mistake_changes_scene(scene, m, o)) continue;
+                Variant v;
+                v.mistakes.add(m);
+                v.mistakes.shininess_factor = f;
+                v.list = {m};
+                char b[32];
+                std::snprintf(b, sizeof b, " x%g", f);
+                v.label = std::string(mistake_name(m)) + b;
+                out.push_back(v);
+            }
+            continue;
+        }
+        if (!mistake_changes_scene(scene, m)) continue;
+        Variant v;
+        v.mistakes.add(m);
+        v.list = {m};
+        v.label = std::string(mistake_name(m));
+        out.push_back(v);
+    }
+    return out;
+}
+
+std::vector<Variant> pair_variants(const std::vector<Variant>& singles) {
+    std::vector<Variant> out;
+    for (size_t i = 0; i < singles.size(); ++i)
+        for (size_t j = i + 1; j < singles.size(); ++j) {
+            const Mistake a = singles[i].list[0], b = singles[j].list[0];
+            if (a == b) continue;  // two shininess factors
+            if ((a == Mistake::gamma_missing && b == Mistake::gamma_twice) || (a == Mistake::gamma_twice && b == Mistake::gamma_missing))
+                continue;
+            Variant v;
+            v.mistakes.set = singles[i].mistakes.set | singles[j].mistakes.set;
+            v.mistakes.shininess_factor = a == Mistake::shininess_scaled ? singles[i].mistakes.shininess_factor
+                                                                         : singles[j].mistakes.shininess_factor;
+            v.list = {a, b};
+            v.label = singles[i].label + " + " + singles[j].label;
+            out.push_back(v);
+        }
+    return out;
+}
+
+Band variant_band(const Scene& scene, const Variant& v, Encoding encoding) {
+    RenderOptions o;
+    o.threads = 1;
+    o.mistakes = v.mistakes;
+    return make_band(render(scene, o).color, encoding);
+}
+
+double band_error(const Image& student, const Band& band, const Image& compared) {
+    const Image e = band_excess(student, band);
+    double sum = 0;
+    int64_t n = 0;
+    for (size_t i = 0; i < e.size(); ++i) {
+        if (compared.data()[i] == 0) continue;
+        const double v = std::min(double(e.data()[i]), 1.0);  // a NaN pixel counts as fully wrong, not as infinity
+        sum += v * v;
+        ++n;
+    }
+    return n ? std::sqrt(sum / double(n)) : 0;
+}
+
+Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, const std::vector<double>& single_errors,
+                   const std::vector<Variant>& pairs, const std::vector<double>& pair_errors) {
+    Diagnosis d;
+    d.error_correct = error_correct;
+    std::vector<std::pair<double, const Variant*>> all;
+    for (size_t i = 0; i < singles.size(); ++i) all.push_back({single_errors[i], &singles[i]});
+    for (size_t i = 0; i < pairs.size() && i < pair_errors.size(); ++i) all.push_back({pair_errors[i], &pairs[i]});
+    // Ties go to the earlier variant: singles before pairs, in kAllMistakes order.
+    std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (size_t i = 0; i < all.size() && i < 5; ++i) d.ranking.push_back({all[i].second->label, all[i].first});
+    if (all.empty()) return d;
+    size_t best_single = 0;
+    for (size_t i = 1; i < singles.size(); ++i)
+        if (single_errors[i] < single_errors[best_single]) best_single = i;
+    const Variant* best = singles.empty() ? all[0].second : &singles[best_single];
+    double best_error = singles.empty() ? all[0].first : single_errors[best_single];
+    if (!pairs.empty() && all[0].second->list.size() == 2) {
+        d.pair_margin = (best_error + kErrorFloor) / (all[0].first + kErrorFloor);
+        if (d.pair_margin >= kClearMargin) {
+            d.pair = true;
+            best = all[0].second;
+            best_error = all[0].first;
+        }
+    }
+    d.best_label = best->label;
+    d.best = best->list;
+    d.error_best = best_error;
+    d.margin = (error_correct + kErrorFloor) / (best_error + kErrorFloor);
+    d.diagnosed = d.margin >= kClearMargin;
+    return d;
+}
+
+}  // namespace phongref

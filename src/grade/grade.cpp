@@ -1,0 +1,172 @@
+#include "grade/grade.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <set>
+
+#include "raster/parallel.h"
+
+namespace phongref {
+
+namespace fs = std::filesystem;
+
+std::string slug_of(const std::string& id) {
+    std::string s;
+    for (unsigned char c : id) {
+        if (std::isalnum(c) || c == '-' || c == '_' || c == '.') {
+            s += char(c);
+        } else {
+            char b[4];
+            std::snprintf(b, sizeof b, "_%02x", c);
+            s += b;
+        }
+    }
+    if (s.empty() || s[0] == '.') s = "_" + s;
+    return s;
+}
+
+namespace {
+
+std::string fmt(const char* f, double a) {
+    char b[64];
+    std::snprintf(b, sizeof b, f, a);
+    return b;
+}
+
+// What a student reads first: each problem with the image, each failed criterion's reason,
+// then the diagnosis with its margin.
+std::vector<std::string> feedback_lines(const SceneGrade& g) {
+    std::vector<std::string> out;
+    for (const SubmissionProblem& p : g.problems) out.push_back(p.message + ".");
+    if (!g.graded) {
+        out.push_back("This image was not graded.");
+        return out;
+    }
+    for (const CriterionResult& c : g.criteria)
+        if (c.verdict == Verdict::fail) out.push_back(std::string(criterion_name(c.kind)) + ": " + c.reason + ".");
+    if (g.diagnosis && g.diagnosis->diagnosed) {
+        const Diagnosis& d = *g.diagnosis;
+        std::string what;
+        for (size_t i = 0; i < d.best.size(); ++i)
+            what += (i ? " and " : "") + std::string(mistake_description(d.best[i]));
+        out.push_back("Diagnosis: your image matches phongref's render with " + std::string(d.pair ? "two mistakes" : "one mistake") +
+                      " injected (" + d.best_label + ", " + fmt("%.1f", d.margin) + "x closer than to the correct render): " + what);
+    } else if (g.diagnosis) {
+        out.push_back("No common mistake explains the differences clearly (the closest, " + g.diagnosis->best_label + ", only " +
+                      fmt("%.2f", g.diagnosis->margin) + "x closer than the correct render).");
+    }
+    if (out.empty()) out.push_back("Every criterion passed.");
+    return out;
+}
+
+}  // namespace
+
+Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count)
+        return Error{"--shard: expected I/N with 0 <= I < N"};
+    std::error_code ec;
+    if (!fs::is_directory(submissions, ec)) return Error{submissions + ": not a folder of student folders"};
+    ClassGrade cls;
+    std::vector<std::pair<std::string, std::string>> found;  // id, folder
+    fs::directory_iterator it(submissions, ec), end;
+    if (ec) return Error{submissions + ": cannot list: " + ec.message()};
+    for (; it != end; it.increment(ec)) {
+        if (ec) return Error{submissions + ": cannot list: " + ec.message()};
+        const std::string id = it->path().filename().string();
+        if (it->is_directory(ec)) found.push_back({id, it->path().string()});
+        else cls.ignored.push_back(id);
+    }
+    std::sort(found.begin(), found.end());
+    std::sort(cls.ignored.begin(), cls.ignored.end());
+    std::vector<std::string> folders;
+    std::set<std::string> slugs;
+    for (size_t i = 0; i < found.size(); ++i) {
+        if (int(i % size_t(options.shard_count)) != options.shard_index) continue;
+        StudentGrade s;
+        s.id = found[i].first;
+        s.slug = slug_of(s.id);
+        // Two ids can escape to one slug only through case or escaping collisions; number them.
+        for (int k = 2; !slugs.insert(s.slug).second; ++k) s.slug = slug_of(s.id) + "-" + std::to_string(k);
+        s.scenes.resize(a.scenes.size());
+        cls.students.push_back(std::move(s));
+        folders.push_back(found[i].second);
+    }
+    const int threads = resolve_thread_count(options.threads);
+    const int n = int(cls.students.size());
+    if (options.keep_images) cls.images.submission.assign(size_t(n), std::vector<Image>(a.scenes.size()));
+
+    for (size_t si = 0; si < a.scenes.size(); ++si) {
+        const AssignmentScene& scene = a.scenes[si];
+        const SceneReference ref = make_reference(scene, a.encoding);
+        if (options.keep_images) cls.images.reference.push_back(ref.render.color);
+        std::vector<std::optional<Image>> pending(size_t(n), std::nullopt);  // images to diagnose
+        parallel_for(n, threads, [&](int k, int) {
+            StudentGrade& st = cls.students[size_t(k)];
+            SceneGrade& g = st.scenes[si];
+            g.scene = scene.name;
+            Submission sub = read_submission(submissions, folders[size_t(k)], scene, a);
+            g.image_path = sub.path;
+            g.problems = sub.problems;
+            for (const Criterion& c : a.rubric) g.possible += c.points;
+            g.graded = gradable(sub, a);
+            if (g.graded) {
+                bool failed = false;
+                for (const Criterion& c : a.rubric) {
+                    g.criteria.push_back(measure_criterion(ref, *sub.image, c));
+                    failed = failed || g.criteria.back().verdict == Verdict::fail;
+                    g.score += g.criteria.back().score;
+                }
+                // A criterion that cannot be measured on this scene takes its points out of the
+                // possible total rather than giving or taking them.
+                for (const CriterionResult& c : g.criteria)
+                    if (c.verdict == Verdict::not_measurable) g.possible -= c.points;
+                g.metrics = overall_metrics(ref, *sub.image);
+                if (failed) pending[size_t(k)] = *sub.image;
+                if (options.keep_images) cls.images.submission[size_t(k)][si] = std::move(*sub.image);
+            }
+        });
+        // Diagnosis: the variants are rendered once for the scene, each compared with every
+        // image that failed a criterion.
+        std::vector<int> who;
+        for (int k = 0; k < n; ++k)
+            if (pending[size_t(k)]) who.push_back(k);
+        if (!who.empty()) {
+            const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
+            const std::vector<Variant> pairs = pair_variants(singles);
+            std::vector<Variant> all = singles;
+            all.insert(all.end(), pairs.begin(), pairs.end());
+            std::vector<std::vector<double>> errors(all.size(), std::vector<double>(who.size()));
+            parallel_for(int(all.size()), threads, [&](int v, int) {
+                const Band band = variant_band(scene.scene, all[size_t(v)], a.encoding);
+                for (size_t w = 0; w < who.size(); ++w)
+                    errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared);
+            });
+            for (size_t w = 0; w < who.size(); ++w) {
+                std::vector<double> se, pe;
+                for (size_t v = 0; v < singles.size(); ++v) se.push_back(errors[v][w]);
+                for (size_t v = singles.size(); v < all.size(); ++v) pe.push_back(errors[v][w]);
+                const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
+                cls.students[size_t(who[w])].scenes[si].diagnosis = diagnose(e0, singles, se, pairs, pe);
+            }
+        }
+        for (int k = 0; k < n; ++k) {
+            SceneGrade& g = cls.students[size_t(k)].scenes[si];
+            g.feedback = feedback_lines(g);
+            if (options.on_graded) options.on_graded(cls.students[size_t(k)], si);
+        }
+    }
+    for (StudentGrade& s : cls.students) {
+        for (const SceneGrade& g : s.scenes) {
+            s.score += g.score;
+            s.possible += g.possible;
+        }
+    }
+    cls.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return cls;
+}
+
+}  // namespace phongref

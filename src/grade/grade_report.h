@@ -1,0 +1,34 @@
+// The grader's outputs, all written from one JSON document (format "phongref-grades-1",
+// docs/grading.md): per student a JSON file and a feedback text, the class's CSV gradebook and
+// an offline index.html; and the images the page shows. Shards of a class are documents of the
+// same assignment that merge_class_docs joins. Not for: grading (grade.h).
+#pragma once
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "grade/grade.h"
+
+namespace phongref {
+
+inline constexpr const char* kGradesFormat = "phongref-grades-1";
+
+nlohmann::json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int shard_count);
+
+// DIR/images/reference/<scene>.png, DIR/images/<student slug>/<scene>.png and <scene>_diff.png
+// (needs GradeOptions::keep_images).
+Expected<bool> write_class_images(const Assignment& a, const ClassGrade& c, const std::string& out_dir, int threads);
+
+// DIR/grades.json, DIR/gradebook.csv, DIR/index.html, DIR/students/<slug>.json and .txt.
+Expected<bool> write_class_outputs(const nlohmann::json& doc, const std::string& out_dir);
+
+// Joins shard documents (each from `grade --shard I/N` of the same assignment): refuses
+// documents of other assignments, other shard counts, duplicate or missing shards.
+Expected<nlohmann::json> merge_class_docs(const std::vector<nlohmann::json>& docs, const std::vector<std::string>& names);
+
+// A CSV field: quoted when it holds a comma, quote or line break, and with a leading ' where a
+// spreadsheet would read it as a formula (= + - @).
+std::string csv_field(const std::string& s);
+
+}  // namespace phongref

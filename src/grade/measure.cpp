@@ -1,0 +1,840 @@
+#include "grade/measure.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "compare/falloff.h"
+#include "compare/highlights.h"
+#include "crossval/masks.h"
+
+namespace phongref {
+
+namespace {
+
+constexpr double kY[3] = {0.2126, 0.7152, 0.0722};  // Rec. 709 luminance, as compare.h
+
+double luminance(const Image& im, int x, int y) {
+    return kY[0] * im.at(x, y, 0) + kY[1] * im.at(x, y, 1) + kY[2] * im.at(x, y, 2);
+}
+
+std::string fmt(const char* f, double a) {
+    char b[96];
+    std::snprintf(b, sizeof b, f, a);
+    return b;
+}
+std::string fmt(const char* f, double a, double b2) {
+    char b[128];
+    std::snprintf(b, sizeof b, f, a, b2);
+    return b;
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return NAN;
+    const size_t m = v.size() / 2;
+    std::nth_element(v.begin(), v.begin() + m, v.end());
+    return v[m];
+}
+
+// The standard error of a median of n values with this spread (the interquartile range over
+// 1.349 estimates sigma for a normal sample; the median's error is 1.2533 sigma / sqrt(n)).
+double median_se(std::vector<double> v) {
+    if (v.size() < 4) return INFINITY;
+    const size_t q1 = v.size() / 4, q3 = 3 * v.size() / 4;
+    std::nth_element(v.begin(), v.begin() + q1, v.end());
+    const double a = v[q1];
+    std::nth_element(v.begin(), v.begin() + q3, v.end());
+    const double b = v[q3];
+    return 1.2533 * (b - a) / 1.349 / std::sqrt(double(v.size()));
+}
+
+bool clipped(const Image& im, int x, int y, Encoding e) {
+    if (e != Encoding::srgb_png) return false;
+    for (int c = 0; c < 3; ++c)
+        if (im.at(x, y, c) >= 1.0f - 1.0f / 512) return true;
+    return false;
+}
+
+// The student's specular estimate: the image less phongref's ambient and diffuse terms.
+Image specular_estimate(const SceneReference& ref, const Image& s) {
+    Image e(s.width(), s.height(), 3);
+    const Image& a = ref.render.passes.ambient;
+    const Image& d = ref.render.passes.diffuse;
+    for (size_t i = 0; i < e.size(); ++i) e.data()[i] = s.data()[i] - a.data()[i] - d.data()[i];
+    return e;
+}
+
+Image luminance_image(const Image& im) {
+    Image y(im.width(), im.height(), 1);
+    for (int j = 0; j < im.height(); ++j)
+        for (int i = 0; i < im.width(); ++i) y.at(i, j) = float(luminance(im, i, j));
+    return y;
+}
+
+// Per pixel, max - min (or max alone) of an image's luminance over the pixel and its 8 neighbours.
+Image neighbourhood(const Image& lum, bool range) {
+    const int w = lum.width(), h = lum.height();
+    Image out(w, h, 1);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            float lo = INFINITY, hi = -INFINITY;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const float v = lum.at(std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1));
+                    lo = std::min(lo, v), hi = std::max(hi, v);
+                }
+            out.at(x, y) = range ? hi - lo : hi;
+        }
+    return out;
+}
+
+// ---- overall ------------------------------------------------------------------------------------
+
+CriterionResult overall(const SceneReference& ref, const Image& s, CriterionResult r) {
+    const Image excess = band_excess(s, ref.band);
+    int64_t n = 0, bad = 0;
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) {
+            if (ref.compared.at(x, y) == 0) continue;
+            ++n;
+            if (excess.at(x, y) > 0) ++bad;
+        }
+    if (n == 0) {
+        r.reason = "no pixel lies away from the silhouettes";
+        return r;
+    }
+    r.figure = double(bad) / double(n);
+    r.verdict = r.figure <= r.tolerance ? Verdict::pass : Verdict::fail;
+    r.detail = fmt("%.2f%% of the compared pixels lie outside the tolerance band (allowed %.2f%%)", 100 * r.figure,
+                   100 * r.tolerance);
+    if (r.verdict == Verdict::fail) r.reason = "the image differs from phongref's render over " + fmt("%.1f%%", 100 * r.figure) + " of the surface";
+    return r;
+}
+
+// ---- diffuse: the samples where one light's diffuse term is all there is --------------------------
+
+struct DiffuseSample {
+    int x, y;
+    double cos_theta, ratio, distance;
+};
+
+// Pixels where light i's diffuse term is the only non-ambient term in the reference (no
+// specular from any light, other lights' diffuse below 1e-3 of it), n.l >= kFalloffCosFloor, the
+// term at least 20 quantisation steps (so the ratio is good to 5% at worst, far better on
+// average), and neither image clipped.
+std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Image& s, size_t i) {
+    std::vector<DiffuseSample> out;
+    const RenderPasses& p = ref.render.passes;
+    const Light& light = ref.scene->scene.lights[i];
+    const Vec3d* position = nullptr;
+    if (const auto* pl = std::get_if<PointLight>(&light.kind)) position = &pl->position;
+    if (const auto* sl = std::get_if<SpotLight>(&light.kind)) position = &sl->position;
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) {
+            if (ref.surface.at(x, y) == 0) continue;
+            const double lam = p.lambert_light[i].at(x, y);
+            if (lam < kFalloffCosFloor) continue;
+            const double d = luminance(p.diffuse_light[i], x, y);
+            const double total = luminance(p.diffuse, x, y);
+            if (total - d > 1e-3 * d) continue;
+            if (luminance(p.specular, x, y) > 1e-3 * d) continue;
+            const double a = luminance(p.ambient, x, y);
+            if (d < 20 * quantisation(a + d, ref.encoding)) continue;
+            if (clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
+            // A shift of a pixel moves the ratio by at most the term's range over the neighbours:
+            // kept to 5% of the term, and no highlight of any light next to the pixel.
+            if (ref.diffuse_range[i].at(x, y) > 0.05 * d || ref.ambient_diffuse_range.at(x, y) > 0.05 * d + (total - d)) continue;
+            if (ref.specular_max.at(x, y) > 1e-3 * d) continue;
+            DiffuseSample ds{x, y, lam, (luminance(s, x, y) - a) / d, 0};
+            if (position) {
+                const Vec3d q{ref.positions.at(x, y, 0), ref.positions.at(x, y, 1), ref.positions.at(x, y, 2)};
+                ds.distance = length(*position - q);
+            }
+            out.push_back(ds);
+        }
+    return out;
+}
+
+bool light_has_diffuse(const Scene& scene, size_t i) {
+    for (const Object& o : scene.objects)
+        if (!is_black(scene.materials[size_t(o.material)].kd * scene.lights[i].colours.Ld)) return true;
+    return false;
+}
+bool light_has_specular(const Scene& scene, size_t i) {
+    for (const Object& o : scene.objects)
+        if (!is_black(scene.materials[size_t(o.material)].ks * scene.lights[i].colours.Ls)) return true;
+    return false;
+}
+
+constexpr int kMinSamples = 64;  // fewer pixels than an 8x8 patch: too few to fit a law to
+
+std::string light_label(const Scene& scene, size_t i) {
+    const std::string& n = scene.lights[i].name;
+    return n.empty() ? "light " + std::to_string(i) : "light '" + n + "'";
+}
+
+// ---- falloff ------------------------------------------------------------------------------------
+
+// The ratio student / phongref against n.l, as the medians of 8 bins of equal count in ln n.l:
+// a shift of the image moves pixels of one bin up on one side of the object and down on the
+// other, which the median cancels where a mean would keep the outliers.
+CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResult r) {
+    const Scene& scene = ref.scene->scene;
+    double worst = -1;
+    std::vector<std::string> unmeasured;
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        if (!light_has_diffuse(scene, i)) continue;
+        std::vector<DiffuseSample> samples = diffuse_samples(ref, s, i);
+        if (int(samples.size()) < kMinSamples) {
+            unmeasured.push_back(light_label(scene, i) + ": " + std::to_string(samples.size()) +
+                                 " pixels lit by it alone without a highlight (needs " + std::to_string(kMinSamples) + ")");
+            continue;
+        }
+        std::sort(samples.begin(), samples.end(), [](const DiffuseSample& a, const DiffuseSample& b) {
+            return a.cos_theta < b.cos_theta;
+        });
+        constexpr int kBins = 8;
+        std::vector<FalloffSample> bins;
+        double noise = 0;
+        for (int b = 0; b < kBins; ++b) {
+            const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
+            std::vector<double> ratios;
+            double ln_cos = 0;
+            for (size_t k = lo; k < hi; ++k) {
+                ratios.push_back(samples[k].ratio);
+                ln_cos += std::log(samples[k].cos_theta);
+            }
+            noise = std::max(noise, median_se(ratios));
+            bins.push_back({std::exp(ln_cos / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
+        }
+        // The medians are still what a tessellated sphere's interpolated normals give: their n.l
+        // is off from the exact one by up to ~1e-3 at 64 segments, a smooth bias of that size.
+        const FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
+        if (!m.exponent_determined) {
+            unmeasured.push_back(light_label(scene, i) + ": " + m.exponent_reason);
+            continue;
+        }
+        const double off = std::abs(m.exponent - 1);
+        if (off > worst) {
+            worst = off;
+            r.figure = m.exponent;
+            r.detail = light_label(scene, i) + ": brightness ~ (n.l)^" + fmt("%.3f", m.exponent) +
+                       fmt(" (+- %.3f), Lambert's law is exponent 1 +- %.3g", m.exponent_se, r.tolerance);
+        }
+        if (off > r.tolerance) {
+            r.verdict = Verdict::fail;
+            r.reason = "the diffuse term of " + light_label(scene, i) + " falls off as (n.l)^" + fmt("%.2f", m.exponent) +
+                       " instead of n.l: check that n and l are unit vectors and that you use max(dot(n, l), 0)";
+        }
+    }
+    if (worst < 0) {
+        r.verdict = Verdict::not_measurable;
+        r.reason = unmeasured.empty() ? "no light has a diffuse term" : unmeasured.front();
+        return r;
+    }
+    if (r.verdict != Verdict::fail) r.verdict = Verdict::pass;
+    return r;
+}
+
+// ---- attenuation --------------------------------------------------------------------------------
+
+// How the ratio student / phongref varies with the distance d to an attenuated light, as the
+// slope c of ln ratio against ln d through the medians of 8 bins of equal count in ln d (the
+// medians cancel what a shift of a pixel does, as in the falloff). Right, c = 0; with the
+// attenuation left out the ratio grows as a + b d + c d^2, a slope of
+// s_missing = mean of (b d + 2 c d^2) / (a + b d + c d^2). The figure is c / s_missing. On a
+// plane n.l = h / d, so a wrong cosine law shows here too; the falloff criterion tells which.
+CriterionResult attenuation(const SceneReference& ref, const Image& s, CriterionResult r) {
+    const Scene& scene = ref.scene->scene;
+    bool any = false;
+    double worst = -1;
+    std::vector<std::string> unmeasured;
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        const Attenuation* att = nullptr;
+        if (const auto* pl = std::get_if<PointLight>(&scene.lights[i].kind)) att = &pl->attenuation;
+        if (const auto* sl = std::get_if<SpotLight>(&scene.lights[i].kind)) att = &sl->attenuation;
+        if (!att || att->is_none() || !light_has_diffuse(scene, i)) continue;
+        any = true;
+        std::vector<DiffuseSample> samples = diffuse_samples(ref, s, i);
+        if (int(samples.size()) < kMinSamples) {
+            unmeasured.push_back(light_label(scene, i) + ": too few pixels lit by it alone");
+            continue;
+        }
+        double s_missing = 0;
+        for (const DiffuseSample& d : samples) {
+            const double den = att->a + att->b * d.distance + att->c * d.distance * d.distance;
+            s_missing += (att->b * d.distance + 2 * att->c * d.distance * d.distance) / den;
+        }
+        s_missing /= double(samples.size());
+        std::sort(samples.begin(), samples.end(), [](const DiffuseSample& a, const DiffuseSample& b) { return a.distance < b.distance; });
+        constexpr int kBins = 8;
+        std::vector<FalloffSample> bins;
+        double noise = 0;
+        for (int b = 0; b < kBins; ++b) {
+            const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
+            std::vector<double> ratios;
+            double ln_d = 0;
+            for (size_t k = lo; k < hi; ++k) {
+                ratios.push_back(samples[k].ratio);
+                ln_d += std::log(samples[k].distance);
+            }
+            noise = std::max(noise, median_se(ratios));
+            // measure_falloff fits a power law in its cos_theta argument: here the distance.
+            bins.push_back({std::exp(ln_d / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
+        }
+        const double tolerance = r.tolerance * s_missing;
+        const FalloffMeasure m = measure_falloff(bins, tolerance, std::max(noise, 1e-3), 5e-3);
+        if (!m.exponent_determined || !(s_missing > 0)) {
+            unmeasured.push_back(light_label(scene, i) +
+                                 fmt(": the distances vary too little to tell (a missing attenuation would give slope %.3g)", s_missing));
+            continue;
+        }
+        const double slope = m.exponent - 1, share = slope / s_missing;
+        if (std::abs(share) > worst) {
+            worst = std::abs(share);
+            r.figure = share;
+            r.detail = light_label(scene, i) + fmt(": ratio ~ d^%.3f, where a missing attenuation gives d^%.3f", slope, s_missing);
+        }
+        if (std::abs(share) > r.tolerance) {
+            r.verdict = Verdict::fail;
+            r.reason = "the diffuse term of " + light_label(scene, i) +
+                       (share > 0 ? " does not fall with distance as 1 / (a + b d + c d^2): check the attenuation factor"
+                                  : " falls with distance faster than 1 / (a + b d + c d^2): is the attenuation applied twice?");
+        }
+    }
+    if (!any) {
+        r.reason = "no light with a diffuse term is attenuated";
+        return r;
+    }
+    if (worst < 0) {
+        r.reason = unmeasured.front();
+        return r;
+    }
+    if (r.verdict != Verdict::fail) r.verdict = Verdict::pass;
+    return r;
+}
+
+// ---- highlights ---------------------------------------------------------------------------------
+
+// A highlight as a blob of a specular image, measured with one operator on both images so that
+// the same pixels give the same figures: within a disc around phongref's peak, the centre is the
+// centroid of the values above half the disc's maximum (weights value - max / 2) and the width
+// the root-mean-square radius of the values above a tenth of it, times 2 sqrt(2 ln 2) / sqrt(2),
+// which for a Gaussian lobe is its FWHM. Clipped highlights (an 8-bit PNG saturates) are clipped
+// the same way in both, since both are taken from what the encoding can show. Unlike a
+// three-pixel peak fit, the centroid of a broad, flat lobe does not hop with the quantisation.
+struct Blob {
+    bool found = false;
+    double x = 0, y = 0, peak = 0, width = 0;
+    int core_pixels = 0;   // pixels above half the maximum
+    bool cut = false;      // the core touches the disc's rim or a pixel off the surface
+};
+
+// usable: surface pixels whose ambient + diffuse range is at most `noise` (a twentieth of the
+// highlight's peak): elsewhere a shift of a pixel alone could move the estimate by more.
+Blob measure_blob(const Image& e, const Image& surface, const Image& ad_range, double noise, double cx, double cy,
+                  double radius) {
+    Blob b;
+    Image usable(surface.width(), surface.height(), 1);
+    for (size_t k = 0; k < usable.size(); ++k)
+        usable.data()[k] = surface.data()[k] != 0 && ad_range.data()[k] <= noise ? 1.0f : 0.0f;
+    const Image& surface_ok = usable;
+    const int x0 = std::max(0, int(cx - radius)), x1 = std::min(e.width() - 1, int(cx + radius));
+    const int y0 = std::max(0, int(cy - radius)), y1 = std::min(e.height() - 1, int(cy + radius));
+    auto in_disc = [&](int x, int y) { return std::hypot(x + 0.5 - cx, y + 0.5 - cy) <= radius; };
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x)
+            if (in_disc(x, y) && surface_ok.at(x, y) != 0) b.peak = std::max(b.peak, double(e.at(x, y)));
+    if (!(b.peak > 0)) return b;
+    b.found = true;
+    double w_sum = 0, wx = 0, wy = 0;
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            if (!in_disc(x, y)) continue;
+            const double v = surface_ok.at(x, y) != 0 ? e.at(x, y) : 0;
+            if (v < 0.5 * b.peak) continue;
+            // Cut: a core pixel within 2 px of the rim or of an unusable pixel, so that the same
+            // lobe moved by a pixel could lose part of its core there.
+            if (std::hypot(x + 0.5 - cx, y + 0.5 - cy) > radius - 2.5) b.cut = true;
+            for (int dy = -2; dy <= 2 && !b.cut; ++dy)
+                for (int dx = -2; dx <= 2 && !b.cut; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx >= 0 && yy >= 0 && xx < e.width() && yy < e.height() && surface_ok.at(xx, yy) == 0) b.cut = true;
+                }
+            const double w = v - 0.5 * b.peak;
+            w_sum += w, wx += w * (x + 0.5), wy += w * (y + 0.5);
+            ++b.core_pixels;
+        }
+    if (w_sum > 0) b.x = wx / w_sum, b.y = wy / w_sum;
+    else b.x = cx, b.y = cy;
+    double m_sum = 0, r2 = 0;
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            if (!in_disc(x, y) || surface_ok.at(x, y) == 0) continue;
+            const double w = e.at(x, y) - 0.1 * b.peak;
+            if (w <= 0) continue;
+            m_sum += w;
+            r2 += w * ((x + 0.5 - b.x) * (x + 0.5 - b.x) + (y + 0.5 - b.y) * (y + 0.5 - b.y));
+        }
+    // For a 2-D Gaussian sigma^2 = r2 / 2 and FWHM = 2 sqrt(2 ln 2) sigma (the weights' offset of
+    // a tenth of the peak narrows both images' figure alike).
+    b.width = m_sum > 0 ? 2 * std::sqrt(2 * std::log(2.0)) * std::sqrt(r2 / m_sum / 2) : 0;
+    return b;
+}
+
+struct HighlightMatch {
+    size_t light;
+    Blob ref, student;
+    double distance = 0;
+};
+
+// Fewer pixels above half maximum than this and the centroid rests on a handful of quantised
+// values: the blob is not resolved.
+constexpr int kMinCorePixels = 12;  // a disc of about 4 px across
+
+// phongref's highlights of each light: local maxima of its specular term's luminance of at least
+// a tenth of the light's brightest (at most four per light), each measured in the reference's
+// and the student's specular estimate (the image less phongref's ambient and diffuse terms, from
+// what the encoding shows) in a disc of radius max(8 px, 3 x its width) around the maximum.
+std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Image& s, std::vector<std::string>& why) {
+    const Scene& scene = ref.scene->scene;
+    const Image e_student = luminance_image(specular_estimate(ref, s));
+    const Image e_ref = luminance_image(specular_estimate(ref, ref.shown));
+    std::vector<HighlightMatch> out;
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        if (!light_has_specular(scene, i)) continue;
+        const Image sp = luminance_image(ref.render.passes.specular_light[i]);
+        float peak = 0;
+        for (size_t k = 0; k < sp.size(); ++k)
+            if (ref.surface.data()[k] != 0) peak = std::max(peak, sp.data()[k]);
+        if (!(peak > 20 * quantisation(0.5, ref.encoding))) {
+            why.push_back(light_label(scene, i) + ": its highlight is too faint to locate");
+            continue;
+        }
+        const std::vector<PixelXY> maxima = local_maxima(sp, 0, 0.1 * peak, 4, &ref.surface);
+        for (size_t m = 0; m < maxima.size() && m < 4; ++m) {
+            const double cx = maxima[m].x + 0.5, cy = maxima[m].y + 0.5;
+            // The lobe's own width first, on the light's pass, to size the disc.
+            const Blob probe = measure_blob(sp, ref.surface, ref.ambient_diffuse_range, INFINITY, cx, cy, 16);
+            const double radius = std::max(8.0, 3 * probe.width);
+            const double noise = 0.05 * probe.peak;
+            HighlightMatch h{i, measure_blob(e_ref, ref.surface, ref.ambient_diffuse_range, noise, cx, cy, radius), {}};
+            if (h.ref.core_pixels < kMinCorePixels) {
+                why.push_back(light_label(scene, i) + ": the highlight covers fewer than " + std::to_string(kMinCorePixels) + " pixels");
+                continue;
+            }
+            if (h.ref.cut) {
+                why.push_back(light_label(scene, i) + ": the highlight is cut by a silhouette, the terminator or an edge of the diffuse term");
+                continue;
+            }
+            h.student = measure_blob(e_student, ref.surface, ref.ambient_diffuse_range, noise, cx, cy, radius);
+            // A quarter of phongref's peak: a highlight that dim is not the student's version of it.
+            if (h.student.found && h.student.peak >= 0.25 * h.ref.peak)
+                h.distance = std::hypot(h.student.x - h.ref.x, h.student.y - h.ref.y);
+            else
+                h.student.found = false;
+            out.push_back(h);
+        }
+    }
+    return out;
+}
+
+CriterionResult highlight_position(const SceneReference& ref, const Image& s, CriterionResult r) {
+    std::vector<std::string> why;
+    const std::vector<HighlightMatch> matches = match_highlights(ref, s, why);
+    if (matches.empty()) {
+        r.reason = why.empty() ? "the scene has no highlight" : why.front();
+        return r;
+    }
+    r.verdict = Verdict::pass;
+    r.figure = 0;
+    for (const HighlightMatch& h : matches) {
+        const std::string where = light_label(ref.scene->scene, h.light) + fmt(" at (%.1f, %.1f)", h.ref.x, h.ref.y);
+        if (!h.student.found) {
+            r.verdict = Verdict::fail;
+            r.figure = INFINITY;
+            r.detail = where + ": no highlight found near it";
+            r.reason = "the highlight of " + where + " is missing from your image";
+            continue;
+        }
+        if (h.distance > r.figure) {
+            r.figure = h.distance;
+            r.detail = where + fmt(": yours is %.2f px away (allowed %.2g px)", h.distance, r.tolerance);
+        }
+        if (h.distance > r.tolerance) {
+            r.verdict = Verdict::fail;
+            r.reason = "your highlight of " + light_label(ref.scene->scene, h.light) + fmt(" sits %.1f px from where phongref puts it", h.distance);
+        }
+    }
+    return r;
+}
+
+CriterionResult highlight_size(const SceneReference& ref, const Image& s, CriterionResult r) {
+    std::vector<std::string> why;
+    const std::vector<HighlightMatch> matches = match_highlights(ref, s, why);
+    double worst = -1;
+    for (const HighlightMatch& h : matches) {
+        if (!h.student.found) continue;
+        if (h.student.cut) {
+            why.push_back(light_label(ref.scene->scene, h.light) + ": your highlight runs into an edge, so its width is not measured");
+            continue;
+        }
+        if (h.ref.width < kMinResolvedFwhmPx) {
+            why.push_back(light_label(ref.scene->scene, h.light) + fmt(": the highlight is %.1f px wide, too narrow to measure", h.ref.width));
+            continue;
+        }
+        const double rel = h.student.width / h.ref.width - 1;
+        if (std::abs(rel) > worst) {
+            worst = std::abs(rel);
+            r.figure = rel;
+            r.detail = light_label(ref.scene->scene, h.light) +
+                       fmt(": width %.2f px against phongref's %.2f px", h.student.width, h.ref.width) +
+                       fmt(" (%+.1f%%, allowed +-%.0f%%)", 100 * rel, 100 * r.tolerance);
+        }
+        if (std::abs(rel) > r.tolerance) {
+            r.verdict = Verdict::fail;
+            // A cos^n lobe's width goes as 1 / sqrt(n): the shininess that width suggests.
+            const double factor = 1 / ((1 + rel) * (1 + rel));
+            r.reason = "your highlight of " + light_label(ref.scene->scene, h.light) + " is " +
+                       (rel > 0 ? "wider" : "narrower") + fmt(" than it should be (about %.2gx the shininess)", factor);
+        }
+    }
+    if (worst < 0) {
+        r.verdict = Verdict::not_measurable;
+        r.reason = !why.empty() ? why.front() : (matches.empty() ? "the scene has no highlight" : "no highlight of yours matched one of phongref's");
+        return r;
+    }
+    if (r.verdict != Verdict::fail) r.verdict = Verdict::pass;
+    return r;
+}
+
+// ---- ambient ------------------------------------------------------------------------------------
+
+// Pixels no light reaches (no diffuse or specular there or at any neighbour): what is left is
+// ke + ka La. Per channel, the median difference from phongref's.
+CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResult r) {
+    const RenderPasses& p = ref.render.passes;
+    const int w = s.width(), h = s.height();
+    std::vector<double> diff[3];
+    double level[3] = {0, 0, 0};
+    for (int y = 1; y + 1 < h; ++y)
+        for (int x = 1; x + 1 < w; ++x) {
+            if (ref.surface.at(x, y) == 0) continue;
+            bool dark = true;
+            for (int dy = -1; dy <= 1 && dark; ++dy)
+                for (int dx = -1; dx <= 1 && dark; ++dx)
+                    for (int c = 0; c < 3; ++c)
+                        if (p.diffuse.at(x + dx, y + dy, c) != 0 || p.specular.at(x + dx, y + dy, c) != 0) dark = false;
+            if (!dark) continue;
+            for (int c = 0; c < 3; ++c) {
+                diff[c].push_back(s.at(x, y, c) - ref.shown.at(x, y, c));
+                level[c] += ref.shown.at(x, y, c);
+            }
+        }
+    if (int(diff[0].size()) < kMinSamples) {
+        r.reason = std::to_string(diff[0].size()) + " pixels are reached by no light (needs " + std::to_string(kMinSamples) + ")";
+        return r;
+    }
+    r.verdict = Verdict::pass;
+    double worst = -1;
+    static const char* names[3] = {"red", "green", "blue"};
+    for (int c = 0; c < 3; ++c) {
+        const double mean_level = level[c] / double(diff[c].size());
+        const double d = median(diff[c]);
+        const double allowed = r.tolerance * mean_level + 2 * quantisation(mean_level, ref.encoding);
+        const double share = std::abs(d) / allowed;
+        if (share > worst) {
+            worst = share;
+            r.figure = mean_level > 0 ? d / mean_level : d;
+            r.detail = std::string(names[c]) + fmt(": unlit level %.4g against phongref's %.4g", mean_level + d, mean_level);
+        }
+        if (share > 1) {
+            r.verdict = Verdict::fail;
+            r.reason = std::string("where no light reaches, your image is ") + (d > 0 ? "brighter" : "darker") +
+                       " than ke + ka La: check the ambient term (it is not attenuated and has no n.l)";
+        }
+    }
+    return r;
+}
+
+// ---- Phong against Blinn-Phong ------------------------------------------------------------------
+
+// Least squares of the student's specular residual on the step to the other model and on the
+// gradient of phongref's specular term: E - Sp = t (Sp' - Sp) + sx dSp/dx + sy dSp/dy. t = 0 is the
+// model asked for, t = 1 the other one; the gradient terms take up a shift of the image so that
+// it does not pass for a model.
+CriterionResult specular_model(const SceneReference& ref, const Image& s, CriterionResult r) {
+    if (ref.specular_swapped.size() == 0) {
+        r.reason = "the scene has no specular term";
+        return r;
+    }
+    const Image e = luminance_image(specular_estimate(ref, s));
+    const Image sp = luminance_image(ref.render.passes.specular);
+    const Image sw = luminance_image(ref.specular_swapped);
+    float peak = 0;
+    for (size_t k = 0; k < sp.size(); ++k) peak = std::max({peak, sp.data()[k], sw.data()[k]});
+    double A[3][3] = {}, b[3] = {};
+    int64_t n = 0;
+    double q2 = 0;
+    for (int y = 1; y + 1 < s.height(); ++y)
+        for (int x = 1; x + 1 < s.width(); ++x) {
+            if (ref.surface.at(x, y) == 0 || std::max(sp.at(x, y), sw.at(x, y)) < 0.02 * peak) continue;
+            if (clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
+            if (ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
+            const double row[3] = {sw.at(x, y) - sp.at(x, y), 0.5 * (sp.at(x + 1, y) - sp.at(x - 1, y)),
+                                   0.5 * (sp.at(x, y + 1) - sp.at(x, y - 1))};
+            const double yv = e.at(x, y) - sp.at(x, y);
+            for (int u = 0; u < 3; ++u) {
+                b[u] += row[u] * yv;
+                for (int v = 0; v < 3; ++v) A[u][v] += row[u] * row[v];
+            }
+            const double q = quantisation(luminance(ref.render.color, x, y), ref.encoding);
+            q2 += q * q;
+            ++n;
+        }
+    if (n < kMinSamples || A[0][0] <= 0) {
+        r.reason = "the scene's highlights cover too few pixels";
+        return r;
+    }
+    const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+                       A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+    if (!(std::abs(det) > 0)) {
+        r.reason = "the two models' highlights differ only by a shift here";
+        return r;
+    }
+    const double inv00 = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det;
+    const double inv01 = (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det;
+    const double inv02 = (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det;
+    const double t = inv00 * b[0] + inv01 * b[1] + inv02 * b[2];
+    // Its error from the quantisation noise alone, and from a 1% misfit of the lobe (tessellation,
+    // another rasteriser's interpolation), whichever is larger.
+    const double sigma = std::max(std::sqrt(q2 / double(n)), 0.01 * peak / 4);
+    const double se = sigma * std::sqrt(std::max(inv00, 0.0));
+    // The two models must differ by 4 errors at the tolerance's share of the way.
+    if (!(se * 4 <= std::min(r.tolerance, 1 - r.tolerance))) {
+        r.reason = fmt("the scene's two specular models differ too little to tell apart (error of the share %.2g)", se);
+        return r;
+    }
+    const Scene& scene = ref.scene->scene;
+    bool blinn = false;
+    for (const Object& o : scene.objects) blinn = blinn || scene.materials[size_t(o.material)].model == SpecularModel::blinn_phong;
+    const char* asked = blinn ? "Blinn-Phong (n.h)" : "Phong (r.v)";
+    const char* other = blinn ? "Phong (r.v)" : "Blinn-Phong (n.h)";
+    r.figure = t;
+    r.detail = fmt("%.2f of the way from ", t) + std::string(asked) + " to " + other + fmt(" (+- %.2f)", se);
+    r.verdict = t <= r.tolerance ? Verdict::pass : Verdict::fail;
+    if (r.verdict == Verdict::fail)
+        r.reason = std::string("your highlights match ") + other + " where the assignment asks for " + asked;
+    return r;
+}
+
+// ---- colours of the terms -----------------------------------------------------------------------
+
+// Per channel: the diffuse gain (median of student / phongref over the diffuse-only pixels of
+// every light) and the specular hue (each channel's integral over the highlights, over the
+// channels' mean: shift-invariant, and independent of a wrong shininess).
+CriterionResult term_colours(const SceneReference& ref, const Image& s, CriterionResult r) {
+    const Scene& scene = ref.scene->scene;
+    const RenderPasses& p = ref.render.passes;
+    std::vector<double> gain[3];
+    for (size_t i = 0; i < scene.lights.size(); ++i) {
+        if (!light_has_diffuse(scene, i)) continue;
+        for (const DiffuseSample& d : diffuse_samples(ref, s, i))
+            for (int c = 0; c < 3; ++c) {
+                const double dc = p.diffuse_light[i].at(d.x, d.y, c);
+                if (dc >= 20 * quantisation(p.ambient.at(d.x, d.y, c) + dc, ref.encoding))
+                    gain[c].push_back((s.at(d.x, d.y, c) - p.ambient.at(d.x, d.y, c)) / dc);
+            }
+    }
+    static const char* names[3] = {"red", "green", "blue"};
+    bool measured = false;
+    double worst = -1;
+    r.verdict = Verdict::pass;
+    for (int c = 0; c < 3; ++c) {
+        if (int(gain[c].size()) < kMinSamples) continue;
+        measured = true;
+        const double g = median(gain[c]);
+        if (std::abs(g - 1) > worst) {
+            worst = std::abs(g - 1);
+            r.figure = g - 1;
+            r.detail = std::string("diffuse ") + names[c] + fmt(" %.3f x phongref's", g);
+        }
+        if (std::abs(g - 1) > r.tolerance) {
+            r.verdict = Verdict::fail;
+            r.reason = std::string("your diffuse term's ") + names[c] + fmt(" is %.2f x what kd Ld gives: is Ld used for the diffuse term (and Ls for the specular)?", g);
+        }
+    }
+    const Image e = specular_estimate(ref, s);
+    double sum_e[3] = {}, sum_s[3] = {};
+    float peak = 0;
+    for (size_t k = 0; k < p.specular.size(); ++k) peak = std::max(peak, p.specular.data()[k]);
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) {
+            if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
+            if (luminance(p.specular, x, y) < 0.02 * peak || ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
+            for (int c = 0; c < 3; ++c) sum_e[c] += e.at(x, y, c), sum_s[c] += p.specular.at(x, y, c);
+        }
+    const double mean_s = (sum_s[0] + sum_s[1] + sum_s[2]) / 3, mean_e = (sum_e[0] + sum_e[1] + sum_e[2]) / 3;
+    if (peak > 20 * quantisation(0.5, ref.encoding) && mean_e > 0 && mean_s > 0) {
+        for (int c = 0; c < 3; ++c) {
+            if (sum_s[c] < 0.05 * mean_s) continue;  // a channel the highlight hardly has
+            measured = true;
+            const double hue = (sum_e[c] / mean_e) / (sum_s[c] / mean_s);
+            if (std::abs(hue - 1) > worst) {
+                worst = std::abs(hue - 1);
+                r.figure = hue - 1;
+                r.detail = std::string("highlight ") + names[c] + fmt(" share %.3f x phongref's", hue);
+            }
+            if (std::abs(hue - 1) > r.tolerance) {
+                r.verdict = Verdict::fail;
+                r.reason = std::string("your highlight's colour is off in ") + names[c] + ": the specular term is ks Ls (per channel)";
+            }
+        }
+    }
+    if (!measured) {
+        r.verdict = Verdict::not_measurable;
+        r.reason = "too few pixels carry a diffuse term or a highlight to measure colours";
+    }
+    return r;
+}
+
+}  // namespace
+
+const char* to_string(Verdict v) {
+    switch (v) {
+        case Verdict::pass: return "pass";
+        case Verdict::fail: return "fail";
+        case Verdict::not_measurable: return "not measurable";
+    }
+    return "?";
+}
+
+Image displayable(const Image& linear, Encoding encoding) {
+    Image out = linear;
+    if (encoding == Encoding::srgb_png)
+        for (size_t i = 0; i < out.size(); ++i) out.data()[i] = std::clamp(out.data()[i], 0.0f, 1.0f);
+    return out;
+}
+
+double quantisation(double v, Encoding encoding) {
+    if (encoding == Encoding::linear_exr) return std::abs(v) * 0x1p-11;
+    const double u = srgb_encode(float(std::clamp(v, 0.0, 1.0)));
+    const double up = srgb_decode(float(std::min(1.0, u + 0.5 / 255))) - v;
+    const double down = v - srgb_decode(float(std::max(0.0, u - 0.5 / 255)));
+    return std::max({up, down, 0.0});
+}
+
+Band make_band(const Image& linear, Encoding encoding) {
+    const Image shown = displayable(linear, encoding);
+    const int w = shown.width(), h = shown.height();
+    Band b{Image(w, h, 3), Image(w, h, 3)};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) {
+                float lo = INFINITY, hi = -INFINITY;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int xx = std::clamp(x + dx, 0, w - 1), yy = std::clamp(y + dy, 0, h - 1);
+                        lo = std::min(lo, shown.at(xx, yy, c));
+                        hi = std::max(hi, shown.at(xx, yy, c));
+                    }
+                b.lo.at(x, y, c) = float(lo - quantisation(lo, encoding) - kBandSlack);
+                b.hi.at(x, y, c) = float(hi + quantisation(hi, encoding) + kBandSlack);
+            }
+    return b;
+}
+
+Image band_excess(const Image& image, const Band& band) {
+    Image out(image.width(), image.height(), 1);
+    for (int y = 0; y < image.height(); ++y)
+        for (int x = 0; x < image.width(); ++x) {
+            float e = 0;
+            for (int c = 0; c < 3; ++c) {
+                const float v = image.at(x, y, c);
+                if (!std::isfinite(v)) e = INFINITY;
+                e = std::max({e, band.lo.at(x, y, c) - v, v - band.hi.at(x, y, c)});
+            }
+            out.at(x, y) = e;
+        }
+    return out;
+}
+
+SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
+    SceneReference ref;
+    ref.scene = &scene;
+    ref.encoding = encoding;
+    RenderOptions o;
+    o.passes = true;
+    o.per_light = true;
+    o.threads = 1;  // the class is graded in parallel over scenes' students instead
+    ref.render = render(scene.scene, o);
+    ref.shown = displayable(ref.render.color, encoding);
+    ref.band = make_band(ref.render.color, encoding);
+    const Image ids = object_id_image(scene.scene, 1);
+    const int w = ids.width(), h = ids.height();
+    ref.compared = Image(w, h, 1);
+    ref.surface = Image(w, h, 1);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float id = ids.at(x, y);
+            bool same = true;
+            for (int dy = -2; dy <= 2 && same; ++dy)
+                for (int dx = -2; dx <= 2 && same; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                    same = ids.at(xx, yy) == id && (id == 0 || ref.render.passes.coverage.at(xx, yy) >= kFullCoverage);
+                }
+            ref.compared.at(x, y) = same ? 1.0f : 0.0f;
+            ref.surface.at(x, y) = same && id != 0 ? 1.0f : 0.0f;
+        }
+    // Folds of an object over itself (a depth kink) are silhouettes too.
+    multiply_into(ref.surface, fold_mask(ref.render.passes.depth));
+    multiply_into(ref.compared, fold_mask(ref.render.passes.depth));
+    ref.positions = world_positions(scene.scene.camera, ref.render.passes.depth);
+    ref.diffuse_total = ref.render.passes.diffuse;
+    {
+        Image ad = ref.render.passes.ambient;
+        for (size_t k = 0; k < ad.size(); ++k) ad.data()[k] += ref.render.passes.diffuse.data()[k];
+        ref.ambient_diffuse_range = neighbourhood(luminance_image(ad), true);
+        for (const Image& d : ref.render.passes.diffuse_light) ref.diffuse_range.push_back(neighbourhood(luminance_image(d), true));
+        ref.specular_max = neighbourhood(luminance_image(ref.render.passes.specular), false);
+    }
+    bool specular = false;
+    for (const Object& ob : scene.scene.objects)
+        for (const Light& l : scene.scene.lights)
+            specular = specular || !is_black(scene.scene.materials[size_t(ob.material)].ks * l.colours.Ls);
+    if (specular) {
+        RenderOptions s;
+        s.passes = true;
+        s.threads = 1;
+        s.mistakes.add(Mistake::swapped_model);
+        ref.specular_swapped = render(scene.scene, s).passes.specular;
+    }
+    return ref;
+}
+
+CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion) {
+    CriterionResult r;
+    r.kind = criterion.kind;
+    r.tolerance = criterion.tolerance;
+    r.points = criterion.points;
+    switch (criterion.kind) {
+        case CriterionKind::overall: r = overall(ref, student, r); break;
+        case CriterionKind::falloff: r = falloff(ref, student, r); break;
+        case CriterionKind::highlight_position: r = highlight_position(ref, student, r); break;
+        case CriterionKind::highlight_size: r = highlight_size(ref, student, r); break;
+        case CriterionKind::ambient: r = ambient(ref, student, r); break;
+        case CriterionKind::attenuation: r = attenuation(ref, student, r); break;
+        case CriterionKind::specular_model: r = specular_model(ref, student, r); break;
+        case CriterionKind::term_colours: r = term_colours(ref, student, r); break;
+    }
+    r.score = r.verdict == Verdict::pass ? r.points : 0;
+    return r;
+}
+
+ImageMetrics overall_metrics(const SceneReference& ref, const Image& student) {
+    auto m = compare_images(student, ref.shown, 1.0 / 255, &ref.compared);
+    return m ? *m : ImageMetrics{};
+}
+
+}  // namespace phongref

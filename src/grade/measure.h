@@ -1,0 +1,81 @@
+// The grading measurements: phongref's render of an assignment scene, prepared once per scene
+// (term passes, the tolerance band, the masks), and each rubric criterion measured on a
+// student's image against it. Every figure says when the image cannot determine it.
+// docs/grading.md describes each criterion and tolerance. Not for: reading files or scoring a
+// class (grade.h).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "compare/compare.h"
+#include "grade/assignment.h"
+#include "raster/render.h"
+
+namespace phongref {
+
+// The values a correct submission may take at each pixel: [lo, hi] per channel, linear. The
+// reference's own value at the pixel and its 8 neighbours (a sub-pixel offset convention, a
+// shift up to one pixel, supersampling and another rasteriser's coverage rule all give values
+// in between), widened by half a quantisation step of the assignment's encoding and by the
+// float slack kBandSlack.
+struct Band {
+    Image lo, hi;
+};
+// Float evaluation order, interpolation and powers differ between correct renderers by ~1e-6
+// relative (tests/conformance_test.cpp measures phongref's against double); 1e-4 is still below
+// the smallest 8-bit sRGB step above black (1/255/12.92 = 3.0e-4).
+inline constexpr double kBandSlack = 1e-4;
+
+// What a student's image can show of a linear value: clamped to [0, 1] for PNG.
+Image displayable(const Image& linear, Encoding encoding);
+// Half a quantisation step at linear value v: 8-bit sRGB for PNG, half-float (2^-11 relative)
+// for EXR.
+double quantisation(double v, Encoding encoding);
+Band make_band(const Image& linear, Encoding encoding);
+// Per pixel, the largest distance of any channel of `image` outside the band (0 inside).
+Image band_excess(const Image& image, const Band& band);
+
+struct SceneReference {
+    const AssignmentScene* scene = nullptr;
+    Encoding encoding = Encoding::srgb_png;
+    RenderResult render;   // colour and per-light passes
+    Image shown;           // displayable(render.color)
+    Band band;
+    // 1 where a pixel and everything within 2 px show the same object (or all background):
+    // the silhouette band a shift of one pixel plus an antialiased edge reaches is left out.
+    Image compared;
+    Image surface;         // compared and covered (an object, not the background)
+    Image positions;       // world position per covered pixel (NaN elsewhere)
+    Image diffuse_total;   // sum over lights (= render.passes.diffuse)
+    Image specular_swapped;  // the specular pass with Phong and Blinn-Phong swapped; empty if no specular
+    // How much a shift of up to one pixel can move a term at each pixel: the range (max - min)
+    // of its luminance over the pixel and its 8 neighbours. Measurements that subtract phongref's
+    // terms from the student's image use only pixels where that error is small against what
+    // they measure (a spot cone's edge, a material boundary, a steep flank).
+    Image ambient_diffuse_range;          // of ambient + diffuse
+    std::vector<Image> diffuse_range;     // of each light's diffuse term
+    Image specular_max;                   // the largest specular luminance over the 3 x 3
+};
+
+SceneReference make_reference(const AssignmentScene& scene, Encoding encoding);
+
+enum class Verdict { pass, fail, not_measurable };
+const char* to_string(Verdict v);
+
+struct CriterionResult {
+    CriterionKind kind = CriterionKind::overall;
+    Verdict verdict = Verdict::not_measurable;
+    double figure = 0;     // the measured value the verdict compares with the tolerance
+    double tolerance = 0;
+    double points = 0, score = 0;
+    std::string detail;    // the figure in words ("exponent 0.71 against 1 +- 0.1")
+    std::string reason;    // not measurable: why; fail: what is wrong, for the feedback
+};
+
+// The student's image as linear RGB of the assignment's size.
+CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion);
+
+// The whole-image figures of compare.h over the compared pixels, for the report.
+ImageMetrics overall_metrics(const SceneReference& ref, const Image& student);
+
+}  // namespace phongref

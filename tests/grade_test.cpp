@@ -1,0 +1,442 @@
+// The grader against classes of synthetic submissions whose truth is known by construction:
+// phongref's own renders, renders shifted by a pixel and supersampled 4x4 (all must score full
+// marks), every injected mistake (must lose points on a criterion that mistake affects and be
+// diagnosed as itself), and broken files (each a named problem of that image while the rest of
+// the class is graded). The example assignment and generated scenes (scenegen) both serve.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include <cmath>
+#include "grade/grade.h"
+#include "grade/grade_report.h"
+#include "scene/load_scene.h"
+#include "scenegen/random_scene.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+std::string example() { return test::source_dir() + "/examples/assignment/assignment.toml"; }
+
+Assignment load_example() {
+    auto a = load_assignment(example());
+    EXPECT_TRUE(a) << a.error().message;
+    return std::move(*a);
+}
+
+void write_png(const std::string& path, const Image& image) {
+    fs::create_directories(fs::path(path).parent_path());
+    auto w = write_image(path, image);
+    ASSERT_TRUE(w) << w.error().message;
+}
+
+Image render_with(const Scene& scene, const RenderOptions& o) { return render(scene, o).color; }
+
+// The image with its sampling grid moved by exactly (dx, dy) pixels, dx, dy in {-1, 0, 1}: the
+// scene rendered two pixels larger each way with the same pixel size (the field of view or the
+// orthographic height widened to match), then cropped.
+Image shifted_render(const Scene& scene, int dx, int dy) {
+    Scene big = scene;
+    const int w = scene.camera.width, h = scene.camera.height;
+    big.camera.width = w + 2;
+    big.camera.height = h + 2;
+    if (auto* p = std::get_if<PerspectiveCamera>(&big.camera.projection)) {
+        const double t = std::tan(p->fov_y * M_PI / 360) * double(h + 2) / double(h);
+        p->fov_y = std::atan(t) * 360 / M_PI;
+    } else if (auto* o = std::get_if<OrthographicCamera>(&big.camera.projection)) {
+        o->height *= double(h + 2) / double(h);
+    }
+    const Image full = render(big).color;
+    Image out(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = full.at(x + 1 + dx, y + 1 + dy, c);
+    return out;
+}
+
+// Every criterion that can be measured passed, and so every point that can be had was given.
+void expect_full_marks(const StudentGrade& s) {
+    for (const SceneGrade& g : s.scenes) {
+        EXPECT_TRUE(g.graded) << s.id << " " << g.scene;
+        for (const CriterionResult& c : g.criteria)
+            EXPECT_NE(c.verdict, Verdict::fail) << s.id << " " << g.scene << " " << criterion_name(c.kind) << ": " << c.detail << " "
+                                                << c.reason;
+        EXPECT_DOUBLE_EQ(g.score, g.possible) << s.id << " " << g.scene;
+    }
+}
+
+const StudentGrade& student(const ClassGrade& c, const std::string& id) {
+    for (const StudentGrade& s : c.students)
+        if (s.id == id) return s;
+    ADD_FAILURE() << "no student " << id;
+    static StudentGrade none;
+    return none;
+}
+
+// The criteria a mistake changes by construction (docs/grading.md, "What each mistake costs"),
+// besides overall, which every visible mistake may fail.
+std::set<CriterionKind> specific(Mistake m) {
+    using C = CriterionKind;
+    switch (m) {
+        case Mistake::unnormalised_normal: return {C::overall, C::falloff, C::highlight_position, C::highlight_size, C::term_colours};
+        case Mistake::swapped_model: return {C::specular_model, C::highlight_position, C::highlight_size};
+        case Mistake::unnormalised_half_vector: return {C::highlight_position, C::highlight_size, C::specular_model, C::term_colours};
+        case Mistake::unclamped_n_dot_l: return {C::ambient, C::overall, C::falloff, C::term_colours};
+        case Mistake::highlight_behind: return {};  // a glow on the unlit side: only the image as a whole shows it
+        case Mistake::reversed_light: return {C::falloff, C::highlight_position, C::ambient, C::overall};
+        case Mistake::fixed_view_vector: return {C::highlight_position, C::highlight_size, C::specular_model};
+        case Mistake::light_in_view_space: return {C::highlight_position, C::falloff, C::overall};
+        case Mistake::no_attenuation: return {C::attenuation, C::falloff, C::term_colours, C::overall};
+        case Mistake::attenuated_ambient: return {C::ambient, C::overall};
+        case Mistake::flat_normals: return {C::overall, C::highlight_position, C::highlight_size, C::falloff};
+        case Mistake::gamma_missing:
+        case Mistake::gamma_twice: return {C::overall, C::ambient, C::term_colours, C::highlight_size};
+        case Mistake::shininess_scaled: return {C::highlight_size};
+        case Mistake::ld_ls_swapped: return {C::term_colours};
+    }
+    return {};
+}
+
+// Whether an image lies outside the correct render's tolerance band anywhere: a mistake the
+// scene cannot show (its image inside the band) is indistinguishable from a correct render.
+bool visible(const SceneReference& ref, const Image& image) {
+    const Image e = band_excess(image, ref.band);
+    for (size_t i = 0; i < e.size(); ++i)
+        if (ref.compared.data()[i] != 0 && e.data()[i] > 0) return true;
+    return false;
+}
+
+struct Injected {
+    std::string id;
+    Mistakes mistakes;
+    Mistake main;
+};
+
+std::vector<Injected> every_mistake() {
+    std::vector<Injected> out;
+    for (Mistake m : kAllMistakes) {
+        if (m == Mistake::shininess_scaled) {
+            for (double f : {0.5, 2.0}) {
+                Injected i{std::string(mistake_name(m)) + (f < 1 ? "-half" : "-double"), {}, m};
+                i.mistakes.add(m);
+                i.mistakes.shininess_factor = f;
+                out.push_back(i);
+            }
+            continue;
+        }
+        Injected i{std::string(mistake_name(m)), {}, m};
+        i.mistakes.add(m);
+        out.push_back(i);
+    }
+    return out;
+}
+
+// A class for an assignment: "correct", "aa4" (4x4 supersampling), "shift-x" and "shift-y" (the
+// camera moved by one pixel), and one student per injected mistake.
+void write_class(const Assignment& a, const std::string& dir, const std::vector<Injected>& mistakes) {
+    for (const AssignmentScene& s : a.scenes) {
+        const std::string file = s.image;
+        write_png(dir + "/correct/" + file, render_with(s.scene, {}));
+        RenderOptions aa;
+        aa.aa = 4;
+        write_png(dir + "/aa4/" + file, render_with(s.scene, aa));
+        write_png(dir + "/shift-x/" + file, shifted_render(s.scene, 1, 0));
+        write_png(dir + "/shift-y/" + file, shifted_render(s.scene, 0, -1));
+        for (const Injected& m : mistakes) {
+            RenderOptions o;
+            o.mistakes = m.mistakes;
+            write_png(dir + "/" + m.id + "/" + file, render_with(s.scene, o));
+        }
+    }
+}
+
+// Checks every mistake of the class: where its image differs visibly from the correct render,
+// the student loses points on a criterion the mistake affects and is diagnosed with it, by at
+// least kClearMargin. Returns how many (mistake, scene) pairs were visible.
+int check_mistakes(const Assignment& a, const ClassGrade& c, const std::vector<Injected>& mistakes,
+                   std::set<Mistake>* found_specific = nullptr) {
+    int visible_pairs = 0;
+    for (size_t si = 0; si < a.scenes.size(); ++si) {
+        const SceneReference ref = make_reference(a.scenes[si], a.encoding);
+        for (const Injected& m : mistakes) {
+            RenderOptions o;
+            o.mistakes = m.mistakes;
+            // What the student's PNG shows of the image (clamped and quantised), read back.
+            const std::string path = student(c, m.id).scenes[si].image_path;
+            auto image = read_image(path);
+            if (!image) {
+                ADD_FAILURE() << image.error().message;
+                continue;
+            }
+            const SceneGrade& g = student(c, m.id).scenes[si];
+            if (!visible(ref, *image)) {
+                // Inside the band: nothing to lose and nothing to diagnose.
+                EXPECT_DOUBLE_EQ(g.score, g.possible) << m.id << " " << g.scene;
+                continue;
+            }
+            ++visible_pairs;
+            std::set<CriterionKind> want = specific(m.main);
+            bool lost = false;
+            for (const CriterionResult& r : g.criteria)
+                if (r.verdict == Verdict::fail && want.count(r.kind) && found_specific) found_specific->insert(m.main);
+            want.insert(CriterionKind::overall);
+            for (const CriterionResult& r : g.criteria) lost = lost || (r.verdict == Verdict::fail && want.count(r.kind));
+            // A mistake visible on a few pixels only may stay within the overall tolerance (1% of
+            // the surface); it must then still be what the diagnosis names when anything failed.
+            int64_t outside = 0, compared = 0;
+            const Image e = band_excess(*image, ref.band);
+            for (size_t i = 0; i < e.size(); ++i)
+                if (ref.compared.data()[i] != 0) ++compared, outside += e.data()[i] > 0;
+            const bool large = double(outside) > 0.01 * double(compared);
+            if (large) {
+                EXPECT_TRUE(lost) << m.id << " " << g.scene << ": no affected criterion failed";
+            }
+            if (!lost && !large) continue;
+            if (!g.diagnosis) {
+                ADD_FAILURE() << m.id << " " << g.scene << ": not diagnosed";
+                continue;
+            }
+            EXPECT_TRUE(g.diagnosis->diagnosed) << m.id << " " << g.scene << " margin " << g.diagnosis->margin;
+            EXPECT_NE(std::find(g.diagnosis->best.begin(), g.diagnosis->best.end(), m.main), g.diagnosis->best.end())
+                << m.id << " " << g.scene << ": diagnosed as " << g.diagnosis->best_label;
+            EXPECT_FALSE(g.diagnosis->pair) << m.id << " " << g.scene << ": a single mistake diagnosed as the pair " << g.diagnosis->best_label;
+        }
+    }
+    return visible_pairs;
+}
+
+TEST(Grade, ExampleClassOfCorrectShiftedSupersampledAndMistakenRenders) {
+    const Assignment a = load_example();
+    ASSERT_EQ(a.scenes.size(), 4u);
+    const std::string dir = test::make_temp_dir("grade-example");
+    const auto mistakes = every_mistake();
+    write_class(a, dir, mistakes);
+    auto c = grade_class(a, dir);
+    ASSERT_TRUE(c) << c.error().message;
+    ASSERT_EQ(c->students.size(), 4 + mistakes.size());
+    for (const char* id : {"correct", "aa4", "shift-x", "shift-y"}) expect_full_marks(student(*c, id));
+    // Each mistake is visible in at least one of the example's scenes: the example is built so.
+    std::set<Mistake> shown;
+    for (size_t si = 0; si < a.scenes.size(); ++si) {
+        const SceneReference ref = make_reference(a.scenes[si], a.encoding);
+        for (const Injected& m : mistakes) {
+            auto image = read_image(student(*c, m.id).scenes[si].image_path);
+            ASSERT_TRUE(image);
+            if (visible(ref, *image)) shown.insert(m.main);
+        }
+    }
+    for (Mistake m : kAllMistakes) EXPECT_TRUE(shown.count(m)) << mistake_name(m) << " shows in no scene of the example";
+    std::set<Mistake> specific_failed;
+    EXPECT_GT(check_mistakes(a, *c, mistakes, &specific_failed), 30);
+    // Beyond the image as a whole, each mistake costs a criterion of its own in some scene.
+    for (Mistake m : kAllMistakes)
+        if (!specific(m).empty()) EXPECT_TRUE(specific_failed.count(m)) << mistake_name(m) << " fails only the overall criterion";
+}
+
+// Generated scenes (the cross-validation's random scenes, at the size of an assignment): correct,
+// shifted and supersampled renders lose nothing, and each visible mistake is found, on scenes no
+// one here chose.
+TEST(Grade, GeneratedScenesGiveNoFalseFailuresAndFindTheMistakes) {
+    const std::string dir = test::make_temp_dir("grade-generated");
+    Assignment a;
+    a.path = dir + "/generated.json";
+    a.width = a.height = 192;
+    for (CriterionKind k : kAllCriteria) a.rubric.push_back({k, 1, default_tolerance(k)});
+    for (ImageProblem p : kAllImageProblems) a.rules[size_t(p)] = ProblemRule::zero;
+    RandomSceneOptions ro;
+    ro.mesh_dir = test::source_dir() + "/reference_scenes/meshes";
+    // Six scenes in the suite; GRADE_SCENES=N grades more (docs/grading.md records a long run).
+    const uint64_t count = getenv("GRADE_SCENES") ? std::strtoull(getenv("GRADE_SCENES"), nullptr, 10) : 6;
+    for (uint64_t i = 0; i < count; ++i) {
+        const std::string text = random_scene_json(20261221, i, ro);
+        LoadOptions lo;
+        lo.allow_outside = true;  // the generator names the repository's meshes by absolute path
+        auto scene = load_scene_text(text, "generated " + std::to_string(i), dir, lo);
+        ASSERT_TRUE(scene) << scene.error().message;
+        AssignmentScene s{"g" + std::to_string(i), "", "g" + std::to_string(i) + ".png", *scene};
+        s.scene.camera.width = a.width;
+        s.scene.camera.height = a.height;
+        a.scenes.push_back(s);
+    }
+    const auto mistakes = every_mistake();
+    write_class(a, dir + "/class", mistakes);
+    auto c = grade_class(a, dir + "/class");
+    ASSERT_TRUE(c) << c.error().message;
+    for (const char* id : {"correct", "aa4", "shift-x", "shift-y"}) expect_full_marks(student(*c, id));
+    EXPECT_GT(check_mistakes(a, *c, mistakes), 20);
+}
+
+// Broken files: each is reported for that image with its rule's score, and the class is graded.
+TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
+    const Assignment a = load_example();
+    const std::string dir = test::make_temp_dir("grade-broken");
+    const std::string root = dir + "/class";
+    const AssignmentScene& s0 = a.scenes[0];
+    const Image good = render_with(s0.scene, {});
+    auto put = [&](const std::string& who, const Image& im, const std::string& name = "") {
+        write_png(root + "/" + who + "/" + (name.empty() ? s0.image : name), im);
+    };
+    put("ok", good);
+    fs::create_directories(root + "/missing");
+    // Wrong size, grey, alpha, 16-bit.
+    put("small", Image(64, 64, 3, 0.5f));
+    Image grey(a.width, a.height, 1);
+    for (int y = 0; y < a.height; ++y)
+        for (int x = 0; x < a.width; ++x) grey.at(x, y) = good.at(x, y, 1);
+    put("grey", grey);
+    Image rgba(a.width, a.height, 4, 1.0f);
+    for (int y = 0; y < a.height; ++y)
+        for (int x = 0; x < a.width; ++x)
+            for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = good.at(x, y, c);
+    put("alpha", rgba);
+    fs::create_directories(root + "/sixteen");
+    ASSERT_TRUE(write_image(root + "/sixteen/" + s0.image, good, true));
+    // Corrupt and truncated.
+    put("truncated", good);
+    const std::string t = root + "/truncated/" + s0.image;
+    fs::resize_file(t, fs::file_size(t) / 2);
+    fs::create_directories(root + "/corrupt");
+    test::write_text(root + "/corrupt/" + s0.image, "this is not a PNG file at all");
+    // A PNG header claiming 100000 x 100000 (IHDR only, no data): refused before decoding.
+    {
+        fs::create_directories(root + "/huge");
+        std::string png = "\x89PNG\r\n\x1a\n";
+        unsigned char ihdr[] = {0, 0, 0, 13, 'I', 'H', 'D', 'R', 0, 1, 0x86, 0xa0, 0, 1, 0x86, 0xa0, 8, 2, 0, 0, 0, 0, 0, 0, 0};
+        // The chunk's CRC-32 (ISO 3309, as the PNG specification gives it) over type and data.
+        uint32_t crc = 0xffffffffu;
+        for (int k = 4; k < 21; ++k) {
+            crc ^= ihdr[k];
+            for (int b = 0; b < 8; ++b) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+        }
+        crc ^= 0xffffffffu;
+        for (int b = 0; b < 4; ++b) ihdr[21 + b] = (unsigned char)(crc >> (24 - 8 * b));
+        png.append(reinterpret_cast<const char*>(ihdr), sizeof ihdr);
+        test::write_text(root + "/huge/" + s0.image, png);
+    }
+    // NaN in an EXR where the assignment asks for PNG: two problems, nonfinite scores zero.
+    {
+        Image nan = good;
+        nan.at(10, 10, 0) = NAN;
+        nan.at(11, 10, 1) = INFINITY;
+        fs::create_directories(root + "/nan");
+        ASSERT_TRUE(write_image(root + "/nan/x.exr", nan));
+        fs::rename(root + "/nan/x.exr", root + "/nan/" + s0.image);
+    }
+    // A symlink out of the submissions folder, to a readable correct image.
+    put("../outside", good);
+    fs::create_directories(root + "/symlink");
+    fs::create_symlink(fs::absolute(dir + "/outside/" + s0.image), root + "/symlink/" + s0.image);
+    // Spaces and non-ASCII in the student's name.
+    put("José Núñez, group 2", good);
+    test::write_text(root + "/notes.txt", "a stray file");
+
+    GradeOptions o;
+    o.keep_images = true;
+    auto c = grade_class(a, root, o);
+    ASSERT_TRUE(c) << c.error().message;
+    EXPECT_EQ(c->ignored, std::vector<std::string>{"notes.txt"});
+    auto problems_of = [&](const std::string& id) {
+        std::set<ImageProblem> p;
+        for (const SubmissionProblem& q : student(*c, id).scenes[0].problems) p.insert(q.problem);
+        return p;
+    };
+    const std::map<std::string, std::set<ImageProblem>> expected = {
+        {"ok", {}},
+        {"missing", {ImageProblem::missing}},
+        {"small", {ImageProblem::wrong_size}},
+        {"grey", {ImageProblem::channels}},
+        {"alpha", {ImageProblem::alpha}},
+        {"sixteen", {ImageProblem::depth}},
+        {"truncated", {ImageProblem::unreadable}},
+        {"corrupt", {ImageProblem::unreadable}},
+        {"huge", {ImageProblem::too_large}},
+        {"nan", {ImageProblem::depth, ImageProblem::nonfinite}},
+        {"symlink", {ImageProblem::outside}},
+        {"José Núñez, group 2", {}},
+    };
+    for (const auto& [id, want] : expected) EXPECT_EQ(problems_of(id), want) << id;
+    // The example's rules: alpha and depth are graded, the rest scores zero.
+    for (const char* id : {"ok", "alpha", "sixteen", "José Núñez, group 2"}) {
+        const SceneGrade& g = student(*c, id).scenes[0];
+        EXPECT_TRUE(g.graded) << id;
+        EXPECT_DOUBLE_EQ(g.score, g.possible) << id;
+    }
+    for (const char* id : {"missing", "small", "truncated", "corrupt", "huge", "nan", "symlink"}) {
+        const SceneGrade& g = student(*c, id).scenes[0];
+        EXPECT_FALSE(g.graded) << id;
+        EXPECT_EQ(g.score, 0) << id;
+        EXPECT_FALSE(g.feedback.empty()) << id;
+    }
+    // Grey is graded as R = G = B of the green channel: it loses the colour criteria only.
+    EXPECT_TRUE(student(*c, "grey").scenes[0].graded);
+
+    // The reports: every student has a JSON and a text; the CSV quotes the name with a comma.
+    const std::string out = dir + "/out";
+    ASSERT_TRUE(write_class_images(a, *c, out, 0));
+    ASSERT_TRUE(write_class_outputs(class_doc(a, *c, 0, 1), out));
+    for (const StudentGrade& s : c->students) {
+        EXPECT_TRUE(fs::exists(out + "/students/" + s.slug + ".json")) << s.id;
+        EXPECT_TRUE(fs::exists(out + "/students/" + s.slug + ".txt")) << s.id;
+    }
+    const std::string csv = test::read_text(out + "/gradebook.csv");
+    EXPECT_NE(csv.find("\"José Núñez, group 2\","), std::string::npos) << csv;
+}
+
+// The same inputs give the same grades, byte for byte, with one thread or two.
+TEST(Grade, SameGradesOnAnyThreadCount) {
+    const Assignment a = load_example();
+    const std::string dir = test::make_temp_dir("grade-threads");
+    std::vector<Injected> some;
+    for (const Injected& m : every_mistake())
+        if (m.main == Mistake::swapped_model || m.main == Mistake::gamma_twice || m.main == Mistake::no_attenuation) some.push_back(m);
+    write_class(a, dir, some);
+    GradeOptions one, two;
+    one.threads = 1;
+    two.threads = 2;
+    auto c1 = grade_class(a, dir, one), c2 = grade_class(a, dir, two);
+    ASSERT_TRUE(c1 && c2);
+    EXPECT_EQ(class_doc(a, *c1, 0, 1).dump(), class_doc(a, *c2, 0, 1).dump());
+}
+
+TEST(Grade, CsvFieldsCannotBreakOutOrBecomeFormulas) {
+    EXPECT_EQ(csv_field("plain"), "plain");
+    EXPECT_EQ(csv_field("a,b"), "\"a,b\"");
+    EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+    EXPECT_EQ(csv_field("line\nbreak"), "\"line\nbreak\"");
+    EXPECT_EQ(csv_field("=HYPERLINK(1)"), "'=HYPERLINK(1)");
+    EXPECT_EQ(csv_field("-1+2"), "'-1+2");
+}
+
+TEST(Grade, AssignmentErrorsNameFileAndKey) {
+    const std::string dir = test::make_temp_dir("grade-assignment");
+    fs::copy(test::source_dir() + "/examples/assignment/scenes", dir + "/scenes");
+    auto bad = [&](const std::string& name, const std::string& text) {
+        test::write_text(dir + "/" + name, text);
+        auto a = load_assignment(dir + "/" + name);
+        EXPECT_FALSE(a) << text;
+        return a ? std::string() : a.error().message;
+    };
+    const std::string base = "[[scenes]]\nfile = \"scenes/sphere.json\"\nimage = \"sphere.png\"\n";
+    EXPECT_NE(bad("a.toml", base + "[rubric]\noveral = 1\n").find("rubric.overal: unknown criterion"), std::string::npos);
+    EXPECT_NE(bad("b.toml", base + "[rubric]\noverall = -1\n").find("rubric.overall"), std::string::npos);
+    EXPECT_NE(bad("c.toml", "width = 0\n" + base + "[rubric]\noverall = 1\n").find("width"), std::string::npos);
+    EXPECT_NE(bad("d.toml", base + "[rubric]\noverall = 1\n[rules]\nmissing = \"grade\"\n").find("rules.missing"), std::string::npos);
+    EXPECT_NE(bad("e.toml", "[[scenes]]\nfile = \"scenes/sphere.json\"\nimage = \"../x.png\"\n[rubric]\noverall = 1\n").find("scenes[0].image"),
+              std::string::npos);
+    EXPECT_NE(bad("f.toml", "title = \"x\n").find("f.toml:1:"), std::string::npos);
+    EXPECT_NE(bad("g.json", "{\"scenes\": [], \"rubric\": {\"overall\": 1}}").find("scenes"), std::string::npos);
+    EXPECT_NE(bad("h.toml", "[[scenes]]\nfile = \"scenes/none.json\"\nimage = \"s.png\"\n[rubric]\noverall = 1\n").find("none.json"),
+              std::string::npos);
+    EXPECT_NE(bad("i.toml", base + "[rubric]\noverall = 1\nextra = 2\n").find("rubric.extra"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace phongref
