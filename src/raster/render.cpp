@@ -893,16 +893,20 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
 // gamma_missing and gamma_twice: what a grader reading the student's 8-bit sRGB file back sees,
 // clamped as the file clamped it (NaN -> 0, as write_image). Missing: the linear value stored
 // as if encoded, so decoding gives decode(c). Twice: encode(encode(c)) decoded once, encode(c).
-// Both: decode first, then encode, which gives back clamp(c) up to rounding.
-void apply_gamma_mistakes(const FrameContext& fc, Image& color) {
+// Both: decode first, then encode, which gives back clamp(c) up to rounding. By rows on the
+// workers: each is a std::pow per channel (a 1080p frame took 80 ms on one thread).
+void apply_gamma_mistakes(const FrameContext& fc, int threads, Image& color) {
     if (!fc.gamma_missing && !fc.gamma_twice) return;
-    float* c = color.data();
-    for (size_t i = 0; i < color.size(); ++i) {
-        float v = std::isnan(c[i]) ? 0.0f : std::clamp(c[i], 0.0f, 1.0f);
-        if (fc.gamma_missing) v = srgb_decode(v);
-        if (fc.gamma_twice) v = srgb_encode(v);
-        c[i] = v;
-    }
+    const size_t row = size_t(color.width()) * color.channels();
+    parallel_for(color.height(), threads, [&](int y, int) {
+        float* c = color.data() + row * size_t(y);
+        for (size_t i = 0; i < row; ++i) {
+            float v = std::isnan(c[i]) ? 0.0f : std::clamp(c[i], 0.0f, 1.0f);
+            if (fc.gamma_missing) v = srgb_decode(v);
+            if (fc.gamma_twice) v = srgb_encode(v);
+            c[i] = v;
+        }
+    });
 }
 
 }  // namespace
@@ -986,7 +990,7 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
 
     result.stats.tiles_seconds = lap();
     result.color = std::move(targets.color);
-    apply_gamma_mistakes(fc, result.color);
+    apply_gamma_mistakes(fc, threads, result.color);
     if (fc.want_passes) {
         RenderPasses& p = result.passes;
         p.ambient = std::move(targets.ambient);
