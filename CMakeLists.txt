@@ -140,6 +140,11 @@ if(PHONGREF_BUILD_BENCH)
   target_compile_definitions(phongref_convert_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_convert_bench phongref)
+  add_executable(phongref_grade_bench bench/grade_bench.cpp)
+  target_link_libraries(phongref_grade_bench PRIVATE phongref_render phongref_scenegen benchmark::benchmark)
+  target_compile_definitions(phongref_grade_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    PHONGREF_CLI="$<TARGET_FILE:phongref>")
+  add_dependencies(phongref_grade_bench phongref)
 endif()
 
 # Fuzz targets for the scene loaders (tests/fuzz/README.md): their replay tests run in the normal

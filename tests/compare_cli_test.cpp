@@ -96,5 +96,30 @@ TEST(CompareCli, PngIsSrgbUnlessLinearAndBadInputIsExit3) {
     EXPECT_EQ(heat->width(), 256);
 }
 
+// A scene as the reference also runs the grader's falloff and highlight checks on the image:
+// phongref's own render, written as PNG, passes them and the whole-image thresholds; the same
+// scene rendered with half the shininess (a lobe sqrt(2) wider, docs/mistakes.md) fails the
+// highlight width, which makes the verdict a failure (exit 2) even with lenient thresholds.
+TEST(CompareCli, SceneReferenceRunsFalloffAndHighlightChecks) {
+    const std::string dir = test::make_temp_dir("compare-scene");
+    const std::string scene = test::source_dir() + "/examples/assignment/scenes/sphere.json";
+    ASSERT_EQ(test::run(cli() + " render '" + scene + "' --output " + dir + "/ok.png").exit_code, 0);
+    ASSERT_EQ(test::run(cli() + " render '" + scene + "' --output " + dir + "/wide.png --mistake shininess-scaled --shininess-factor 0.5").exit_code, 0);
+    // 8-bit sRGB steps are at most 0.5/255 of the encoded value, < 0.01 in linear light; 0.01
+    // leaves room for them and nothing else.
+    const std::string t = " --fail 0.01 --warn 0.01 --json";
+    const auto ok = test::run(cli() + " compare '" + scene + "' " + dir + "/ok.png" + t);
+    ASSERT_EQ(ok.exit_code, 0) << ok.output;
+    const auto j = nlohmann::json::parse(ok.output);
+    ASSERT_EQ(j["checks"].size(), 3u) << ok.output;
+    for (const auto& c : j["checks"]) EXPECT_EQ(c["status"], "pass") << c.dump();
+    const auto wide = test::run(cli() + " compare '" + scene + "' " + dir + "/wide.png --fail 1 --warn 1 --json");
+    EXPECT_EQ(wide.exit_code, 2) << wide.output;
+    const auto w = nlohmann::json::parse(wide.output);
+    bool width_failed = false;
+    for (const auto& c : w["checks"]) width_failed = width_failed || (c["check"] == "highlight-size" && c["status"] == "fail");
+    EXPECT_TRUE(width_failed) << wide.output;
+}
+
 }  // namespace
 }  // namespace phongref

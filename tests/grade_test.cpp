@@ -158,6 +158,12 @@ void write_class(const Assignment& a, const std::string& dir, const std::vector<
     }
 }
 
+std::string ranking(const Diagnosis& d) {
+    std::string r = "correct " + std::to_string(d.error_correct);
+    for (const auto& [label, e] : d.ranking) r += ", " + label + " " + std::to_string(e);
+    return r;
+}
+
 // Checks every mistake of the class: where its image differs visibly from the correct render,
 // the student loses points on a criterion the mistake affects and is diagnosed with it, by at
 // least kClearMargin. Returns how many (mistake, scene) pairs were visible.
@@ -205,8 +211,11 @@ int check_mistakes(const Assignment& a, const ClassGrade& c, const std::vector<I
                 continue;
             }
             EXPECT_TRUE(g.diagnosis->diagnosed) << m.id << " " << g.scene << " margin " << g.diagnosis->margin;
-            EXPECT_NE(std::find(g.diagnosis->best.begin(), g.diagnosis->best.end(), m.main), g.diagnosis->best.end())
-                << m.id << " " << g.scene << ": diagnosed as " << g.diagnosis->best_label;
+            // The mistake is the one named, or among those the scene cannot tell from it.
+            bool named = std::find(g.diagnosis->best.begin(), g.diagnosis->best.end(), m.main) != g.diagnosis->best.end();
+            for (const auto& e : g.diagnosis->equally) named = named || std::find(e.begin(), e.end(), m.main) != e.end();
+            EXPECT_TRUE(named)
+                << m.id << " " << g.scene << ": diagnosed as " << g.diagnosis->best_label << " (" << ranking(*g.diagnosis) << ")";
             EXPECT_FALSE(g.diagnosis->pair) << m.id << " " << g.scene << ": a single mistake diagnosed as the pair " << g.diagnosis->best_label;
         }
     }

@@ -4,11 +4,14 @@
 // images of different sizes.
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "cli/commands.h"
 #include "compare/verdict.h"
+#include "grade/measure.h"
 #include "image/image.h"
 #include "raster/render.h"
 #include "scene/import_scene.h"
@@ -16,6 +19,12 @@
 namespace phongref::cli {
 
 namespace {
+
+std::string lower_ext(const std::string& path) {
+    std::string e = std::filesystem::path(path).extension().string();
+    for (char& c : e) c = char(std::tolower((unsigned char)c));
+    return e;
+}
 
 struct CompareCommand {
     std::string a, b, diff;
@@ -66,7 +75,24 @@ int run_compare(CompareCommand cmd) {
                      " is " + std::to_string(b->width()) + "x" + std::to_string(b->height()));
         return kBadInput;
     }
-    const DiffReport r = diff_images(*a, *b, cmd.t);
+    // A rendered scene against a PNG: compare what a PNG can hold, values clamped to [0, 1].
+    auto is_png = [&](const std::string& p) { return lower_ext(p) == ".png"; };
+    if (scene_format_of(cmd.a) && is_png(cmd.b)) *a = displayable(*a, Encoding::srgb_png);
+    if (scene_format_of(cmd.b) && is_png(cmd.a)) *b = displayable(*b, Encoding::srgb_png);
+    DiffReport r = diff_images(*a, *b, cmd.t);
+    // A scene as the reference: the grader's falloff and highlight measurements on the image.
+    std::vector<CriterionResult> checks;
+    if (scene_format_of(cmd.a) && !scene_format_of(cmd.b)) {
+        auto scene = load_scene_or_report(cmd.a);
+        if (!scene) return kBadInput;
+        AssignmentScene as{"a", cmd.a, cmd.b, std::move(*scene)};
+        const bool png = lower_ext(cmd.b) == ".png" && !cmd.linear;
+        const SceneReference ref = make_reference(as, png ? Encoding::srgb_png : Encoding::linear_exr);
+        for (CriterionKind k : {CriterionKind::falloff, CriterionKind::highlight_position, CriterionKind::highlight_size}) {
+            checks.push_back(measure_criterion(ref, *b, Criterion{k, 1, default_tolerance(k)}));
+            if (checks.back().verdict == Verdict::fail) r.verdict = DiffVerdict::fail;
+        }
+    }
     if (!cmd.diff.empty())
         if (auto ok = write_image(cmd.diff, heat_map(*a, *b, cmd.diff_scale)); !ok) {
             report_error(ok.error().message);
@@ -82,12 +108,22 @@ int run_compare(CompareCommand cmd) {
                             {"share_over_warn", r.share_over_warn}};
         if (cmd.t.hard_fail) j["thresholds"]["hard_fail"] = *cmd.t.hard_fail;
         if (cmd.t.hard_warn) j["thresholds"]["hard_warn"] = *cmd.t.hard_warn;
+        if (!checks.empty()) {
+            j["checks"] = nlohmann::json::array();
+            for (const CriterionResult& c : checks)
+                j["checks"].push_back({{"check", criterion_name(c.kind)}, {"status", to_string(c.verdict)},
+                                       {"figure", std::isfinite(c.figure) ? nlohmann::json(c.figure) : nlohmann::json("inf")},
+                                       {"tolerance", c.tolerance}, {"detail", c.detail}, {"reason", c.reason}});
+        }
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("compare %s %s (%dx%d, linear RGB)\n", cmd.a.c_str(), cmd.b.c_str(), a->width(), a->height());
         std::printf("  rmse %.6g, max |difference| %.6g at (%d, %d), psnr %.4g dB\n", m.rmse, m.max_abs, m.worst_x, m.worst_y, m.psnr);
         std::printf("  %.4g%% of pixels over the fail threshold %.3g, %.4g%% over the warn threshold %.3g\n",
                     100 * m.share_over_threshold, cmd.t.fail, 100 * r.share_over_warn, cmd.t.warn);
+        for (const CriterionResult& c : checks)
+            std::printf("  %s: %s (%s)\n", criterion_name(c.kind), to_string(c.verdict),
+                        (c.verdict == Verdict::not_measurable ? c.reason : c.detail).c_str());
         std::printf("%s\n", to_string(r.verdict));
     }
     return int(r.verdict);

@@ -98,6 +98,13 @@ Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, co
             best_error = all[0].first;
         }
     }
+    const auto& pool_v = d.pair ? pairs : singles;
+    const auto& pool_e = d.pair ? pair_errors : single_errors;
+    for (size_t i = 0; i < pool_v.size() && i < pool_e.size(); ++i)
+        if (&pool_v[i] != best && pool_e[i] <= best_error * 1.01 + kErrorFloor) {
+            d.equally.push_back(pool_v[i].list);
+            d.equally_labels.push_back(pool_v[i].label);
+        }
     d.best_label = best->label;
     d.best = best->list;
     d.error_best = best_error;

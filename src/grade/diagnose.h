@@ -49,6 +49,11 @@ struct Diagnosis {
     bool pair = false;                // a pair explains the image clearly better than any single
     double pair_margin = 0;           // (best single's error + floor) / (best pair's + floor)
     std::vector<std::pair<std::string, double>> ranking;  // the five best variants and errors
+    // Other variants of the same size (single or pair) that explain the image as well as the
+    // best (error within 1% + floor): the scene cannot tell them apart (a light that lights
+    // nothing either way, say). Their mistakes, each variant's list.
+    std::vector<std::vector<Mistake>> equally;
+    std::vector<std::string> equally_labels;
 };
 
 // errors: band error of each variant, singles then pairs (pairs may be empty).

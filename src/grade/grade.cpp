@@ -54,6 +54,11 @@ std::vector<std::string> feedback_lines(const SceneGrade& g) {
             what += (i ? " and " : "") + std::string(mistake_description(d.best[i]));
         out.push_back("Diagnosis: your image matches phongref's render with " + std::string(d.pair ? "two mistakes" : "one mistake") +
                       " injected (" + d.best_label + ", " + fmt("%.1f", d.margin) + "x closer than to the correct render): " + what);
+        if (!d.equally_labels.empty()) {
+            std::string others;
+            for (size_t i = 0; i < d.equally_labels.size() && i < 4; ++i) others += (i ? ", " : "") + d.equally_labels[i];
+            out.push_back("This scene cannot tell that apart from " + others + ", which give the same image.");
+        }
     } else if (g.diagnosis) {
         out.push_back("No common mistake explains the differences clearly (the closest, " + g.diagnosis->best_label + ", only " +
                       fmt("%.2f", g.diagnosis->margin) + "x closer than the correct render).");

@@ -68,6 +68,7 @@ json scene_json(const SceneGrade& g) {
                    {"pair_margin", number_or_text(d.pair_margin)}};
         dj["mistakes"] = json::array();
         for (Mistake m : d.best) dj["mistakes"].push_back(std::string(mistake_name(m)));
+        dj["equally"] = d.equally_labels;
         dj["ranking"] = json::array();
         for (const auto& [label, e] : d.ranking) dj["ranking"].push_back({{"variant", label}, {"error", e}});
         s["diagnosis"] = dj;

@@ -335,47 +335,64 @@ struct Blob {
 Blob measure_blob(const Image& e, const Image& surface, const Image& ad_range, double noise, double cx, double cy,
                   double radius) {
     Blob b;
-    Image usable(surface.width(), surface.height(), 1);
-    for (size_t k = 0; k < usable.size(); ++k)
-        usable.data()[k] = surface.data()[k] != 0 && ad_range.data()[k] <= noise ? 1.0f : 0.0f;
-    const Image& surface_ok = usable;
     const int x0 = std::max(0, int(cx - radius)), x1 = std::min(e.width() - 1, int(cx + radius));
     const int y0 = std::max(0, int(cy - radius)), y1 = std::min(e.height() - 1, int(cy + radius));
-    auto in_disc = [&](int x, int y) { return std::hypot(x + 0.5 - cx, y + 0.5 - cy) <= radius; };
+    if (x0 > x1 || y0 > y1) return b;
+    const int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
+    auto usable = [&](int x, int y) {
+        return std::hypot(x + 0.5 - cx, y + 0.5 - cy) <= radius && surface.at(x, y) != 0 && ad_range.at(x, y) <= noise;
+    };
+    PixelXY top;
     for (int y = y0; y <= y1; ++y)
         for (int x = x0; x <= x1; ++x)
-            if (in_disc(x, y) && surface_ok.at(x, y) != 0) b.peak = std::max(b.peak, double(e.at(x, y)));
+            if (usable(x, y) && e.at(x, y) > b.peak) b.peak = e.at(x, y), top = {x, y};
     if (!(b.peak > 0)) return b;
     b.found = true;
-    double w_sum = 0, wx = 0, wy = 0;
-    for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) {
-            if (!in_disc(x, y)) continue;
-            const double v = surface_ok.at(x, y) != 0 ? e.at(x, y) : 0;
-            if (v < 0.5 * b.peak) continue;
-            // Cut: a core pixel within 2 px of the rim or of an unusable pixel, so that the same
-            // lobe moved by a pixel could lose part of its core there.
-            if (std::hypot(x + 0.5 - cx, y + 0.5 - cy) > radius - 2.5) b.cut = true;
-            for (int dy = -2; dy <= 2 && !b.cut; ++dy)
-                for (int dx = -2; dx <= 2 && !b.cut; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx >= 0 && yy >= 0 && xx < e.width() && yy < e.height() && surface_ok.at(xx, yy) == 0) b.cut = true;
+    // The lobe is the 8-connected region around the brightest pixel above a level, so that
+    // another highlight or an edge's residue elsewhere in the disc does not join it.
+    auto region = [&](double level) {
+        std::vector<uint8_t> in(size_t(ww) * wh, 0);
+        std::vector<PixelXY> stack = {top};
+        in[size_t(top.y - y0) * ww + (top.x - x0)] = 1;
+        std::vector<PixelXY> out;
+        while (!stack.empty()) {
+            const PixelXY p = stack.back();
+            stack.pop_back();
+            out.push_back(p);
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int x = p.x + dx, y = p.y + dy;
+                    if (x < x0 || x > x1 || y < y0 || y > y1) continue;
+                    uint8_t& seen = in[size_t(y - y0) * ww + (x - x0)];
+                    if (seen || !usable(x, y) || e.at(x, y) < level) continue;
+                    seen = 1;
+                    stack.push_back({x, y});
                 }
-            const double w = v - 0.5 * b.peak;
-            w_sum += w, wx += w * (x + 0.5), wy += w * (y + 0.5);
-            ++b.core_pixels;
         }
+        return out;
+    };
+    double w_sum = 0, wx = 0, wy = 0;
+    for (const PixelXY& p : region(0.5 * b.peak)) {
+        // Cut: a core pixel within 2 px of the rim or of an unusable pixel, so that the same
+        // lobe moved by a pixel could lose part of its core there.
+        if (std::hypot(p.x + 0.5 - cx, p.y + 0.5 - cy) > radius - 2.5) b.cut = true;
+        for (int dy = -2; dy <= 2 && !b.cut; ++dy)
+            for (int dx = -2; dx <= 2 && !b.cut; ++dx) {
+                const int x = p.x + dx, y = p.y + dy;
+                if (x >= 0 && y >= 0 && x < e.width() && y < e.height() && !usable(x, y)) b.cut = true;
+            }
+        const double w = e.at(p.x, p.y) - 0.5 * b.peak;
+        w_sum += w, wx += w * (p.x + 0.5), wy += w * (p.y + 0.5);
+        ++b.core_pixels;
+    }
     if (w_sum > 0) b.x = wx / w_sum, b.y = wy / w_sum;
-    else b.x = cx, b.y = cy;
+    else b.x = top.x + 0.5, b.y = top.y + 0.5;
     double m_sum = 0, r2 = 0;
-    for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) {
-            if (!in_disc(x, y) || surface_ok.at(x, y) == 0) continue;
-            const double w = e.at(x, y) - 0.1 * b.peak;
-            if (w <= 0) continue;
-            m_sum += w;
-            r2 += w * ((x + 0.5 - b.x) * (x + 0.5 - b.x) + (y + 0.5 - b.y) * (y + 0.5 - b.y));
-        }
+    for (const PixelXY& p : region(0.1 * b.peak)) {
+        const double w = e.at(p.x, p.y) - 0.1 * b.peak;
+        m_sum += w;
+        r2 += w * ((p.x + 0.5 - b.x) * (p.x + 0.5 - b.x) + (p.y + 0.5 - b.y) * (p.y + 0.5 - b.y));
+    }
     // For a 2-D Gaussian sigma^2 = r2 / 2 and FWHM = 2 sqrt(2 ln 2) sigma (the weights' offset of
     // a tenth of the peak narrows both images' figure alike).
     b.width = m_sum > 0 ? 2 * std::sqrt(2 * std::log(2.0)) * std::sqrt(r2 / m_sum / 2) : 0;
@@ -665,19 +682,25 @@ CriterionResult term_colours(const SceneReference& ref, const Image& s, Criterio
         }
     }
     const Image e = specular_estimate(ref, s);
-    double sum_e[3] = {}, sum_s[3] = {};
+    double sum_e[3] = {}, sum_s[3] = {}, sum_q[3] = {};
     float peak = 0;
     for (size_t k = 0; k < p.specular.size(); ++k) peak = std::max(peak, p.specular.data()[k]);
     for (int y = 0; y < s.height(); ++y)
         for (int x = 0; x < s.width(); ++x) {
             if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
             if (luminance(p.specular, x, y) < 0.02 * peak || ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
-            for (int c = 0; c < 3; ++c) sum_e[c] += e.at(x, y, c), sum_s[c] += p.specular.at(x, y, c);
+            for (int c = 0; c < 3; ++c) {
+                sum_e[c] += e.at(x, y, c), sum_s[c] += p.specular.at(x, y, c);
+                sum_q[c] += quantisation(ref.render.color.at(x, y, c), ref.encoding);
+            }
         }
     const double mean_s = (sum_s[0] + sum_s[1] + sum_s[2]) / 3, mean_e = (sum_e[0] + sum_e[1] + sum_e[2]) / 3;
-    if (peak > 20 * quantisation(0.5, ref.encoding) && mean_e > 0 && mean_s > 0) {
+    const double q_all = (sum_q[0] + sum_q[1] + sum_q[2]) / 3;
+    if (peak > 20 * quantisation(0.5, ref.encoding) && mean_e > 0 && mean_s > 0 && q_all <= 0.25 * r.tolerance * mean_s) {
         for (int c = 0; c < 3; ++c) {
-            if (sum_s[c] < 0.05 * mean_s) continue;  // a channel the highlight hardly has
+            // A channel is measured where even quantisation errors all of one sign (their sum)
+            // would move its share by at most a quarter of the tolerance.
+            if (sum_s[c] < 0.05 * mean_s || sum_q[c] > 0.25 * r.tolerance * sum_s[c]) continue;
             measured = true;
             const double hue = (sum_e[c] / mean_e) / (sum_s[c] / mean_s);
             if (std::abs(hue - 1) > worst) {
@@ -770,6 +793,19 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     ref.render = render(scene.scene, o);
     ref.shown = displayable(ref.render.color, encoding);
     ref.band = make_band(ref.render.color, encoding);
+    {
+        // A student who supersamples averages detail finer than a pixel (a glint, a thin part),
+        // which can leave the range of the neighbours' point samples: 4 x 4 samples' values
+        // widen the band too.
+        RenderOptions aa;
+        aa.aa = 4;
+        aa.threads = 1;
+        const Band fine = make_band(render(scene.scene, aa).color, encoding);
+        for (size_t k = 0; k < ref.band.lo.size(); ++k) {
+            ref.band.lo.data()[k] = std::min(ref.band.lo.data()[k], fine.lo.data()[k]);
+            ref.band.hi.data()[k] = std::max(ref.band.hi.data()[k], fine.hi.data()[k]);
+        }
+    }
     const Image ids = object_id_image(scene.scene, 1);
     const int w = ids.width(), h = ids.height();
     ref.compared = Image(w, h, 1);

@@ -17,7 +17,8 @@ namespace phongref {
 // reference's own value at the pixel and its 8 neighbours (a sub-pixel offset convention, a
 // shift up to one pixel, supersampling and another rasteriser's coverage rule all give values
 // in between), widened by half a quantisation step of the assignment's encoding and by the
-// float slack kBandSlack.
+// float slack kBandSlack. The correct render's band is the union of this band for 1 and for
+// 4 x 4 samples per pixel.
 struct Band {
     Image lo, hi;
 };
