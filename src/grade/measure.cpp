@@ -685,15 +685,36 @@ CriterionResult term_colours(const SceneReference& ref, const Image& s, Criterio
     double sum_e[3] = {}, sum_s[3] = {}, sum_q[3] = {};
     float peak = 0;
     for (size_t k = 0; k < p.specular.size(); ++k) peak = std::max(peak, p.specular.data()[k]);
-    for (int y = 0; y < s.height(); ++y)
-        for (int x = 0; x < s.width(); ++x) {
-            if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
-            if (luminance(p.specular, x, y) < 0.02 * peak || ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
+    // The highlights' pixels (specular at least 2% of the peak) and 2 px around them, so that a
+    // highlight moved by a pixel keeps its energy inside. Pixels that cannot be used (off the
+    // surface, clipped, or where a shift alone moves ambient + diffuse by more than 2% of the
+    // peak) are not left out one by one, which would cut the energy unevenly: if they hold more
+    // than 5% of the specular energy, the hue is not measured.
+    const int w = s.width(), h = s.height();
+    Image region(w, h, 1);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (luminance(p.specular, x, y) < 0.02 * peak) continue;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) region.at(std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1)) = 1;
+        }
+    double unusable = 0, energy = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (region.at(x, y) == 0) continue;
+            const double ys = luminance(p.specular, x, y);
+            energy += ys;
+            if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding) ||
+                ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) {
+                unusable += ys;
+                continue;
+            }
             for (int c = 0; c < 3; ++c) {
                 sum_e[c] += e.at(x, y, c), sum_s[c] += p.specular.at(x, y, c);
                 sum_q[c] += quantisation(ref.render.color.at(x, y, c), ref.encoding);
             }
         }
+    if (unusable > 0.05 * energy) peak = 0;  // not measured
     const double mean_s = (sum_s[0] + sum_s[1] + sum_s[2]) / 3, mean_e = (sum_e[0] + sum_e[1] + sum_e[2]) / 3;
     const double q_all = (sum_q[0] + sum_q[1] + sum_q[2]) / 3;
     if (peak > 20 * quantisation(0.5, ref.encoding) && mean_e > 0 && mean_s > 0 && q_all <= 0.25 * r.tolerance * mean_s) {

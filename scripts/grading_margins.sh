@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Regenerates the table of docs/grading.md, "Measured margins": every mistake injected into every
+# scene of examples/assignment, graded, with the margin by which the diagnosis tells it from the
+# correct render and the criteria it costs. Usage: bash scripts/grading_margins.sh [BUILD_DIR]
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:-$here/build}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+scenes=(sphere floor two_lights low_poly)
+students=(correct aa4 unnormalised-normal swapped-model unnormalised-half-vector unclamped-n-dot-l highlight-behind
+  reversed-light fixed-view-vector light-in-view-space no-attenuation attenuated-ambient flat-normals gamma-missing
+  gamma-twice shininess-x0.5 shininess-x2 ld-ls-swapped)
+for who in "${students[@]}"; do
+  mkdir -p "$work/class/$who"
+  case $who in
+    correct) args=() ;;
+    aa4) args=(--aa 4) ;;
+    shininess-x0.5) args=(--mistake shininess-scaled --shininess-factor 0.5) ;;
+    shininess-x2) args=(--mistake shininess-scaled --shininess-factor 2) ;;
+    *) args=(--mistake "$who") ;;
+  esac
+  for s in "${scenes[@]}"; do
+    "$build/phongref" render "$here/examples/assignment/scenes/$s.json" --output "$work/class/$who/$s.png" "${args[@]}" >/dev/null
+  done
+done
+"$build/phongref" grade "$here/examples/assignment/assignment.toml" "$work/class" --out "$work/out" --quiet >/dev/null
+python3 - "$work/out/grades.json" "${scenes[@]}" <<'PY'
+import json, sys
+doc = json.load(open(sys.argv[1]))
+scenes = sys.argv[2:]
+print("| image | " + " | ".join(scenes) + " |")
+print("|---|" + "---|" * len(scenes))
+for st in doc["students"]:
+    cells = []
+    for sc in st["scenes"]:
+        failed = [c["criterion"] for c in sc["criteria"] if c["verdict"] == "fail"]
+        d = sc.get("diagnosis")
+        if not failed:
+            cells.append("full marks")
+        elif d and d["diagnosed"]:
+            m = d["margin"]
+            cells.append("%s, %sx; fails %s" % (d["best"], ("%.3g" % m) if isinstance(m, float) else m, ", ".join(failed)))
+        else:
+            cells.append("not diagnosed; fails %s" % ", ".join(failed))
+    print("| %s | %s |" % (st["id"], " | ".join(cells)))
+PY
