@@ -153,3 +153,16 @@ option(PHONGREF_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang only)" OF
 if(PHONGREF_BUILD_TESTS OR PHONGREF_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# ---------------------------------------------------------------------------------------------
+# A "student" renderer on another rasteriser (tests/llvmpipe): phongref's tessellation drawn with
+# GLSL on Mesa's llvmpipe through headless EGL, graded by tests/llvmpipe_grade_test.cpp. Test
+# tooling only; the phongref executable does not link OpenGL.
+if(PHONGREF_BUILD_TESTS)
+  pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+  pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
+  add_executable(glsl_render tests/llvmpipe/glsl_render.cpp)
+  target_link_libraries(glsl_render PRIVATE phongref_core PkgConfig::EGL PkgConfig::OPENGL)
+  target_compile_definitions(llvmpipe_grade_test PRIVATE PHONGREF_GLSL_RENDER="$<TARGET_FILE:glsl_render>")
+  add_dependencies(llvmpipe_grade_test glsl_render)
+endif()

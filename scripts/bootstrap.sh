@@ -18,6 +18,7 @@ packages=(
   googletest libgtest-dev libbenchmark-dev
   povray povray-includes blender chromium
   clang-14 libclang-rt-14-dev
+  libegl-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
 )
 
 missing=()

@@ -1,6 +1,9 @@
 // Tests for src/image/image_io.cpp: sRGB transfer function, PNG/EXR/PFM round trips, atomic writes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -10,6 +13,10 @@
 
 namespace fs = std::filesystem;
 using phongref::Image;
+using phongref::srgb_decode;
+using phongref::srgb_decode_8bit;
+using phongref::srgb_encode;
+using phongref::srgb_encode_8bit;
 
 namespace {
 
@@ -56,6 +63,35 @@ TEST(Srgb, KnownPoints) {
         EXPECT_NEAR(srgb_decode(srgb_encode(l)), l, kRoundTripTol) << "l = " << l;
         EXPECT_NEAR(srgb_encode(l), srgb_encode_ref(l), kFloatTol) << "l = " << l;
     }
+}
+
+// The table-driven 8-bit code is the closed form's code for every float tried: both sides of
+// every step (the float below and at each threshold found by the closed form itself), random
+// values, and the edge cases NaN, infinities, negatives and values above 1.
+TEST(Srgb, EightBitCodeByTableIsTheClosedFormsCode) {
+    auto closed = [](float v) {
+        const float e = srgb_encode(v);
+        return int(std::lround(std::isnan(e) ? 0.0 : std::clamp(double(e), 0.0, 1.0) * 255));
+    };
+    uint32_t state = 12345;
+    for (int i = 0; i < 200000; ++i) {
+        state = state * 1664525u + 1013904223u;
+        const float v = float(state >> 8) / float(1 << 24) * 1.2f - 0.1f;
+        ASSERT_EQ(srgb_encode_8bit(v), closed(v)) << v;
+    }
+    for (int k = 0; k < 255; ++k) {
+        // Where the closed form's code steps from k to k + 1, by bisection on floats.
+        float lo = 0, hi = 1;
+        while (std::nextafter(lo, 2.0f) < hi) {
+            const float mid = lo + (hi - lo) / 2;
+            if (mid <= lo || mid >= hi) break;
+            (closed(mid) <= k ? lo : hi) = mid;
+        }
+        EXPECT_EQ(srgb_encode_8bit(lo), closed(lo)) << k;
+        EXPECT_EQ(srgb_encode_8bit(hi), closed(hi)) << k;
+        EXPECT_EQ(srgb_decode_8bit(k), srgb_decode(float(k) / 255)) << k;
+    }
+    for (float v : {NAN, INFINITY, -INFINITY, -1.0f, 0.0f, 1.0f, 2.0f}) EXPECT_EQ(srgb_encode_8bit(v), closed(v)) << v;
 }
 
 TEST(ImageIo, ExrKeepsExactFloats) {

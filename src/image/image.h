@@ -63,5 +63,9 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
 
 float srgb_encode(float linear);  // IEC 61966-2-1
 float srgb_decode(float encoded);
+// The 8-bit sRGB code of a linear value, as a PNG written by write_image holds it
+// (round(255 * srgb_encode(clamp(v, 0, 1)))), and the linear value of a code; both by table.
+int srgb_encode_8bit(float linear);
+float srgb_decode_8bit(int code);
 
 }  // namespace phongref

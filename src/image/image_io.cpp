@@ -51,6 +51,36 @@ float srgb_decode(float encoded) {
 
 namespace {
 
+// The 8-bit code quantise_png gives a linear value, lround(clamp(srgb_encode(v)) * 255), found
+// by binary search among the 255 linear values where the code steps up: each threshold is the
+// smallest float with the higher code, bisected once per process against that very expression,
+// so the result is the same code for every float without a pow per channel.
+struct Srgb8 {
+    float up[255];      // up[k]: smallest float whose code is k + 1
+    float decoded[256]; // srgb_decode(k / 255)
+    static int slow_code(float v) {
+        const float e = srgb_encode(v);
+        const double c = std::isnan(e) ? 0.0 : std::clamp(double(e), 0.0, 1.0);
+        return int(std::lround(c * 255));
+    }
+    Srgb8() {
+        for (int k = 0; k < 255; ++k) {
+            float lo = 0, hi = 1;  // slow_code(lo) <= k < slow_code(hi)
+            while (std::nextafter(lo, 2.0f) < hi) {
+                const float mid = lo + (hi - lo) / 2;
+                if (mid <= lo || mid >= hi) break;
+                (slow_code(mid) <= k ? lo : hi) = mid;
+            }
+            up[k] = hi;
+        }
+        for (int k = 0; k < 256; ++k) decoded[k] = srgb_decode(float(k) / 255);
+    }
+};
+const Srgb8& srgb8() {
+    static const Srgb8 table;
+    return table;
+}
+
 std::string lower_extension(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
@@ -89,6 +119,10 @@ std::vector<T> quantise_png(const Image& image, double max_code) {
     const int ch = image.channels();
     for (size_t i = 0; i < image.size(); ++i) {
         float v = image.data()[i];
+        if (max_code == 255 && !is_alpha_channel(int(i % size_t(ch)), ch)) {
+            out[i] = T(srgb_encode_8bit(v));
+            continue;
+        }
         if (!is_alpha_channel(int(i % size_t(ch)), ch)) v = srgb_encode(v);
         double clamped = std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0);
         out[i] = T(std::lround(clamped * max_code));
@@ -264,9 +298,22 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
     if ((format == "png" || format == "jpeg") && !linear_png) {
         const int ch = image.channels();
         for (size_t i = 0; i < image.size(); ++i)
-            if (!is_alpha_channel(int(i % size_t(ch)), ch)) image.data()[i] = srgb_decode(image.data()[i]);
+            if (!is_alpha_channel(int(i % size_t(ch)), ch)) {
+                // 8-bit codes arrive as k / 255: decoded from a table, exactly as srgb_decode would.
+                float& v = image.data()[i];
+                const float k = std::nearbyint(v * 255);
+                v = (file.bits == 8 && v == k / 255) ? srgb_decode_8bit(int(k)) : srgb_decode(v);
+            }
     }
     return image;
 }
+
+int srgb_encode_8bit(float linear) {
+    if (std::isnan(linear)) return 0;
+    const Srgb8& t = srgb8();
+    return int(std::upper_bound(t.up, t.up + 255, linear) - t.up);
+}
+
+float srgb_decode_8bit(int code) { return srgb8().decoded[std::clamp(code, 0, 255)]; }
 
 }  // namespace phongref
