@@ -56,7 +56,7 @@ int run_grade(const GradeCommand& cmd) {
         }
         shard = *sh;
     }
-    auto a = load_assignment(cmd.assignment);
+    auto a = load_assignment(cmd.assignment, import_options());
     if (!a) {
         report_error(a.error().message);
         return kBadInput;
@@ -75,7 +75,7 @@ int run_grade(const GradeCommand& cmd) {
     o.threads = cmd.threads;
     o.shard_index = int(shard.first - 1);
     o.shard_count = int(shard.second);
-    o.keep_images = true;
+    o.images_dir = (fs::path(cmd.out_dir) / "images").string();
     o.on_graded = [&](const StudentGrade& student, size_t scene) {
         progress.rendered();
         if (scene + 1 < a->scenes.size()) return progress.counted();
@@ -92,10 +92,6 @@ int run_grade(const GradeCommand& cmd) {
         return kBadInput;
     }
     const nlohmann::json doc = class_doc(*a, *graded, o.shard_index, o.shard_count);
-    if (auto w = write_class_images(*a, *graded, cmd.out_dir, cmd.threads); !w) {
-        report_error("grade: " + w.error().message);
-        return kRuntime;
-    }
     if (auto w = write_class_outputs(doc, cmd.out_dir); !w) {
         report_error("grade: " + w.error().message);
         return kRuntime;

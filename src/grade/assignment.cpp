@@ -139,7 +139,7 @@ bool is_plain_name(const std::string& s) {
     return true;
 }
 
-Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder) {
+Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder, const ImportOptions& options) {
     if (!j.is_object()) return r.error("(top)", "expected a table of settings");
     if (auto e = only_keys(r, j, "", {"title", "encoding", "width", "height", "scenes", "rubric", "rules", "diagnosis"}))
         return *e;
@@ -199,7 +199,7 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
         fs::path p = *file;
         if (p.is_relative()) p = folder / p;
         scene.file = p.lexically_normal().string();
-        auto loaded = import_scene(scene.file);
+        auto loaded = import_scene(scene.file, options);
         if (!loaded) return Error{loaded.error().message};
         scene.scene = std::move(loaded->scene);
         // Students render at the assignment's size; the scene's own is replaced (docs/grading.md).
@@ -284,7 +284,7 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
 
 }  // namespace
 
-Expected<Assignment> load_assignment(const std::string& path) {
+Expected<Assignment> load_assignment(const std::string& path, const ImportOptions& options) {
     auto text = read_regular_file(path);
     if (!text) return text.error();
     const Reader r{path};
@@ -311,7 +311,7 @@ Expected<Assignment> load_assignment(const std::string& path) {
     } else {
         return Error{path + ": an assignment is a .toml or .json file"};
     }
-    return read_assignment(r, j, folder);
+    return read_assignment(r, j, folder, options);
 }
 
 }  // namespace phongref

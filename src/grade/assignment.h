@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "scene/error.h"
+#include "scene/import_scene.h"
 #include "scene/scene.h"
 
 namespace phongref {
@@ -76,6 +77,7 @@ struct Assignment {
 
 // Loads a .toml or .json assignment and every scene it names. Errors: one line
 // "<file>: <key>: <cause>".
-Expected<Assignment> load_assignment(const std::string& path);
+// Scenes load with `options` (--allow-outside and --strict of the command line).
+Expected<Assignment> load_assignment(const std::string& path, const ImportOptions& options = {});
 
 }  // namespace phongref

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <set>
 
@@ -102,12 +103,28 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
     }
     const int threads = resolve_thread_count(options.threads);
     const int n = int(cls.students.size());
-    if (options.keep_images) cls.images.submission.assign(size_t(n), std::vector<Image>(a.scenes.size()));
+    std::error_code mk;
+    if (!options.images_dir.empty()) {
+        fs::create_directories(fs::path(options.images_dir) / "reference", mk);
+        for (const StudentGrade& st : cls.students) fs::create_directories(fs::path(options.images_dir) / st.slug, mk);
+        if (mk) return Error{options.images_dir + ": cannot create: " + mk.message()};
+    }
+    std::vector<std::string> write_errors(static_cast<size_t>(n));
 
     for (size_t si = 0; si < a.scenes.size(); ++si) {
         const AssignmentScene& scene = a.scenes[si];
+        const bool times = std::getenv("PHONGREF_GRADE_TIMES") != nullptr;  // phase times on stderr, for profiling
+        auto t0 = std::chrono::steady_clock::now();
+        auto lap = [&](const char* what) {
+            const auto t = std::chrono::steady_clock::now();
+            if (times) std::fprintf(stderr, "grade: %s %s %.3f s\n", scene.name.c_str(), what, std::chrono::duration<double>(t - t0).count());
+            t0 = t;
+        };
         const SceneReference ref = make_reference(scene, a.encoding);
-        if (options.keep_images) cls.images.reference.push_back(ref.render.color);
+        lap("reference");
+        if (!options.images_dir.empty())
+            if (auto w = write_image((fs::path(options.images_dir) / "reference" / (scene.name + ".png")).string(), ref.render.color); !w)
+                return w.error();
         std::vector<std::optional<Image>> pending(size_t(n), std::nullopt);  // images to diagnose
         parallel_for(n, threads, [&](int k, int) {
             StudentGrade& st = cls.students[size_t(k)];
@@ -130,10 +147,29 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
                 for (const CriterionResult& c : g.criteria)
                     if (c.verdict == Verdict::not_measurable) g.possible -= c.points;
                 g.metrics = overall_metrics(ref, *sub.image);
-                if (failed) pending[size_t(k)] = *sub.image;
-                if (options.keep_images) cls.images.submission[size_t(k)][si] = std::move(*sub.image);
+                if (!options.images_dir.empty()) {
+                    const fs::path dir = fs::path(options.images_dir) / st.slug;
+                    // An 8-bit RGB PNG is shown as handed in (copied, not decoded and encoded again).
+                    const std::string preview = (dir / (scene.name + ".png")).string();
+                    Expected<bool> w1 = true;
+                    std::error_code ce;
+                    if (!sub.linear_file && sub.problems.empty()) {
+                        fs::copy_file(sub.path, preview, fs::copy_options::overwrite_existing, ce);
+                        if (ce) w1 = Error{preview + ": cannot copy: " + ce.message()};
+                    } else {
+                        w1 = write_image(preview, *sub.image);
+                    }
+                    // White at a difference of 0.1 in linear light: a tenth of full scale.
+                    auto w2 = write_image((dir / (scene.name + "_diff.png")).string(), heat_map(*sub.image, ref.shown, 10));
+                    if (!w1) write_errors[size_t(k)] = w1.error().message;
+                    else if (!w2) write_errors[size_t(k)] = w2.error().message;
+                }
+                if (failed) pending[size_t(k)] = std::move(*sub.image);
             }
         });
+        lap("students");
+        for (const std::string& e : write_errors)
+            if (!e.empty()) return Error{e};
         // Diagnosis: the variants are rendered once for the scene, each compared with every
         // image that failed a criterion.
         std::vector<int> who;
@@ -142,22 +178,51 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
         if (!who.empty()) {
             const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
             const std::vector<Variant> pairs = pair_variants(singles);
-            std::vector<Variant> all = singles;
-            all.insert(all.end(), pairs.begin(), pairs.end());
-            std::vector<std::vector<double>> errors(all.size(), std::vector<double>(who.size()));
-            parallel_for(int(all.size()), threads, [&](int v, int) {
-                const Band band = variant_band(scene.scene, all[size_t(v)], a.encoding);
+            // Every single mistake against every image that failed.
+            std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
+            parallel_for(int(singles.size()), threads, [&](int v, int) {
+                const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding);
                 for (size_t w = 0; w < who.size(); ++w)
-                    errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared);
+                    single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared);
+            });
+            // Pairs only for an image its best single mistake leaves more than float slack of
+            // error in (kBandSlack: an exact render of one mistake has none), and among those
+            // only the pairs holding one of that image's two best single mistakes: a pair that
+            // explains twice as well as every single one contains a good single one in practice,
+            // and a class of single mistakes then costs no pair renders at all.
+            std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
+            std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
+            for (size_t w = 0; w < who.size(); ++w) {
+                std::vector<size_t> order(singles.size());
+                for (size_t v = 0; v < order.size(); ++v) order[v] = v;
+                std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return single_errors[x][w] < single_errors[y][w]; });
+                if (order.empty() || single_errors[order[0]][w] <= kBandSlack) continue;
+                for (size_t p = 0; p < pairs.size(); ++p)
+                    for (size_t t = 0; t < 2 && t < order.size(); ++t)
+                        if ((pairs[p].mistakes.set & singles[order[t]].mistakes.set) == singles[order[t]].mistakes.set &&
+                            (singles[order[t]].list[0] != Mistake::shininess_scaled ||
+                             pairs[p].mistakes.shininess_factor == singles[order[t]].mistakes.shininess_factor)) {
+                            wanted[p].push_back(w);
+                            break;
+                        }
+            }
+            std::vector<size_t> needed;
+            for (size_t p = 0; p < pairs.size(); ++p)
+                if (!wanted[p].empty()) needed.push_back(p);
+            lap("singles");
+            parallel_for(int(needed.size()), threads, [&](int k, int) {
+                const size_t p = needed[size_t(k)];
+                const Band band = variant_band(scene.scene, pairs[p], a.encoding);
+                for (size_t w : wanted[p]) pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared);
             });
             for (size_t w = 0; w < who.size(); ++w) {
-                std::vector<double> se, pe;
-                for (size_t v = 0; v < singles.size(); ++v) se.push_back(errors[v][w]);
-                for (size_t v = singles.size(); v < all.size(); ++v) pe.push_back(errors[v][w]);
+                std::vector<double> se;
+                for (size_t v = 0; v < singles.size(); ++v) se.push_back(single_errors[v][w]);
                 const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
-                cls.students[size_t(who[w])].scenes[si].diagnosis = diagnose(e0, singles, se, pairs, pe);
+                cls.students[size_t(who[w])].scenes[si].diagnosis = diagnose(e0, singles, se, pairs, pair_errors[w]);
             }
         }
+        lap("pairs");
         for (int k = 0; k < n; ++k) {
             SceneGrade& g = cls.students[size_t(k)].scenes[si];
             g.feedback = feedback_lines(g);

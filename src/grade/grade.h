@@ -37,24 +37,20 @@ struct GradeOptions {
     int shard_index = 0, shard_count = 1;  // grade students i with i % count == index
     // Called once per graded (student, scene) from the calling thread, for progress.
     std::function<void(const StudentGrade& student, size_t scene)> on_graded;
-    // Keep the images the report page shows (reference per scene, heat map per student and scene).
-    bool keep_images = false;
-};
-
-// Heat maps and previews the report writes, kept when GradeOptions::keep_images.
-struct GradeImages {
-    std::vector<Image> reference;                // per scene: phongref's render (linear)
-    std::vector<std::vector<Image>> submission;  // [student][scene], empty where not graded
+    // Non-empty: write the images the report page shows into <images_dir> as each scene is
+    // graded (reference/<scene>.png; <slug>/<scene>.png and <scene>_diff.png per graded image),
+    // so that a class's images are never all in memory at once.
+    std::string images_dir;
 };
 
 struct ClassGrade {
     std::vector<StudentGrade> students;  // sorted by id (byte order)
     std::vector<std::string> ignored;    // entries of the submissions folder that are not student folders
     double seconds = 0;
-    GradeImages images;
 };
 
-// Errors: the submissions folder cannot be listed, or a shard is out of range.
+// Errors: the submissions folder cannot be listed, a shard is out of range, or an image cannot
+// be written.
 Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options = {});
 
 // A file-name-safe, unique form of each id (letters, digits, - _ . kept; others as _xx hex).

@@ -8,7 +8,6 @@
 #include <set>
 #include <sstream>
 
-#include "raster/parallel.h"
 #include "runreport/html_page.h"
 #include "runreport/json_fields.h"
 #include "scene/text_file.h"
@@ -257,39 +256,6 @@ json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int sh
         doc["students"].push_back(sj);
     }
     return doc;
-}
-
-Expected<bool> write_class_images(const Assignment& a, const ClassGrade& c, const std::string& out_dir, int threads) {
-    std::error_code ec;
-    fs::create_directories(fs::path(out_dir) / "images" / "reference", ec);
-    if (ec) return Error{out_dir + "/images: cannot create: " + ec.message()};
-    for (size_t si = 0; si < c.images.reference.size(); ++si) {
-        auto w = write_image((fs::path(out_dir) / "images" / "reference" / (a.scenes[si].name + ".png")).string(), c.images.reference[si]);
-        if (!w) return w.error();
-    }
-    std::vector<std::string> errors(c.students.size());
-    parallel_for(int(c.students.size()), resolve_thread_count(threads), [&](int k, int) {
-        const fs::path dir = fs::path(out_dir) / "images" / c.students[size_t(k)].slug;
-        std::error_code e;
-        fs::create_directories(dir, e);
-        if (e) {
-            errors[size_t(k)] = dir.string() + ": cannot create: " + e.message();
-            return;
-        }
-        for (size_t si = 0; si < a.scenes.size(); ++si) {
-            const Image& sub = c.images.submission[size_t(k)][si];
-            if (sub.size() == 0) continue;
-            auto w1 = write_image((dir / (a.scenes[si].name + ".png")).string(), sub);
-            // White at a difference of 0.1 in linear light: a tenth of full scale.
-            auto w2 = write_image((dir / (a.scenes[si].name + "_diff.png")).string(),
-                                  heat_map(sub, displayable(c.images.reference[si], a.encoding), 10));
-            if (!w1) errors[size_t(k)] = w1.error().message;
-            else if (!w2) errors[size_t(k)] = w2.error().message;
-        }
-    });
-    for (const std::string& e : errors)
-        if (!e.empty()) return Error{e};
-    return true;
 }
 
 Expected<bool> write_class_outputs(const json& doc, const std::string& out_dir) {

@@ -16,10 +16,6 @@ inline constexpr const char* kGradesFormat = "phongref-grades-1";
 
 nlohmann::json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int shard_count);
 
-// DIR/images/reference/<scene>.png, DIR/images/<student slug>/<scene>.png and <scene>_diff.png
-// (needs GradeOptions::keep_images).
-Expected<bool> write_class_images(const Assignment& a, const ClassGrade& c, const std::string& out_dir, int threads);
-
 // DIR/grades.json, DIR/gradebook.csv, DIR/index.html, DIR/students/<slug>.json and .txt.
 Expected<bool> write_class_outputs(const nlohmann::json& doc, const std::string& out_dir);
 

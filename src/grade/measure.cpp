@@ -1,6 +1,7 @@
 #include "grade/measure.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -116,21 +117,23 @@ CriterionResult overall(const SceneReference& ref, const Image& s, CriterionResu
 struct DiffuseSample {
     int x, y;
     double cos_theta, ratio, distance;
+    size_t index;  // into SceneReference::diffuse_pixels of its light
 };
 
 // Pixels where light i's diffuse term is the only non-ambient term in the reference (no
 // specular from any light, other lights' diffuse below 1e-3 of it), n.l >= kFalloffCosFloor, the
 // term at least 20 quantisation steps (so the ratio is good to 5% at worst, far better on
-// average), and neither image clipped.
-std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Image& s, size_t i) {
-    std::vector<DiffuseSample> out;
+// average), the reference not clipped, and a shift of a pixel moving the ratio by at most 5%
+// (the term's range over the neighbours) with no highlight of any light next to the pixel.
+std::vector<SceneReference::DiffusePixel> diffuse_pixels(const SceneReference& ref, size_t i) {
+    std::vector<SceneReference::DiffusePixel> out;
     const RenderPasses& p = ref.render.passes;
     const Light& light = ref.scene->scene.lights[i];
     const Vec3d* position = nullptr;
     if (const auto* pl = std::get_if<PointLight>(&light.kind)) position = &pl->position;
     if (const auto* sl = std::get_if<SpotLight>(&light.kind)) position = &sl->position;
-    for (int y = 0; y < s.height(); ++y)
-        for (int x = 0; x < s.width(); ++x) {
+    for (int y = 0; y < ref.surface.height(); ++y)
+        for (int x = 0; x < ref.surface.width(); ++x) {
             if (ref.surface.at(x, y) == 0) continue;
             const double lam = p.lambert_light[i].at(x, y);
             if (lam < kFalloffCosFloor) continue;
@@ -140,18 +143,34 @@ std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Imag
             if (luminance(p.specular, x, y) > 1e-3 * d) continue;
             const double a = luminance(p.ambient, x, y);
             if (d < 20 * quantisation(a + d, ref.encoding)) continue;
-            if (clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
-            // A shift of a pixel moves the ratio by at most the term's range over the neighbours:
-            // kept to 5% of the term, and no highlight of any light next to the pixel.
+            if (clipped(ref.render.color, x, y, ref.encoding)) continue;
             if (ref.diffuse_range[i].at(x, y) > 0.05 * d || ref.ambient_diffuse_range.at(x, y) > 0.05 * d + (total - d)) continue;
             if (ref.specular_max.at(x, y) > 1e-3 * d) continue;
-            DiffuseSample ds{x, y, lam, (luminance(s, x, y) - a) / d, 0};
+            float distance = 0;
             if (position) {
                 const Vec3d q{ref.positions.at(x, y, 0), ref.positions.at(x, y, 1), ref.positions.at(x, y, 2)};
-                ds.distance = length(*position - q);
+                distance = float(length(*position - q));
             }
-            out.push_back(ds);
+            uint8_t channels = 0;  // the channels whose own term is at least 20 quantisation steps
+            for (int c = 0; c < 3; ++c) {
+                const double dc = p.diffuse_light[i].at(x, y, c);
+                if (dc >= 20 * quantisation(p.ambient.at(x, y, c) + dc, ref.encoding)) channels |= uint8_t(1 << c);
+            }
+            out.push_back({x, y, float(lam), float(d), float(a), distance, channels});
         }
+    return out;
+}
+
+// The reference's diffuse pixels of light i where the student's image is not clipped either,
+// with the ratio student / phongref.
+std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Image& s, size_t i) {
+    std::vector<DiffuseSample> out;
+    out.reserve(ref.diffuse_pixels[i].size());
+    for (const SceneReference::DiffusePixel& p : ref.diffuse_pixels[i]) {
+        if (clipped(s, p.x, p.y, ref.encoding)) continue;
+        out.push_back({p.x, p.y, p.cos_theta, (luminance(s, p.x, p.y) - p.ambient) / p.diffuse, p.distance,
+                       size_t(&p - ref.diffuse_pixels[i].data())});
+    }
     return out;
 }
 
@@ -190,9 +209,7 @@ CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResu
                                  " pixels lit by it alone without a highlight (needs " + std::to_string(kMinSamples) + ")");
             continue;
         }
-        std::sort(samples.begin(), samples.end(), [](const DiffuseSample& a, const DiffuseSample& b) {
-            return a.cos_theta < b.cos_theta;
-        });
+        // diffuse_samples keeps the reference's order: ascending n.l.
         constexpr int kBins = 8;
         std::vector<FalloffSample> bins;
         double noise = 0;
@@ -266,7 +283,16 @@ CriterionResult attenuation(const SceneReference& ref, const Image& s, Criterion
             s_missing += (att->b * d.distance + 2 * att->c * d.distance * d.distance) / den;
         }
         s_missing /= double(samples.size());
-        std::sort(samples.begin(), samples.end(), [](const DiffuseSample& a, const DiffuseSample& b) { return a.distance < b.distance; });
+        {
+            // In order of distance, through the reference's permutation (samples skip clipped pixels).
+            std::vector<int> at(ref.diffuse_pixels[i].size(), -1);
+            for (size_t k = 0; k < samples.size(); ++k) at[samples[k].index] = int(k);
+            std::vector<DiffuseSample> sorted;
+            sorted.reserve(samples.size());
+            for (uint32_t idx : ref.diffuse_by_distance[i])
+                if (at[idx] >= 0) sorted.push_back(samples[size_t(at[idx])]);
+            samples = std::move(sorted);
+        }
         constexpr int kBins = 8;
         std::vector<FalloffSample> bins;
         double noise = 0;
@@ -413,11 +439,60 @@ constexpr int kMinCorePixels = 12;  // a disc of about 4 px across
 // a tenth of the light's brightest (at most four per light), each measured in the reference's
 // and the student's specular estimate (the image less phongref's ambient and diffuse terms, from
 // what the encoding shows) in a disc of radius max(8 px, 3 x its width) around the maximum.
-std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Image& s, std::vector<std::string>& why) {
+// The specular-model fit's pixels: on the surface, where either model's highlight reaches 2% of
+// the brighter peak, not clipped, and where a shift moves ambient + diffuse by at most 2% of it.
+void find_model_rows(SceneReference& ref) {
+    if (ref.specular_swapped.size() == 0) return;
+    const Image sp = luminance_image(ref.render.passes.specular);
+    const Image sw = luminance_image(ref.specular_swapped);
+    float peak = 0;
+    for (size_t k = 0; k < sp.size(); ++k) peak = std::max({peak, sp.data()[k], sw.data()[k]});
+    ref.model_peak = peak;
+    for (int y = 1; y + 1 < sp.height(); ++y)
+        for (int x = 1; x + 1 < sp.width(); ++x) {
+            if (ref.surface.at(x, y) == 0 || std::max(sp.at(x, y), sw.at(x, y)) < 0.02 * peak) continue;
+            if (clipped(ref.render.color, x, y, ref.encoding)) continue;
+            if (ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
+            ref.model_rows.push_back({x, y, sw.at(x, y) - sp.at(x, y), 0.5f * (sp.at(x + 1, y) - sp.at(x - 1, y)),
+                                      0.5f * (sp.at(x, y + 1) - sp.at(x, y - 1)), sp.at(x, y),
+                                      float(quantisation(luminance(ref.render.color, x, y), ref.encoding))});
+        }
+}
+
+// The highlights' pixels (specular at least 2% of the peak) and 2 px around them, so that a
+// highlight moved by a pixel keeps its energy inside. Pixels that cannot be used (off the
+// surface, clipped, or where a shift alone moves ambient + diffuse by more than 2% of the peak)
+// are not left out one by one, which would cut the energy unevenly: if they hold more than 5% of
+// the specular energy (term_colours adds the student's clipped pixels), the hue is not measured.
+void find_hue_pixels(SceneReference& ref) {
+    const RenderPasses& p = ref.render.passes;
+    float peak = 0;
+    for (size_t k = 0; k < p.specular.size(); ++k) peak = std::max(peak, p.specular.data()[k]);
+    ref.hue_peak = peak;
+    const int w = p.specular.width(), h = p.specular.height();
+    Image region(w, h, 1);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (luminance(p.specular, x, y) < 0.02 * peak) continue;
+            for (int dy = -2; dy <= 2; ++dy)
+                for (int dx = -2; dx <= 2; ++dx) region.at(std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1)) = 1;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (region.at(x, y) == 0) continue;
+            const double ys = luminance(p.specular, x, y);
+            ref.hue_energy += ys;
+            if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || ref.ambient_diffuse_range.at(x, y) > 0.02 * peak)
+                ref.hue_unusable += ys;
+            else
+                ref.hue_pixels.push_back({x, y, {float(quantisation(ref.render.color.at(x, y, 0), ref.encoding)),
+                                                 float(quantisation(ref.render.color.at(x, y, 1), ref.encoding)),
+                                                 float(quantisation(ref.render.color.at(x, y, 2), ref.encoding))}});
+        }
+}
+
+void find_highlights(SceneReference& ref) {
     const Scene& scene = ref.scene->scene;
-    const Image e_student = luminance_image(specular_estimate(ref, s));
-    const Image e_ref = luminance_image(specular_estimate(ref, ref.shown));
-    std::vector<HighlightMatch> out;
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (!light_has_specular(scene, i)) continue;
         const Image sp = luminance_image(ref.render.passes.specular_light[i]);
@@ -425,7 +500,7 @@ std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Im
         for (size_t k = 0; k < sp.size(); ++k)
             if (ref.surface.data()[k] != 0) peak = std::max(peak, sp.data()[k]);
         if (!(peak > 20 * quantisation(0.5, ref.encoding))) {
-            why.push_back(light_label(scene, i) + ": its highlight is too faint to locate");
+            ref.highlight_notes.push_back(light_label(scene, i) + ": its highlight is too faint to locate");
             continue;
         }
         const std::vector<PixelXY> maxima = local_maxima(sp, 0, 0.1 * peak, 4, &ref.surface);
@@ -435,23 +510,39 @@ std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Im
             const Blob probe = measure_blob(sp, ref.surface, ref.ambient_diffuse_range, INFINITY, cx, cy, 16);
             const double radius = std::max(8.0, 3 * probe.width);
             const double noise = 0.05 * probe.peak;
-            HighlightMatch h{i, measure_blob(e_ref, ref.surface, ref.ambient_diffuse_range, noise, cx, cy, radius), {}};
-            if (h.ref.core_pixels < kMinCorePixels) {
-                why.push_back(light_label(scene, i) + ": the highlight covers fewer than " + std::to_string(kMinCorePixels) + " pixels");
+            const Blob b = measure_blob(ref.specular_estimate_lum, ref.surface, ref.ambient_diffuse_range, noise, cx, cy, radius);
+            if (b.core_pixels < kMinCorePixels) {
+                ref.highlight_notes.push_back(light_label(scene, i) + ": the highlight covers fewer than " + std::to_string(kMinCorePixels) + " pixels");
                 continue;
             }
-            if (h.ref.cut) {
-                why.push_back(light_label(scene, i) + ": the highlight is cut by a silhouette, the terminator or an edge of the diffuse term");
+            if (b.cut) {
+                ref.highlight_notes.push_back(light_label(scene, i) + ": the highlight is cut by a silhouette, the terminator or an edge of the diffuse term");
                 continue;
             }
-            h.student = measure_blob(e_student, ref.surface, ref.ambient_diffuse_range, noise, cx, cy, radius);
-            // A quarter of phongref's peak: a highlight that dim is not the student's version of it.
-            if (h.student.found && h.student.peak >= 0.25 * h.ref.peak)
-                h.distance = std::hypot(h.student.x - h.ref.x, h.student.y - h.ref.y);
-            else
-                h.student.found = false;
-            out.push_back(h);
+            ref.highlights.push_back({i, cx, cy, radius, noise, b.x, b.y, b.peak, b.width});
         }
+    }
+}
+
+std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Image& s, std::vector<std::string>& why) {
+    why = ref.highlight_notes;
+    if (ref.highlights.empty()) return {};
+    Image e(s.width(), s.height(), 1);
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) e.at(x, y) = float(luminance(s, x, y) - ref.ambient_diffuse_lum.at(x, y));
+    std::vector<HighlightMatch> out;
+    for (const SceneReference::Highlight& rh : ref.highlights) {
+        HighlightMatch h;
+        h.light = rh.light;
+        h.ref.found = true;
+        h.ref.x = rh.x, h.ref.y = rh.y, h.ref.peak = rh.peak, h.ref.width = rh.width;
+        h.student = measure_blob(e, ref.surface, ref.ambient_diffuse_range, rh.noise, rh.cx, rh.cy, rh.radius);
+        // A quarter of phongref's peak: a highlight that dim is not the student's version of it.
+        if (h.student.found && h.student.peak >= 0.25 * h.ref.peak)
+            h.distance = std::hypot(h.student.x - h.ref.x, h.student.y - h.ref.y);
+        else
+            h.student.found = false;
+        out.push_back(h);
     }
     return out;
 }
@@ -529,11 +620,10 @@ CriterionResult highlight_size(const SceneReference& ref, const Image& s, Criter
 
 // Pixels no light reaches (no diffuse or specular there or at any neighbour): what is left is
 // ke + ka La. Per channel, the median difference from phongref's.
-CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResult r) {
+std::vector<PixelXYValue> dark_pixels(const SceneReference& ref) {
     const RenderPasses& p = ref.render.passes;
-    const int w = s.width(), h = s.height();
-    std::vector<double> diff[3];
-    double level[3] = {0, 0, 0};
+    const int w = ref.surface.width(), h = ref.surface.height();
+    std::vector<PixelXYValue> out;
     for (int y = 1; y + 1 < h; ++y)
         for (int x = 1; x + 1 < w; ++x) {
             if (ref.surface.at(x, y) == 0) continue;
@@ -542,11 +632,18 @@ CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResu
                 for (int dx = -1; dx <= 1 && dark; ++dx)
                     for (int c = 0; c < 3; ++c)
                         if (p.diffuse.at(x + dx, y + dy, c) != 0 || p.specular.at(x + dx, y + dy, c) != 0) dark = false;
-            if (!dark) continue;
-            for (int c = 0; c < 3; ++c) {
-                diff[c].push_back(s.at(x, y, c) - ref.shown.at(x, y, c));
-                level[c] += ref.shown.at(x, y, c);
-            }
+            if (dark) out.push_back({x, y});
+        }
+    return out;
+}
+
+CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResult r) {
+    std::vector<double> diff[3];
+    double level[3] = {0, 0, 0};
+    for (const PixelXYValue& q : ref.dark_pixels)
+        for (int c = 0; c < 3; ++c) {
+            diff[c].push_back(s.at(q.x, q.y, c) - ref.shown.at(q.x, q.y, c));
+            level[c] += ref.shown.at(q.x, q.y, c);
         }
     if (int(diff[0].size()) < kMinSamples) {
         r.reason = std::to_string(diff[0].size()) + " pixels are reached by no light (needs " + std::to_string(kMinSamples) + ")";
@@ -585,30 +682,21 @@ CriterionResult specular_model(const SceneReference& ref, const Image& s, Criter
         r.reason = "the scene has no specular term";
         return r;
     }
-    const Image e = luminance_image(specular_estimate(ref, s));
-    const Image sp = luminance_image(ref.render.passes.specular);
-    const Image sw = luminance_image(ref.specular_swapped);
-    float peak = 0;
-    for (size_t k = 0; k < sp.size(); ++k) peak = std::max({peak, sp.data()[k], sw.data()[k]});
     double A[3][3] = {}, b[3] = {};
     int64_t n = 0;
     double q2 = 0;
-    for (int y = 1; y + 1 < s.height(); ++y)
-        for (int x = 1; x + 1 < s.width(); ++x) {
-            if (ref.surface.at(x, y) == 0 || std::max(sp.at(x, y), sw.at(x, y)) < 0.02 * peak) continue;
-            if (clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding)) continue;
-            if (ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) continue;
-            const double row[3] = {sw.at(x, y) - sp.at(x, y), 0.5 * (sp.at(x + 1, y) - sp.at(x - 1, y)),
-                                   0.5 * (sp.at(x, y + 1) - sp.at(x, y - 1))};
-            const double yv = e.at(x, y) - sp.at(x, y);
-            for (int u = 0; u < 3; ++u) {
-                b[u] += row[u] * yv;
-                for (int v = 0; v < 3; ++v) A[u][v] += row[u] * row[v];
-            }
-            const double q = quantisation(luminance(ref.render.color, x, y), ref.encoding);
-            q2 += q * q;
-            ++n;
+    const float peak = ref.model_peak;
+    for (const SceneReference::ModelRow& m : ref.model_rows) {
+        if (clipped(s, m.x, m.y, ref.encoding)) continue;
+        const double row[3] = {m.step, m.dx, m.dy};
+        const double yv = luminance(s, m.x, m.y) - ref.ambient_diffuse_lum.at(m.x, m.y) - m.specular;
+        for (int u = 0; u < 3; ++u) {
+            b[u] += row[u] * yv;
+            for (int v = 0; v < 3; ++v) A[u][v] += row[u] * row[v];
         }
+        q2 += double(m.q) * m.q;
+        ++n;
+    }
     if (n < kMinSamples || A[0][0] <= 0) {
         r.reason = "the scene's highlights cover too few pixels";
         return r;
@@ -659,7 +747,7 @@ CriterionResult term_colours(const SceneReference& ref, const Image& s, Criterio
         for (const DiffuseSample& d : diffuse_samples(ref, s, i))
             for (int c = 0; c < 3; ++c) {
                 const double dc = p.diffuse_light[i].at(d.x, d.y, c);
-                if (dc >= 20 * quantisation(p.ambient.at(d.x, d.y, c) + dc, ref.encoding))
+                if (ref.diffuse_pixels[i][d.index].channels & (1 << c))
                     gain[c].push_back((s.at(d.x, d.y, c) - p.ambient.at(d.x, d.y, c)) / dc);
             }
     }
@@ -681,39 +769,20 @@ CriterionResult term_colours(const SceneReference& ref, const Image& s, Criterio
             r.reason = std::string("your diffuse term's ") + names[c] + fmt(" is %.2f x what kd Ld gives: is Ld used for the diffuse term (and Ls for the specular)?", g);
         }
     }
-    const Image e = specular_estimate(ref, s);
     double sum_e[3] = {}, sum_s[3] = {}, sum_q[3] = {};
-    float peak = 0;
-    for (size_t k = 0; k < p.specular.size(); ++k) peak = std::max(peak, p.specular.data()[k]);
-    // The highlights' pixels (specular at least 2% of the peak) and 2 px around them, so that a
-    // highlight moved by a pixel keeps its energy inside. Pixels that cannot be used (off the
-    // surface, clipped, or where a shift alone moves ambient + diffuse by more than 2% of the
-    // peak) are not left out one by one, which would cut the energy unevenly: if they hold more
-    // than 5% of the specular energy, the hue is not measured.
-    const int w = s.width(), h = s.height();
-    Image region(w, h, 1);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            if (luminance(p.specular, x, y) < 0.02 * peak) continue;
-            for (int dy = -2; dy <= 2; ++dy)
-                for (int dx = -2; dx <= 2; ++dx) region.at(std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1)) = 1;
+    double peak = ref.hue_peak, unusable = ref.hue_unusable;
+    const double energy = ref.hue_energy;
+    for (const SceneReference::HuePixel& q : ref.hue_pixels) {
+        if (clipped(s, q.x, q.y, ref.encoding)) {
+            unusable += luminance(p.specular, q.x, q.y);
+            continue;
         }
-    double unusable = 0, energy = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            if (region.at(x, y) == 0) continue;
-            const double ys = luminance(p.specular, x, y);
-            energy += ys;
-            if (ref.surface.at(x, y) == 0 || clipped(ref.render.color, x, y, ref.encoding) || clipped(s, x, y, ref.encoding) ||
-                ref.ambient_diffuse_range.at(x, y) > 0.02 * peak) {
-                unusable += ys;
-                continue;
-            }
-            for (int c = 0; c < 3; ++c) {
-                sum_e[c] += e.at(x, y, c), sum_s[c] += p.specular.at(x, y, c);
-                sum_q[c] += quantisation(ref.render.color.at(x, y, c), ref.encoding);
-            }
+        for (int c = 0; c < 3; ++c) {
+            const double a = p.ambient.at(q.x, q.y, c) + p.diffuse.at(q.x, q.y, c);
+            sum_e[c] += s.at(q.x, q.y, c) - a, sum_s[c] += p.specular.at(q.x, q.y, c);
+            sum_q[c] += q.q[c];
         }
+    }
     if (unusable > 0.05 * energy) peak = 0;  // not measured
     const double mean_s = (sum_s[0] + sum_s[1] + sum_s[2]) / 3, mean_e = (sum_e[0] + sum_e[1] + sum_e[2]) / 3;
     const double q_all = (sum_q[0] + sum_q[1] + sum_q[2]) / 3;
@@ -760,32 +829,75 @@ Image displayable(const Image& linear, Encoding encoding) {
     return out;
 }
 
+namespace {
+const std::array<double, 257>& srgb_cell_edges();
+}
+
 double quantisation(double v, Encoding encoding) {
     if (encoding == Encoding::linear_exr) return std::abs(v) * 0x1p-11;
-    const double u = srgb_encode(float(std::clamp(v, 0.0, 1.0)));
-    const double up = srgb_decode(float(std::min(1.0, u + 0.5 / 255))) - v;
-    const double down = v - srgb_decode(float(std::max(0.0, u - 0.5 / 255)));
-    return std::max({up, down, 0.0});
+    // An image value v with 8-bit code c can be read back as anything in the cell of c.
+    const auto& edge = srgb_cell_edges();
+    const double c = std::clamp(v, 0.0, 1.0);
+    const int code = srgb_encode_8bit(float(c));
+    return std::max({edge[size_t(code) + 1] - c, c - edge[size_t(code)], 0.0});
 }
+
+namespace {
+
+// The 8-bit cells of quantisation(): edge[c] to edge[c + 1] read back as code c.
+const std::array<double, 257>& srgb_cell_edges() {
+    static const std::array<double, 257> edge = [] {
+        std::array<double, 257> e{};
+        e[0] = 0;
+        e[256] = 1;
+        for (int k = 1; k < 256; ++k) e[size_t(k)] = srgb_decode(float((k - 0.5) / 255));
+        return e;
+    }();
+    return edge;
+}
+
+// v - quantisation(v) and v + quantisation(v), without computing the quantisation twice.
+void widen(double v, Encoding encoding, float& lo, float& hi) {
+    if (encoding == Encoding::linear_exr) {
+        lo = float(v - std::abs(v) * 0x1p-11 - kBandSlack);
+        hi = float(v + std::abs(v) * 0x1p-11 + kBandSlack);
+        return;
+    }
+    const auto& edge = srgb_cell_edges();
+    const double c = std::clamp(v, 0.0, 1.0);
+    const int code = srgb_encode_8bit(float(c));
+    const double q = std::max({edge[size_t(code) + 1] - c, c - edge[size_t(code)], 0.0});
+    lo = float(v - q - kBandSlack);
+    hi = float(v + q + kBandSlack);
+}
+
+}  // namespace
 
 Band make_band(const Image& linear, Encoding encoding) {
     const Image shown = displayable(linear, encoding);
     const int w = shown.width(), h = shown.height();
-    Band b{Image(w, h, 3), Image(w, h, 3)};
+    // Min and max over the 3 x 3 neighbourhood, separably: along rows, then along columns.
+    Image row_lo = Image::uninitialized(w, h, 3), row_hi = Image::uninitialized(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
             for (int c = 0; c < 3; ++c) {
-                float lo = INFINITY, hi = -INFINITY;
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dx = -1; dx <= 1; ++dx) {
-                        const int xx = std::clamp(x + dx, 0, w - 1), yy = std::clamp(y + dy, 0, h - 1);
-                        lo = std::min(lo, shown.at(xx, yy, c));
-                        hi = std::max(hi, shown.at(xx, yy, c));
-                    }
-                b.lo.at(x, y, c) = float(lo - quantisation(lo, encoding) - kBandSlack);
-                b.hi.at(x, y, c) = float(hi + quantisation(hi, encoding) + kBandSlack);
+                const float a = shown.at(std::max(x - 1, 0), y, c), b = shown.at(x, y, c), d = shown.at(std::min(x + 1, w - 1), y, c);
+                row_lo.at(x, y, c) = std::min({a, b, d});
+                row_hi.at(x, y, c) = std::max({a, b, d});
             }
-    return b;
+    Band band{Image::uninitialized(w, h, 3), Image::uninitialized(w, h, 3)};
+    for (int y = 0; y < h; ++y) {
+        const int ya = std::max(y - 1, 0), yb = std::min(y + 1, h - 1);
+        for (int x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) {
+                const float lo = std::min({row_lo.at(x, ya, c), row_lo.at(x, y, c), row_lo.at(x, yb, c)});
+                const float hi = std::max({row_hi.at(x, ya, c), row_hi.at(x, y, c), row_hi.at(x, yb, c)});
+                float unused;
+                widen(lo, encoding, band.lo.at(x, y, c), unused);
+                widen(hi, encoding, unused, band.hi.at(x, y, c));
+            }
+    }
+    return band;
 }
 
 Image band_excess(const Image& image, const Band& band) {
@@ -855,7 +967,23 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
         ref.ambient_diffuse_range = neighbourhood(luminance_image(ad), true);
         for (const Image& d : ref.render.passes.diffuse_light) ref.diffuse_range.push_back(neighbourhood(luminance_image(d), true));
         ref.specular_max = neighbourhood(luminance_image(ref.render.passes.specular), false);
+        ref.ambient_diffuse_lum = luminance_image(ad);
+        ref.specular_estimate_lum = luminance_image(specular_estimate(ref, ref.shown));
     }
+    for (size_t i = 0; i < scene.scene.lights.size(); ++i) {
+        // In order of n.l, the falloff's bins; by_distance gives the attenuation's order.
+        auto pixels = diffuse_pixels(ref, i);
+        std::stable_sort(pixels.begin(), pixels.end(), [](const auto& a, const auto& b) { return a.cos_theta < b.cos_theta; });
+        std::vector<uint32_t> order(pixels.size());
+        for (size_t k = 0; k < order.size(); ++k) order[k] = uint32_t(k);
+        std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return pixels[a].distance < pixels[b].distance; });
+        ref.diffuse_pixels.push_back(std::move(pixels));
+        ref.diffuse_by_distance.push_back(std::move(order));
+    }
+    ref.dark_pixels = dark_pixels(ref);
+    find_highlights(ref);
+    find_model_rows(ref);
+    find_hue_pixels(ref);
     bool specular = false;
     for (const Object& ob : scene.scene.objects)
         for (const Light& l : scene.scene.lights)

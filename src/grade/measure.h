@@ -4,6 +4,7 @@
 // docs/grading.md describes each criterion and tolerance. Not for: reading files or scoring a
 // class (grade.h).
 #pragma once
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,10 @@ Band make_band(const Image& linear, Encoding encoding);
 // Per pixel, the largest distance of any channel of `image` outside the band (0 inside).
 Image band_excess(const Image& image, const Band& band);
 
+struct PixelXYValue {
+    int x, y;
+};
+
 struct SceneReference {
     const AssignmentScene* scene = nullptr;
     Encoding encoding = Encoding::srgb_png;
@@ -56,6 +61,36 @@ struct SceneReference {
     Image ambient_diffuse_range;          // of ambient + diffuse
     std::vector<Image> diffuse_range;     // of each light's diffuse term
     Image specular_max;                   // the largest specular luminance over the 3 x 3
+    // What the criteria use of the reference alone, formed once per scene (measure.cpp).
+    struct DiffusePixel {
+        int x, y;
+        float cos_theta, diffuse, ambient, distance;  // n.l, luminances, distance to the light
+        uint8_t channels;  // bit c: channel c's own term is at least 20 quantisation steps
+    };
+    std::vector<std::vector<DiffusePixel>> diffuse_pixels;  // per light: where its diffuse term is all there is, by n.l
+    std::vector<std::vector<uint32_t>> diffuse_by_distance;  // per light: those pixels' indices by distance
+    Image ambient_diffuse_lum;            // luminance of ambient + diffuse
+    Image specular_estimate_lum;          // luminance of what the encoding shows less ambient + diffuse
+    std::vector<PixelXYValue> dark_pixels;  // no light reaches the pixel or its neighbours
+    struct Highlight {
+        size_t light;
+        double cx, cy, radius, noise;    // the disc measured in, and the usable pixels' bound
+        double x, y, peak, width;        // phongref's blob in it
+    };
+    std::vector<Highlight> highlights;   // measurable ones
+    std::vector<std::string> highlight_notes;  // why the others are not
+    struct ModelRow {
+        int x, y;
+        float step, dx, dy, specular, q;  // Sp' - Sp, the gradient of Sp, Sp, the quantisation
+    };
+    std::vector<ModelRow> model_rows;    // the specular-model fit's pixels
+    float model_peak = 0;
+    struct HuePixel {
+        int x, y;
+        float q[3];  // quantisation per channel
+    };
+    std::vector<HuePixel> hue_pixels;    // the highlights' usable pixels
+    double hue_energy = 0, hue_unusable = 0, hue_peak = 0;  // specular luminance in the region, of it unusable
 };
 
 SceneReference make_reference(const AssignmentScene& scene, Encoding encoding);

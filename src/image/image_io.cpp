@@ -58,6 +58,12 @@ namespace {
 struct Srgb8 {
     float up[255];      // up[k]: smallest float whose code is k + 1
     float decoded[256]; // srgb_decode(k / 255)
+    // The code of the smallest float of each bucket of floats sharing their top 16 bits (sign,
+    // exponent, 7 mantissa bits: 1/128 of an octave), from 2^-20 up to 1; a value's code is then
+    // at most a few steps above its bucket's.
+    static constexpr uint32_t kFirstBucket = 0x3580;  // 2^-20 >> 16 (below it every code is 0)
+    static constexpr uint32_t kLastBucket = 0x3F80;   // 1.0f >> 16
+    uint8_t bucket_code[kLastBucket - kFirstBucket + 1];
     static int slow_code(float v) {
         const float e = srgb_encode(v);
         const double c = std::isnan(e) ? 0.0 : std::clamp(double(e), 0.0, 1.0);
@@ -74,6 +80,8 @@ struct Srgb8 {
             up[k] = hi;
         }
         for (int k = 0; k < 256; ++k) decoded[k] = srgb_decode(float(k) / 255);
+        for (uint32_t b = kFirstBucket; b <= kLastBucket; ++b)
+            bucket_code[b - kFirstBucket] = uint8_t(std::upper_bound(up, up + 255, std::bit_cast<float>(b << 16)) - up);
     }
 };
 const Srgb8& srgb8() {
@@ -182,6 +190,9 @@ bool write_png(const fs::path& path, const Image& image, bool png16, std::string
     png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), png16 ? 16 : 8, kColourType[ch], PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    // zlib level 1: a third of the default level's time for files ~15% larger (a class writes thousands).
+    png_set_compression_level(png, 1);
+    png_set_filter(png, 0, PNG_FILTER_SUB);  // one filter, not libpng's trial of all five per row
     png_write_info(png, info);
     if (png16) png_set_swap(png);  // PNG stores 16-bit samples big-endian; ours are host order
     const size_t row_samples = size_t(w) * ch;
@@ -283,7 +294,101 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
 
 Expected<Image> read_image(const std::string& path, bool linear_png) { return read_image(path, linear_png, nullptr); }
 
+namespace {
+
+// PNG through libpng directly: ~10x faster than OpenImageIO's float path for the 8-bit images a
+// class hands in, and its own error messages. 1: read; 0: a PNG that cannot be read (cause);
+// -1: not a PNG (the caller asks OpenImageIO).
+struct PngErrors {
+    std::string message;
+};
+void png_error_to_string(png_structp png, png_const_charp message) {
+    static_cast<PngErrors*>(png_get_error_ptr(png))->message = message ? message : "unknown libpng error";
+    longjmp(png_jmpbuf(png), 1);
+}
+void png_warning_ignored(png_structp, png_const_charp) {}
+
+int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image& image, ImageFileInfo& file, std::string& cause) {
+    std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+    if (!f) return -1;
+    unsigned char signature[8];
+    if (std::fread(signature, 1, 8, f.get()) != 8 || png_sig_cmp(signature, 0, 8) != 0) return -1;
+    PngErrors errors;
+    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &errors, png_error_to_string, png_warning_ignored);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    std::vector<png_bytep> rows;
+    std::vector<uint8_t> pixels;
+    if (!png || !info) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        cause = "libpng: out of memory";
+        return 0;
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        cause = "libpng: " + errors.message;
+        return 0;
+    }
+    png_init_io(png, f.get());
+    png_set_sig_bytes(png, 8);
+    png_read_info(png, info);
+    const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
+    const int depth = png_get_bit_depth(png, info), type = png_get_color_type(png, info);
+    file.format = "png";
+    file.width = int(w);
+    file.height = int(h);
+    file.bits = depth < 8 ? 8 : depth;
+    if (int64_t(w) * int64_t(h) > max_pixels) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        file.too_large = true;
+        cause = "the image is " + std::to_string(w) + "x" + std::to_string(h) + ", more than the limit of " +
+                std::to_string(max_pixels) + " pixels";
+        return 0;
+    }
+    if (type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+    if (type == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+    if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+    if (depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
+    png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    const int ch = png_get_channels(png, info);
+    const size_t row_bytes = png_get_rowbytes(png, info);
+    file.channels = ch;
+    pixels.resize(row_bytes * h);
+    rows.resize(h);
+    for (png_uint_32 y = 0; y < h; ++y) rows[y] = pixels.data() + y * row_bytes;
+    png_read_image(png, rows.data());
+    png_read_end(png, nullptr);
+    png_destroy_read_struct(&png, &info, nullptr);
+    image = Image::uninitialized(int(w), int(h), ch);
+    const size_t n = size_t(w) * h * size_t(ch);
+    for (size_t i = 0; i < n; ++i) {
+        const bool alpha = is_alpha_channel(int(i % size_t(ch)), ch);
+        if (depth == 16) {
+            uint16_t v;
+            std::memcpy(&v, pixels.data() + 2 * i, 2);
+            const float x = float(v) / 65535;
+            image.data()[i] = alpha || linear_png ? x : srgb_decode(x);
+        } else {
+            const uint8_t v = pixels[i];
+            image.data()[i] = alpha || linear_png ? float(v) / 255 : srgb_decode_8bit(v);
+        }
+    }
+    return 1;
+}
+
+}  // namespace
+
 Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileInfo* info, int64_t max_pixels) {
+    {
+        Image image;
+        ImageFileInfo local;
+        ImageFileInfo& file = info ? *info : local;
+        file = {};
+        std::string cause;
+        const int png = read_png(path, max_pixels, linear_png, image, file, cause);
+        if (png == 1) return image;
+        if (png == 0) return Error{path + ": " + cause};
+    }
     auto reader = oiio_reader();
     if (!reader) return Error{path + ": " + reader.error().message};
     Image image;
@@ -309,9 +414,12 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
 }
 
 int srgb_encode_8bit(float linear) {
-    if (std::isnan(linear)) return 0;
+    if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
+    if (linear >= 1.0f) return 255;
     const Srgb8& t = srgb8();
-    return int(std::upper_bound(t.up, t.up + 255, linear) - t.up);
+    int code = t.bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - Srgb8::kFirstBucket];
+    while (code < 255 && linear >= t.up[code]) ++code;
+    return code;
 }
 
 float srgb_decode_8bit(int code) { return srgb8().decoded[std::clamp(code, 0, 255)]; }
