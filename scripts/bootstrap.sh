@@ -16,7 +16,7 @@ packages=(
   libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev
   libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev libtomlplusplus-dev
   googletest libgtest-dev libbenchmark-dev
-  povray povray-includes blender chromium
+  povray povray-includes blender python3-numpy chromium
   clang-14 libclang-rt-14-dev
   libegl-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
 )

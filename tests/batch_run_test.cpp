@@ -114,9 +114,7 @@ TEST(BatchRun, PageOpensInChromiumWithEverySceneAndNoBrokenImage) {
     EXPECT_NE(page.find("phongref's centre"), std::string::npos);                     // a highlight crop
 
     const std::string profile = test::make_temp_dir("batch-chromium");
-    const std::string base = "timeout 120 '" + chromium + "' --headless --no-sandbox --disable-gpu --no-first-run " +
-                             "--disable-background-networking --disable-component-update --disable-sync --user-data-dir='" + profile +
-                             "' --enable-logging=stderr --v=0 --virtual-time-budget=10000 ";
+    const std::string base = test::headless_chromium(chromium, profile);
     const auto dom = test::run(base + "--dump-dom 'file://" + out + "/index.html'");
     ASSERT_EQ(dom.exit_code, 0) << dom.output;
     EXPECT_EQ(dom.output.find(":CONSOLE"), std::string::npos) << "console messages:\n" << dom.output;

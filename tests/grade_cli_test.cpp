@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "crossval/subprocess.h"
 #include "image/image.h"
 #include "raster/render.h"
 #include "scene/import_scene.h"
@@ -21,20 +22,6 @@ using json = nlohmann::json;
 
 std::string cli() { return "'" + test::cli_path() + "'"; }
 std::string assignment() { return test::source_dir() + "/examples/assignment/assignment.toml"; }
-
-std::string find_on_path(const std::string& name) {
-    const char* path = std::getenv("PATH");
-    std::string p = path ? path : "";
-    size_t start = 0;
-    while (start <= p.size()) {
-        const size_t end = p.find(':', start);
-        const std::string dir = p.substr(start, end == std::string::npos ? std::string::npos : end - start);
-        if (!dir.empty() && fs::exists(dir + "/" + name)) return dir + "/" + name;
-        if (end == std::string::npos) break;
-        start = end + 1;
-    }
-    return "";
-}
 
 // Three students: a correct one, one with Phong and Blinn-Phong swapped, one with a missing image
 // and a name with spaces and non-ASCII letters.
@@ -86,9 +73,7 @@ TEST(GradeCli, ReportsAndPageOpenInChromium) {
     EXPECT_EQ(page.find("https://"), std::string::npos) << "the page must work offline";
     for (const char* id : {"s-ana", "s-ben", "s-Zo_c3_ab_20_c3_9cnal"}) EXPECT_NE(page.find(std::string("id='") + id + "'"), std::string::npos) << id;
     const std::string profile = test::make_temp_dir("grade-chromium");
-    const std::string base = "timeout 120 '" + chromium + "' --headless --no-sandbox --disable-gpu --no-first-run " +
-                             "--disable-background-networking --disable-component-update --disable-sync --user-data-dir='" + profile +
-                             "' --enable-logging=stderr --v=0 --virtual-time-budget=10000 ";
+    const std::string base = test::headless_chromium(chromium, profile);
     const auto dom = test::run(base + "--dump-dom 'file://" + out + "/index.html'");
     ASSERT_EQ(dom.exit_code, 0) << dom.output;
     EXPECT_EQ(dom.output.find(":CONSOLE"), std::string::npos) << "console messages:\n" << dom.output;

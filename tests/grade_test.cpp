@@ -348,7 +348,7 @@ TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
     test::write_text(root + "/notes.txt", "a stray file");
 
     GradeOptions o;
-    o.keep_images = true;
+    o.images_dir = dir + "/out/images";
     auto c = grade_class(a, root, o);
     ASSERT_TRUE(c) << c.error().message;
     EXPECT_EQ(c->ignored, std::vector<std::string>{"notes.txt"});
@@ -389,7 +389,7 @@ TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
 
     // The reports: every student has a JSON and a text; the CSV quotes the name with a comma.
     const std::string out = dir + "/out";
-    ASSERT_TRUE(write_class_images(a, *c, out, 0));
+    EXPECT_TRUE(fs::exists(out + "/images/ok/sphere_diff.png"));
     ASSERT_TRUE(write_class_outputs(class_doc(a, *c, 0, 1), out));
     for (const StudentGrade& s : c->students) {
         EXPECT_TRUE(fs::exists(out + "/students/" + s.slug + ".json")) << s.id;

@@ -73,4 +73,10 @@ std::vector<uint32_t> decode_base64_words(const std::string& text) {
 }
 
 
+std::string headless_chromium(const std::string& chromium, const std::string& profile_dir) {
+    return "timeout 120 '" + chromium + "' --headless --no-sandbox --disable-gpu --no-first-run " +
+           "--disable-background-networking --disable-component-update --disable-sync --user-data-dir='" + profile_dir +
+           "' --enable-logging=stderr --v=0 --virtual-time-budget=10000 ";
+}
+
 }  // namespace phongref::test

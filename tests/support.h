@@ -16,6 +16,10 @@ struct CommandResult {
     int exit_code = -1;
     std::string output;  // stdout and stderr together
 };
+// The start of a headless Chromium command line for a page test: no network, its own profile
+// folder, console messages on stderr (":CONSOLE" lines), a 10 s virtual time budget, 120 s at most.
+std::string headless_chromium(const std::string& chromium, const std::string& profile_dir);
+
 // Runs a shell command line and captures what it prints.
 CommandResult run(const std::string& command_line);
 

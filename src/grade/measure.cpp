@@ -174,6 +174,27 @@ std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Imag
     return out;
 }
 
+// Samples in ascending order of `key` as 8 bins of equal count: per bin the geometric mean of the
+// key and the median ratio, as measure_falloff takes them; `noise` gets the largest median's
+// standard error. Medians, because a shift of the image moves the pixels of one bin up on one
+// side of an object and down on the other, which a median cancels and a mean keeps.
+std::vector<FalloffSample> binned_medians(const std::vector<DiffuseSample>& samples, double DiffuseSample::*key, double& noise) {
+    constexpr int kBins = 8;
+    std::vector<FalloffSample> bins;
+    for (int b = 0; b < kBins; ++b) {
+        const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
+        std::vector<double> ratios;
+        double ln_key = 0;
+        for (size_t k = lo; k < hi; ++k) {
+            ratios.push_back(samples[k].ratio);
+            ln_key += std::log(samples[k].*key);
+        }
+        noise = std::max(noise, median_se(ratios));
+        bins.push_back({std::exp(ln_key / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
+    }
+    return bins;
+}
+
 bool light_has_diffuse(const Scene& scene, size_t i) {
     for (const Object& o : scene.objects)
         if (!is_black(scene.materials[size_t(o.material)].kd * scene.lights[i].colours.Ld)) return true;
@@ -210,20 +231,8 @@ CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResu
             continue;
         }
         // diffuse_samples keeps the reference's order: ascending n.l.
-        constexpr int kBins = 8;
-        std::vector<FalloffSample> bins;
         double noise = 0;
-        for (int b = 0; b < kBins; ++b) {
-            const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
-            std::vector<double> ratios;
-            double ln_cos = 0;
-            for (size_t k = lo; k < hi; ++k) {
-                ratios.push_back(samples[k].ratio);
-                ln_cos += std::log(samples[k].cos_theta);
-            }
-            noise = std::max(noise, median_se(ratios));
-            bins.push_back({std::exp(ln_cos / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
-        }
+        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::cos_theta, noise);
         // The medians are still what a tessellated sphere's interpolated normals give: their n.l
         // is off from the exact one by up to ~1e-3 at 64 segments, a smooth bias of that size.
         const FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
@@ -293,21 +302,9 @@ CriterionResult attenuation(const SceneReference& ref, const Image& s, Criterion
                 if (at[idx] >= 0) sorted.push_back(samples[size_t(at[idx])]);
             samples = std::move(sorted);
         }
-        constexpr int kBins = 8;
-        std::vector<FalloffSample> bins;
         double noise = 0;
-        for (int b = 0; b < kBins; ++b) {
-            const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
-            std::vector<double> ratios;
-            double ln_d = 0;
-            for (size_t k = lo; k < hi; ++k) {
-                ratios.push_back(samples[k].ratio);
-                ln_d += std::log(samples[k].distance);
-            }
-            noise = std::max(noise, median_se(ratios));
-            // measure_falloff fits a power law in its cos_theta argument: here the distance.
-            bins.push_back({std::exp(ln_d / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
-        }
+        // measure_falloff fits a power law in its cos_theta argument: here the distance.
+        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::distance, noise);
         const double tolerance = r.tolerance * s_missing;
         const FalloffMeasure m = measure_falloff(bins, tolerance, std::max(noise, 1e-3), 5e-3);
         if (!m.exponent_determined || !(s_missing > 0)) {

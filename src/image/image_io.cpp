@@ -311,8 +311,26 @@ void png_warning_ignored(png_structp, png_const_charp) {}
 int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image& image, ImageFileInfo& file, std::string& cause) {
     std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
     if (!f) return -1;
-    unsigned char signature[8];
-    if (std::fread(signature, 1, 8, f.get()) != 8 || png_sig_cmp(signature, 0, 8) != 0) return -1;
+    unsigned char head[24];
+    const size_t got = std::fread(head, 1, 24, f.get());
+    if (got < 8 || png_sig_cmp(head, 0, 8) != 0) return -1;
+    // The size from the IHDR chunk (PNG 1.2, 11.2.2: the first chunk, width and height big-endian
+    // at bytes 16 to 23), before libpng reads anything more: a file claiming 100000 x 100000 is
+    // refused from its first 24 bytes, whatever follows them.
+    if (got == 24 && std::memcmp(head + 12, "IHDR", 4) == 0) {
+        auto be32 = [&](int at) { return uint32_t(head[at]) << 24 | uint32_t(head[at + 1]) << 16 | uint32_t(head[at + 2]) << 8 | head[at + 3]; };
+        const uint32_t w = be32(16), h = be32(20);
+        if (int64_t(w) * int64_t(h) > max_pixels) {
+            file.format = "png";
+            file.width = int(std::min<uint32_t>(w, INT32_MAX));
+            file.height = int(std::min<uint32_t>(h, INT32_MAX));
+            file.too_large = true;
+            cause = "the image is " + std::to_string(w) + "x" + std::to_string(h) + ", more than the limit of " +
+                    std::to_string(max_pixels) + " pixels";
+            return 0;
+        }
+    }
+    if (std::fseek(f.get(), 8, SEEK_SET) != 0) return -1;
     PngErrors errors;
     png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &errors, png_error_to_string, png_warning_ignored);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
