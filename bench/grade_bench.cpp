@@ -29,8 +29,10 @@ const std::string& class_dir() {
         const std::string d = (fs::temp_directory_path() / "phongref-grade-bench").string();
         fs::remove_all(d);
         fs::create_directories(d + "/scenes");
+        // The reference meshes copied beside the scenes: a scene may name only files in its folder.
+        fs::copy(std::string(PHONGREF_SOURCE_DIR) + "/reference_scenes/meshes", d + "/scenes/meshes", fs::copy_options::recursive);
         RandomSceneOptions ro;
-        ro.mesh_dir = std::string(PHONGREF_SOURCE_DIR) + "/reference_scenes/meshes";
+        ro.mesh_dir = d + "/scenes/meshes";
         ro.min_side = ro.max_side = kSide;
         std::string toml = "title = \"grade benchmark\"\nwidth = 512\nheight = 512\n";
         std::vector<Scene> scenes;
