@@ -255,11 +255,7 @@ TEST(Grade, ExampleClassOfCorrectShiftedSupersampledAndMistakenRenders) {
 // one here chose.
 TEST(Grade, GeneratedScenesGiveNoFalseFailuresAndFindTheMistakes) {
     const std::string dir = test::make_temp_dir("grade-generated");
-    Assignment a;
-    a.path = dir + "/generated.json";
-    a.width = a.height = 192;
-    for (CriterionKind k : kAllCriteria) a.rubric.push_back({k, 1, default_tolerance(k)});
-    for (ImageProblem p : kAllImageProblems) a.rules[size_t(p)] = ProblemRule::zero;
+    Assignment a = every_criterion_assignment(dir + "/generated.json", 192, 192);
     RandomSceneOptions ro;
     ro.mesh_dir = test::source_dir() + "/reference_scenes/meshes";
     // Six scenes in the suite; GRADE_SCENES=N grades more (docs/grading.md records a long run).

@@ -185,11 +185,7 @@ TEST(LlvmpipeGrade, CorrectGlslRenderLosesNoPointsAndMistakesAreDiagnosed) {
 // meshes, several materials, and Gouraud and flat shading modes, each drawn by its own shaders.
 TEST(LlvmpipeGrade, ReferenceAndGeneratedScenesLoseNoPoints) {
     const std::string dir = test::make_temp_dir("llvmpipe-scenes");
-    Assignment a;
-    a.path = dir + "/scenes.json";
-    a.width = a.height = 192;
-    for (CriterionKind k : kAllCriteria) a.rubric.push_back({k, 1, default_tolerance(k)});
-    for (ImageProblem p : kAllImageProblems) a.rules[size_t(p)] = ProblemRule::zero;
+    Assignment a = every_criterion_assignment(dir + "/scenes.json", 192, 192);
     auto add = [&](const std::string& name, const std::string& file, Scene scene) {
         scene.camera.width = a.width;
         scene.camera.height = a.height;

@@ -284,6 +284,16 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
 
 }  // namespace
 
+Assignment every_criterion_assignment(const std::string& path, int width, int height) {
+    Assignment a;
+    a.path = path;
+    a.width = width;
+    a.height = height;
+    for (CriterionKind k : kAllCriteria) a.rubric.push_back({k, 1, default_tolerance(k)});
+    for (ImageProblem p : kAllImageProblems) a.rules[size_t(p)] = ProblemRule::zero;
+    return a;
+}
+
 Expected<Assignment> load_assignment(const std::string& path, const ImportOptions& options) {
     auto text = read_regular_file(path);
     if (!text) return text.error();

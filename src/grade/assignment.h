@@ -77,6 +77,10 @@ struct Assignment {
 
 // Loads a .toml or .json assignment and every scene it names. Errors: one line
 // "<file>: <key>: <cause>".
+// An assignment of no scenes yet at this size: every criterion at its default tolerance for one
+// point, every file problem scoring zero (for tests and tools that add their own scenes).
+Assignment every_criterion_assignment(const std::string& path, int width, int height);
+
 // Scenes load with `options` (--allow-outside and --strict of the command line).
 Expected<Assignment> load_assignment(const std::string& path, const ImportOptions& options = {});
 
