@@ -190,8 +190,8 @@ bool write_png(const fs::path& path, const Image& image, bool png16, std::string
     png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), png16 ? 16 : 8, kColourType[ch], PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    // zlib level 1 and one filter: a class writes thousands of these, and the default level with
-    // libpng's trial of all five filters per row took most of a 512 x 512 image's write time.
+    // zlib level 1 and one filter, for speed: a class writes thousands of these. With the table
+    // sRGB encoder, a 512 x 512 write went from 57 to 20 ms (bench/README.md, grading).
     png_set_compression_level(png, 1);
     png_set_filter(png, 0, PNG_FILTER_SUB);  // one filter, not libpng's trial of all five per row
     png_write_info(png, info);
