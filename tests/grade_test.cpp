@@ -74,14 +74,13 @@ void expect_full_marks(const StudentGrade& s) {
 }
 
 const StudentGrade& student(const ClassGrade& c, const std::string& id) {
-    for (const StudentGrade& s : c.students)
-        if (s.id == id) return s;
+    if (const StudentGrade* s = find_student(c, id)) return *s;
     ADD_FAILURE() << "no student " << id;
     static StudentGrade none;
     return none;
 }
 
-// The criteria a mistake changes by construction (docs/grading.md, "What each mistake costs"),
+// The criteria a mistake changes by construction (docs/mistakes.md says what each one does),
 // besides overall, which every visible mistake may fail.
 std::set<CriterionKind> specific(Mistake m) {
     using C = CriterionKind;
@@ -244,6 +243,8 @@ TEST(Grade, ExampleClassOfCorrectShiftedSupersampledAndMistakenRenders) {
     }
     for (Mistake m : kAllMistakes) EXPECT_TRUE(shown.count(m)) << mistake_name(m) << " shows in no scene of the example";
     std::set<Mistake> specific_failed;
+    // 4 scenes x 16 injected students = 64 pairs, of which the scenes can show 47 (docs/grading.md,
+    // "Measured margins"): more than 30 keeps the check from passing on a class where few show.
     EXPECT_GT(check_mistakes(a, *c, mistakes, &specific_failed), 30);
     // Beyond the image as a whole, each mistake costs a criterion of its own in some scene.
     for (Mistake m : kAllMistakes)
@@ -276,6 +277,8 @@ TEST(Grade, GeneratedScenesGiveNoFalseFailuresAndFindTheMistakes) {
     auto c = grade_class(a, dir + "/class");
     ASSERT_TRUE(c) << c.error().message;
     for (const char* id : {"correct", "aa4", "shift-x", "shift-y"}) expect_full_marks(student(*c, id));
+    // 6 scenes x 16 injected students = 96 pairs; a random scene shows fewer mistakes than the
+    // example's built ones, but fewer than 20 visible would leave the check nearly empty.
     EXPECT_GT(check_mistakes(a, *c, mistakes), 20);
 }
 

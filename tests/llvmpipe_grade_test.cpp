@@ -40,8 +40,7 @@ test::CommandResult render_glsl(const Assignment& a, const AssignmentScene& s, c
 }
 
 const StudentGrade& student(const ClassGrade& c, const std::string& id) {
-    for (const StudentGrade& s : c.students)
-        if (s.id == id) return s;
+    if (const StudentGrade* s = find_student(c, id)) return *s;
     ADD_FAILURE() << "no student " << id;
     static StudentGrade none;
     return none;

@@ -14,6 +14,12 @@ namespace phongref {
 
 namespace fs = std::filesystem;
 
+const StudentGrade* find_student(const ClassGrade& c, const std::string& id) {
+    for (const StudentGrade& s : c.students)
+        if (s.id == id) return &s;
+    return nullptr;
+}
+
 std::string slug_of(const std::string& id) {
     std::string s;
     for (unsigned char c : id) {

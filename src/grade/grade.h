@@ -53,6 +53,9 @@ struct ClassGrade {
 // be written.
 Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options = {});
 
+// The student with this id, or nullptr.
+const StudentGrade* find_student(const ClassGrade& c, const std::string& id);
+
 // A file-name-safe, unique form of each id (letters, digits, - _ . kept; others as _xx hex).
 std::string slug_of(const std::string& id);
 

@@ -957,7 +957,6 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     multiply_into(ref.surface, fold_mask(ref.render.passes.depth));
     multiply_into(ref.compared, fold_mask(ref.render.passes.depth));
     ref.positions = world_positions(scene.scene.camera, ref.render.passes.depth);
-    ref.diffuse_total = ref.render.passes.diffuse;
     {
         Image ad = ref.render.passes.ambient;
         for (size_t k = 0; k < ad.size(); ++k) ad.data()[k] += ref.render.passes.diffuse.data()[k];

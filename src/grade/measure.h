@@ -52,7 +52,6 @@ struct SceneReference {
     Image compared;
     Image surface;         // compared and covered (an object, not the background)
     Image positions;       // world position per covered pixel (NaN elsewhere)
-    Image diffuse_total;   // sum over lights (= render.passes.diffuse)
     Image specular_swapped;  // the specular pass with Phong and Blinn-Phong swapped; empty if no specular
     // How much a shift of up to one pixel can move a term at each pixel: the range (max - min)
     // of its luminance over the pixel and its 8 neighbours. Measurements that subtract phongref's
