@@ -399,6 +399,65 @@ TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
 }
 
 // The same inputs give the same grades, byte for byte, with one thread or two.
+// The grader's one pass over a student's pixels (student_pass) against the definitions it
+// fuses: compare_images for the metrics, band_excess for the overall count and heat_map for the
+// heat map; and measure_criteria, which shares work between criteria, against each criterion
+// measured alone. On the example's scenes, for a correct render, a mistake and an image with NaN,
+// infinity and negative values in it.
+TEST(Grade, OnePassAndSharedCriteriaEqualTheirDefinitions) {
+    const Assignment a = load_example();
+    for (const AssignmentScene& scene : a.scenes) {
+        const SceneReference ref = make_reference(scene, a.encoding);
+        RenderOptions wrong;
+        wrong.mistakes.add(Mistake::swapped_model);
+        wrong.mistakes.add(Mistake::no_attenuation);
+        std::vector<Image> images = {render(scene.scene).color, render_with(scene.scene, wrong)};
+        Image odd = images[0];
+        odd.at(3, 4, 1) = NAN;
+        odd.at(ref.compared.width() / 2, ref.compared.height() / 2, 0) = INFINITY;
+        odd.at(5, 6, 2) = -0.5f;
+        images.push_back(odd);
+        for (const Image& im : images) {
+            const StudentPass pass = student_pass(ref, im, 10);
+            auto m = compare_images(im, ref.shown, 1.0 / 255, &ref.compared);
+            ASSERT_TRUE(m) << m.error().message;
+            // The same operations in the same order: equal to the last bit, not nearly.
+            EXPECT_EQ(pass.metrics.rmse, m->rmse) << scene.name;
+            EXPECT_EQ(pass.metrics.max_abs, m->max_abs) << scene.name;
+            EXPECT_EQ(pass.metrics.psnr, m->psnr) << scene.name;
+            EXPECT_EQ(pass.metrics.share_over_threshold, m->share_over_threshold) << scene.name;
+            EXPECT_EQ(pass.metrics.pixels_compared, m->pixels_compared) << scene.name;
+            EXPECT_EQ(pass.metrics.worst_x, m->worst_x) << scene.name;
+            EXPECT_EQ(pass.metrics.worst_y, m->worst_y) << scene.name;
+            const Image e = band_excess(im, ref.band);
+            int64_t outside = 0;
+            for (size_t i = 0; i < e.size(); ++i) outside += ref.compared.data()[i] != 0 && e.data()[i] > 0;
+            EXPECT_EQ(pass.outside_band, outside) << scene.name;
+            // The palette colour of each pixel, decoded, is heat_map's linear colour to within
+            // the rounding of t to 8 bits (1/510, times the ramp's slope of 4 per unit t) plus
+            // half an 8-bit sRGB step of the palette entry (largest at the top, 1 - decode(254.5 /
+            // 255) = 0.0045): 0.0123.
+            const Image h = heat_map(im, ref.shown, 10);
+            double worst = 0;
+            for (size_t p = 0; p < pass.heat.size(); ++p)
+                for (size_t c = 0; c < 3; ++c) {
+                    const double got = srgb_decode_8bit(heat_palette()[pass.heat[p]][c]);
+                    worst = std::max(worst, std::abs(got - double(h.data()[3 * p + c])));
+                }
+            EXPECT_LE(worst, 4.0 / 510 + (1 - srgb_decode(254.5f / 255))) << scene.name;
+            const std::vector<CriterionResult> all = measure_criteria(ref, im, a.rubric, &pass);
+            ASSERT_EQ(all.size(), a.rubric.size());
+            for (size_t k = 0; k < all.size(); ++k) {
+                const CriterionResult one = measure_criterion(ref, im, a.rubric[k]);
+                EXPECT_EQ(all[k].verdict, one.verdict) << scene.name << " " << criterion_name(one.kind);
+                EXPECT_EQ(all[k].figure, one.figure) << scene.name << " " << criterion_name(one.kind);
+                EXPECT_EQ(all[k].detail, one.detail) << scene.name << " " << criterion_name(one.kind);
+                EXPECT_EQ(all[k].reason, one.reason) << scene.name << " " << criterion_name(one.kind);
+            }
+        }
+    }
+}
+
 TEST(Grade, SameGradesOnAnyThreadCount) {
     const Assignment a = load_example();
     const std::string dir = test::make_temp_dir("grade-threads");

@@ -184,6 +184,45 @@ TEST(ImageIo, Png8ClampsAndQuantises) {
     EXPECT_EQ(r->at(3, 0), 1.0f);                 // clamped above
 }
 
+// A palette PNG reads back (through libpng's expansion to RGB) as its palette's codes at each
+// pixel's index, decoded from sRGB; wrong sizes and indices past the palette are refused and
+// leave no file.
+TEST(ImageIo, PalettePngReadsBackAsItsColours) {
+    const std::string dir = phongref::test::make_temp_dir("palette");
+    const std::vector<std::array<uint8_t, 3>> palette = {{0, 0, 0}, {255, 0, 10}, {17, 200, 255}};
+    const std::vector<uint8_t> indices = {0, 1, 2, 2, 1, 0};  // 3 x 2
+    ASSERT_TRUE(phongref::write_palette_png(dir + "/p.png", 3, 2, indices, palette));
+    auto r = phongref::read_image(dir + "/p.png", /*linear_png=*/true);
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_EQ(r->width(), 3);
+    ASSERT_EQ(r->height(), 2);
+    ASSERT_EQ(r->channels(), 3);
+    for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 3; ++x)
+            for (int c = 0; c < 3; ++c)
+                EXPECT_EQ(r->at(x, y, c), palette[indices[size_t(y * 3 + x)]][size_t(c)] / 255.0f) << x << "," << y << "," << c;
+    EXPECT_FALSE(phongref::write_palette_png(dir + "/short.png", 3, 3, indices, palette));
+    EXPECT_FALSE(phongref::write_palette_png(dir + "/index.png", 3, 2, {0, 1, 2, 3, 0, 0}, palette));
+    EXPECT_FALSE(fs::exists(dir + "/short.png"));
+    EXPECT_FALSE(fs::exists(dir + "/index.png"));
+}
+
+// Large buffers freed by a thread are handed to its next allocation of the same size
+// (huge_pages.h): an image constructed with a fill value must still hold that value everywhere,
+// whatever the block held before.
+TEST(ImageIo, ReusedLargeBuffersKeepTheirFill) {
+    for (int round = 0; round < 3; ++round) {
+        {
+            Image dirty = Image::uninitialized(1024, 1024, 3);  // 12 MB, above the 2 MiB huge page
+            std::fill(dirty.data(), dirty.data() + dirty.size(), 7.0f);
+        }
+        const Image clean(1024, 1024, 3);
+        EXPECT_EQ(std::count(clean.data(), clean.data() + clean.size(), 0.0f), std::ptrdiff_t(clean.size()));
+        const Image half(1024, 1024, 3, 0.5f);
+        EXPECT_EQ(std::count(half.data(), half.data() + half.size(), 0.5f), std::ptrdiff_t(half.size()));
+    }
+}
+
 TEST(ImageIo, PngAlphaIsLinearAndUnassociated) {
     const std::string dir = phongref::test::make_temp_dir("pngalpha");
     Image im(2, 1, 4);

@@ -165,22 +165,28 @@ Image abs_difference(const Image& a, const Image& b) {
     return out;
 }
 
-Image heat_map(const Image& a, const Image& b, double scale) {
-    require_same_shape(a, b, "heat_map");
+std::array<float, 3> heat_ramp(double t) {
     // Ramp stops at t = 0, 0.25, 0.5, 0.75, 1.
     static constexpr float kStops[5][3] = {{0, 0, 0}, {0, 0, 1}, {1, 0, 0}, {1, 1, 0}, {1, 1, 1}};
-    Image out(a.width(), a.height(), 3);
+    if (std::isnan(t)) t = 1.0;  // inf * 0: an infinite difference is never shown as none
+    t = std::clamp(t, 0.0, 1.0);
+    const double s = t * 4.0;
+    const int k = std::min(int(s), 3);
+    const double f = s - k;
+    std::array<float, 3> out;
+    for (int c = 0; c < 3; ++c) out[size_t(c)] = float((1 - f) * kStops[k][c] + f * kStops[k + 1][c]);
+    return out;
+}
+
+Image heat_map(const Image& a, const Image& b, double scale) {
+    require_same_shape(a, b, "heat_map");
+    Image out = Image::uninitialized(a.width(), a.height(), 3);
     for (int y = 0; y < a.height(); ++y)
         for (int x = 0; x < a.width(); ++x) {
             double d = 0;
             for (int c = 0; c < a.channels(); ++c) d = std::max(d, value_difference(a.at(x, y, c), b.at(x, y, c)));
-            double t = d * scale;
-            if (std::isnan(t)) t = 1.0;  // inf * 0: an infinite difference is never shown as none
-            t = std::clamp(t, 0.0, 1.0);
-            const double s = t * 4.0;
-            const int k = std::min(int(s), 3);
-            const double f = s - k;
-            for (int c = 0; c < 3; ++c) out.at(x, y, c) = float((1 - f) * kStops[k][c] + f * kStops[k + 1][c]);
+            const std::array<float, 3> colour = heat_ramp(d * scale);
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = colour[size_t(c)];
         }
     return out;
 }

@@ -13,6 +13,7 @@
 #pragma once
 #include <nlohmann/json_fwd.hpp>
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -86,5 +87,7 @@ Image abs_difference(const Image& a, const Image& b);
 // black (0) -> blue (0.25) -> red (0.5) -> yellow (0.75) -> white (1), linear between stops.
 // Values are in [0, 1]; write as PNG. Throws std::invalid_argument if the shapes differ.
 Image heat_map(const Image& a, const Image& b, double scale);
+// The ramp of heat_map at t in [0, 1] (clamped; NaN gives white), linear RGB.
+std::array<float, 3> heat_ramp(double t);
 
 }  // namespace phongref

@@ -62,12 +62,11 @@ Band variant_band(const Scene& scene, const Variant& v, Encoding encoding) {
 }
 
 double band_error(const Image& student, const Band& band, const Image& compared) {
-    const Image e = band_excess(student, band);
     double sum = 0;
     int64_t n = 0;
-    for (size_t i = 0; i < e.size(); ++i) {
+    for (size_t i = 0; i < compared.size(); ++i) {
         if (compared.data()[i] == 0) continue;
-        const double v = std::min(double(e.data()[i]), 1.0);  // a NaN pixel counts as fully wrong, not as infinity
+        const double v = std::min(double(pixel_band_excess(student, band, i)), 1.0);  // a NaN pixel counts as fully wrong, not as infinity
         sum += v * v;
         ++n;
     }

@@ -142,17 +142,19 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             for (const Criterion& c : a.rubric) g.possible += c.points;
             g.graded = gradable(sub, a);
             if (g.graded) {
+                // White at a difference of 0.1 in linear light: a tenth of full scale.
+                const StudentPass pass = student_pass(ref, *sub.image, 10);
+                g.criteria = measure_criteria(ref, *sub.image, a.rubric, &pass);
                 bool failed = false;
-                for (const Criterion& c : a.rubric) {
-                    g.criteria.push_back(measure_criterion(ref, *sub.image, c));
-                    failed = failed || g.criteria.back().verdict == Verdict::fail;
-                    g.score += g.criteria.back().score;
+                for (const CriterionResult& c : g.criteria) {
+                    failed = failed || c.verdict == Verdict::fail;
+                    g.score += c.score;
                 }
                 // A criterion that cannot be measured on this scene takes its points out of the
                 // possible total rather than giving or taking them.
                 for (const CriterionResult& c : g.criteria)
                     if (c.verdict == Verdict::not_measurable) g.possible -= c.points;
-                g.metrics = overall_metrics(ref, *sub.image);
+                g.metrics = pass.metrics;
                 if (!options.images_dir.empty()) {
                     const fs::path dir = fs::path(options.images_dir) / st.slug;
                     // An 8-bit RGB PNG is shown as handed in (copied, not decoded and encoded again).
@@ -165,8 +167,8 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
                     } else {
                         w1 = write_image(preview, *sub.image);
                     }
-                    // White at a difference of 0.1 in linear light: a tenth of full scale.
-                    auto w2 = write_image((dir / (scene.name + "_diff.png")).string(), heat_map(*sub.image, ref.shown, 10));
+                    auto w2 = write_palette_png((dir / (scene.name + "_diff.png")).string(), sub.image->width(),
+                                                sub.image->height(), pass.heat, heat_palette());
                     if (!w1) write_errors[size_t(k)] = w1.error().message;
                     else if (!w2) write_errors[size_t(k)] = w2.error().message;
                 }

@@ -30,23 +30,29 @@ std::string fmt(const char* f, double a, double b2) {
     return b;
 }
 
-double median(std::vector<double> v) {
+// The median of v (the upper one for an even count), reordering v.
+double median_of(std::vector<double>& v) {
     if (v.empty()) return NAN;
     const size_t m = v.size() / 2;
     std::nth_element(v.begin(), v.begin() + m, v.end());
     return v[m];
 }
+double median(std::vector<double> v) { return median_of(v); }
 
-// The standard error of a median of n values with this spread (the interquartile range over
-// 1.349 estimates sigma for a normal sample; the median's error is 1.2533 sigma / sqrt(n)).
-double median_se(std::vector<double> v) {
-    if (v.size() < 4) return INFINITY;
-    const size_t q1 = v.size() / 4, q3 = 3 * v.size() / 4;
-    std::nth_element(v.begin(), v.begin() + q1, v.end());
+// The median of v and its standard error for n values of this spread (the interquartile range
+// over 1.349 estimates sigma for a normal sample; the median's error is 1.2533 sigma / sqrt(n)),
+// reordering v. The quartiles are selected within the halves the median's selection left.
+double median_and_se(std::vector<double>& v, double& se) {
+    const double m = median_of(v);
+    se = INFINITY;
+    if (v.size() < 4) return m;
+    const size_t mid = v.size() / 2, q1 = v.size() / 4, q3 = 3 * v.size() / 4;
+    std::nth_element(v.begin(), v.begin() + q1, v.begin() + mid);
     const double a = v[q1];
-    std::nth_element(v.begin(), v.begin() + q3, v.end());
+    if (q3 > mid) std::nth_element(v.begin() + mid + 1, v.begin() + q3, v.end());
     const double b = v[q3];
-    return 1.2533 * (b - a) / 1.349 / std::sqrt(double(v.size()));
+    se = 1.2533 * (b - a) / 1.349 / std::sqrt(double(v.size()));
+    return m;
 }
 
 bool clipped(const Image& im, int x, int y, Encoding e) {
@@ -89,17 +95,35 @@ Image neighbourhood(const Image& lum, bool range) {
     return out;
 }
 
+struct DiffuseSample {
+    int x, y;
+    double ln_cos_theta, ratio, ln_distance, distance;
+    size_t index;  // into SceneReference::diffuse_pixels of its light
+};
+
+struct HighlightMatch;
+
+// A student's image and what several criteria take from it, each computed at most once.
+struct Student {
+    Student(const SceneReference& r, const Image& image) : ref(r), s(image) {}
+    const SceneReference& ref;
+    const Image& s;
+    int64_t outside_band = -1;  // compared pixels outside the band (StudentPass); -1: not counted
+    std::vector<std::vector<DiffuseSample>> samples;  // per light, once asked for
+    std::vector<bool> sampled;
+    bool matched = false;
+    std::vector<HighlightMatch> matches;
+    std::vector<std::string> match_notes;
+};
+
 // ---- overall ------------------------------------------------------------------------------------
 
-CriterionResult overall(const SceneReference& ref, const Image& s, CriterionResult r) {
-    const Image excess = band_excess(s, ref.band);
-    int64_t n = 0, bad = 0;
-    for (int y = 0; y < s.height(); ++y)
-        for (int x = 0; x < s.width(); ++x) {
-            if (ref.compared.at(x, y) == 0) continue;
-            ++n;
-            if (excess.at(x, y) > 0) ++bad;
-        }
+CriterionResult overall(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
+    const Image& s = st.s;
+    const int64_t n = ref.compared_pixels;
+    int64_t bad = st.outside_band;
+    if (bad < 0) bad = count_outside_band(s, ref.band, ref.compared);
     if (n == 0) {
         r.reason = "no pixel lies away from the silhouettes";
         return r;
@@ -114,11 +138,6 @@ CriterionResult overall(const SceneReference& ref, const Image& s, CriterionResu
 
 // ---- diffuse: the samples where one light's diffuse term is all there is --------------------------
 
-struct DiffuseSample {
-    int x, y;
-    double cos_theta, ratio, distance;
-    size_t index;  // into SceneReference::diffuse_pixels of its light
-};
 
 // Pixels where light i's diffuse term is the only non-ambient term in the reference (no
 // specular from any light, other lights' diffuse below 1e-3 of it), n.l >= kFalloffCosFloor, the
@@ -151,12 +170,14 @@ std::vector<SceneReference::DiffusePixel> diffuse_pixels(const SceneReference& r
                 const Vec3d q{ref.positions.at(x, y, 0), ref.positions.at(x, y, 1), ref.positions.at(x, y, 2)};
                 distance = float(length(*position - q));
             }
-            uint8_t channels = 0;  // the channels whose own term is at least 20 quantisation steps
+            SceneReference::DiffusePixel q{x, y, float(lam), float(d), float(a), distance, std::log(float(lam)), std::log(distance)};
             for (int c = 0; c < 3; ++c) {
-                const double dc = p.diffuse_light[i].at(x, y, c);
-                if (dc >= 20 * quantisation(p.ambient.at(x, y, c) + dc, ref.encoding)) channels |= uint8_t(1 << c);
+                q.ambient_c[c] = p.ambient.at(x, y, c);
+                q.diffuse_c[c] = p.diffuse_light[i].at(x, y, c);
+                // The channels whose own term is at least 20 quantisation steps.
+                if (q.diffuse_c[c] >= 20 * quantisation(q.ambient_c[c] + q.diffuse_c[c], ref.encoding)) q.channels |= uint8_t(1 << c);
             }
-            out.push_back({x, y, float(lam), float(d), float(a), distance, channels});
+            out.push_back(q);
         }
     return out;
 }
@@ -168,29 +189,39 @@ std::vector<DiffuseSample> diffuse_samples(const SceneReference& ref, const Imag
     out.reserve(ref.diffuse_pixels[i].size());
     for (const SceneReference::DiffusePixel& p : ref.diffuse_pixels[i]) {
         if (clipped(s, p.x, p.y, ref.encoding)) continue;
-        out.push_back({p.x, p.y, p.cos_theta, (luminance(s, p.x, p.y) - p.ambient) / p.diffuse, p.distance,
-                       size_t(&p - ref.diffuse_pixels[i].data())});
+        out.push_back({p.x, p.y, p.ln_cos_theta, (luminance(s, p.x, p.y) - p.ambient) / p.diffuse, p.ln_distance,
+                       p.distance, size_t(&p - ref.diffuse_pixels[i].data())});
     }
     return out;
+}
+
+const std::vector<DiffuseSample>& samples_of(Student& st, size_t i) {
+    if (st.samples.empty()) st.samples.resize(st.ref.diffuse_pixels.size()), st.sampled.resize(st.samples.size());
+    if (!st.sampled[i]) st.samples[i] = diffuse_samples(st.ref, st.s, i), st.sampled[i] = true;
+    return st.samples[i];
 }
 
 // Samples in ascending order of `key` as 8 bins of equal count: per bin the geometric mean of the
 // key and the median ratio, as measure_falloff takes them; `noise` gets the largest median's
 // standard error. Medians, because a shift of the image moves the pixels of one bin up on one
 // side of an object and down on the other, which a median cancels and a mean keeps.
-std::vector<FalloffSample> binned_medians(const std::vector<DiffuseSample>& samples, double DiffuseSample::*key, double& noise) {
+// ln_key: the logarithm of the key, which the reference holds.
+std::vector<FalloffSample> binned_medians(const std::vector<DiffuseSample>& samples, double DiffuseSample::*ln_key, double& noise) {
     constexpr int kBins = 8;
     std::vector<FalloffSample> bins;
+    std::vector<double> ratios;
     for (int b = 0; b < kBins; ++b) {
         const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
-        std::vector<double> ratios;
-        double ln_key = 0;
+        ratios.clear();
+        double sum_ln = 0;
         for (size_t k = lo; k < hi; ++k) {
             ratios.push_back(samples[k].ratio);
-            ln_key += std::log(samples[k].*key);
+            sum_ln += samples[k].*ln_key;
         }
-        noise = std::max(noise, median_se(ratios));
-        bins.push_back({std::exp(ln_key / double(hi - lo)), median(ratios), samples[lo].x, samples[lo].y});
+        double se;
+        const double m = median_and_se(ratios, se);
+        noise = std::max(noise, se);
+        bins.push_back({std::exp(sum_ln / double(hi - lo)), m, samples[lo].x, samples[lo].y});
     }
     return bins;
 }
@@ -218,13 +249,14 @@ std::string light_label(const Scene& scene, size_t i) {
 // The ratio student / phongref against n.l, as the medians of 8 bins of equal count in ln n.l:
 // a shift of the image moves pixels of one bin up on one side of the object and down on the
 // other, which the median cancels where a mean would keep the outliers.
-CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult falloff(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
     const Scene& scene = ref.scene->scene;
     double worst = -1;
     std::vector<std::string> unmeasured;
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (!light_has_diffuse(scene, i)) continue;
-        std::vector<DiffuseSample> samples = diffuse_samples(ref, s, i);
+        const std::vector<DiffuseSample>& samples = samples_of(st, i);
         if (int(samples.size()) < kMinSamples) {
             unmeasured.push_back(light_label(scene, i) + ": " + std::to_string(samples.size()) +
                                  " pixels lit by it alone without a highlight (needs " + std::to_string(kMinSamples) + ")");
@@ -232,7 +264,7 @@ CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResu
         }
         // diffuse_samples keeps the reference's order: ascending n.l.
         double noise = 0;
-        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::cos_theta, noise);
+        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::ln_cos_theta, noise);
         // The medians are still what a tessellated sphere's interpolated normals give: their n.l
         // is off from the exact one by up to ~1e-3 at 64 segments, a smooth bias of that size.
         const FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
@@ -270,7 +302,8 @@ CriterionResult falloff(const SceneReference& ref, const Image& s, CriterionResu
 // attenuation left out the ratio grows as a + b d + c d^2, a slope of
 // s_missing = mean of (b d + 2 c d^2) / (a + b d + c d^2). The figure is c / s_missing. On a
 // plane n.l = h / d, so a wrong cosine law shows here too; the falloff criterion tells which.
-CriterionResult attenuation(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult attenuation(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
     const Scene& scene = ref.scene->scene;
     bool any = false;
     double worst = -1;
@@ -281,7 +314,7 @@ CriterionResult attenuation(const SceneReference& ref, const Image& s, Criterion
         if (const auto* sl = std::get_if<SpotLight>(&scene.lights[i].kind)) att = &sl->attenuation;
         if (!att || att->is_none() || !light_has_diffuse(scene, i)) continue;
         any = true;
-        std::vector<DiffuseSample> samples = diffuse_samples(ref, s, i);
+        std::vector<DiffuseSample> samples = samples_of(st, i);
         if (int(samples.size()) < kMinSamples) {
             unmeasured.push_back(light_label(scene, i) + ": too few pixels lit by it alone");
             continue;
@@ -304,7 +337,7 @@ CriterionResult attenuation(const SceneReference& ref, const Image& s, Criterion
         }
         double noise = 0;
         // measure_falloff fits a power law in its cos_theta argument: here the distance.
-        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::distance, noise);
+        const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::ln_distance, noise);
         const double tolerance = r.tolerance * s_missing;
         const FalloffMeasure m = measure_falloff(bins, tolerance, std::max(noise, 1e-3), 5e-3);
         if (!m.exponent_determined || !(s_missing > 0)) {
@@ -524,9 +557,14 @@ void find_highlights(SceneReference& ref) {
 std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Image& s, std::vector<std::string>& why) {
     why = ref.highlight_notes;
     if (ref.highlights.empty()) return {};
-    Image e(s.width(), s.height(), 1);
-    for (int y = 0; y < s.height(); ++y)
-        for (int x = 0; x < s.width(); ++x) e.at(x, y) = float(luminance(s, x, y) - ref.ambient_diffuse_lum.at(x, y));
+    // The specular estimate where measure_blob reads it: in each disc's bounding box.
+    Image e = Image::uninitialized(s.width(), s.height(), 1);
+    for (const SceneReference::Highlight& rh : ref.highlights) {
+        const int x0 = std::max(0, int(rh.cx - rh.radius)), x1 = std::min(e.width() - 1, int(rh.cx + rh.radius));
+        const int y0 = std::max(0, int(rh.cy - rh.radius)), y1 = std::min(e.height() - 1, int(rh.cy + rh.radius));
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) e.at(x, y) = float(luminance(s, x, y) - ref.ambient_diffuse_lum.at(x, y));
+    }
     std::vector<HighlightMatch> out;
     for (const SceneReference::Highlight& rh : ref.highlights) {
         HighlightMatch h;
@@ -544,9 +582,16 @@ std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Im
     return out;
 }
 
-CriterionResult highlight_position(const SceneReference& ref, const Image& s, CriterionResult r) {
+const std::vector<HighlightMatch>& matches_of(Student& st, std::vector<std::string>& why) {
+    if (!st.matched) st.matches = match_highlights(st.ref, st.s, st.match_notes), st.matched = true;
+    why = st.match_notes;
+    return st.matches;
+}
+
+CriterionResult highlight_position(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
     std::vector<std::string> why;
-    const std::vector<HighlightMatch> matches = match_highlights(ref, s, why);
+    const std::vector<HighlightMatch>& matches = matches_of(st, why);
     if (matches.empty()) {
         r.reason = why.empty() ? "the scene has no highlight" : why.front();
         return r;
@@ -574,9 +619,10 @@ CriterionResult highlight_position(const SceneReference& ref, const Image& s, Cr
     return r;
 }
 
-CriterionResult highlight_size(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult highlight_size(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
     std::vector<std::string> why;
-    const std::vector<HighlightMatch> matches = match_highlights(ref, s, why);
+    const std::vector<HighlightMatch>& matches = matches_of(st, why);
     double worst = -1;
     for (const HighlightMatch& h : matches) {
         if (!h.student.found) continue;
@@ -634,7 +680,9 @@ std::vector<PixelXYValue> dark_pixels(const SceneReference& ref) {
     return out;
 }
 
-CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult ambient(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
+    const Image& s = st.s;
     std::vector<double> diff[3];
     double level[3] = {0, 0, 0};
     for (const PixelXYValue& q : ref.dark_pixels)
@@ -674,7 +722,9 @@ CriterionResult ambient(const SceneReference& ref, const Image& s, CriterionResu
 // gradient of phongref's specular term: E - Sp = t (Sp' - Sp) + sx dSp/dx + sy dSp/dy. t = 0 is the
 // model asked for, t = 1 the other one; the gradient terms take up a shift of the image so that
 // it does not pass for a model.
-CriterionResult specular_model(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult specular_model(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
+    const Image& s = st.s;
     if (ref.specular_swapped.size() == 0) {
         r.reason = "the scene has no specular term";
         return r;
@@ -735,18 +785,21 @@ CriterionResult specular_model(const SceneReference& ref, const Image& s, Criter
 // Per channel: the diffuse gain (median of student / phongref over the diffuse-only pixels of
 // every light) and the specular hue (each channel's integral over the highlights, over the
 // channels' mean: shift-invariant, and independent of a wrong shininess).
-CriterionResult term_colours(const SceneReference& ref, const Image& s, CriterionResult r) {
+CriterionResult term_colours(Student& st, CriterionResult r) {
+    const SceneReference& ref = st.ref;
+    const Image& s = st.s;
     const Scene& scene = ref.scene->scene;
     const RenderPasses& p = ref.render.passes;
     std::vector<double> gain[3];
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (!light_has_diffuse(scene, i)) continue;
-        for (const DiffuseSample& d : diffuse_samples(ref, s, i))
-            for (int c = 0; c < 3; ++c) {
-                const double dc = p.diffuse_light[i].at(d.x, d.y, c);
-                if (ref.diffuse_pixels[i][d.index].channels & (1 << c))
-                    gain[c].push_back((s.at(d.x, d.y, c) - p.ambient.at(d.x, d.y, c)) / dc);
-            }
+        const std::vector<DiffuseSample>& samples = samples_of(st, i);
+        for (std::vector<double>& g : gain) g.reserve(g.size() + samples.size());
+        for (const DiffuseSample& d : samples) {
+            const SceneReference::DiffusePixel& q = ref.diffuse_pixels[i][d.index];
+            for (int c = 0; c < 3; ++c)
+                if (q.channels & (1 << c)) gain[c].push_back((s.at(d.x, d.y, c) - q.ambient_c[c]) / q.diffuse_c[c]);
+        }
     }
     static const char* names[3] = {"red", "green", "blue"};
     bool measured = false;
@@ -898,18 +951,16 @@ Band make_band(const Image& linear, Encoding encoding) {
 }
 
 Image band_excess(const Image& image, const Band& band) {
-    Image out(image.width(), image.height(), 1);
-    for (int y = 0; y < image.height(); ++y)
-        for (int x = 0; x < image.width(); ++x) {
-            float e = 0;
-            for (int c = 0; c < 3; ++c) {
-                const float v = image.at(x, y, c);
-                if (!std::isfinite(v)) e = INFINITY;
-                e = std::max({e, band.lo.at(x, y, c) - v, v - band.hi.at(x, y, c)});
-            }
-            out.at(x, y) = e;
-        }
+    Image out = Image::uninitialized(image.width(), image.height(), 1);
+    for (size_t p = 0; p < out.size(); ++p) out.data()[p] = pixel_band_excess(image, band, p);
     return out;
+}
+
+int64_t count_outside_band(const Image& image, const Band& band, const Image& compared) {
+    int64_t n = 0;
+    for (size_t p = 0; p < compared.size(); ++p)
+        if (compared.data()[p] != 0 && pixel_band_excess(image, band, p) > 0) ++n;
+    return n;
 }
 
 SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
@@ -956,6 +1007,7 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     // Folds of an object over itself (a depth kink) are silhouettes too.
     multiply_into(ref.surface, fold_mask(ref.render.passes.depth));
     multiply_into(ref.compared, fold_mask(ref.render.passes.depth));
+    for (size_t k = 0; k < ref.compared.size(); ++k) ref.compared_pixels += ref.compared.data()[k] != 0;
     ref.positions = world_positions(scene.scene.camera, ref.render.passes.depth);
     {
         Image ad = ref.render.passes.ambient;
@@ -994,28 +1046,97 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     return ref;
 }
 
-CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion) {
+namespace {
+
+CriterionResult measure_one(Student& st, const Criterion& criterion) {
     CriterionResult r;
     r.kind = criterion.kind;
     r.tolerance = criterion.tolerance;
     r.points = criterion.points;
     switch (criterion.kind) {
-        case CriterionKind::overall: r = overall(ref, student, r); break;
-        case CriterionKind::falloff: r = falloff(ref, student, r); break;
-        case CriterionKind::highlight_position: r = highlight_position(ref, student, r); break;
-        case CriterionKind::highlight_size: r = highlight_size(ref, student, r); break;
-        case CriterionKind::ambient: r = ambient(ref, student, r); break;
-        case CriterionKind::attenuation: r = attenuation(ref, student, r); break;
-        case CriterionKind::specular_model: r = specular_model(ref, student, r); break;
-        case CriterionKind::term_colours: r = term_colours(ref, student, r); break;
+        case CriterionKind::overall: r = overall(st, r); break;
+        case CriterionKind::falloff: r = falloff(st, r); break;
+        case CriterionKind::highlight_position: r = highlight_position(st, r); break;
+        case CriterionKind::highlight_size: r = highlight_size(st, r); break;
+        case CriterionKind::ambient: r = ambient(st, r); break;
+        case CriterionKind::attenuation: r = attenuation(st, r); break;
+        case CriterionKind::specular_model: r = specular_model(st, r); break;
+        case CriterionKind::term_colours: r = term_colours(st, r); break;
     }
     r.score = r.verdict == Verdict::pass ? r.points : 0;
     return r;
 }
 
-ImageMetrics overall_metrics(const SceneReference& ref, const Image& student) {
-    auto m = compare_images(student, ref.shown, 1.0 / 255, &ref.compared);
-    return m ? *m : ImageMetrics{};
+}  // namespace
+
+CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion) {
+    Student st{ref, student};
+    return measure_one(st, criterion);
+}
+
+std::vector<CriterionResult> measure_criteria(const SceneReference& ref, const Image& student, const std::vector<Criterion>& rubric,
+                                              const StudentPass* pass) {
+    Student st{ref, student};
+    if (pass) st.outside_band = pass->outside_band;
+    std::vector<CriterionResult> out;
+    for (const Criterion& c : rubric) out.push_back(measure_one(st, c));
+    return out;
+}
+
+const std::vector<std::array<uint8_t, 3>>& heat_palette() {
+    static const std::vector<std::array<uint8_t, 3>> palette = [] {
+        std::vector<std::array<uint8_t, 3>> p(256);
+        for (int k = 0; k < 256; ++k) {
+            const std::array<float, 3> c = heat_ramp(k / 255.0);
+            for (int ch = 0; ch < 3; ++ch) p[size_t(k)][size_t(ch)] = uint8_t(srgb_encode_8bit(c[size_t(ch)]));
+        }
+        return p;
+    }();
+    return palette;
+}
+
+StudentPass student_pass(const SceneReference& ref, const Image& student, double heat_scale) {
+    // The metrics are compare_images(student, ref.shown, 1/255, &ref.compared)'s, in the same
+    // order of operations (tests/grade_test.cpp holds them equal), so that one pass over the
+    // pixels also gives the band count and the heat map.
+    StudentPass out;
+    const int w = student.width(), h = student.height();
+    out.heat.resize(size_t(w) * size_t(h));
+    ImageMetrics& m = out.metrics;
+    double sum_sq = 0;
+    int64_t over = 0;
+    const float* a = student.data();
+    const float* b = ref.shown.data();
+    for (size_t p = 0; p < out.heat.size(); ++p) {
+        const bool compared = ref.compared.data()[p] != 0;
+        double pixel_max = 0;
+        for (size_t c = 0; c < 3; ++c) {
+            const float va = a[3 * p + c], vb = b[3 * p + c];
+            // compare.h's rule: equal values (infinities too) differ by 0, a non-finite one by inf.
+            const double d = va == vb ? 0.0 : (std::isfinite(va) && std::isfinite(vb) ? std::fabs(double(va) - double(vb)) : INFINITY);
+            if (compared) sum_sq += d * d;
+            pixel_max = std::max(pixel_max, d);
+        }
+        double t = pixel_max * heat_scale;
+        if (std::isnan(t)) t = 1.0;
+        out.heat[p] = uint8_t(std::lround(std::clamp(t, 0.0, 1.0) * 255));
+        if (!compared) continue;
+        if (m.pixels_compared == 0 || pixel_max > m.max_abs) {
+            m.max_abs = pixel_max;
+            m.worst_x = int(p % size_t(w));
+            m.worst_y = int(p / size_t(w));
+        }
+        if (pixel_max > 1.0 / 255) ++over;
+        ++m.pixels_compared;
+        if (pixel_band_excess(student, ref.band, p) > 0) ++out.outside_band;
+    }
+    if (m.pixels_compared > 0) {
+        const double mse = sum_sq / (double(m.pixels_compared) * 3);
+        m.rmse = std::sqrt(mse);
+        m.psnr = mse == 0.0 ? INFINITY : 10.0 * std::log10(1.0 / mse);
+        m.share_over_threshold = double(over) / double(m.pixels_compared);
+    }
+    return out;
 }
 
 }  // namespace phongref

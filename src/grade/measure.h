@@ -4,6 +4,9 @@
 // docs/grading.md describes each criterion and tolerance. Not for: reading files or scoring a
 // class (grade.h).
 #pragma once
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -34,8 +37,21 @@ Image displayable(const Image& linear, Encoding encoding);
 // for EXR.
 double quantisation(double v, Encoding encoding);
 Band make_band(const Image& linear, Encoding encoding);
-// Per pixel, the largest distance of any channel of `image` outside the band (0 inside).
+// Per pixel, the largest distance of any channel of `image` outside the band (0 inside; a
+// non-finite value is infinitely far).
 Image band_excess(const Image& image, const Band& band);
+// The same at pixel index p (y * width + x) of a 3-channel image.
+inline float pixel_band_excess(const Image& image, const Band& band, size_t p) {
+    float e = 0;
+    for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
+        const float v = image.data()[c];
+        if (!(v - v == 0)) return INFINITY;  // NaN or infinite
+        e = std::max({e, band.lo.data()[c] - v, v - band.hi.data()[c]});
+    }
+    return e;
+}
+// How many pixels where `compared` is not 0 have an excess above 0.
+int64_t count_outside_band(const Image& image, const Band& band, const Image& compared);
 
 struct PixelXYValue {
     int x, y;
@@ -50,6 +66,7 @@ struct SceneReference {
     // 1 where a pixel and everything within 2 px show the same object (or all background):
     // the silhouette band a shift of one pixel plus an antialiased edge reaches is left out.
     Image compared;
+    int64_t compared_pixels = 0;  // where compared is 1
     Image surface;         // compared and covered (an object, not the background)
     Image positions;       // world position per covered pixel (NaN elsewhere)
     Image specular_swapped;  // the specular pass with Phong and Blinn-Phong swapped; empty if no specular
@@ -64,7 +81,9 @@ struct SceneReference {
     struct DiffusePixel {
         int x, y;
         float cos_theta, diffuse, ambient, distance;  // n.l, luminances, distance to the light
-        uint8_t channels;  // bit c: channel c's own term is at least 20 quantisation steps
+        float ln_cos_theta, ln_distance;  // the bins' keys, for their geometric means
+        float ambient_c[3] = {}, diffuse_c[3] = {};  // per channel: the ambient pass and the light's diffuse term
+        uint8_t channels = 0;  // bit c: channel c's own term is at least 20 quantisation steps
     };
     std::vector<std::vector<DiffusePixel>> diffuse_pixels;  // per light: where its diffuse term is all there is, by n.l
     std::vector<std::vector<uint32_t>> diffuse_by_distance;  // per light: those pixels' indices by distance
@@ -107,10 +126,20 @@ struct CriterionResult {
     std::string reason;    // not measurable: why; fail: what is wrong, for the feedback
 };
 
-// The student's image as linear RGB of the assignment's size.
-CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion);
+// What a report shows of a student's image beside the criteria, from one pass over its pixels.
+struct StudentPass {
+    ImageMetrics metrics;          // compare_images(student, ref.shown, 1/255, &ref.compared)
+    int64_t outside_band = 0;      // compared pixels outside ref.band (the overall criterion's count)
+    std::vector<uint8_t> heat;     // per pixel round(255 t), heat_map's t at heat_scale; heat_palette() colours it
+};
+StudentPass student_pass(const SceneReference& ref, const Image& student, double heat_scale);
+// heat_ramp at k / 255 for k = 0..255, as 8-bit sRGB: the palette of StudentPass::heat.
+const std::vector<std::array<uint8_t, 3>>& heat_palette();
 
-// The whole-image figures of compare.h over the compared pixels, for the report.
-ImageMetrics overall_metrics(const SceneReference& ref, const Image& student);
+// The student's image as linear RGB of the assignment's size. measure_criteria measures a whole
+// rubric, sharing what several criteria take from the image (and the band count of `pass`).
+CriterionResult measure_criterion(const SceneReference& ref, const Image& student, const Criterion& criterion);
+std::vector<CriterionResult> measure_criteria(const SceneReference& ref, const Image& student, const std::vector<Criterion>& rubric,
+                                              const StudentPass* pass = nullptr);
 
 }  // namespace phongref

@@ -14,6 +14,35 @@
 
 namespace phongref {
 
+// Large blocks freed by a thread, kept for that thread's next allocation of the same size: a
+// grader reading thousands of images of one size, or a renderer's per-frame buffers, then touch
+// pages that are already mapped. A block given back to the kernel and asked for again costs the
+// kernel's zeroing of every page (on the grading benchmark, a fifth of all CPU time).
+struct BlockCache {
+    static constexpr size_t kMaxBlocks = 8;  // per thread: a few images' worth in flight at once
+    std::vector<std::pair<void*, size_t>> blocks;
+    void* take(size_t bytes) {
+        for (size_t i = blocks.size(); i-- > 0;)
+            if (blocks[i].second == bytes) {
+                void* p = blocks[i].first;
+                blocks.erase(blocks.begin() + std::ptrdiff_t(i));
+                return p;
+            }
+        return nullptr;
+    }
+    void give(void* p, size_t bytes) {
+        if (blocks.size() == kMaxBlocks) {
+            std::free(blocks.front().first);
+            blocks.erase(blocks.begin());
+        }
+        blocks.push_back({p, bytes});
+    }
+    ~BlockCache() {
+        for (const auto& b : blocks) std::free(b.first);
+    }
+};
+inline thread_local BlockCache block_cache;
+
 template <class T>
 struct HugePageAllocator {
     using value_type = T;
@@ -30,12 +59,17 @@ struct HugePageAllocator {
             throw std::bad_alloc();
         }
         const size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+        if (void* p = block_cache.take(rounded)) return static_cast<T*>(p);
         void* p = std::aligned_alloc(kHugePage, rounded);
         if (!p) throw std::bad_alloc();
         madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP support it changes nothing
         return static_cast<T*>(p);
     }
-    void deallocate(T* p, size_t) { std::free(p); }
+    void deallocate(T* p, size_t n) {
+        const size_t bytes = n * sizeof(T);
+        if (bytes < kHugePage) return std::free(p);
+        block_cache.give(p, (bytes + kHugePage - 1) / kHugePage * kHugePage);
+    }
     // resize(n) default-initialises (leaves floats as they are) rather than zeroing: a frame's
     // buffers are written whole by their producer, and zeroing 25 MB first cost ~2.5 ms.
     template <class U>

@@ -1,6 +1,7 @@
 // A float image in linear light and its file I/O. Free functions over a plain type, in the
 // spirit of OpenImageIO's ImageBufAlgo. Not for: rendering or comparison logic.
 #pragma once
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -45,6 +46,11 @@ private:
 // .exr keeps linear float values unclamped; .pfm likewise. The file appears complete or not at
 // all (written to a temporary name in the same folder, then renamed).
 Expected<bool> write_image(const std::string& path, const Image& image, bool png16 = false);
+// An 8-bit palette PNG: per pixel (row 0 at the top) an index into at most 256 colours, given as
+// 8-bit sRGB codes, written as write_image writes (complete or not at all). A third of an RGB
+// PNG's bytes to compress: the grader writes a heat map per image this way.
+Expected<bool> write_palette_png(const std::string& path, int width, int height, const std::vector<uint8_t>& indices,
+                                 const std::vector<std::array<uint8_t, 3>>& palette);
 // Reads any format OpenImageIO knows, as float. PNG/JPEG data are assumed sRGB-encoded and are
 // decoded to linear unless linear_png is set (POV-Ray with File_Gamma=1 writes linear PNG).
 Expected<Image> read_image(const std::string& path, bool linear_png = false);

@@ -211,6 +211,42 @@ bool write_png(const fs::path& path, const Image& image, bool png16, std::string
     return true;
 }
 
+// The palette variant of write_png: colour type 3, bit depth 8, the same compression settings.
+bool write_png_palette(const fs::path& path, int w, int h, const std::vector<uint8_t>& indices,
+                       const std::vector<std::array<uint8_t, 3>>& palette, std::string& cause) {
+    std::vector<png_color> colours;
+    for (const auto& p : palette) colours.push_back({p[0], p[1], p[2]});
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        cause = std::string("cannot open for writing: ") + std::strerror(errno);
+        return false;
+    }
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info || setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        std::fclose(f);
+        cause = "libpng failed to write the file";
+        return false;
+    }
+    png_init_io(png, f);
+    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), 8, PNG_COLOR_TYPE_PALETTE, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_PLTE(png, info, colours.data(), int(colours.size()));
+    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    png_set_compression_level(png, 1);
+    png_set_filter(png, 0, PNG_FILTER_NONE);  // palette indices: filters only scramble them (PNG 1.2, 12.8)
+    png_write_info(png, info);
+    for (int y = 0; y < h; ++y) png_write_row(png, indices.data() + size_t(y) * size_t(w));
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    if (std::fclose(f) != 0) {
+        cause = std::string("cannot finish writing: ") + std::strerror(errno);
+        return false;
+    }
+    return true;
+}
+
 // EXR through OpenEXR: 32-bit FLOAT channels (half keeps 11 significant bits, too few for the
 // comparisons' tolerances).
 bool write_exr(const fs::path& path, const Image& image, std::string& cause) {
@@ -290,6 +326,20 @@ Expected<bool> write_image(const std::string& path, const Image& image, bool png
         if (format == "pfm") return write_pfm(temp, image, cause);
         if (format == "png") return write_png(temp, image, png16, cause);
         return write_exr(temp, image, cause);
+    });
+}
+
+Expected<bool> write_palette_png(const std::string& path, int width, int height, const std::vector<uint8_t>& indices,
+                                 const std::vector<std::array<uint8_t, 3>>& palette) {
+    if (lower_extension(path) != ".png") return Error{path + ": a palette image is written as .png"};
+    if (width <= 0 || height <= 0 || indices.size() != size_t(width) * size_t(height))
+        return Error{path + ": " + std::to_string(indices.size()) + " indices for a " + std::to_string(width) + "x" +
+                     std::to_string(height) + " image"};
+    if (palette.empty() || palette.size() > 256) return Error{path + ": a PNG palette holds 1 to 256 colours"};
+    for (uint8_t k : indices)
+        if (k >= palette.size()) return Error{path + ": index " + std::to_string(k) + " outside the palette"};
+    return write_file_atomically(path, [&](const std::string& temp, std::string& cause) {
+        return write_png_palette(temp, width, height, indices, palette, cause);
     });
 }
 
@@ -379,19 +429,26 @@ int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image
     png_read_end(png, nullptr);
     png_destroy_read_struct(&png, &info, nullptr);
     image = Image::uninitialized(int(w), int(h), ch);
-    const size_t n = size_t(w) * h * size_t(ch);
-    for (size_t i = 0; i < n; ++i) {
-        const bool alpha = is_alpha_channel(int(i % size_t(ch)), ch);
-        if (depth == 16) {
-            uint16_t v;
-            std::memcpy(&v, pixels.data() + 2 * i, 2);
-            const float x = float(v) / 65535;
-            image.data()[i] = alpha || linear_png ? x : srgb_decode(x);
-        } else {
-            const uint8_t v = pixels[i];
-            image.data()[i] = alpha || linear_png ? float(v) / 255 : srgb_decode_8bit(v);
+    // Per channel, a table from code to value: 8 bits by one lookup (the class's PNGs), 16 bits
+    // through srgb_decode. Channel by channel, not by i % ch: the division cost more than the decode.
+    float table8[4][256];
+    for (int c = 0; c < ch; ++c)
+        for (int k = 0; k < 256; ++k)
+            table8[c][k] = is_alpha_channel(c, ch) || linear_png ? float(k) / 255 : srgb_decode_8bit(k);
+    const size_t n_pixels = size_t(w) * h;
+    float* out = image.data();
+    for (size_t p = 0; p < n_pixels; ++p)
+        for (int c = 0; c < ch; ++c) {
+            const size_t i = p * size_t(ch) + size_t(c);
+            if (depth == 16) {
+                uint16_t v;
+                std::memcpy(&v, pixels.data() + 2 * i, 2);
+                const float x = float(v) / 65535;
+                out[i] = is_alpha_channel(c, ch) || linear_png ? x : srgb_decode(x);
+            } else {
+                out[i] = table8[c][pixels[i]];
+            }
         }
-    }
     return 1;
 }
 
