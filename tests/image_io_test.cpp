@@ -211,6 +211,10 @@ TEST(ImageIo, PalettePngReadsBackAsItsColours) {
 // (huge_pages.h): an image constructed with a fill value must still hold that value everywhere,
 // whatever the block held before.
 TEST(ImageIo, ReusedLargeBuffersKeepTheirFill) {
+    // Destroyed at exit, after the main thread's block cache: it must then be freed, not cached
+    // in a cache that no longer exists (ctest reports the abort of a process that did that).
+    static const Image kept_until_exit(1024, 1024, 3);
+    EXPECT_EQ(kept_until_exit.at(1023, 1023, 2), 0.0f);
     for (int round = 0; round < 3; ++round) {
         {
             Image dirty = Image::uninitialized(1024, 1024, 3);  // 12 MB, above the 2 MiB huge page

@@ -18,30 +18,52 @@ namespace phongref {
 // grader reading thousands of images of one size, or a renderer's per-frame buffers, then touch
 // pages that are already mapped. A block given back to the kernel and asked for again costs the
 // kernel's zeroing of every page (on the grading benchmark, a fifth of all CPU time).
+//
+// The slots are trivially destructible, so that a buffer freed after the thread's cache is closed
+// (a static image destroyed at exit, after the main thread's thread_locals) is simply freed.
 struct BlockCache {
-    static constexpr size_t kMaxBlocks = 8;  // per thread: a few images' worth in flight at once
-    std::vector<std::pair<void*, size_t>> blocks;
-    void* take(size_t bytes) {
-        for (size_t i = blocks.size(); i-- > 0;)
-            if (blocks[i].second == bytes) {
-                void* p = blocks[i].first;
-                blocks.erase(blocks.begin() + std::ptrdiff_t(i));
-                return p;
-            }
-        return nullptr;
-    }
-    void give(void* p, size_t bytes) {
-        if (blocks.size() == kMaxBlocks) {
-            std::free(blocks.front().first);
-            blocks.erase(blocks.begin());
-        }
-        blocks.push_back({p, bytes});
-    }
-    ~BlockCache() {
-        for (const auto& b : blocks) std::free(b.first);
+    static constexpr int kMaxBlocks = 8;  // per thread: a few images' worth in flight at once
+    void* block[kMaxBlocks];
+    size_t bytes[kMaxBlocks];
+    int count;
+    bool closed;
+    void* take(size_t n);
+    void give(void* p, size_t n);
+};
+inline thread_local BlockCache block_cache{};
+// Frees a thread's cached blocks when the thread ends.
+struct BlockCacheCloser {
+    ~BlockCacheCloser() {
+        for (int i = 0; i < block_cache.count; ++i) std::free(block_cache.block[i]);
+        block_cache.count = 0;
+        block_cache.closed = true;
     }
 };
-inline thread_local BlockCache block_cache;
+inline thread_local BlockCacheCloser block_cache_closer;
+
+inline void* BlockCache::take(size_t n) {
+    for (int i = count; i-- > 0;)
+        if (bytes[i] == n) {
+            void* p = block[i];
+            for (int k = i + 1; k < count; ++k) block[k - 1] = block[k], bytes[k - 1] = bytes[k];
+            --count;
+            return p;
+        }
+    return nullptr;
+}
+
+inline void BlockCache::give(void* p, size_t n) {
+    if (closed) return std::free(p);
+    (void)&block_cache_closer;  // constructs the closer, so that its destructor runs at thread exit
+    if (count == kMaxBlocks) {
+        std::free(block[0]);
+        for (int k = 1; k < count; ++k) block[k - 1] = block[k], bytes[k - 1] = bytes[k];
+        --count;
+    }
+    block[count] = p;
+    bytes[count] = n;
+    ++count;
+}
 
 template <class T>
 struct HugePageAllocator {
