@@ -35,13 +35,20 @@ struct Hit {
     int material = -1;
 };
 
-// |t|^2 (d.d) + 2t (d.(o - c)) + |o - c|^2 - r^2 = 0, with unit d; the numerically stable
-// form q = -(b + sign(b) sqrt(disc)), roots q and c/q, avoids cancellation at grazing hits.
+// |t|^2 (d.d) + 2t (d.(o - c)) + |o - c|^2 - r^2 = 0, with unit d. The discriminant is formed
+// as r^2 - |f - (f.d) d|^2, f = o - c: the squared distance from the centre to the ray's closest
+// point, subtracted from r^2. The textbook b^2 - c subtracts two numbers of size |f|^2 and
+// loses about log2(|f|^2 / r^2) bits (at |f| = 4e4, r = 1: 1.6e9, so 2e-7 of the discriminant
+// and a normal off by as much; issue 12's known case). The roots are then q = -(b + sign(b)
+// sqrt(disc)) and c / q, which avoids the cancellation of -b + sqrt(disc) at grazing hits.
+// After E. Haines, J. Guenther, T. Akenine-Moller, "Precision Improvements for Ray/Sphere
+// Intersection", Ray Tracing Gems (2019), chapter 7.
 void intersect(const ExactSphere& s, const Ray& ray, double t_min, double t_max, int material, Hit& hit) {
-    const Vec3d oc = ray.origin - s.center;
-    const double b = dot(ray.dir, oc);
-    const double c = dot(oc, oc) - s.radius * s.radius;
-    const double disc = b * b - c;
+    const Vec3d f = ray.origin - s.center;
+    const double b = dot(ray.dir, f);
+    const double c = dot(f, f) - s.radius * s.radius;
+    const Vec3d closest = f - b * ray.dir;  // f minus its projection on d: centre to the ray, perpendicular
+    const double disc = s.radius * s.radius - dot(closest, closest);
     if (disc < 0) return;
     const double q = -(b + std::copysign(std::sqrt(disc), b));
     double t0 = q, t1 = q != 0 ? c / q : -b;
@@ -50,7 +57,9 @@ void intersect(const ExactSphere& s, const Ray& ray, double t_min, double t_max,
         if (t >= t_min && t <= t_max && t < hit.t) {
             hit.t = t;
             hit.p = ray.origin + t * ray.dir;
-            hit.n = (hit.p - s.center) / s.radius;
+            // Normalised rather than divided by r: p carries the rounding of o + t d (about
+            // |o| 2^-53), which would leave |n| off 1 by as much over r.
+            hit.n = normalize(hit.p - s.center);
             hit.material = material;
             return;
         }

@@ -50,7 +50,7 @@ KernelLight make_kernel_light(const Light& light, const Material& m, const Mista
                 }
                 if constexpr (std::is_same_v<K, SpotLight>) {
                     for (int c = 0; c < 3; ++c) k.spot_axis[c] = float(kind.direction[c]);
-                    k.cos_cutoff = float(cos_cutoff(kind));
+                    k.spot_chord2_max = float(spot_chord2_max(kind));
                     k.spot_exponent = float(kind.exponent);
                     k.spot_power_int = repeated_squaring_exponent(kind.exponent);
                 }
@@ -125,7 +125,10 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
             const f32x16 cos_angle = -(lx * L.spot_axis[0] + ly * L.spot_axis[1] + lz * L.spot_axis[2]);  // -l.s
             const f32x16 c = clamp_cosine(cos_angle);
             const f32x16 spot = L.spot_power_int >= 0 ? pow_int(c, uint32_t(L.spot_power_int)) : fast_pow01(c, L.spot_exponent);
-            factor = inside_spot_cone(cos_angle, L.cos_cutoff) ? factor * spot : zero;
+            // The cone on the chord |l + s|^2, not on -l.s (phong.h spot_chord2_max: float has no
+            // resolution left in -l.s near the axis).
+            const f32x16 cx = lx + L.spot_axis[0], cy = ly + L.spot_axis[1], cz = lz + L.spot_axis[2];
+            factor = inside_spot_chord(cx * cx + cy * cy + cz * cz, L.spot_chord2_max) ? factor * spot : zero;
         }
     }
     Terms16 t;

@@ -43,7 +43,8 @@ struct KernelLight {
     float position[3] = {0, 0, 0};
     float l[3] = {0, 1, 0};          // directional: unit direction to the light
     float spot_axis[3] = {0, -1, 0};  // s
-    float cos_cutoff = 0, spot_exponent = 0;
+    float spot_exponent = 0;
+    float spot_chord2_max = 4;  // phong.h spot_chord2_max: the cone as a bound on |l + s|^2
     float att_a = 1, att_b = 0, att_c = 0;
     float kd_Ld[3] = {0, 0, 0}, ks_Ls[3] = {0, 0, 0};
     float shininess = 1;

@@ -53,6 +53,17 @@ inline Rgbd ks_Ls(const Material& m, const Light& light) { return m.ks * light.c
 // cos(cutoff), the spot cone's bound on -l.s (glLight GL_SPOT_CUTOFF, a half-angle in degrees).
 inline double cos_cutoff(const SpotLight& s) { return std::cos(radians(s.cutoff)); }
 
+// 4 sin^2(cutoff / 2), the same cone as a bound on the squared chord |l + s|^2 between -l and the
+// axis s: for unit l and s, |l + s|^2 = 2 - 2 (-l.s), so -l.s >= cos(cutoff) exactly where
+// |l + s|^2 <= 2 - 2 cos(cutoff) = 4 sin^2(cutoff / 2). The renderers test this form: near the
+// axis -l.s is 1 - theta^2 / 2, which float cannot tell from 1 below theta ~ 3e-4 rad
+// (cos(1e-3 degrees) = 1 - 1.5e-10 rounds to 1.0f, so every point that close to the axis passed),
+// while |l + s|^2 ~ theta^2 keeps float's relative precision (docs/stability.md, spot_cutoff_1e-3).
+inline double spot_chord2_max(const SpotLight& s) {
+    const double half_sine = std::sin(radians(s.cutoff) / 2);
+    return 4 * half_sine * half_sine;
+}
+
 // ---- 2. Per-point formulas, generic over the scalar --------------------------------------------
 
 // The distance term's denominator a + b d + c d^2 (lecture "Diffuse Reflection"; glLight
@@ -76,6 +87,13 @@ template <class T, class K>
 template <class T, class K>
 [[gnu::always_inline]] inline auto inside_spot_cone(T cos_angle, K cos_cutoff_value) {
     return cos_angle >= cos_cutoff_value;
+}
+
+// The same test on the squared chord |l + s|^2 <= 4 sin^2(cutoff / 2) (spot_chord2_max), which the
+// kernels and spot_factor use: equal in exact arithmetic, and not blind to narrow cones in float.
+template <class T, class K>
+[[gnu::always_inline]] inline auto inside_spot_chord(T chord2, K chord2_max) {
+    return chord2 <= chord2_max;
 }
 
 // "Lit": n.l > 0, strictly. Where n.l <= 0 a light adds neither diffuse nor specular
@@ -129,7 +147,8 @@ T attenuation_factor(const Attenuation& k, T d) {
 template <class T>
 T spot_factor(const SpotLight& s, Vec3T<T> l) {
     const T cos_angle = -dot(l, cast<T>(s.direction));
-    if (!inside_spot_cone(cos_angle, T(cos_cutoff(s)))) return T(0);
+    const Vec3T<T> chord = l + cast<T>(s.direction);
+    if (!inside_spot_chord(dot(chord, chord), T(spot_chord2_max(s)))) return T(0);
     return std::pow(clamp_cosine(cos_angle), T(s.exponent));  // pow(x, 0) = 1: exponent 0 gives 1
 }
 
