@@ -140,6 +140,9 @@ if(PHONGREF_BUILD_BENCH)
   target_compile_definitions(phongref_convert_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_convert_bench phongref)
+  add_executable(phongref_load_bench bench/load_bench.cpp)
+  target_link_libraries(phongref_load_bench PRIVATE phongref_core benchmark::benchmark)
+  target_compile_definitions(phongref_load_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_executable(phongref_grade_bench bench/grade_bench.cpp)
   target_link_libraries(phongref_grade_bench PRIVATE phongref_render phongref_scenegen benchmark::benchmark)
   target_compile_definitions(phongref_grade_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

@@ -232,8 +232,17 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
     for (size_t i = 0; i < scene.lights.size(); ++i) write_light(w, scene.lights[i], int(i), ex.notes);
     w.out += "    ],\n";
     const Rgbd la = la_total(scene);
+    // Only the materials some object uses, renumbered in scene order: each carries one entry
+    // per light, so writing every material x every light made 316 MB of script for 5,000
+    // materials and 1,000 lights (issue 13).
+    std::vector<int> script_index(scene.materials.size(), -1);
+    for (const Object& o : scene.objects) script_index[size_t(o.material)] = 0;
+    int used = 0;
+    for (int& k : script_index)
+        if (k == 0) k = used++;
     w.out += "    'materials': [\n";
     for (size_t i = 0; i < scene.materials.size(); ++i) {
+        if (script_index[i] < 0) continue;
         const Material& m = scene.materials[i];
         w.out += "        {'name': " + python_string(m.name.empty() ? "material" + std::to_string(i) : m.name);
         w.out += ", 'model': '";
@@ -273,7 +282,7 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
     for (const WorldMesh& mesh : world) {
         const std::string& name = scene.objects[size_t(mesh.object)].name;
         w.out += "        {'name': " + python_string(name.empty() ? "object" + std::to_string(mesh.object) : name);
-        w.out += ", 'material': " + std::to_string(mesh.material) + ",\n         'positions': floats('";
+        w.out += ", 'material': " + std::to_string(script_index[size_t(mesh.material)]) + ",\n         'positions': floats('";
         std::vector<float> xyz;
         for (const Vec3& p : mesh.positions) xyz.insert(xyz.end(), {p.x, p.y, p.z});
         w.out += base64_le32(xyz.data(), xyz.size());

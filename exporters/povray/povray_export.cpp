@@ -1,9 +1,15 @@
 #include "povray/povray_export.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <functional>
+#include <ostream>
+#include <sstream>
 #include <limits>
 
 #include "scene/camera.h"
@@ -554,7 +560,7 @@ std::string texture_sdl(const Context& ctx, const PassSpec& pass, const Material
     return s + " }";
 }
 
-void append_mesh(std::string& s, const WorldMesh& mesh, bool smooth, const std::string& texture,
+void append_mesh(std::ostream& s, const WorldMesh& mesh, bool smooth, const std::string& texture,
                  const Context& ctx) {
     // Back-face culling for one-sided scenes: POV-Ray has none, so the triangles the rasteriser
     // would cull from this camera are left out (front-facing: (p0 - eye).face_normal < 0).
@@ -571,18 +577,19 @@ void append_mesh(std::string& s, const WorldMesh& mesh, bool smooth, const std::
         tris.push_back(t);
     }
     if (tris.empty()) return;
-    s += "mesh2 {\n  vertex_vectors { " + std::to_string(mesh.positions.size());
-    for (const Vec3& p : mesh.positions) s += ",\n    " + vecf(p);
-    s += " }\n";
+    // Written to the stream line by line, never built as one string: a 4096 x 4096 sphere is a
+    // 2.4 GB file, and building it in memory took 7.9 GB (issue 13).
+    s << "mesh2 {\n  vertex_vectors { " << mesh.positions.size();
+    for (const Vec3& p : mesh.positions) s << ",\n    " << vecf(p);
+    s << " }\n";
     if (smooth) {
-        s += "  normal_vectors { " + std::to_string(mesh.normals.size());
-        for (const Vec3& n : mesh.normals) s += ",\n    " + vecf(n);
-        s += " }\n";
+        s << "  normal_vectors { " << mesh.normals.size();
+        for (const Vec3& n : mesh.normals) s << ",\n    " << vecf(n);
+        s << " }\n";
     }
-    s += "  face_indices { " + std::to_string(tris.size());
-    for (const auto& t : tris)
-        s += ",\n    <" + std::to_string(t[0]) + "," + std::to_string(t[1]) + "," + std::to_string(t[2]) + ">";
-    s += " }\n  " + texture + "\n  no_shadow\n}\n";
+    s << "  face_indices { " << tris.size();
+    for (const auto& t : tris) s << ",\n    <" << t[0] << "," << t[1] << "," << t[2] << ">";
+    s << " }\n  " << texture << "\n  no_shadow\n}\n";
 }
 
 std::string matrix_sdl(const Mat4& m) {
@@ -593,7 +600,7 @@ std::string matrix_sdl(const Mat4& m) {
     return s + ">";
 }
 
-std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::string& header) {
+void write_sdl(std::ostream& out, const Context& ctx, const PassSpec& pass, const std::string& header) {
     const Scene& scene = ctx.scene;
     std::string s = header;
     s += "#version 3.7;\n";
@@ -633,14 +640,27 @@ std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::strin
             continue;
         }
         const bool smooth = scene.shading != ShadingMode::flat;
-        append_mesh(s, ctx.meshes[oi], smooth, texture, ctx);
+        out << s;
+        s.clear();
+        append_mesh(out, ctx.meshes[oi], smooth, texture, ctx);
     }
-    return s;
+    out << s;
 }
+
+std::string build_sdl(const Context& ctx, const PassSpec& pass, const std::string& header) {
+    std::ostringstream s;
+    write_sdl(s, ctx, pass, header);
+    return std::move(s).str();
+}
+
+// Where the passes go: into PovrayPass::sdl (null), or each handed to this as it is made, its
+// text written by the function it is given (export_scene_povray streams them to files).
+using PassSink = std::function<Expected<bool>(size_t index, const PovrayPass& pass,
+                                              const std::function<void(std::ostream&)>& write)>;
 
 }  // namespace
 
-Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& options) {
+static Expected<PovrayExport> export_povray_to(const Scene& scene, const PovrayOptions& options, const PassSink* sink) {
     if (options.light < -1)
         return Error{"povray export: light " + std::to_string(options.light) + " is invalid (-1 for every light, else an index)"};
     if (options.light >= int(scene.lights.size()))
@@ -851,7 +871,15 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
         }
         if (pi == 0)
             for (const std::string& n : out.notes) h += "// note: " + n + "\n";
-        out.passes.push_back({p.name, build_sdl(ctx, p, h), p.channel});
+        if (!sink) {
+            out.passes.push_back({p.name, build_sdl(ctx, p, h), p.channel});
+            continue;
+        }
+        out.passes.push_back({p.name, {}, p.channel});
+        const long before = t_nonfinite_numbers;
+        auto ok = (*sink)(pi, out.passes.back(), [&](std::ostream& os) { write_sdl(os, ctx, p, h); });
+        if (!ok) return ok.error();
+        if (t_nonfinite_numbers != before) break;  // reported below; the caller drops what was written
     }
     // Whatever the checks above missed (a camera or light position, a colour times the exposure).
     if (t_nonfinite_numbers != nonfinite_before)
@@ -860,18 +888,37 @@ Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& op
     return out;
 }
 
-Expected<bool> export_scene_povray(const Scene& scene, const std::string& out_path, const PovrayOptions& options) {
-    auto exported = export_povray(scene, options);
-    if (!exported) return exported.error();
+
+Expected<PovrayExport> export_povray(const Scene& scene, const PovrayOptions& options) {
+    return export_povray_to(scene, options, nullptr);
+}
+
+Expected<PovrayExport> write_povray_files(const Scene& scene, const std::string& out_path, const PovrayOptions& options) {
     namespace fs = std::filesystem;
     const fs::path out(out_path);
     const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
-    for (size_t i = 0; i < exported->passes.size(); ++i) {
-        const PovrayPass& p = exported->passes[i];
-        fs::path target = i == 0 ? out : dir / (out.stem().string() + "." + p.name + ".pov");
-        // Complete or absent: a temporary name in the same folder, then renamed.
-        if (auto ok = write_text_file_atomically(target.string(), p.sdl); !ok) return ok.error();
-    }
+    // Every pass's file or none: each is written to a temporary name and renamed only when all
+    // are complete (a failing later pass used to leave the first .pov behind).
+    OutputBatch batch;
+    const PassSink sink = [&](size_t i, const PovrayPass& p, const std::function<void(std::ostream&)>& write) {
+        const fs::path target = i == 0 ? out : dir / (out.stem().string() + "." + p.name + ".pov");
+        return write_file_atomically(target.string(), [&](const std::string& temp, std::string& cause) {
+            std::ofstream f(temp, std::ios::binary);
+            if (f) write(f);
+            f.close();
+            if (!f) cause = std::string("cannot write") + (errno ? std::string(": ") + std::strerror(errno) : "");
+            return bool(f);
+        });
+    };
+    auto exported = export_povray_to(scene, options, &sink);
+    if (!exported) return exported.error();
+    if (auto ok = batch.commit(); !ok) return ok.error();
+    return exported;
+}
+
+Expected<bool> export_scene_povray(const Scene& scene, const std::string& out_path, const PovrayOptions& options) {
+    auto written = write_povray_files(scene, out_path, options);
+    if (!written) return written.error();
     return true;
 }
 

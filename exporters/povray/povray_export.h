@@ -83,6 +83,10 @@ std::vector<std::string> povray_arguments(const std::string& pov, const std::str
 Expected<bool> export_scene_povray(const Scene& scene, const std::string& out_path,
                                    const PovrayOptions& options = {});
 
+// The same, returning what export_povray returns except the passes' text (PovrayPass::sdl
+// empty): the files are written as they are made, never held in memory whole.
+Expected<PovrayExport> write_povray_files(const Scene& scene, const std::string& out_path,
+                                          const PovrayOptions& options = {});
 // Scene text (names, descriptions) made safe for an SDL line comment: printable ASCII other
 // than '\\', '/', '*', '"' and '#' is kept, every other byte becomes \xNN.
 std::string sdl_comment_text(const std::string& text);

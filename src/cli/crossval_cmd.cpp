@@ -101,7 +101,7 @@ Expected<bool> write_run(const std::string& dir, const nlohmann::json& doc) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) return Error{dir + ": cannot create the output folder: " + ec.message()};
-    if (auto ok = write_text_file_atomically((fs::path(dir) / "crossval.json").string(), doc.dump(2) + "\n"); !ok) return ok;
+    if (auto ok = write_text_file_atomically((fs::path(dir) / "crossval.json").string(), doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"); !ok) return ok;
     return write_text_file_atomically((fs::path(dir) / "index.html").string(), html_page(doc));
 }
 
@@ -319,7 +319,7 @@ int run_crossval(const CrossvalCommand& cmd) {
     sort_reports(doc);
     doc["summary"] = run_summary(doc["reports"]);
     doc["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    if (cmd.json) std::printf("%s\n", doc.dump(2).c_str());
+    if (cmd.json) std::printf("%s\n", doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
     else {
         std::printf("%s", summary_table(doc).c_str());
         if (!cmd.mutate.empty() && !cmd.quiet) {
@@ -402,7 +402,7 @@ int run_merge(const MergeCommand& cmd) {
         report_error("crossval merge: " + ok.error().message);
         return kRuntime;
     }
-    if (cmd.json) std::printf("%s\n", merged->dump(2).c_str());
+    if (cmd.json) std::printf("%s\n", merged->dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
     else std::printf("%s", summary_table(*merged).c_str());
     return run_exit_code(*merged);
 }

@@ -18,15 +18,14 @@ struct ExportCommand {
 int export_povray_file(const ExportCommand& cmd, const Scene& scene) {
     PovrayOptions options;
     options.analytic = cmd.analytic;
-    auto exported = export_povray(scene, options);
+    // One pass over the scene, streamed to the files: exporting first in memory to find the
+    // scene's errors held the whole SDL twice (issue 13). An error of the export itself names
+    // the exporter ("povray export: ..."); anything else is the file system's.
+    auto exported = write_povray_files(scene, cmd.output, options);
     if (!exported) {
-        report_error(cmd.scene + ": " + exported.error().message);
-        return kBadInput;
-    }
-    auto written = export_scene_povray(scene, cmd.output, options);
-    if (!written) {
-        report_error(written.error().message);
-        return kRuntime;
+        const bool scene_error = exported.error().message.rfind("povray export:", 0) == 0;
+        report_error(scene_error ? cmd.scene + ": " + exported.error().message : exported.error().message);
+        return scene_error ? kBadInput : kRuntime;
     }
     std::printf("wrote %s (%zu POV-Ray pass%s)\n", cmd.output.c_str(), exported->passes.size(),
                 exported->passes.size() == 1 ? "" : "es");

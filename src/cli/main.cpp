@@ -9,10 +9,15 @@
 
 #include "cli/commands.h"
 #include "scene/load_scene.h"
+#include "scene/tessellate.h"
 
 namespace phongref::cli {
 
-void report_error(const std::string& message) { std::fprintf(stderr, "phongref: %s\n", message.c_str()); }
+// The one place every error line is printed: escaped as a whole (error.h), so whatever input a
+// message quotes, it stays one line and cannot drive the terminal.
+void report_error(const std::string& message) {
+    std::fprintf(stderr, "phongref: %s\n", escape_input(message).c_str());
+}
 
 ImportOptions& import_options() {
     static ImportOptions options;
@@ -34,7 +39,13 @@ Expected<Scene> load_scene_or_report(const std::string& path) {
         report_error(imported.error().message);
         return imported.error();
     }
-    for (const std::string& w : imported->warnings) std::fprintf(stderr, "%s: warning: %s\n", path.c_str(), w.c_str());
+    // Before anything tessellates: a small file may ask for more triangles than memory holds.
+    if (auto ok = check_scene_size(imported->scene, path); !ok) {
+        report_error(ok.error().message);
+        return ok.error();
+    }
+    for (const std::string& w : imported->warnings)
+        std::fprintf(stderr, "%s: warning: %s\n", escape_input(path).c_str(), escape_input(w).c_str());
     return std::move(imported->scene);
 }
 

@@ -69,6 +69,14 @@ bool has_extension(const std::string& path, const char* ext) {
     return e == ext;
 }
 
+// Whether two names reach one file (the same path, a hard link, a symlink to it); a file that
+// does not exist yet cannot be the input.
+bool same_file(const std::string& a, const std::string& b) {
+    std::error_code ec;
+    if (std::filesystem::equivalent(a, b, ec)) return true;
+    return std::filesystem::weakly_canonical(a, ec) == std::filesystem::weakly_canonical(b, ec) && !ec;
+}
+
 // Writes the passes as linear float EXR files into dir (docs/cli.md lists the names).
 int write_passes(const RenderPasses& p, const std::string& dir) {
     std::error_code ec;
@@ -139,13 +147,22 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
     } else {
         result = render(scene, options);
     }
-    auto written = write_image(cmd.output, result.color);
-    if (!written) {
-        report_error(written.error().message);
-        return kRuntime;
-    }
-    if (options.passes) {
-        if (int code = write_passes(result.passes, cmd.passes_dir); code != kOk) return code;
+    {
+        // The colour image and every pass, or none of them: a failing pass must not leave the
+        // image (and the passes before it) looking like a finished render (issue 13).
+        OutputBatch batch;
+        auto written = write_image(cmd.output, result.color);
+        if (!written) {
+            report_error(written.error().message);
+            return kRuntime;
+        }
+        if (options.passes) {
+            if (int code = write_passes(result.passes, cmd.passes_dir); code != kOk) return code;
+        }
+        if (auto ok = batch.commit(); !ok) {
+            report_error(ok.error().message);
+            return kRuntime;
+        }
     }
     if (std::getenv("PHONGREF_STAGE_TIMES"))
         std::fprintf(stderr, "stages (ms): tessellate %.2f vertex %.2f setup %.2f tiles %.2f\n",
@@ -198,6 +215,10 @@ void add_render_command(CLI::App& app, Action& action) {
         action = [cmd, factor_option] {
             if (!has_extension(cmd->output, ".png") && !has_extension(cmd->output, ".exr")) {
                 report_error(cmd->output + ": output must end in .png or .exr");
+                return int(kUsage);
+            }
+            if (!cmd->scene.empty() && same_file(cmd->scene, cmd->output)) {
+                report_error(cmd->output + ": -o names the scene file itself; refusing to overwrite the input");
                 return int(kUsage);
             }
             if (cmd->per_light && cmd->passes_dir.empty()) {

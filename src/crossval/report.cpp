@@ -164,7 +164,9 @@ std::string report_json(const Report& r) {
                           {"heat_png", f.heat_png},
                           {"preview_scale", number(f.preview_scale)}});
     j["images"] = images;
-    return j.dump(2) + "\n";
+    // A scene file name need not be UTF-8 (it is bytes to the system), and nlohmann throws
+    // type_error 316 on such a string after all the work is done: its bad bytes become U+FFFD.
+    return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 std::string report_summary(const Report& r) {

@@ -76,9 +76,22 @@ struct PlaneVertex {
     const float* values;  // plane_groups(stride) groups of kPlaneGroup
 };
 
+// The largest |snapped coordinate| set-up lets through: 2^28, the bound the edge functions are
+// exact for (setup.h). The guard band keeps projected vertices within 2^27, but a vertex the
+// clipper interpolates in float from coordinates near 1e12 can land far outside the band (its
+// rounding is ~1e12 * 2^-24 in clip units, divided by a small w), and converting a double
+// beyond int32's range to int32 is undefined behaviour (UBSan saw INT_MIN, issue 13). Such a
+// vertex is clamped to the limit: it stays at least 2^19 samples outside the image, so only the
+// slope of a triangle that float clipping had already misplaced changes, and a NaN (which no
+// loaded scene produces) becomes the limit too instead of an undefined conversion.
+inline constexpr double kMaxSnapped = double(int64_t(1) << 28);
+
 inline int32_t snap(double v) {
     // Round to the nearest 1/256 (floor(v + 1/2), inline: llround is a libm call per vertex).
-    return int32_t(std::floor(v * double(kSubpixelOne) + 0.5));
+    const double s = std::floor(v * double(kSubpixelOne) + 0.5);
+    if (!(s >= -kMaxSnapped)) return int32_t(-kMaxSnapped);
+    if (!(s <= kMaxSnapped)) return int32_t(kMaxSnapped);
+    return int32_t(s);
 }
 
 // 32 bytes to a 32-byte-aligned address, bypassing the cache where the machine can.

@@ -216,7 +216,7 @@ std::string html_page(const json& doc) {
     s << "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8><title>phongref crossval: " << sum.value("passed", 0) << " passed, "
       << sum.value("failed", 0) << " failed, " << sum.value("errors", 0) << " errors</title><style>" << kStyle << "</style></head><body>\n"
       << "<h1>phongref crossval</h1>\n<p>phongref " << html_escape(text(run, "phongref_version")) << " against "
-      << html_escape(field(run, "renderers", true).dump()) << "; options " << html_escape(field(run, "options").dump())
+      << html_escape(field(run, "renderers", true).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)) << "; options " << html_escape(field(run, "options").dump(-1, ' ', false, nlohmann::json::error_handler_t::replace))
       << ". " << sum.value("passed", 0) << " passed, " << sum.value("failed", 0) << " failed, " << sum.value("errors", 0) << " errors of "
       << field(doc, "reports", true).size() << " (" << sum.value("scenes", 0) << " scenes × " << sum.value("renderers", 0)
       << " renderers); wall <span class=time>" << fmt(doc.value("wall_seconds", 0.0), "%.1f") << "</span> s. Cells: PASS, FAIL or "

@@ -81,13 +81,8 @@ std::vector<std::string_view> words(std::string_view s) {
     }
     return r;
 }
-std::string in_quotes(std::string_view s) {
-    // Appended piecewise: GCC 12 warns (-Wrestrict, falsely) about "'" + std::string.
-    std::string r = "'";
-    r += s;
-    r += '\'';
-    return r;
-}
+// Escaped and capped (error.h), so that a name from the file cannot break the message line.
+std::string in_quotes(std::string_view s) { return quote_input(s); }
 
 // "'a', 'b', 'c'" and, past eight names, "and N more": a warning stays one readable line.
 std::string name_list(const std::vector<std::string>& names) {

@@ -5,6 +5,7 @@
 #include "scene/read_file.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -13,9 +14,11 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <set>
+#include <optional>
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 #include <tiny_obj_loader.h>
@@ -75,23 +78,74 @@ size_t edit_distance(const std::string& a, const std::string& b) {
     return prev[b.size()];
 }
 
+// Names longer than this are not compared letter by letter: the edit distance costs
+// length x length, and no typo of a name this long is worth a quadratic search (a 100k-character
+// unknown name took 18.7 s, issue 13).
+constexpr size_t kMaxComparedName = 64;
+// At most this many candidates are listed when none is close: one readable line, not every one
+// of 20k material names, yet every key of the schema's largest object (a spot light's 11).
+constexpr size_t kMaxListedCandidates = 12;
+
 // ", did you mean 'x'?" when some candidate is close (distance <= max(2, length/3), so that
-// typos are caught but unrelated words get the full list instead) or starts with the word (an
-// abbreviation such as "ortho"), else " (expected one of: ...)".
+// typos are caught but unrelated words get the list instead) or starts with the word (an
+// abbreviation such as "ortho"), else " (expected one of: ...)". Only candidates whose length
+// differs from the word's by at most that distance can be that close, so only those are
+// compared, and only names of at most kMaxComparedName characters: linear in the candidates.
 std::string suggestion(const std::string& word, const std::vector<std::string>& candidates) {
+    const size_t limit = std::max<size_t>(2, word.size() / 3);
     const std::string* best = nullptr;
     size_t best_d = std::numeric_limits<size_t>::max();
-    for (const auto& c : candidates) {
-        size_t d = edit_distance(word, c);
-        if (d < best_d) best_d = d, best = &c;
-    }
-    if (best && best_d <= std::max<size_t>(2, word.size() / 3)) return ", did you mean '" + *best + "'?";
+    if (word.size() <= kMaxComparedName)
+        for (const auto& c : candidates) {
+            const size_t gap = c.size() > word.size() ? c.size() - word.size() : word.size() - c.size();
+            if (gap > limit || gap >= best_d || c.size() > kMaxComparedName) continue;
+            size_t d = edit_distance(word, c);
+            if (d < best_d) best_d = d, best = &c;
+        }
+    if (best && best_d <= limit) return ", did you mean " + quote_input(*best) + "?";
     if (word.size() >= 2)
         for (const auto& c : candidates)
-            if (c.rfind(word, 0) == 0) return ", did you mean '" + c + "'?";
+            if (c.size() >= word.size() && c.compare(0, word.size(), word) == 0) return ", did you mean " + quote_input(c) + "?";
     std::string list;
-    for (const auto& c : candidates) list += (list.empty() ? "" : ", ") + c;
+    for (size_t i = 0; i < candidates.size() && i < kMaxListedCandidates; ++i)
+        list += (list.empty() ? "" : ", ") + escape_input(candidates[i], kMaxQuotedBytes);
+    if (candidates.size() > kMaxListedCandidates)
+        list += " and " + std::to_string(candidates.size() - kMaxListedCandidates) + " more";
     return " (expected one of: " + list + ")";
+}
+
+// The largest |coordinate| any point of the object's surface has in world space (NaN or inf if
+// the transform overflows). Exact for the convex shapes' corners and for mesh vertices; for a
+// sphere the exact extent of the ellipsoid, |M c + t|_i + r |row_i of M|.
+double world_reach(const Object& o) {
+    const Mat4& m = o.transform;
+    double reach = 0;
+    auto point = [&](Vec3d q) {
+        const Vec3d w = transform_point(m, q);
+        for (int i = 0; i < 3; ++i) reach = std::isnan(w[i]) ? w[i] : std::max(reach, std::abs(w[i]));
+    };
+    std::visit([&](const auto& shape) {
+        using S = std::decay_t<decltype(shape)>;
+        if constexpr (std::is_same_v<S, Sphere>) {
+            const Vec3d c = transform_point(m, shape.center);
+            for (int i = 0; i < 3; ++i) {
+                const double row = std::sqrt(m(i, 0) * m(i, 0) + m(i, 1) * m(i, 1) + m(i, 2) * m(i, 2));
+                const double r = std::abs(c[i]) + shape.radius * row;
+                reach = std::isnan(r) ? r : std::max(reach, r);
+            }
+        } else if constexpr (std::is_same_v<S, Quad>) {
+            const Vec3d v = cross(shape.normal, shape.u);
+            for (double a : {-0.5, 0.5})
+                for (double b : {-0.5, 0.5}) point(shape.center + a * shape.size[0] * shape.u + b * shape.size[1] * v);
+        } else if constexpr (std::is_same_v<S, Box>) {
+            for (int k = 0; k < 8; ++k)
+                point({(k & 1) ? shape.max.x : shape.min.x, (k & 2) ? shape.max.y : shape.min.y,
+                       (k & 4) ? shape.max.z : shape.min.z});
+        } else {
+            for (const Vec3d& q : shape.positions) point(q);
+        }
+    }, o.shape);
+    return reach;
 }
 
 class Reader {
@@ -118,7 +172,7 @@ private:
         std::vector<std::string> names(allowed.begin(), allowed.end());
         for (const auto& item : j.items())
             if (std::find(names.begin(), names.end(), item.key()) == names.end())
-                fail(child(p, item.key()), "unknown key '" + item.key() + "'" + suggestion(item.key(), names));
+                fail(child(p, item.key()), "unknown key " + quote_input(item.key()) + suggestion(item.key(), names));
     }
     const json* find(const json& j, const char* key) const {
         auto it = j.find(key);
@@ -163,7 +217,7 @@ private:
                        const std::vector<std::string>& allowed) const {
         std::string s = string(j, p, name);
         if (std::find(allowed.begin(), allowed.end(), s) == allowed.end())
-            fail(p, "unknown " + name + " '" + s + "'" + suggestion(s, allowed));
+            fail(p, "unknown " + name + " " + quote_input(s) + suggestion(s, allowed));
         return s;
     }
     const json& array(const json& j, const std::string& p, const std::string& name) const {
@@ -223,7 +277,8 @@ private:
     void camera(const json& j, const std::string& p, Camera& cam) const;
     Light light(const json& j, const std::string& p, size_t index) const;
     Material material(const json& j, const std::string& p, const std::string& name) const;
-    Object object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials) const;
+    Object object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials,
+                  const std::unordered_map<std::string, int>& material_index) const;
     Mat4 transform(const json& j, const std::string& p) const;
     TriangleMesh inline_mesh(const json& j, const std::string& p) const;
     TriangleMesh obj_mesh(const json& j, const std::string& p) const;
@@ -254,8 +309,13 @@ Scene Reader::scene(const json& root) const {
         for (const auto& item : m->items())
             s.materials.push_back(material(item.value(), child("/materials", item.key()), item.key()));
     }
+    // Names to indices once, so that each object's lookup is constant time, not a scan of every material.
+    std::unordered_map<std::string, int> material_index;
+    material_index.reserve(s.materials.size());
+    for (size_t i = 0; i < s.materials.size(); ++i) material_index.emplace(s.materials[i].name, int(i));
     const json& objs = array(require(root, "", "objects"), "/objects", "objects");
-    for (size_t i = 0; i < objs.size(); ++i) s.objects.push_back(object(objs[i], child("/objects", i), i, s.materials));
+    for (size_t i = 0; i < objs.size(); ++i)
+        s.objects.push_back(object(objs[i], child("/objects", i), i, s.materials, material_index));
     if (const json* c = find(root, "crossval")) {
         expect_object(*c, "/crossval", "crossval");
         check_keys(*c, "/crossval", {"rmse", "max_abs", "falloff_rel", "highlight_px", "highlight_width_rel", "pixel_share"});
@@ -380,7 +440,8 @@ Material Reader::material(const json& j, const std::string& p, const std::string
     return m;
 }
 
-Object Reader::object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials) const {
+Object Reader::object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials,
+                      const std::unordered_map<std::string, int>& material_index) const {
     expect_object(j, p, "an object");
     std::string type = choice(require(j, p, "type"), child(p, "type"), "object type", {"sphere", "plane", "box", "mesh", "obj"});
     Object o;
@@ -452,14 +513,14 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
     if (const json* m = find(j, "material")) {
         std::string q = child(p, "material");
         std::string name = string(*m, q, "material");
-        std::vector<std::string> names;
-        for (const auto& mat : materials) names.push_back(mat.name);
-        auto it = std::find(names.begin(), names.end(), name);
-        if (it == names.end()) {
-            if (names.empty()) fail(q, "unknown material '" + name + "' (the scene defines no materials)");
-            fail(q, "unknown material '" + name + "'" + suggestion(name, names));
+        auto it = material_index.find(name);
+        if (it == material_index.end()) {
+            if (materials.empty()) fail(q, "unknown material " + quote_input(name) + " (the scene defines no materials)");
+            std::vector<std::string> names;
+            for (const auto& mat : materials) names.push_back(mat.name);
+            fail(q, "unknown material " + quote_input(name) + suggestion(name, names));
         }
-        o.material = int(it - names.begin());
+        o.material = it->second;
     } else if (materials.size() == 1) {
         o.material = 0;
     } else {
@@ -467,6 +528,13 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
                     std::to_string(materials.size()) + " materials, not exactly one)");
     }
     if (const json* t = find(j, "transform")) o.transform = transform(*t, child(p, "transform"));
+    // Each input number is within 1e12, but a product of steps is not (a scale of 1e12 three
+    // times reaches 1e36, and exporters wrote inf): bound where the object ends up as well.
+    const double reach = world_reach(o);
+    if (!(reach <= kMaxMagnitude))
+        fail(find(j, "transform") ? child(p, "transform") : p,
+             "object " + quote_input(o.name) + " reaches " + format_number(reach) +
+                 " in world space after its transform, beyond the supported magnitude 1e12");
     return o;
 }
 
@@ -567,10 +635,93 @@ TriangleMesh Reader::inline_mesh(const json& j, const std::string& p) const {
 }
 
 
+// What tinyobjloader would read silently wrong in an OBJ, as "<line>: <cause>": `v` lines with
+// other than 3, 4 or 6 numbers or with a coordinate that is not a number, not finite or beyond
+// 1e12 (tinyobjloader makes "nan", "inf" and "a" 0 and a missing z 0), `vn` lines likewise, and
+// face indices that are not integers, are 0, or lie beyond the vertices the file has
+// (tinyobjloader wraps 2^32 + 1 around to 1). nullopt if the file has none of these.
+std::optional<std::string> obj_text_problem(const std::string& text) {
+    auto read_number = [](std::string_view w, double& d) {
+        if (w.size() > 1 && w[0] == '+') w.remove_prefix(1);
+        auto r = std::from_chars(w.data(), w.data() + w.size(), d);
+        if (r.ptr != w.data() + w.size() || w.empty()) return "is not a number";
+        if (r.ec == std::errc::result_out_of_range || !std::isfinite(d) || std::abs(d) > kMaxMagnitude)
+            return "is not finite or beyond the supported magnitude 1e12";
+        return r.ec == std::errc() ? "" : "is not a number";
+    };
+    size_t counts[3] = {0, 0, 0};  // v, vt, vn so far
+    size_t worst_line[3] = {0, 0, 0};
+    long long worst[3] = {0, 0, 0};  // the largest positive index of each kind, and its line
+    size_t line = 0;
+    for (size_t at = 0; at <= text.size();) {
+        size_t end = text.find('\n', at);
+        if (end == std::string::npos) end = text.size();
+        std::string_view l(text.data() + at, end - at);
+        at = end + 1;
+        ++line;
+        if (const size_t hash = l.find('#'); hash != std::string_view::npos) l = l.substr(0, hash);
+        std::vector<std::string_view> w;
+        for (size_t i = 0; i < l.size();) {
+            while (i < l.size() && std::isspace(static_cast<unsigned char>(l[i]))) ++i;
+            size_t k = i;
+            while (k < l.size() && !std::isspace(static_cast<unsigned char>(l[k]))) ++k;
+            if (k > i) w.push_back(l.substr(i, k - i));
+            i = k;
+        }
+        if (w.empty()) continue;
+        const std::string where = std::to_string(line) + ": ";
+        if (w[0] == "v" || w[0] == "vn") {
+            const bool v = w[0] == "v";
+            const size_t n = w.size() - 1;
+            if (v ? (n != 3 && n != 4 && n != 6) : n != 3)
+                return where + (v ? "vertex" : "normal") + " has " + std::to_string(n) + " numbers, expected " +
+                       (v ? "3 (x y z), 4 (x y z w) or 6 (x y z r g b)" : "3");
+            for (size_t k = 1; k < w.size(); ++k) {
+                double d = 0;
+                if (const std::string cause = read_number(w[k], d); !cause.empty())
+                    return where + (v ? "vertex coordinate " : "normal component ") + quote_input(w[k]) + " " + cause;
+            }
+            ++counts[v ? 0 : 2];
+        } else if (w[0] == "vt") {
+            ++counts[1];
+        } else if (w[0] == "f") {
+            static const char* names[3] = {"vertex", "texture coordinate", "normal"};
+            for (size_t k = 1; k < w.size(); ++k) {
+                std::string_view corner = w[k];
+                for (int part = 0; part < 3 && !corner.empty(); ++part) {
+                    const size_t slash = corner.find('/');
+                    std::string_view s = corner.substr(0, slash);
+                    corner = slash == std::string_view::npos ? std::string_view() : corner.substr(slash + 1);
+                    if (s.empty()) continue;  // v//vn
+                    if (s.size() > 1 && s[0] == '+') s.remove_prefix(1);
+                    long long idx = 0;
+                    auto r = std::from_chars(s.data(), s.data() + s.size(), idx);
+                    if (r.ec != std::errc() || r.ptr != s.data() + s.size())
+                        return where + names[part] + " index " + quote_input(s) + " is not an integer (or too large)";
+                    if (idx == 0) return where + names[part] + " index 0 is invalid (OBJ indices start at 1)";
+                    if (idx < 0 && -idx > (long long)counts[part])
+                        return where + names[part] + " index " + std::to_string(idx) + " out of range (" +
+                               std::to_string(counts[part]) + " before this line)";
+                    if (idx > worst[part]) worst[part] = idx, worst_line[part] = line;
+                }
+            }
+        }
+    }
+    static const char* plural[3] = {"vertices", "texture coordinates", "normals"};
+    static const char* names[3] = {"vertex", "texture coordinate", "normal"};
+    for (int k = 0; k < 3; ++k)
+        if (worst[k] > (long long)counts[k])
+            return std::to_string(worst_line[k]) + ": " + names[k] + " index " + std::to_string(worst[k]) +
+                   " out of range (file has " + std::to_string(counts[k]) + " " + plural[k] + ")";
+    return std::nullopt;
+}
+
 TriangleMesh Reader::obj_mesh(const json& j, const std::string& p) const {
     std::string fp = child(p, "file");
     std::string file = string(require(j, p, "file"), fp, "file");
     if (file.empty()) fail(fp, "file is empty");
+    // A path is a C string to the system: a NUL would cut it short and open another file.
+    if (file.find('\0') != std::string::npos) fail(fp, "file name " + quote_input(file) + " contains a NUL byte");
     fs::path path = fs::path(file).is_absolute() ? fs::path(file) : fs::path(base_dir_) / file;
     path = path.lexically_normal();
     std::error_code ec;
@@ -587,12 +738,15 @@ TriangleMesh Reader::obj_mesh(const json& j, const std::string& p) const {
                          " (give --allow-outside to read it)");
     }
     if (!fs::is_regular_file(path, ec)) fail(fp, "mesh file '" + path.string() + "' is not a regular file");
-    if (!std::ifstream(path, std::ios::binary)) fail(fp, "cannot read mesh file '" + path.string() + "'");
+    // Bounded like the scene file itself (read_file.h), and checked before tinyobjloader reads it.
+    auto text = read_regular_file(path.string());
+    if (!text) fail(fp, text.error().message);
+    if (auto problem = obj_text_problem(*text)) fail(fp, path.string() + ":" + *problem);
 
     // The file through a stream and no material reader: materials are ignored here
     // (docs/scene-format.md), so an `mtllib` line must not make tinyobjloader open anything,
     // least of all a file outside the scene's folder (found by tests/fuzz: /dev/zero).
-    std::ifstream obj_file(path, std::ios::binary);
+    std::istringstream obj_file(std::move(*text));
     tinyobj::attrib_t attrib;
     std::vector<tinyobj::shape_t> shapes;
     std::vector<tinyobj::material_t> materials;
@@ -684,54 +838,84 @@ std::string parse_cause(const std::string& what) {
     return one_line(bracket == std::string::npos ? what : what.substr(bracket + 2));
 }
 
-// A parser callback that notes the JSON pointer of the first key repeated within one object:
-// nlohmann keeps the last of two equal keys without a word, so a scene with "kd" twice would
-// silently lose the first. It tracks the path as the parser reports its events.
+// Finds the first key repeated within one object while nlohmann builds the tree (it keeps the
+// last of two equal keys without a word, so a scene with "kd" twice would silently lose the
+// first). A SAX handler that forwards every event to nlohmann's own tree builder and keeps one
+// hash set of keys per open object: linear in the document, where the parser callback this
+// replaces re-ran nlohmann's end_object bookkeeping per sibling and was quadratic (issue 13:
+// 80k materials took 55 s).
 struct RepeatedKey {
     std::string pointer, key;  // the first key that appears twice in one object, if any
 };
-json::parser_callback_t duplicate_key_finder(RepeatedKey& duplicate) {
-    struct Level {
-        bool object;
-        std::set<std::string> keys;
-        std::string key;   // objects: the current key
-        long elements = 0; // arrays: elements begun so far
-    };
-    auto levels = std::make_shared<std::vector<Level>>();
-    return [levels, &duplicate](int, json::parse_event_t event, json& parsed) {
-        auto& L = *levels;
-        auto pointer = [&] {
-            std::string p;
-            for (const Level& l : L) p += "/" + (l.object ? escape_token(l.key) : std::to_string(l.elements - 1));
-            return p;
-        };
-        auto begin_element = [&] {
-            if (!L.empty() && !L.back().object) ++L.back().elements;
-        };
-        switch (event) {
-            case json::parse_event_t::object_start:
-            case json::parse_event_t::array_start:
-                begin_element();
-                L.push_back({event == json::parse_event_t::object_start, {}, {}, 0});
-                break;
-            case json::parse_event_t::object_end:
-            case json::parse_event_t::array_end:
-                if (!L.empty()) L.pop_back();
-                break;
-            case json::parse_event_t::key:
-                if (!L.empty()) {
-                    L.back().key = parsed.get<std::string>();
-                    if (!L.back().keys.insert(L.back().key).second && duplicate.pointer.empty())
-                        duplicate = {pointer(), L.back().key};
-                }
-                break;
-            case json::parse_event_t::value:
-                begin_element();
-                break;
+class DuplicateKeySax {
+public:
+    DuplicateKeySax(json& root, RepeatedKey& duplicate) : dom_(root, true), duplicate_(duplicate) {}
+
+    bool null() { return element(), dom_.null(); }
+    bool boolean(bool v) { return element(), dom_.boolean(v); }
+    bool number_integer(json::number_integer_t v) { return element(), dom_.number_integer(v); }
+    bool number_unsigned(json::number_unsigned_t v) { return element(), dom_.number_unsigned(v); }
+    bool number_float(json::number_float_t v, const std::string& s) { return element(), dom_.number_float(v, s); }
+    bool string(std::string& v) { return element(), dom_.string(v); }
+    bool binary(json::binary_t& v) { return element(), dom_.binary(v); }
+    bool start_object(std::size_t n) {
+        element();
+        open(true);
+        return dom_.start_object(n);
+    }
+    bool key(std::string& k) {
+        Level& l = levels_[depth_ - 1];
+        if (!l.keys.insert(k).second && duplicate_.pointer.empty()) {
+            l.key = k;
+            duplicate_ = {pointer(), k};
         }
-        return true;
+        l.key = k;
+        return dom_.key(k);
+    }
+    bool end_object() { return --depth_, dom_.end_object(); }
+    bool start_array(std::size_t n) {
+        element();
+        open(false);
+        return dom_.start_array(n);
+    }
+    bool end_array() { return --depth_, dom_.end_array(); }
+    template <class Exception>
+    bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
+        return dom_.parse_error(position, token, ex);  // throws ex, as json::parse does
+    }
+
+private:
+    struct Level {
+        bool object = false;
+        std::unordered_set<std::string> keys;
+        std::string key;     // objects: the current key
+        size_t elements = 0; // arrays: elements begun so far
     };
-}
+    nlohmann::detail::json_sax_dom_parser<json> dom_;
+    RepeatedKey& duplicate_;
+    // Levels are kept when closed (depth_ says how many are open) so that the sets' buckets are
+    // reused by the next sibling instead of being allocated again.
+    std::vector<Level> levels_;
+    size_t depth_ = 0;
+
+    void element() {
+        if (depth_ > 0 && !levels_[depth_ - 1].object) ++levels_[depth_ - 1].elements;
+    }
+    void open(bool object) {
+        if (levels_.size() == depth_) levels_.emplace_back();
+        Level& l = levels_[depth_++];
+        l.object = object;
+        l.keys.clear();
+        l.key.clear();
+        l.elements = 0;
+    }
+    std::string pointer() const {
+        std::string p;
+        for (size_t i = 0; i < depth_; ++i)
+            p += "/" + (levels_[i].object ? escape_token(levels_[i].key) : std::to_string(levels_[i].elements - 1));
+        return p;
+    }
+};
 
 }  // namespace
 
@@ -740,7 +924,15 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
     json root;
     RepeatedKey duplicate;
     try {
-        root = json::parse(json_text, duplicate_key_finder(duplicate));
+        // A raw NUL byte is never valid JSON (inside strings it must be written \u0000), and
+        // nlohmann takes one for the end of the input, which would hide whatever follows it.
+        if (const size_t nul = json_text.find('\0'); nul != std::string::npos) {
+            auto [line, column] = line_column(json_text, nul + 1);
+            return Error{file_label + ":" + std::to_string(line) + ":" + std::to_string(column) +
+                         ": a raw NUL byte (JSON text cannot contain one; inside a string write \\u0000)"};
+        }
+        DuplicateKeySax sax(root, duplicate);
+        json::sax_parse(json_text, &sax, json::input_format_t::json, /*strict=*/true);
     } catch (const json::parse_error& e) {
         auto [line, column] = line_column(json_text, e.byte);
         return Error{file_label + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + parse_cause(e.what())};
@@ -761,8 +953,8 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
         return Error{file_label + ": " + cause};
     }
     if (!duplicate.pointer.empty())
-        return Error{file_label + ": " + duplicate.pointer + ": key '" + duplicate.key +
-                     "' appears twice in this object (a JSON parser keeps only one of them)"};
+        return Error{file_label + ": " + duplicate.pointer + ": key " + quote_input(duplicate.key) +
+                     " appears twice in this object (a JSON parser keeps only one of them)"};
     try {
         return Reader(file_label, base_dir, options.allow_outside).scene(root);
     } catch (const LoadFailure& f) {

@@ -171,6 +171,37 @@ double coverage_depth_range(const Camera& camera, const std::vector<WorldMesh>& 
     return std::min(far, camera.far);
 }
 
+namespace {
+
+int64_t shape_triangles(const Shape& shape) {
+    if (const auto* s = std::get_if<Sphere>(&shape)) return int64_t(2) * s->segments * (s->rings - 1);
+    if (std::holds_alternative<Quad>(shape)) return 2;
+    if (std::holds_alternative<Box>(shape)) return 12;
+    return int64_t(std::get<TriangleMesh>(shape).triangles.size());
+}
+
+}  // namespace
+
+int64_t scene_triangle_count(const Scene& scene) {
+    int64_t n = 0;
+    for (const Object& o : scene.objects) n += shape_triangles(o.shape);
+    return n;
+}
+
+Expected<bool> check_scene_size(const Scene& scene, const std::string& label) {
+    const int64_t n = scene_triangle_count(scene);
+    if (n <= kMaxSceneTriangles) return true;
+    size_t biggest = 0;
+    for (size_t i = 1; i < scene.objects.size(); ++i)
+        if (shape_triangles(scene.objects[i].shape) > shape_triangles(scene.objects[biggest].shape)) biggest = i;
+    const Object& o = scene.objects[biggest];
+    return Error{label + ": the " + std::to_string(scene.objects.size()) + " object(s) tessellate to " + std::to_string(n) +
+                 " triangles, more than the limit of " + std::to_string(kMaxSceneTriangles) +
+                 " (lower the spheres' segments and rings or the mesh sizes; the largest is object " +
+                 std::to_string(biggest) + " " + quote_input(o.name) + " with " + std::to_string(shape_triangles(o.shape)) +
+                 ")"};
+}
+
 size_t triangle_count(const std::vector<WorldMesh>& meshes) {
     size_t n = 0;
     for (const auto& m : meshes) n += m.triangles.size();

@@ -4,8 +4,10 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
+#include "scene/error.h"
 #include "scene/scene.h"
 
 namespace phongref {
@@ -27,6 +29,18 @@ std::vector<Vec3d> smooth_normals(const std::vector<Vec3d>& positions,
 // Every object of the scene in world space, in scene order.
 std::vector<WorldMesh> tessellate(const Scene& scene);
 size_t triangle_count(const std::vector<WorldMesh>& meshes);
+
+// The most triangles a scene may tessellate to (docs/cli.md, "Limits"): 2^25, one sphere at the
+// loader's largest tessellation (2 * 4096 * 4095 = 33,546,240) and no more. Measured at one such
+// sphere (issue 13; 2 shared cores): `info` peaks at 1.6 GB, `render` at 3.0 GB, `export --to
+// blender` at 4.5 GB, so every command's memory stays below 8 GiB; eight such spheres in a 1.2 KB
+// scene asked for 268M triangles and ended in std::bad_alloc.
+inline constexpr int64_t kMaxSceneTriangles = int64_t(1) << 25;
+// Triangles tessellate(scene) will make, counted from the shapes without tessellating any.
+int64_t scene_triangle_count(const Scene& scene);
+// Error "<label>: the objects tessellate to N triangles, more than the limit of M (lower ...)"
+// naming the objects with the most triangles; what every command checks before tessellating.
+Expected<bool> check_scene_size(const Scene& scene, const std::string& label);
 
 // The eye-space depth (along the view axis, as phongref's depth pass) up to which the exporters'
 // coverage passes encode depth in their blue channel as depth / range: the farthest vertex, at

@@ -4,6 +4,8 @@
 #pragma once
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "scene/error.h"
 
@@ -15,6 +17,27 @@ namespace phongref {
 // the temporary is removed.
 Expected<bool> write_file_atomically(const std::string& path,
                                      const std::function<bool(const std::string& temp, std::string& cause)>& write_to);
+// While an OutputBatch is alive on a thread, write_file_atomically on that thread writes the
+// temporary but leaves the rename to commit(): a command with several outputs (an image and its
+// passes, a multi-pass POV-Ray export) renames them only when every one has been written, and a
+// batch destroyed without commit() removes them, so a failure leaves none of them behind
+// (issue 13). Batches nest; the innermost takes the files.
+class OutputBatch {
+public:
+    OutputBatch();
+    ~OutputBatch();
+    OutputBatch(const OutputBatch&) = delete;
+    OutputBatch& operator=(const OutputBatch&) = delete;
+    // Renames every temporary to its target, in the order written. Error "<path>: cannot rename
+    // temporary file: <cause>"; the temporaries not yet renamed are removed.
+    Expected<bool> commit();
+    void add(std::string temp, std::string target);  // used by write_file_atomically
+
+private:
+    std::vector<std::pair<std::string, std::string>> files_;  // (temporary, target)
+    OutputBatch* outer_ = nullptr;
+};
+
 // The same for a text: error "<path>: cannot write[: <cause>]".
 Expected<bool> write_text_file_atomically(const std::string& path, const std::string& text);
 

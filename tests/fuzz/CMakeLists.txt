@@ -6,7 +6,9 @@
 #    is installed, the test fuzz_run (label `fuzz`), a short real fuzz run (run_fuzzers.sh);
 #  - with PHONGREF_FUZZ (Clang only; run_fuzzers.sh configures it in its own build folder):
 #    the libFuzzer executables fuzz_<target>.
-set(phongref_fuzz_targets scene_json gltf obj)
+set(phongref_fuzz_targets scene_json gltf obj command)
+# `command` (a whole command: load, tessellate, both exports) also needs the exporters.
+set(phongref_fuzz_libs_command phongref_exporters)
 
 if(PHONGREF_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -17,6 +19,7 @@ if(PHONGREF_FUZZ)
   # that libFuzzer stops and keeps the input.
   set(phongref_fuzz_flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_compile_options(phongref_core PRIVATE ${phongref_fuzz_flags})
+  target_compile_options(phongref_exporters PRIVATE ${phongref_fuzz_flags})
   add_library(phongref_fuzz_support STATIC fuzz_support.cpp)
   target_compile_options(phongref_fuzz_support PRIVATE ${phongref_fuzz_flags})
   target_link_libraries(phongref_fuzz_support PUBLIC phongref_core)
@@ -24,7 +27,7 @@ if(PHONGREF_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)
     target_compile_options(fuzz_${t} PRIVATE ${phongref_fuzz_flags})
     target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(fuzz_${t} PRIVATE phongref_fuzz_support)
+    target_link_libraries(fuzz_${t} PRIVATE phongref_fuzz_support ${phongref_fuzz_libs_${t}})
   endforeach()
 endif()
 
@@ -33,7 +36,7 @@ if(PHONGREF_BUILD_TESTS)
   target_link_libraries(phongref_fuzz_replay_support PUBLIC phongref_core)
   foreach(t ${phongref_fuzz_targets})
     add_executable(fuzz_${t}_replay fuzz_${t}.cpp replay_main.cpp)
-    target_link_libraries(fuzz_${t}_replay PRIVATE phongref_fuzz_replay_support)
+    target_link_libraries(fuzz_${t}_replay PRIVATE phongref_fuzz_replay_support ${phongref_fuzz_libs_${t}})
     add_test(NAME fuzz_replay_${t}
              COMMAND fuzz_${t}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
     set_tests_properties(fuzz_replay_${t} PROPERTIES TIMEOUT 300)

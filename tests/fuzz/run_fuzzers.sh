@@ -21,7 +21,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ -n "$source_dir" && -n "$build_dir" ]] || { echo "usage: run_fuzzers.sh --source REPO --build DIR [--cxx CXX] [--seconds N] [TARGET...]" >&2; exit 2; }
-[[ ${#targets[@]} -gt 0 ]] || targets=(scene_json gltf obj)
+[[ ${#targets[@]} -gt 0 ]] || targets=(scene_json gltf obj command)
 fuzz_dir="$source_dir/tests/fuzz"
 
 # -O1 -g without NDEBUG: fast enough to fuzz, asserts on, readable stack traces.

@@ -1,0 +1,284 @@
+// Issue 13 ("Faults and bad input"), the loader's side: each bad input the probe found is refused
+// with exit 3 and one line naming the file, the place and the cause, and the loader stays linear
+// in the size of what it reads. The command-side items (render, export, crossval) are in
+// faults_output_test.cpp.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "scene/import_scene.h"
+#include "scene/load_scene.h"
+#include "scene/read_file.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+// A small valid scene; tests put their bad parts into it.
+json base_scene() {
+    return json::parse(R"({"image": {"width": 32, "height": 24},
+        "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
+        "lights": [{"type": "point", "position": [3, 4, 5]}],
+        "materials": {"m": {"kd": [0.5, 0.5, 0.5]}},
+        "objects": [{"type": "sphere", "material": "m"}]})");
+}
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// `phongref info FILE`: its exit code and output.
+test::CommandResult info(const std::string& file) { return test::run(q(test::cli_path()) + " info " + q(file)); }
+
+// The output is one line (a final newline only) that starts "phongref: " and names the file.
+void expect_one_line_error(const test::CommandResult& r, const std::string& file) {
+    EXPECT_EQ(r.exit_code, 3) << r.output;
+    ASSERT_FALSE(r.output.empty());
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_EQ(r.output.back(), '\n');
+    EXPECT_EQ(r.output.rfind("phongref: ", 0), 0u) << r.output;
+    EXPECT_NE(r.output.find(file), std::string::npos) << r.output;
+}
+
+// ---- item 3: only regular files, bounded; an OBJ's mtllib is never opened ----
+
+TEST(FaultsLoad, DeviceAndFifoAreRefusedBeforeReading) {
+    // /dev/zero would be read forever; the refusal must come at once (the time bound only says
+    // "did not read the device": 10 s is far above the milliseconds a refusal takes).
+    const auto start = std::chrono::steady_clock::now();
+    const auto r = info("/dev/zero");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 10.0);
+    expect_one_line_error(r, "/dev/zero");
+    const std::string dir = test::make_temp_dir("faults_fifo");
+    const std::string fifo = dir + "/scene.json";
+    ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+    expect_one_line_error(info(fifo), fifo);  // opening a FIFO for reading would block forever
+}
+
+TEST(FaultsLoad, FileSizeLimitIsStated) {
+    const std::string dir = test::make_temp_dir("faults_size");
+    const std::string file = dir + "/big.json";
+    test::write_text(file, std::string(2000, ' '));
+    // 1000 bytes: below the file's 2000, so the limit must refuse it, naming the limit.
+    auto r = read_regular_file(file, 1000);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("1000"), std::string::npos) << r.error().message;
+}
+
+TEST(FaultsLoad, ObjMtllibNamingAFifoIsNeverOpened) {
+    const std::string dir = test::make_temp_dir("faults_mtllib");
+    ASSERT_EQ(mkfifo((dir + "/m.mtl").c_str(), 0600), 0);
+    test::write_text(dir + "/mesh.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    json s = base_scene();
+    s["objects"] = json::array({{{"type", "obj"}, {"material", "m"}, {"file", "mesh.obj"}}});
+    test::write_text(dir + "/s.json", s.dump());
+    // Reading the FIFO would block: `timeout 20` turns a hang into exit 124.
+    const auto r = test::run("timeout 20 " + q(test::cli_path()) + " info " + q(dir + "/s.json"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+TEST(FaultsLoad, DirectoryAsSceneSaysSo) {
+    const std::string dir = test::make_temp_dir("faults_dir");
+    fs::create_directories(dir + "/scene.json");
+    const auto r = info(dir + "/scene.json");
+    expect_one_line_error(r, dir + "/scene.json");
+    EXPECT_NE(r.output.find("directory"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("syntax"), std::string::npos) << r.output;
+}
+
+// ---- item 4: linear loading ----
+
+// A scene with n materials named m0 .. m{n-1}, the one object using the last.
+std::string many_materials(size_t n) {
+    std::string text = R"({"image": {"width": 8, "height": 8}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
+        "materials": {)";
+    for (size_t i = 0; i < n; ++i) text += (i ? ",\"m" : "\"m") + std::to_string(i) + "\":{\"kd\":0.5}";
+    return text + "}, \"objects\": [{\"type\": \"sphere\", \"material\": \"m" + std::to_string(n - 1) + "\"}]}";
+}
+
+double load_seconds(const std::string& text) {
+    const auto start = std::chrono::steady_clock::now();
+    auto s = load_scene_text(text, "many.json", ".");
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_TRUE(s) << s.error().message;
+    return t;
+}
+
+TEST(FaultsLoad, SiblingKeysLoadInLinearTime) {
+    // 20k took 2.2 s and 80k 55 s with the quadratic check (issue 13). Linear: 200k materials
+    // take ~10x the time of 20k; 40x allows for a loaded machine's noise without admitting the
+    // 100x a quadratic check would take.
+    const double small = load_seconds(many_materials(20000));
+    const double large = load_seconds(many_materials(200000));
+    EXPECT_LT(large, 40 * std::max(small, 0.005)) << "20k: " << small << " s, 200k: " << large << " s";
+    // And an absolute figure: the quadratic check took 55 s for 80k; 200k measured 2.2 s here
+    // with the machine's two cores shared by four builds, so 6 s still separates the two.
+    EXPECT_LT(large, 6.0);
+}
+
+TEST(FaultsLoad, DuplicateKeysStillFoundWithEscapedPointer) {
+    const std::string text = R"({"image": {"width": 8, "height": 8}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
+        "materials": {"a/b~c": {"kd": 0.5, "kd": 0.2}}, "objects": [{"type": "box"}, {"type": "box", "n": [1, {"x": 1, "x": 2}]}]})";
+    auto s = load_scene_text(text, "dup.json", ".");
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().message, "dup.json: /materials/a~1b~0c/kd: key 'kd' appears twice in this object (a JSON parser keeps only one of them)");
+    const std::string inner = R"({"objects": [{"type": "box"}, {"type": "box", "n": [1, {"x": 1, "x": 2}]}]})";
+    auto t = load_scene_text(inner, "dup.json", ".");
+    ASSERT_FALSE(t);
+    EXPECT_NE(t.error().message.find("dup.json: /objects/1/n/1/x: key 'x' appears twice"), std::string::npos) << t.error().message;
+}
+
+TEST(FaultsLoad, LongUnknownNameIsAnsweredQuickly) {
+    json s = base_scene();
+    for (int i = 0; i < 2000; ++i) s["materials"]["m" + std::to_string(i) + std::string(100, 'a')] = json::object();
+    s["objects"][0]["material"] = std::string(100000, 'a');
+    const auto start = std::chrono::steady_clock::now();
+    auto r = load_scene_text(s.dump(), "long.json", ".");
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_FALSE(r);
+    // 18.7 s against one candidate before (issue 13); a bounded comparison takes milliseconds,
+    // so 1 s says "bounded" with room for a slow machine.
+    EXPECT_LT(t, 1.0);
+    // The message quotes at most kMaxQuotedBytes (120) of the name and lists at most 12
+    // candidates of at most 120 bytes each: below 2000 bytes.
+    EXPECT_LT(r.error().message.size(), 2000u) << r.error().message.size();
+    EXPECT_NE(r.error().message.find("(100000 bytes)"), std::string::npos);
+    EXPECT_NE(r.error().message.find("more)"), std::string::npos) << r.error().message.substr(0, 400);
+}
+
+// ---- item 6: world positions after transforms ----
+
+TEST(FaultsLoad, TransformsBeyondTheBoundAreRefusedNamingTheObject) {
+    json s = base_scene();
+    s["objects"][0]["name"] = "huge ball";
+    s["objects"][0]["transform"] = json::array({{{"scale", 1e12}}, {{"scale", 1e12}}, {{"scale", 1e12}}});
+    auto r = load_scene_text(s.dump(), "t.json", ".");
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("t.json: /objects/0/transform: object 'huge ball' reaches 1e+36"), std::string::npos)
+        << r.error().message;
+    // A mesh vertex translated beyond the bound, and a box: the same check.
+    s["objects"][0] = {{"type", "mesh"}, {"material", "m"}, {"positions", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}},
+                       {"triangles", {{0, 1, 2}}}, {"transform", {{{"translate", {0, 1e12, 0}}}}}};
+    r = load_scene_text(s.dump(), "t.json", ".");
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("beyond the supported magnitude 1e12"), std::string::npos) << r.error().message;
+    // At the bound itself it loads: the check is the input numbers' bound, not a tighter one.
+    s["objects"][0]["transform"] = {{{"translate", {0, 1e12 - 1, 0}}}};
+    EXPECT_TRUE(load_scene_text(s.dump(), "t.json", "."));
+}
+
+// ---- item 7: one sanitised line ----
+
+TEST(FaultsLoad, ControlCharactersInInputAreEscaped) {
+    const std::string dir = test::make_temp_dir("faults_escape");
+    json s = base_scene();
+    s["objects"][0]["material"] = "x\x1b]0;TITLE\x07\nsecond line";
+    test::write_text(dir + "/esc.json", s.dump());
+    const auto r = info(dir + "/esc.json");
+    expect_one_line_error(r, "esc.json");
+    EXPECT_EQ(r.output.find('\x1b'), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find('\x07'), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("x\\x1b]0;TITLE\\x07\\nsecond line"), std::string::npos) << r.output;
+}
+
+TEST(FaultsLoad, EscapedNulInAKeyKeepsTheCause) {
+    const std::string dir = test::make_temp_dir("faults_nulkey");
+    std::string text = base_scene().dump();
+    text.insert(1, "\"ob\\u0000jects\": 1, ");
+    test::write_text(dir + "/nul.json", text);
+    const auto r = info(dir + "/nul.json");
+    expect_one_line_error(r, "nul.json");
+    // The cause after the NUL reaches the terminal: "unknown key", escaped as \x00.
+    EXPECT_NE(r.output.find("/ob\\x00jects: unknown key 'ob\\x00jects'"), std::string::npos) << r.output;
+}
+
+TEST(FaultsLoad, ManyCandidatesAreNotAllListed) {
+    json s = base_scene();
+    for (int i = 0; i < 20000; ++i) s["materials"]["m" + std::to_string(i)] = json::object();
+    s["objects"][0]["material"] = "zzzzzzzz";
+    auto r = load_scene_text(s.dump(), "many.json", ".");
+    ASSERT_FALSE(r);
+    // 149 KB with every name listed (issue 13); twelve names of a few bytes fit in 400.
+    EXPECT_LT(r.error().message.size(), 400u) << r.error().message;
+    EXPECT_NE(r.error().message.find("and 19989 more"), std::string::npos) << r.error().message;
+}
+
+// ---- item 9: malformed OBJ data ----
+
+TEST(FaultsLoad, MalformedObjVerticesAndIndicesAreErrorsWithLine) {
+    const std::string dir = test::make_temp_dir("faults_obj");
+    const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    const std::pair<const char*, std::string> cases[] = {
+        {"nan", head + "v nan 0 0\nf 1 2 3\n"},      {"inf", head + "v inf 0 0\nf 1 2 3\n"},
+        {"abc", head + "v a b c\nf 1 2 3\n"},        {"two", head + "v 1 2\nf 1 2 3\n"},
+        {"wrap", head + "f 1 2 4294967297\n"},       {"wrap64", head + "f 1 2 18446744073709551617\n"},
+    };
+    for (const auto& [name, text] : cases) {
+        const std::string obj = dir + "/" + name + ".obj";
+        test::write_text(obj, text);
+        json s = base_scene();
+        s["objects"][0] = {{"type", "obj"}, {"material", "m"}, {"file", std::string(name) + ".obj"}};
+        test::write_text(dir + "/" + name + ".json", s.dump());
+        const auto r = info(dir + "/" + name + ".json");
+        expect_one_line_error(r, std::string(name) + ".json");
+        // The OBJ's own line: 4 for the bad vertex or face.
+        EXPECT_NE(r.output.find(obj + ":4: "), std::string::npos) << name << ": " << r.output;
+        // And the OBJ read as a scene of its own (the native importer) agrees.
+        const auto direct = info(obj);
+        EXPECT_EQ(direct.exit_code, 3) << name << ": " << direct.output;
+        EXPECT_NE(direct.output.find(":4: "), std::string::npos) << name << ": " << direct.output;
+    }
+}
+
+// ---- item 12: NUL bytes ----
+
+TEST(FaultsLoad, RawNulAfterTheDocumentIsAnError) {
+    const std::string dir = test::make_temp_dir("faults_rawnul");
+    std::string text = base_scene().dump() + std::string(1, '\0') + "garbage";
+    test::write_text(dir + "/s.json", text);
+    const auto r = info(dir + "/s.json");
+    expect_one_line_error(r, "s.json");
+    EXPECT_NE(r.output.find("NUL"), std::string::npos) << r.output;
+}
+
+TEST(FaultsLoad, NulInObjPathIsAnError) {
+    const std::string dir = test::make_temp_dir("faults_nulpath");
+    test::write_text(dir + "/mesh.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    json s = base_scene();
+    s["objects"][0] = {{"type", "obj"}, {"material", "m"}, {"file", std::string("mesh.obj\0junk", 13)}};
+    test::write_text(dir + "/s.json", s.dump());
+    const auto r = info(dir + "/s.json");
+    expect_one_line_error(r, "s.json");
+    EXPECT_NE(r.output.find("/objects/0/file: file name 'mesh.obj\\x00junk' contains a NUL byte"), std::string::npos)
+        << r.output;
+}
+
+// ---- item 10 (loader side): the total triangle count is bounded before tessellating ----
+
+TEST(FaultsLoad, TotalTrianglesAreBoundedBeforeTessellating) {
+    const std::string dir = test::make_temp_dir("faults_triangles");
+    json s = base_scene();
+    s["objects"] = json::array();
+    // Eight spheres at the largest tessellation: 268M triangles, a 1.2 KB file that exhausted
+    // memory (issue 13). The refusal comes before any tessellation, so in well under the ~24 s
+    // info took for one such sphere: 10 s.
+    for (int i = 0; i < 8; ++i) s["objects"].push_back({{"type", "sphere"}, {"material", "m"}, {"segments", 4096}, {"rings", 4096}});
+    test::write_text(dir + "/eight.json", s.dump());
+    const auto start = std::chrono::steady_clock::now();
+    const auto r = info(dir + "/eight.json");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 10.0);
+    expect_one_line_error(r, "eight.json");
+    EXPECT_NE(r.output.find("268369920 triangles, more than the limit of 33554432"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("lower the spheres' segments and rings"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("bad_alloc"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace phongref
