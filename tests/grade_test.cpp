@@ -15,6 +15,7 @@
 #include "grade/grade.h"
 #include "grade/grade_report.h"
 #include "scene/load_scene.h"
+#include "scene/tessellate.h"
 #include "scenegen/random_scene.h"
 #include "support.h"
 
@@ -249,6 +250,85 @@ TEST(Grade, ExampleClassOfCorrectShiftedSupersampledAndMistakenRenders) {
     // Beyond the image as a whole, each mistake costs a criterion of its own in some scene.
     for (Mistake m : kAllMistakes)
         if (!specific(m).empty()) EXPECT_TRUE(specific_failed.count(m)) << mistake_name(m) << " fails only the overall criterion";
+}
+
+// A student's icosphere, built as student code often builds it and not as phongref does: each
+// face of the icosahedron (the standard orientation, vertices the cyclic permutations of
+// (0, +-1, +-phi)) cut into a triangular grid of 2^level steps per edge, every grid point then
+// pushed out to the sphere. From level 2 on its vertices differ from recursive halving's.
+TriangleMesh grid_icosphere(const Sphere& s, int level) {
+    const TriangleMesh base = icosphere(s, 0);
+    const int n = 1 << level;
+    TriangleMesh m;
+    std::map<std::array<long long, 3>, uint32_t> index;  // shared edge points, by rounded direction
+    auto add = [&](Vec3d d) {
+        d = normalize(d);
+        const std::array<long long, 3> key = {std::llround(d.x * 1e9), std::llround(d.y * 1e9), std::llround(d.z * 1e9)};
+        auto [it, fresh] = index.try_emplace(key, uint32_t(m.positions.size()));
+        if (fresh) {
+            m.positions.push_back(s.center + s.radius * d);
+            m.normals.push_back(d);
+        }
+        return it->second;
+    };
+    for (const auto& f : base.triangles) {
+        const Vec3d a = base.normals[f[0]], b = base.normals[f[1]], c = base.normals[f[2]];
+        auto at = [&](int i, int j) { return add(a + (b - a) * (double(i) / n) + (c - a) * (double(j) / n)); };
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; i + j < n; ++j) {
+                m.triangles.push_back({at(i, j), at(i + 1, j), at(i, j + 1)});
+                if (i + j + 1 < n) m.triangles.push_back({at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)});
+            }
+    }
+    return m;
+}
+
+// Where the assignment allows icospheres (sphere-meshes = ["uv", "icosphere"]), a student who
+// draws each sphere as an icosphere of the matched level, built their own way, loses nothing;
+// where it does not, the same images lose points on the coarse sphere (so the option is what
+// forgives them); and every mistake is still caught and diagnosed with the option on.
+TEST(Grade, IcospheresPassWhereTheAssignmentAllowsThem) {
+    const std::string dir = test::make_temp_dir("grade-icosphere");
+    std::string toml = test::read_text(example());
+    const std::string scenes = test::source_dir() + "/examples/assignment/scenes/";
+    const std::string relative = "file = \"scenes/";
+    for (size_t k; (k = toml.find(relative)) != std::string::npos;) toml.replace(k, relative.size(), "file = \"" + scenes);
+    toml.replace(toml.find("[[scenes]]"), 0, "sphere-meshes = [\"uv\", \"icosphere\"]\n\n");
+    test::write_text(dir + "/ico.toml", toml);
+    auto allowed = load_assignment(dir + "/ico.toml");
+    ASSERT_TRUE(allowed) << allowed.error().message;
+    const Assignment stated = load_example();
+    const std::string root = dir + "/class";
+    bool coarse_lost = false;
+    int spheres = 0;
+    for (size_t si = 0; si < allowed->scenes.size(); ++si) {
+        const AssignmentScene& sc = allowed->scenes[si];
+        Scene ico = sc.scene;
+        for (Object& o : ico.objects)
+            if (const auto* sp = std::get_if<Sphere>(&o.shape)) {
+                const Sphere sphere = *sp;
+                o.shape = grid_icosphere(sphere, icosphere_level_matching(sphere));
+                ++spheres;
+            }
+        write_png(root + "/ico/" + sc.image, render(ico).color);
+    }
+    ASSERT_GT(spheres, 0);
+    auto c = grade_class(*allowed, root);
+    ASSERT_TRUE(c) << c.error().message;
+    expect_full_marks(student(*c, "ico"));
+    auto without = grade_class(stated, root);
+    ASSERT_TRUE(without) << without.error().message;
+    for (const SceneGrade& g : student(*without, "ico").scenes) coarse_lost = coarse_lost || g.score < g.possible;
+    EXPECT_TRUE(coarse_lost) << "no scene of the example tells an icosphere from its UV sphere: the test shows nothing";
+    // The band's widening must not hide a mistake.
+    const auto mistakes = every_mistake();
+    const std::string mdir = dir + "/mistakes";
+    write_class(*allowed, mdir, mistakes);
+    auto m = grade_class(*allowed, mdir);
+    ASSERT_TRUE(m) << m.error().message;
+    for (const char* id : {"correct", "aa4", "shift-x", "shift-y"}) expect_full_marks(student(*m, id));
+    // As in the example class test: most of the 64 (scene, mistake) pairs stay visible.
+    EXPECT_GT(check_mistakes(*allowed, *m, mistakes), 30);
 }
 
 // Generated scenes (the cross-validation's random scenes, at the size of an assignment): correct,

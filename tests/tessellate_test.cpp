@@ -129,6 +129,43 @@ TEST(Tessellate, SphereIsClosedAndWoundOutward) {
     }
 }
 
+// The icosphere: 20 * 4^L triangles, closed and wound outward, vertices on the sphere with their
+// exact directions as normals, and its volume approaching the sphere's from below. An inscribed
+// polyhedron whose edges halve at each level loses volume as the square of the edge length, so
+// the deficit falls by 4 per level in the limit (3.5 to 4.5 allowed from level 2, where the
+// projection of midpoints onto the sphere has settled the edge lengths to within 10%).
+TEST(Tessellate, IcosphereIsClosedOnTheSphereAndConverges) {
+    const Sphere sphere{{0.5, -1, 2}, 1.5, 8, 4};
+    const double exact = 4.0 / 3.0 * std::numbers::pi * 1.5 * 1.5 * 1.5;
+    double last_deficit = 0;
+    for (int level = 0; level <= 5; ++level) {
+        const std::string what = "icosphere level " + std::to_string(level);
+        const TriangleMesh m = icosphere(sphere, level);
+        EXPECT_EQ(m.triangles.size(), size_t(20) << (2 * level)) << what;
+        // Euler: V - E + F = 2 with E = 3F / 2.
+        EXPECT_EQ(m.positions.size(), m.triangles.size() / 2 + 2) << what;
+        expect_ccw_from_outside(m, what);
+        expect_closed(m, what);
+        for (size_t i = 0; i < m.positions.size(); ++i) {
+            const Vec3d d = m.positions[i] - sphere.center;
+            EXPECT_NEAR(length(d), sphere.radius, kOnSphereRel * sphere.radius) << what;
+            EXPECT_NEAR(length(m.normals[i] - d / sphere.radius), 0, kOnSphereRel) << what;
+        }
+        const double deficit = exact - signed_volume(m);
+        EXPECT_GT(deficit, 0) << what;
+        if (level >= 2) {
+            EXPECT_GT(last_deficit / deficit, 3.5) << what;
+            EXPECT_LT(last_deficit / deficit, 4.5) << what;
+        }
+        last_deficit = deficit;
+    }
+    // Nearest in ratio: 8 x 4 is 48 triangles (level 1: 80; level 0: 20, 2.4x off against 1.7x),
+    // 64 x 32 is 3968 (level 4: 5120, 1.29x; level 3: 1280, 3.1x), 10 x 5 is 80 (level 1 exactly).
+    EXPECT_EQ(icosphere_level_matching(sphere), 1);
+    EXPECT_EQ(icosphere_level_matching(Sphere{{0, 0, 0}, 1, 64, 32}), 4);
+    EXPECT_EQ(icosphere_level_matching(Sphere{{0, 0, 0}, 1, 10, 5}), 1);
+}
+
 TEST(Tessellate, QuadIsTwoTrianglesWithTheGivenFrame) {
     const Quad q{{1, 2, 3}, {0, 0, 1}, {0, 1, 0}, {4, 2}};  // u = +Y, so v = n x u = -X
     TriangleMesh m = tessellate(Shape{q});

@@ -1,5 +1,7 @@
 #include "grade/assignment.h"
 
+#include "scene/tessellate.h"
+
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
@@ -139,9 +141,25 @@ bool is_plain_name(const std::string& s) {
     return true;
 }
 
+// The scene with every sphere drawn as the icosphere of the nearest triangle count; none when the
+// scene has no sphere.
+std::optional<Scene> with_icospheres(const Scene& scene) {
+    Scene out = scene;
+    bool any = false;
+    for (Object& o : out.objects)
+        if (const auto* sphere = std::get_if<Sphere>(&o.shape)) {
+            const Sphere s = *sphere;
+            o.shape = icosphere(s, icosphere_level_matching(s));
+            any = true;
+        }
+    if (!any) return std::nullopt;
+    return out;
+}
+
 Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder, const ImportOptions& options) {
     if (!j.is_object()) return r.error("(top)", "expected a table of settings");
-    if (auto e = only_keys(r, j, "", {"title", "encoding", "width", "height", "scenes", "rubric", "rules", "diagnosis"}))
+    if (auto e = only_keys(r, j, "", {"title", "encoding", "width", "height", "sphere-meshes", "scenes", "rubric", "rules",
+                                     "diagnosis"}))
         return *e;
     Assignment a;
     a.path = r.file;
@@ -165,6 +183,25 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
         (std::string(key) == "width" ? a.width : a.height) = int(v.get<int64_t>());
     }
     if (int64_t(a.width) * a.height > kMaxImagePixels) return r.error("width", "the image is too large");
+
+    // The meshes a student may draw each sphere with: its UV tessellation as the scene states it,
+    // and optionally the icosphere of the nearest triangle count (docs/grading.md).
+    bool icospheres = false;
+    if (j.contains("sphere-meshes")) {
+        const json& m = j["sphere-meshes"];
+        if (!m.is_array() || m.empty() || m.size() > 2)
+            return r.error("sphere-meshes", "expected [\"uv\"] or [\"uv\", \"icosphere\"]");
+        bool uv = false;
+        for (size_t i = 0; i < m.size(); ++i) {
+            auto v = string_at(r, m[i], "sphere-meshes[" + std::to_string(i) + "]");
+            if (!v) return v.error();
+            if (*v == "uv") uv = true;
+            else if (*v == "icosphere") icospheres = true;
+            else return r.error("sphere-meshes[" + std::to_string(i) + "]", "expected \"uv\" or \"icosphere\", not \"" + *v + "\"");
+        }
+        // The reference is phongref's render of the scene as stated, which draws UV spheres.
+        if (!uv) return r.error("sphere-meshes", "the list must hold \"uv\", the tessellation the scene states");
+    }
 
     if (!j.contains("scenes") || !j["scenes"].is_array() || j["scenes"].empty())
         return r.error("scenes", "expected a non-empty list of scenes");
@@ -205,6 +242,8 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
         // Students render at the assignment's size; the scene's own is replaced (docs/grading.md).
         scene.scene.camera.width = a.width;
         scene.scene.camera.height = a.height;
+        if (icospheres)
+            if (auto alt = with_icospheres(scene.scene)) scene.alternatives.push_back(std::move(*alt));
         a.scenes.push_back(std::move(scene));
     }
 

@@ -59,6 +59,9 @@ struct AssignmentScene {
     std::string file;    // the scene file, resolved against the assignment's folder
     std::string image;   // the file name each student's folder holds for it
     Scene scene;         // loaded, with the assignment's image size
+    // The same scene as other correct submissions may draw it (spheres as icospheres, where the
+    // assignment's sphere-meshes allows them): the tolerance band takes in their renders too.
+    std::vector<Scene> alternatives;
 };
 
 struct Assignment {

@@ -963,6 +963,18 @@ int64_t count_outside_band(const Image& image, const Band& band, const Image& co
     return n;
 }
 
+namespace {
+
+// band becomes the union of band and other, pixel by pixel.
+void widen_band(Band& band, const Band& other) {
+    for (size_t k = 0; k < band.lo.size(); ++k) {
+        band.lo.data()[k] = std::min(band.lo.data()[k], other.lo.data()[k]);
+        band.hi.data()[k] = std::max(band.hi.data()[k], other.hi.data()[k]);
+    }
+}
+
+}  // namespace
+
 SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     SceneReference ref;
     ref.scene = &scene;
@@ -981,11 +993,11 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
         RenderOptions aa;
         aa.aa = 4;
         aa.threads = 1;
-        const Band fine = make_band(render(scene.scene, aa).color, encoding);
-        for (size_t k = 0; k < ref.band.lo.size(); ++k) {
-            ref.band.lo.data()[k] = std::min(ref.band.lo.data()[k], fine.lo.data()[k]);
-            ref.band.hi.data()[k] = std::max(ref.band.hi.data()[k], fine.hi.data()[k]);
-        }
+        widen_band(ref.band, make_band(render(scene.scene, aa).color, encoding));
+        // What another correct drawing of the scene shows (spheres as icospheres), at 1 sample.
+        RenderOptions one;
+        one.threads = 1;
+        for (const Scene& alternative : scene.alternatives) widen_band(ref.band, make_band(render(alternative, one).color, encoding));
     }
     const Image ids = object_id_image(scene.scene, 1);
     const int w = ids.width(), h = ids.height();

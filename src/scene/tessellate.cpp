@@ -3,6 +3,7 @@
 #include "scene/tessellate.h"
 
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <utility>
 
@@ -48,6 +49,61 @@ TriangleMesh uv_sphere(const Sphere& s) {
     for (int j = 0; j < S; ++j) m.triangles.push_back({ring(R - 1, j), ring(R - 1, j + 1), south});
     return m;
 }
+
+}  // namespace
+
+// The regular icosahedron's 12 vertices are the cyclic permutations of (0, +-1, +-phi), phi the
+// golden ratio; each of its 20 faces is split into 4^subdivisions triangles by halving edges, and
+// every new vertex is pushed out to the sphere. Shared edges share their midpoints, so the mesh
+// is closed and its normals (the exact directions) are continuous.
+TriangleMesh icosphere(const Sphere& s, int subdivisions) {
+    const double phi = (1 + std::sqrt(5.0)) / 2;
+    std::vector<Vec3d> d = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0},
+                            {0, -1, phi}, {0, 1, phi}, {0, -1, -phi}, {0, 1, -phi},
+                            {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
+    for (Vec3d& v : d) v = normalize(v);
+    std::vector<std::array<uint32_t, 3>> faces = {
+        {0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+        {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+        {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    for (int level = 0; level < subdivisions; ++level) {
+        std::map<std::pair<uint32_t, uint32_t>, uint32_t> midpoint;
+        auto mid = [&](uint32_t a, uint32_t b) {
+            const auto key = std::minmax(a, b);
+            auto [it, fresh] = midpoint.try_emplace(key, uint32_t(d.size()));
+            if (fresh) d.push_back(normalize(d[a] + d[b]));
+            return it->second;
+        };
+        std::vector<std::array<uint32_t, 3>> finer;
+        finer.reserve(faces.size() * 4);
+        for (const auto& f : faces) {
+            const uint32_t ab = mid(f[0], f[1]), bc = mid(f[1], f[2]), ca = mid(f[2], f[0]);
+            finer.push_back({f[0], ab, ca});
+            finer.push_back({f[1], bc, ab});
+            finer.push_back({f[2], ca, bc});
+            finer.push_back({ab, bc, ca});
+        }
+        faces = std::move(finer);
+    }
+    TriangleMesh m;
+    for (const Vec3d& v : d) {
+        m.positions.push_back(s.center + s.radius * v);
+        m.normals.push_back(v);
+    }
+    m.triangles = std::move(faces);
+    return m;
+}
+
+int icosphere_level_matching(const Sphere& s) {
+    // Nearest in ratio: |ln(20 4^L / T)| smallest.
+    const double uv = 2.0 * s.segments * (s.rings - 1);
+    int best = 0;
+    for (int level = 1; level <= kMaxIcosphereLevel; ++level)
+        if (std::abs(std::log(20 * std::pow(4.0, level) / uv)) < std::abs(std::log(20 * std::pow(4.0, best) / uv))) best = level;
+    return best;
+}
+
+namespace {
 
 // Rectangle c +- (w/2) u +- (h/2) v with v = n x u, so (u, v, n) is right-handed and the
 // corners in the order (-,-), (+,-), (+,+), (-,+) wind counter-clockwise about n.

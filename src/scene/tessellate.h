@@ -22,6 +22,13 @@ struct WorldMesh {
 
 // Object-space tessellation of one shape (normals unit; computed where the shape has none).
 TriangleMesh tessellate(const Shape& shape);
+// The sphere as an icosphere instead of its UV tessellation: the icosahedron with each face split
+// into 4^subdivisions triangles (20 * 4^subdivisions in all), vertices on the sphere, normals the
+// exact directions. What a student may draw where an assignment allows it (docs/grading.md).
+TriangleMesh icosphere(const Sphere& sphere, int subdivisions);
+inline constexpr int kMaxIcosphereLevel = 8;  // 1,310,720 triangles
+// The level whose triangle count is nearest, in ratio, the sphere's UV tessellation's.
+int icosphere_level_matching(const Sphere& sphere);
 // Area-weighted smooth vertex normals; degenerate triangles contribute nothing, and a vertex
 // touched only by degenerate triangles gets (0, 1, 0) rather than NaN.
 std::vector<Vec3d> smooth_normals(const std::vector<Vec3d>& positions,
