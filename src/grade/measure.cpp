@@ -880,19 +880,6 @@ Image displayable(const Image& linear, Encoding encoding) {
 }
 
 namespace {
-const std::array<double, 257>& srgb_cell_edges();
-}
-
-double quantisation(double v, Encoding encoding) {
-    if (encoding == Encoding::linear_exr) return std::abs(v) * 0x1p-11;
-    // An image value v with 8-bit code c can be read back as anything in the cell of c.
-    const auto& edge = srgb_cell_edges();
-    const double c = std::clamp(v, 0.0, 1.0);
-    const int code = srgb_encode_8bit(float(c));
-    return std::max({edge[size_t(code) + 1] - c, c - edge[size_t(code)], 0.0});
-}
-
-namespace {
 
 // The 8-bit cells of quantisation(): edge[c] to edge[c + 1] read back as code c.
 const std::array<double, 257>& srgb_cell_edges() {
@@ -905,6 +892,19 @@ const std::array<double, 257>& srgb_cell_edges() {
     }();
     return edge;
 }
+
+}  // namespace
+
+double quantisation(double v, Encoding encoding) {
+    if (encoding == Encoding::linear_exr) return std::abs(v) * 0x1p-11;
+    // An image value v with 8-bit code c can be read back as anything in the cell of c.
+    const auto& edge = srgb_cell_edges();
+    const double c = std::clamp(v, 0.0, 1.0);
+    const int code = srgb_encode_8bit(float(c));
+    return std::max({edge[size_t(code) + 1] - c, c - edge[size_t(code)], 0.0});
+}
+
+namespace {
 
 // v - quantisation(v) and v + quantisation(v), without computing the quantisation twice.
 void widen(double v, Encoding encoding, float& lo, float& hi) {
