@@ -93,9 +93,15 @@ file(GLOB runreport_sources CONFIGURE_DEPENDS src/runreport/*.cpp)
 add_library(phongref_runreport STATIC ${runreport_sources})
 target_link_libraries(phongref_runreport PUBLIC phongref_core)
 
+# The work-precision study (docs/study.md): sweeps each renderer's cost knob against the analytic
+# reference; drives the renderer, the exporters and the external runners, as crossval does.
+file(GLOB study_sources CONFIGURE_DEPENDS src/study/*.cpp)
+add_library(phongref_study STATIC ${study_sources})
+target_link_libraries(phongref_study PUBLIC phongref_crossval)
+
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})
-target_link_libraries(phongref PRIVATE phongref_crossval phongref_grade phongref_runreport CLI11::CLI11)
+target_link_libraries(phongref PRIVATE phongref_crossval phongref_grade phongref_runreport phongref_study CLI11::CLI11)
 target_compile_definitions(phongref PRIVATE PHONGREF_VERSION="${PROJECT_VERSION}")
 # `crossval --random` draws meshes from the repository's reference meshes unless --meshes says otherwise.
 target_compile_definitions(phongref PRIVATE PHONGREF_MESH_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference_scenes/meshes")
@@ -108,7 +114,7 @@ if(PHONGREF_BUILD_TESTS)
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_executable(${test_name} ${test_source} tests/support.cpp)
-    target_link_libraries(${test_name} PRIVATE phongref_crossval phongref_grade phongref_runreport GTest::gtest_main)
+    target_link_libraries(${test_name} PRIVATE phongref_crossval phongref_grade phongref_runreport phongref_study GTest::gtest_main)
     target_compile_definitions(${test_name} PRIVATE
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")
@@ -118,6 +124,10 @@ if(PHONGREF_BUILD_TESTS)
     set(test_labels "")
     if(test_name STREQUAL "random_crossval_test")
       set(test_labels "random")
+    endif()
+    # The study's POV-Ray and Cycles sweeps (about 20 s): `ctest -LE study_external` skips them.
+    if(test_name STREQUAL "study_external_test")
+      set(test_labels "study_external")
     endif()
     gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${test_labels}")
   endforeach()

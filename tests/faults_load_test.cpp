@@ -118,9 +118,7 @@ TEST(FaultsLoad, SiblingKeysLoadInLinearTime) {
     const double small = load_seconds(many_materials(20000));
     const double large = load_seconds(many_materials(200000));
     EXPECT_LT(large, 40 * std::max(small, 0.005)) << "20k: " << small << " s, 200k: " << large << " s";
-    // And an absolute figure: the quadratic check took 55 s for 80k; 200k measured 2.2 s here
-    // with the machine's two cores shared by four builds, so 6 s still separates the two.
-    EXPECT_LT(large, 6.0);
+    // The speed goal itself (10^6 materials) is bench/load_bench.cpp's, not a test's.
 }
 
 TEST(FaultsLoad, DuplicateKeysStillFoundWithEscapedPointer) {
@@ -133,6 +131,52 @@ TEST(FaultsLoad, DuplicateKeysStillFoundWithEscapedPointer) {
     auto t = load_scene_text(inner, "dup.json", ".");
     ASSERT_FALSE(t);
     EXPECT_NE(t.error().message.find("dup.json: /objects/1/n/1/x: key 'x' appears twice"), std::string::npos) << t.error().message;
+}
+
+// The top-level materials are read one by one while parsing, outside the tree (bench/README.md,
+// "Loading a large scene"): their repeated names, their order and their errors must still be what
+// the tree gave. Each case here is one way that reading could differ.
+TEST(FaultsLoad, MaterialsReadWhileParsingKeepTheTreesBehaviour) {
+    const std::string head = R"({"image": {"width": 8, "height": 8}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40}, )";
+    // A repeated material name is a repeated key, at its pointer.
+    auto a = load_scene_text(head + R"("materials": {"x": {}, "y": {}, "x": {"kd": 1}}, "objects": []})", "m.json", ".");
+    ASSERT_FALSE(a);
+    EXPECT_EQ(a.error().message, "m.json: /materials/x: key 'x' appears twice in this object (a JSON parser keeps only one of them)");
+    // The first repeat in the document is reported, whether it is among the materials or not.
+    auto b = load_scene_text(head + R"("materials": {"x": {}, "x": {}}, "objects": [], "objects": []})", "m.json", ".");
+    ASSERT_FALSE(b);
+    EXPECT_NE(b.error().message.find("/materials/x: key 'x'"), std::string::npos) << b.error().message;
+    auto c = load_scene_text(R"({"objects": [], "objects": [], )" + head.substr(1) + R"("materials": {"x": {}, "x": {}}})", "m.json", ".");
+    ASSERT_FALSE(c);
+    EXPECT_NE(c.error().message.find("/objects: key 'objects'"), std::string::npos) << c.error().message;
+    // A syntax error after a bad material is reported first (the tree was parsed whole first).
+    auto d = load_scene_text(head + R"("materials": {"x": {"kd": -1}}, "objects": [}})", "m.json", ".");
+    ASSERT_FALSE(d);
+    EXPECT_NE(d.error().message.find("m.json:1:"), std::string::npos) << d.error().message;
+    // Of two bad materials the first in name order is reported ("a" < "b", though "b" comes first),
+    // and only after the sections read before the materials (an unknown shading here).
+    auto e = load_scene_text(head + R"("materials": {"b": {"kd": -1}, "a": {"ks": -1}}, "objects": []})", "m.json", ".");
+    ASSERT_FALSE(e);
+    EXPECT_NE(e.error().message.find("m.json: /materials/a/ks: "), std::string::npos) << e.error().message;
+    auto f = load_scene_text(head + R"("shading": "none", "materials": {"b": {"kd": -1}}, "objects": []})", "m.json", ".");
+    ASSERT_FALSE(f);
+    EXPECT_NE(f.error().message.find("/shading"), std::string::npos) << f.error().message;
+    // Materials are indexed in name order (byte order: "m10" < "m2"), as objects name them;
+    // "m9" and "m9x" share their first bytes, which the sort's 8-byte prefix must not confuse.
+    auto g = load_scene_text(head + R"("materials": {"m2": {"kd": 0.2}, "m10": {"kd": 0.1}, "m9x": {"kd": 0.4}, "m9": {"kd": 0.3},
+        "longer-than-8-b": {"kd": 0.6}, "longer-than-8-a": {"kd": 0.5}},
+        "objects": [{"type": "sphere", "material": "m2"}, {"type": "sphere", "material": "longer-than-8-b"}]})", "m.json", ".");
+    ASSERT_TRUE(g) << g.error().message;
+    std::vector<std::string> names;
+    for (const Material& m : g->materials) names.push_back(m.name);
+    EXPECT_EQ(names, (std::vector<std::string>{"longer-than-8-a", "longer-than-8-b", "m10", "m2", "m9", "m9x"}));
+    EXPECT_EQ(g->objects[0].material, 3);
+    EXPECT_EQ(g->objects[1].material, 1);
+    EXPECT_EQ(g->materials[3].kd.r, 0.2);
+    // "materials" that is not an object, or nested below the top level, takes the tree's path.
+    auto h = load_scene_text(head + R"("materials": [], "objects": []})", "m.json", ".");
+    ASSERT_FALSE(h);
+    EXPECT_NE(h.error().message.find("/materials: materials must be an object"), std::string::npos) << h.error().message;
 }
 
 TEST(FaultsLoad, LongUnknownNameIsAnsweredQuickly) {

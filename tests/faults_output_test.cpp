@@ -8,7 +8,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -45,6 +47,36 @@ int temporaries_in(const std::string& dir) {
     return n;
 }
 
+// No process is left whose command line names dir (an orphaned renderer working in it would).
+void expect_no_process_in(const std::string& dir) {
+    for (const auto& e : fs::directory_iterator("/proc")) {
+        const std::string pid = e.path().filename().string();
+        if (pid.find_first_not_of("0123456789") != std::string::npos || pid == std::to_string(getpid())) continue;
+        std::error_code ec;
+        if (!fs::exists(e.path() / "cmdline", ec)) continue;
+        std::string cmdline;
+        try {
+            cmdline = test::read_text((e.path() / "cmdline").string());
+        } catch (...) {
+            continue;  // the process ended meanwhile
+        }
+        EXPECT_EQ(cmdline.find(dir), std::string::npos) << "process " << pid << " still runs in " << dir;
+    }
+}
+
+// How many lines of text contain what.
+int lines_of(const std::string& text, const std::string& what) {
+    int n = 0;
+    size_t start = 0;
+    while (start < text.size()) {
+        size_t end = text.find('\n', start);
+        if (end == std::string::npos) end = text.size();
+        if (text.substr(start, end - start).find(what) != std::string::npos) ++n;
+        start = end + 1;
+    }
+    return n;
+}
+
 // ---- items 1 and 2: crossval's time limit ----
 
 TEST(FaultsOutput, PovrayTimeoutIsReportedKilledAndCleanedUp) {
@@ -57,19 +89,82 @@ TEST(FaultsOutput, PovrayTimeoutIsReportedKilledAndCleanedUp) {
     EXPECT_EQ(r.output.find("basic_string"), std::string::npos) << r.output;
     // Its work folder (TMPDIR/phongref-povray-*) is gone, and no POV-Ray is left running in it.
     EXPECT_TRUE(fs::is_empty(tmp)) << fs::directory_iterator(tmp)->path();
-    // No process is left whose command line names that folder (an orphaned POV-Ray would).
-    for (const auto& e : fs::directory_iterator("/proc")) {
-        const std::string pid = e.path().filename().string();
-        if (pid.find_first_not_of("0123456789") != std::string::npos || pid == std::to_string(getpid())) continue;
-        std::error_code ec;
-        if (!fs::exists(e.path() / "cmdline", ec)) continue;
-        std::string cmdline;
-        try {
-            cmdline = test::read_text((e.path() / "cmdline").string());
-        } catch (...) {
-            continue;  // the process ended meanwhile
-        }
-        EXPECT_EQ(cmdline.find(tmp), std::string::npos) << "process " << pid << " still runs in " << tmp;
+    expect_no_process_in(tmp);
+    EXPECT_EQ(lines_of(r.output, "timed out"), 2) << r.output;  // the progress line and the table's, no log lines
+}
+
+// The same for Blender: its first job starts after Blender's start-up (seconds; the start-up has
+// a limit of its own, 120 s), and is killed 0.001 s into it, with Blender's whole group.
+TEST(FaultsOutput, BlenderTimeoutIsReportedKilledAndCleanedUp) {
+    if (test::run("command -v blender").exit_code != 0) GTEST_SKIP() << "no blender on PATH";
+    const std::string tmp = test::make_temp_dir("faults_timeout_blender_tmp");
+    const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
+                             q(test::source_dir() + "/reference_scenes/three_lights.json") + " --with blender --timeout 0.001");
+    EXPECT_EQ(r.exit_code, 4) << r.output;
+    EXPECT_NE(r.output.find("timed out after 0.001 s"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("basic_string"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("Blender's output"), std::string::npos) << r.output;
+    EXPECT_TRUE(fs::is_empty(tmp)) << fs::directory_iterator(tmp)->path();
+    expect_no_process_in(tmp);
+}
+
+// Under --out a timed-out run's files stay there (nothing in TMPDIR), and the one-line error says
+// where its log is.
+TEST(FaultsOutput, PovrayTimeoutUnderOutKeepsTheLogThere) {
+    const std::string tmp = test::make_temp_dir("faults_timeout_out_tmp"), out = test::make_temp_dir("faults_timeout_out");
+    const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
+                             q(test::source_dir() + "/reference_scenes/three_lights.json") + " --timeout 0.001 --out " +
+                             q(out + "/cv"));
+    EXPECT_EQ(r.exit_code, 4) << r.output;
+    EXPECT_TRUE(fs::is_empty(tmp)) << fs::directory_iterator(tmp)->path();
+    const std::string log = out + "/cv/three_lights/povray/files/three_lights.log";
+    EXPECT_TRUE(fs::exists(log)) << r.output;
+    EXPECT_NE(r.output.find("its log: " + log), std::string::npos) << r.output;
+}
+
+// ---- item 7: a failing renderer's log tail goes to the report, not into the one-line error ----
+
+// A stand-in renderer on PATH that prints 50 numbered lines and exits 3: its log is known, so the
+// report must hold exactly its last lines and the terminal none of them.
+std::string fake_renderer_dir(const std::string& name) {
+    const std::string dir = test::make_temp_dir("faults_fake_" + name);
+    const std::string script = dir + "/" + name;
+    test::write_text(script, "#!/bin/sh\ni=1\nwhile [ $i -le 50 ]; do echo \"fake " + name +
+                                 " line $i\"; i=$((i+1)); done\nexit 3\n");
+    fs::permissions(script, fs::perms::owner_all);
+    return dir;
+}
+
+TEST(FaultsOutput, CrossvalErrorIsOneLineAndTheLogTailIsInTheReport) {
+    struct Case {
+        const char* renderer;
+        int tail;  // the runner's tail length: 30 lines for POV-Ray, 40 for Blender (its tracebacks)
+    };
+    for (const Case c : {Case{"povray", 30}, Case{"blender", 40}}) {
+        const std::string bin = fake_renderer_dir(c.renderer), out = test::make_temp_dir("faults_tail_out");
+        const auto r = test::run("PATH=" + q(bin) + ":\"$PATH\" " + cli() + " crossval " +
+                                 q(test::source_dir() + "/reference_scenes/three_lights.json") + " --with " + c.renderer +
+                                 " --out " + q(out + "/cv"));
+        EXPECT_EQ(r.exit_code, 4) << r.output;
+        // Not one of the renderer's lines reaches the terminal; the error line names the cause and the log.
+        EXPECT_EQ(r.output.find("fake " + std::string(c.renderer) + " line"), std::string::npos) << r.output;
+        EXPECT_NE(r.output.find("exited with status 3"), std::string::npos) << r.output;
+        // The log it names is there (POV-Ray works in --out; Blender's batch in a kept temporary folder).
+        const size_t at = r.output.find("its log: ");
+        ASSERT_NE(at, std::string::npos) << r.output;
+        const std::string log = r.output.substr(at + 9, r.output.find('\n', at) - at - 9);
+        EXPECT_TRUE(fs::is_regular_file(log)) << log;
+        if (std::string(c.renderer) == "povray") EXPECT_EQ(log.rfind(out + "/cv/three_lights/povray/files/", 0), 0u) << log;
+        ASSERT_TRUE(fs::exists(out + "/cv/crossval.json")) << r.output;
+        const json doc = json::parse(test::read_text(out + "/cv/crossval.json"));
+        ASSERT_EQ(doc["reports"].size(), 1u) << doc.dump(1);
+        const json& rep = doc["reports"][0];
+        EXPECT_EQ(rep["error"].get<std::string>().find('\n'), std::string::npos) << rep["error"];
+        const std::string tail = rep.value("error_log", "");
+        const std::string name = std::string("fake ") + c.renderer + " line ";
+        EXPECT_NE(tail.find(name + "50"), std::string::npos) << tail;
+        EXPECT_NE(tail.find(name + std::to_string(51 - c.tail) + "\n"), std::string::npos) << tail;
+        EXPECT_EQ(tail.find(name + std::to_string(50 - c.tail) + "\n"), std::string::npos) << tail;
     }
 }
 
@@ -163,8 +258,10 @@ TEST(FaultsOutput, SigtermDuringAWriteLeavesNoTemporary) {
     ASSERT_EQ(posix_spawn(&pid, exe.c_str(), nullptr, nullptr, const_cast<char**>(argv), environ), 0);
     bool seen = false;
     const auto start = std::chrono::steady_clock::now();
-    // 60 s: the render and write of this image take a few seconds on two shared cores.
-    while (!seen && std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
+    // The render and write of this image take a few seconds on two shared cores, and minutes
+    // in the ASan build: 400 s stays within the test's 600 s limit. The loop ends when the
+    // temporary appears.
+    while (!seen && std::chrono::steady_clock::now() - start < std::chrono::seconds(400)) {
         if (temporaries_in(dir) > 0) seen = true;
         else if (waitpid(pid, nullptr, WNOHANG) == pid) break;
         else std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -181,6 +278,11 @@ TEST(FaultsOutput, SigtermDuringAWriteLeavesNoTemporary) {
 // ---- item 10: the POV-Ray export streams ----
 
 TEST(FaultsOutput, PovrayExportMemoryStaysBelowItsFileSize) {
+#if defined(__SANITIZE_ADDRESS__)
+    // ASan's shadow memory and its quarantine of freed blocks (about 3x the heap here) are
+    // not the export's: the peak is measured in the optimised build.
+    GTEST_SKIP() << "peak memory is not the program's own under AddressSanitizer";
+#endif
     const std::string dir = test::make_temp_dir("faults_stream");
     json s = base_scene();
     s["objects"][0]["segments"] = 1024;
@@ -198,6 +300,29 @@ TEST(FaultsOutput, PovrayExportMemoryStaysBelowItsFileSize) {
     // file. Streamed, the process holds the tessellation, about as many bytes a triangle as the
     // SDL takes, so 1.5 times the file separates the two.
     EXPECT_LT(rss, 1.5 * file) << "peak " << rss / 1e6 << " MB for a " << file / 1e6 << " MB file";
+}
+
+// ---- item 7: a failing PNG write is one line with its cause ----
+
+// A file-size limit (RLIMIT_FSIZE, with SIGXFSZ ignored so that write() fails with EFBIG instead
+// of killing the process) stands in for a full disk: both fail libpng's writes part-way with an
+// errno. libpng's own handlers would print "libpng error: Write Error" as a second line and lose
+// the errno; the one line must carry strerror(EFBIG) and nothing from libpng.
+TEST(FaultsOutput, PngWriteFailureIsOneLineWithItsCause) {
+    const std::string dir = test::make_temp_dir("faults_png_full");
+    test::write_text(dir + "/s.json", base_scene(256, 256).dump());
+    // 2 blocks of 512 bytes (sh's ulimit -f unit): the 256 x 256 sphere's PNG is tens of KB,
+    // so the limit is hit inside libpng's row writes, not at its header.
+    const auto r = test::run("trap '' XFSZ; ulimit -f 2; " + cli() + " render " + q(dir + "/s.json") + " -o " +
+                             q(dir + "/out.png") + " -q");
+    EXPECT_EQ(r.exit_code, 4) << r.output;
+    EXPECT_NE(r.output.find(std::strerror(EFBIG)), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("libpng"), std::string::npos) << r.output;
+    std::string out = r.output;
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    EXPECT_EQ(out.find('\n'), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir + "/out.png"));
+    EXPECT_EQ(temporaries_in(dir), 0);
 }
 
 // ---- item 11: file names that are not UTF-8 ----

@@ -33,6 +33,7 @@ void add_crossval_command(CLI::App& app, Action& action);
 void add_convert_command(CLI::App& app, Action& action);
 void add_compare_command(CLI::App& app, Action& action);
 void add_grade_command(CLI::App& app, Action& action);
+void add_study_command(CLI::App& app, Action& action);
 
 // --shard I/N of the batch commands: 1 <= I <= N, or nullopt.
 std::optional<std::pair<long, long>> parse_shard(const std::string& s);

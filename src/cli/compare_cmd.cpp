@@ -20,12 +20,6 @@ namespace phongref::cli {
 
 namespace {
 
-std::string lower_ext(const std::string& path) {
-    std::string e = std::filesystem::path(path).extension().string();
-    for (char& c : e) c = char(std::tolower((unsigned char)c));
-    return e;
-}
-
 struct CompareCommand {
     std::string a, b, diff;
     bool linear = false, json = false;
@@ -76,7 +70,7 @@ int run_compare(CompareCommand cmd) {
         return kBadInput;
     }
     // A rendered scene against a PNG: compare what a PNG can hold, values clamped to [0, 1].
-    auto is_png = [&](const std::string& p) { return lower_ext(p) == ".png"; };
+    auto is_png = [&](const std::string& p) { return lower_extension(p) == ".png"; };
     if (scene_format_of(cmd.a) && is_png(cmd.b)) *a = displayable(*a, Encoding::srgb_png);
     if (scene_format_of(cmd.b) && is_png(cmd.a)) *b = displayable(*b, Encoding::srgb_png);
     DiffReport r = diff_images(*a, *b, cmd.t);
@@ -86,7 +80,7 @@ int run_compare(CompareCommand cmd) {
         auto scene = load_scene_or_report(cmd.a);
         if (!scene) return kBadInput;
         AssignmentScene as{"a", cmd.a, cmd.b, std::move(*scene)};
-        const bool png = lower_ext(cmd.b) == ".png" && !cmd.linear;
+        const bool png = lower_extension(cmd.b) == ".png" && !cmd.linear;
         const SceneReference ref = make_reference(as, png ? Encoding::srgb_png : Encoding::linear_exr);
         for (CriterionKind k : {CriterionKind::falloff, CriterionKind::highlight_position, CriterionKind::highlight_size}) {
             checks.push_back(measure_criterion(ref, *b, Criterion{k, 1, default_tolerance(k)}));

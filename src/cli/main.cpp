@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
     add_convert_command(app, action);
     add_compare_command(app, action);
     add_grade_command(app, action);
+    add_study_command(app, action);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -105,7 +105,8 @@ struct RenderRequest {
 
 // What came back for one scene.
 struct ExternalImages {
-    std::string error;             // non-empty: this scene's render failed (the rest is unset)
+    std::string error;             // non-empty: this scene's render failed (the rest is unset); one line
+    std::string error_log;         // the end of the failing renderer's log, for the report only
     Image coverage;                // 1 ch: 1 where a primary ray hits an object, 0 elsewhere
     Image object_id;               // 1 ch: the object index + 1, 0 where empty
     Image depth;                   // 1 ch: eye-space depth of the surface seen (as phongref's depth

@@ -10,6 +10,7 @@
 #include "blender/blender_export.h"
 #include "compare/falloff.h"
 #include "crossval/blender_runner.h"
+#include "crossval/subprocess.h"
 #include "scene/camera.h"
 #include "scene/tessellate.h"
 #include "shading/phong.h"
@@ -203,7 +204,11 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
     auto run = run_blender_batch(batch, ro);
     if (!run) {
         for (size_t r = 0; r < requests.size(); ++r) {
-            if (out.scenes[r].error.empty()) out.scenes[r].error = run.error().message;
+            if (out.scenes[r].error.empty()) {
+                const RunnerError e = split_runner_error(run.error().message);
+                out.scenes[r].error = e.line;
+                out.scenes[r].error_log = e.log_tail;
+            }
             if (jobs_left[r] > 0 && settings.on_rendered) settings.on_rendered(r);
         }
         return out;
@@ -215,7 +220,9 @@ BatchResult blender_render(const std::vector<RenderRequest>& requests, const Run
         BlenderJobResult& job = run->jobs[k];
         if (!ext.error.empty()) continue;
         if (!job.error.empty()) {
-            ext.error = job.error;
+            const RunnerError e = split_runner_error(job.error);
+            ext.error = e.line;
+            ext.error_log = e.log_tail;
             continue;
         }
         ext.seconds += job.seconds;

@@ -179,6 +179,7 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
     parsed.cause.resize(n);
     std::vector<std::string> job_error(n);  // a job failed by its process's end, not by its script
     std::vector<std::string> job_log(n);    // the log of the process that ended it
+    std::vector<std::string> job_log_text(n);  // that log's text, when the process's end failed the job
     for (size_t i = 0; i < n; ++i)
         if (auto it = script_error.find(batch.jobs[i].script); it != script_error.end()) {
             job_error[i] = it->second;
@@ -217,8 +218,13 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
         };
         // The time limit is the script's (and the start-up's), so the process's own is off; the
         // log is read at every poll (20 ms: small against a ~0.3 s job).
-        ProcessOptions po{.label = "blender", .working_dir = w.path, .home = w.path, .log_path = log_path,
-                          .timeout_seconds = 1e9, .poll_milliseconds = 20};
+        // Blender's own temporary folder (TMPDIR/blender_XXXXXX, removed only at its normal exit)
+        // goes inside the work folder, so that a Blender killed at its time limit leaves nothing.
+        const std::string tmp = (d / "tmp").string();
+        std::error_code tmp_ec;
+        fs::create_directories(tmp, tmp_ec);
+        ProcessOptions po{.label = "blender", .working_dir = w.path, .home = w.path, .tmpdir = tmp_ec ? std::string() : tmp,
+                          .log_path = log_path, .timeout_seconds = 1e9, .poll_milliseconds = 20};
         po.watch = [&]() -> std::string {
             report(parsed.update(log_path));
             if (parsed.current >= 0) {
@@ -244,15 +250,15 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
         // HOME is the work dir: Blender then reads and writes no user configuration.
         auto status = run_process(argv, po);
         report(parsed.update(log_path));
-        run.log += read_all(log_path);
-        const std::string where = " (" + driver + "); Blender's output ends:\n" + tail_lines(read_all(log_path), kLogTailLines);
+        const std::string log_text = read_all(log_path);
+        run.log += log_text;
         const bool unfinished = std::any_of(remaining.begin(), remaining.end(), [&](size_t i) { return parsed.seconds[i] == -1; });
         if (status && (*status == 0 || !unfinished)) break;
         std::string cause = status ? "blender: exited with status " + std::to_string(*status) : status.error().message;
         if (parsed.current < 0 && !status) {
             // Died outside any job (start-up, or between jobs): retrying would do the same.
             bool none_ran = std::none_of(remaining.begin(), remaining.end(), [&](size_t i) { return parsed.seconds[i] != -1; });
-            if (none_ran && attempt == 0) return kept(cause + where);
+            if (none_ran && attempt == 0) return runner_failure(w, "blender", cause + " on " + driver, log_path, log_text, kLogTailLines);
         }
         const bool interrupted = interrupt_requested();
         const std::string blamed = parsed.current >= 0 ? scene_of(batch, batch.jobs[size_t(parsed.current)]) : std::string();
@@ -260,14 +266,18 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
             if (parsed.seconds[i] != -1) continue;
             if (interrupted || blamed.empty() || scene_of(batch, batch.jobs[i]) == blamed) {
                 job_error[i] = cause + " during job " + std::to_string(i) + " (" + batch.jobs[i].script + " --pass " +
-                               batch.jobs[i].pass + ")" + where;
+                               batch.jobs[i].pass + ")";
+                job_log_text[i] = log_text;
                 report({i});
             }
         }
         if (interrupted) break;
     }
     run.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    bool any_failed = false;
+    // Images first: a job that failed by itself (its script, its image) keeps the work folder for
+    // inspection, and then every message names its log; jobs stopped only by the time limit or an
+    // interrupt leave a temporary folder to be removed (runner_failure), which is decided before
+    // any message says so.
     for (size_t i = 0; i < n; ++i) {
         const BlenderJob& j = batch.jobs[i];
         const fs::path out = script_dir(*find_script(batch, j.script), w.path) / job_output(j);
@@ -275,7 +285,7 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
         r.path = out.string();
         r.seconds = std::max(parsed.seconds[i], 0.0);
         if (!job_error[i].empty()) {
-            r.error = job_error[i];
+            if (!stopped_by_limit(job_error[i])) w.remove = false;
         } else if (parsed.seconds[i] < 0) {
             r.error = "blender: job " + std::to_string(i) + " (" + j.script + " --pass " + j.pass +
                       (j.light >= 0 ? " --light " + std::to_string(j.light) : "") + ") failed" +
@@ -285,10 +295,13 @@ Expected<BlenderBatchRun> run_blender_batch(const BlenderBatch& batch, const Ble
             if (image) r.image = std::move(*image);
             else r.error = image.error().message;
         }
-        any_failed = any_failed || !r.error.empty();
+        if (!r.error.empty()) w.remove = false;  // the failing jobs' files and the log stay for inspection
         run.jobs.push_back(std::move(r));
     }
-    if (any_failed) w.remove = false;  // the failing jobs' files and the log stay for inspection
+    for (size_t i = 0; i < n; ++i)
+        if (!job_error[i].empty())
+            run.jobs[i].error = job_log[i].empty() ? job_error[i]  // its script could not be written: no process ran it
+                                                   : runner_failure(w, "blender", job_error[i], job_log[i], job_log_text[i], kLogTailLines).message;
     return run;
 }
 

@@ -635,6 +635,7 @@ Report check_case(const Adapter& adapter, const CrossvalCase& cs, const CasePlan
     r.files = ext.files;
     if (!ext.error.empty()) {
         r.error = ext.error;
+        r.error_log = ext.error_log;
         return r;
     }
     const Scene& scene = cs.scene;

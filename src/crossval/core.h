@@ -126,7 +126,8 @@ struct Report {
     int64_t object_disagreements = 0;  // pixels where the two renderers show different objects
     int64_t depth_disagreements = 0;   // ... the same object at another depth (a crack, a fold)
     std::vector<CheckResult> checks;
-    std::string error;                     // non-empty: the external render failed; no checks ran
+    std::string error;                     // non-empty: the external render failed; no checks ran (one line)
+    std::string error_log;                 // the end of that renderer's log (report and HTML only)
     std::vector<std::string> failures;     // every failing line, checks' and the report's own
     bool passed = false;                   // no error, no failure, and at least one check measured
     double phongref_seconds = 0, external_seconds = 0, external_process_seconds = 0, batch_wall_seconds = 0;

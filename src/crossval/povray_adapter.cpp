@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "crossval/povray_runner.h"
+#include "crossval/subprocess.h"
 #include "povray/povray_export.h"
 #include "scene/tessellate.h"
 
@@ -166,7 +167,9 @@ BatchResult povray_render(const std::vector<RenderRequest>& requests, const RunS
         ExternalImages& ext = out.scenes[s.request];
         if (!ext.error.empty()) continue;
         if (!runs[k]) {
-            ext.error = runs[k].error().message;
+            const RunnerError e = split_runner_error(runs[k].error().message);
+            ext.error = e.line;
+            ext.error_log = e.log_tail;
             continue;
         }
         PovrayExportRun& run = *runs[k];

@@ -52,6 +52,10 @@ struct ProcessRun {
     std::vector<Image> frames;  // one per pass of the file, in frame order
     double seconds = 0;
     std::string log;
+    std::string log_path;
+    // Non-empty: POV-Ray failed (timed out, exited non-zero, wrote no image); one line, for
+    // runner_failure, which adds where the log is and whether the work folder stays.
+    std::string failure;
 };
 
 // The image POV-Ray writes for `frame` of `frames` when rendering to `png`: the name itself for
@@ -113,14 +117,18 @@ Expected<ProcessRun> run_in(const std::string& program, const std::string& dir, 
     ProcessRun run;
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.log = read_all(log);
-    const std::string where = " (" + (d / pov).string() + "); POV-Ray's output ends:\n" + tail_lines(run.log, kLogTailLines);
-    if (!status) return Error{status.error().message + where};
-    if (*status > 128) return Error{"povray: killed by signal " + std::to_string(*status - 128) + where};
-    if (*status != 0) return Error{"povray: exited with status " + std::to_string(*status) + where};
+    run.log_path = log;
+    const std::string on = " on " + (d / pov).string();
+    if (!status) run.failure = status.error().message + on;
+    else if (*status > 128) run.failure = "povray: killed by signal " + std::to_string(*status - 128) + on;
+    else if (*status != 0) run.failure = "povray: exited with status " + std::to_string(*status) + on;
+    if (!run.failure.empty()) return run;
     for (int f = 1; f <= frames; ++f) {
         const std::string file = frame_file(png, f, frames);
-        if (!fs::exists(d / file))
-            return Error{"povray: wrote no image" + (frames > 1 ? " for frame " + std::to_string(f) + " (" + file + ")" : "") + where};
+        if (!fs::exists(d / file)) {
+            run.failure = "povray: wrote no image" + (frames > 1 ? " for frame " + std::to_string(f) + " (" + file + ")" : "") + on;
+            return run;
+        }
         auto image = read_rgb_output((d / file).string(), width, height, /*linear_png=*/true, "povray");
         if (!image) return image.error();
         run.frames.push_back(std::move(*image));
@@ -138,6 +146,7 @@ Expected<PovrayRun> run_povray(const std::string& sdl, const std::string& name, 
     if (auto ok = setup_work_dir(w, options); !ok) return w.path.empty() ? ok.error() : keep_for_inspection(w, "povray", ok.error());
     auto run = run_in(*program, w.path, sdl, name, width, height, options.timeout_seconds, 1);
     if (!run) return keep_for_inspection(w, "povray", run.error());
+    if (!run->failure.empty()) return runner_failure(w, "povray", run->failure, run->log_path, run->log, kLogTailLines);
     return PovrayRun{std::move(run->frames.front()), run->seconds, std::move(run->log)};
 }
 
@@ -213,9 +222,15 @@ std::vector<Expected<PovrayExportRun>> run_povray_batch(const std::vector<Povray
 
     std::vector<std::optional<Error>> failed(items.size());
     std::vector<PovrayExportRun> runs(items.size());
+    // A folder that one process's failure keeps is kept for all: decided before any message says
+    // whether its folder stays. A time limit alone leaves a temporary folder to be removed.
+    for (Process& p : processes)
+        if (!*p.run || (!(*p.run)->failure.empty() && !stopped_by_limit((*p.run)->failure))) dirs[p.dir]->remove = false;
     for (Process& p : processes) {
-        if (!*p.run) {
-            const Error e = keep_for_inspection(*dirs[p.dir], "povray", p.run->error());
+        if (!*p.run || !(*p.run)->failure.empty()) {
+            const Error e = !*p.run ? keep_for_inspection(*dirs[p.dir], "povray", p.run->error())
+                                    : runner_failure(*dirs[p.dir], "povray", (*p.run)->failure, (*p.run)->log_path,
+                                                     (*p.run)->log, kLogTailLines);
             for (const Frame& f : p.frames) failed[f.item] = e;
             continue;
         }

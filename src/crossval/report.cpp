@@ -107,6 +107,7 @@ std::string report_json(const Report& r) {
     j["analytic"] = r.analytic;
     j["passed"] = r.passed;
     if (!r.error.empty()) j["error"] = r.error;
+    if (!r.error_log.empty()) j["error_log"] = r.error_log;
     j["failures"] = r.failures;
     const Thresholds& t = r.thresholds;
     j["thresholds"] = {{"rmse", t.rmse},

@@ -58,8 +58,10 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
     for (auto& a : argv_s) argv.push_back(a.data());
     argv.push_back(nullptr);
     std::vector<std::string> env_s{"HOME=" + options.home};
+    if (!options.tmpdir.empty()) env_s.push_back("TMPDIR=" + options.tmpdir);
     for (char** e = environ; *e; ++e)
-        if (std::strncmp(*e, "HOME=", 5) != 0) env_s.emplace_back(*e);
+        if (std::strncmp(*e, "HOME=", 5) != 0 && (options.tmpdir.empty() || std::strncmp(*e, "TMPDIR=", 7) != 0))
+            env_s.emplace_back(*e);
     std::vector<char*> envp;
     for (auto& e : env_s) envp.push_back(e.data());
     envp.push_back(nullptr);
@@ -203,9 +205,36 @@ WorkDir::~WorkDir() {
 
 Error keep_for_inspection(WorkDir& w, const std::string& label, const Error& e) {
     w.remove = false;
-    std::string m = e.message;
-    if (!m.empty() && m.back() != '\n') m += "\n";
-    return Error{m + label + ": the work folder " + w.path + " was kept for inspection"};
+    const RunnerError r = split_runner_error(e.message);
+    std::string m = r.line + "; " + label + "'s work folder " + w.path + " is kept for inspection";
+    if (!r.log_tail.empty()) m += "\n" + r.log_tail;
+    return Error{m};
+}
+
+RunnerError split_runner_error(const std::string& message) {
+    const size_t nl = message.find('\n');
+    if (nl == std::string::npos) return {message, {}};
+    return {message.substr(0, nl), message.substr(nl + 1)};
+}
+
+bool stopped_by_limit(const std::string& cause) {
+    return cause.find(": timed out after ") != std::string::npos || cause.find(kInterrupted) != std::string::npos ||
+           cause.find(": did not start its first job within ") != std::string::npos;
+}
+
+Error runner_failure(WorkDir& w, const std::string& label, const std::string& cause, const std::string& log_path,
+                     const std::string& log_text, int tail_count) {
+    std::string m = cause;
+    if (stopped_by_limit(cause) && w.remove) {
+        m += "; its temporary work folder (and log) is removed (a work folder given, as by crossval --out, is kept)";
+    } else {
+        if (w.remove) m += "; " + label + "'s work folder " + w.path + " is kept for inspection";
+        w.remove = false;
+        m += "; its log: " + log_path;
+    }
+    const std::string tail = tail_lines(log_text, tail_count);
+    if (!tail.empty()) m += "\n" + tail;
+    return Error{m};
 }
 
 Expected<Image> read_rgb_output(const std::string& path, int width, int height, bool linear_png, const std::string& label) {

@@ -18,6 +18,8 @@ struct ProcessOptions {
     std::string label;          // error prefix, e.g. "povray" gives "povray: timed out ..."
     std::string working_dir;    // the child's cwd
     std::string home;           // the child's HOME (replaces the inherited one)
+    std::string tmpdir;         // non-empty: the child's TMPDIR (replaces the inherited one), so
+                                // that what a killed child leaves there goes with its work folder
     std::string log_path;       // stdout and stderr go here (truncated first); stdin is /dev/null
     double timeout_seconds = 0; // the child's process group is killed (SIGKILL) after this
     int poll_milliseconds = 5;  // how often the parent checks for exit and timeout
@@ -40,7 +42,7 @@ inline constexpr const char* kInterrupted = "interrupted (Ctrl-C)";
 // timed out (killed), killed by a signal.
 Expected<int> run_process(const std::vector<std::string>& argv, const ProcessOptions& options);
 
-// The last n lines of text (all of it when it has fewer), for quoting a log in an error.
+// The last n lines of text (all of it when it has fewer), for quoting a log in a report.
 std::string tail_lines(const std::string& text, int n);
 
 // Whole-file read (empty when unreadable) and write (false on failure, errno saying why), binary.
@@ -59,9 +61,31 @@ struct WorkDir {
 };
 Expected<bool> open_work_dir(WorkDir& w, const std::string& requested, bool keep_files, const std::string& label);
 
-// Every runner's failure goes through this: the error with a line saying that the work folder
+// Every runner's failure goes through this: the error with a note saying that the work folder
 // (whose files the message cites) was kept for inspection; a temporary one is then not removed.
+// The note goes at the end of the first line (see split_runner_error).
 Error keep_for_inspection(WorkDir& w, const std::string& label, const Error& e);
+
+// A runner's error message: its first line is the one-line error (the renderer, the cause, where
+// the log is), for the terminal; the lines after it, if any, are the end of the renderer's log,
+// for the report (crossval.json's "error_log") and never for the terminal (issue 13, item 7).
+struct RunnerError {
+    std::string line;
+    std::string log_tail;
+};
+RunnerError split_runner_error(const std::string& message);
+
+// Whether a runner's cause is its time limit or an interrupt (run_process's "timed out after",
+// kInterrupted, or a watch's "did not start ... within"): the child's group was killed, and what
+// it left is not worth keeping in a temporary folder.
+bool stopped_by_limit(const std::string& cause);
+
+// The failure of a renderer run in w, from its one-line cause, its log file and that log's text.
+// A time limit or an interrupt leaves a temporary folder to be removed (a requested one, like
+// crossval --out's, stays) and says so; any other cause keeps the folder for inspection. The first
+// line names where the log is (or that it was removed); the log's last tail_count lines follow it.
+Error runner_failure(WorkDir& w, const std::string& label, const std::string& cause, const std::string& log_path,
+                     const std::string& log_text, int tail_count);
 
 // A renderer's output image as 3 linear channels (an alpha channel dropped), checked to be
 // width x height (either <= 0: any): errors name the file. linear_png as read_image's.

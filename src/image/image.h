@@ -42,6 +42,8 @@ private:
     BigVector<float> pixels_;
 };
 
+// A path's extension, lower case (".png"): what write_image and read_image choose formats by.
+std::string lower_extension(const std::string& path);
 // Writes by extension: .png is sRGB-encoded, clamped to [0,1], 8 bits (16 with png16=true);
 // .exr keeps linear float values unclamped; .pfm likewise. The file appears complete or not at
 // all (written to a temporary name in the same folder, then renamed).

@@ -89,11 +89,6 @@ const Srgb8& srgb8() {
     return table;
 }
 
-std::string lower_extension(const std::string& path) {
-    std::string ext = fs::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
-    return ext;
-}
 
 // PNG's alpha is linear coverage (PNG spec 1.2, section 12.2: gamma does not apply to alpha), so
 // only the colour channels go through the sRGB curve: with 2 channels the second is alpha, with
@@ -163,88 +158,123 @@ bool write_pfm(const fs::path& path, const Image& image, std::string& cause) {
     return true;
 }
 
-// PNG through libpng: 8 or 16 bits, grey, grey + alpha, RGB or RGBA, tagged sRGB. libpng reports
-// errors by longjmp, so this function holds no object with a destructor across png_* calls.
+// libpng's own error and warning handlers print to stderr (a second line beside the command's
+// one), and its default fwrite-based writer turns ENOSPC into a bare "Write Error": these
+// capture the message instead, write and flush with their errors checked, and keep errno's cause
+// so the one-line error says why (issue 13, item 7).
+struct PngWriteState {
+    FILE* file = nullptr;
+    int write_errno = 0;    // the errno of a failed fwrite/fflush, 0 if none failed
+    std::string message;    // libpng's error text, when it stopped
+};
+void png_write_error(png_structp png, png_const_charp message) {
+    static_cast<PngWriteState*>(png_get_error_ptr(png))->message = message ? message : "unknown libpng error";
+    longjmp(png_jmpbuf(png), 1);
+}
+void png_write_warning(png_structp, png_const_charp) {}  // nothing libpng warns about on write changes the file
+void png_write_bytes(png_structp png, png_bytep data, size_t length) {
+    auto* state = static_cast<PngWriteState*>(png_get_io_ptr(png));
+    if (std::fwrite(data, 1, length, state->file) != length) {
+        state->write_errno = errno != 0 ? errno : EIO;
+        png_error(png, "write failed");
+    }
+}
+void png_flush_bytes(png_structp png) {
+    auto* state = static_cast<PngWriteState*>(png_get_io_ptr(png));
+    if (std::fflush(state->file) != 0) {
+        state->write_errno = errno != 0 ? errno : EIO;
+        png_error(png, "flush failed");
+    }
+}
+std::string png_write_cause(const PngWriteState& state) {
+    if (state.write_errno != 0) return std::string("cannot write: ") + std::strerror(state.write_errno);
+    return "libpng cannot write the file: " + state.message;
+}
+// The end of a write: what stdio still buffers reaches the file, and its errors are the cause.
+bool finish_png_file(FILE* f, std::string& cause) {
+    errno = 0;
+    const bool flushed = std::fflush(f) == 0 && !std::ferror(f);
+    const int flush_errno = errno;
+    if (std::fclose(f) != 0 || !flushed) {
+        cause = std::string("cannot finish writing: ") + std::strerror(!flushed && flush_errno != 0 ? flush_errno : errno != 0 ? errno : EIO);
+        return false;
+    }
+    return true;
+}
+
+// What one PNG file holds: its header fields, its palette (colour type 3) and its rows, each
+// already in the file's sample layout.
+struct PngLayout {
+    int width = 0, height = 0, depth = 8, colour_type = PNG_COLOR_TYPE_RGB;
+    int filter = PNG_FILTER_SUB;
+    bool swap16 = false;  // 16-bit samples in host order, little-endian: libpng swaps them
+    std::vector<png_color> palette;
+    std::vector<png_const_bytep> rows;
+};
+
+// The file through libpng, tagged sRGB. libpng reports errors by longjmp, so this function holds
+// no object with a destructor across png_* calls (the layout is the caller's).
+bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& cause) {
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        cause = std::string("cannot open for writing: ") + std::strerror(errno);
+        return false;
+    }
+    PngWriteState state;
+    state.file = f;
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, png_write_error, png_write_warning);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info || setjmp(png_jmpbuf(png))) {
+        cause = png && info ? png_write_cause(state) : std::string("libpng cannot start a write (out of memory)");
+        png_destroy_write_struct(&png, &info);
+        std::fclose(f);
+        return false;
+    }
+    png_set_write_fn(png, &state, png_write_bytes, png_flush_bytes);
+    png_set_IHDR(png, info, png_uint_32(layout.width), png_uint_32(layout.height), layout.depth, layout.colour_type,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    if (!layout.palette.empty()) png_set_PLTE(png, info, layout.palette.data(), int(layout.palette.size()));
+    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    // zlib level 1 and one filter, for speed: a class writes thousands of these. With the table
+    // sRGB encoder, a 512 x 512 write went from 57 to 20 ms (bench/README.md, grading).
+    png_set_compression_level(png, 1);
+    png_set_filter(png, 0, layout.filter);  // one filter, not libpng's trial of all five per row
+    png_write_info(png, info);
+    if (layout.swap16) png_set_swap(png);
+    for (png_const_bytep row : layout.rows) png_write_row(png, row);
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return finish_png_file(f, cause);
+}
+
+// PNG: 8 or 16 bits, grey, grey + alpha, RGB or RGBA.
 bool write_png(const fs::path& path, const Image& image, bool png16, std::string& cause) {
     const int w = image.width(), h = image.height(), ch = image.channels();
     std::vector<uint8_t> bytes8;
     std::vector<uint16_t> bytes16;
     if (png16) bytes16 = quantise_png<uint16_t>(image, 65535.0);
     else bytes8 = quantise_png<uint8_t>(image, 255.0);
-    FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) {
-        cause = std::string("cannot open for writing: ") + std::strerror(errno);
-        return false;
-    }
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-    png_infop info = png ? png_create_info_struct(png) : nullptr;
-    if (!png || !info || setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        std::fclose(f);
-        cause = "libpng failed to write the file";
-        return false;
-    }
-    png_init_io(png, f);
     static const int kColourType[5] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
                                        PNG_COLOR_TYPE_RGB_ALPHA};
-    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), png16 ? 16 : 8, kColourType[ch], PNG_INTERLACE_NONE,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    // zlib level 1 and one filter, for speed: a class writes thousands of these. With the table
-    // sRGB encoder, a 512 x 512 write went from 57 to 20 ms (bench/README.md, grading).
-    png_set_compression_level(png, 1);
-    png_set_filter(png, 0, PNG_FILTER_SUB);  // one filter, not libpng's trial of all five per row
-    png_write_info(png, info);
-    if (png16) png_set_swap(png);  // PNG stores 16-bit samples big-endian; ours are host order
+    PngLayout layout;
+    layout.width = w, layout.height = h, layout.depth = png16 ? 16 : 8, layout.colour_type = kColourType[ch];
+    layout.swap16 = png16 && std::endian::native == std::endian::little;  // PNG stores 16-bit samples big-endian
     const size_t row_samples = size_t(w) * ch;
-    for (int y = 0; y < h; ++y) {
-        png_const_bytep row = png16 ? reinterpret_cast<png_const_bytep>(bytes16.data() + y * row_samples)
-                                    : bytes8.data() + y * row_samples;
-        png_write_row(png, row);
-    }
-    png_write_end(png, nullptr);
-    png_destroy_write_struct(&png, &info);
-    if (std::fclose(f) != 0) {
-        cause = std::string("cannot finish writing: ") + std::strerror(errno);
-        return false;
-    }
-    return true;
+    for (int y = 0; y < h; ++y)
+        layout.rows.push_back(png16 ? reinterpret_cast<png_const_bytep>(bytes16.data() + y * row_samples)
+                                    : bytes8.data() + y * row_samples);
+    return write_png_file(path, layout, cause);
 }
 
-// The palette variant of write_png: colour type 3, bit depth 8, the same compression settings.
+// The palette variant: colour type 3, bit depth 8, one index a byte.
 bool write_png_palette(const fs::path& path, int w, int h, const std::vector<uint8_t>& indices,
                        const std::vector<std::array<uint8_t, 3>>& palette, std::string& cause) {
-    std::vector<png_color> colours;
-    for (const auto& p : palette) colours.push_back({p[0], p[1], p[2]});
-    FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) {
-        cause = std::string("cannot open for writing: ") + std::strerror(errno);
-        return false;
-    }
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-    png_infop info = png ? png_create_info_struct(png) : nullptr;
-    if (!png || !info || setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        std::fclose(f);
-        cause = "libpng failed to write the file";
-        return false;
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), 8, PNG_COLOR_TYPE_PALETTE, PNG_INTERLACE_NONE,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_PLTE(png, info, colours.data(), int(colours.size()));
-    png_set_sRGB(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    png_set_compression_level(png, 1);
-    png_set_filter(png, 0, PNG_FILTER_NONE);  // palette indices: filters only scramble them (PNG 1.2, 12.8)
-    png_write_info(png, info);
-    for (int y = 0; y < h; ++y) png_write_row(png, indices.data() + size_t(y) * size_t(w));
-    png_write_end(png, nullptr);
-    png_destroy_write_struct(&png, &info);
-    if (std::fclose(f) != 0) {
-        cause = std::string("cannot finish writing: ") + std::strerror(errno);
-        return false;
-    }
-    return true;
+    PngLayout layout;
+    layout.width = w, layout.height = h, layout.colour_type = PNG_COLOR_TYPE_PALETTE;
+    layout.filter = PNG_FILTER_NONE;  // palette indices: filters only scramble them (PNG 1.2, 12.8)
+    for (const auto& p : palette) layout.palette.push_back({p[0], p[1], p[2]});
+    for (int y = 0; y < h; ++y) layout.rows.push_back(indices.data() + size_t(y) * size_t(w));
+    return write_png_file(path, layout, cause);
 }
 
 // EXR through OpenEXR: 32-bit FLOAT channels (half keeps 11 significant bits, too few for the
@@ -304,6 +334,12 @@ Expected<OiioRead> oiio_reader() {
 }
 
 }  // namespace
+
+std::string lower_extension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
+    return ext;
+}
 
 Expected<bool> write_image(const std::string& path, const Image& image, bool png16) {
     const std::string ext = lower_extension(path);

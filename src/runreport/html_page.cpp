@@ -147,6 +147,8 @@ void section(std::ostringstream& s, const json& r) {
       << html_escape(text(r, "renderer")) << " · <span class=" << v << ">" << v << "</span></h2>\n";
     if (!text(r, "mutation").empty()) s << "<p>Mutation: " << html_escape(text(r, "mutation")) << "</p>\n";
     if (!text(r, "error").empty()) s << "<p class=ERROR>The external render failed:</p><pre>" << html_escape(text(r, "error")) << "</pre>\n";
+    if (!text(r, "error_log").empty())
+        s << "<p>The end of its log:</p><pre>" << html_escape(text(r, "error_log")) << "</pre>\n";
     for (const json& im : field(r, "images", true)) {
         s << "<div>";
         const std::pair<const char*, const char*> sides[] = {{"phongref_png", "phongref_exr"}, {"external_png", "external_exr"}};

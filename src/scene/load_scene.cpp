@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 #include <limits>
 #include <map>
@@ -17,7 +18,6 @@
 #include <optional>
 #include <sstream>
 #include <unordered_map>
-#include <unordered_set>
 #include <string_view>
 
 #include <nlohmann/json.hpp>
@@ -148,6 +148,16 @@ double world_reach(const Object& o) {
     return reach;
 }
 
+struct ReadMaterial {
+    Material material;
+    std::string error;  // non-empty: this material is invalid (material is then only its name)
+    size_t order = 0;   // its name's position among the document's keys
+};
+struct ReadMaterials {
+    std::vector<Material> list;
+    std::string error;
+};
+
 class Reader {
 public:
     Reader(std::string file, std::string base_dir, bool allow_outside)
@@ -157,7 +167,21 @@ public:
         throw LoadFailure{file_ + ": " + (place.empty() ? std::string("/") : place) + ": " + cause};
     }
 
-    Scene scene(const json& root) const;
+    // The top-level materials when the caller read them one by one while parsing (then root's
+    // "materials" is an empty object standing for them): their list in name order, and the first
+    // error among them in that order (empty if none), reported where the materials are read.
+    Scene scene(const json& root, ReadMaterials* materials = nullptr) const;
+    // One material, its error kept instead of thrown (the document may still hold a syntax error,
+    // which is reported first).
+    ReadMaterial read_material(const json& j, const std::string& name, size_t order) const {
+        try {
+            return {material(j, child("/materials", name), name), {}, order};
+        } catch (const LoadFailure& f) {
+            Material m;
+            m.name = name;
+            return {std::move(m), f.message, order};
+        }
+    }
 
 private:
     std::string file_, base_dir_;
@@ -169,10 +193,11 @@ private:
         if (!j.is_object()) fail(p, what + " must be an object, got " + j.type_name());
     }
     void check_keys(const json& j, const std::string& p, std::initializer_list<const char*> allowed) const {
-        std::vector<std::string> names(allowed.begin(), allowed.end());
-        for (const auto& item : j.items())
-            if (std::find(names.begin(), names.end(), item.key()) == names.end())
-                fail(child(p, item.key()), "unknown key " + quote_input(item.key()) + suggestion(item.key(), names));
+        for (const auto& [key, value] : j.get_ref<const json::object_t&>())
+            if (std::none_of(allowed.begin(), allowed.end(), [&k = key](const char* a) { return k == a; })) {
+                const std::vector<std::string> names(allowed.begin(), allowed.end());
+                fail(child(p, key), "unknown key " + quote_input(key) + suggestion(key, names));
+            }
     }
     const json* find(const json& j, const char* key) const {
         auto it = j.find(key);
@@ -228,13 +253,23 @@ private:
         if (!j.is_array()) fail(p, name + " must be an array of " + std::to_string(n) + " numbers, got " + j.type_name());
         if (j.size() != n)
             fail(p, name + " has " + std::to_string(j.size()) + " components, expected " + std::to_string(n));
-        std::vector<double> r;
-        for (size_t i = 0; i < n; ++i) r.push_back(number(j[i], child(p, i), name + "[" + std::to_string(i) + "]"));
+        std::vector<double> r(n);
+        for (size_t i = 0; i < n; ++i) r[i] = element(j[i], p, name, i);
         return r;
     }
+    // j[i] of an array at p, as number() reads it; the element's pointer and name are only built
+    // when it fails (a scene of 10^6 materials reads ~10^7 numbers).
+    double element(const json& e, const std::string& p, const std::string& name, size_t i) const {
+        if (e.is_number()) {
+            const double d = e.get<double>();
+            if (std::isfinite(d) && std::abs(d) <= kMaxMagnitude) return d;
+        }
+        return number(e, child(p, i), name + "[" + std::to_string(i) + "]");  // fails, saying why
+    }
     Vec3d vec3(const json& j, const std::string& p, const std::string& name) const {
-        auto v = numbers(j, p, name, 3);
-        return {v[0], v[1], v[2]};
+        if (!j.is_array()) fail(p, name + " must be an array of 3 numbers, got " + j.type_name());
+        if (j.size() != 3) fail(p, name + " has " + std::to_string(j.size()) + " components, expected 3");
+        return {element(j[0], p, name, 0), element(j[1], p, name, 1), element(j[2], p, name, 2)};
     }
     // A unit direction; anything that normalises to a finite unit vector is accepted.
     Vec3d direction(const json& j, const std::string& p, const std::string& name) const {
@@ -277,15 +312,14 @@ private:
     void camera(const json& j, const std::string& p, Camera& cam) const;
     Light light(const json& j, const std::string& p, size_t index) const;
     Material material(const json& j, const std::string& p, const std::string& name) const;
-    Object object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials,
-                  const std::unordered_map<std::string, int>& material_index) const;
+    Object object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials) const;
     Mat4 transform(const json& j, const std::string& p) const;
     TriangleMesh inline_mesh(const json& j, const std::string& p) const;
     TriangleMesh obj_mesh(const json& j, const std::string& p) const;
     void check_triangles(const TriangleMesh& m, const std::string& p) const;
 };
 
-Scene Reader::scene(const json& root) const {
+Scene Reader::scene(const json& root, ReadMaterials* read) const {
     if (!root.is_object()) fail("", std::string("the scene must be a JSON object, got ") + root.type_name());
     check_keys(root, "", {"description", "image", "camera", "ambient", "shading", "sides", "lights", "materials",
                           "objects", "crossval"});
@@ -305,17 +339,17 @@ Scene Reader::scene(const json& root) const {
     }
     if (const json* m = find(root, "materials")) {
         expect_object(*m, "/materials", "materials");
-        // nlohmann's object is a std::map, so materials are indexed in sorted name order.
-        for (const auto& item : m->items())
-            s.materials.push_back(material(item.value(), child("/materials", item.key()), item.key()));
+        if (read && !read->error.empty()) throw LoadFailure{read->error};
+        if (read) s.materials = std::move(read->list);
+        // In sorted name order (as nlohmann's std::map holds them, and as load_scene_text sorts
+        // the ones it read while parsing), so an object's material is found by binary search,
+        // with no second index of every name.
+        s.materials.reserve(m->size());
+        for (const auto& [name, value] : m->get_ref<const json::object_t&>())
+            s.materials.push_back(material(value, child("/materials", name), name));
     }
-    // Names to indices once, so that each object's lookup is constant time, not a scan of every material.
-    std::unordered_map<std::string, int> material_index;
-    material_index.reserve(s.materials.size());
-    for (size_t i = 0; i < s.materials.size(); ++i) material_index.emplace(s.materials[i].name, int(i));
     const json& objs = array(require(root, "", "objects"), "/objects", "objects");
-    for (size_t i = 0; i < objs.size(); ++i)
-        s.objects.push_back(object(objs[i], child("/objects", i), i, s.materials, material_index));
+    for (size_t i = 0; i < objs.size(); ++i) s.objects.push_back(object(objs[i], child("/objects", i), i, s.materials));
     if (const json* c = find(root, "crossval")) {
         expect_object(*c, "/crossval", "crossval");
         check_keys(*c, "/crossval", {"rmse", "max_abs", "falloff_rel", "highlight_px", "highlight_width_rel", "pixel_share"});
@@ -440,8 +474,7 @@ Material Reader::material(const json& j, const std::string& p, const std::string
     return m;
 }
 
-Object Reader::object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials,
-                      const std::unordered_map<std::string, int>& material_index) const {
+Object Reader::object(const json& j, const std::string& p, size_t index, const std::vector<Material>& materials) const {
     expect_object(j, p, "an object");
     std::string type = choice(require(j, p, "type"), child(p, "type"), "object type", {"sphere", "plane", "box", "mesh", "obj"});
     Object o;
@@ -513,14 +546,15 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
     if (const json* m = find(j, "material")) {
         std::string q = child(p, "material");
         std::string name = string(*m, q, "material");
-        auto it = material_index.find(name);
-        if (it == material_index.end()) {
+        const auto it = std::lower_bound(materials.begin(), materials.end(), name,
+                                         [](const Material& a, const std::string& b) { return a.name < b; });
+        if (it == materials.end() || it->name != name) {
             if (materials.empty()) fail(q, "unknown material " + quote_input(name) + " (the scene defines no materials)");
             std::vector<std::string> names;
             for (const auto& mat : materials) names.push_back(mat.name);
             fail(q, "unknown material " + quote_input(name) + suggestion(name, names));
         }
-        o.material = it->second;
+        o.material = int(it - materials.begin());
     } else if (materials.size() == 1) {
         o.material = 0;
     } else {
@@ -838,81 +872,124 @@ std::string parse_cause(const std::string& what) {
     return one_line(bracket == std::string::npos ? what : what.substr(bracket + 2));
 }
 
-// Finds the first key repeated within one object while nlohmann builds the tree (it keeps the
-// last of two equal keys without a word, so a scene with "kd" twice would silently lose the
-// first). A SAX handler that forwards every event to nlohmann's own tree builder and keeps one
-// hash set of keys per open object: linear in the document, where the parser callback this
-// replaces re-ran nlohmann's end_object bookkeeping per sibling and was quadratic (issue 13:
-// 80k materials took 55 s).
+// Builds the tree and finds the first key repeated within one object (nlohmann keeps the last
+// of two equal keys without a word, so a scene with "kd" twice would silently lose the first).
+// A SAX handler that builds the tree itself, with a stack of the open containers (no recursion,
+// so 10^6 levels of nesting are fine): a key is inserted into its object's map at once, and an
+// insertion that finds the key already there is the repeat. Linear in the document; the parser
+// callback used before re-ran nlohmann's end_object bookkeeping per sibling and was quadratic
+// (issue 13: 80k materials took 55 s).
+//
+// The members of the top-level "materials" object are not kept in the tree: each is built on its
+// own, handed to `on_material` as soon as it is complete, and freed. nlohmann's tree costs ~3 us
+// per material to build and free (a std::map node, an inner map, an array, their strings), which
+// made 10^6 materials take 4.4 s; read one by one they fit the goal (bench/README.md, "Loading a
+// large scene"). Their names' repeats are found by the caller, which sees every name.
 struct RepeatedKey {
     std::string pointer, key;  // the first key that appears twice in one object, if any
+    size_t order = 0;          // that key's position among all keys of the document (1-based)
 };
-class DuplicateKeySax {
+class TreeSax {
 public:
-    DuplicateKeySax(json& root, RepeatedKey& duplicate) : dom_(root, true), duplicate_(duplicate) {}
+    using MaterialSink = std::function<void(const std::string& name, const json& value, size_t order)>;
+    TreeSax(json& root, RepeatedKey& duplicate, MaterialSink on_material)
+        : root_(root), duplicate_(duplicate), on_material_(std::move(on_material)) {}
 
-    bool null() { return element(), dom_.null(); }
-    bool boolean(bool v) { return element(), dom_.boolean(v); }
-    bool number_integer(json::number_integer_t v) { return element(), dom_.number_integer(v); }
-    bool number_unsigned(json::number_unsigned_t v) { return element(), dom_.number_unsigned(v); }
-    bool number_float(json::number_float_t v, const std::string& s) { return element(), dom_.number_float(v, s); }
-    bool string(std::string& v) { return element(), dom_.string(v); }
-    bool binary(json::binary_t& v) { return element(), dom_.binary(v); }
-    bool start_object(std::size_t n) {
-        element();
-        open(true);
-        return dom_.start_object(n);
+    bool null() { return put(nullptr), true; }
+    bool boolean(bool v) { return put(v), true; }
+    bool number_integer(json::number_integer_t v) { return put(v), true; }
+    bool number_unsigned(json::number_unsigned_t v) { return put(v), true; }
+    bool number_float(json::number_float_t v, const std::string&) { return put(v), true; }
+    bool string(std::string& v) { return put(std::move(v)), true; }
+    bool binary(json::binary_t& v) { return put(json::binary(std::move(v))), true; }
+    bool start_object(std::size_t) {
+        const bool materials = materials_next_;
+        open(put(json::value_t::object), false, materials);
+        return true;
     }
     bool key(std::string& k) {
-        Level& l = levels_[depth_ - 1];
-        if (!l.keys.insert(k).second && duplicate_.pointer.empty()) {
-            l.key = k;
-            duplicate_ = {pointer(), k};
+        ++keys_;
+        Level& l = open_.back();
+        if (l.materials) {
+            material_name_ = k;
+            material_order_ = keys_;
+            return true;
         }
-        l.key = k;
-        return dom_.key(k);
+        auto [it, inserted] = l.value->get_ref<json::object_t&>().try_emplace(k);
+        l.member = it;
+        // The later value then replaces the earlier (put), as json::parse does.
+        if (!inserted && duplicate_.pointer.empty()) duplicate_ = {pointer(), k, keys_};
+        materials_next_ = on_material_ && open_.size() == 1 && inserted && k == "materials";
+        return true;
     }
-    bool end_object() { return --depth_, dom_.end_object(); }
-    bool start_array(std::size_t n) {
-        element();
-        open(false);
-        return dom_.start_array(n);
+    bool end_object() { return close(), true; }
+    bool start_array(std::size_t) {
+        open(put(json::value_t::array), true, false);
+        return true;
     }
-    bool end_array() { return --depth_, dom_.end_array(); }
+    bool end_array() { return close(), true; }
     template <class Exception>
-    bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
-        return dom_.parse_error(position, token, ex);  // throws ex, as json::parse does
+    bool parse_error(std::size_t, const std::string&, const Exception& ex) {
+        throw ex;  // as json::parse does
     }
 
 private:
     struct Level {
-        bool object = false;
-        std::unordered_set<std::string> keys;
-        std::string key;     // objects: the current key
-        size_t elements = 0; // arrays: elements begun so far
+        json* value = nullptr;            // the open object or array
+        bool array = false;
+        bool materials = false;           // the top-level "materials" object: members go to on_material
+        json::object_t::iterator member;  // other objects: the member of the latest key
     };
-    nlohmann::detail::json_sax_dom_parser<json> dom_;
+    json& root_;
     RepeatedKey& duplicate_;
-    // Levels are kept when closed (depth_ says how many are open) so that the sets' buckets are
-    // reused by the next sibling instead of being allocated again.
-    std::vector<Level> levels_;
-    size_t depth_ = 0;
+    MaterialSink on_material_;
+    std::vector<Level> open_;
+    size_t keys_ = 0;
+    bool materials_next_ = false;  // the value about to start is the top-level "materials"
+    json material_;                // the material being read
+    std::string material_name_;
+    size_t material_order_ = 0;
 
-    void element() {
-        if (depth_ > 0 && !levels_[depth_ - 1].object) ++levels_[depth_ - 1].elements;
+    // Places a value where the parser is: the root, the end of the open array, the member of the
+    // open object's latest key, or the material being read. An open container's address stays
+    // valid while it is open: its parent array grows only after it closes, map members never move.
+    template <class V>
+    json* put(V&& v) {
+        materials_next_ = false;
+        if (open_.empty()) {
+            root_ = json(std::forward<V>(v));
+            return &root_;
+        }
+        Level& l = open_.back();
+        if (l.array) {
+            auto& a = l.value->get_ref<json::array_t&>();
+            a.emplace_back(std::forward<V>(v));
+            return &a.back();
+        }
+        if (l.materials) {
+            material_ = json(std::forward<V>(v));
+            if (!material_.is_structured()) deliver();
+            return &material_;
+        }
+        l.member->second = json(std::forward<V>(v));
+        return &l.member->second;
     }
-    void open(bool object) {
-        if (levels_.size() == depth_) levels_.emplace_back();
-        Level& l = levels_[depth_++];
-        l.object = object;
-        l.keys.clear();
-        l.key.clear();
-        l.elements = 0;
+    void open(json* value, bool array, bool materials) { open_.push_back({value, array, materials, {}}); }
+    void close() {
+        open_.pop_back();
+        if (!open_.empty() && open_.back().materials) deliver();
     }
+    void deliver() {
+        on_material_(material_name_, material_, material_order_);
+        material_ = nullptr;
+    }
+    // The JSON pointer of the latest key (only built for the one repeat reported).
     std::string pointer() const {
         std::string p;
-        for (size_t i = 0; i < depth_; ++i)
-            p += "/" + (levels_[i].object ? escape_token(levels_[i].key) : std::to_string(levels_[i].elements - 1));
+        for (const Level& l : open_)
+            p += "/" + (l.array       ? std::to_string(l.value->size() - 1)
+                        : l.materials ? escape_token(material_name_)
+                                      : escape_token(l.member->first));
         return p;
     }
 };
@@ -923,6 +1000,8 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
                                 const LoadOptions& options) {
     json root;
     RepeatedKey duplicate;
+    Reader reader(file_label, base_dir, options.allow_outside);
+    std::vector<ReadMaterial> read;  // the top-level materials, in document order
     try {
         // A raw NUL byte is never valid JSON (inside strings it must be written \u0000), and
         // nlohmann takes one for the end of the input, which would hide whatever follows it.
@@ -931,7 +1010,9 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
             return Error{file_label + ":" + std::to_string(line) + ":" + std::to_string(column) +
                          ": a raw NUL byte (JSON text cannot contain one; inside a string write \\u0000)"};
         }
-        DuplicateKeySax sax(root, duplicate);
+        TreeSax sax(root, duplicate, [&](const std::string& name, const json& value, size_t order) {
+            read.push_back(reader.read_material(value, name, order));
+        });
         json::sax_parse(json_text, &sax, json::input_format_t::json, /*strict=*/true);
     } catch (const json::parse_error& e) {
         auto [line, column] = line_column(json_text, e.byte);
@@ -952,11 +1033,47 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
         }
         return Error{file_label + ": " + cause};
     }
+    // The materials in name order (the order a JSON object's std::map gives, which the scene's
+    // material indices have always followed); a name that appears twice is a repeated key too,
+    // and the first repeat in the document is the one reported.
+    // Sorted by a key holding each name's first 8 bytes (big-endian, so integer order is byte
+    // order): most names differ there, and comparing them then reads no string (a sort by the
+    // strings themselves cost a third of loading 10^6 materials, in cache misses).
+    struct NameKey {
+        uint64_t prefix;
+        uint32_t index;
+    };
+    std::vector<NameKey> by_name(read.size());
+    for (size_t i = 0; i < read.size(); ++i) {
+        const std::string& n = read[i].material.name;
+        uint64_t prefix = 0;
+        for (size_t b = 0; b < 8; ++b) prefix = prefix << 8 | (b < n.size() ? static_cast<unsigned char>(n[b]) : 0u);
+        by_name[i] = {prefix, uint32_t(i)};
+    }
+    auto name_of = [&](const NameKey& k) -> const std::string& { return read[k.index].material.name; };
+    std::sort(by_name.begin(), by_name.end(), [&](const NameKey& a, const NameKey& b) {
+        if (a.prefix != b.prefix) return a.prefix < b.prefix;
+        const int c = name_of(a).compare(name_of(b));
+        return c != 0 ? c < 0 : a.index < b.index;
+    });
+    for (size_t i = 1; i < by_name.size(); ++i)
+        if (name_of(by_name[i]) == name_of(by_name[i - 1])) {
+            const ReadMaterial& again = read[by_name[i].index];
+            if (duplicate.pointer.empty() || again.order < duplicate.order)
+                duplicate = {"/materials/" + escape_token(again.material.name), again.material.name, again.order};
+        }
     if (!duplicate.pointer.empty())
         return Error{file_label + ": " + duplicate.pointer + ": key " + quote_input(duplicate.key) +
                      " appears twice in this object (a JSON parser keeps only one of them)"};
+    ReadMaterials materials;
+    materials.list.reserve(read.size());
+    for (const NameKey& k : by_name) {
+        if (materials.error.empty() && !read[k.index].error.empty()) materials.error = read[k.index].error;
+        materials.list.push_back(std::move(read[k.index].material));
+    }
+    std::vector<ReadMaterial>().swap(read);
     try {
-        return Reader(file_label, base_dir, options.allow_outside).scene(root);
+        return reader.scene(root, &materials);
     } catch (const LoadFailure& f) {
         return Error{f.message};
     }

@@ -26,7 +26,9 @@ template <class F>
     using I = IntFor<F>;
     constexpr float kMinNormal = 1.17549435e-38f;
     const auto tiny = x < kMinNormal;  // the bit manipulation below is meaningless there
-    const I bits = std::bit_cast<I>(x);
+    // The sign bit cleared: x is never below zero here, but -0.0 (0x80000000) minus the constant
+    // below would overflow int32 (undefined, and UBSan says so); its result is `tiny`'s anyway.
+    const I bits = std::bit_cast<I>(x) & int32_t(0x7fffffff);
     // Split so the mantissa m lies in [sqrt(1/2), sqrt(2)): subtract the bit pattern of sqrt(1/2).
     const I shifted = bits - int32_t(0x3f3504f3);
     const I e = shifted >> 23;

@@ -1,0 +1,306 @@
+#include "study/study_output.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include "scene/text_file.h"
+
+namespace phongref {
+
+namespace {
+
+std::string num(double v) {
+    if (!std::isfinite(v)) return "nan";
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v);
+    return b;
+}
+
+// RFC 4180: a field with a comma, quote or line break is quoted, its quotes doubled.
+std::string csv_field(const std::string& s) {
+    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+    std::string r = "\"";
+    for (char c : s) r += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return r + "\"";
+}
+
+nlohmann::json stats_json(const ErrorStats& s) {
+    return {{"rmse", s.rmse}, {"max_abs", s.max_abs}, {"p99_abs", s.p99_abs}, {"pixels", s.pixels}};
+}
+
+std::string curve_name(const StudyPoint& p) {
+    std::string n = p.renderer + " " + p.knob;
+    if (!p.variant.empty()) n += " (" + p.variant + ")";
+    if (p.term != "total") n += ", " + p.term + " term";
+    return n;
+}
+
+}  // namespace
+
+double timing_noise(const StudyRun& run) {
+    std::vector<double> s;
+    for (const SceneStudy& sc : run.scenes)
+        for (const StudyPoint& p : sc.points)
+            if (p.repeats > 1 && std::isfinite(p.spread)) s.push_back(p.spread);
+    return median(s);
+}
+
+std::string study_csv(const StudyRun& run) {
+    std::string out =
+        "scene,renderer,knob,variant,value,reference,term,covered_rmse,covered_max_abs,covered_p99_abs,covered_pixels,"
+        "whole_rmse,whole_max_abs,whole_p99_abs,noise_rmse,wall_seconds,seconds_excluding_startup,time_spread,repeats,"
+        "startup_bound,note\n";
+    for (const SceneStudy& sc : run.scenes)
+        for (const StudyPoint& p : sc.points) {
+            out += csv_field(p.scene) + "," + p.renderer + "," + p.knob + "," + csv_field(p.variant) + "," + num(p.value) +
+                   "," + csv_field(p.reference) + "," + p.term + "," + num(p.covered.rmse) + "," + num(p.covered.max_abs) +
+                   "," + num(p.covered.p99_abs) + "," + std::to_string(p.covered.pixels) + "," + num(p.whole.rmse) + "," +
+                   num(p.whole.max_abs) + "," + num(p.whole.p99_abs) + "," + num(p.noise) + "," + num(p.wall_seconds) + "," +
+                   num(p.compute_seconds) + "," + num(p.spread) + "," + std::to_string(p.repeats) + "," +
+                   (p.startup_bound ? "true" : "false") + "," + csv_field(p.note) + "\n";
+        }
+    return out;
+}
+
+nlohmann::json study_json(const StudyRun& run) {
+    nlohmann::json j;
+    j["format"] = "phongref-study-1";
+    j["range"] = run.range;
+    j["repeats"] = run.repeats;
+    j["machine"] = {{"cores", run.cores}, {"timing_noise", timing_noise(run)},
+                    {"timing_noise_means", "median over points of (max - min) / median of the repeats' wall seconds"}};
+    j["renderers"] = nlohmann::json::array();
+    for (const StudyRenderer& r : run.renderers) {
+        nlohmann::json e = {{"name", r.name}, {"startup_seconds", r.startup_seconds}};
+        if (!r.unavailable.empty()) e["unavailable"] = r.unavailable;
+        j["renderers"].push_back(e);
+    }
+    j["notes"] = run.notes;
+    j["scenes"] = nlohmann::json::array();
+    for (const SceneStudy& sc : run.scenes) {
+        nlohmann::json s = {{"name", sc.name}, {"path", sc.path}, {"description", sc.description},
+                            {"width", sc.width}, {"height", sc.height},
+                            {"reference", {{"centres", "analytic mode, one ray through each pixel centre"},
+                                           {"box_grid", sc.box_grid}, {"box_floor_rmse", sc.box_floor}, {"box_floor_covered_rmse", sc.box_floor_covered},
+                                           {"peak", sc.peak}}}};
+        s["points"] = nlohmann::json::array();
+        for (const StudyPoint& p : sc.points) {
+            nlohmann::json e = {{"renderer", p.renderer}, {"knob", p.knob}, {"variant", p.variant}, {"value", p.value},
+                                {"reference", p.reference}, {"term", p.term}, {"covered", stats_json(p.covered)},
+                                {"whole", stats_json(p.whole)}, {"wall_seconds", p.wall_seconds},
+                                {"seconds_excluding_startup", p.compute_seconds}, {"time_spread", p.spread},
+                                {"repeats", p.repeats}, {"startup_bound", p.startup_bound}};
+            if (std::isfinite(p.noise)) e["noise_rmse"] = p.noise;
+            if (!p.note.empty()) e["note"] = p.note;
+            s["points"].push_back(e);
+        }
+        s["orders"] = nlohmann::json::array();
+        for (const OrderFit& f : sc.orders) {
+            nlohmann::json e = {{"renderer", f.renderer}, {"knob", f.knob}, {"variant", f.variant}, {"error", f.error}};
+            if (f.points > 0) e.update({{"order", f.order}, {"r2", f.r2}, {"from", f.from}, {"to", f.to}, {"points", f.points}});
+            if (!f.why.empty()) e["why"] = f.why;
+            s["orders"].push_back(e);
+        }
+        j["scenes"].push_back(s);
+    }
+    j["wall_seconds"] = run.wall_seconds;
+    return j;
+}
+
+std::string svg_escape(const std::string& text) {
+    std::string r;
+    for (unsigned char c : text) {
+        switch (c) {
+            case '&': r += "&amp;"; break;
+            case '<': r += "&lt;"; break;
+            case '>': r += "&gt;"; break;
+            case '"': r += "&quot;"; break;
+            case '\'': r += "&#39;"; break;
+            default:
+                // XML 1.0 allows no control characters but tab, LF and CR; none belongs in a label.
+                if (c < 0x20 || c == 0x7f) r += ' ';
+                else r += char(c);
+        }
+    }
+    return r;
+}
+
+std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
+    // Two panels side by side (covered, whole image) sharing the time axis, and one legend.
+    const double panel_w = 470, ph = 440, left = 80, gap = 90, top = 70, legend_w = 360;
+    const double W = left + 2 * panel_w + gap + legend_w, H = top + ph + 70;
+    double tmin = INFINITY, tmax = 0;
+    double emin[2] = {INFINITY, INFINITY}, emax[2] = {0, 0};
+    auto err = [](const StudyPoint& p, int k) { return k ? p.whole.rmse : p.covered.rmse; };
+    for (const StudyPoint& p : sc.points) {
+        if (!(p.wall_seconds > 0)) continue;
+        for (int k = 0; k < 2; ++k)
+            if (std::isfinite(err(p, k)) && err(p, k) > 0) {
+                tmin = std::min(tmin, p.wall_seconds), tmax = std::max(tmax, p.wall_seconds);
+                emin[k] = std::min(emin[k], err(p, k)), emax[k] = std::max(emax[k], err(p, k));
+            }
+    }
+    for (const StudyRenderer& r : run.renderers)
+        if (r.unavailable.empty() && r.startup_seconds > 0) tmin = std::min(tmin, r.startup_seconds), tmax = std::max(tmax, r.startup_seconds);
+    if (!(tmax > 0)) tmin = 1e-3, tmax = 1;
+    const double x0 = std::floor(std::log10(tmin)), x1 = std::max(x0 + 1, std::ceil(std::log10(tmax)));
+    double y0[2], y1[2];
+    for (int k = 0; k < 2; ++k) {
+        if (!(emax[k] > 0)) emin[k] = 1e-6, emax[k] = 1;
+        y0[k] = std::floor(std::log10(emin[k]));
+        y1[k] = std::max(y0[k] + 1, std::ceil(std::log10(emax[k])));
+    }
+    auto X = [&](int k, double t) { return left + k * (panel_w + gap) + (std::log10(t) - x0) / (x1 - x0) * panel_w; };
+    auto Y = [&](int k, double e) { return top + (y1[k] - std::log10(e)) / (y1[k] - y0[k]) * ph; };
+    char b[512];
+    std::string s;
+    std::snprintf(b, sizeof b,
+                  "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%g\" height=\"%g\" viewBox=\"0 0 %g %g\" "
+                  "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
+                  W, H, W, H);
+    s += b;
+    s += "<text x=\"" + num(left) + "\" y=\"24\" font-size=\"15\">Work-precision: " + svg_escape(sc.name) + " (" +
+         std::to_string(sc.width) + " x " + std::to_string(sc.height) + " px)</text>\n";
+    s += "<text x=\"" + num(left) + "\" y=\"42\" fill=\"#555\">" + svg_escape(sc.description.substr(0, 160)) + "</text>\n";
+    static const char* palette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                                    "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#000000", "#aa3377"};
+    std::vector<std::string> order;
+    std::map<std::string, std::vector<const StudyPoint*>> curves;
+    for (const StudyPoint& p : sc.points) {
+        const std::string n = curve_name(p);
+        if (!curves.count(n)) order.push_back(n);
+        curves[n].push_back(&p);
+    }
+    for (int k = 0; k < 2; ++k) {
+        const double pl = left + k * (panel_w + gap);
+        for (double e = x0; e <= x1; ++e) {
+            const double x = X(k, std::pow(10, e));
+            std::snprintf(b, sizeof b, "<line x1=\"%.1f\" y1=\"%g\" x2=\"%.1f\" y2=\"%g\" stroke=\"#ddd\"/>\n"
+                                       "<text x=\"%.1f\" y=\"%g\" text-anchor=\"middle\">1e%d</text>\n",
+                          x, top, x, top + ph, x, top + ph + 16, int(e));
+            s += b;
+        }
+        for (double e = y0[k]; e <= y1[k]; ++e) {
+            const double y = Y(k, std::pow(10, e));
+            std::snprintf(b, sizeof b, "<line x1=\"%g\" y1=\"%.1f\" x2=\"%g\" y2=\"%.1f\" stroke=\"#ddd\"/>\n"
+                                       "<text x=\"%g\" y=\"%.1f\" text-anchor=\"end\">1e%d</text>\n",
+                          pl, y, pl + panel_w, y, pl - 6, y + 4, int(e));
+            s += b;
+        }
+        std::snprintf(b, sizeof b, "<rect x=\"%g\" y=\"%g\" width=\"%g\" height=\"%g\" fill=\"none\" stroke=\"black\"/>\n", pl,
+                      top, panel_w, ph);
+        s += b;
+        std::snprintf(b, sizeof b, "<text x=\"%g\" y=\"%g\" font-size=\"13\">%s</text>\n", pl, top - 8,
+                      k ? "whole image (silhouettes included)" : "covered pixels (interior of every surface)");
+        s += b;
+        std::snprintf(b, sizeof b,
+                      "<text x=\"%g\" y=\"%g\" text-anchor=\"middle\">wall time per image [s] (median of %d repeat%s, "
+                      "start-up included)</text>\n",
+                      pl + panel_w / 2, top + ph + 36, run.repeats, run.repeats == 1 ? "" : "s");
+        s += b;
+        std::snprintf(b, sizeof b,
+                      "<text transform=\"translate(%g %g) rotate(-90)\" text-anchor=\"middle\">rmse %s "
+                      "[linear RGB, 1 = full scale]</text>\n",
+                      pl - 52, top + ph / 2, k ? "over the whole image" : "over covered pixels");
+        s += b;
+        // Start-up lines: no run of that renderer can lie left of its line.
+        for (const StudyRenderer& r : run.renderers) {
+            if (!r.unavailable.empty() || !(r.startup_seconds > 0)) continue;
+            const double x = X(k, r.startup_seconds);
+            std::snprintf(b, sizeof b,
+                          "<line x1=\"%.1f\" y1=\"%g\" x2=\"%.1f\" y2=\"%g\" stroke=\"#888\" stroke-dasharray=\"4 3\"/>\n"
+                          "<text x=\"%.1f\" y=\"%g\" fill=\"#666\" font-size=\"10\" transform=\"rotate(-90 %.1f %g)\">%s start-up</text>\n",
+                          x, top, x, top + ph, x - 3, top + ph - 4, x - 3, top + ph - 4, svg_escape(r.name).c_str());
+            s += b;
+        }
+        for (size_t ci = 0; ci < order.size(); ++ci) {
+            const char* colour = palette[ci % (sizeof palette / sizeof *palette)];
+            std::string pts, marks;
+            for (const StudyPoint* p : curves[order[ci]]) {
+                const double e = err(*p, k);
+                if (!std::isfinite(e) || !(e > 0) || !(p->wall_seconds > 0)) continue;
+                std::snprintf(b, sizeof b, "%.1f,%.1f ", X(k, p->wall_seconds), Y(k, e));
+                pts += b;
+                std::snprintf(b, sizeof b,
+                              "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3.5\" stroke=\"%s\" fill=\"%s\"><title>%s = %g: rmse %.3g, %.3g s%s</title></circle>\n",
+                              X(k, p->wall_seconds), Y(k, e), colour, p->startup_bound ? "white" : colour,
+                              svg_escape(p->knob).c_str(), p->value, e, p->wall_seconds,
+                              p->startup_bound ? " (start-up bound)" : "");
+                marks += b;
+            }
+            if (!pts.empty())
+                s += std::string("<polyline fill=\"none\" stroke=\"") + colour + "\" stroke-width=\"1.5\" points=\"" + pts + "\"/>\n";
+            s += marks;
+        }
+    }
+    // Legend, with each curve's fitted orders (covered, whole) where there are some.
+    const double lx = left + 2 * panel_w + gap + 16;
+    double ly = top + 4;
+    for (size_t ci = 0; ci < order.size(); ++ci) {
+        const char* colour = palette[ci % (sizeof palette / sizeof *palette)];
+        const StudyPoint& first = *curves[order[ci]].front();
+        std::string label = order[ci];
+        std::string fitted;
+        for (const OrderFit& f : sc.orders)
+            if (f.points > 0 && f.renderer == first.renderer && f.knob == first.knob && f.variant == first.variant) {
+                std::snprintf(b, sizeof b, "%s%s %.2f", fitted.empty() ? "" : ", ", f.error == "whole rmse" ? "whole" : f.error == "noise" ? "noise" : "covered", f.order);
+                fitted += b;
+            }
+        std::snprintf(b, sizeof b, "<line x1=\"%g\" y1=\"%.1f\" x2=\"%g\" y2=\"%.1f\" stroke=\"%s\" stroke-width=\"2\"/>\n", lx, ly,
+                      lx + 18, ly, colour);
+        s += b;
+        std::snprintf(b, sizeof b, "<text x=\"%g\" y=\"%.1f\" font-size=\"11\">", lx + 22, ly + 4);
+        s += b + svg_escape(label) + "</text>\n";
+        ly += 14;
+        if (!fitted.empty()) {
+            std::snprintf(b, sizeof b, "<text x=\"%g\" y=\"%.1f\" font-size=\"10\" fill=\"#444\">order: ", lx + 22, ly + 2);
+            s += b + svg_escape(fitted) + "</text>\n";
+            ly += 13;
+        }
+        ly += 3;
+    }
+    ly += 8;
+    s += "<circle cx=\"" + num(lx + 9) + "\" cy=\"" + num(ly) + "\" r=\"3.5\" stroke=\"black\" fill=\"white\"/>";
+    s += "<text x=\"" + num(lx + 22) + "\" y=\"" + num(ly + 4) + "\" font-size=\"11\">start-up bound (start-up &#8805; half the time)</text>\n";
+    ly += 16;
+    s += "<text x=\"" + num(lx) + "\" y=\"" + num(ly + 4) + "\" font-size=\"11\">order: slope of log rmse against log knob</text>\n";
+    s += "</svg>\n";
+    return s;
+}
+
+std::string orders_table(const StudyRun& run) {
+    std::string out;
+    char b[400];
+    std::snprintf(b, sizeof b, "%-20s %-18s %-11s %-26s %-13s %8s %6s  %s\n", "scene", "renderer", "knob", "variant", "error",
+                  "order", "r2", "range / why");
+    out += b;
+    for (const SceneStudy& sc : run.scenes)
+        for (const OrderFit& f : sc.orders) {
+            if (f.points > 0)
+                std::snprintf(b, sizeof b, "%-20s %-18s %-11s %-26s %-13s %8.2f %6.3f  %g..%g (%d points)%s%s\n", sc.name.c_str(),
+                              f.renderer.c_str(), f.knob.c_str(), f.variant.c_str(), f.error.c_str(), f.order, f.r2, f.from, f.to, f.points,
+                              f.why.empty() ? "" : "; ", f.why.c_str());
+            else
+                std::snprintf(b, sizeof b, "%-20s %-18s %-11s %-26s %-13s %8s %6s  %s\n", sc.name.c_str(), f.renderer.c_str(),
+                              f.knob.c_str(), f.variant.c_str(), f.error.c_str(), "-", "-", f.why.c_str());
+            out += b;
+        }
+    return out;
+}
+
+Expected<bool> write_study(const std::string& dir, const StudyRun& run) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) return Error{dir + ": cannot create the folder: " + ec.message()};
+    const std::filesystem::path d(dir);
+    if (auto ok = write_text_file_atomically((d / "study.csv").string(), study_csv(run)); !ok) return ok;
+    if (auto ok = write_text_file_atomically((d / "study.json").string(), study_json(run).dump(2) + "\n"); !ok) return ok;
+    for (const SceneStudy& sc : run.scenes)
+        if (auto ok = write_text_file_atomically((d / (sc.name + ".svg")).string(), study_svg(sc, run)); !ok) return ok;
+    return true;
+}
+
+}  // namespace phongref
