@@ -97,7 +97,7 @@ target_link_libraries(phongref_runreport PUBLIC phongref_core)
 # reference; drives the renderer, the exporters and the external runners, as crossval does.
 file(GLOB study_sources CONFIGURE_DEPENDS src/study/*.cpp)
 add_library(phongref_study STATIC ${study_sources})
-target_link_libraries(phongref_study PUBLIC phongref_crossval)
+target_link_libraries(phongref_study PUBLIC phongref_crossval phongref_runreport)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})

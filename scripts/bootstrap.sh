@@ -18,6 +18,7 @@ packages=(
   googletest libgtest-dev libbenchmark-dev
   povray povray-includes blender python3-numpy chromium
   clang-14 libclang-rt-14-dev
+  time  # /usr/bin/time: a fault test reads the POV-Ray export's peak memory from it
   libegl-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
 )
 

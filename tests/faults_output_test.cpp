@@ -96,7 +96,8 @@ TEST(FaultsOutput, PovrayTimeoutIsReportedKilledAndCleanedUp) {
 // The same for Blender: its first job starts after Blender's start-up (seconds; the start-up has
 // a limit of its own, 120 s), and is killed 0.001 s into it, with Blender's whole group.
 TEST(FaultsOutput, BlenderTimeoutIsReportedKilledAndCleanedUp) {
-    if (test::run("command -v blender").exit_code != 0) GTEST_SKIP() << "no blender on PATH";
+    // The set-up installs Blender (scripts/bootstrap.sh): missing, this test fails rather than skips.
+    ASSERT_EQ(test::run("command -v blender").exit_code, 0) << "no blender on PATH";
     const std::string tmp = test::make_temp_dir("faults_timeout_blender_tmp");
     const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
                              q(test::source_dir() + "/reference_scenes/three_lights.json") + " --with blender --timeout 0.001");

@@ -14,6 +14,7 @@
 #include <cmath>
 #include "grade/grade.h"
 #include "grade/grade_report.h"
+#include "runreport/html_page.h"
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"
 #include "scenegen/random_scene.h"

@@ -142,8 +142,9 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             for (const Criterion& c : a.rubric) g.possible += c.points;
             g.graded = gradable(sub, a);
             if (g.graded) {
-                // White at a difference of 0.1 in linear light: a tenth of full scale.
-                const StudentPass pass = student_pass(ref, *sub.image, 10);
+                // White at a difference of 0.1 in linear light: a tenth of full scale. Without an
+                // images folder no heat map is written, so none is made.
+                const StudentPass pass = student_pass(ref, *sub.image, options.images_dir.empty() ? 0 : 10);
                 g.criteria = measure_criteria(ref, *sub.image, a.rubric, &pass);
                 bool failed = false;
                 for (const CriterionResult& c : g.criteria) {

@@ -224,15 +224,6 @@ std::string gradebook_csv(const json& doc) {
 
 }  // namespace
 
-std::string csv_field(const std::string& s) {
-    std::string v = s;
-    if (!v.empty() && (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@')) v = "'" + v;
-    if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
-    std::string q = "\"";
-    for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return q + "\"";
-}
-
 json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int shard_count) {
     json doc;
     doc["format"] = kGradesFormat;

@@ -23,8 +23,4 @@ Expected<bool> write_class_outputs(const nlohmann::json& doc, const std::string&
 // documents of other assignments, other shard counts, duplicate or missing shards.
 Expected<nlohmann::json> merge_class_docs(const std::vector<nlohmann::json>& docs, const std::vector<std::string>& names);
 
-// A CSV field: quoted when it holds a comma, quote or line break, and with a leading ' where a
-// spreadsheet would read it as a formula (= + - @).
-std::string csv_field(const std::string& s);
-
 }  // namespace phongref

@@ -1113,13 +1113,15 @@ StudentPass student_pass(const SceneReference& ref, const Image& student, double
     // pixels also gives the band count and the heat map.
     StudentPass out;
     const int w = student.width(), h = student.height();
-    out.heat.resize(size_t(w) * size_t(h));
+    const bool heat = heat_scale > 0;
+    const size_t pixels = size_t(w) * size_t(h);
+    if (heat) out.heat.resize(pixels);
     ImageMetrics& m = out.metrics;
     double sum_sq = 0;
     int64_t over = 0;
     const float* a = student.data();
     const float* b = ref.shown.data();
-    for (size_t p = 0; p < out.heat.size(); ++p) {
+    for (size_t p = 0; p < pixels; ++p) {
         const bool compared = ref.compared.data()[p] != 0;
         double pixel_max = 0;
         for (size_t c = 0; c < 3; ++c) {
@@ -1129,9 +1131,11 @@ StudentPass student_pass(const SceneReference& ref, const Image& student, double
             if (compared) sum_sq += d * d;
             pixel_max = std::max(pixel_max, d);
         }
-        double t = pixel_max * heat_scale;
-        if (std::isnan(t)) t = 1.0;
-        out.heat[p] = uint8_t(std::lround(std::clamp(t, 0.0, 1.0) * 255));
+        if (heat) {
+            double t = pixel_max * heat_scale;
+            if (std::isnan(t)) t = 1.0;
+            out.heat[p] = uint8_t(std::lround(std::clamp(t, 0.0, 1.0) * 255));
+        }
         if (!compared) continue;
         if (m.pixels_compared == 0 || pixel_max > m.max_abs) {
             m.max_abs = pixel_max;

@@ -132,6 +132,7 @@ struct StudentPass {
     int64_t outside_band = 0;      // compared pixels outside ref.band (the overall criterion's count)
     std::vector<uint8_t> heat;     // per pixel round(255 t), heat_map's t at heat_scale; heat_palette() colours it
 };
+// heat_scale 0: no heat map (nothing is written to show it).
 StudentPass student_pass(const SceneReference& ref, const Image& student, double heat_scale);
 // heat_ramp at k / 255 for k = 0..255, as 8-bit sRGB: the palette of StudentPass::heat.
 const std::vector<std::array<uint8_t, 3>>& heat_palette();

@@ -211,6 +211,22 @@ std::string html_escape(const std::string& t) {
     return out;
 }
 
+std::string xml_escape(const std::string& t) {
+    std::string printable = t;
+    for (char& c : printable)
+        if ((unsigned char)c < 0x20 || c == 0x7f) c = ' ';
+    return html_escape(printable);
+}
+
+std::string csv_field(const std::string& s) {
+    std::string v = s;
+    if (!v.empty() && (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@')) v = "'" + v;
+    if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
+    std::string q = "\"";
+    for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+}
+
 std::string html_page(const json& doc) {
     std::ostringstream s;
     const json& run = field(doc, "run");

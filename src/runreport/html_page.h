@@ -15,5 +15,11 @@ std::string html_page(const nlohmann::json& run_doc);
 
 // Text as HTML character data or a quoted attribute value: & < > " ' escaped.
 std::string html_escape(const std::string& text);
+// The same for XML (an SVG): also no control character but tab, LF and CR is allowed there, and
+// none belongs in a label, so each becomes a space.
+std::string xml_escape(const std::string& text);
+// A CSV field of a report (RFC 4180): quoted when it holds a comma, quote or line break, and
+// with a leading ' where a spreadsheet would read it as a formula (= + - @).
+std::string csv_field(const std::string& s);
 
 }  // namespace phongref

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 
+#include "runreport/html_page.h"
 #include "scene/text_file.h"
 
 namespace phongref {
@@ -19,13 +20,6 @@ std::string num(double v) {
     return b;
 }
 
-// RFC 4180: a field with a comma, quote or line break is quoted, its quotes doubled.
-std::string csv_field(const std::string& s) {
-    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-    std::string r = "\"";
-    for (char c : s) r += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return r + "\"";
-}
 
 nlohmann::json stats_json(const ErrorStats& s) {
     return {{"rmse", s.rmse}, {"max_abs", s.max_abs}, {"p99_abs", s.p99_abs}, {"pixels", s.pixels}};
@@ -110,23 +104,6 @@ nlohmann::json study_json(const StudyRun& run) {
     return j;
 }
 
-std::string svg_escape(const std::string& text) {
-    std::string r;
-    for (unsigned char c : text) {
-        switch (c) {
-            case '&': r += "&amp;"; break;
-            case '<': r += "&lt;"; break;
-            case '>': r += "&gt;"; break;
-            case '"': r += "&quot;"; break;
-            case '\'': r += "&#39;"; break;
-            default:
-                // XML 1.0 allows no control characters but tab, LF and CR; none belongs in a label.
-                if (c < 0x20 || c == 0x7f) r += ' ';
-                else r += char(c);
-        }
-    }
-    return r;
-}
 
 std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
     // Two panels side by side (covered, whole image) sharing the time axis, and one legend.
@@ -162,9 +139,9 @@ std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
                   "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
                   W, H, W, H);
     s += b;
-    s += "<text x=\"" + num(left) + "\" y=\"24\" font-size=\"15\">Work-precision: " + svg_escape(sc.name) + " (" +
+    s += "<text x=\"" + num(left) + "\" y=\"24\" font-size=\"15\">Work-precision: " + xml_escape(sc.name) + " (" +
          std::to_string(sc.width) + " x " + std::to_string(sc.height) + " px)</text>\n";
-    s += "<text x=\"" + num(left) + "\" y=\"42\" fill=\"#555\">" + svg_escape(sc.description.substr(0, 160)) + "</text>\n";
+    s += "<text x=\"" + num(left) + "\" y=\"42\" fill=\"#555\">" + xml_escape(sc.description.substr(0, 160)) + "</text>\n";
     static const char* palette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
                                     "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#000000", "#aa3377"};
     std::vector<std::string> order;
@@ -213,7 +190,7 @@ std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
             std::snprintf(b, sizeof b,
                           "<line x1=\"%.1f\" y1=\"%g\" x2=\"%.1f\" y2=\"%g\" stroke=\"#888\" stroke-dasharray=\"4 3\"/>\n"
                           "<text x=\"%.1f\" y=\"%g\" fill=\"#666\" font-size=\"10\" transform=\"rotate(-90 %.1f %g)\">%s start-up</text>\n",
-                          x, top, x, top + ph, x - 3, top + ph - 4, x - 3, top + ph - 4, svg_escape(r.name).c_str());
+                          x, top, x, top + ph, x - 3, top + ph - 4, x - 3, top + ph - 4, xml_escape(r.name).c_str());
             s += b;
         }
         for (size_t ci = 0; ci < order.size(); ++ci) {
@@ -227,7 +204,7 @@ std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
                 std::snprintf(b, sizeof b,
                               "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3.5\" stroke=\"%s\" fill=\"%s\"><title>%s = %g: rmse %.3g, %.3g s%s</title></circle>\n",
                               X(k, p->wall_seconds), Y(k, e), colour, p->startup_bound ? "white" : colour,
-                              svg_escape(p->knob).c_str(), p->value, e, p->wall_seconds,
+                              xml_escape(p->knob).c_str(), p->value, e, p->wall_seconds,
                               p->startup_bound ? " (start-up bound)" : "");
                 marks += b;
             }
@@ -253,11 +230,11 @@ std::string study_svg(const SceneStudy& sc, const StudyRun& run) {
                       lx + 18, ly, colour);
         s += b;
         std::snprintf(b, sizeof b, "<text x=\"%g\" y=\"%.1f\" font-size=\"11\">", lx + 22, ly + 4);
-        s += b + svg_escape(label) + "</text>\n";
+        s += b + xml_escape(label) + "</text>\n";
         ly += 14;
         if (!fitted.empty()) {
             std::snprintf(b, sizeof b, "<text x=\"%g\" y=\"%.1f\" font-size=\"10\" fill=\"#444\">order: ", lx + 22, ly + 2);
-            s += b + svg_escape(fitted) + "</text>\n";
+            s += b + xml_escape(fitted) + "</text>\n";
             ly += 13;
         }
         ly += 3;

@@ -50,7 +50,6 @@ nlohmann::json study_json(const StudyRun& run);
 // renderer, knob and variant; hollow markers for start-up-bound points; each renderer's
 // start-up as a dashed vertical line.
 std::string study_svg(const SceneStudy& scene, const StudyRun& run);
-std::string svg_escape(const std::string& text);
 // A plain-text table of the fitted orders (stdout).
 std::string orders_table(const StudyRun& run);
 

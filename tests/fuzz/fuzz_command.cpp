@@ -29,12 +29,8 @@ constexpr int64_t kFuzzTriangles = int64_t(1) << 16;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     using namespace phongref;
-    const auto parts = fuzz::split_parts({reinterpret_cast<const char*>(data), size}, 3);
-    fuzz::put_parts({parts.begin() + 1, parts.end()}, {"mesh.obj", "mesh.mtl"});
-    auto scene = load_scene_text(std::string(parts[0]), "fuzz.json", fuzz::scratch_dir().string());
-    fuzz::note_outcome("load_scene_text", scene ? nullptr : &scene.error().message);
+    const std::optional<Scene> scene = fuzz::load_native_input(data, size);
     if (!scene) return 0;
-    fuzz::check_scene(*scene, "load_scene_text");
     if (!check_scene_size(*scene, "fuzz.json") || scene_triangle_count(*scene) > kFuzzTriangles) return 0;
     const std::vector<WorldMesh> meshes = tessellate(*scene);
     for (const WorldMesh& m : meshes)

@@ -165,4 +165,16 @@ void note_outcome(const char* loader, const std::string* error) {
     if (verbose) std::fprintf(stderr, "%s: %s\n", loader, error ? error->c_str() : "loaded");
 }
 
+std::optional<Scene> load_native_input(const uint8_t* data, size_t size) {
+    const auto parts = split_parts({reinterpret_cast<const char*>(data), size}, 3);
+    put_parts({parts.begin() + 1, parts.end()}, {"mesh.obj", "mesh.mtl"});
+    // base_dir is the scratch folder: relative mesh paths resolve there and nothing outside it
+    // may be read (allow_outside stays off).
+    auto scene = load_scene_text(std::string(parts[0]), "fuzz.json", scratch_dir().string());
+    note_outcome("load_scene_text", scene ? nullptr : &scene.error().message);
+    if (!scene) return std::nullopt;
+    check_scene(*scene, "load_scene_text");
+    return std::move(*scene);
+}
+
 }  // namespace phongref::fuzz

@@ -2,7 +2,10 @@
 // split of one fuzz input into the files of a scene, and a check that a scene a loader accepted
 // keeps the promises of the scene model. Not for: the loaders themselves (src/scene).
 #pragma once
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -40,5 +43,10 @@ void check_scene(const Scene& scene, const char* loader);
 // (its error line, or "loaded"): to see whether a seed reaches past the first check. Silent
 // otherwise, as libFuzzer wants.
 void note_outcome(const char* loader, const std::string* error);
+
+// What the scene_json and command targets share: the input's scene text (its first part) loaded
+// from scratch_dir() with the later parts written there as mesh.obj and mesh.mtl, the outcome
+// noted, and an accepted scene checked. nullopt when the loader refused it (a normal outcome).
+std::optional<Scene> load_native_input(const uint8_t* data, size_t size);
 
 }  // namespace phongref::fuzz
