@@ -7,7 +7,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <random>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -177,6 +180,111 @@ TEST(FaultsLoad, MaterialsReadWhileParsingKeepTheTreesBehaviour) {
     auto h = load_scene_text(head + R"("materials": [], "objects": []})", "m.json", ".");
     ASSERT_FALSE(h);
     EXPECT_NE(h.error().message.find("/materials: materials must be an object"), std::string::npos) << h.error().message;
+}
+
+// The top-level materials are read straight from the parser's events, without a tree, unless
+// a field is not of the plain shape (then the tree is rebuilt at that point). Generated
+// materials, valid and with one defect each at a random place among their fields, must read
+// as the generator wrote them, or fail at the defect's pointer with the Reader's own words.
+TEST(FaultsLoad, GeneratedMaterialsReadAsWritten) {
+    std::mt19937 rng(13);
+    auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+    auto pick = [&](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
+    auto num = [](double d) {
+        char b[40];
+        std::snprintf(b, sizeof b, "%.17g", d);
+        return std::string(b);
+    };
+    const char* colour_keys[4] = {"ka", "kd", "ks", "ke"};
+    struct Defect {
+        std::string key, text, pointer_suffix, cause;
+    };
+    // Each defect: the field as written, where the error points below the material, and a part of
+    // the message that says the cause (the wording of Reader's checks).
+    auto defect = [&](const std::string& k) -> Defect {
+        switch (pick(12)) {
+            case 0: return {k, "[0.1, 0.2, 0.3, 0.4]", k, k + " has 4 components, expected 3"};
+            case 1: return {k, "[0.1, 0.2]", k, k + " has 2 components, expected 3"};
+            case 2: return {k, "[[0.1], 0.2, 0.3]", k + "/0", k + "[0] must be a number, got array"};
+            case 3: return {k, "[0.1, -0.5, 0.3]", k, k + " has a negative component (-0.5)"};
+            case 4: return {k, "\"red\"", k, k + " must be a number or an array of 3 numbers, got string"};
+            case 5: return {k, "[0.1, 2e13, 0.3]", k + "/1", k + "[1] is 2e+13, beyond the supported magnitude 1e12"};
+            case 6: return {k, "{}", k, k + " must be a number or an array of 3 numbers, got object"};
+            case 7: return {k, "true", k, k + " must be a number or an array of 3 numbers, got boolean"};
+            case 8: return {"shininess", "[5]", "shininess", "shininess must be a number, got array"};
+            case 9: return {"shininess", "-2", "shininess", "shininess is -2, must be >= 0"};
+            case 10: return {"model", "\"blinn\"", "model", "unknown model 'blinn'"};
+            default: return {"kdd", "[1, 0, 0]", "kdd", "unknown key 'kdd'"};
+        }
+    };
+    const std::string head = R"({"image": {"width": 8, "height": 8}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40}, "materials": {)";
+    int failures_checked = 0, materials_checked = 0;
+    for (int doc = 0; doc < 300; ++doc) {
+        const int count = 1 + pick(6);
+        const int bad = doc % 3 == 0 ? -1 : pick(count);  // a third of the documents are valid
+        std::vector<Material> expected(static_cast<size_t>(count));
+        Defect wrong;
+        std::string text = head;
+        for (int i = 0; i < count; ++i) {
+            Material& m = expected[size_t(i)];
+            m.name = "mat" + std::to_string(count - i);  // written in reverse name order
+            std::vector<std::string> fields;
+            for (int c = 0; c < 4; ++c) {
+                if (pick(2)) continue;
+                Rgbd v;
+                std::string t;
+                if (pick(3) == 0) {  // grey: one number, sometimes an integer or -0
+                    const double g = pick(4) == 0 ? double(pick(3)) : pick(8) == 0 ? -0.0 : uniform(0, 2);
+                    v = {g, g, g};
+                    t = pick(2) && g == std::floor(g) && !std::signbit(g) ? std::to_string(int(g)) : num(g);
+                } else {
+                    v = {uniform(0, 1), uniform(0, 1e3), double(pick(5))};
+                    t = "[" + num(v.r) + ", " + num(v.g) + ", " + std::to_string(int(v.b)) + "]";
+                }
+                (c == 0 ? m.ka : c == 1 ? m.kd : c == 2 ? m.ks : m.ke) = v;
+                fields.push_back(std::string("\"") + colour_keys[c] + "\": " + t);
+            }
+            if (pick(2)) {
+                m.shininess = pick(4) == 0 ? 0.0 : uniform(0, 1e4);
+                fields.push_back("\"shininess\": " + num(m.shininess));
+            }
+            if (pick(2)) {
+                m.model = pick(2) ? SpecularModel::phong : SpecularModel::blinn_phong;
+                fields.push_back(std::string("\"model\": \"") + (m.model == SpecularModel::phong ? "phong" : "blinn-phong") + "\"");
+            }
+            if (i == bad) {
+                wrong = defect(colour_keys[pick(4)]);
+                // A defect on a key the material already has is a repeated key instead.
+                const std::string written = "\"" + wrong.key + "\": ";
+                for (const std::string& f : fields)
+                    if (f.rfind(written, 0) == 0) wrong.cause = "key '" + wrong.key + "' appears twice", wrong.pointer_suffix = wrong.key;
+                fields.insert(fields.begin() + pick(int(fields.size()) + 1), written + wrong.text);
+            }
+            text += (i ? ", \"" : "\"") + m.name + "\": {";
+            for (size_t f = 0; f < fields.size(); ++f) text += (f ? ", " : "") + fields[f];
+            text += "}";
+        }
+        text += R"(}, "objects": []})";
+        auto r = load_scene_text(text, "gen.json", ".");
+        if (bad >= 0) {
+            ASSERT_FALSE(r) << text;
+            const std::string at = "gen.json: /materials/" + expected[size_t(bad)].name + "/" + wrong.pointer_suffix + ": ";
+            EXPECT_EQ(r.error().message.rfind(at, 0), 0u) << r.error().message << "\n" << text;
+            EXPECT_NE(r.error().message.find(wrong.cause), std::string::npos) << r.error().message << "\n" << text;
+            ++failures_checked;
+            continue;
+        }
+        ASSERT_TRUE(r) << r.error().message << "\n" << text;
+        std::reverse(expected.begin(), expected.end());  // the scene holds them in name order
+        ASSERT_EQ(r->materials.size(), expected.size());
+        for (size_t i = 0; i < expected.size(); ++i) {
+            EXPECT_EQ(r->materials[i], expected[i]) << r->materials[i].name << "\n" << text;
+            ++materials_checked;
+        }
+    }
+    // Enough of both kinds for the generator to have reached every defect and field shape.
+    EXPECT_GT(failures_checked, 150);
+    EXPECT_GT(materials_checked, 200);
 }
 
 TEST(FaultsLoad, LongUnknownNameIsAnsweredQuickly) {

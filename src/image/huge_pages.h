@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <utility>
@@ -63,6 +64,16 @@ inline void BlockCache::give(void* p, size_t n) {
     block[count] = p;
     bytes[count] = n;
     ++count;
+}
+
+// Advises the kernel to back the 2 MiB-aligned part of [p, p + bytes) with huge pages; for a
+// buffer that is allocated but not yet touched (a vector after reserve), so that its first touch
+// maps 2 MiB at a time. Advice only: without THP support it changes nothing.
+inline void advise_huge_pages(void* p, size_t bytes) {
+    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 }
 
 template <class T>

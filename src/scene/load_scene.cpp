@@ -3,6 +3,7 @@
 // Error at the entry points, so a scene is either complete or not returned at all.
 #include "scene/load_scene.h"
 #include "scene/read_file.h"
+#include "image/huge_pages.h"
 
 #include <algorithm>
 #include <cctype>
@@ -156,6 +157,33 @@ struct ReadMaterial {
 struct ReadMaterials {
     std::vector<Material> list;
     std::string error;
+};
+
+// The top-level materials as the parser delivers them, in document order. 10^6 of them are
+// 144 MB: the vector grows into memory advised to huge pages (4 KiB page faults on fresh memory
+// and its TLB misses were over a third of the time to load them; bench/README.md, "Loading a
+// large scene"), and is put in name order in place rather than copied. Errors are few: they are
+// kept apart, by document index.
+struct MaterialsRead {
+    std::vector<Material> list;
+    std::vector<size_t> order;  // each one's position among the document's keys
+    std::vector<std::pair<size_t, std::string>> errors;
+
+    void add(Material&& m, size_t key_order) {
+        if (list.size() == list.capacity()) {
+            std::vector<Material> grown;
+            grown.reserve(std::max<size_t>(64, 2 * list.size()));
+            advise_huge_pages(grown.data(), grown.capacity() * sizeof(Material));
+            for (Material& old : list) grown.push_back(std::move(old));
+            list.swap(grown);
+        }
+        list.push_back(std::move(m));
+        order.push_back(key_order);
+    }
+    void add(ReadMaterial&& r) {
+        if (!r.error.empty()) errors.emplace_back(list.size(), std::move(r.error));
+        add(std::move(r.material), r.order);
+    }
 };
 
 class Reader {
@@ -891,23 +919,42 @@ struct RepeatedKey {
 };
 class TreeSax {
 public:
-    using MaterialSink = std::function<void(const std::string& name, const json& value, size_t order)>;
+    // A material as the sink receives it: either read already (`material` set: it was valid) or
+    // as its JSON value, for the Reader to read and to word the error.
+    using MaterialSink =
+        std::function<void(const std::string& name, const json* value, Material* material, size_t order)>;
     TreeSax(json& root, RepeatedKey& duplicate, MaterialSink on_material)
         : root_(root), duplicate_(duplicate), on_material_(std::move(on_material)) {}
 
-    bool null() { return put(nullptr), true; }
-    bool boolean(bool v) { return put(v), true; }
-    bool number_integer(json::number_integer_t v) { return put(v), true; }
-    bool number_unsigned(json::number_unsigned_t v) { return put(v), true; }
-    bool number_float(json::number_float_t v, const std::string&) { return put(v), true; }
-    bool string(std::string& v) { return put(std::move(v)), true; }
-    bool binary(json::binary_t& v) { return put(json::binary(std::move(v))), true; }
+    bool null() { return fast_ && fast_scalar(nullptr) ? true : (put(nullptr), true); }
+    bool boolean(bool v) { return fast_ && fast_scalar(v) ? true : (put(v), true); }
+    bool number_integer(json::number_integer_t v) { return fast_ && fast_scalar(v) ? true : (put(v), true); }
+    bool number_unsigned(json::number_unsigned_t v) { return fast_ && fast_scalar(v) ? true : (put(v), true); }
+    bool number_float(json::number_float_t v, const std::string&) {
+        return fast_ && fast_scalar(v) ? true : (put(v), true);
+    }
+    bool string(std::string& v) {
+        if (fast_ && fast_string(v)) return true;
+        return put(std::move(v)), true;
+    }
+    bool binary(json::binary_t& v) {
+        if (fast_) fall_back();
+        return put(json::binary(std::move(v))), true;
+    }
     bool start_object(std::size_t) {
+        if (fast_) fall_back();
+        if (!open_.empty() && open_.back().materials && on_material_) {  // a material begins
+            materials_next_ = false;
+            fast_ = true;
+            fast_fields_ = 0;
+            return true;
+        }
         const bool materials = materials_next_;
         open(put(json::value_t::object), false, materials);
         return true;
     }
     bool key(std::string& k) {
+        if (fast_ && fast_key(k)) return true;
         ++keys_;
         Level& l = open_.back();
         if (l.materials) {
@@ -922,12 +969,19 @@ public:
         materials_next_ = on_material_ && open_.size() == 1 && inserted && k == "materials";
         return true;
     }
-    bool end_object() { return close(), true; }
+    bool end_object() {
+        if (fast_) return fast_end(), true;
+        return close(), true;
+    }
     bool start_array(std::size_t) {
+        if (fast_ && fast_array()) return true;
         open(put(json::value_t::array), true, false);
         return true;
     }
-    bool end_array() { return close(), true; }
+    bool end_array() {
+        if (fast_) return fast_in_array_ = false, true;
+        return close(), true;
+    }
     template <class Exception>
     bool parse_error(std::size_t, const std::string&, const Exception& ex) {
         throw ex;  // as json::parse does
@@ -980,8 +1034,130 @@ private:
         if (!open_.empty() && open_.back().materials) deliver();
     }
     void deliver() {
-        on_material_(material_name_, material_, material_order_);
+        on_material_(material_name_, &material_, nullptr, material_order_);
         material_ = nullptr;
+    }
+
+    // ---- a material read straight from the events (bench/README.md, "Loading a large scene") ----
+    // A material object is first read without building its tree: each of its fields (one of the
+    // six keys, each at most once) holds a scalar or an array of at most three scalars, kept
+    // here. When it closes and every field is valid, it becomes the Material at once. Anything
+    // else — another key, a repeat, a deeper value, a fourth element, an invalid value — rebuilds
+    // the tree from what was kept (fall_back, or the tree in fast_end) so that the Reader reads
+    // it and words the error exactly as for any other value.
+    struct FastField {
+        int key = 0;           // index in kFastKeys
+        bool array = false;    // the value is an array of `count` elements
+        int count = 0;
+        json values[3];        // scalars other than strings (no allocation)
+        std::string text;      // the one string value (count 1), kept apart from json (which would allocate)
+        bool text_value = false;
+    };
+    static constexpr const char* kFastKeys[6] = {"ka", "kd", "ks", "ke", "shininess", "model"};
+    bool fast_ = false;           // inside a material object read without a tree
+    bool fast_in_array_ = false;  // inside the latest field's array
+    int fast_fields_ = 0;
+    FastField fast_field_[6];
+
+    bool fast_key(const std::string& k) {
+        int key = -1;
+        for (int i = 0; i < 6; ++i)
+            if (k == kFastKeys[i]) key = i;
+        for (int i = 0; i < fast_fields_ && key >= 0; ++i)
+            if (fast_field_[i].key == key) key = -1;  // a repeat: the tree finds and reports it
+        if (key < 0) return fall_back(), false;
+        FastField& f = fast_field_[fast_fields_++];
+        f.key = key;
+        f.array = f.text_value = false;
+        f.count = 0;
+        return true;
+    }
+    template <class V>
+    bool fast_scalar(V v) {
+        FastField& f = fast_field_[fast_fields_ - 1];
+        if (f.array ? (!fast_in_array_ || f.count == 3) : f.count != 0) return fall_back(), false;
+        f.values[f.count++] = json(v);
+        return true;
+    }
+    bool fast_string(std::string& v) {
+        FastField& f = fast_field_[fast_fields_ - 1];
+        if (f.array || f.count != 0) return fall_back(), false;
+        f.text = std::move(v);
+        f.text_value = true;
+        f.count = 1;
+        return true;
+    }
+    bool fast_array() {
+        FastField& f = fast_field_[fast_fields_ - 1];
+        if (f.array || f.count != 0) return fall_back(), false;
+        f.array = fast_in_array_ = true;
+        return true;
+    }
+    // The value a field holds, as the tree would hold it.
+    json fast_value(const FastField& f) const {
+        if (f.text_value) return json(f.text);
+        if (!f.array) return f.values[0];
+        json a = json::array();
+        for (int i = 0; i < f.count; ++i) a.push_back(f.values[i]);
+        return a;
+    }
+    // Leaves the fast read: the tree the normal path would have built so far, its keys counted
+    // as the normal path counts them, and the parser's position inside it restored.
+    void fall_back() {
+        fast_ = false;
+        open(put(json::value_t::object), false, false);
+        for (int i = 0; i < fast_fields_; ++i) {
+            const FastField& f = fast_field_[i];
+            std::string k = kFastKeys[f.key];
+            key(k);
+            const bool open_array = f.array && fast_in_array_ && i == fast_fields_ - 1;
+            if (open_array) {
+                open(put(json::value_t::array), true, false);
+                for (int e = 0; e < f.count; ++e) put(f.values[e]);
+            } else if (f.count > 0 || f.array) {
+                put(fast_value(f));
+            }
+        }
+        fast_in_array_ = false;
+    }
+    // Reads a value as Reader::number does, without its messages: finite and within 1e12, and
+    // here also >= 0 (every material field that is a number must be).
+    static bool fast_number(const json& v, double& out) {
+        if (!v.is_number()) return false;
+        out = v.get<double>();
+        return std::isfinite(out) && std::abs(out) <= kMaxMagnitude && out >= 0;
+    }
+    void fast_end() {
+        fast_ = false;
+        keys_ += size_t(fast_fields_);
+        Material m;
+        m.name = material_name_;
+        bool valid = true;
+        for (int i = 0; i < fast_fields_ && valid; ++i) {
+            const FastField& f = fast_field_[i];
+            if (f.key == 5) {
+                valid = f.text_value && (f.text == "phong" || f.text == "blinn-phong");
+                if (valid) m.model = f.text == "phong" ? SpecularModel::phong : SpecularModel::blinn_phong;
+                continue;
+            }
+            if (f.text_value || f.count != (f.array ? 3 : 1) || (f.key == 4 && f.array)) {
+                valid = false;
+                continue;
+            }
+            double c[3];
+            for (int e = 0; e < f.count && valid; ++e) valid = fast_number(f.values[e], c[e]);
+            if (!valid) continue;
+            if (f.key == 4) {
+                m.shininess = c[0];
+                continue;
+            }
+            const Rgbd rgb = f.array ? Rgbd{c[0], c[1], c[2]} : Rgbd{c[0], c[0], c[0]};
+            (f.key == 0 ? m.ka : f.key == 1 ? m.kd : f.key == 2 ? m.ks : m.ke) = rgb;
+        }
+        if (valid) return on_material_(material_name_, nullptr, &m, material_order_);
+        json tree = json::object();
+        for (int i = 0; i < fast_fields_; ++i) tree[kFastKeys[fast_field_[i].key]] = fast_value(fast_field_[i]);
+        on_material_(material_name_, &tree, nullptr, material_order_);
     }
     // The JSON pointer of the latest key (only built for the one repeat reported).
     std::string pointer() const {
@@ -1001,7 +1177,7 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
     json root;
     RepeatedKey duplicate;
     Reader reader(file_label, base_dir, options.allow_outside);
-    std::vector<ReadMaterial> read;  // the top-level materials, in document order
+    MaterialsRead read;  // the top-level materials, in document order
     try {
         // A raw NUL byte is never valid JSON (inside strings it must be written \u0000), and
         // nlohmann takes one for the end of the input, which would hide whatever follows it.
@@ -1010,8 +1186,11 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
             return Error{file_label + ":" + std::to_string(line) + ":" + std::to_string(column) +
                          ": a raw NUL byte (JSON text cannot contain one; inside a string write \\u0000)"};
         }
-        TreeSax sax(root, duplicate, [&](const std::string& name, const json& value, size_t order) {
-            read.push_back(reader.read_material(value, name, order));
+        TreeSax sax(root, duplicate, [&](const std::string& name, const json* value, Material* material, size_t order) {
+            if (material)
+                read.add(std::move(*material), order);
+            else
+                read.add(reader.read_material(*value, name, order));
         });
         json::sax_parse(json_text, &sax, json::input_format_t::json, /*strict=*/true);
     } catch (const json::parse_error& e) {
@@ -1043,35 +1222,55 @@ Expected<Scene> load_scene_text(const std::string& json_text, const std::string&
         uint64_t prefix;
         uint32_t index;
     };
-    std::vector<NameKey> by_name(read.size());
-    for (size_t i = 0; i < read.size(); ++i) {
-        const std::string& n = read[i].material.name;
+    const size_t count = read.list.size();
+    std::vector<NameKey> by_name(count);
+    for (size_t i = 0; i < count; ++i) {
+        const std::string& n = read.list[i].name;
         uint64_t prefix = 0;
         for (size_t b = 0; b < 8; ++b) prefix = prefix << 8 | (b < n.size() ? static_cast<unsigned char>(n[b]) : 0u);
         by_name[i] = {prefix, uint32_t(i)};
     }
-    auto name_of = [&](const NameKey& k) -> const std::string& { return read[k.index].material.name; };
+    auto name_of = [&](const NameKey& k) -> const std::string& { return read.list[k.index].name; };
     std::sort(by_name.begin(), by_name.end(), [&](const NameKey& a, const NameKey& b) {
         if (a.prefix != b.prefix) return a.prefix < b.prefix;
         const int c = name_of(a).compare(name_of(b));
         return c != 0 ? c < 0 : a.index < b.index;
     });
-    for (size_t i = 1; i < by_name.size(); ++i)
+    for (size_t i = 1; i < count; ++i)
         if (name_of(by_name[i]) == name_of(by_name[i - 1])) {
-            const ReadMaterial& again = read[by_name[i].index];
-            if (duplicate.pointer.empty() || again.order < duplicate.order)
-                duplicate = {"/materials/" + escape_token(again.material.name), again.material.name, again.order};
+            const Material& again = read.list[by_name[i].index];
+            const size_t order = read.order[by_name[i].index];
+            if (duplicate.pointer.empty() || order < duplicate.order)
+                duplicate = {"/materials/" + escape_token(again.name), again.name, order};
         }
     if (!duplicate.pointer.empty())
         return Error{file_label + ": " + duplicate.pointer + ": key " + quote_input(duplicate.key) +
                      " appears twice in this object (a JSON parser keeps only one of them)"};
     ReadMaterials materials;
-    materials.list.reserve(read.size());
-    for (const NameKey& k : by_name) {
-        if (materials.error.empty() && !read[k.index].error.empty()) materials.error = read[k.index].error;
-        materials.list.push_back(std::move(read[k.index].material));
+    if (!read.errors.empty()) {  // the first invalid material in name order is the one reported
+        std::vector<uint32_t> rank(count);  // a document index's place in name order
+        for (size_t i = 0; i < count; ++i) rank[by_name[i].index] = uint32_t(i);
+        const auto first = std::min_element(read.errors.begin(), read.errors.end(),
+                                             [&](const auto& a, const auto& b) { return rank[a.first] < rank[b.first]; });
+        materials.error = first->second;
     }
-    std::vector<ReadMaterial>().swap(read);
+    // Into name order in place: list[j] becomes the material at by_name[j].index, following each
+    // cycle of the permutation once (a NameKey whose index is its own place is done).
+    for (size_t j = 0; j < count; ++j) {
+        if (by_name[j].index == j) continue;
+        Material held = std::move(read.list[j]);
+        size_t k = j;
+        while (by_name[k].index != j) {
+            const size_t from = by_name[k].index;
+            read.list[k] = std::move(read.list[from]);
+            by_name[k].index = uint32_t(k);
+            k = from;
+        }
+        read.list[k] = std::move(held);
+        by_name[k].index = uint32_t(k);
+    }
+    materials.list = std::move(read.list);
+    read = {};
     try {
         return reader.scene(root, &materials);
     } catch (const LoadFailure& f) {
