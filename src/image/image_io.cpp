@@ -212,22 +212,21 @@ struct PngLayout {
     std::vector<png_const_bytep> rows;
 };
 
-// The file through libpng, tagged sRGB. libpng reports errors by longjmp, so this function holds
-// no object with a destructor across png_* calls (the layout is the caller's).
-bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& cause) {
-    FILE* f = std::fopen(path.c_str(), "wb");
-    if (!f) {
-        cause = std::string("cannot open for writing: ") + std::strerror(errno);
-        return false;
-    }
-    PngWriteState state;
-    state.file = f;
+// The libpng part of writing, apart from everything with a destructor: libpng reports errors by
+// longjmp back to the setjmp here, and a local object modified after setjmp would be
+// indeterminate there (C11 7.13.2.1); the state its callbacks write is the caller's. False:
+// libpng failed (state says why), or could not start (`started` false: out of memory).
+bool encode_png(PngWriteState& state, const PngLayout& layout, bool& started) {
+    started = false;
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, png_write_error, png_write_warning);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
-    if (!png || !info || setjmp(png_jmpbuf(png))) {
-        cause = png && info ? png_write_cause(state) : std::string("libpng cannot start a write (out of memory)");
+    if (!png || !info) {
         png_destroy_write_struct(&png, &info);
-        std::fclose(f);
+        return false;
+    }
+    started = true;
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
         return false;
     }
     png_set_write_fn(png, &state, png_write_bytes, png_flush_bytes);
@@ -244,6 +243,24 @@ bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& 
     for (png_const_bytep row : layout.rows) png_write_row(png, row);
     png_write_end(png, nullptr);
     png_destroy_write_struct(&png, &info);
+    return true;
+}
+
+// The file through libpng, tagged sRGB.
+bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& cause) {
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) {
+        cause = std::string("cannot open for writing: ") + std::strerror(errno);
+        return false;
+    }
+    PngWriteState state;
+    state.file = f;
+    bool started = false;
+    if (!encode_png(state, layout, started)) {
+        cause = started ? png_write_cause(state) : std::string("libpng cannot start a write (out of memory)");
+        std::fclose(f);
+        return false;
+    }
     return finish_png_file(f, cause);
 }
 
@@ -395,6 +412,58 @@ void png_error_to_string(png_structp png, png_const_charp message) {
 }
 void png_warning_ignored(png_structp, png_const_charp) {}
 
+// What decode_png learnt of the file.
+struct PngRead {
+    bool header_read = false;
+    png_uint_32 width = 0, height = 0;
+    int depth = 8, channels = 0;
+};
+
+// The libpng part of reading, apart from everything with a destructor: libpng reports errors by
+// longjmp back to the setjmp here, and a local object modified after setjmp would be
+// indeterminate there (C11 7.13.2.1). The buffers it fills are the caller's, so none is.
+// 1: read; 0: libpng failed (errors.message, empty when out of memory); 2: more than max_pixels.
+int decode_png(FILE* f, int64_t max_pixels, PngErrors& errors, PngRead& read, std::vector<uint8_t>& pixels,
+               std::vector<png_bytep>& rows) {
+    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &errors, png_error_to_string, png_warning_ignored);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        return 0;
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        return 0;
+    }
+    png_init_io(png, f);
+    png_set_sig_bytes(png, 8);
+    png_read_info(png, info);
+    read.width = png_get_image_width(png, info);
+    read.height = png_get_image_height(png, info);
+    read.depth = png_get_bit_depth(png, info);
+    read.header_read = true;
+    const int type = png_get_color_type(png, info);
+    if (int64_t(read.width) * int64_t(read.height) > max_pixels) {
+        png_destroy_read_struct(&png, &info, nullptr);
+        return 2;
+    }
+    if (type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+    if (type == PNG_COLOR_TYPE_GRAY && read.depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+    if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+    if (read.depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
+    png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    read.channels = png_get_channels(png, info);
+    const size_t row_bytes = png_get_rowbytes(png, info);
+    pixels.resize(row_bytes * read.height);
+    rows.resize(read.height);
+    for (png_uint_32 y = 0; y < read.height; ++y) rows[y] = pixels.data() + y * row_bytes;
+    png_read_image(png, rows.data());
+    png_read_end(png, nullptr);
+    png_destroy_read_struct(&png, &info, nullptr);
+    return 1;
+}
+
 int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image& image, ImageFileInfo& file, std::string& cause) {
     std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
     if (!f) return -1;
@@ -419,51 +488,29 @@ int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image
     }
     if (std::fseek(f.get(), 8, SEEK_SET) != 0) return -1;
     PngErrors errors;
-    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &errors, png_error_to_string, png_warning_ignored);
-    png_infop info = png ? png_create_info_struct(png) : nullptr;
-    std::vector<png_bytep> rows;
+    PngRead read;
     std::vector<uint8_t> pixels;
-    if (!png || !info) {
-        png_destroy_read_struct(&png, &info, nullptr);
-        cause = "libpng: out of memory";
+    std::vector<png_bytep> rows;
+    const int status = decode_png(f.get(), max_pixels, errors, read, pixels, rows);
+    const png_uint_32 w = read.width, h = read.height;
+    const int depth = read.depth, ch = read.channels;
+    if (read.header_read) {
+        file.format = "png";
+        file.width = int(std::min<png_uint_32>(w, INT32_MAX));
+        file.height = int(std::min<png_uint_32>(h, INT32_MAX));
+        file.bits = depth < 8 ? 8 : depth;
+    }
+    if (status == 0) {
+        cause = "libpng: " + (errors.message.empty() ? std::string("out of memory") : errors.message);
         return 0;
     }
-    if (setjmp(png_jmpbuf(png))) {
-        png_destroy_read_struct(&png, &info, nullptr);
-        cause = "libpng: " + errors.message;
-        return 0;
-    }
-    png_init_io(png, f.get());
-    png_set_sig_bytes(png, 8);
-    png_read_info(png, info);
-    const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
-    const int depth = png_get_bit_depth(png, info), type = png_get_color_type(png, info);
-    file.format = "png";
-    file.width = int(w);
-    file.height = int(h);
-    file.bits = depth < 8 ? 8 : depth;
-    if (int64_t(w) * int64_t(h) > max_pixels) {
-        png_destroy_read_struct(&png, &info, nullptr);
+    if (status == 2) {
         file.too_large = true;
         cause = "the image is " + std::to_string(w) + "x" + std::to_string(h) + ", more than the limit of " +
                 std::to_string(max_pixels) + " pixels";
         return 0;
     }
-    if (type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
-    if (type == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
-    if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
-    if (depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
-    png_set_interlace_handling(png);
-    png_read_update_info(png, info);
-    const int ch = png_get_channels(png, info);
-    const size_t row_bytes = png_get_rowbytes(png, info);
     file.channels = ch;
-    pixels.resize(row_bytes * h);
-    rows.resize(h);
-    for (png_uint_32 y = 0; y < h; ++y) rows[y] = pixels.data() + y * row_bytes;
-    png_read_image(png, rows.data());
-    png_read_end(png, nullptr);
-    png_destroy_read_struct(&png, &info, nullptr);
     image = Image::uninitialized(int(w), int(h), ch);
     // Per channel, a table from code to value: 8 bits by one lookup (the class's PNGs), 16 bits
     // through srgb_decode. Channel by channel, not by i % ch: the division cost more than the decode.
