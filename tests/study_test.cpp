@@ -4,6 +4,8 @@
 // the meshes-only exit, and the files a `phongref study --quick` run writes.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -189,6 +191,50 @@ TEST(StudyCli, QuickRunWritesCsvJsonAndAnEscapedSvg) {
     const std::string csv = test::read_text(dir + "/out/study.csv");
     EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 19);
     EXPECT_NE(csv.find("seconds_excluding_startup"), std::string::npos);
+    // With no cross-validation run in the folder, index.html is the study's own page, escaped too.
+    const std::string html = test::read_text(dir + "/out/index.html");
+    EXPECT_NE(html.find("<h1>phongref study</h1>"), std::string::npos);
+    EXPECT_EQ(html.find("<script>alert"), std::string::npos);
+    EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
+    EXPECT_NE(html.find("<img src='evil.svg'"), std::string::npos);
+}
+
+// The study's section in the batch report: a study written into a cross-validation run's folder
+// adds its section to that run's index.html, and a run written into a study's folder keeps it,
+// whichever comes first. Each scene's plot is linked and every fitted order is on the page.
+TEST(StudyCli, StudySectionJoinsTheBatchReportInEitherOrder) {
+    const std::string scene = scene_path("lambert_sphere.json");
+    for (const bool study_first : {false, true}) {
+        const std::string dir = test::make_temp_dir(study_first ? "study-report-b" : "study-report-a") + "/run";
+        const std::string crossval = test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1";
+        const std::string study = test::cli_path() + " study " + scene + " --quick --quiet --out " + dir + " 2>&1";
+        for (const std::string& command : study_first ? std::vector<std::string>{study, crossval}
+                                                       : std::vector<std::string>{crossval, study}) {
+            const auto r = test::run(command);
+            ASSERT_EQ(r.exit_code, 0) << command << "\n" << r.output;
+        }
+        const std::string html = test::read_text(dir + "/index.html");
+        EXPECT_NE(html.find("<title>phongref crossval: 1 passed"), std::string::npos) << study_first;
+        EXPECT_NE(html.find("<section id=study><h2>Work-precision study</h2>"), std::string::npos) << study_first;
+        EXPECT_NE(html.find("<a href='#study'>"), std::string::npos);
+        EXPECT_NE(html.find("<img src='lambert_sphere.svg'"), std::string::npos);
+        const auto j = nlohmann::json::parse(test::read_text(dir + "/study.json"));
+        int fitted = 0;
+        for (const auto& f : j["scenes"][0]["orders"])
+            if (f.contains("order")) {
+                char b[32];
+                std::snprintf(b, sizeof b, "<td>%.2f</td>", f["order"].get<double>());
+                EXPECT_NE(html.find(b), std::string::npos) << b;
+                ++fitted;
+            }
+        EXPECT_GT(fitted, 3);  // quick: the rasteriser's three shading modes alone give six fits
+    }
+    // A study.json that is not a study's stops index.html from being written without it, in one line.
+    const std::string dir = test::make_temp_dir("study-report-c");
+    test::write_text(dir + "/study.json", "{\"format\": \"something else\"}");
+    const auto r = test::run(test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1");
+    EXPECT_EQ(r.exit_code, 4) << r.output;
+    EXPECT_NE(r.output.find("study.json: not a phongref-study-1 document"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -102,7 +102,8 @@ Expected<bool> write_run(const std::string& dir, const nlohmann::json& doc) {
     fs::create_directories(dir, ec);
     if (ec) return Error{dir + ": cannot create the output folder: " + ec.message()};
     if (auto ok = write_text_file_atomically((fs::path(dir) / "crossval.json").string(), doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"); !ok) return ok;
-    return write_text_file_atomically((fs::path(dir) / "index.html").string(), html_page(doc));
+    // With a study written into the same folder (study.json), the page holds its section too.
+    return write_index_html(dir, &doc, nullptr);
 }
 
 int run_crossval(const CrossvalCommand& cmd) {

@@ -1,11 +1,17 @@
 #include "runreport/html_page.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <sstream>
 
 #include "runreport/json_fields.h"
+#include "runreport/run_doc.h"
+#include "scene/read_file.h"
+#include "scene/text_file.h"
 
 namespace phongref {
 
@@ -195,6 +201,60 @@ void section(std::ostringstream& s, const json& r) {
       << html_escape(folder(r)) << "report.json'>report.json</a></p></section>\n";
 }
 
+// A file name as a relative URL: every byte outside [A-Za-z0-9._-] percent-encoded (RFC 3986,
+// 2.1), so that a scene named "a#b" or "x?y" still links to its own file.
+std::string url_path(const std::string& name) {
+    static const char* kHex = "0123456789ABCDEF";
+    std::string u;
+    for (unsigned char c : name) {
+        if (std::isalnum(c) || c == '.' || c == '_' || c == '-') u += char(c);
+        else u += {'%', kHex[c >> 4], kHex[c & 15]};
+    }
+    return u;
+}
+
+// A study figure: "n/a" when it is missing (a failed point has none: NaN is not JSON).
+std::string figure(const json& j, const char* key, const char* f = "%.3g") {
+    auto it = j.is_object() ? j.find(key) : j.end();
+    return it != j.end() && it->is_number() ? fmt(it->get<double>(), f) : std::string("n/a");
+}
+
+void study_scene(std::ostringstream& s, const json& sc) {
+    const std::string name = text(sc, "name");
+    s << "<h3 id='study-" << html_escape(url_path(name)) << "'>" << html_escape(name) << " <small>("
+      << html_escape(text(sc, "path")) << ", " << sc.value("width", 0) << " × " << sc.value("height", 0) << ")</small></h3>\n";
+    if (!text(sc, "description").empty()) s << "<p>" << html_escape(text(sc, "description")) << "</p>\n";
+    const json& ref = field(sc, "reference");
+    s << "<p>Reference: the analytic mode at the pixel centres, and a " << ref.value("box_grid", 0) << " × "
+      << ref.value("box_grid", 0) << " box grid for supersampled images (its own rmse " << figure(ref, "box_floor_rmse")
+      << " whole, " << figure(ref, "box_floor_covered_rmse") << " covered).</p>\n"
+      << "<p><img src='" << html_escape(url_path(name + ".svg")) << "' alt='error against wall time for "
+      << html_escape(name) << "' style='max-width:100%'></p>\n";
+    s << "<table><tr><th>renderer</th><th>knob</th><th>variant</th><th>fitted order</th><th>range</th><th>points</th>"
+         "<th>r²</th><th>error</th><th>note</th></tr>\n";
+    for (const json& f : field(sc, "orders", true)) {
+        const bool fitted = f.contains("order");
+        s << "<tr><td>" << html_escape(text(f, "renderer")) << "</td><td>" << html_escape(text(f, "knob")) << "</td><td>"
+          << html_escape(text(f, "variant")) << "</td><td>" << (fitted ? figure(f, "order", "%.2f") : "not fitted")
+          << "</td><td>" << (fitted ? figure(f, "from", "%g") + " – " + figure(f, "to", "%g") : "") << "</td><td>"
+          << (fitted ? text(f, "points") : "") << "</td><td>" << (fitted ? figure(f, "r2", "%.3f") : "") << "</td><td>"
+          << html_escape(text(f, "error")) << "</td><td>" << html_escape(text(f, "why")) << "</td></tr>\n";
+    }
+    s << "</table>\n";
+    const json& points = field(sc, "points", true);
+    s << "<details><summary>" << points.size() << " points</summary><table><tr><th>renderer</th><th>knob</th>"
+         "<th>variant</th><th>value</th><th>covered rmse</th><th>whole rmse</th><th>whole max abs</th><th>wall s</th>"
+         "<th>s without start-up</th><th>start-up bound</th><th>note</th></tr>\n";
+    for (const json& p : points)
+        s << "<tr><td>" << html_escape(text(p, "renderer")) << "</td><td>" << html_escape(text(p, "knob")) << "</td><td>"
+          << html_escape(text(p, "variant")) << "</td><td>" << figure(p, "value", "%g") << "</td><td>"
+          << figure(field(p, "covered"), "rmse") << "</td><td>" << figure(field(p, "whole"), "rmse") << "</td><td>"
+          << figure(field(p, "whole"), "max_abs") << "</td><td class=time>" << figure(p, "wall_seconds") << "</td><td class=time>"
+          << figure(p, "seconds_excluding_startup") << "</td><td>" << (p.value("startup_bound", false) ? "yes" : "")
+          << "</td><td>" << html_escape(text(p, "note")) << "</td></tr>\n";
+    s << "</table></details>\n";
+}
+
 }  // namespace
 
 std::string html_escape(const std::string& t) {
@@ -227,7 +287,7 @@ std::string csv_field(const std::string& s) {
     return q + "\"";
 }
 
-std::string html_page(const json& doc) {
+std::string html_page(const json& doc, const json* study) {
     std::ostringstream s;
     const json& run = field(doc, "run");
     const json& sum = field(doc, "summary");
@@ -257,13 +317,83 @@ std::string html_page(const json& doc) {
           << kind_cell(*r, "falloff") << kind_cell(*r, "highlights") << "<td>" << html_escape(why) << "</td></tr>\n";
     }
     s << "</table>\n";
+    if (study) s << "<p><a href='#study'>Work-precision study</a> of " << field(*study, "scenes", true).size()
+                 << " scene(s), after the reports.</p>\n";
     for (const json* r : order) section(s, *r);
+    if (study) s << study_section(*study);
     // Opened from somewhere other than its folder, the previews do not load: say so.
     s << "<script>addEventListener('load',function(){var n=0;for(const i of document.images)if(!i.complete||i.naturalWidth===0)n++;"
          "document.body.dataset.brokenImages=n;if(n){var b=document.getElementById('broken');b.style.display='block';"
          "b.textContent=n+' image(s) did not load: open index.html from its run folder.';}});</script>\n";
     s << "</body></html>\n";
     return s.str();
+}
+
+std::string study_section(const json& study) {
+    std::ostringstream s;
+    const json& machine = field(study, "machine");
+    s << "<section id=study><h2>Work-precision study</h2>\n<p>Error against run time for each renderer's cost knob "
+         "(docs/study.md): range " << html_escape(text(study, "range")) << ", " << study.value("repeats", 0)
+      << " repeat(s) per point (median), " << machine.value("cores", 0) << " cores, timing noise "
+      << fmt(100 * number(machine, "timing_noise"), "%.1f") << " % (median spread of repeats); wall <span class=time>"
+      << fmt(study.value("wall_seconds", 0.0), "%.1f") << "</span> s. <a href='study.csv'>study.csv</a>, "
+      << "<a href='study.json'>study.json</a></p>\n<ul>\n";
+    for (const json& r : field(study, "renderers", true)) {
+        s << "<li>" << html_escape(text(r, "name")) << ": ";
+        if (!text(r, "unavailable").empty()) s << "not studied: " << html_escape(text(r, "unavailable"));
+        else s << "start-up " << figure(r, "startup_seconds") << " s";
+        s << "</li>\n";
+    }
+    for (const json& n : field(study, "notes", true))
+        if (n.is_string()) s << "<li>note: " << html_escape(n.get<std::string>()) << "</li>\n";
+    s << "</ul>\n";
+    for (const json& sc : field(study, "scenes", true)) study_scene(s, sc);
+    s << "</section>\n";
+    return s.str();
+}
+
+std::string study_page(const json& study) {
+    std::ostringstream s;
+    s << "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8><title>phongref study: " << field(study, "scenes", true).size()
+      << " scene(s)</title><style>" << kStyle << "</style></head><body>\n<h1>phongref study</h1>\n" << study_section(study)
+      << "</body></html>\n";
+    return s.str();
+}
+
+namespace {
+// DIR/NAME as JSON of the given format; nullopt when the file is not there. A file that is there
+// but unreadable or of another format is an error (its index must not silently drop it).
+Expected<std::optional<json>> read_report(const std::string& dir, const char* name, const std::string& format) {
+    const std::string path = (std::filesystem::path(dir) / name).string();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) return std::optional<json>();
+    auto text_read = read_regular_file(path);
+    if (!text_read) return text_read.error();
+    json j = json::parse(*text_read, nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("format") || j["format"] != format)
+        return Error{path + ": not a " + format + " document; index.html not written"};
+    return std::optional<json>(std::move(j));
+}
+}  // namespace
+
+Expected<bool> write_index_html(const std::string& dir, const json* crossval_doc, const json* study_doc) {
+    std::optional<json> crossval, study;
+    if (!crossval_doc) {
+        auto c = read_report(dir, "crossval.json", kRunFormat);
+        if (!c) return c.error();
+        crossval = std::move(*c);
+        if (crossval) crossval_doc = &*crossval;
+    }
+    if (!study_doc) {
+        auto st = read_report(dir, "study.json", kStudyFormat);
+        if (!st) return st.error();
+        study = std::move(*st);
+        if (study) study_doc = &*study;
+    }
+    const std::string path = (std::filesystem::path(dir) / "index.html").string();
+    if (crossval_doc) return write_text_file_atomically(path, html_page(*crossval_doc, study_doc));
+    if (study_doc) return write_text_file_atomically(path, study_page(*study_doc));
+    return true;
 }
 
 }  // namespace phongref

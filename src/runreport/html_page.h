@@ -9,9 +9,24 @@
 
 #include <string>
 
+#include "scene/error.h"
+
 namespace phongref {
 
-std::string html_page(const nlohmann::json& run_doc);
+// With a study (study.json's document, `phongref study --out` into the same folder), the page
+// also holds the work-precision study's section, after the reports.
+std::string html_page(const nlohmann::json& run_doc, const nlohmann::json* study_doc = nullptr);
+
+inline constexpr const char* kStudyFormat = "phongref-study-1";
+// The study's section: its settings and renderers, then per scene the plot (DIR/<scene>.svg),
+// the fitted orders and, folded, every point.
+std::string study_section(const nlohmann::json& study_doc);
+// A page of the study alone, for a folder that holds no cross-validation run.
+std::string study_page(const nlohmann::json& study_doc);
+// DIR/index.html from the folder's documents: the run's page with the study's section when both
+// crossval.json and study.json are there, either one alone otherwise, nothing when neither is.
+// A document given here is used instead of reading its file. Written whole or not at all.
+Expected<bool> write_index_html(const std::string& dir, const nlohmann::json* crossval_doc, const nlohmann::json* study_doc);
 
 // Text as HTML character data or a quoted attribute value: & < > " ' escaped.
 std::string html_escape(const std::string& text);

@@ -61,7 +61,7 @@ std::string study_csv(const StudyRun& run) {
 
 nlohmann::json study_json(const StudyRun& run) {
     nlohmann::json j;
-    j["format"] = "phongref-study-1";
+    j["format"] = kStudyFormat;
     j["range"] = run.range;
     j["repeats"] = run.repeats;
     j["machine"] = {{"cores", run.cores}, {"timing_noise", timing_noise(run)},
@@ -274,10 +274,12 @@ Expected<bool> write_study(const std::string& dir, const StudyRun& run) {
     if (ec) return Error{dir + ": cannot create the folder: " + ec.message()};
     const std::filesystem::path d(dir);
     if (auto ok = write_text_file_atomically((d / "study.csv").string(), study_csv(run)); !ok) return ok;
-    if (auto ok = write_text_file_atomically((d / "study.json").string(), study_json(run).dump(2) + "\n"); !ok) return ok;
+    const nlohmann::json doc = study_json(run);
+    if (auto ok = write_text_file_atomically((d / "study.json").string(), doc.dump(2) + "\n"); !ok) return ok;
     for (const SceneStudy& sc : run.scenes)
         if (auto ok = write_text_file_atomically((d / (sc.name + ".svg")).string(), study_svg(sc, run)); !ok) return ok;
-    return true;
+    // index.html: the study's section in the folder's cross-validation page, or a page of its own.
+    return write_index_html(dir, nullptr, &doc);
 }
 
 }  // namespace phongref

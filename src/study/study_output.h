@@ -53,7 +53,8 @@ std::string study_svg(const SceneStudy& scene, const StudyRun& run);
 // A plain-text table of the fitted orders (stdout).
 std::string orders_table(const StudyRun& run);
 
-// DIR/study.csv, DIR/study.json and DIR/<scene>.svg, each written whole or not at all.
+// DIR/study.csv, DIR/study.json, DIR/<scene>.svg and DIR/index.html (with the folder's
+// cross-validation run when it holds one, write_index_html), each written whole or not at all.
 Expected<bool> write_study(const std::string& dir, const StudyRun& run);
 
 }  // namespace phongref
