@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "cli/commands.h"
 #include "cli/progress.h"
@@ -66,27 +67,24 @@ int run_grade(const GradeCommand& cmd) {
         report_error(cmd.submissions + ": not a folder of student folders");
         return kBadInput;
     }
-    size_t students = 0;
-    for (const auto& e : fs::directory_iterator(cmd.submissions, ec))
-        if (e.is_directory(ec)) ++students;
-    const size_t mine = (students + size_t(shard.second) - size_t(shard.first)) / size_t(shard.second);
-    Progress progress(mine * a->scenes.size(), !cmd.json && !cmd.quiet);
+    std::optional<Progress> progress;  // sized when grade_class has listed this shard's students
     GradeOptions o;
     o.threads = cmd.threads;
     o.shard_index = int(shard.first - 1);
     o.shard_count = int(shard.second);
     o.images_dir = (fs::path(cmd.out_dir) / "images").string();
+    o.on_listed = [&](size_t students) { progress.emplace(students * a->scenes.size(), !cmd.json && !cmd.quiet); };
     o.on_graded = [&](const StudentGrade& student, size_t scene) {
-        progress.rendered();
-        if (scene + 1 < a->scenes.size()) return progress.counted();
+        progress->rendered();
+        if (scene + 1 < a->scenes.size()) return progress->counted();
         double score = 0, possible = 0;
         for (const SceneGrade& g : student.scenes) score += g.score, possible += g.possible;
         char pts[64];
         std::snprintf(pts, sizeof pts, "%.2f/%.2f points", score, possible);
-        progress.finished(student.id, "", pts, "");
+        progress->finished(student.id, "", pts, "");
     };
     auto graded = grade_class(*a, cmd.submissions, o);
-    progress.close();
+    if (progress) progress->close();
     if (!graded) {
         report_error("grade: " + graded.error().message);
         return kBadInput;

@@ -107,6 +107,7 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
         cls.students.push_back(std::move(s));
         folders.push_back(found[i].second);
     }
+    if (options.on_listed) options.on_listed(cls.students.size());
     const int threads = resolve_thread_count(options.threads);
     const int n = int(cls.students.size());
     std::error_code mk;

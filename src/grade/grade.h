@@ -35,6 +35,9 @@ struct StudentGrade {
 struct GradeOptions {
     int threads = 0;                 // 0: one per hardware thread
     int shard_index = 0, shard_count = 1;  // grade students i with i % count == index
+    // Called once, from the calling thread, when the students of this shard are known and
+    // before any is graded: how many there are (to size a progress bar).
+    std::function<void(size_t students)> on_listed;
     // Called once per graded (student, scene) from the calling thread, for progress.
     std::function<void(const StudentGrade& student, size_t scene)> on_graded;
     // Non-empty: write the images the report page shows into <images_dir> as each scene is
