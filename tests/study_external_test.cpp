@@ -1,6 +1,6 @@
 // The work-precision study's external renderers (docs/study.md): POV-Ray's mesh2 at the
 // rasteriser's tessellations converges at the same order, and Cycles' physical-mode noise falls
-// as samples^-0.5. Both run the real programs, so this file carries the ctest label
+// as samples^-0.5; POV-Ray's exact sphere is studied in any scene. They run the real programs, so this file carries the ctest label
 // `study_external` (about 20 s here; `ctest -LE study_external` leaves it out).
 #include <gtest/gtest.h>
 
@@ -52,6 +52,30 @@ TEST(StudyExternal, PovrayMeshConvergesAsTheRasteriser) {
     ASSERT_TRUE(f);
     ASSERT_GE(f->points, 3) << f->why;
     EXPECT_NEAR(f->order, -2.0, 0.3);
+}
+
+// POV-Ray's exact sphere is the reference's own model (Phong shading), so it must be studied in a
+// scene that asks for flat shading too, and come as close to the reference as it does in a Phong
+// scene (the 16-bit PNG's floor, ~1e-5 of full scale; 1e-4 leaves room for the exposure's
+// rounding and still tells it from the 2e-2 of flat shading at 64 segments). The export refused it
+// before ("analytic mode needs phong shading"), and the point failed.
+TEST(StudyExternal, PovrayExactSphereInAFlatScene) {
+    Scene scene = small_scene();
+    scene.shading = ShadingMode::flat;
+    StudyOptions o;
+    o.range = quick_range();
+    o.range.segments = {};
+    o.range.povray_method1 = {2};
+    o.range.povray_method2 = {};
+    auto refs = make_references(scene, o.range, 0);
+    ASSERT_TRUE(refs) << refs.error().message;
+    auto points = study_povray("flat", scene, *refs, o, 0.0);
+    ASSERT_TRUE(points) << points.error().message;
+    ASSERT_EQ(points->size(), 2u);  // the exact sphere, and +AM1 at depth 2
+    for (const StudyPoint& p : *points) {
+        EXPECT_EQ(p.note, "") << p.knob;
+        EXPECT_LT(p.covered.rmse, 1e-4) << p.knob;
+    }
 }
 
 // Cycles' physical mode: a sample mean's noise falls as n^-0.5. Measured against the 256-sample

@@ -322,13 +322,18 @@ Expected<std::vector<StudyPoint>> study_povray(const std::string& name, const Sc
         }
     };
     for (int seg : range.segments) add("segments", "mesh2", seg, with_segments(scene, seg), false, {}, false);
-    add("exact", "sphere", 1, scene, true, {}, false);
+    // The exact primitives are the reference's own model, Phong shading, whatever the scene's
+    // shading: a flat or Gouraud scene has no exact-sphere form (the analytic rule), and the
+    // reference is the smooth model for every knob (docs/study.md).
+    Scene smooth = scene;
+    smooth.shading = ShadingMode::phong;
+    add("exact", "sphere", 1, smooth, true, {}, false);
     // +A0.0: every pixel supersampled (threshold 0), -J: no jitter, so the grid is regular as
     // the reference's is (POV-Ray 3.7 reference, "Anti-Aliasing Options").
     for (int d : range.povray_method1)
-        add("aa-method1", "sphere", d, scene, true, {"+A0.0", "+AM1", "+R" + std::to_string(d), "-J"}, true);
+        add("aa-method1", "sphere", d, smooth, true, {"+A0.0", "+AM1", "+R" + std::to_string(d), "-J"}, true);
     for (int d : range.povray_method2)
-        add("aa-method2", "sphere", d, scene, true, {"+A0.0", "+AM2", "+R" + std::to_string(d), "-J"}, true);
+        add("aa-method2", "sphere", d, smooth, true, {"+A0.0", "+AM2", "+R" + std::to_string(d), "-J"}, true);
     return out;
 }
 
