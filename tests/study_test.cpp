@@ -235,6 +235,16 @@ TEST(StudyCli, StudySectionJoinsTheBatchReportInEitherOrder) {
     const auto r = test::run(test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1");
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_NE(r.output.find("study.json: not a phongref-study-1 document"), std::string::npos) << r.output;
+    // One of the right format but edited by hand, a field of another type: one line, no crash.
+    test::write_text(dir + "/study.json", R"({"format": "phongref-study-1", "repeats": "three", "scenes": [1]})");
+    const auto e = test::run(test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1");
+    EXPECT_EQ(e.exit_code, 4) << e.output;
+    EXPECT_NE(e.output.find("index.html: not written: crossval.json or study.json holds a field of an unexpected type"),
+              std::string::npos) << e.output;
+    // crossval's table is printed first (--quiet leaves out only the progress); the error is one line.
+    const size_t at = e.output.find("phongref: ");
+    ASSERT_NE(at, std::string::npos) << e.output;
+    EXPECT_EQ(e.output.find('\n', at) + 1, e.output.size()) << e.output;
 }
 
 }  // namespace

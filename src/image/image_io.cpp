@@ -162,13 +162,19 @@ bool write_pfm(const fs::path& path, const Image& image, std::string& cause) {
 // one), and its default fwrite-based writer turns ENOSPC into a bare "Write Error": these
 // capture the message instead, write and flush with their errors checked, and keep errno's cause
 // so the one-line error says why (issue 13, item 7).
+// libpng's error callbacks must not throw (they run inside libpng's C frames and end in longjmp),
+// so its message is copied into a fixed buffer rather than a std::string.
+constexpr size_t kPngMessageBytes = 256;
+void copy_png_message(char (&to)[kPngMessageBytes], png_const_charp message) {
+    std::snprintf(to, kPngMessageBytes, "%s", message ? message : "unknown libpng error");
+}
 struct PngWriteState {
     FILE* file = nullptr;
     int write_errno = 0;    // the errno of a failed fwrite/fflush, 0 if none failed
-    std::string message;    // libpng's error text, when it stopped
+    char message[kPngMessageBytes] = "";  // libpng's error text, when it stopped
 };
 void png_write_error(png_structp png, png_const_charp message) {
-    static_cast<PngWriteState*>(png_get_error_ptr(png))->message = message ? message : "unknown libpng error";
+    copy_png_message(static_cast<PngWriteState*>(png_get_error_ptr(png))->message, message);
     longjmp(png_jmpbuf(png), 1);
 }
 void png_write_warning(png_structp, png_const_charp) {}  // nothing libpng warns about on write changes the file
@@ -188,7 +194,7 @@ void png_flush_bytes(png_structp png) {
 }
 std::string png_write_cause(const PngWriteState& state) {
     if (state.write_errno != 0) return std::string("cannot write: ") + std::strerror(state.write_errno);
-    return "libpng cannot write the file: " + state.message;
+    return std::string("libpng cannot write the file: ") + state.message;
 }
 // The end of a write: what stdio still buffers reaches the file, and its errors are the cause.
 bool finish_png_file(FILE* f, std::string& cause) {
@@ -404,10 +410,10 @@ namespace {
 // class hands in, and its own error messages. 1: read; 0: a PNG that cannot be read (cause);
 // -1: not a PNG (the caller asks OpenImageIO).
 struct PngErrors {
-    std::string message;
+    char message[kPngMessageBytes] = "";
 };
 void png_error_to_string(png_structp png, png_const_charp message) {
-    static_cast<PngErrors*>(png_get_error_ptr(png))->message = message ? message : "unknown libpng error";
+    copy_png_message(static_cast<PngErrors*>(png_get_error_ptr(png))->message, message);
     longjmp(png_jmpbuf(png), 1);
 }
 void png_warning_ignored(png_structp, png_const_charp) {}
@@ -455,8 +461,13 @@ int decode_png(FILE* f, int64_t max_pixels, PngErrors& errors, PngRead& read, st
     png_read_update_info(png, info);
     read.channels = png_get_channels(png, info);
     const size_t row_bytes = png_get_rowbytes(png, info);
-    pixels.resize(row_bytes * read.height);
-    rows.resize(read.height);
+    try {
+        pixels.resize(row_bytes * read.height);
+        rows.resize(read.height);
+    } catch (const std::bad_alloc&) {  // an image within the pixel limit the machine cannot hold
+        png_destroy_read_struct(&png, &info, nullptr);
+        return 0;
+    }
     for (png_uint_32 y = 0; y < read.height; ++y) rows[y] = pixels.data() + y * row_bytes;
     png_read_image(png, rows.data());
     png_read_end(png, nullptr);
@@ -501,7 +512,7 @@ int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image
         file.bits = depth < 8 ? 8 : depth;
     }
     if (status == 0) {
-        cause = "libpng: " + (errors.message.empty() ? std::string("out of memory") : errors.message);
+        cause = std::string("libpng: ") + (errors.message[0] ? errors.message : "out of memory");
         return 0;
     }
     if (status == 2) {

@@ -237,7 +237,7 @@ void study_scene(std::ostringstream& s, const json& sc) {
         s << "<tr><td>" << html_escape(text(f, "renderer")) << "</td><td>" << html_escape(text(f, "knob")) << "</td><td>"
           << html_escape(text(f, "variant")) << "</td><td>" << (fitted ? figure(f, "order", "%.2f") : "not fitted")
           << "</td><td>" << (fitted ? figure(f, "from", "%g") + " – " + figure(f, "to", "%g") : "") << "</td><td>"
-          << (fitted ? text(f, "points") : "") << "</td><td>" << (fitted ? figure(f, "r2", "%.3f") : "") << "</td><td>"
+          << (fitted ? html_escape(text(f, "points")) : "") << "</td><td>" << (fitted ? figure(f, "r2", "%.3f") : "") << "</td><td>"
           << html_escape(text(f, "error")) << "</td><td>" << html_escape(text(f, "why")) << "</td></tr>\n";
     }
     s << "</table>\n";
@@ -391,9 +391,16 @@ Expected<bool> write_index_html(const std::string& dir, const json* crossval_doc
         if (study) study_doc = &*study;
     }
     const std::string path = (std::filesystem::path(dir) / "index.html").string();
-    if (crossval_doc) return write_text_file_atomically(path, html_page(*crossval_doc, study_doc));
-    if (study_doc) return write_text_file_atomically(path, study_page(*study_doc));
-    return true;
+    if (!crossval_doc && !study_doc) return true;
+    std::string page;
+    try {
+        page = crossval_doc ? html_page(*crossval_doc, study_doc) : study_page(*study_doc);
+    } catch (const json::exception& e) {
+        // A document edited by hand can hold a field of another type than phongref writes.
+        return Error{path + ": not written: crossval.json or study.json holds a field of an unexpected type (" +
+                     one_line(e.what()) + ")"};
+    }
+    return write_text_file_atomically(path, page);
 }
 
 }  // namespace phongref
