@@ -145,6 +145,41 @@ TEST(Study, RasteriserRmseFallsAsSegmentsToTheMinus2) {
     EXPECT_GT(std::abs(flat->order - -2.0), 0.3);
 }
 
+// Supersampling an N x N ordered grid per pixel, box-filtered, measured against a finer grid of
+// the same filter. Inside the surfaces the integrand is smooth and the N x N midpoint rule is
+// O(1/N^2): order -2 over the covered pixels. Over the whole image the error is the silhouette
+// pixels' coverage, which theory brackets: each of a pixel's N sample rows misses at most one
+// sample (1/N^2) of the true coverage; along an edge aligned with the grid those misses add up
+// coherently (N/N^2: order -1), at a generic slope they add like independent ones
+// (sqrt(N)/N^2: order -1.5). A sphere's outline takes every slope, so its order lies in
+// [-1.5, -1] (measured here -1.53; on the benchmark, whose horizon is a horizontal edge, -1.05).
+// The analytic mode is used, so that tessellation adds no floor. The reference is 32 x 32: its
+// own error is below a sixth of the 5 x 5 image's, which biases a slope by less than 0.1. Each
+// bound is widened by 0.3, as for the segments knob (a fit over five points on one scene).
+TEST(Study, SupersamplingOrderInsideAndAtTheSilhouettes) {
+    const Scene scene = load("shading_phong.json");
+    StudyOptions o;
+    o.range = quick_range();
+    o.range.segments = {};
+    o.range.aa = {1, 2, 3, 4, 5};
+    o.range.reference_aa = 32;
+    auto refs = make_references(scene, o.range, 0);
+    ASSERT_TRUE(refs) << refs.error().message;
+    const std::vector<StudyPoint> points = study_phongref("shading_phong", scene, *refs, o);
+    const std::vector<OrderFit> fits = fit_orders(points, *refs);
+    const OrderFit* whole = nullptr;
+    const OrderFit* covered = nullptr;
+    for (const OrderFit& f : fits)
+        if (f.renderer == "phongref-analytic" && f.knob == "aa") (f.error == "whole rmse" ? whole : covered) = &f;
+    ASSERT_TRUE(whole && covered);
+    ASSERT_GE(whole->points, 3) << whole->why;
+    ASSERT_GE(covered->points, 3) << covered->why;
+    std::printf("aa order: whole %.2f, covered %.2f\n", whole->order, covered->order);
+    EXPECT_NEAR(covered->order, -2.0, 0.3);
+    EXPECT_GE(whole->order, -1.5 - 0.3);
+    EXPECT_LE(whole->order, -1.0 + 0.3);
+}
+
 TEST(Study, RefusesARangeBeyondMemoryBeforeRunning) {
     const Scene bench = load("bench/sphere.json");
     KnobRange r = quick_range();
