@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -29,6 +30,19 @@ Scene load(const std::string& name) {
     auto s = load_scene_file(scene_path(name));
     EXPECT_TRUE(s) << (s ? "" : s.error().message);
     return s ? *s : Scene{};
+}
+
+// phongref's points and fitted orders on shading_phong.json for a range of its knobs.
+std::pair<std::vector<StudyPoint>, std::vector<OrderFit>> study_shading_phong(const KnobRange& range) {
+    const Scene scene = load("shading_phong.json");
+    StudyOptions o;
+    o.range = range;
+    auto refs = make_references(scene, o.range, 0);
+    EXPECT_TRUE(refs) << refs.error().message;
+    if (!refs) return {};
+    std::vector<StudyPoint> points = study_phongref("shading_phong", scene, *refs, o);
+    std::vector<OrderFit> fits = fit_orders(points, *refs);
+    return {std::move(points), std::move(fits)};
 }
 
 TEST(Study, ErrorStatsOnKnownImages) {
@@ -117,15 +131,10 @@ TEST(Study, ReferenceAgreesWithLongDouble) {
 // rasteriser's float floor starting to show at 1024 (the issue's own last step is -1.4), narrow
 // enough to tell -2 from the -1 of flat shading (face normals: error h) and from -3.
 TEST(Study, RasteriserRmseFallsAsSegmentsToTheMinus2) {
-    const Scene scene = load("shading_phong.json");
-    StudyOptions o;
-    o.range = quick_range();
-    o.range.segments = {64, 128, 256, 512, 1024};
-    o.range.aa = {};
-    auto refs = make_references(scene, o.range, 0);
-    ASSERT_TRUE(refs) << refs.error().message;
-    const std::vector<StudyPoint> points = study_phongref("shading_phong", scene, *refs, o);
-    const std::vector<OrderFit> fits = fit_orders(points, *refs);
+    KnobRange range = quick_range();
+    range.segments = {64, 128, 256, 512, 1024};
+    range.aa = {};
+    const auto [points, fits] = study_shading_phong(range);
     const OrderFit* phong = nullptr;
     const OrderFit* flat = nullptr;
     for (const OrderFit& f : fits) {
@@ -157,16 +166,11 @@ TEST(Study, RasteriserRmseFallsAsSegmentsToTheMinus2) {
 // own error is below a sixth of the 5 x 5 image's, which biases a slope by less than 0.1. Each
 // bound is widened by 0.3, as for the segments knob (a fit over five points on one scene).
 TEST(Study, SupersamplingOrderInsideAndAtTheSilhouettes) {
-    const Scene scene = load("shading_phong.json");
-    StudyOptions o;
-    o.range = quick_range();
-    o.range.segments = {};
-    o.range.aa = {1, 2, 3, 4, 5};
-    o.range.reference_aa = 32;
-    auto refs = make_references(scene, o.range, 0);
-    ASSERT_TRUE(refs) << refs.error().message;
-    const std::vector<StudyPoint> points = study_phongref("shading_phong", scene, *refs, o);
-    const std::vector<OrderFit> fits = fit_orders(points, *refs);
+    KnobRange range = quick_range();
+    range.segments = {};
+    range.aa = {1, 2, 3, 4, 5};
+    range.reference_aa = 32;
+    const auto fits = study_shading_phong(range).second;
     const OrderFit* whole = nullptr;
     const OrderFit* covered = nullptr;
     for (const OrderFit& f : fits)
