@@ -136,6 +136,20 @@ TEST(Stability, KnownFarNarrowCaseMatchesLongDouble) {
                 std::abs(a->color.at(46, 74, 0) - double(px.value.color()[0])), worst);
 }
 
+// A ground plane 2e6 across seen from 1 above: both its triangles are clipped. Clipped from
+// float clip positions (off by 2e6 * 2^-24 ~ 0.1 at the far corners), the plane was drawn 0.1 off
+// near the eye and the image was 1.0e-2 of its peak off; the clipper now works in double from
+// the world positions. What is left is the rasteriser's float fragment position near the eye
+// (measured 4e-5 of the peak); 1e-3 is 25 times that and 10 times below the float clipper's
+// error, so the test fails if clipping goes back to float.
+TEST(Stability, HugeTrianglesAreClippedInDouble) {
+    const Scene s = load_stiff("huge_triangles_near_plane");
+    const RefScene rs = ref_scene(s);
+    const Measured m = compare(rs, render(s, all_passes()), true, silhouette_pixels(s, rs));
+    ASSERT_GT(m.compared, 1000);  // most of the 64 x 64 image is the plane
+    EXPECT_LT(double(m.max_abs / m.peak), 1e-3) << "worst at (" << m.worst_x << ", " << m.worst_y << ")";
+}
+
 // Two planes 1e-4 apart at distance 1e3 with near = 1: z_ndc differs between them by about
 // 2 near separation / distance^2 = 2e-10, far below float's 6e-8 near z_ndc = 1, so a float depth
 // buffer cannot order them (OpenGL's would not either). The analytic mode, in double, must see the

@@ -184,7 +184,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     const Camera& cam = fc.scene->camera;
     const Mat4 view_projection = projection_matrix(cam) * view_matrix(cam);
     float m[16];
-    for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]);
+    for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]), s.view_projection[i] = view_projection.m[i];
     s.stride = layout.stride;
     const bool flat = fc.mode == ShadingMode::flat;
     // Three vertices per face: flat shading's, and the flat_normals mistake's on meshes whose
@@ -200,7 +200,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         vertices += face_vertices(mesh) ? 3 * mesh.triangles.size() : mesh.positions.size();
         triangles += mesh.triangles.size();
     }
-    s.clip.resize(4 * vertices);
+    s.world.resize(3 * vertices);
     s.screen.resize(vertices);
     const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(layout.stride);
     s.plane_values.resize(values_per_vertex * vertices);
@@ -236,7 +236,9 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
             const size_t first = block * kBlock, last = std::min(nv, first + kBlock);
             for (size_t i = first; i < last; ++i) {
                 const Vec3& p = position_of(i);
-                float* c = &s.clip[4 * (vbase + i)];
+                float* w = &s.world[3 * (vbase + i)];
+                w[0] = p.x, w[1] = p.y, w[2] = p.z;
+                float c[4];
                 for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p.x + m[4 * r + 1] * p.y + m[4 * r + 2] * p.z + m[4 * r + 3];
                 s.screen[vbase + i] = screen_vertex(c, vp);
             }

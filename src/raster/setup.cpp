@@ -10,17 +10,26 @@ namespace phongref {
 
 namespace {
 
-// A polygon vertex during clipping: clip position then the attributes, in one float array.
+// A polygon vertex during clipping: clip position then the attributes, in one array of doubles,
+// and which of the triangle's vertices it is (-1: made by the clipper). The clipper works in
+// double: a triangle it clips can reach far beyond the view (a ground plane 1e6 across), and
+// float clip positions of such vertices are off by |x| 2^-24, which moved the visible part of that
+// plane by 1% (docs/stability.md, huge_triangles_near_plane).
 constexpr int kMaxPolygon = 9;        // a triangle clipped by 6 planes has at most 3 + 6 vertices
 
+struct ClipVertex {
+    std::vector<double> v;  // 4 + stride
+    int source = -1;
+};
 struct ClipPolygon {
     int count = 0;
-    std::array<std::vector<float>, kMaxPolygon + 1> v;  // 4 + stride floats each
+    std::array<ClipVertex, kMaxPolygon + 1> v;
 };
 
 // Signed distance to plane p of the clip volume (inside where >= 0): near z + w, far w - z,
 // and the guard-band planes G w +- x, G w +- y.
-inline float plane_distance(int p, const float* c, float gx, float gy) {
+template <class T>
+inline T plane_distance(int p, const T* c, T gx, T gy) {
     switch (p) {
         case 0: return c[2] + c[3];
         case 1: return c[3] - c[2];
@@ -40,22 +49,23 @@ inline int outcode(const float* c, float gx, float gy) {
 
 // Sutherland-Hodgman against each plane in turn. Attributes interpolate linearly in clip
 // space, which is what makes them perspective-correct after the divide.
-void clip_polygon(ClipPolygon& poly, int stride, int planes, float gx, float gy) {
-    const int n_floats = 4 + stride;
-    std::array<std::vector<float>, kMaxPolygon + 1> out;
+void clip_polygon(ClipPolygon& poly, int stride, int planes, double gx, double gy) {
+    const int n_values = 4 + stride;
+    std::array<ClipVertex, kMaxPolygon + 1> out;
     for (int p = 0; p < 6; ++p) {
         if (!(planes & (1 << p)) || poly.count == 0) continue;
         int out_count = 0;
         for (int i = 0; i < poly.count; ++i) {
-            const std::vector<float>& a = poly.v[i];
-            const std::vector<float>& b = poly.v[(i + 1) % poly.count];
-            const float da = plane_distance(p, a.data(), gx, gy), db = plane_distance(p, b.data(), gx, gy);
+            const ClipVertex& a = poly.v[i];
+            const ClipVertex& b = poly.v[(i + 1) % poly.count];
+            const double da = plane_distance(p, a.v.data(), gx, gy), db = plane_distance(p, b.v.data(), gx, gy);
             if (da >= 0 && out_count <= kMaxPolygon) out[out_count++] = a;
             if ((da >= 0) != (db >= 0) && out_count <= kMaxPolygon) {
-                const float t = da / (da - db);
-                std::vector<float>& q = out[out_count++];
-                q.resize(n_floats);
-                for (int k = 0; k < n_floats; ++k) q[k] = a[k] + t * (b[k] - a[k]);
+                const double t = da / (da - db);
+                ClipVertex& q = out[out_count++];
+                q.v.resize(n_values);
+                q.source = -1;
+                for (int k = 0; k < n_values; ++k) q.v[k] = a.v[k] + t * (b.v[k] - a.v[k]);
             }
         }
         for (int i = 0; i < out_count; ++i) std::swap(poly.v[i], out[i]);
@@ -226,7 +236,8 @@ void bin_triangles(const Viewport& vp, const std::vector<TileRect>& rects, Setup
 }
 
 // The perspective divide and viewport transform of a clip position inside the guard band.
-ScreenVertex project(const float* c, const Viewport& vp) {
+template <class T>
+ScreenVertex project(const T* c, const Viewport& vp) {
     const double inv_w = 1.0 / double(c[3]);
     ScreenVertex s;
     s.x = snap((double(c[0]) * inv_w * 0.5 + 0.5) * vp.width);
@@ -262,7 +273,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     const int stride = s.stride;
     ClipPolygon poly;
-    std::vector<float> clipped_values;
+    std::vector<float> clipped_values, attr_f;
     std::vector<TileRect> rects;
     rects.reserve(last - first);
     for (size_t t = first; t < last; ++t) {
@@ -278,21 +289,37 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, rects);
             continue;
         }
-        // Crosses the near or far plane or the guard band: clip, then fan the polygon.
+        // Crosses the near or far plane or the guard band: clip in double, from the world
+        // position, then fan the polygon.
         poly.count = 3;
         for (int k = 0; k < 3; ++k) {
-            const float* c = &s.clip[4 * idx[k]];
-            poly.v[k].assign(c, c + 4);
-            poly.v[k].insert(poly.v[k].end(), &s.attr[size_t(stride) * idx[k]], &s.attr[size_t(stride) * idx[k]] + stride);
+            ClipVertex& cv = poly.v[k];
+            cv.v.resize(size_t(4 + stride));
+            cv.source = k;
+            const float* w = &s.world[3 * idx[k]];
+            const double* m = s.view_projection;
+            for (int r = 0; r < 4; ++r)
+                cv.v[r] = m[4 * r] * w[0] + m[4 * r + 1] * w[1] + m[4 * r + 2] * w[2] + m[4 * r + 3];
+            const float* a = &s.attr[size_t(stride) * idx[k]];
+            for (int j = 0; j < stride; ++j) cv.v[4 + j] = a[j];
         }
         clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
         if (poly.count < 3) continue;
         PlaneVertex pv[kMaxPolygon + 1];
         const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
         clipped_values.resize(nv * poly.count);
+        attr_f.resize(size_t(stride));
         for (int k = 0; k < poly.count; ++k) {
-            const ScreenVertex p = project(poly.v[k].data(), vp);
-            plane_values(p, poly.v[k].data() + 4, stride, &clipped_values[nv * k]);
+            const ClipVertex& cv = poly.v[k];
+            // A vertex of the triangle inside every plane keeps the position and values its
+            // neighbours share (the vertex stage's), so that the mesh stays watertight.
+            if (cv.source >= 0 && sv[cv.source]->outcode == 0) {
+                pv[k] = {sv[cv.source]->x, sv[cv.source]->y, &s.plane_values[nv * idx[cv.source]]};
+                continue;
+            }
+            const ScreenVertex p = project(cv.v.data(), vp);
+            for (int j = 0; j < stride; ++j) attr_f[j] = float(cv.v[4 + j]);
+            plane_values(p, attr_f.data(), stride, &clipped_values[nv * k]);
             pv[k] = {p.x, p.y, &clipped_values[nv * k]};
         }
         for (int k = 1; k + 1 < poly.count; ++k) {

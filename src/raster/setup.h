@@ -56,11 +56,13 @@ struct ScreenVertex {
     uint32_t outcode = 0;
 };
 
-// Every vertex of the scene after the vertex stage: clip position, screen position, `stride`
-// attribute floats, and the values its triangles' planes pass through there.
+// Every vertex of the scene after the vertex stage: world position, screen position, `stride`
+// attribute floats, and the values its triangles' planes pass through there. The clipper
+// recomputes a clipped triangle's clip positions in double from the world positions.
 struct VertexStream {
     int stride = 0;
-    BigVector<float> clip;             // x y z w per vertex
+    double view_projection[16] = {};   // world to clip, row-major
+    BigVector<float> world;            // x y z per vertex
     BigVector<ScreenVertex> screen;    // per vertex
     BigVector<float> attr;             // stride floats per vertex
     BigVector<float> plane_values;     // kPlaneGroup plane_groups(stride) floats per vertex
