@@ -195,6 +195,11 @@ Mat4 node_matrix(const tinygltf::Node& n, const std::string& place) {
             for (int c = 0; c < 4; ++c) m(r, c) = n.matrix[size_t(c * 4 + r)];  // glTF is column-major
         for (double v : n.matrix)
             if (!std::isfinite(v)) fail(place + "/matrix: not finite");
+        // glTF 2.0, 5.25 (node.matrix): a matrix must be decomposable to TRS, so its last row
+        // is (0, 0, 0, 1). Any other makes points projective: a last row of zeros sent every
+        // vertex to infinity and the framing camera with it (found by tests/fuzz).
+        if (m(3, 0) != 0 || m(3, 1) != 0 || m(3, 2) != 0 || m(3, 3) != 1)
+            fail(place + "/matrix: its last row is not (0, 0, 0, 1); a glTF node matrix must be an affine (TRS) transform");
         return m;
     }
     Mat4 t, r, s;

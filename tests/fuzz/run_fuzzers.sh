@@ -44,10 +44,12 @@ for t in "${targets[@]}"; do
   cp "$fuzz_dir/corpus/$t/"* "$work/$t/corpus/"
   find "$fuzz_dir/regressions/$t" -type f ! -name '.*' -exec cp {} "$work/$t/corpus/" \;
   echo "== fuzz_$t: ${seconds} s on $(ls "$work/$t/corpus" | wc -l) seed files"
+  # -timeout=60: a hang still ends the run, while a unit of ~1 s at nice 19 on a loaded machine
+  # (one took 12 s beside an ASan test run) does not count as one.
   # -malloc_limit_mb: no input of at most max_len bytes should make a loader ask for 0.5 GB
   # (import_gltf.h promises to refuse before anything large is allocated).
   set +e
-  nice -n 19 "$build_dir/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  nice -n 19 "$build_dir/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=60 -rss_limit_mb=2048 \
     -malloc_limit_mb=512 -dict="$fuzz_dir/dict/$t.dict" -artifact_prefix="$work/$t/artifacts/" \
     -print_final_stats=1 "$work/$t/corpus" >"$work/$t/log" 2>&1
   rc=$?
