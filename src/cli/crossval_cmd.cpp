@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -24,6 +25,8 @@
 #include "runreport/html_page.h"
 #include "runreport/run_doc.h"
 #include "scene/load_scene.h"
+#include "scene/read_file.h"
+#include "scene/safe_copy.h"
 #include "scene/text_file.h"
 #include "scenegen/mutate.h"
 #include "scenegen/random_scene.h"
@@ -53,10 +56,22 @@ struct CrossvalCommand {
     double timeout = 120;
 };
 
-// A file-name-safe stem: [A-Za-z0-9_.-], others as '_'.
+// Bytes of a scene's name before its "-N" (a second scene of the same stem) and a mutation's
+// "-attenuation_distance" (mutation_run.cpp): 64 + 8 + 21 stays within one safe component's
+// 100 (safe_copy.h), for up to 10^7 scenes of one stem.
+constexpr size_t kMaxStemBytes = 64;
+
+// A scene file's stem as one safe component (safe_copy.h), the folder of its reports: every
+// byte outside [A-Za-z0-9_.-] (a space, each byte of a UTF-8 letter) as '_', a leading '.' as
+// '_', cut at kMaxStemBytes. The same stem gives the same name on every shard.
 std::string safe_stem(const std::string& s) {
     std::string out;
-    for (char c : s) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' || c == '_') ? c : '_';
+    for (char c : s) {
+        if (out.size() == kMaxStemBytes) break;
+        const bool plain = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '_' ||
+                           (c == '.' && !out.empty());
+        out += plain ? c : '_';
+    }
     return out.empty() ? "scene" : out;
 }
 
@@ -151,15 +166,18 @@ int run_crossval(const CrossvalCommand& cmd) {
 
     // ---- Every scene of the run, then this shard's.
     std::vector<Planned> planned;
-    std::map<std::string, int> stems;
-    for (const std::string& path : cmd.scenes) {
-        std::string stem = safe_stem(fs::path(path).stem().string());
-        if (int n = stems[stem]++; n > 0) stem += "-" + std::to_string(n + 1);
-        planned.push_back({path, stem, path, -1});
-    }
+    // Names are unique in the run (two stems can map to one, "a b" and "a_b", and a file can be
+    // called random-s1-0): a taken name gets the first free "-2", "-3", ...
+    std::set<std::string> taken;
+    auto unique_name = [&](const std::string& base) {
+        std::string name = base;
+        for (int k = 2; !taken.insert(name).second; ++k) name = base + "-" + std::to_string(k);
+        return name;
+    };
+    for (const std::string& path : cmd.scenes) planned.push_back({path, unique_name(safe_stem(fs::path(path).stem().string())), path, -1});
     for (long i = 0; i < cmd.random; ++i) {
-        const std::string name = "random-s" + std::to_string(*seed) + "-" + std::to_string(i);
-        planned.push_back({name, name, "", i});
+        const std::string label = "random-s" + std::to_string(*seed) + "-" + std::to_string(i);
+        planned.push_back({label, unique_name(label), "", i});
     }
     nlohmann::json run = {{"phongref_version", PHONGREF_VERSION}, {"renderers", renderers}};
     run["scenes"] = nlohmann::json::array();
@@ -351,23 +369,19 @@ struct MergeCommand {
     bool json = false, quiet = false;
 };
 
-// Copies a shard's scene folders (and kept failures) into the merged folder.
+// A shard's scene folders (and kept failures) checked (TO empty) or copied into the merged
+// folder: the names merge_runs accepted, through copy_shard_folder, which follows no link.
 Expected<bool> copy_shard(const std::string& from, const std::string& to, const nlohmann::json& doc) {
-    std::error_code ec;
-    if (fs::equivalent(from, to, ec)) return true;
     std::vector<std::string> folders;
     for (const auto& r : doc["reports"]) {
         const std::string name = r.value("name", std::string());
-        if (!name.empty() && std::find(folders.begin(), folders.end(), name) == folders.end()) folders.push_back(name);
+        if (std::find(folders.begin(), folders.end(), name) == folders.end()) folders.push_back(name);
     }
     folders.push_back("failed");
-    for (const std::string& f : folders) {
-        const fs::path src = fs::path(from) / f;
-        if (!fs::exists(src)) continue;
-        fs::create_directories(fs::path(to) / f, ec);
-        fs::copy(src, fs::path(to) / f, fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
-        if (ec) return Error{(fs::path(to) / f).string() + ": cannot copy " + src.string() + ": " + ec.message()};
-    }
+    std::error_code ec;
+    const bool in_place = !to.empty() && fs::equivalent(from, to, ec);  // merged into one of the shards
+    for (const std::string& f : folders)
+        if (auto ok = copy_shard_folder(from, f, in_place ? std::string() : to); !ok) return ok;
     return true;
 }
 
@@ -375,25 +389,36 @@ int run_merge(const MergeCommand& cmd) {
     std::vector<nlohmann::json> docs;
     for (const std::string& d : cmd.dirs) {
         const std::string path = (fs::path(d) / "crossval.json").string();
-        std::ifstream f(path, std::ios::binary);
-        if (!f) {
-            report_error("crossval merge: " + path + ": cannot read (not a crossval --out folder?)");
+        auto text = read_regular_file(path);
+        if (!text) {
+            report_error("crossval merge: " + text.error().message + " (not a crossval --out folder?)");
             return kBadInput;
         }
-        try {
-            docs.push_back(nlohmann::json::parse(f));
-        } catch (const nlohmann::json::exception& e) {
-            report_error("crossval merge: " + path + ": not JSON: " + e.what());
+        nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+        if (doc.is_discarded()) {
+            report_error("crossval merge: " + path + ": not JSON");
             return kBadInput;
         }
+        docs.push_back(std::move(doc));
     }
+    // Everything is checked before anything is written: the documents (types, names), then
+    // every file that would be copied.
     auto merged = merge_runs(docs, cmd.dirs);
     if (!merged) {
         report_error("crossval " + merged.error().message);
         return kBadInput;
     }
+    for (size_t i = 0; i < docs.size(); ++i)
+        if (auto ok = copy_shard(cmd.dirs[i], "", docs[i]); !ok) {
+            report_error("crossval merge: " + ok.error().message + "; nothing written");
+            return kBadInput;
+        }
     std::error_code ec;
     fs::create_directories(cmd.out_dir, ec);
+    if (ec) {
+        report_error("crossval merge: " + cmd.out_dir + ": cannot create the output folder: " + ec.message());
+        return kRuntime;
+    }
     for (size_t i = 0; i < docs.size(); ++i)
         if (auto ok = copy_shard(cmd.dirs[i], cmd.out_dir, docs[i]); !ok) {
             report_error("crossval merge: " + ok.error().message);

@@ -12,7 +12,9 @@
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "grade/grade_report.h"
+#include "runreport/json_fields.h"
 #include "scene/read_file.h"
+#include "scene/safe_copy.h"
 
 namespace phongref::cli {
 
@@ -34,12 +36,14 @@ struct GradeMergeCommand {
 
 void print_summary(const nlohmann::json& doc) {
     std::printf("%-24s %10s  %s\n", "student", "points", "diagnosis");
-    for (const auto& st : doc["students"]) {
+    // Through the tolerant readers: a merged document comes from shards' files (checked for types
+    // by merge_class_docs, but a field may still be missing).
+    for (const auto& st : field(doc, "students", true)) {
         std::string diag;
-        for (const auto& sc : st["scenes"]) {
-            if (sc.contains("diagnosis") && sc["diagnosis"].value("diagnosed", false))
-                diag += (diag.empty() ? "" : "; ") + sc["scene"].get<std::string>() + ": " + sc["diagnosis"]["best"].get<std::string>();
-            if (!sc.value("graded", false)) diag += (diag.empty() ? "" : "; ") + sc["scene"].get<std::string>() + ": not graded";
+        for (const auto& sc : field(st, "scenes", true)) {
+            if (field(sc, "diagnosis").value("diagnosed", false))
+                diag += (diag.empty() ? "" : "; ") + text(sc, "scene") + ": " + text(sc["diagnosis"], "best");
+            if (!sc.value("graded", false)) diag += (diag.empty() ? "" : "; ") + text(sc, "scene") + ": not graded";
         }
         char pts[48];
         std::snprintf(pts, sizeof pts, "%.2f/%.2f", st.value("score", 0.0), st.value("possible", 0.0));
@@ -119,20 +123,28 @@ int run_grade_merge(const GradeMergeCommand& cmd) {
             return kBadInput;
         }
     }
+    // Everything is checked before anything is written: the documents (types, slugs), then
+    // every file of every shard's images/ (copy_shard_folder follows no link).
     auto merged = merge_class_docs(docs, cmd.dirs);
     if (!merged) {
         report_error(merged.error().message);
         return kBadInput;
     }
+    for (const std::string& d : cmd.dirs)
+        if (auto ok = copy_shard_folder(d, "images", ""); !ok) {
+            report_error("grade merge: " + ok.error().message + "; nothing written");
+            return kBadInput;
+        }
     std::error_code ec;
+    fs::create_directories(cmd.out_dir, ec);
+    if (ec) {
+        report_error("grade merge: " + cmd.out_dir + ": cannot create: " + ec.message());
+        return kRuntime;
+    }
     for (const std::string& d : cmd.dirs) {
-        if (fs::equivalent(d, cmd.out_dir, ec)) continue;
-        const fs::path images = fs::path(d) / "images";
-        if (!fs::exists(images)) continue;
-        fs::create_directories(fs::path(cmd.out_dir) / "images", ec);
-        fs::copy(images, fs::path(cmd.out_dir) / "images", fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
-        if (ec) {
-            report_error("grade merge: cannot copy " + images.string() + " into " + cmd.out_dir + ": " + ec.message());
+        if (fs::equivalent(d, cmd.out_dir, ec)) continue;  // merged into one of the shards: its images are there
+        if (auto ok = copy_shard_folder(d, "images", cmd.out_dir); !ok) {
+            report_error("grade merge: " + ok.error().message);
             return kRuntime;
         }
     }

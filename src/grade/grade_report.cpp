@@ -10,6 +10,7 @@
 
 #include "runreport/html_page.h"
 #include "runreport/json_fields.h"
+#include "scene/safe_copy.h"
 #include "scene/text_file.h"
 
 namespace phongref {
@@ -125,6 +126,13 @@ std::string histogram_svg(const json& students) {
     return s.str();
 }
 
+// " src='URL'" for an image under the page's folder (html_page.h: the URL is built from the
+// components, percent-encoded), or nothing when a name from the document cannot be one.
+std::string src(std::initializer_list<std::string_view> components) {
+    const auto url = relative_url(components);
+    return url ? " src='" + html_escape(*url) + "'" : std::string();
+}
+
 std::string page_html(const json& doc) {
     std::ostringstream s;
     const std::string title = text(doc, "title").empty() ? "Grades" : text(doc, "title");
@@ -157,7 +165,7 @@ std::string page_html(const json& doc) {
     for (const json& sc : field(doc, "scenes", true)) s << "<th>" << html_escape(text(sc, "name")) << "</th>";
     s << "</tr>\n";
     for (const json& st : students) {
-        s << "<tr><td><a href='#s-" << html_escape(text(st, "slug")) << "'>" << html_escape(text(st, "id")) << "</a></td><td>"
+        s << "<tr><td><a href='#s-" << url_escape(text(st, "slug")) << "'>" << html_escape(text(st, "id")) << "</a></td><td>"
           << fmt(num(st, "score"), "%.2f") << " / " << fmt(num(st, "possible"), "%.2f") << "</td>";
         for (const json& sc : field(st, "scenes", true)) s << "<td>" << fmt(num(sc, "score"), "%.2f") << "</td>";
         s << "</tr>\n";
@@ -165,18 +173,18 @@ std::string page_html(const json& doc) {
     s << "</table>\n";
     for (const json& st : students) {
         const std::string slug = text(st, "slug");
-        s << "<section id='s-" << html_escape(slug) << "'><h2>" << html_escape(text(st, "id")) << " · " << fmt(num(st, "score"), "%.2f")
+        s << "<section id='s-" << url_escape(slug) << "'><h2>" << html_escape(text(st, "id")) << " · " << fmt(num(st, "score"), "%.2f")
           << " / " << fmt(num(st, "possible"), "%.2f") << "</h2>\n";
         for (const json& sc : field(st, "scenes", true)) {
             const std::string scene = text(sc, "scene");
             s << "<h3>" << html_escape(scene) << " · " << fmt(num(sc, "score"), "%.2f") << " / " << fmt(num(sc, "possible"), "%.2f") << "</h3>\n";
-            s << "<figure><img class=preview alt='reference' src='" << html_escape("images/reference/" + scene + ".png")
-              << "'><figcaption>phongref</figcaption></figure>";
+            s << "<figure><img class=preview alt='reference'" << src({"images", "reference", scene + ".png"})
+              << "><figcaption>phongref</figcaption></figure>";
             if (sc.value("graded", false)) {
-                s << "<figure><img class=preview alt='submission' src='" << html_escape("images/" + slug + "/" + scene + ".png")
-                  << "'><figcaption>submission</figcaption></figure>"
-                  << "<figure><img class=preview alt='difference' src='" << html_escape("images/" + slug + "/" + scene + "_diff.png")
-                  << "'><figcaption>|difference| (white at 0.1)</figcaption></figure>\n";
+                s << "<figure><img class=preview alt='submission'" << src({"images", slug, scene + ".png"})
+                  << "><figcaption>submission</figcaption></figure>"
+                  << "<figure><img class=preview alt='difference'" << src({"images", slug, scene + "_diff.png"})
+                  << "><figcaption>|difference| (white at 0.1)</figcaption></figure>\n";
                 s << "<table><tr><th>criterion</th><th>verdict</th><th>points</th><th>measured</th></tr>\n";
                 for (const json& c : field(sc, "criteria", true)) {
                     const std::string v = text(c, "verdict");
@@ -250,6 +258,11 @@ json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int sh
 }
 
 Expected<bool> write_class_outputs(const json& doc, const std::string& out_dir) {
+    // Every slug is one safe component before anything is written: it becomes students/<slug>.*.
+    for (const json& st : field(doc, "students", true))
+        if (const std::string slug = text(st, "slug"); !is_safe_component(slug))
+            return Error{out_dir + ": student " + quote_input(text(st, "id")) + ": slug " + unsafe_component_message(slug) +
+                         "; nothing written"};
     std::error_code ec;
     fs::create_directories(fs::path(out_dir) / "students", ec);
     if (ec) return Error{out_dir + ": cannot create: " + ec.message()};
@@ -268,8 +281,52 @@ Expected<bool> write_class_outputs(const json& doc, const std::string& out_dir) 
     return true;
 }
 
+namespace {
+
+// A student of a shard's grades.json: the types that the writers and the summary read, and a
+// slug that is one safe component (it becomes students/<slug>.* and images/<slug>/).
+std::string wrong_in_student(const json& st, const std::string& at) {
+    if (std::string e = wrong_value(st, at, "object"); !e.empty()) return e;
+    if (std::string e = wrong_value(st.value("id", json()), at + ".id", "string"); !e.empty()) return e;
+    if (std::string e = wrong_value(st.value("slug", json()), at + ".slug", "string"); !e.empty()) return e;
+    if (const std::string slug = text(st, "slug"); !is_safe_component(slug)) return at + ".slug: " + unsafe_component_message(slug);
+    if (auto e = first_wrong(st, at + ".", {{"score", "number"}, {"possible", "number"}, {"scenes", "array"}}); !e.empty()) return e;
+    const json& scenes = field(st, "scenes", true);
+    for (size_t k = 0; k < scenes.size(); ++k) {
+        const std::string sc = at + ".scenes[" + std::to_string(k) + "]";
+        if (std::string e = wrong_value(scenes[k], sc, "object"); !e.empty()) return e;
+        if (auto e = first_wrong(scenes[k], sc + ".", {{"scene", "string"}, {"graded", "boolean"}, {"diagnosis", "object"},
+                                                       {"feedback", "array"}, {"criteria", "array"}, {"problems", "array"}});
+            !e.empty())
+            return e;
+        if (auto e = wrong_element(scenes[k], sc + ".", "feedback", "string"); !e.empty()) return e;
+        if (auto e = first_wrong(field(scenes[k], "diagnosis"), sc + ".diagnosis.",
+                                 {{"diagnosed", "boolean"}, {"best", "string"}, {"mistakes", "array"}});
+            !e.empty())
+            return e;
+        if (auto e = wrong_element(field(scenes[k], "diagnosis"), sc + ".diagnosis.", "mistakes", "string"); !e.empty()) return e;
+    }
+    return {};
+}
+
+// A shard's document, checked once before the merge reads it.
+std::string wrong_in_class_doc(const json& d) {
+    if (std::string e = wrong_value(d, "the document", "object"); !e.empty()) return e;
+    if (auto e = first_wrong(d, "", {{"students", "array"}, {"ignored", "array"}, {"shard", "object"}}); !e.empty()) return e;
+    if (auto e = wrong_element(d, "", "ignored", "string"); !e.empty()) return e;
+    if (auto e = first_wrong(field(d, "shard"), "shard.", {{"index", "number"}, {"count", "number"}}); !e.empty()) return e;
+    const json& students = field(d, "students", true);
+    for (size_t i = 0; i < students.size(); ++i)
+        if (std::string e = wrong_in_student(students[i], "students[" + std::to_string(i) + "]"); !e.empty()) return e;
+    return {};
+}
+
+}  // namespace
+
 Expected<json> merge_class_docs(const std::vector<json>& docs, const std::vector<std::string>& names) {
     if (docs.empty()) return Error{"grade merge: no shard folders given"};
+    for (size_t i = 0; i < docs.size(); ++i)
+        if (std::string e = wrong_in_class_doc(docs[i]); !e.empty()) return Error{"grade merge: " + names[i] + "/grades.json: " + e};
     std::set<int> seen;
     int count = 0;
     json merged = docs[0];
@@ -292,6 +349,11 @@ Expected<json> merge_class_docs(const std::vector<json>& docs, const std::vector
     for (int k = 1; k <= count; ++k)
         if (!seen.count(k)) return Error{"grade merge: shard " + std::to_string(k) + "/" + std::to_string(count) + " is missing"};
     std::vector<json> students(merged["students"].begin(), merged["students"].end());
+    // Two shards' students of one slug would write one students/<slug>.json over the other.
+    std::set<std::string> slugs;
+    for (const json& st : students)
+        if (!slugs.insert(text(st, "slug")).second)
+            return Error{"grade merge: the slug " + quote_input(text(st, "slug")) + " is in more than one shard"};
     std::sort(students.begin(), students.end(), [](const json& x, const json& y) { return text(x, "id") < text(y, "id"); });
     merged["students"] = students;
     merged["ignored"] = std::vector<std::string>(ignored.begin(), ignored.end());

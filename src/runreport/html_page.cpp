@@ -37,9 +37,17 @@ std::string verdict(const json& r) {
     return r.value("passed", false) ? "PASS" : "FAIL";
 }
 
-// Every report's anchor and folder: names are file-name-safe stems ([A-Za-z0-9_.-]).
-std::string anchor(const json& r) { return "r-" + text(r, "name") + "-" + text(r, "renderer"); }
-std::string folder(const json& r) { return text(r, "name") + "/" + text(r, "renderer") + "/"; }
+// Every report's anchor (its section's id, and "#" + it the summary's link) and its files'
+// URLs, NAME/RENDERER/FILE: a document edited by hand can hold any text in these fields.
+std::string anchor(const json& r) { return "r-" + url_escape(text(r, "name")) + "-" + url_escape(text(r, "renderer")); }
+std::optional<std::string> file_url(const json& r, const std::string& file) {
+    return relative_url({text(r, "name"), text(r, "renderer"), file});
+}
+// ATTRIBUTE='URL' for a file of the report, or nothing when its name cannot be one.
+std::string url_attribute(const char* attribute, const json& r, const std::string& file) {
+    const auto url = file_url(r, file);
+    return url ? std::string(" ") + attribute + "='" + html_escape(*url) + "'" : std::string();
+}
 
 const char* kStyle = R"CSS(
 body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222;background:#fff}
@@ -124,7 +132,7 @@ void highlight_crops(std::ostringstream& s, const json& r, const json& check) {
         const double y0 = std::clamp(std::floor(py - half), 0.0, std::max(0.0, h - 2 * half));
         for (const char* side : {"phongref_png", "external_png"}) {
             s << "<figure><svg width=192 height=192 viewBox='" << x0 << " " << y0 << " " << 2 * half << " " << 2 * half
-              << "'><image href='" << html_escape(folder(r) + text(*im, side)) << "' x=0 y=0 width=" << w << " height=" << h
+              << "'><image" << url_attribute("href", r, text(*im, side)) << " x=0 y=0 width=" << w << " height=" << h
               << " style='image-rendering:pixelated'/>"
               << "<circle cx=" << fmt(px, "%.3f") << " cy=" << fmt(py, "%.3f")
               << " r=1.2 fill=none stroke='#00c8ff' stroke-width=0.25/>";
@@ -159,12 +167,12 @@ void section(std::ostringstream& s, const json& r) {
         s << "<div>";
         const std::pair<const char*, const char*> sides[] = {{"phongref_png", "phongref_exr"}, {"external_png", "external_exr"}};
         for (const auto& [png, exr] : sides)
-            s << "<figure><a href='" << html_escape(folder(r) + text(im, exr)) << "'><img class=preview src='"
-              << html_escape(folder(r) + text(im, png)) << "' alt='" << html_escape(text(im, png)) << "'></a><figcaption>"
+            s << "<figure><a" << url_attribute("href", r, text(im, exr)) << "><img class=preview" << url_attribute("src", r, text(im, png))
+              << " alt='" << html_escape(text(im, png)) << "'></a><figcaption>"
               << html_escape(std::string(png) == "phongref_png" ? "phongref" : text(r, "renderer")) << " " << html_escape(text(im, "pass"))
               << (number(im, "preview_scale", 1) != 1 ? " (shown ×" + fmt(number(im, "preview_scale", 1)) + ")" : std::string())
               << "</figcaption></figure>";
-        s << "<figure><img class=preview src='" << html_escape(folder(r) + text(im, "heat_png")) << "' alt='"
+        s << "<figure><img class=preview" << url_attribute("src", r, text(im, "heat_png")) << " alt='"
           << html_escape(text(im, "heat_png")) << "'><figcaption>|difference| heat map</figcaption></figure></div>\n";
     }
     const json& checks = field(r, "checks", true);
@@ -197,20 +205,8 @@ void section(std::ostringstream& s, const json& r) {
     list("Failures", field(r, "failures", true));
     const json& sec = field(r, "seconds");
     s << "<p>Time: phongref <span class=time>" << fmt(number(sec, "phongref"), "%.2f") << "</span> s, "
-      << html_escape(text(r, "renderer")) << " <span class=time>" << fmt(number(sec, "external"), "%.2f") << "</span> s. Files: <a href='"
-      << html_escape(folder(r)) << "report.json'>report.json</a></p></section>\n";
-}
-
-// A file name as a relative URL: every byte outside [A-Za-z0-9._-] percent-encoded (RFC 3986,
-// 2.1), so that a scene named "a#b" or "x?y" still links to its own file.
-std::string url_path(const std::string& name) {
-    static const char* kHex = "0123456789ABCDEF";
-    std::string u;
-    for (unsigned char c : name) {
-        if (std::isalnum(c) || c == '.' || c == '_' || c == '-') u += char(c);
-        else u += {'%', kHex[c >> 4], kHex[c & 15]};
-    }
-    return u;
+      << html_escape(text(r, "renderer")) << " <span class=time>" << fmt(number(sec, "external"), "%.2f") << "</span> s. Files: <a"
+      << url_attribute("href", r, "report.json") << ">report.json</a></p></section>\n";
 }
 
 // A study figure: "n/a" when it is missing (a failed point has none: NaN is not JSON).
@@ -221,14 +217,15 @@ std::string figure(const json& j, const char* key, const char* f = "%.3g") {
 
 void study_scene(std::ostringstream& s, const json& sc) {
     const std::string name = text(sc, "name");
-    s << "<h3 id='study-" << html_escape(url_path(name)) << "'>" << html_escape(name) << " <small>("
+    const auto svg = relative_url({name + ".svg"});  // study_output.cpp writes NAME.svg
+    s << "<h3 id='study-" << url_escape(name) << "'>" << html_escape(name) << " <small>("
       << html_escape(text(sc, "path")) << ", " << sc.value("width", 0) << " × " << sc.value("height", 0) << ")</small></h3>\n";
     if (!text(sc, "description").empty()) s << "<p>" << html_escape(text(sc, "description")) << "</p>\n";
     const json& ref = field(sc, "reference");
     s << "<p>Reference: the analytic mode at the pixel centres, and a " << ref.value("box_grid", 0) << " × "
       << ref.value("box_grid", 0) << " box grid for supersampled images (its own rmse " << figure(ref, "box_floor_rmse")
       << " whole, " << figure(ref, "box_floor_covered_rmse") << " covered).</p>\n"
-      << "<p><img src='" << html_escape(url_path(name + ".svg")) << "' alt='error against wall time for "
+      << "<p><img" << (svg ? " src='" + *svg + "'" : std::string()) << " alt='error against wall time for "
       << html_escape(name) << "' style='max-width:100%'></p>\n";
     s << "<table><tr><th>renderer</th><th>knob</th><th>variant</th><th>fitted order</th><th>range</th><th>points</th>"
          "<th>r²</th><th>error</th><th>note</th></tr>\n";
@@ -256,6 +253,28 @@ void study_scene(std::ostringstream& s, const json& sc) {
 }
 
 }  // namespace
+
+std::string url_escape(std::string_view t) {
+    static const char* kHex = "0123456789ABCDEF";
+    std::string u;
+    for (unsigned char c : t) {
+        if ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '.' || c == '_' || c == '~')
+            u += char(c);
+        else u += {'%', kHex[c >> 4], kHex[c & 15]};
+    }
+    return u;
+}
+
+std::optional<std::string> relative_url(std::initializer_list<std::string_view> components) {
+    std::string url;
+    for (std::string_view c : components) {
+        if (c.empty() || c == "." || c == ".." || c.find_first_of(std::string_view("/\\\0", 3)) != std::string_view::npos) return std::nullopt;
+        if (!url.empty()) url += '/';
+        url += url_escape(c);
+    }
+    if (url.empty()) return std::nullopt;
+    return url;
+}
 
 std::string html_escape(const std::string& t) {
     std::string out;
@@ -360,10 +379,39 @@ std::string study_page(const json& study) {
     return s.str();
 }
 
+Expected<bool> check_study_doc(const json& doc) {
+    if (std::string e = wrong_value(doc, "the document", "object"); !e.empty()) return Error{e};
+    if (auto e = first_wrong(doc, "", {{"repeats", "number"}, {"machine", "object"}, {"wall_seconds", "number"}, {"renderers", "array"},
+                                       {"notes", "array"}, {"scenes", "array"}});
+        !e.empty())
+        return Error{e};
+    if (auto e = wrong_type(field(doc, "machine"), "machine.", "cores", "number"); !e.empty()) return Error{e};
+    const json& scenes = field(doc, "scenes", true);
+    for (size_t i = 0; i < scenes.size(); ++i) {
+        const std::string at = "scenes[" + std::to_string(i) + "]";
+        if (std::string e = wrong_value(scenes[i], at, "object"); !e.empty()) return Error{e};
+        const json& sc = scenes[i];
+        if (auto e = first_wrong(sc, at + ".", {{"width", "number"}, {"height", "number"}, {"reference", "object"},
+                                                {"orders", "array"}, {"points", "array"}});
+            !e.empty())
+            return Error{e};
+        if (auto e = wrong_type(field(sc, "reference"), at + ".reference.", "box_grid", "number"); !e.empty()) return Error{e};
+        if (auto e = wrong_element(sc, at + ".", "points", "object"); !e.empty()) return Error{e};
+        const json& points = field(sc, "points", true);
+        for (size_t k = 0; k < points.size(); ++k)
+            if (auto e = wrong_type(points[k], at + ".points[" + std::to_string(k) + "].", "startup_bound", "boolean"); !e.empty())
+                return Error{e};
+    }
+    return true;
+}
+
 namespace {
-// DIR/NAME as JSON of the given format; nullopt when the file is not there. A file that is there
-// but unreadable or of another format is an error (its index must not silently drop it).
-Expected<std::optional<json>> read_report(const std::string& dir, const char* name, const std::string& format) {
+// DIR/NAME as JSON of the given format, checked once by CHECK (so the page meets no field of
+// another type); nullopt when the file is not there. A file that is there but unreadable, of
+// another format or with a field of another type is an error naming it (its index must not
+// silently drop it).
+Expected<std::optional<json>> read_report(const std::string& dir, const char* name, const std::string& format,
+                                          Expected<bool> (*check)(const json&)) {
     const std::string path = (std::filesystem::path(dir) / name).string();
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) return std::optional<json>();
@@ -372,6 +420,7 @@ Expected<std::optional<json>> read_report(const std::string& dir, const char* na
     json j = json::parse(*text_read, nullptr, /*allow_exceptions=*/false);
     if (j.is_discarded() || !j.is_object() || !j.contains("format") || j["format"] != format)
         return Error{path + ": not a " + format + " document; index.html not written"};
+    if (auto ok = check(j); !ok) return Error{path + ": " + ok.error().message + "; index.html not written"};
     return std::optional<json>(std::move(j));
 }
 }  // namespace
@@ -379,13 +428,13 @@ Expected<std::optional<json>> read_report(const std::string& dir, const char* na
 Expected<bool> write_index_html(const std::string& dir, const json* crossval_doc, const json* study_doc) {
     std::optional<json> crossval, study;
     if (!crossval_doc) {
-        auto c = read_report(dir, "crossval.json", kRunFormat);
+        auto c = read_report(dir, "crossval.json", kRunFormat, check_run_doc);
         if (!c) return c.error();
         crossval = std::move(*c);
         if (crossval) crossval_doc = &*crossval;
     }
     if (!study_doc) {
-        auto st = read_report(dir, "study.json", kStudyFormat);
+        auto st = read_report(dir, "study.json", kStudyFormat, check_study_doc);
         if (!st) return st.error();
         study = std::move(*st);
         if (study) study_doc = &*study;

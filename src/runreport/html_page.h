@@ -7,7 +7,10 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include <initializer_list>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "scene/error.h"
 
@@ -27,6 +30,22 @@ std::string study_page(const nlohmann::json& study_doc);
 // crossval.json and study.json are there, either one alone otherwise, nothing when neither is.
 // A document given here is used instead of reading its file. Written whole or not at all.
 Expected<bool> write_index_html(const std::string& dir, const nlohmann::json* crossval_doc, const nlohmann::json* study_doc);
+
+// Every href and src the pages write is one of the writer's own constants, a fragment made by
+// url_escape, or a relative_url: no name read from a document can become a scheme
+// ("javascript:"), a query, an absolute path or a step out of the folder (RFC 3986, 4.2).
+// TEXT percent-encoded but for RFC 3986's unreserved characters (2.3: A-Z a-z 0-9 - . _ ~), so it
+// is one path segment or fragment that means only itself.
+std::string url_escape(std::string_view text);
+// A relative URL to a file under the page's folder from its path components, each percent-
+// encoded; nullopt when one is not one path segment (empty, "." or "..", or holding '/', '\\'
+// or NUL), and the page then shows that file without a link.
+std::optional<std::string> relative_url(std::initializer_list<std::string_view> components);
+
+// A study document read from a file checked as check_run_doc (run_doc.h) checks a run's: the
+// first field of another type than phongref writes, as "scenes[0].width: expected a number, not
+// a string".
+Expected<bool> check_study_doc(const nlohmann::json& doc);
 
 // Text as HTML character data or a quoted attribute value: & < > " ' escaped.
 std::string html_escape(const std::string& text);

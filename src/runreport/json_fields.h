@@ -3,7 +3,9 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include <initializer_list>
 #include <string>
+#include <utility>
 
 namespace phongref {
 
@@ -23,6 +25,41 @@ inline std::string text(const nlohmann::json& j, const char* key) {
     if (it == j.end() || it->is_null()) return {};
     if (it->is_string()) return it->get<std::string>();
     return it->dump();
+}
+
+// ---- Checking a document read from a file once, so that the readers above meet no field of
+// another type than phongref writes (check_run_doc, check_study_doc). Each answers "" or the
+// error naming the field, as "reports[3].passed: expected a boolean, not a string".
+
+// "an object", "a string", "null": a JSON type (json::type_name()) with its article.
+inline std::string a_kind(const std::string& kind) {
+    if (kind == "null") return kind;
+    return (kind == "array" || kind == "object" ? "an " : "a ") + kind;
+}
+// VALUE (shown as WHERE) must be of KIND: "" or the error.
+inline std::string wrong_value(const nlohmann::json& value, const std::string& where, const char* kind) {
+    if (value.type_name() == std::string(kind)) return {};
+    return where + ": expected " + a_kind(kind) + ", not " + a_kind(value.type_name());
+}
+// KEY of J, when it is there, must be of KIND.
+inline std::string wrong_type(const nlohmann::json& j, const std::string& where, const char* key, const char* kind) {
+    if (!j.is_object()) return {};
+    auto it = j.find(key);
+    return it == j.end() ? std::string() : wrong_value(*it, where + key, kind);
+}
+// The first of KEYS (with their kinds) of J of another type, else "".
+inline std::string first_wrong(const nlohmann::json& j, const std::string& where,
+                               std::initializer_list<std::pair<const char*, const char*>> keys) {
+    for (const auto& [key, kind] : keys)
+        if (std::string w = wrong_type(j, where, key, kind); !w.empty()) return w;
+    return {};
+}
+// Every element of the array J[KEY], when it is one, must be of KIND.
+inline std::string wrong_element(const nlohmann::json& j, const std::string& where, const char* key, const char* kind) {
+    const nlohmann::json& a = field(j, key, true);
+    for (size_t i = 0; i < a.size(); ++i)
+        if (std::string w = wrong_value(a[i], where + key + "[" + std::to_string(i) + "]", kind); !w.empty()) return w;
+    return {};
 }
 
 }  // namespace phongref

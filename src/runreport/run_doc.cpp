@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "runreport/json_fields.h"
+#include "scene/safe_copy.h"
 
 namespace phongref {
 
@@ -63,7 +64,62 @@ std::string clip(std::string s, size_t n) {
     return s;
 }
 
+std::string wrong_in_report(const json& r, const std::string& at) {
+    if (std::string e = wrong_value(r, at, "object"); !e.empty()) return e;
+    const std::string w = at + ".";
+    if (auto e = first_wrong(r, w, {{"name", "string"}, {"renderer", "string"}, {"scene", "string"}, {"index", "number"},
+                                    {"passed", "boolean"}, {"width", "number"}, {"height", "number"}, {"thresholds", "object"},
+                                    {"failures", "array"}, {"checks", "array"}, {"images", "array"}, {"notes", "array"},
+                                    {"approximations", "array"}, {"seconds", "object"}, {"mutation_verdict", "object"}});
+        !e.empty())
+        return e;
+    if (auto e = wrong_element(r, w, "failures", "string"); !e.empty()) return e;
+    if (auto e = wrong_type(field(r, "thresholds"), w + "thresholds.", "falloff_rel", "number"); !e.empty()) return e;
+    if (auto e = first_wrong(field(r, "mutation_verdict"), w + "mutation_verdict.",
+                             {{"detectable", "boolean"}, {"clearly_detectable", "boolean"}, {"false_pass", "boolean"}});
+        !e.empty())
+        return e;
+    const json& checks = field(r, "checks", true);
+    for (size_t i = 0; i < checks.size(); ++i) {
+        const std::string c = w + "checks[" + std::to_string(i) + "]";
+        if (std::string e = wrong_value(checks[i], c, "object"); !e.empty()) return e;
+        if (auto e = first_wrong(checks[i], c + ".", {{"failures", "array"}, {"figures", "object"}}); !e.empty()) return e;
+        if (auto e = wrong_element(checks[i], c + ".", "failures", "string"); !e.empty()) return e;
+        if (auto e = first_wrong(field(checks[i], "figures"), c + ".figures.", {{"plot", "array"}, {"pairs", "array"}}); !e.empty()) return e;
+    }
+    return {};
+}
+
 }  // namespace
+
+Expected<bool> check_run_doc(const json& doc) {
+    if (std::string e = wrong_value(doc, "the document", "object"); !e.empty()) return Error{e};
+    if (!doc.contains("run")) return Error{"run: missing"};
+    if (!doc.contains("reports")) return Error{"reports: missing"};
+    if (auto e = first_wrong(doc, "", {{"format", "string"}, {"run", "object"}, {"reports", "array"}, {"summary", "object"},
+                                       {"wall_seconds", "number"}});
+        !e.empty())
+        return Error{e};
+    const json& run = doc["run"];
+    if (auto e = first_wrong(run, "run.", {{"renderers", "array"}, {"scenes", "array"}, {"options", "object"}, {"shard", "object"}});
+        !e.empty())
+        return Error{e};
+    if (auto e = wrong_element(run, "run.", "renderers", "string"); !e.empty()) return Error{e};
+    if (auto e = first_wrong(field(run, "shard"), "run.shard.", {{"index", "number"}, {"count", "number"}}); !e.empty()) return Error{e};
+    const json& sum = field(doc, "summary");
+    if (auto e = first_wrong(sum, "summary.", {{"passed", "number"}, {"failed", "number"}, {"errors", "number"}, {"scenes", "number"},
+                                               {"renderers", "number"}, {"mutations", "object"}});
+        !e.empty())
+        return Error{e};
+    for (const auto& [k, t] : field(sum, "mutations").items()) {
+        if (std::string e = wrong_value(t, "summary.mutations." + k, "object"); !e.empty()) return Error{e};
+        if (auto e = wrong_type(t, "summary.mutations." + k + ".", "false_passes", "number"); !e.empty()) return Error{e};
+    }
+    const json& reports = doc["reports"];
+    for (size_t i = 0; i < reports.size(); ++i)
+        if (auto e = wrong_in_report(reports[i], "reports[" + std::to_string(i) + "]"); !e.empty()) return Error{e};
+    return true;
+}
 
 json run_summary(const json& reports) {
     int passed = 0, failed = 0, errors = 0;
@@ -190,6 +246,7 @@ Expected<json> merge_runs(const std::vector<json>& shards, const std::vector<std
     const json& first = shards[0];
     for (size_t i = 0; i < shards.size(); ++i) {
         const json& d = shards[i];
+        if (auto ok = check_run_doc(d); !ok) return Error{"merge: " + names[i] + "/crossval.json: " + ok.error().message};
         if (text(d, "format") != kRunFormat)
             return Error{names[i] + ": not a " + std::string(kRunFormat) + " run (format '" + text(d, "format") + "')"};
         const json& a = first["run"];
@@ -200,6 +257,15 @@ Expected<json> merge_runs(const std::vector<json>& shards, const std::vector<std
                              (std::string(key) == "scenes" ? "scene sets" : std::string(key) == "phongref_version" ? "phongref versions" : key)};
         if (field(a, "shard").value("count", 1) != field(b, "shard").value("count", 1))
             return Error{"merge: " + names[i] + " and " + names[0] + " are shards of different splits"};
+    }
+    // Checked before anything is copied: the merge makes NAME/ and the page links NAME/RENDERER/.
+    for (size_t i = 0; i < shards.size(); ++i) {
+        const json& reports = shards[i]["reports"];
+        for (size_t k = 0; k < reports.size(); ++k)
+            for (const char* key : {"name", "renderer"})
+                if (const std::string v = text(reports[k], key); !is_safe_component(v))
+                    return Error{"merge: " + names[i] + "/crossval.json: reports[" + std::to_string(k) + "]." + key + ": " +
+                                 unsafe_component_message(v)};
     }
     const int count = field(first["run"], "shard").value("count", 1);
     std::map<int, size_t> seen;
