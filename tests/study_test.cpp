@@ -278,8 +278,8 @@ TEST(StudyCli, StudySectionJoinsTheBatchReportInEitherOrder) {
     test::write_text(dir + "/study.json", R"({"format": "phongref-study-1", "repeats": "three", "scenes": [1]})");
     const auto e = test::run(test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1");
     EXPECT_EQ(e.exit_code, 4) << e.output;
-    EXPECT_NE(e.output.find("index.html: not written: crossval.json or study.json holds a field of an unexpected type"),
-              std::string::npos) << e.output;
+    EXPECT_NE(e.output.find("study.json: repeats: expected a number, not a string; index.html not written"), std::string::npos)
+        << e.output;  // the field named (issue 20)
     // crossval's table is printed first (--quiet leaves out only the progress); the error is one line.
     const size_t at = e.output.find("phongref: ");
     ASSERT_NE(at, std::string::npos) << e.output;
