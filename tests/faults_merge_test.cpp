@@ -193,10 +193,11 @@ TEST(FaultsMerge, LinkInTheOutputFolderIsNotWrittenThrough) {
     fs::create_directories(dir + "/victim");
     fs::create_directory_symlink(dir + "/victim", dir + "/out/" + name);
     const auto r = crossval_merge(shard, dir + "/out");
-    EXPECT_EQ(r.exit_code, 4) << r.output;  // the shard is fine; the output folder cannot be written
+    EXPECT_EQ(r.exit_code, 3) << r.output;
     EXPECT_EQ(lines(r.output), 1u) << r.output;
-    EXPECT_NE(r.output.find("is a symbolic link"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("out/" + name + ": is a symbolic link"), std::string::npos) << r.output;
     EXPECT_TRUE(fs::is_empty(dir + "/victim")) << "written through the link";
+    EXPECT_FALSE(fs::exists(dir + "/out/crossval.json")) << "checked before anything is written";
 }
 
 // A hand-edited crossval.json with a field of another type: the error line names the field,

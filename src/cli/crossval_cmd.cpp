@@ -369,9 +369,9 @@ struct MergeCommand {
     bool json = false, quiet = false;
 };
 
-// A shard's scene folders (and kept failures) checked (TO empty) or copied into the merged
-// folder: the names merge_runs accepted, through copy_shard_folder, which follows no link.
-Expected<bool> copy_shard(const std::string& from, const std::string& to, const nlohmann::json& doc) {
+// A shard's scene folders (and kept failures) copied into the merged folder TO (WRITE) or only
+// checked: the names merge_runs accepted, through copy_shard_folder, which follows no link.
+Expected<bool> copy_shard(const std::string& from, const std::string& to, const nlohmann::json& doc, bool write) {
     std::vector<std::string> folders;
     for (const auto& r : doc["reports"]) {
         const std::string name = r.value("name", std::string());
@@ -379,9 +379,9 @@ Expected<bool> copy_shard(const std::string& from, const std::string& to, const 
     }
     folders.push_back("failed");
     std::error_code ec;
-    const bool in_place = !to.empty() && fs::equivalent(from, to, ec);  // merged into one of the shards
+    const bool in_place = fs::equivalent(from, to, ec);  // merged into one of the shards: checked only
     for (const std::string& f : folders)
-        if (auto ok = copy_shard_folder(from, f, in_place ? std::string() : to); !ok) return ok;
+        if (auto ok = copy_shard_folder(from, f, in_place ? std::string() : to, write && !in_place); !ok) return ok;
     return true;
 }
 
@@ -409,7 +409,7 @@ int run_merge(const MergeCommand& cmd) {
         return kBadInput;
     }
     for (size_t i = 0; i < docs.size(); ++i)
-        if (auto ok = copy_shard(cmd.dirs[i], "", docs[i]); !ok) {
+        if (auto ok = copy_shard(cmd.dirs[i], cmd.out_dir, docs[i], /*write=*/false); !ok) {
             report_error("crossval merge: " + ok.error().message + "; nothing written");
             return kBadInput;
         }
@@ -420,7 +420,7 @@ int run_merge(const MergeCommand& cmd) {
         return kRuntime;
     }
     for (size_t i = 0; i < docs.size(); ++i)
-        if (auto ok = copy_shard(cmd.dirs[i], cmd.out_dir, docs[i]); !ok) {
+        if (auto ok = copy_shard(cmd.dirs[i], cmd.out_dir, docs[i], /*write=*/true); !ok) {
             report_error("crossval merge: " + ok.error().message);
             return kRuntime;
         }

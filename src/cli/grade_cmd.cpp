@@ -130,12 +130,13 @@ int run_grade_merge(const GradeMergeCommand& cmd) {
         report_error(merged.error().message);
         return kBadInput;
     }
+    std::error_code ec;
     for (const std::string& d : cmd.dirs)
-        if (auto ok = copy_shard_folder(d, "images", ""); !ok) {
+        if (auto ok = copy_shard_folder(d, "images", fs::equivalent(d, cmd.out_dir, ec) ? std::string() : cmd.out_dir, /*write=*/false);
+            !ok) {
             report_error("grade merge: " + ok.error().message + "; nothing written");
             return kBadInput;
         }
-    std::error_code ec;
     fs::create_directories(cmd.out_dir, ec);
     if (ec) {
         report_error("grade merge: " + cmd.out_dir + ": cannot create: " + ec.message());
@@ -143,7 +144,7 @@ int run_grade_merge(const GradeMergeCommand& cmd) {
     }
     for (const std::string& d : cmd.dirs) {
         if (fs::equivalent(d, cmd.out_dir, ec)) continue;  // merged into one of the shards: its images are there
-        if (auto ok = copy_shard_folder(d, "images", cmd.out_dir); !ok) {
+        if (auto ok = copy_shard_folder(d, "images", cmd.out_dir, /*write=*/true); !ok) {
             report_error("grade merge: " + ok.error().message);
             return kRuntime;
         }

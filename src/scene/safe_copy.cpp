@@ -51,12 +51,14 @@ Expected<int> open_folder(int dir, const std::string& name, const std::string& s
     return Error{shown + ": cannot open: " + cause(err)};
 }
 
-// TO/NAME as a folder, made if missing; an existing link there is refused, not followed.
-Expected<int> make_folder(int to, const std::string& name, const std::string& shown) {
-    if (::mkdirat(to, name.c_str(), 0777) != 0 && errno != EEXIST) return Error{shown + ": cannot create: " + cause(errno)};
+// TO/NAME as a folder, made if missing (when WRITE; else -1 when missing); an existing link there
+// is refused, not followed.
+Expected<int> make_folder(int to, const std::string& name, const std::string& shown, bool write) {
+    if (write && ::mkdirat(to, name.c_str(), 0777) != 0 && errno != EEXIST) return Error{shown + ": cannot create: " + cause(errno)};
     const int fd = ::openat(to, name.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
     if (fd >= 0) return fd;
     const int err = errno;
+    if (!write && err == ENOENT) return -1;
     struct stat st{};
     if ((err == ELOOP || err == ENOTDIR) && ::fstatat(to, name.c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0)
         return Error{shown + ": " + (S_ISREG(st.st_mode) ? "is not a folder" : kind_of(st.st_mode)) +
@@ -107,8 +109,9 @@ Expected<bool> copy_file(int from, int to, const std::string& name, const std::s
 }
 
 // Every entry of the folder FROM (shown as SHOWN): folders recursively, regular files copied to
-// TO (to < 0: only checked), anything else refused.
-Expected<bool> walk(int from, int to, const std::string& shown, const std::string& target, int depth) {
+// TO when WRITE, anything else refused. Without WRITE, TO (when >= 0: the part of the target
+// that exists already) is only checked for links where folders would be written.
+Expected<bool> walk(int from, int to, const std::string& shown, const std::string& target, int depth, bool write) {
     if (depth > kMaxDepth) return Error{shown + ": folders nested deeper than " + std::to_string(kMaxDepth) + kOnlyFiles};
     const int listing = ::dup(from);
     DIR* d = listing < 0 ? nullptr : ::fdopendir(listing);
@@ -130,15 +133,15 @@ Expected<bool> walk(int from, int to, const std::string& shown, const std::strin
             Fd sub_fd(*sub);
             int sub_to = -1;
             if (to >= 0) {
-                auto made = make_folder(to, name, to_shown);
+                auto made = make_folder(to, name, to_shown, write);
                 if (!made) return made.error();
                 sub_to = *made;
             }
             Fd sub_to_fd(sub_to);
-            if (auto ok = walk(sub_fd.fd, sub_to_fd.fd, from_shown, to_shown, depth + 1); !ok) return ok;
+            if (auto ok = walk(sub_fd.fd, sub_to_fd.fd, from_shown, to_shown, depth + 1, write); !ok) return ok;
         } else if (!S_ISREG(st.st_mode)) {
             return Error{from_shown + ": " + kind_of(st.st_mode) + kOnlyFiles};
-        } else if (to >= 0) {
+        } else if (write) {
             if (auto ok = copy_file(from, to, name, from_shown, to_shown); !ok) return ok;
         }
     }
@@ -160,7 +163,7 @@ std::string unsafe_component_message(std::string_view name) {
            " bytes of A-Z a-z 0-9 . _ -, not starting with '.')";
 }
 
-Expected<bool> copy_shard_folder(const std::string& shard, const std::string& sub, const std::string& to) {
+Expected<bool> copy_shard_folder(const std::string& shard, const std::string& sub, const std::string& to, bool write) {
     if (!is_safe_component(sub)) return Error{shard + ": " + unsafe_component_message(sub)};
     // The shard and TO themselves are the folders the user named: only what is inside is distrusted.
     Fd root(::open(shard.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
@@ -174,14 +177,17 @@ Expected<bool> copy_shard_folder(const std::string& shard, const std::string& su
     auto from = open_folder(root.fd, sub, shown);
     if (!from) return from.error();
     Fd from_fd(*from);
-    if (to.empty()) return walk(from_fd.fd, -1, shown, "", 0);
-    Fd out(::open(to.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-    if (out.fd < 0) return Error{to + ": cannot open: " + cause(errno)};
+    Fd out(to.empty() ? -1 : ::open(to.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+    if (out.fd < 0 && (write || (!to.empty() && errno != ENOENT))) return Error{(to.empty() ? "--out" : to) + ": cannot open: " + cause(errno)};
     const std::string target = to + "/" + sub;
-    auto made = make_folder(out.fd, sub, target);
-    if (!made) return made.error();
-    Fd to_fd(*made);
-    return walk(from_fd.fd, to_fd.fd, shown, target, 0);
+    int made = -1;
+    if (out.fd >= 0) {
+        auto m = make_folder(out.fd, sub, target, write);
+        if (!m) return m.error();
+        made = *m;
+    }
+    Fd to_fd(made);
+    return walk(from_fd.fd, to_fd.fd, shown, target, 0, write);
 }
 
 }  // namespace phongref

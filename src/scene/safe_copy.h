@@ -19,12 +19,14 @@ bool is_safe_component(std::string_view name);
 // Why NAME is refused, for an error line: "'<name>' is not one safe path component (...)".
 std::string unsafe_component_message(std::string_view name);
 
-// SHARD/SUB checked (TO empty) or copied into TO/SUB (TO an existing folder): SUB must be a safe
-// component; SHARD/SUB and everything under it must be real folders and regular files (a
-// symbolic link, FIFO, socket or device anywhere is refused, nothing is followed), at most 16
-// folders deep; TO/SUB and the folders under it must not be links either. A SUB that SHARD does
-// not hold is nothing to copy. Each file is written under a temporary name and renamed, so a
-// file in TO is either the old one or the whole new one. Errors: "<path>: <cause>".
-Expected<bool> copy_shard_folder(const std::string& shard, const std::string& sub, const std::string& to);
+// SHARD/SUB copied into TO/SUB (WRITE; TO an existing folder) or only checked (TO the target,
+// which need not exist yet, or empty): SUB must be a safe component; SHARD/SUB and everything
+// under it must be real folders and regular files (a symbolic link, FIFO, socket or device
+// anywhere is refused, nothing is followed), at most 16 folders deep; the folders of TO/SUB
+// that exist must not be links either. A SUB that SHARD does not hold is nothing to copy. A
+// merge checks every shard first, then copies, so a refusal writes nothing. Each file is
+// written under a temporary name and renamed, so a file in TO is either the old one or the
+// whole new one. Errors: "<path>: <cause>".
+Expected<bool> copy_shard_folder(const std::string& shard, const std::string& sub, const std::string& to, bool write);
 
 }  // namespace phongref
