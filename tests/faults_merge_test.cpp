@@ -415,8 +415,9 @@ size_t links_in(const std::string& page) {
     return n;
 }
 
-// Opens each page in a frame to count its links, then once more per link, all side by side, and
-// dispatches a click on that link (each click may navigate its frame away); alert, confirm and
+// Opens each page in a frame to count its links and click those to its own fragments, then once
+// more per other link, all side by side, and dispatches a click on that link (which may navigate
+// its frame away); alert, confirm and
 // prompt log instead of blocking. The frames are same-origin with --allow-file-access-from-files.
 // The harness lists the clicks it made, and "done" a second after the last.
 const char* kHarness = R"HTML(<!DOCTYPE html><html><body><pre id=result></pre><script>
@@ -439,6 +440,11 @@ for (var p of pages) {
   frame(p, function(page) { return function(w, links) {
     note('links ' + page + ' ' + links.length);
     for (var i = 0; i < links.length; i++) {
+      if (links[i].getAttribute('href').startsWith('#')) {  // stays in the document: clicked here
+        links[i].dispatchEvent(new w.MouseEvent('click', {bubbles: true, cancelable: true, view: w}));
+        note('clicked ' + page + ' ' + i);
+        continue;
+      }
       waiting++;
       frame(page, function(k) { return function(w2, links2) {
         links2[k].dispatchEvent(new w2.MouseEvent('click', {bubbles: true, cancelable: true, view: w2}));
