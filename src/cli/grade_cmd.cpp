@@ -42,7 +42,7 @@ void print_summary(const nlohmann::json& doc) {
         std::string diag;
         for (const auto& sc : field(st, "scenes", true)) {
             if (field(sc, "diagnosis").value("diagnosed", false))
-                diag += (diag.empty() ? "" : "; ") + text(sc, "scene") + ": " + text(sc["diagnosis"], "best");
+                diag += (diag.empty() ? "" : "; ") + text(sc, "scene") + ": " + text(field(sc, "diagnosis"), "best");
             if (!sc.value("graded", false)) diag += (diag.empty() ? "" : "; ") + text(sc, "scene") + ": not graded";
         }
         char pts[48];

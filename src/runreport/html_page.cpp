@@ -225,7 +225,7 @@ void study_scene(std::ostringstream& s, const json& sc) {
     s << "<p>Reference: the analytic mode at the pixel centres, and a " << ref.value("box_grid", 0) << " × "
       << ref.value("box_grid", 0) << " box grid for supersampled images (its own rmse " << figure(ref, "box_floor_rmse")
       << " whole, " << figure(ref, "box_floor_covered_rmse") << " covered).</p>\n"
-      << "<p><img" << (svg ? " src='" + *svg + "'" : std::string()) << " alt='error against wall time for "
+      << "<p><img" << (svg ? " src='" + html_escape(*svg) + "'" : std::string()) << " alt='error against wall time for "
       << html_escape(name) << "' style='max-width:100%'></p>\n";
     s << "<table><tr><th>renderer</th><th>knob</th><th>variant</th><th>fitted order</th><th>range</th><th>points</th>"
          "<th>r²</th><th>error</th><th>note</th></tr>\n";

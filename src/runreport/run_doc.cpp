@@ -64,6 +64,8 @@ std::string clip(std::string s, size_t n) {
     return s;
 }
 
+// The first field of one report (shown as AT, "reports[3]") of another type than report_json
+// writes, among those the table, the page and the merge read with a type; "" when none.
 std::string wrong_in_report(const json& r, const std::string& at) {
     if (std::string e = wrong_value(r, at, "object"); !e.empty()) return e;
     const std::string w = at + ".";
