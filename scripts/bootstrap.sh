@@ -20,6 +20,7 @@ packages=(
   clang-14 libclang-rt-14-dev
   time  # /usr/bin/time: a fault test reads the POV-Ray export's peak memory from it
   libegl-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
+  slurm-wlm munge  # tests/slurm_recipe_test.cpp: a one-node Slurm cluster runs docs/batch.md's recipes
 )
 
 missing=()

@@ -16,7 +16,6 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <thread>
 
 #include "crossval/subprocess.h"
@@ -141,15 +140,9 @@ TEST(BatchRun, PageOpensInChromiumWithEverySceneAndNoBrokenImage) {
 
 // ---- Shards -------------------------------------------------------------------------------
 
-// Everything but wall times: the "seconds" of every report and the run's wall time.
-json without_times(json j) {
-    j.erase("wall_seconds");
-    for (json& r : j["reports"]) r.erase("seconds");
-    return j;
-}
-std::string page_without_times(const std::string& page) {
-    return std::regex_replace(page, std::regex("<span class=time>[^<]*</span>"), "<span class=time></span>");
-}
+// Everything but wall times (tests/support.h; tests/slurm_recipe_test.cpp compares the same way).
+json without_times(const json& j) { return test::crossval_doc_without_times(j); }
+std::string page_without_times(const std::string& page) { return test::crossval_page_without_times(page); }
 
 TEST(BatchRun, ShardsMergeIntoTheUnshardedRun) {
     const std::string dir = test::make_temp_dir("batch-shards");

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <unistd.h>
@@ -77,6 +78,16 @@ std::string headless_chromium(const std::string& chromium, const std::string& pr
     return "timeout 120 '" + chromium + "' --headless --no-sandbox --disable-gpu --no-first-run " +
            "--disable-background-networking --disable-component-update --disable-sync --user-data-dir='" + profile_dir +
            "' --enable-logging=stderr --v=0 --virtual-time-budget=10000 ";
+}
+
+nlohmann::json crossval_doc_without_times(nlohmann::json doc) {
+    doc.erase("wall_seconds");
+    for (nlohmann::json& r : doc["reports"]) r.erase("seconds");
+    return doc;
+}
+
+std::string crossval_page_without_times(const std::string& page) {
+    return std::regex_replace(page, std::regex("<span class=time>[^<]*</span>"), "<span class=time></span>");
 }
 
 }  // namespace phongref::test

@@ -1,5 +1,7 @@
 // Small helpers shared by the test files: paths, temporary folders, running the CLI.
 #pragma once
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,5 +29,11 @@ CommandResult run(const std::string& command_line);
 // written from the RFC, not shared with the exporter, so a wrong encoder cannot pass by
 // decoding itself.
 std::vector<uint32_t> decode_base64_words(const std::string& text);
+
+// A crossval run's crossval.json and index.html without what differs from one run of the same
+// inputs to the next: the run's wall time and every report's seconds (the page's time spans).
+// For comparing a merge of shards with the unsharded run.
+nlohmann::json crossval_doc_without_times(nlohmann::json doc);
+std::string crossval_page_without_times(const std::string& page);
 
 }  // namespace phongref::test
