@@ -426,6 +426,44 @@ std::set<std::string> files_under(const std::string& dir) {
     return files;
 }
 
+// Where two texts part, with some context of each: a failure message that stays readable for
+// documents of hundreds of kilobytes.
+std::string first_difference(const std::string& a, const std::string& b) {
+    size_t at = 0;
+    while (at < a.size() && at < b.size() && a[at] == b[at]) ++at;
+    const size_t from = at < 80 ? 0 : at - 80;
+    return "they part at byte " + std::to_string(at) + ":\n  merged: ..." + a.substr(from, 200) + "\n  single: ..." + b.substr(from, 200);
+}
+
+void expect_same_text(const std::string& merged, const std::string& single, const std::string& what) {
+    EXPECT_TRUE(merged == single) << what << ": " << first_difference(merged, single);
+}
+
+// A merged crossval folder against the one-process run: crossval.json and index.html apart from
+// times (as BatchRun.ShardsMergeIntoTheUnshardedRun compares them), the same files, each report
+// apart from its seconds, the images and heat maps byte for byte; not the renderer's own files
+// (files/), whose logs and PNGs carry the time of the run.
+void expect_same_crossval(const std::string& merged, const std::string& single) {
+    expect_same_text(test::crossval_doc_without_times(json::parse(test::read_text(merged + "/crossval.json"))).dump(2),
+                     test::crossval_doc_without_times(json::parse(test::read_text(single + "/crossval.json"))).dump(2), "crossval.json");
+    expect_same_text(test::crossval_page_without_times(test::read_text(merged + "/index.html")),
+                     test::crossval_page_without_times(test::read_text(single + "/index.html")), "index.html");
+    const std::set<std::string> files = files_under(single);
+    EXPECT_EQ(files_under(merged), files);
+    for (const std::string& f : files) {
+        const std::string name = fs::path(f).filename().string();
+        if (f.find("/files/") != std::string::npos || name == "crossval.json" || name == "index.html") continue;
+        const std::string merged_text = test::read_text(merged + "/" + f), single_text = test::read_text(single + "/" + f);
+        if (name != "report.json") {
+            EXPECT_TRUE(merged_text == single_text) << f << " differs";
+            continue;
+        }
+        json merged_report = json::parse(merged_text), single_report = json::parse(single_text);
+        merged_report.erase("seconds"), single_report.erase("seconds");
+        expect_same_text(merged_report.dump(1), single_report.dump(1), f);
+    }
+}
+
 // ---- The test --------------------------------------------------------------------------------
 
 // Both recipes at once on one node: crossval (4 scenes, POV-Ray) and grade (4 students) in 3
@@ -485,19 +523,13 @@ TEST(SlurmRecipe, ArraysMergedByTheDependencyEqualOneProcessRuns) {
         EXPECT_EQ(shard["run"]["shard"], (json{{"index", i}, {"count", 3}}));
         EXPECT_EQ(shard["reports"].size(), i == 1 ? 2u : 1u) << i;
     }
-    const json merged = json::parse(test::read_text(work + "/cv/crossval.json"));
-    EXPECT_EQ(merged["reports"].size(), 4u);
-    EXPECT_EQ(test::crossval_doc_without_times(merged).dump(2),
-              test::crossval_doc_without_times(json::parse(test::read_text(work + "/single-cv/crossval.json"))).dump(2));
-    EXPECT_EQ(test::crossval_page_without_times(test::read_text(work + "/cv/index.html")),
-              test::crossval_page_without_times(test::read_text(work + "/single-cv/index.html")));
-    EXPECT_EQ(files_under(work + "/cv"), files_under(work + "/single-cv"));
-
+    EXPECT_EQ(json::parse(test::read_text(work + "/cv/crossval.json"))["reports"].size(), 4u);
+    expect_same_crossval(work + "/cv", work + "/single-cv");
     // The class: every file the same, byte for byte (grading records no time).
     const std::set<std::string> grade_files = files_under(work + "/single-grades");
     EXPECT_EQ(files_under(work + "/grades"), grade_files);
     for (const std::string& f : grade_files)
-        EXPECT_TRUE(test::read_text(work + "/grades/" + f) == test::read_text(work + "/single-grades/" + f)) << f << " differs";
+        expect_same_text(test::read_text(work + "/grades/" + f), test::read_text(work + "/single-grades/" + f), f);
     EXPECT_EQ(json::parse(test::read_text(work + "/grades/grades.json"))["students"].size(), 4u);
 }
 
