@@ -100,6 +100,7 @@ int free_port(int& fd) {
     return ntohs(a.sin_port);
 }
 
+// A Slurm or munge program: the daemons live in /usr/sbin, which a user's PATH may not hold.
 std::string tool(const std::string& name) {
     const std::string on_path = find_on_path(name);
     return !on_path.empty() ? on_path : fs::exists("/usr/sbin/" + name) ? "/usr/sbin/" + name : "";
@@ -372,6 +373,7 @@ std::map<std::string, std::string> job_states(const Cluster& cluster, const std:
     return states;
 }
 
+// A state a job does not leave (squeue(1), "JOB STATE CODES").
 bool finished(const std::string& state) {
     for (const char* s : {"COMPLETED", "FAILED", "CANCELLED", "TIMEOUT", "NODE_FAIL", "OUT_OF_MEMORY", "PREEMPTED", "BOOT_FAIL", "DEADLINE"})
         if (state.rfind(s, 0) == 0) return true;
