@@ -12,7 +12,9 @@
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "grade/grade_report.h"
+#include "grade/staged_folder.h"
 #include "scene/read_file.h"
+#include "scene/text_sanitize.h"
 
 namespace phongref::cli {
 
@@ -43,7 +45,8 @@ void print_summary(const nlohmann::json& doc) {
         }
         char pts[48];
         std::snprintf(pts, sizeof pts, "%.2f/%.2f", st.value("score", 0.0), st.value("possible", 0.0));
-        std::printf("%-24s %10s  %s\n", st.value("id", std::string()).c_str(), pts, diag.c_str());
+        // A merged document comes from shards' files: printed through the sanitiser again.
+        std::printf("%-24s %10s  %s\n", printable_text(st.value("id", std::string())).c_str(), pts, printable_text(diag).c_str());
     }
 }
 
@@ -57,6 +60,14 @@ int run_grade(const GradeCommand& cmd) {
         }
         shard = *sh;
     }
+    // First, before any thread exists: the outputs appear together or not at all, also when a
+    // signal ends the run (the staging folder is removed; issue 20, items 10 and 18).
+    auto staged = StagedFolder::begin(cmd.out_dir, {"images", "students", "index.html", "gradebook.csv", "grades.json"});
+    if (!staged) {
+        report_error("grade: " + staged.error().message);
+        return kRuntime;
+    }
+    const std::string work = (*staged)->path();
     auto a = load_assignment(cmd.assignment, import_options());
     if (!a) {
         report_error(a.error().message);
@@ -72,7 +83,7 @@ int run_grade(const GradeCommand& cmd) {
     o.threads = cmd.threads;
     o.shard_index = int(shard.first - 1);
     o.shard_count = int(shard.second);
-    o.images_dir = (fs::path(cmd.out_dir) / "images").string();
+    o.images_dir = (fs::path(work) / "images").string();
     o.on_listed = [&](size_t students) { progress.emplace(students * a->scenes.size(), !cmd.json && !cmd.quiet); };
     o.on_graded = [&](const StudentGrade& student, size_t scene) {
         progress->rendered();
@@ -90,8 +101,12 @@ int run_grade(const GradeCommand& cmd) {
         return kBadInput;
     }
     const nlohmann::json doc = class_doc(*a, *graded, o.shard_index, o.shard_count);
-    if (auto w = write_class_outputs(doc, cmd.out_dir); !w) {
+    if (auto w = write_class_outputs(doc, work); !w) {
         report_error("grade: " + w.error().message);
+        return kRuntime;
+    }
+    if (auto c = (*staged)->commit(); !c) {
+        report_error("grade: " + c.error().message);
         return kRuntime;
     }
     if (cmd.json) {
@@ -99,7 +114,7 @@ int run_grade(const GradeCommand& cmd) {
     } else {
         print_summary(doc);
         std::printf("graded %zu students x %zu scenes in %.1f s; %s/index.html, gradebook.csv, students/\n", graded->students.size(),
-                    a->scenes.size(), graded->seconds, cmd.out_dir.c_str());
+                    a->scenes.size(), graded->seconds, printable_text(cmd.out_dir).c_str());
     }
     return kOk;
 }

@@ -102,6 +102,75 @@ Expected<json> toml_to_json(const toml::node& node, const std::string& where) {
     return Error{where + ": dates and times are not part of an assignment"};
 }
 
+// nlohmann's own tree builder, and the first key repeated within one object: json::parse keeps
+// the last of two equal keys without a word, so `points` given twice would silently grade with
+// the second. As the scene loader does (load_scene.cpp, TreeSax), the repeat is found while
+// parsing; TOML (toml++) refuses a repeated key itself. An assignment is small (at most
+// kMaxAssignmentBytes), so a set of keys per open object is cheap.
+class RepeatFindingSax {
+public:
+    explicit RepeatFindingSax(json& root) : dom_(root) {}
+    std::string repeated_pointer, repeated_key;  // empty: no key repeated
+
+    bool null() { return member(), dom_.null(); }
+    bool boolean(bool v) { return member(), dom_.boolean(v); }
+    bool number_integer(json::number_integer_t v) { return member(), dom_.number_integer(v); }
+    bool number_unsigned(json::number_unsigned_t v) { return member(), dom_.number_unsigned(v); }
+    bool number_float(json::number_float_t v, const std::string& s) { return member(), dom_.number_float(v, s); }
+    bool string(std::string& v) { return member(), dom_.string(v); }
+    bool binary(json::binary_t& v) { return member(), dom_.binary(v); }
+    bool start_object(std::size_t n) {
+        member();
+        open_.push_back({});
+        return dom_.start_object(n);
+    }
+    bool key(std::string& k) {
+        Level& l = open_.back();
+        l.token = k;
+        if (!l.keys.insert(k).second && repeated_pointer.empty()) {
+            repeated_pointer = pointer();
+            repeated_key = k;
+        }
+        return dom_.key(k);
+    }
+    bool end_object() { return open_.pop_back(), dom_.end_object(); }
+    bool start_array(std::size_t n) {
+        member();
+        Level array;
+        array.array = true;
+        open_.push_back(std::move(array));
+        return dom_.start_array(n);
+    }
+    bool end_array() { return open_.pop_back(), dom_.end_array(); }
+    template <class Exception>
+    bool parse_error(std::size_t at, const std::string& token, const Exception& ex) {
+        return dom_.parse_error(at, token, ex);  // throws, as json::parse does
+    }
+
+private:
+    struct Level {
+        bool array = false;
+        long index = -1;              // arrays: the element being read
+        std::string token;            // objects: the latest key
+        std::set<std::string> keys;   // objects: every key so far
+    };
+    // A value begins: in an array, it is the next element.
+    void member() {
+        if (!open_.empty() && open_.back().array) open_.back().token = std::to_string(++open_.back().index);
+    }
+    // RFC 6901: the path of the member being read, with ~ and / escaped as ~0 and ~1.
+    std::string pointer() const {
+        std::string p;
+        for (const Level& l : open_) {
+            p += '/';
+            for (char c : l.token) p += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+        }
+        return p;
+    }
+    nlohmann::detail::json_sax_dom_parser<json> dom_;
+    std::vector<Level> open_;
+};
+
 struct Reader {
     std::string file;
     Error error(const std::string& place, const std::string& cause) const {
@@ -205,6 +274,10 @@ Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::p
 
     if (!j.contains("scenes") || !j["scenes"].is_array() || j["scenes"].empty())
         return r.error("scenes", "expected a non-empty list of scenes");
+    // Before any scene is loaded: 10^6 entries naming one scene file ran for minutes at 11 GB.
+    if (j["scenes"].size() > kMaxAssignmentScenes)
+        return r.error("scenes", std::to_string(j["scenes"].size()) + " scenes, more than the " +
+                                     std::to_string(kMaxAssignmentScenes) + " an assignment may list (docs/grading.md, \"Limits\")");
     std::set<std::string> names, images;
     for (size_t i = 0; i < j["scenes"].size(); ++i) {
         const json& s = j["scenes"][i];
@@ -334,7 +407,7 @@ Assignment every_criterion_assignment(const std::string& path, int width, int he
 }
 
 Expected<Assignment> load_assignment(const std::string& path, const ImportOptions& options) {
-    auto text = read_regular_file(path);
+    auto text = read_regular_file(path, kMaxAssignmentBytes);
     if (!text) return text.error();
     const Reader r{path};
     const fs::path folder = fs::path(path).parent_path();
@@ -353,8 +426,12 @@ Expected<Assignment> load_assignment(const std::string& path, const ImportOption
         j = std::move(*converted);
     } else if (ext == ".json") {
         try {
-            j = json::parse(*text);
-        } catch (const json::parse_error& e) {
+            RepeatFindingSax sax(j);
+            json::sax_parse(*text, &sax, json::input_format_t::json, /*strict=*/true);
+            if (!sax.repeated_pointer.empty())
+                return Error{path + ": " + sax.repeated_pointer + ": key " + quote_input(sax.repeated_key) +
+                             " appears twice in this object (a JSON parser keeps only one of them)"};
+        } catch (const json::exception& e) {
             return Error{path + ": " + one_line(e.what())};
         }
     } else {

@@ -78,6 +78,13 @@ struct Assignment {
     double total_points() const;
 };
 
+// Limits of an assignment (docs/grading.md, "Limits"), checked before any scene is loaded. A
+// course sets a handful of scenes; 100 is far above that and keeps a class's run (students x
+// scenes images, each up to 4x the assignment's pixels read and two PNGs written) bounded.
+inline constexpr size_t kMaxAssignmentScenes = 100;
+// The assignment file itself: 100 scenes with a rubric are a few kilobytes.
+inline constexpr int64_t kMaxAssignmentBytes = int64_t(1) << 20;
+
 // Loads a .toml or .json assignment and every scene it names. Errors: one line
 // "<file>: <key>: <cause>".
 // An assignment of no scenes yet at this size: every criterion at its default tolerance for one

@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
 
 #include "raster/parallel.h"
+#include "scene/text_sanitize.h"
 
 namespace phongref {
 
@@ -20,19 +22,32 @@ const StudentGrade* find_student(const ClassGrade& c, const std::string& id) {
     return nullptr;
 }
 
-std::string slug_of(const std::string& id) {
+std::string slug_of(const std::string& id, unsigned salt) {
     std::string s;
-    for (unsigned char c : id) {
-        if (std::isalnum(c) || c == '-' || c == '_' || c == '.') {
+    size_t prefix = 0;  // the longest run of whole escapes within the hashed form's prefix
+    constexpr size_t kPrefixBytes = kMaxSlugBytes - 2 - 16;
+    for (size_t i = 0; i < id.size(); ++i) {
+        const unsigned char c = static_cast<unsigned char>(id[i]);
+        if (std::isalnum(c) || c == '-' || (c == '.' && i > 0)) {
             s += char(c);
         } else {
             char b[4];
             std::snprintf(b, sizeof b, "_%02x", c);
             s += b;
         }
+        if (s.size() <= kPrefixBytes) prefix = s.size();
     }
-    if (s.empty() || s[0] == '.') s = "_" + s;
-    return s;
+    if (s.empty()) return "_";  // no folder is named "", but a slug must not be empty
+    if (s.size() <= kMaxSlugBytes && salt == 0) return s;
+    // FNV-1a, 64 bits (Fowler, Noll, Vo; IETF draft-eastlake-fnv): a stable hash of the bytes,
+    // the same on every machine and shard, so a student's slug does not depend on the others.
+    uint64_t h = 0xcbf29ce484222325ull;
+    auto mix = [&](unsigned char c) { h = (h ^ c) * 0x100000001b3ull; };
+    for (unsigned char c : id) mix(c);
+    for (unsigned k = salt; k > 0; k >>= 8) mix(static_cast<unsigned char>(k & 0xff));
+    char hex[20];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    return s.substr(0, prefix) + "__" + hex;
 }
 
 namespace {
@@ -83,37 +98,53 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
     std::error_code ec;
     if (!fs::is_directory(submissions, ec)) return Error{submissions + ": not a folder of student folders"};
     ClassGrade cls;
-    std::vector<std::pair<std::string, std::string>> found;  // id, folder
+    struct Found {
+        std::string id, raw, folder;  // printable id, the name's bytes, the folder's path
+    };
+    std::vector<Found> found;
     fs::directory_iterator it(submissions, ec), end;
     if (ec) return Error{submissions + ": cannot list: " + ec.message()};
-    for (; it != end; it.increment(ec)) {
+    for (size_t entries = 0; it != end; it.increment(ec)) {
         if (ec) return Error{submissions + ": cannot list: " + ec.message()};
-        const std::string id = it->path().filename().string();
-        if (it->is_directory(ec)) found.push_back({id, it->path().string()});
-        else cls.ignored.push_back(id);
+        if (++entries > kMaxSubmissionEntries)
+            return Error{submissions + ": more than " + std::to_string(kMaxSubmissionEntries) +
+                         " entries, the most a submissions folder may hold (docs/grading.md, \"Limits\")"};
+        const std::string raw = it->path().filename().string();
+        if (it->is_directory(ec)) found.push_back({printable_text(raw), raw, it->path().string()});
+        else cls.ignored.push_back(printable_text(raw));
     }
-    std::sort(found.begin(), found.end());
+    // In the order reports show the names (byte order of the printable id, as grade merge sorts),
+    // two names that print alike in the order of their bytes.
+    std::sort(found.begin(), found.end(), [](const Found& x, const Found& y) {
+        return x.id != y.id ? x.id < y.id : x.raw < y.raw;
+    });
     std::sort(cls.ignored.begin(), cls.ignored.end());
     std::vector<std::string> folders;
     std::set<std::string> slugs;
     for (size_t i = 0; i < found.size(); ++i) {
         if (int(i % size_t(options.shard_count)) != options.shard_index) continue;
         StudentGrade s;
-        s.id = found[i].first;
-        s.slug = slug_of(s.id);
-        // Two ids can escape to one slug only through case or escaping collisions; number them.
-        for (int k = 2; !slugs.insert(s.slug).second; ++k) s.slug = slug_of(s.id) + "-" + std::to_string(k);
+        s.id = found[i].id;
+        // Distinct names give distinct slugs but for a collision of two 64-bit hashes.
+        for (unsigned salt = 0; s.slug.empty() || !slugs.insert(s.slug).second; ++salt) s.slug = slug_of(found[i].raw, salt);
         s.scenes.resize(a.scenes.size());
         cls.students.push_back(std::move(s));
-        folders.push_back(found[i].second);
+        folders.push_back(found[i].folder);
     }
+    if (int64_t(cls.students.size()) * a.width * a.height > kMaxHeldPixels)
+        return Error{submissions + ": " + std::to_string(cls.students.size()) + " students at " + std::to_string(a.width) + "x" +
+                     std::to_string(a.height) + " are more pixels than one run holds (" + std::to_string(kMaxHeldPixels) +
+                     ", docs/grading.md, \"Limits\"): grade the class in shards (--shard I/N)"};
     if (options.on_listed) options.on_listed(cls.students.size());
     const int threads = resolve_thread_count(options.threads);
     const int n = int(cls.students.size());
     std::error_code mk;
     if (!options.images_dir.empty()) {
-        fs::create_directories(fs::path(options.images_dir) / "reference", mk);
-        for (const StudentGrade& st : cls.students) fs::create_directories(fs::path(options.images_dir) / st.slug, mk);
+        const fs::path images(options.images_dir);
+        if (!fs::is_directory(images, mk)) fs::create_directories(images, mk);
+        if (!mk) fs::create_directory(images / "reference", mk);
+        for (const StudentGrade& st : cls.students)
+            if (!mk) fs::create_directory(images / st.slug, mk);
         if (mk) return Error{options.images_dir + ": cannot create: " + mk.message()};
     }
     std::vector<std::string> write_errors(static_cast<size_t>(n));

@@ -26,8 +26,8 @@ struct SceneGrade {
 };
 
 struct StudentGrade {
-    std::string id;        // the folder's name, as it is (spaces, any UTF-8)
-    std::string slug;      // a file-name-safe form of it, unique in the class
+    std::string id;        // the folder's name as reports show it: printable_text() of its bytes
+    std::string slug;      // a file-name-safe form of it, unique in the class (slug_of)
     std::vector<SceneGrade> scenes;  // in the assignment's order
     double score = 0, possible = 0;
 };
@@ -42,9 +42,20 @@ struct GradeOptions {
     std::function<void(const StudentGrade& student, size_t scene)> on_graded;
     // Non-empty: write the images the report page shows into <images_dir> as each scene is
     // graded (reference/<scene>.png; <slug>/<scene>.png and <scene>_diff.png per graded image),
-    // so that a class's images are never all in memory at once.
+    // so that a class's images are never all in memory at once. Created when missing; its
+    // subfolders are made one level at a time, so that none is made again inside a folder a
+    // signal handler has just moved away (StagedFolder, grade/staged_folder.h).
     std::string images_dir;
 };
+
+// Limits of a run (docs/grading.md, "Limits"), checked when the submissions folder is listed,
+// before any image is read or rendered. The listing stops at the first entry past the limit,
+// so a folder of 10^7 entries costs no more than one of 10^4.
+inline constexpr size_t kMaxSubmissionEntries = 10000;  // student folders and other entries
+// The images of a scene that failed a criterion are held together for the diagnosis: the
+// students of one run x the assignment's pixels, at 12 bytes a pixel, stays within 3 GiB. A
+// larger class is graded in shards (--shard I/N).
+inline constexpr int64_t kMaxHeldPixels = int64_t(1) << 28;
 
 struct ClassGrade {
     std::vector<StudentGrade> students;  // sorted by id (byte order)
@@ -52,14 +63,24 @@ struct ClassGrade {
     double seconds = 0;
 };
 
-// Errors: the submissions folder cannot be listed, a shard is out of range, or an image cannot
-// be written.
+// Errors: the submissions folder cannot be listed, holds more than kMaxSubmissionEntries
+// entries, the run's students would hold more than kMaxHeldPixels, a shard is out of range, or
+// an image cannot be written.
 Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options = {});
 
 // The student with this id, or nullptr.
 const StudentGrade* find_student(const ClassGrade& c, const std::string& id);
 
-// A file-name-safe, unique form of each id (letters, digits, - _ . kept; others as _xx hex).
-std::string slug_of(const std::string& id);
+// The longest slug: a path component well below the file system's 255 bytes once ".json" or
+// "_diff.png" is added, and within the 100 bytes the merges accept.
+inline constexpr size_t kMaxSlugBytes = 64;
+
+// A file-name-safe form of a folder name (its raw bytes), "one safe component": letters,
+// digits, '-' and '.' kept, every other byte (also '_', and a leading '.') written as _xx in
+// lower-case hex, so that distinct names give distinct slugs. When that is longer than
+// kMaxSlugBytes: its first whole escapes up to 46 bytes, "__" (which no escape contains) and
+// 16 hex digits of the name's 64-bit FNV-1a hash, 64 bytes in all. `salt` > 0 (a hash
+// collision within a class) is hashed in too.
+std::string slug_of(const std::string& id, unsigned salt = 0);
 
 }  // namespace phongref

@@ -11,6 +11,7 @@
 #include "runreport/html_page.h"
 #include "runreport/json_fields.h"
 #include "scene/text_file.h"
+#include "scene/text_sanitize.h"
 
 namespace phongref {
 
@@ -38,6 +39,24 @@ double num(const json& j, const char* key) {
     if (it->is_number()) return it->get<double>();
     if (it->is_string()) return it->get<std::string>() == "inf" ? INFINITY : it->get<std::string>() == "-inf" ? -INFINITY : NAN;
     return 0;
+}
+
+// Every string of the document through the one sanitiser (printable_text): a student folder's
+// name, an OpenImageIO message quoting its path, the assignment's title and paths are input,
+// and reach JSON (nlohmann throws on bad UTF-8), the CSV, the text files, the page and the
+// terminal. Iterative, so a deep document from a hostile shard cannot exhaust the stack.
+void sanitize_strings(json& doc) {
+    std::vector<json*> todo = {&doc};
+    while (!todo.empty()) {
+        json* j = todo.back();
+        todo.pop_back();
+        if (j->is_string()) {
+            std::string& v = j->get_ref<std::string&>();
+            v = printable_text(v);
+        } else if (j->is_structured()) {
+            for (json& child : *j) todo.push_back(&child);
+        }
+    }
 }
 
 json scene_json(const SceneGrade& g) {
@@ -246,10 +265,13 @@ json class_doc(const Assignment& a, const ClassGrade& c, int shard_index, int sh
         for (const SceneGrade& g : st.scenes) sj["scenes"].push_back(scene_json(g));
         doc["students"].push_back(sj);
     }
+    sanitize_strings(doc);
     return doc;
 }
 
-Expected<bool> write_class_outputs(const json& doc, const std::string& out_dir) {
+Expected<bool> write_class_outputs(const json& given, const std::string& out_dir) {
+    json doc = given;  // a merged document comes from shards' files: sanitised here again
+    sanitize_strings(doc);
     std::error_code ec;
     fs::create_directories(fs::path(out_dir) / "students", ec);
     if (ec) return Error{out_dir + ": cannot create: " + ec.message()};

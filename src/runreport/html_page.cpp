@@ -280,7 +280,11 @@ std::string xml_escape(const std::string& t) {
 
 std::string csv_field(const std::string& s) {
     std::string v = s;
-    if (!v.empty() && (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@')) v = "'" + v;
+    // OWASP, "CSV Injection" (owasp.org/www-community/attacks/CSV_Injection): a cell that
+    // begins with = + - @, TAB (0x09) or CR (0x0D) can be run as a formula by a spreadsheet;
+    // a leading ' makes it text. A spreadsheet skips a leading TAB or CR before '=', so those
+    // two are guarded as well.
+    if (!v.empty() && (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@' || v[0] == '\t' || v[0] == '\r')) v = "'" + v;
     if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
     std::string q = "\"";
     for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);

@@ -34,7 +34,7 @@ std::string html_escape(const std::string& text);
 // none belongs in a label, so each becomes a space.
 std::string xml_escape(const std::string& text);
 // A CSV field of a report (RFC 4180): quoted when it holds a comma, quote or line break, and
-// with a leading ' where a spreadsheet would read it as a formula (= + - @).
+// with a leading ' where a spreadsheet would read it as a formula (= + - @ TAB CR, OWASP "CSV Injection").
 std::string csv_field(const std::string& s);
 
 }  // namespace phongref
