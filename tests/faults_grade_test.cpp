@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -308,9 +309,10 @@ TEST(FaultsGrade, SigtermAtAnyMomentLeavesTheOutputWholeOrAsItWas) {
     const std::string whole_grades = test::read_text(dir + "/full/grades.json"), old_grades = test::read_text(dir + "/old/grades.json");
     ASSERT_NE(whole, old);
 
-    // The signal at 12 moments spread over the measured run, half into a fresh --out, half into
-    // one holding the older result. The moments come from the calibration, so a slow or loaded
-    // machine moves them along with the run; what is checked holds at any moment.
+    // The signal at 12 moments spread over 1.25 times the measured run (the last ones after a
+    // run of calibration speed has finished), half into a fresh --out, half into one holding the
+    // older result. The moments come from the calibration, so a slow or loaded machine moves
+    // them along with the run; what is checked holds at any moment.
     constexpr int kMoments = 12;
     int signalled = 0;
     for (int k = 0; k < kMoments; ++k) {
@@ -319,7 +321,7 @@ TEST(FaultsGrade, SigtermAtAnyMomentLeavesTheOutputWholeOrAsItWas) {
         if (existing) fs::copy(dir + "/old", out, fs::copy_options::recursive);
         const pid_t pid = spawn_grade(assignment, root, out);
         ASSERT_GT(pid, 0);
-        std::this_thread::sleep_for(std::chrono::duration<double>(seconds * (k + 0.5) / kMoments));
+        std::this_thread::sleep_for(std::chrono::duration<double>(1.25 * seconds * (k + 0.5) / kMoments));
         kill(pid, SIGTERM);
         int status = 0;
         ASSERT_EQ(waitpid(pid, &status, 0), pid);
@@ -346,6 +348,7 @@ TEST(FaultsGrade, SigtermAtAnyMomentLeavesTheOutputWholeOrAsItWas) {
     // The early moments fall well inside the run: a sweep where no run was cut short checked
     // nothing about interrupted runs.
     EXPECT_GT(signalled, 0);
+    std::printf("calibration run %.2f s; %d of %d runs ended by SIGTERM, the rest finished\n", seconds, signalled, kMoments);
 }
 
 }  // namespace
