@@ -27,6 +27,7 @@
 #include "raster/render.h"
 #include "runreport/html_page.h"
 #include "scene/import_scene.h"
+#include "scene/text_sanitize.h"
 #include "support.h"
 
 extern char** environ;
@@ -146,6 +147,30 @@ TEST(FaultsGrade, NonUtf8FolderNameIsGradedWithTheReplacementCharacter) {
     }
     for (const char* f : {"index.html", "gradebook.csv"}) EXPECT_TRUE(fs::exists(dir + "/out/" + f)) << f;
     EXPECT_EQ(r.output.find("\xff"), std::string::npos) << "a raw 0xff byte reached the terminal";
+}
+
+// The sanitiser against RFC 3629's table of well-formed sequences: what it forbids (overlong
+// forms, surrogates, code points above U+10FFFF, truncated and stray continuation bytes) is
+// replaced byte by byte; every well-formed sequence, the longest ones included, is kept.
+TEST(FaultsGrade, SanitiserKeepsWellFormedUtf8AndReplacesTheRest) {
+    const std::string fffd = "\xef\xbf\xbd";
+    auto times = [&](int n) {
+        std::string r;
+        for (int i = 0; i < n; ++i) r += fffd;
+        return r;
+    };
+    EXPECT_EQ(valid_utf8("Zo\xc3\xab \xe5\xad\xa6 \xf0\x9f\x98\x80 \xf4\x8f\xbf\xbf"),
+              "Zo\xc3\xab \xe5\xad\xa6 \xf0\x9f\x98\x80 \xf4\x8f\xbf\xbf");  // U+00EB, U+5B66, U+1F600, U+10FFFF
+    EXPECT_EQ(valid_utf8("\xc0\xaf"), times(2));          // '/' written in two bytes
+    EXPECT_EQ(valid_utf8("\xe0\x80\xaf"), times(3));      // '/' written in three bytes
+    EXPECT_EQ(valid_utf8("\xed\xa0\x80"), times(3));      // the surrogate U+D800
+    EXPECT_EQ(valid_utf8("\xf4\x90\x80\x80"), times(4));  // U+110000
+    EXPECT_EQ(valid_utf8("a\xe2\x82"), "a" + times(2));    // cut short
+    EXPECT_EQ(valid_utf8("\x80z"), times(1) + "z");          // a stray continuation byte
+    // Control characters become the escapes error messages use; a second pass changes nothing.
+    const std::string once = printable_text("a\x1b\x07\x7f\xc2\x9b\n\xff");
+    EXPECT_EQ(once, "a\\x1b\\x07\\x7f\\u009b\\n" + fffd);
+    EXPECT_EQ(printable_text(once), once);
 }
 
 // ---- item 11: long names ----

@@ -91,13 +91,14 @@ std::vector<std::string> feedback_lines(const SceneGrade& g) {
 
 }  // namespace
 
-Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options) {
-    const auto start = std::chrono::steady_clock::now();
-    if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count)
-        return Error{"--shard: expected I/N with 0 <= I < N"};
+namespace {
+
+// The students of this shard, each with a printable id and a slug, and the folder each is read
+// from; the class's other entries as `ignored`. The limits are checked here, before any work.
+std::optional<Error> list_class(const Assignment& a, const std::string& submissions, const GradeOptions& options, ClassGrade& cls,
+                                std::vector<std::string>& folders) {
     std::error_code ec;
     if (!fs::is_directory(submissions, ec)) return Error{submissions + ": not a folder of student folders"};
-    ClassGrade cls;
     struct Found {
         std::string id, raw, folder;  // printable id, the name's bytes, the folder's path
     };
@@ -119,7 +120,6 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
         return x.id != y.id ? x.id < y.id : x.raw < y.raw;
     });
     std::sort(cls.ignored.begin(), cls.ignored.end());
-    std::vector<std::string> folders;
     std::set<std::string> slugs;
     for (size_t i = 0; i < found.size(); ++i) {
         if (int(i % size_t(options.shard_count)) != options.shard_index) continue;
@@ -135,6 +135,18 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
         return Error{submissions + ": " + std::to_string(cls.students.size()) + " students at " + std::to_string(a.width) + "x" +
                      std::to_string(a.height) + " are more pixels than one run holds (" + std::to_string(kMaxHeldPixels) +
                      ", docs/grading.md, \"Limits\"): grade the class in shards (--shard I/N)"};
+    return std::nullopt;
+}
+
+}  // namespace
+
+Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count)
+        return Error{"--shard: expected I/N with 0 <= I < N"};
+    ClassGrade cls;
+    std::vector<std::string> folders;
+    if (auto e = list_class(a, submissions, options, cls, folders)) return *e;
     if (options.on_listed) options.on_listed(cls.students.size());
     const int threads = resolve_thread_count(options.threads);
     const int n = int(cls.students.size());
