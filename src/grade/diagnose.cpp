@@ -61,15 +61,18 @@ Band variant_band(const Scene& scene, const Variant& v, Encoding encoding) {
     return make_band(render(scene, o).color, encoding);
 }
 
-double band_error(const Image& student, const Band& band, const Image& compared) {
+double band_error(const Image& student, const Band& band, const Image& compared, int64_t* outside) {
     double sum = 0;
-    int64_t n = 0;
+    int64_t n = 0, out = 0;
     for (size_t i = 0; i < compared.size(); ++i) {
         if (compared.data()[i] == 0) continue;
-        const double v = std::min(double(pixel_band_excess(student, band, i)), 1.0);  // a NaN pixel counts as fully wrong, not as infinity
+        const float e = pixel_band_excess(student, band, i);
+        out += e > 0;
+        const double v = std::min(double(e), 1.0);  // a NaN pixel counts as fully wrong, not as infinity
         sum += v * v;
         ++n;
     }
+    if (outside) *outside = out;
     return n ? std::sqrt(sum / double(n)) : 0;
 }
 
@@ -106,10 +109,18 @@ Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, co
         }
     d.best_label = best->label;
     d.best = best->list;
+    d.best_mistakes = best->mistakes;
     d.error_best = best_error;
     d.margin = (error_correct + kErrorFloor) / (best_error + kErrorFloor);
-    d.diagnosed = d.margin >= kClearMargin;
+    d.diagnosed = false;  // explain() decides
     return d;
+}
+
+void explain(Diagnosis& d, double share, double tolerance) {
+    d.share_outside = share;
+    d.share_tolerance = tolerance;
+    d.explains = within_overall(share, tolerance);
+    d.diagnosed = d.explains && d.margin >= kClearMargin && !d.best.empty();
 }
 
 }  // namespace phongref

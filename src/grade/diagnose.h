@@ -1,7 +1,10 @@
 // Mistake diagnosis: phongref renders a scene again with each common student mistake injected
-// (raster/mistakes.h), alone and in pairs, and finds the variant that explains a student's
-// image best. A variant is named only when it explains the image clearly better than the
-// correct render does, and the margin is reported. docs/grading.md, "Diagnosis".
+// (raster/mistakes.h), alone and in pairs, and finds the variant nearest a student's image. A
+// variant is named only when it explains the image: the image lies inside that variant's
+// tolerance band as a correct image lies inside the correct render's (the variant would pass
+// the overall criterion), and it is clearly nearer than the correct render. Otherwise nothing
+// is named: an image far from every variant is still nearer one of them than the others.
+// docs/grading.md, "Diagnosis".
 // Not for: scoring (measure.h).
 #pragma once
 #include <string>
@@ -23,12 +26,15 @@ std::vector<Variant> single_variants(const Scene& scene, const std::vector<doubl
 // Every pair of them, except pairs that contradict each other (two shininess factors, gamma
 // left out and applied twice).
 std::vector<Variant> pair_variants(const std::vector<Variant>& singles);
-// The variant's tolerance band, as the correct render's (measure.h).
+// The variant's band for ranking: make_band of its 1-sample render (measure.h), one render per
+// variant. The absolute test takes the variant's full band instead, built as the correct
+// render's (tolerance_band), for the one variant that would be named.
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding);
 
 // How far the image lies outside a band: the root mean square of band_excess over the compared
-// pixels. 0 for an image inside the band everywhere.
-double band_error(const Image& student, const Band& band, const Image& compared);
+// pixels. 0 for an image inside the band everywhere. outside: when given, set to how many of
+// those pixels lie outside the band at all (count_outside_band's figure, from the same pass).
+double band_error(const Image& student, const Band& band, const Image& compared, int64_t* outside = nullptr);
 
 // A variant explains an image "clearly better" when its band error, plus kErrorFloor, is at most
 // half the correct render's: the image is twice as far from the correct render as from the
@@ -41,11 +47,19 @@ inline constexpr double kErrorFloor = 1e-6;
 
 struct Diagnosis {
     double error_correct = 0;         // band error against the correct render
+    Mistakes best_mistakes;           // the best variant's, to render its full band
     std::string best_label;           // the best-fitting variant (single or pair)
     std::vector<Mistake> best;        // its mistakes
     double error_best = 0;
     double margin = 0;                // (error_correct + floor) / (error_best + floor)
-    bool diagnosed = false;           // margin >= kClearMargin
+    // The absolute test (explain): the share of the compared pixels outside the best variant's
+    // full tolerance band, the overall tolerance it is held to, and whether it passes.
+    double share_outside = NAN;
+    double share_tolerance = NAN;
+    bool explains = false;
+    // The best variant is named: margin >= kClearMargin and it explains the image. false until
+    // explain() has run, so that a diagnosis never names without the absolute test.
+    bool diagnosed = false;
     bool pair = false;                // a pair explains the image clearly better than any single
     double pair_margin = 0;           // (best single's error + floor) / (best pair's + floor)
     std::vector<std::pair<std::string, double>> ranking;  // the five best variants and errors
@@ -56,8 +70,14 @@ struct Diagnosis {
     std::vector<std::string> equally_labels;
 };
 
-// errors: band error of each variant, singles then pairs (pairs may be empty).
+// The ranking and the relative margin. errors: band error of each variant, singles then pairs
+// (pairs may be empty). Names nothing yet (diagnosed false): explain() decides.
 Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, const std::vector<double>& single_errors,
                    const std::vector<Variant>& pairs, const std::vector<double>& pair_errors);
+// The absolute test: share is outside_share of the student's image against the best variant's
+// tolerance_band (measure.h), tolerance the rubric's overall tolerance (overall_tolerance). The
+// best variant is named when within_overall(share, tolerance), the overall criterion's own test,
+// and the relative margin holds.
+void explain(Diagnosis& d, double share, double tolerance);
 
 }  // namespace phongref

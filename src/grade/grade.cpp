@@ -43,8 +43,45 @@ std::string fmt(const char* f, double a) {
     return b;
 }
 
-// What a student reads first: each problem with the image, each failed criterion's reason,
-// then the diagnosis with its margin.
+// The diagnosis in words: a mistake is named only when it explains the image (diagnose.h), and
+// every sentence gives its figure and where it was measured.
+void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
+    const Diagnosis& d = *g.diagnosis;
+    if (d.best.empty()) {
+        out.push_back("Diagnosis: no mistake of phongref's catalogue changes this scene's image, so none is named.");
+        return;
+    }
+    const std::string share = fmt("%.2f%%", 100 * d.share_outside), allowed = fmt("%.2f%%", 100 * d.share_tolerance);
+    const std::string margin = fmt("%.3g", d.margin);
+    if (d.diagnosed) {
+        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " +
+                      std::string(d.pair ? "two mistakes" : "one mistake") + " injected (" + d.best_label + ") on all but " + share +
+                      " of the compared surface (a mistake is named only within " + allowed + "), and it is " + margin +
+                      "x nearer that render than the correct one. " + (d.pair ? "The mistakes:" : "The mistake:"));
+        // One description per mistake, each its own item.
+        for (size_t i = 0; i < d.best.size(); ++i)
+            out.push_back((d.pair ? std::to_string(i + 1) + ". " : std::string()) + std::string(mistake_name(d.best[i])) + ": " +
+                          std::string(mistake_description(d.best[i])));
+        if (!d.equally_labels.empty()) {
+            std::string others;
+            for (size_t i = 0; i < d.equally_labels.size() && i < 4; ++i) others += (i ? ", " : "") + d.equally_labels[i];
+            out.push_back("On this scene " + others + " leave" + (d.equally_labels.size() == 1 ? "s" : "") +
+                          " your image as far outside their bands (band error within 1%), so the scene cannot tell " +
+                          (d.equally_labels.size() == 1 ? "it" : "them") + " apart from " + d.best_label + ".");
+        }
+        return;
+    }
+    std::string why = "Diagnosis: no known mistake explains your image. The nearest, " + d.best_label + ", leaves " + share +
+                      " of the compared surface outside its tolerance band (a mistake is named only within " + allowed + ")";
+    if (d.margin < kClearMargin) why += fmt(", and is only %.3gx nearer than the correct render (named from ", d.margin) + fmt("%gx)", kClearMargin);
+    out.push_back(why + ".");
+    out.push_back("Measured over the " + std::to_string(g.metrics.pixels_compared) + fmt(" compared pixels: rms difference %.3g", g.metrics.rmse) +
+                  fmt(" from phongref's render, the largest %.3g", g.metrics.max_abs) +
+                  fmt(" at pixel (%.0f, ", double(g.metrics.worst_x)) + fmt("%.0f).", double(g.metrics.worst_y)));
+}
+
+// What a student reads first: each problem with the image, each failed criterion's
+// measurement, then the diagnosis.
 std::vector<std::string> feedback_lines(const SceneGrade& g) {
     std::vector<std::string> out;
     for (const SubmissionProblem& p : g.problems) out.push_back(p.message + ".");
@@ -54,22 +91,7 @@ std::vector<std::string> feedback_lines(const SceneGrade& g) {
     }
     for (const CriterionResult& c : g.criteria)
         if (c.verdict == Verdict::fail) out.push_back(std::string(criterion_name(c.kind)) + ": " + c.reason + ".");
-    if (g.diagnosis && g.diagnosis->diagnosed) {
-        const Diagnosis& d = *g.diagnosis;
-        std::string what;
-        for (size_t i = 0; i < d.best.size(); ++i)
-            what += (i ? " and " : "") + std::string(mistake_description(d.best[i]));
-        out.push_back("Diagnosis: your image matches phongref's render with " + std::string(d.pair ? "two mistakes" : "one mistake") +
-                      " injected (" + d.best_label + ", " + fmt("%.1f", d.margin) + "x closer than to the correct render): " + what);
-        if (!d.equally_labels.empty()) {
-            std::string others;
-            for (size_t i = 0; i < d.equally_labels.size() && i < 4; ++i) others += (i ? ", " : "") + d.equally_labels[i];
-            out.push_back("This scene cannot tell that apart from " + others + ", which give the same image.");
-        }
-    } else if (g.diagnosis) {
-        out.push_back("No common mistake explains the differences clearly (the closest, " + g.diagnosis->best_label + ", only " +
-                      fmt("%.2f", g.diagnosis->margin) + "x closer than the correct render).");
-    }
+    if (g.diagnosis) diagnosis_lines(g, out);
     if (out.empty()) out.push_back("Every criterion passed.");
     return out;
 }
@@ -127,8 +149,15 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             if (times) std::fprintf(stderr, "grade: %s %s %.3f s\n", scene.name.c_str(), what, std::chrono::duration<double>(t - t0).count());
             t0 = t;
         };
-        const SceneReference ref = make_reference(scene, a.encoding);
+        // The rubric measured on phongref's own render decides what the scene can measure.
+        const SceneReference ref = make_reference(scene, a.encoding, a.rubric);
         lap("reference");
+        // The possible points are the scene's, the same for every student of it whatever their
+        // image: a criterion the reference cannot be measured on is out of everyone's total, and
+        // one a student's image cannot be measured on fails (measure_criteria).
+        double possible = 0;
+        for (const CriterionResult& c : ref.on_reference)
+            if (c.verdict != Verdict::not_measurable) possible += c.points;
         if (!options.images_dir.empty())
             if (auto w = write_image((fs::path(options.images_dir) / "reference" / (scene.name + ".png")).string(), ref.render.color); !w)
                 return w.error();
@@ -140,7 +169,7 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             Submission sub = read_submission(submissions, folders[size_t(k)], scene, a);
             g.image_path = sub.path;
             g.problems = sub.problems;
-            for (const Criterion& c : a.rubric) g.possible += c.points;
+            g.possible = possible;
             g.graded = gradable(sub, a);
             if (g.graded) {
                 // White at a difference of 0.1 in linear light: a tenth of full scale. Without an
@@ -152,10 +181,6 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
                     failed = failed || c.verdict == Verdict::fail;
                     g.score += c.score;
                 }
-                // A criterion that cannot be measured on this scene takes its points out of the
-                // possible total rather than giving or taking them.
-                for (const CriterionResult& c : g.criteria)
-                    if (c.verdict == Verdict::not_measurable) g.possible -= c.points;
                 g.metrics = pass.metrics;
                 if (!options.images_dir.empty()) {
                     const fs::path dir = fs::path(options.images_dir) / st.slug;
@@ -190,10 +215,11 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             const std::vector<Variant> pairs = pair_variants(singles);
             // Every single mistake against every image that failed.
             std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
+            std::vector<std::vector<int64_t>> single_outside(singles.size(), std::vector<int64_t>(who.size()));
             parallel_for(int(singles.size()), threads, [&](int v, int) {
                 const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding);
                 for (size_t w = 0; w < who.size(); ++w)
-                    single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared);
+                    single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared, &single_outside[size_t(v)][w]);
             });
             // Pairs only for an image its best single mistake leaves more than float slack of
             // error in (kBandSlack: an exact render of one mistake has none), and among those
@@ -201,6 +227,7 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             // explains twice as well as every single one contains a good single one in practice,
             // and a class of single mistakes then costs no pair renders at all.
             std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
+            std::vector<std::vector<int64_t>> pair_outside(who.size(), std::vector<int64_t>(pairs.size(), -1));
             std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
             for (size_t w = 0; w < who.size(); ++w) {
                 std::vector<size_t> order(singles.size());
@@ -223,13 +250,47 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
             parallel_for(int(needed.size()), threads, [&](int k, int) {
                 const size_t p = needed[size_t(k)];
                 const Band band = variant_band(scene.scene, pairs[p], a.encoding);
-                for (size_t w : wanted[p]) pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared);
+                for (size_t w : wanted[p])
+                    pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
             });
+            const double tolerance = overall_tolerance(a.rubric);
+            // The absolute test, against the best variant's band built as the correct render's.
+            // Its 1-sample band (ranked on above) is contained in that one, so a share within the
+            // tolerance there already passes: the full band is rendered only for the images it
+            // does not settle, once per variant.
+            std::vector<size_t> unsettled;
+            std::vector<std::string> full_labels;
+            std::vector<Mistakes> full_mistakes;
             for (size_t w = 0; w < who.size(); ++w) {
                 std::vector<double> se;
                 for (size_t v = 0; v < singles.size(); ++v) se.push_back(single_errors[v][w]);
                 const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
-                cls.students[size_t(who[w])].scenes[si].diagnosis = diagnose(e0, singles, se, pairs, pair_errors[w]);
+                Diagnosis d = diagnose(e0, singles, se, pairs, pair_errors[w]);
+                int64_t outside = -1;
+                for (size_t v = 0; v < singles.size() && outside < 0; ++v)
+                    if (singles[v].label == d.best_label) outside = single_outside[v][w];
+                for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
+                    if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
+                if (!d.best.empty() && outside >= 0) {
+                    const double share = outside_share(outside, ref.compared_pixels);
+                    if (within_overall(share, tolerance)) {
+                        explain(d, share, tolerance);
+                    } else {
+                        unsettled.push_back(w);
+                        if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
+                            full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
+                    }
+                }
+                cls.students[size_t(who[w])].scenes[si].diagnosis = std::move(d);
+            }
+            std::vector<Band> full(full_labels.size());
+            parallel_for(int(full_labels.size()), threads,
+                         [&](int k, int) { full[size_t(k)] = tolerance_band(scene, full_mistakes[size_t(k)], a.encoding); });
+            for (size_t w : unsettled) {
+                Diagnosis& d = *cls.students[size_t(who[w])].scenes[si].diagnosis;
+                const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
+                const int64_t outside = count_outside_band(*pending[size_t(who[w])], full[k], ref.compared);
+                explain(d, outside_share(outside, ref.compared_pixels), tolerance);
             }
         }
         lap("pairs");

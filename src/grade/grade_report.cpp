@@ -64,7 +64,8 @@ json scene_json(const SceneGrade& g) {
         const Diagnosis& d = *g.diagnosis;
         json dj = {{"diagnosed", d.diagnosed}, {"best", d.best_label}, {"pair", d.pair},
                    {"error_correct", d.error_correct}, {"error_best", d.error_best}, {"margin", number_or_text(d.margin)},
-                   {"pair_margin", number_or_text(d.pair_margin)}};
+                   {"pair_margin", number_or_text(d.pair_margin)}, {"explains", d.explains},
+                   {"share_outside", number_or_text(d.share_outside)}, {"share_tolerance", number_or_text(d.share_tolerance)}};
         dj["mistakes"] = json::array();
         for (Mistake m : d.best) dj["mistakes"].push_back(std::string(mistake_name(m)));
         dj["equally"] = d.equally_labels;

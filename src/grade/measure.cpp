@@ -128,11 +128,14 @@ CriterionResult overall(Student& st, CriterionResult r) {
         r.reason = "no pixel lies away from the silhouettes";
         return r;
     }
-    r.figure = double(bad) / double(n);
-    r.verdict = r.figure <= r.tolerance ? Verdict::pass : Verdict::fail;
+    r.figure = outside_share(bad, n);
+    r.verdict = within_overall(r.figure, r.tolerance) ? Verdict::pass : Verdict::fail;
     r.detail = fmt("%.2f%% of the compared pixels lie outside the tolerance band (allowed %.2f%%)", 100 * r.figure,
                    100 * r.tolerance);
-    if (r.verdict == Verdict::fail) r.reason = "the image differs from phongref's render over " + fmt("%.1f%%", 100 * r.figure) + " of the surface";
+    if (r.verdict == Verdict::fail)
+        r.reason = fmt("%.1f%% of the compared surface (", 100 * r.figure) + std::to_string(bad) + " of " + std::to_string(n) +
+                   " pixels away from the silhouettes) lies outside the tolerance band of phongref's render" +
+                   fmt(" (allowed %.2f%%)", 100 * r.tolerance);
     return r;
 }
 
@@ -269,7 +272,7 @@ CriterionResult falloff(Student& st, CriterionResult r) {
         // is off from the exact one by up to ~1e-3 at 64 segments, a smooth bias of that size.
         const FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
         if (!m.exponent_determined) {
-            unmeasured.push_back(light_label(scene, i) + ": " + m.exponent_reason);
+            unmeasured.push_back(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone: " + m.exponent_reason);
             continue;
         }
         const double off = std::abs(m.exponent - 1);
@@ -281,8 +284,9 @@ CriterionResult falloff(Student& st, CriterionResult r) {
         }
         if (off > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = "the diffuse term of " + light_label(scene, i) + " falls off as (n.l)^" + fmt("%.2f", m.exponent) +
-                       " instead of n.l: check that n and l are unit vectors and that you use max(dot(n, l), 0)";
+            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by " + light_label(scene, i) +
+                       "'s diffuse term alone, your image less phongref's ambient goes as (n.l)^" +
+                       fmt("%.2f (+- %.2f)", m.exponent, m.exponent_se) + fmt(" of phongref's n.l (allowed exponent 1 +- %.2g)", r.tolerance);
         }
     }
     if (worst < 0) {
@@ -316,7 +320,8 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         any = true;
         std::vector<DiffuseSample> samples = samples_of(st, i);
         if (int(samples.size()) < kMinSamples) {
-            unmeasured.push_back(light_label(scene, i) + ": too few pixels lit by it alone");
+            unmeasured.push_back(light_label(scene, i) + ": " + std::to_string(samples.size()) + " pixels lit by it alone (needs " +
+                                 std::to_string(kMinSamples) + ")");
             continue;
         }
         double s_missing = 0;
@@ -353,9 +358,10 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         }
         if (std::abs(share) > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = "the diffuse term of " + light_label(scene, i) +
-                       (share > 0 ? " does not fall with distance as 1 / (a + b d + c d^2): check the attenuation factor"
-                                  : " falls with distance faster than 1 / (a + b d + c d^2): is the attenuation applied twice?");
+            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by " + light_label(scene, i) +
+                       fmt("'s diffuse term alone, at distances %.3g to %.3g from it,", samples.front().distance, samples.back().distance) +
+                       fmt(" your image's ratio to phongref's goes as d^%.3f where a missing attenuation gives d^%.3f", slope, s_missing) +
+                       fmt(" (%.2f of that slope, allowed +- %.2g)", share, r.tolerance);
         }
     }
     if (!any) {
@@ -388,8 +394,11 @@ struct Blob {
 
 // usable: surface pixels whose ambient + diffuse range is at most `noise` (a twentieth of the
 // highlight's peak): elsewhere a shift of a pixel alone could move the estimate by more.
+// pad: how close (px) a core pixel may come to the rim or an unusable pixel before the blob is
+// cut. phongref's highlights are kept only with 2 px clear, so that the same lobe moved by the
+// pixel the band forgives still has 1 px clear: a student's is measured with pad 1.
 Blob measure_blob(const Image& e, const Image& surface, const Image& ad_range, double noise, double cx, double cy,
-                  double radius) {
+                  double radius, int pad = 2) {
     Blob b;
     const int x0 = std::max(0, int(cx - radius)), x1 = std::min(e.width() - 1, int(cx + radius));
     const int y0 = std::max(0, int(cy - radius)), y1 = std::min(e.height() - 1, int(cy + radius));
@@ -431,9 +440,9 @@ Blob measure_blob(const Image& e, const Image& surface, const Image& ad_range, d
     for (const PixelXY& p : region(0.5 * b.peak)) {
         // Cut: a core pixel within 2 px of the rim or of an unusable pixel, so that the same
         // lobe moved by a pixel could lose part of its core there.
-        if (std::hypot(p.x + 0.5 - cx, p.y + 0.5 - cy) > radius - 2.5) b.cut = true;
-        for (int dy = -2; dy <= 2 && !b.cut; ++dy)
-            for (int dx = -2; dx <= 2 && !b.cut; ++dx) {
+        if (std::hypot(p.x + 0.5 - cx, p.y + 0.5 - cy) > radius - (pad + 0.5)) b.cut = true;
+        for (int dy = -pad; dy <= pad && !b.cut; ++dy)
+            for (int dx = -pad; dx <= pad && !b.cut; ++dx) {
                 const int x = p.x + dx, y = p.y + dy;
                 if (x >= 0 && y >= 0 && x < e.width() && y < e.height() && !usable(x, y)) b.cut = true;
             }
@@ -459,6 +468,7 @@ struct HighlightMatch {
     size_t light;
     Blob ref, student;
     double distance = 0;
+    double radius = 0;  // of the disc both were measured in
 };
 
 // Fewer pixels above half maximum than this and the centroid rests on a handful of quantised
@@ -569,9 +579,10 @@ std::vector<HighlightMatch> match_highlights(const SceneReference& ref, const Im
     for (const SceneReference::Highlight& rh : ref.highlights) {
         HighlightMatch h;
         h.light = rh.light;
+        h.radius = rh.radius;
         h.ref.found = true;
         h.ref.x = rh.x, h.ref.y = rh.y, h.ref.peak = rh.peak, h.ref.width = rh.width;
-        h.student = measure_blob(e, ref.surface, ref.ambient_diffuse_range, rh.noise, rh.cx, rh.cy, rh.radius);
+        h.student = measure_blob(e, ref.surface, ref.ambient_diffuse_range, rh.noise, rh.cx, rh.cy, rh.radius, 1);
         // A quarter of phongref's peak: a highlight that dim is not the student's version of it.
         if (h.student.found && h.student.peak >= 0.25 * h.ref.peak)
             h.distance = std::hypot(h.student.x - h.ref.x, h.student.y - h.ref.y);
@@ -586,6 +597,13 @@ const std::vector<HighlightMatch>& matches_of(Student& st, std::vector<std::stri
     if (!st.matched) st.matches = match_highlights(st.ref, st.s, st.match_notes), st.matched = true;
     why = st.match_notes;
     return st.matches;
+}
+
+// What was looked for where a highlight of phongref's has none of the student's.
+std::string missing_highlight(const SceneReference& ref, const HighlightMatch& h) {
+    return "your image has no highlight of at least a quarter of phongref's peak (" + fmt("%.3g", 0.25 * h.ref.peak) +
+           fmt(" in luminance) within %.0f px of ", h.radius) + light_label(ref.scene->scene, h.light) + "'s" +
+           fmt(" at (%.1f, %.1f)", h.ref.x, h.ref.y);
 }
 
 CriterionResult highlight_position(Student& st, CriterionResult r) {
@@ -604,7 +622,7 @@ CriterionResult highlight_position(Student& st, CriterionResult r) {
             r.verdict = Verdict::fail;
             r.figure = INFINITY;
             r.detail = where + ": no highlight found near it";
-            r.reason = "the highlight of " + where + " is missing from your image";
+            r.reason = missing_highlight(ref, h);
             continue;
         }
         if (h.distance > r.figure) {
@@ -613,7 +631,8 @@ CriterionResult highlight_position(Student& st, CriterionResult r) {
         }
         if (h.distance > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = "your highlight of " + light_label(ref.scene->scene, h.light) + fmt(" sits %.1f px from where phongref puts it", h.distance);
+            r.reason = "your highlight of " + light_label(ref.scene->scene, h.light) + fmt(" is centred at (%.1f, %.1f),", h.student.x, h.student.y) +
+                       fmt(" %.1f px from phongref's at (%.1f, ", h.distance, h.ref.x) + fmt("%.1f) (allowed %.2g px)", h.ref.y, r.tolerance);
         }
     }
     return r;
@@ -621,41 +640,48 @@ CriterionResult highlight_position(Student& st, CriterionResult r) {
 
 CriterionResult highlight_size(Student& st, CriterionResult r) {
     const SceneReference& ref = st.ref;
+    const Scene& scene = ref.scene->scene;
     std::vector<std::string> why;
     const std::vector<HighlightMatch>& matches = matches_of(st, why);
     double worst = -1;
+    r.verdict = Verdict::pass;
+    bool any = false;  // a highlight phongref's render can measure the width of
     for (const HighlightMatch& h : matches) {
-        if (!h.student.found) continue;
-        if (h.student.cut) {
-            why.push_back(light_label(ref.scene->scene, h.light) + ": your highlight runs into an edge, so its width is not measured");
+        if (h.ref.width < kMinResolvedFwhmPx) {
+            why.push_back(light_label(scene, h.light) + fmt(": the highlight is %.1f px wide, too narrow to measure", h.ref.width));
             continue;
         }
-        if (h.ref.width < kMinResolvedFwhmPx) {
-            why.push_back(light_label(ref.scene->scene, h.light) + fmt(": the highlight is %.1f px wide, too narrow to measure", h.ref.width));
+        any = true;
+        // phongref's highlight can be measured here: a student's that is missing or cut is
+        // what prevents the measurement, and fails it.
+        const std::string where = light_label(scene, h.light) + fmt(" at (%.1f, %.1f)", h.ref.x, h.ref.y);
+        if (!h.student.found || h.student.cut) {
+            r.verdict = Verdict::fail;
+            r.figure = INFINITY;
+            worst = INFINITY;
+            r.detail = where + (h.student.found ? ": your highlight is cut, its width not measured" : ": no highlight found near it");
+            r.reason = h.student.found ? "the core of your highlight near " + where +
+                                             " (above half its peak) reaches within 1 px of a silhouette, an edge of the diffuse term or the rim of the" +
+                                             fmt(" %.0f px disc it is measured in, so its width cannot be measured", h.radius)
+                                       : missing_highlight(ref, h) + ", so its width cannot be measured";
             continue;
         }
         const double rel = h.student.width / h.ref.width - 1;
         if (std::abs(rel) > worst) {
             worst = std::abs(rel);
             r.figure = rel;
-            r.detail = light_label(ref.scene->scene, h.light) +
-                       fmt(": width %.2f px against phongref's %.2f px", h.student.width, h.ref.width) +
+            r.detail = light_label(scene, h.light) + fmt(": width %.2f px against phongref's %.2f px", h.student.width, h.ref.width) +
                        fmt(" (%+.1f%%, allowed +-%.0f%%)", 100 * rel, 100 * r.tolerance);
         }
-        if (std::abs(rel) > r.tolerance) {
-            r.verdict = Verdict::fail;
-            // A cos^n lobe's width goes as 1 / sqrt(n): the shininess that width suggests.
-            const double factor = 1 / ((1 + rel) * (1 + rel));
-            r.reason = "your highlight of " + light_label(ref.scene->scene, h.light) + " is " +
-                       (rel > 0 ? "wider" : "narrower") + fmt(" than it should be (about %.2gx the shininess)", factor);
-        }
+        if (std::abs(rel) > r.tolerance)
+            r.verdict = Verdict::fail, r.reason = "your highlight near " + where + fmt(" is %.2f px wide (half-maximum width)", h.student.width) +
+                                                  fmt(" against phongref's %.2f px", h.ref.width) +
+                                                  fmt(" (%+.0f%%, allowed +-%.0f%%)", 100 * rel, 100 * r.tolerance);
     }
-    if (worst < 0) {
+    if (!any) {
         r.verdict = Verdict::not_measurable;
-        r.reason = !why.empty() ? why.front() : (matches.empty() ? "the scene has no highlight" : "no highlight of yours matched one of phongref's");
-        return r;
+        r.reason = !why.empty() ? why.front() : "the scene has no highlight";
     }
-    if (r.verdict != Verdict::fail) r.verdict = Verdict::pass;
     return r;
 }
 
@@ -709,8 +735,9 @@ CriterionResult ambient(Student& st, CriterionResult r) {
         }
         if (share > 1) {
             r.verdict = Verdict::fail;
-            r.reason = std::string("where no light reaches, your image is ") + (d > 0 ? "brighter" : "darker") +
-                       " than ke + ka La: check the ambient term (it is not attenuated and has no n.l)";
+            r.reason = "on the " + std::to_string(diff[c].size()) + " pixels no light's diffuse or specular term reaches, your " + names[c] +
+                       fmt(" level is %.4g against phongref's %.4g", mean_level + d, mean_level) +
+                       fmt(" (median difference %+.3g, allowed +- %.3g)", d, allowed);
         }
     }
     return r;
@@ -745,13 +772,14 @@ CriterionResult specular_model(Student& st, CriterionResult r) {
         ++n;
     }
     if (n < kMinSamples || A[0][0] <= 0) {
-        r.reason = "the scene's highlights cover too few pixels";
+        r.reason = std::to_string(n) + " of the highlights' " + std::to_string(ref.model_rows.size()) + " pixels are usable (needs " +
+                   std::to_string(kMinSamples) + ")";
         return r;
     }
     const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
                        A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
     if (!(std::abs(det) > 0)) {
-        r.reason = "the two models' highlights differ only by a shift here";
+        r.reason = "on the " + std::to_string(n) + " pixels of the highlights, the two models' highlights differ only by a shift";
         return r;
     }
     const double inv00 = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det;
@@ -776,7 +804,8 @@ CriterionResult specular_model(Student& st, CriterionResult r) {
     r.detail = fmt("%.2f of the way from ", t) + std::string(asked) + " to " + other + fmt(" (+- %.2f)", se);
     r.verdict = t <= r.tolerance ? Verdict::pass : Verdict::fail;
     if (r.verdict == Verdict::fail)
-        r.reason = std::string("your highlights match ") + other + " where the assignment asks for " + asked;
+        r.reason = "on the " + std::to_string(n) + fmt(" pixels of the highlights, your specular term lies %.2f", t) +
+                   fmt(" (+- %.2f) of the way from ", se) + asked + " to " + other + fmt(" (allowed %.2g)", r.tolerance);
     return r;
 }
 
@@ -791,9 +820,11 @@ CriterionResult term_colours(Student& st, CriterionResult r) {
     const Scene& scene = ref.scene->scene;
     const RenderPasses& p = ref.render.passes;
     std::vector<double> gain[3];
+    std::string diffuse_lights;  // the lights whose pixels the gains come from, for the feedback
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (!light_has_diffuse(scene, i)) continue;
         const std::vector<DiffuseSample>& samples = samples_of(st, i);
+        if (!samples.empty()) diffuse_lights += (diffuse_lights.empty() ? "" : ", ") + light_label(scene, i);
         for (std::vector<double>& g : gain) g.reserve(g.size() + samples.size());
         for (const DiffuseSample& d : samples) {
             const SceneReference::DiffusePixel& q = ref.diffuse_pixels[i][d.index];
@@ -816,7 +847,9 @@ CriterionResult term_colours(Student& st, CriterionResult r) {
         }
         if (std::abs(g - 1) > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = std::string("your diffuse term's ") + names[c] + fmt(" is %.2f x what kd Ld gives: is Ld used for the diffuse term (and Ls for the specular)?", g);
+            r.reason = "on the " + std::to_string(gain[c].size()) + " pixels lit by one light's diffuse term alone (" + diffuse_lights +
+                       "), your " + names[c] + fmt(" channel less phongref's ambient is %.3f x phongref's diffuse term", g) +
+                       fmt(" (allowed 1 +- %.2g)", r.tolerance);
         }
     }
     double sum_e[3] = {}, sum_s[3] = {}, sum_q[3] = {};
@@ -850,13 +883,24 @@ CriterionResult term_colours(Student& st, CriterionResult r) {
             }
             if (std::abs(hue - 1) > r.tolerance) {
                 r.verdict = Verdict::fail;
-                r.reason = std::string("your highlight's colour is off in ") + names[c] + ": the specular term is ks Ls (per channel)";
+                r.reason = "over the " + std::to_string(ref.hue_pixels.size()) + " pixels of the highlights, " + names[c] +
+                           fmt("'s share of your specular energy is %.3f x its share in phongref's", hue) +
+                           fmt(" (allowed 1 +- %.2g)", r.tolerance);
             }
         }
     }
     if (!measured) {
         r.verdict = Verdict::not_measurable;
-        r.reason = "too few pixels carry a diffuse term or a highlight to measure colours";
+        size_t most = 0;
+        for (const std::vector<double>& g : gain) most = std::max(most, g.size());
+        std::string hue_why;
+        if (!(energy > 0)) hue_why = "the scene has no highlight";
+        else if (unusable > 0.05 * energy) hue_why = fmt("%.1f%% of their specular energy lies on unusable or clipped pixels (at most 5%%)", 100 * unusable / energy);
+        else if (!(peak > 20 * quantisation(0.5, ref.encoding))) hue_why = fmt("their peak %.3g is under 20 quantisation steps", peak);
+        else if (!(mean_e > 0)) hue_why = "over the " + std::to_string(ref.hue_pixels.size()) + fmt(" pixels of the highlights your image less phongref's ambient and diffuse averages %.3g, no specular energy", mean_e);
+        else hue_why = fmt("their quantisation sums to %.2g of the specular energy (at most a quarter of the tolerance)", mean_s > 0 ? q_all / mean_s : INFINITY);
+        r.reason = std::to_string(most) + " unclipped pixels carry one light's diffuse term alone (needs " + std::to_string(kMinSamples) +
+                   "), and the highlights' colour is not measured: " + hue_why;
     }
     return r;
 }
@@ -975,7 +1019,46 @@ void widen_band(Band& band, const Band& other) {
 
 }  // namespace
 
-SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
+Band tolerance_band(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image* one_sample) {
+    RenderOptions one;
+    one.threads = 1;  // classes are graded in parallel over students and variants instead
+    one.mistakes = mistakes;
+    Band band = make_band(one_sample ? *one_sample : render(scene.scene, one).color, encoding);
+    // A student who supersamples averages detail finer than a pixel (a glint, a thin part),
+    // which can leave the range of the neighbours' point samples: 4 x 4 samples' values widen
+    // the band too.
+    RenderOptions aa = one;
+    aa.aa = 4;
+    widen_band(band, make_band(render(scene.scene, aa).color, encoding));
+    // What another correct drawing of the scene shows (spheres as icospheres), at 1 sample.
+    for (const Scene& alternative : scene.alternatives) widen_band(band, make_band(render(alternative, one).color, encoding));
+    return band;
+}
+
+Image handed_in(const Image& linear, Encoding encoding) {
+    Image out = linear;
+    for (size_t i = 0; i < out.size(); ++i) {
+        float& v = out.data()[i];
+        if (encoding == Encoding::srgb_png) {
+            v = srgb_decode_8bit(srgb_encode_8bit(v));
+        } else if (std::isfinite(v) && v != 0) {
+            int e;
+            const double m = std::frexp(double(v), &e);  // |m| in [0.5, 1): 11 significant bits are m * 2^11
+            v = float(std::ldexp(std::nearbyint(std::ldexp(m, 11)), e - 11));
+        }
+    }
+    return out;
+}
+
+double outside_share(int64_t outside, int64_t compared) { return compared > 0 ? double(outside) / double(compared) : 0.0; }
+
+double overall_tolerance(const std::vector<Criterion>& rubric) {
+    for (const Criterion& c : rubric)
+        if (c.kind == CriterionKind::overall) return c.tolerance;
+    return default_tolerance(CriterionKind::overall);
+}
+
+SceneReference make_reference(const AssignmentScene& scene, Encoding encoding, const std::vector<Criterion>& rubric) {
     SceneReference ref;
     ref.scene = &scene;
     ref.encoding = encoding;
@@ -985,20 +1068,7 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
     o.threads = 1;  // the class is graded in parallel over scenes' students instead
     ref.render = render(scene.scene, o);
     ref.shown = displayable(ref.render.color, encoding);
-    ref.band = make_band(ref.render.color, encoding);
-    {
-        // A student who supersamples averages detail finer than a pixel (a glint, a thin part),
-        // which can leave the range of the neighbours' point samples: 4 x 4 samples' values
-        // widen the band too.
-        RenderOptions aa;
-        aa.aa = 4;
-        aa.threads = 1;
-        widen_band(ref.band, make_band(render(scene.scene, aa).color, encoding));
-        // What another correct drawing of the scene shows (spheres as icospheres), at 1 sample.
-        RenderOptions one;
-        one.threads = 1;
-        for (const Scene& alternative : scene.alternatives) widen_band(ref.band, make_band(render(alternative, one).color, encoding));
-    }
+    ref.band = tolerance_band(scene, Mistakes{}, encoding, &ref.render.color);
     const Image ids = object_id_image(scene.scene, 1);
     const int w = ids.width(), h = ids.height();
     ref.compared = Image(w, h, 1);
@@ -1055,16 +1125,32 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding) {
         s.mistakes.add(Mistake::swapped_model);
         ref.specular_swapped = render(scene.scene, s).passes.specular;
     }
+    if (!rubric.empty()) ref.on_reference = measure_criteria(ref, handed_in(ref.render.color, encoding), rubric);
     return ref;
 }
 
 namespace {
+
+// The reference's own result for a criterion of this kind and tolerance, or nullptr.
+const CriterionResult* on_reference(const SceneReference& ref, const Criterion& c) {
+    for (const CriterionResult& r : ref.on_reference)
+        if (r.kind == c.kind && r.tolerance == c.tolerance) return &r;
+    return nullptr;
+}
 
 CriterionResult measure_one(Student& st, const Criterion& criterion) {
     CriterionResult r;
     r.kind = criterion.kind;
     r.tolerance = criterion.tolerance;
     r.points = criterion.points;
+    // Measurability is the scene's: what phongref's own render cannot be measured on is out of
+    // every student's possible total, whatever their image.
+    const CriterionResult* own = on_reference(st.ref, criterion);
+    if (own && own->verdict == Verdict::not_measurable) {
+        r.verdict = Verdict::not_measurable;
+        r.reason = own->reason;
+        return r;
+    }
     switch (criterion.kind) {
         case CriterionKind::overall: r = overall(st, r); break;
         case CriterionKind::falloff: r = falloff(st, r); break;
@@ -1074,6 +1160,11 @@ CriterionResult measure_one(Student& st, const Criterion& criterion) {
         case CriterionKind::attenuation: r = attenuation(st, r); break;
         case CriterionKind::specular_model: r = specular_model(st, r); break;
         case CriterionKind::term_colours: r = term_colours(st, r); break;
+    }
+    if (own && r.verdict == Verdict::not_measurable) {
+        // phongref's render can be measured here: the student's image is what prevents it.
+        r.verdict = Verdict::fail;
+        r.reason = "phongref's render can be measured here but your image cannot: " + r.reason;
     }
     r.score = r.verdict == Verdict::pass ? r.points : 0;
     return r;

@@ -37,6 +37,14 @@ Image displayable(const Image& linear, Encoding encoding);
 // for EXR.
 double quantisation(double v, Encoding encoding);
 Band make_band(const Image& linear, Encoding encoding);
+// The tolerance band of phongref's render of the scene with `mistakes` injected (none: the
+// correct render's band, SceneReference::band): make_band of 1 sample per pixel, of 4 x 4
+// samples and of each alternative drawing of the scene at 1 sample, joined pixel by pixel.
+// one_sample: the 1-sample colour of that render when the caller has it already.
+Band tolerance_band(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image* one_sample = nullptr);
+// What a correct student hands in of a linear render: the 8-bit sRGB codes of a PNG read back,
+// or an EXR's half floats (11 significant bits).
+Image handed_in(const Image& linear, Encoding encoding);
 // Per pixel, the largest distance of any channel of `image` outside the band (0 inside; a
 // non-finite value is infinitely far).
 Image band_excess(const Image& image, const Band& band);
@@ -52,6 +60,28 @@ inline float pixel_band_excess(const Image& image, const Band& band, size_t p) {
 }
 // How many pixels where `compared` is not 0 have an excess above 0.
 int64_t count_outside_band(const Image& image, const Band& band, const Image& compared);
+// The overall criterion's figure and test: the share of the compared pixels outside a band (0
+// when there are none), within the tolerance when at most it. The diagnosis's absolute test
+// takes the same figure and test against a mistake variant's band (diagnose.h).
+double outside_share(int64_t outside, int64_t compared);
+inline bool within_overall(double share, double tolerance) { return share <= tolerance; }
+// The rubric's overall tolerance, or the default one when the rubric has no overall criterion.
+double overall_tolerance(const std::vector<Criterion>& rubric);
+
+enum class Verdict { pass, fail, not_measurable };
+const char* to_string(Verdict v);
+
+struct CriterionResult {
+    CriterionKind kind = CriterionKind::overall;
+    Verdict verdict = Verdict::not_measurable;
+    double figure = 0;     // the measured value the verdict compares with the tolerance
+    double tolerance = 0;
+    double points = 0, score = 0;
+    std::string detail;    // the figure in words ("exponent 0.71 against 1 +- 0.1")
+    // not measurable: why; fail: what was measured, with its figure and where (which light,
+    // which pixels), for the feedback. Never a guess at the cause: that is the diagnosis's.
+    std::string reason;
+};
 
 struct PixelXYValue {
     int x, y;
@@ -109,22 +139,17 @@ struct SceneReference {
     };
     std::vector<HuePixel> hue_pixels;    // the highlights' usable pixels
     double hue_energy = 0, hue_unusable = 0, hue_peak = 0;  // specular luminance in the region, of it unusable
+    // The rubric measured on handed_in(render.color), phongref's own render as a student hands
+    // it in: which criteria the scene can measure at all, the same for every student of it.
+    // A criterion not measurable here is not measurable for anyone (its points leave everyone's
+    // possible total); one measurable here that a student's image cannot be measured on fails.
+    // Empty (make_reference without a rubric): each image decides for itself.
+    std::vector<CriterionResult> on_reference;
 };
 
-SceneReference make_reference(const AssignmentScene& scene, Encoding encoding);
+// rubric: the criteria whose measurability the reference decides (SceneReference::on_reference).
+SceneReference make_reference(const AssignmentScene& scene, Encoding encoding, const std::vector<Criterion>& rubric = {});
 
-enum class Verdict { pass, fail, not_measurable };
-const char* to_string(Verdict v);
-
-struct CriterionResult {
-    CriterionKind kind = CriterionKind::overall;
-    Verdict verdict = Verdict::not_measurable;
-    double figure = 0;     // the measured value the verdict compares with the tolerance
-    double tolerance = 0;
-    double points = 0, score = 0;
-    std::string detail;    // the figure in words ("exponent 0.71 against 1 +- 0.1")
-    std::string reason;    // not measurable: why; fail: what is wrong, for the feedback
-};
 
 // What a report shows of a student's image beside the criteria, from one pass over its pixels.
 struct StudentPass {
