@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates the table of docs/grading.md, "Measured margins": every mistake injected into every
 # scene of examples/assignment, graded, with the margin by which the diagnosis tells it from the
-# correct render and the criteria it costs. Usage: bash scripts/grading_margins.sh [BUILD_DIR]
+# correct render, the share of the compared surface outside the named variant's band (the
+# absolute test: at most the overall tolerance) and the criteria it costs.
+# Usage: bash scripts/grading_margins.sh [BUILD_DIR]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$here/build}
@@ -40,7 +42,12 @@ for st in doc["students"]:
             cells.append("full marks")
         elif d and d["diagnosed"]:
             m = d["margin"]
-            cells.append("%s, %sx; fails %s" % (d["best"], ("%.3g" % m) if isinstance(m, float) else m, ", ".join(failed)))
+            cells.append("%s, %sx, %.2f%% outside its band; fails %s" % (d["best"], ("%.3g" % m) if isinstance(m, float) else m,
+                                                                   100 * d["share_outside"], ", ".join(failed)))
+        elif d:
+            share = d.get("share_outside")
+            share = "%.2f%%" % (100 * share) if isinstance(share, float) else str(share)
+            cells.append("none named (nearest %s, %s outside its band); fails %s" % (d["best"], share, ", ".join(failed)))
         else:
             cells.append("not diagnosed; fails %s" % ", ".join(failed))
     print("| %s | %s |" % (st["id"], " | ".join(cells)))

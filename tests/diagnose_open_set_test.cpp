@@ -176,7 +176,14 @@ OpenSetCount grade_open_set(const Assignment& a, const std::string& dir) {
             EXPECT_FALSE(d.diagnosed) << b.id << " " << g.scene << ": named as " << d.best_label << " (margin " << d.margin
                                       << ", " << 100 * d.share_outside << "% of the compared surface outside its band)";
             bool said = false;
-            for (const std::string& line : g.feedback) said = said || line.find("no known mistake explains your image") != std::string::npos;
+            for (const std::string& line : g.feedback) {
+                said = said || line.find("no known mistake explains your image") != std::string::npos;
+                // A margin below the named one is stated with the bound it misses, whole.
+                if (line.rfind("Diagnosis", 0) == 0 && d.margin < kClearMargin) {
+                    EXPECT_NE(line.find("nearer than the correct render (named from 2x)."), std::string::npos) << line;
+                }
+                if (line.rfind("Diagnosis", 0) == 0 || line.rfind("Measured", 0) == 0) std::printf("  %s %s: %s\n", b.id.c_str(), g.scene.c_str(), line.c_str());
+            }
             EXPECT_TRUE(said) << b.id << " " << g.scene;
         }
     return count;

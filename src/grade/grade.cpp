@@ -38,7 +38,7 @@ std::string slug_of(const std::string& id) {
 namespace {
 
 std::string fmt(const char* f, double a) {
-    char b[64];
+    char b[256];  // the longest format here is under 100 characters before its figures
     std::snprintf(b, sizeof b, f, a);
     return b;
 }

@@ -20,12 +20,12 @@ double luminance(const Image& im, int x, int y) {
 }
 
 std::string fmt(const char* f, double a) {
-    char b[96];
+    char b[512];  // formats here are sentences of up to ~150 characters
     std::snprintf(b, sizeof b, f, a);
     return b;
 }
 std::string fmt(const char* f, double a, double b2) {
-    char b[128];
+    char b[512];
     std::snprintf(b, sizeof b, f, a, b2);
     return b;
 }
@@ -284,8 +284,8 @@ CriterionResult falloff(Student& st, CriterionResult r) {
         }
         if (off > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by " + light_label(scene, i) +
-                       "'s diffuse term alone, your image less phongref's ambient goes as (n.l)^" +
+            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by the diffuse term of " + light_label(scene, i) +
+                       " alone, your image less phongref's ambient goes as (n.l)^" +
                        fmt("%.2f (+- %.2f)", m.exponent, m.exponent_se) + fmt(" of phongref's n.l (allowed exponent 1 +- %.2g)", r.tolerance);
         }
     }
@@ -358,8 +358,8 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         }
         if (std::abs(share) > r.tolerance) {
             r.verdict = Verdict::fail;
-            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by " + light_label(scene, i) +
-                       fmt("'s diffuse term alone, at distances %.3g to %.3g from it,", samples.front().distance, samples.back().distance) +
+            r.reason = "on the " + std::to_string(samples.size()) + " pixels lit by the diffuse term of " + light_label(scene, i) +
+                       fmt(" alone, at distances %.3g to %.3g from it,", samples.front().distance, samples.back().distance) +
                        fmt(" your image's ratio to phongref's goes as d^%.3f where a missing attenuation gives d^%.3f", slope, s_missing) +
                        fmt(" (%.2f of that slope, allowed +- %.2g)", share, r.tolerance);
         }
@@ -602,7 +602,7 @@ const std::vector<HighlightMatch>& matches_of(Student& st, std::vector<std::stri
 // What was looked for where a highlight of phongref's has none of the student's.
 std::string missing_highlight(const SceneReference& ref, const HighlightMatch& h) {
     return "your image has no highlight of at least a quarter of phongref's peak (" + fmt("%.3g", 0.25 * h.ref.peak) +
-           fmt(" in luminance) within %.0f px of ", h.radius) + light_label(ref.scene->scene, h.light) + "'s" +
+           fmt(" in luminance) within %.0f px of the highlight of ", h.radius) + light_label(ref.scene->scene, h.light) +
            fmt(" at (%.1f, %.1f)", h.ref.x, h.ref.y);
 }
 
