@@ -114,7 +114,21 @@ struct Student {
     bool matched = false;
     std::vector<HighlightMatch> matches;
     std::vector<std::string> match_notes;
+    // Set while make_reference measures phongref's own render: per light, whether it determines
+    // the falloff's and the attenuation's law (SceneReference::falloff_lights, attenuation_lights).
+    std::vector<uint8_t>* fill_falloff = nullptr;
+    std::vector<uint8_t>* fill_attenuation = nullptr;
 };
+
+// A law (falloff, attenuation) of a light that phongref's own render determines is judged on a
+// student's image with up to twice the uncertainty the reference is held to (half the
+// tolerance, not a quarter: a correct image, shifted or supersampled, scatters a little more
+// than the reference and still lands outside the tolerance only beyond two of its own
+// uncertainties); an image too uncertain even so, or with too few usable pixels, fails that
+// light: the image, not the scene, prevents the measurement.
+constexpr double kStudentUncertaintyFactor = 2;
+
+std::string unmeasurable_on_image(const std::string& why) { return "phongref's render can be measured here but your image cannot: " + why; }
 
 // ---- overall ------------------------------------------------------------------------------------
 
@@ -132,10 +146,24 @@ CriterionResult overall(Student& st, CriterionResult r) {
     r.verdict = within_overall(r.figure, r.tolerance) ? Verdict::pass : Verdict::fail;
     r.detail = fmt("%.2f%% of the compared pixels lie outside the tolerance band (allowed %.2f%%)", 100 * r.figure,
                    100 * r.tolerance);
-    if (r.verdict == Verdict::fail)
+    if (r.verdict == Verdict::fail) {
+        // Where: the box the outside pixels lie in, and the one farthest outside.
+        const int w = s.width();
+        int x0 = w, y0 = s.height(), x1 = -1, y1 = -1, fx = 0, fy = 0;
+        float far = -1;
+        for (size_t p = 0; p < ref.compared.size(); ++p) {
+            if (ref.compared.data()[p] == 0) continue;
+            const float e = pixel_band_excess(s, ref.band, p);
+            if (!(e > 0)) continue;
+            const int x = int(p % size_t(w)), y = int(p / size_t(w));
+            x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+            if (e > far) far = e, fx = x, fy = y;
+        }
         r.reason = fmt("%.1f%% of the compared surface (", 100 * r.figure) + std::to_string(bad) + " of " + std::to_string(n) +
                    " pixels away from the silhouettes) lies outside the tolerance band of phongref's render" +
-                   fmt(" (allowed %.2f%%)", 100 * r.tolerance);
+                   fmt(" (allowed %.2f%%), within x %.0f", 100 * r.tolerance, x0) + fmt(" to %.0f, y %.0f", x1, y0) + fmt(" to %.0f;", y1) +
+                   fmt(" farthest outside, by %.3g, at pixel (%.0f, ", far, fx) + fmt("%.0f)", fy);
+    }
     return r;
 }
 
@@ -257,12 +285,23 @@ CriterionResult falloff(Student& st, CriterionResult r) {
     const Scene& scene = ref.scene->scene;
     double worst = -1;
     std::vector<std::string> unmeasured;
+    // Whether phongref's own render decided which lights can be measured (make_reference).
+    const bool by_reference = !st.fill_falloff && !ref.falloff_lights.empty();
+    bool failed_on_image = false;
+    auto cannot = [&](const std::string& why) {
+        if (by_reference) {
+            r.verdict = Verdict::fail, r.reason = unmeasurable_on_image(why), failed_on_image = true;
+        } else {
+            unmeasured.push_back(why);
+        }
+    };
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         if (!light_has_diffuse(scene, i)) continue;
+        if (by_reference && !ref.falloff_lights[i]) continue;  // not measurable on this scene for anyone
         const std::vector<DiffuseSample>& samples = samples_of(st, i);
         if (int(samples.size()) < kMinSamples) {
-            unmeasured.push_back(light_label(scene, i) + ": " + std::to_string(samples.size()) +
-                                 " pixels lit by it alone without a highlight (needs " + std::to_string(kMinSamples) + ")");
+            cannot(light_label(scene, i) + ": " + std::to_string(samples.size()) + " pixels lit by it alone without a highlight (needs " +
+                   std::to_string(kMinSamples) + ")");
             continue;
         }
         // diffuse_samples keeps the reference's order: ascending n.l.
@@ -270,9 +309,14 @@ CriterionResult falloff(Student& st, CriterionResult r) {
         const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::ln_cos_theta, noise);
         // The medians are still what a tessellated sphere's interpolated normals give: their n.l
         // is off from the exact one by up to ~1e-3 at 64 segments, a smooth bias of that size.
-        const FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
+        FalloffMeasure m = measure_falloff(bins, r.tolerance, std::max(noise, 1e-3), 5e-3);
+        if (st.fill_falloff) (*st.fill_falloff)[i] = m.exponent_determined;
+        if (!m.exponent_determined && by_reference) {
+            const FalloffMeasure wide = measure_falloff(bins, kStudentUncertaintyFactor * r.tolerance, std::max(noise, 1e-3), 5e-3);
+            if (wide.exponent_determined) m = wide;
+        }
         if (!m.exponent_determined) {
-            unmeasured.push_back(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone: " + m.exponent_reason);
+            cannot(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone: " + m.exponent_reason);
             continue;
         }
         const double off = std::abs(m.exponent - 1);
@@ -289,6 +333,7 @@ CriterionResult falloff(Student& st, CriterionResult r) {
                        fmt("%.2f (+- %.2f)", m.exponent, m.exponent_se) + fmt(" of phongref's n.l (allowed exponent 1 +- %.2g)", r.tolerance);
         }
     }
+    if (failed_on_image) return r;
     if (worst < 0) {
         r.verdict = Verdict::not_measurable;
         r.reason = unmeasured.empty() ? "no light has a diffuse term" : unmeasured.front();
@@ -312,16 +357,26 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
     bool any = false;
     double worst = -1;
     std::vector<std::string> unmeasured;
+    const bool by_reference = !st.fill_attenuation && !ref.attenuation_lights.empty();  // as in falloff
+    bool failed_on_image = false;
+    auto cannot = [&](const std::string& why) {
+        if (by_reference) {
+            r.verdict = Verdict::fail, r.reason = unmeasurable_on_image(why), failed_on_image = true;
+        } else {
+            unmeasured.push_back(why);
+        }
+    };
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         const Attenuation* att = nullptr;
         if (const auto* pl = std::get_if<PointLight>(&scene.lights[i].kind)) att = &pl->attenuation;
         if (const auto* sl = std::get_if<SpotLight>(&scene.lights[i].kind)) att = &sl->attenuation;
         if (!att || att->is_none() || !light_has_diffuse(scene, i)) continue;
         any = true;
+        if (by_reference && !ref.attenuation_lights[i]) continue;  // not measurable on this scene for anyone
         std::vector<DiffuseSample> samples = samples_of(st, i);
         if (int(samples.size()) < kMinSamples) {
-            unmeasured.push_back(light_label(scene, i) + ": " + std::to_string(samples.size()) + " pixels lit by it alone (needs " +
-                                 std::to_string(kMinSamples) + ")");
+            cannot(light_label(scene, i) + ": " + std::to_string(samples.size()) + " pixels lit by it alone (needs " +
+                   std::to_string(kMinSamples) + ")");
             continue;
         }
         double s_missing = 0;
@@ -344,10 +399,16 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         // measure_falloff fits a power law in its cos_theta argument: here the distance.
         const std::vector<FalloffSample> bins = binned_medians(samples, &DiffuseSample::ln_distance, noise);
         const double tolerance = r.tolerance * s_missing;
-        const FalloffMeasure m = measure_falloff(bins, tolerance, std::max(noise, 1e-3), 5e-3);
+        FalloffMeasure m = measure_falloff(bins, tolerance, std::max(noise, 1e-3), 5e-3);
+        if (st.fill_attenuation) (*st.fill_attenuation)[i] = m.exponent_determined && s_missing > 0;
+        if (!m.exponent_determined && by_reference) {
+            const FalloffMeasure wide = measure_falloff(bins, kStudentUncertaintyFactor * tolerance, std::max(noise, 1e-3), 5e-3);
+            if (wide.exponent_determined) m = wide;
+        }
         if (!m.exponent_determined || !(s_missing > 0)) {
-            unmeasured.push_back(light_label(scene, i) +
-                                 fmt(": the distances vary too little to tell (a missing attenuation would give slope %.3g)", s_missing));
+            cannot(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone" +
+                   fmt(": the slope's uncertainty %.3g is too large to tell", m.exponent_se) +
+                   fmt(" (a missing attenuation would give slope %.3g)", s_missing));
             continue;
         }
         const double slope = m.exponent - 1, share = slope / s_missing;
@@ -368,8 +429,9 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         r.reason = "no light with a diffuse term is attenuated";
         return r;
     }
+    if (failed_on_image) return r;
     if (worst < 0) {
-        r.reason = unmeasured.front();
+        r.reason = unmeasured.empty() ? "phongref's render determines no attenuated light's law here" : unmeasured.front();
         return r;
     }
     if (r.verdict != Verdict::fail) r.verdict = Verdict::pass;
@@ -1058,6 +1120,10 @@ double overall_tolerance(const std::vector<Criterion>& rubric) {
     return default_tolerance(CriterionKind::overall);
 }
 
+namespace {
+CriterionResult measure_one(Student& st, const Criterion& criterion);
+}  // namespace
+
 SceneReference make_reference(const AssignmentScene& scene, Encoding encoding, const std::vector<Criterion>& rubric) {
     SceneReference ref;
     ref.scene = &scene;
@@ -1125,7 +1191,16 @@ SceneReference make_reference(const AssignmentScene& scene, Encoding encoding, c
         s.mistakes.add(Mistake::swapped_model);
         ref.specular_swapped = render(scene.scene, s).passes.specular;
     }
-    if (!rubric.empty()) ref.on_reference = measure_criteria(ref, handed_in(ref.render.color, encoding), rubric);
+    if (!rubric.empty()) {
+        const Image own = handed_in(ref.render.color, encoding);
+        Student st{ref, own};
+        std::vector<uint8_t> falloff_lights(scene.scene.lights.size(), 0), attenuation_lights(scene.scene.lights.size(), 0);
+        st.fill_falloff = &falloff_lights;
+        st.fill_attenuation = &attenuation_lights;
+        for (const Criterion& c : rubric) ref.on_reference.push_back(measure_one(st, c));
+        ref.falloff_lights = std::move(falloff_lights);
+        ref.attenuation_lights = std::move(attenuation_lights);
+    }
     return ref;
 }
 

@@ -145,6 +145,10 @@ struct SceneReference {
     // possible total); one measurable here that a student's image cannot be measured on fails.
     // Empty (make_reference without a rubric): each image decides for itself.
     std::vector<CriterionResult> on_reference;
+    // Per light, 1 where phongref's own render (as above) determines the falloff's, and the
+    // attenuation's, law: only those lights are measured on any student's image, and one of them
+    // a student's image cannot be measured on fails (measure.cpp, kStudentUncertaintyFactor).
+    std::vector<uint8_t> falloff_lights, attenuation_lights;
 };
 
 // rubric: the criteria whose measurability the reference decides (SceneReference::on_reference).
