@@ -363,6 +363,36 @@ TEST(Grade, GeneratedScenesGiveNoFalseFailuresAndFindTheMistakes) {
     EXPECT_GT(check_mistakes(a, *c, mistakes), 20);
 }
 
+// Measurability is decided on phongref's own render, and a criterion it can be measured on fails
+// when a student's image cannot be: generated scene 54 (of the 60 docs/grading.md records) has a
+// light whose falloff the reference fixes to an uncertainty of 0.025 or less (a quarter of the
+// tolerance) and a correct image shifted by a pixel to 0.0261, which cost that image the falloff
+// point until a student's law is judged with up to twice the reference's uncertainty.
+TEST(Grade, ShiftedRenderKeepsAFalloffItsScatterLeavesLessCertain) {
+    const std::string dir = test::make_temp_dir("grade-g54");
+    Assignment a = every_criterion_assignment(dir + "/generated.json", 192, 192);
+    RandomSceneOptions ro;
+    ro.mesh_dir = test::source_dir() + "/reference_scenes/meshes";
+    const std::string text = random_scene_json(20261221, 54, ro);
+    LoadOptions lo;
+    lo.allow_outside = true;  // the generator names the repository's meshes by absolute path
+    auto scene = load_scene_text(text, "generated 54", dir, lo);
+    ASSERT_TRUE(scene) << scene.error().message;
+    AssignmentScene s{"g54", "", "g54.png", *scene, {}};
+    s.scene.camera.width = a.width;
+    s.scene.camera.height = a.height;
+    a.scenes.push_back(s);
+    write_class(a, dir + "/class", {});
+    auto c = grade_class(a, dir + "/class");
+    ASSERT_TRUE(c) << c.error().message;
+    for (const char* id : {"correct", "aa4", "shift-x", "shift-y"}) expect_full_marks(student(*c, id));
+    // The falloff is measured on this scene (else the check above would hold trivially).
+    bool measured = false;
+    for (const CriterionResult& r : student(*c, "shift-x").scenes[0].criteria)
+        measured = measured || (r.kind == CriterionKind::falloff && r.verdict == Verdict::pass);
+    EXPECT_TRUE(measured);
+}
+
 // Broken files: each is reported for that image with its rule's score, and the class is graded.
 TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
     const Assignment a = load_example();
