@@ -96,6 +96,98 @@ std::vector<std::string> feedback_lines(const SceneGrade& g) {
     return out;
 }
 
+// Diagnosis: the variants are rendered once for the scene, each compared with every image that
+// failed a criterion (pending[k] set), whose student's diagnosis of scene si it sets.
+void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const SceneReference& ref, size_t si,
+                    const std::vector<std::optional<Image>>& pending, int threads, ClassGrade& cls,
+                    const std::function<void(const char*)>& lap) {
+    std::vector<int> who;
+    for (int k = 0; k < int(pending.size()); ++k)
+        if (pending[size_t(k)]) who.push_back(k);
+    if (!who.empty()) {
+        const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
+        const std::vector<Variant> pairs = pair_variants(singles);
+        // Every single mistake against every image that failed.
+        std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
+        std::vector<std::vector<int64_t>> single_outside(singles.size(), std::vector<int64_t>(who.size()));
+        parallel_for(int(singles.size()), threads, [&](int v, int) {
+            const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding);
+            for (size_t w = 0; w < who.size(); ++w)
+                single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared, &single_outside[size_t(v)][w]);
+        });
+        // Pairs only for an image its best single mistake leaves more than float slack of
+        // error in (kBandSlack: an exact render of one mistake has none), and among those
+        // only the pairs holding one of that image's two best single mistakes: a pair that
+        // explains twice as well as every single one contains a good single one in practice,
+        // and a class of single mistakes then costs no pair renders at all.
+        std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
+        std::vector<std::vector<int64_t>> pair_outside(who.size(), std::vector<int64_t>(pairs.size(), -1));
+        std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
+        for (size_t w = 0; w < who.size(); ++w) {
+            std::vector<size_t> order(singles.size());
+            for (size_t v = 0; v < order.size(); ++v) order[v] = v;
+            std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return single_errors[x][w] < single_errors[y][w]; });
+            if (order.empty() || single_errors[order[0]][w] <= kBandSlack) continue;
+            for (size_t p = 0; p < pairs.size(); ++p)
+                for (size_t t = 0; t < 2 && t < order.size(); ++t)
+                    if ((pairs[p].mistakes.set & singles[order[t]].mistakes.set) == singles[order[t]].mistakes.set &&
+                        (singles[order[t]].list[0] != Mistake::shininess_scaled ||
+                         pairs[p].mistakes.shininess_factor == singles[order[t]].mistakes.shininess_factor)) {
+                        wanted[p].push_back(w);
+                        break;
+                    }
+        }
+        std::vector<size_t> needed;
+        for (size_t p = 0; p < pairs.size(); ++p)
+            if (!wanted[p].empty()) needed.push_back(p);
+        lap("singles");
+        parallel_for(int(needed.size()), threads, [&](int k, int) {
+            const size_t p = needed[size_t(k)];
+            const Band band = variant_band(scene.scene, pairs[p], a.encoding);
+            for (size_t w : wanted[p])
+                pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
+        });
+        const double tolerance = overall_tolerance(a.rubric);
+        // The absolute test, against the best variant's band built as the correct render's.
+        // Its 1-sample band (ranked on above) is contained in that one, so a share within the
+        // tolerance there already passes: the full band is rendered only for the images it
+        // does not settle, once per variant.
+        std::vector<size_t> unsettled;
+        std::vector<std::string> full_labels;
+        std::vector<Mistakes> full_mistakes;
+        for (size_t w = 0; w < who.size(); ++w) {
+            std::vector<double> se;
+            for (size_t v = 0; v < singles.size(); ++v) se.push_back(single_errors[v][w]);
+            const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
+            Diagnosis d = diagnose(e0, singles, se, pairs, pair_errors[w]);
+            int64_t outside = -1;
+            for (size_t v = 0; v < singles.size() && outside < 0; ++v)
+                if (singles[v].label == d.best_label) outside = single_outside[v][w];
+            for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
+                if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
+            if (!d.best.empty() && outside >= 0) {
+                const double share = outside_share(outside, ref.compared_pixels);
+                if (within_overall(share, tolerance)) {
+                    explain(d, share, tolerance);
+                } else {
+                    unsettled.push_back(w);
+                    if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
+                        full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
+                }
+            }
+            cls.students[size_t(who[w])].scenes[si].diagnosis = std::move(d);
+        }
+        std::vector<Band> full(full_labels.size());
+        parallel_for(int(full_labels.size()), threads,
+                     [&](int k, int) { full[size_t(k)] = tolerance_band(scene, full_mistakes[size_t(k)], a.encoding); });
+        for (size_t w : unsettled) {
+            Diagnosis& d = *cls.students[size_t(who[w])].scenes[si].diagnosis;
+            const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
+            const int64_t outside = count_outside_band(*pending[size_t(who[w])], full[k], ref.compared);
+            explain(d, outside_share(outside, ref.compared_pixels), tolerance);
+        }
+    }
+}
 }  // namespace
 
 Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options) {
@@ -205,94 +297,7 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
         lap("students");
         for (const std::string& e : write_errors)
             if (!e.empty()) return Error{e};
-        // Diagnosis: the variants are rendered once for the scene, each compared with every
-        // image that failed a criterion.
-        std::vector<int> who;
-        for (int k = 0; k < n; ++k)
-            if (pending[size_t(k)]) who.push_back(k);
-        if (!who.empty()) {
-            const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
-            const std::vector<Variant> pairs = pair_variants(singles);
-            // Every single mistake against every image that failed.
-            std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
-            std::vector<std::vector<int64_t>> single_outside(singles.size(), std::vector<int64_t>(who.size()));
-            parallel_for(int(singles.size()), threads, [&](int v, int) {
-                const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding);
-                for (size_t w = 0; w < who.size(); ++w)
-                    single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared, &single_outside[size_t(v)][w]);
-            });
-            // Pairs only for an image its best single mistake leaves more than float slack of
-            // error in (kBandSlack: an exact render of one mistake has none), and among those
-            // only the pairs holding one of that image's two best single mistakes: a pair that
-            // explains twice as well as every single one contains a good single one in practice,
-            // and a class of single mistakes then costs no pair renders at all.
-            std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
-            std::vector<std::vector<int64_t>> pair_outside(who.size(), std::vector<int64_t>(pairs.size(), -1));
-            std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
-            for (size_t w = 0; w < who.size(); ++w) {
-                std::vector<size_t> order(singles.size());
-                for (size_t v = 0; v < order.size(); ++v) order[v] = v;
-                std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return single_errors[x][w] < single_errors[y][w]; });
-                if (order.empty() || single_errors[order[0]][w] <= kBandSlack) continue;
-                for (size_t p = 0; p < pairs.size(); ++p)
-                    for (size_t t = 0; t < 2 && t < order.size(); ++t)
-                        if ((pairs[p].mistakes.set & singles[order[t]].mistakes.set) == singles[order[t]].mistakes.set &&
-                            (singles[order[t]].list[0] != Mistake::shininess_scaled ||
-                             pairs[p].mistakes.shininess_factor == singles[order[t]].mistakes.shininess_factor)) {
-                            wanted[p].push_back(w);
-                            break;
-                        }
-            }
-            std::vector<size_t> needed;
-            for (size_t p = 0; p < pairs.size(); ++p)
-                if (!wanted[p].empty()) needed.push_back(p);
-            lap("singles");
-            parallel_for(int(needed.size()), threads, [&](int k, int) {
-                const size_t p = needed[size_t(k)];
-                const Band band = variant_band(scene.scene, pairs[p], a.encoding);
-                for (size_t w : wanted[p])
-                    pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
-            });
-            const double tolerance = overall_tolerance(a.rubric);
-            // The absolute test, against the best variant's band built as the correct render's.
-            // Its 1-sample band (ranked on above) is contained in that one, so a share within the
-            // tolerance there already passes: the full band is rendered only for the images it
-            // does not settle, once per variant.
-            std::vector<size_t> unsettled;
-            std::vector<std::string> full_labels;
-            std::vector<Mistakes> full_mistakes;
-            for (size_t w = 0; w < who.size(); ++w) {
-                std::vector<double> se;
-                for (size_t v = 0; v < singles.size(); ++v) se.push_back(single_errors[v][w]);
-                const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
-                Diagnosis d = diagnose(e0, singles, se, pairs, pair_errors[w]);
-                int64_t outside = -1;
-                for (size_t v = 0; v < singles.size() && outside < 0; ++v)
-                    if (singles[v].label == d.best_label) outside = single_outside[v][w];
-                for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
-                    if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
-                if (!d.best.empty() && outside >= 0) {
-                    const double share = outside_share(outside, ref.compared_pixels);
-                    if (within_overall(share, tolerance)) {
-                        explain(d, share, tolerance);
-                    } else {
-                        unsettled.push_back(w);
-                        if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
-                            full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
-                    }
-                }
-                cls.students[size_t(who[w])].scenes[si].diagnosis = std::move(d);
-            }
-            std::vector<Band> full(full_labels.size());
-            parallel_for(int(full_labels.size()), threads,
-                         [&](int k, int) { full[size_t(k)] = tolerance_band(scene, full_mistakes[size_t(k)], a.encoding); });
-            for (size_t w : unsettled) {
-                Diagnosis& d = *cls.students[size_t(who[w])].scenes[si].diagnosis;
-                const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
-                const int64_t outside = count_outside_band(*pending[size_t(who[w])], full[k], ref.compared);
-                explain(d, outside_share(outside, ref.compared_pixels), tolerance);
-            }
-        }
+        diagnose_scene(a, scene, ref, si, pending, threads, cls, lap);
         lap("pairs");
         for (int k = 0; k < n; ++k) {
             SceneGrade& g = cls.students[size_t(k)].scenes[si];
