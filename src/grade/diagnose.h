@@ -36,9 +36,10 @@ Band variant_band(const Scene& scene, const Variant& v, Encoding encoding);
 // those pixels lie outside the band at all (count_outside_band's figure, from the same pass).
 double band_error(const Image& student, const Band& band, const Image& compared, int64_t* outside = nullptr);
 
-// A variant explains an image "clearly better" when its band error, plus kErrorFloor, is at most
-// half the correct render's: the image is twice as far from the correct render as from the
-// variant. The bands already hold quantisation and float slack, so what lies outside them is
+// The relative margin: a variant is "clearly nearer" than the correct render when its band
+// error, plus kErrorFloor, is at most half the correct render's: the image is twice as far
+// from the correct render as from the variant. Necessary for a name, not sufficient: an image
+// far from every variant is still nearer one of them (explain() adds the absolute test). The bands already hold quantisation and float slack, so what lies outside them is
 // signal; kErrorFloor (float rounding of the squares' mean) only keeps 0 / 0 out of the ratio.
 // The diagnosis runs only for an image that failed a criterion, so a ratio of two tiny errors
 // is never the only evidence that something is wrong.
