@@ -165,10 +165,9 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
                 if (singles[v].label == d.best_label) outside = single_outside[v][w];
             for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
                 if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
-            if (!d.best.empty() && outside >= 0) {
-                const double share = outside_share(outside, ref.compared_pixels);
-                if (within_overall(share, tolerance)) {
-                    explain(d, share, tolerance);
+            if (!d.best.empty()) {
+                if (outside >= 0 && within_overall(outside_share(outside, ref.compared_pixels), tolerance)) {
+                    explain(d, outside_share(outside, ref.compared_pixels), tolerance);
                 } else {
                     unsettled.push_back(w);
                     if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
