@@ -316,7 +316,10 @@ CriterionResult falloff(Student& st, CriterionResult r) {
             if (wide.exponent_determined) m = wide;
         }
         if (!m.exponent_determined) {
-            cannot(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone: " + m.exponent_reason);
+            const std::string why = by_reference && std::isfinite(m.exponent_se)
+                                        ? fmt("the exponent's uncertainty %.3g exceeds half the tolerance (%.3g)", m.exponent_se, r.tolerance / 2)
+                                        : "over the " + std::to_string(bins.size()) + " bins of these pixels by n.l, " + m.exponent_reason;
+            cannot(light_label(scene, i) + ", on the " + std::to_string(samples.size()) + " pixels lit by it alone: " + why);
             continue;
         }
         const double off = std::abs(m.exponent - 1);
