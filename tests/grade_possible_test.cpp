@@ -1,6 +1,7 @@
 // The possible points of a scene are the scene's, not the student's: every student of an
 // assignment has the same possible total, whatever their image (correct, supersampled, every
-// catalogue mistake, black, white, noise, the highlight removed, NaN pixels, a missing file),
+// catalogue mistake, black, white, noise, the highlight removed or moved to the rim of the disc
+// it is measured in, NaN pixels, a missing file),
 // and a criterion phongref's render can be measured on is never taken out of a broken image's
 // total but failed with the reason. Not for: the scores themselves (tests/grade_test.cpp).
 #include <gtest/gtest.h>
@@ -36,6 +37,24 @@ Image without_highlights(const Scene& scene) {
     Scene s = scene;
     for (Material& m : s.materials) m.ks = {0, 0, 0};
     return render(s).color;
+}
+
+// The scene with its highlights moved right by `dx` pixels: phongref's ambient and diffuse passes
+// plus its specular pass shifted, so a highlight can be put at the rim of the disc it is looked
+// for in (cut) or out of it (missing).
+Image highlights_moved(const Scene& scene, int dx) {
+    RenderOptions o;
+    o.passes = true;
+    const RenderResult r = render(scene, o);
+    Image out = r.color;
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x)
+            for (int c = 0; c < 3; ++c) {
+                const int from = x - dx;
+                const float sp = from >= 0 && from < out.width() ? r.passes.specular.at(from, y, c) : 0.0f;
+                out.at(x, y, c) = r.passes.ambient.at(x, y, c) + r.passes.diffuse.at(x, y, c) + sp;
+            }
+    return out;
 }
 
 // Every student's possible total equals the correct student's, scene by scene; and where the
@@ -86,6 +105,10 @@ TEST(GradePossible, EveryStudentOfThePngExampleHasTheSamePossibleTotal) {
         write_file(dir + "/noise/" + s.image, noise);
         write_file(dir + "/no-highlight/" + s.image, without_highlights(s.scene));
         if (s.name != "floor") write_file(dir + "/missing-floor/" + s.image, render(s.scene).color);
+        // The first highlight's peak moved to 2 px inside its disc's rim: its core reaches the rim.
+        const SceneReference ref = make_reference(s, a.encoding, a.rubric);
+        const int dx = ref.highlights.empty() ? 0 : int(ref.highlights[0].radius) - 2;
+        write_file(dir + "/highlight-at-rim/" + s.image, highlights_moved(s.scene, dx));
         for (Mistake m : kAllMistakes) {
             RenderOptions o;
             o.mistakes.add(m);
@@ -113,6 +136,13 @@ TEST(GradePossible, EveryStudentOfThePngExampleHasTheSamePossibleTotal) {
             EXPECT_NE(r.reason.find("no highlight"), std::string::npos) << none.scenes[k].scene << ": " << r.reason;
         }
     EXPECT_GT(sized, 0);  // the example measures some highlight's width (sphere, two_lights)
+    // A highlight at the rim of its disc cannot have its width measured: that fails too.
+    int cut = 0;
+    for (const SceneGrade& g : find_student(*c, "highlight-at-rim")->scenes)
+        for (const CriterionResult& r : g.criteria)
+            cut += r.kind == CriterionKind::highlight_size && r.verdict == Verdict::fail &&
+                   r.reason.find("reaches within 1 px of a silhouette") != std::string::npos;
+    EXPECT_GT(cut, 0);
     // A correct student can be measured on everything the scene can: nothing failed that way.
     EXPECT_EQ(failed_as_unmeasurable(*find_student(*c, "correct")), 0);
     EXPECT_EQ(failed_as_unmeasurable(*find_student(*c, "aa4")), 0);
