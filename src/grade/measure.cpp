@@ -1242,8 +1242,11 @@ CriterionResult measure_one(Student& st, const Criterion& criterion) {
     if (own && r.verdict == Verdict::not_measurable) {
         // phongref's render can be measured here: the student's image is what prevents it.
         r.verdict = Verdict::fail;
-        r.reason = "phongref's render can be measured here but your image cannot: " + r.reason;
+        r.reason = unmeasurable_on_image(r.reason);
     }
+    // The report's criterion table shows a failure's detail: a failure without a figure of its
+    // own (an image that could not be measured) shows its reason there.
+    if (r.verdict == Verdict::fail && r.detail.empty()) r.detail = r.reason;
     r.score = r.verdict == Verdict::pass ? r.points : 0;
     return r;
 }
