@@ -4,6 +4,7 @@
 // faults_output_test.cpp.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -106,22 +107,45 @@ std::string many_materials(size_t n) {
     return text + "}, \"objects\": [{\"type\": \"sphere\", \"material\": \"m" + std::to_string(n - 1) + "\"}]}";
 }
 
-double load_seconds(const std::string& text) {
-    const auto start = std::chrono::steady_clock::now();
+// CPU seconds this thread spent in f: time the machine's other processes take is not counted,
+// so two measurements in one process compare the work done, not the load on the machine.
+template <class F>
+double thread_cpu_seconds(F&& f) {
+    timespec a{}, b{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    f();
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    return double(b.tv_sec - a.tv_sec) + 1e-9 * double(b.tv_nsec - a.tv_nsec);
+}
+
+// The least CPU time of each of two jobs over `rounds` rounds, the jobs taking turns (a and b
+// alternate, so a slow spell of the machine - caches taken by others, a lower clock - falls on
+// both), as {a, b}. The least, because noise only ever adds time.
+template <class A, class B>
+std::pair<double, double> least_cpu_seconds(int rounds, A&& a, B&& b) {
+    double ta = 1e300, tb = 1e300;
+    for (int r = 0; r < rounds; ++r) {
+        ta = std::min(ta, thread_cpu_seconds(a));
+        tb = std::min(tb, thread_cpu_seconds(b));
+    }
+    return {ta, tb};
+}
+
+void expect_loads(const std::string& text) {
     auto s = load_scene_text(text, "many.json", ".");
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_TRUE(s) << s.error().message;
-    return t;
 }
 
 TEST(FaultsLoad, SiblingKeysLoadInLinearTime) {
-    // 20k took 2.2 s and 80k 55 s with the quadratic check (issue 13). Linear: 200k materials
-    // take ~10x the time of 20k; 40x allows for a loaded machine's noise without admitting the
-    // 100x a quadratic check would take.
-    const double small = load_seconds(many_materials(20000));
-    const double large = load_seconds(many_materials(200000));
-    EXPECT_LT(large, 40 * std::max(small, 0.005)) << "20k: " << small << " s, 200k: " << large << " s";
-    // The speed goal itself (10^6 materials) is bench/load_bench.cpp's, not a test's.
+    // 20k took 2.2 s and 80k 55 s with the quadratic check (issue 13). Ten times the materials:
+    // linear work is 10x (12x with the sort by name, n log n), quadratic 100x. The two loads are
+    // measured in CPU time of this thread, in turns, least of 5 (least_cpu_seconds), so the ratio
+    // is the work's, whatever the machine's speed or load; 40x lies between 12x and 100x with
+    // room on both sides (cache misses grow a little with the larger document). The speed goal
+    // itself (10^6 materials) is bench/load_bench.cpp's, not a test's.
+    const std::string small_text = many_materials(20000), large_text = many_materials(200000);
+    const auto [small, large] = least_cpu_seconds(5, [&] { expect_loads(small_text); }, [&] { expect_loads(large_text); });
+    EXPECT_LT(large, 40 * small) << "20k: " << small << " s, 200k: " << large << " s (CPU)";
 }
 
 TEST(FaultsLoad, DuplicateKeysStillFoundWithEscapedPointer) {
@@ -290,14 +314,23 @@ TEST(FaultsLoad, GeneratedMaterialsReadAsWritten) {
 TEST(FaultsLoad, LongUnknownNameIsAnsweredQuickly) {
     json s = base_scene();
     for (int i = 0; i < 2000; ++i) s["materials"]["m" + std::to_string(i) + std::string(100, 'a')] = json::object();
+    // The calibration: the same document but for the object's material, a known name, with the
+    // long name elsewhere (the object's name), so that both parse the same bytes.
+    json known = s;
+    known["objects"][0]["name"] = std::string(100000, 'a');
+    known["objects"][0]["material"] = "m0" + std::string(100, 'a');
     s["objects"][0]["material"] = std::string(100000, 'a');
-    const auto start = std::chrono::steady_clock::now();
-    auto r = load_scene_text(s.dump(), "long.json", ".");
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const std::string text = s.dump(), known_text = known.dump();
+    Expected<Scene> r = Error{"not loaded"};
+    const auto [unknown, loaded] = least_cpu_seconds(
+        3, [&] { r = load_scene_text(text, "long.json", "."); }, [&] { expect_loads(known_text); });
     ASSERT_FALSE(r);
-    // 18.7 s against one candidate before (issue 13); a bounded comparison takes milliseconds,
-    // so 1 s says "bounded" with room for a slow machine.
-    EXPECT_LT(t, 1.0);
+    // 18.7 s against ~10 ms of parsing before (issue 13): comparing the name with each of the
+    // 2000 candidates letter by letter is ~2e10 steps. Bounded, answering costs about what
+    // parsing does; 10x the CPU time of the same document with a known name (measured in turns,
+    // least_cpu_seconds) says "bounded" whatever the machine, and the quadratic search is
+    // ~1000x.
+    EXPECT_LT(unknown, 10 * loaded) << "unknown name: " << unknown << " s, known name: " << loaded << " s (CPU)";
     // The message quotes at most kMaxQuotedBytes (120) of the name and lists at most 12
     // candidates of at most 120 bytes each: below 2000 bytes.
     EXPECT_LT(r.error().message.size(), 2000u) << r.error().message.size();

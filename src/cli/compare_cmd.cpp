@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "compare/verdict.h"
 #include "grade/measure.h"
@@ -52,6 +53,9 @@ Expected<Image> load_side(const std::string& path, bool linear_png) {
 }
 
 int run_compare(CompareCommand cmd) {
+    std::vector<NamedFile> inputs = scene_inputs(cmd.a, "input A");
+    for (const NamedFile& f : scene_inputs(cmd.b, "input B")) inputs.push_back(f);
+    if (!cmd.diff.empty() && !outputs_spare_inputs("compare", {{"--diff", cmd.diff}}, inputs)) return kUsage;
     if (cmd.hard_fail >= 0) cmd.t.hard_fail = cmd.hard_fail;
     if (cmd.hard_warn >= 0) cmd.t.hard_warn = cmd.hard_warn;
     auto a = load_side(cmd.a, cmd.linear);
@@ -132,17 +136,17 @@ void add_compare_command(CLI::App& app, Action& action) {
     sub->add_option("a", cmd->a, "Reference: an image or a scene file")->required();
     sub->add_option("b", cmd->b, "The image to judge (or a scene file)")->required();
     sub->add_flag("--linear", cmd->linear, "PNG values are linear (default: sRGB-encoded, decoded before comparing)");
-    auto non_negative = CLI::Range(0.0, 1e30);
+    const CLI::Validator non_negative = number_in(0, 1e30);
     sub->add_option("--fail", cmd->t.fail, "A pixel fails when a channel differs by more than this")->check(non_negative)->capture_default_str();
     sub->add_option("--failpercent", cmd->t.fail_percent, "Failure when more than this percent of pixels fail")
-        ->check(CLI::Range(0.0, 100.0))->capture_default_str();
+        ->check(number_in(0, 100))->capture_default_str();
     sub->add_option("--hardfail", cmd->hard_fail, "Failure when any pixel differs by more than this")->check(non_negative);
     sub->add_option("--warn", cmd->t.warn, "A pixel warns when a channel differs by more than this")->check(non_negative)->capture_default_str();
     sub->add_option("--warnpercent", cmd->t.warn_percent, "Warning when more than this percent of pixels warn")
-        ->check(CLI::Range(0.0, 100.0))->capture_default_str();
+        ->check(number_in(0, 100))->capture_default_str();
     sub->add_option("--hardwarn", cmd->hard_warn, "Warning when any pixel differs by more than this")->check(non_negative);
     sub->add_option("--diff", cmd->diff, "Write a heat map of |A - B| (PNG)");
-    sub->add_option("--diff-scale", cmd->diff_scale, "Heat map: white at |difference| = 1 / this")->check(CLI::Range(1e-6, 1e9))->capture_default_str();
+    sub->add_option("--diff-scale", cmd->diff_scale, "Heat map: white at |difference| = 1 / this")->check(number_in(1e-6, 1e9))->capture_default_str();
     sub->add_flag("--json", cmd->json, "Print the report as JSON");
     sub->callback([cmd, &action] { action = [cmd] { return run_compare(*cmd); }; });
 }

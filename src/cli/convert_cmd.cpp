@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "blender/blender_export.h"
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "gltf/gltf_export.h"
 #include "obj/obj_export.h"
@@ -36,6 +37,20 @@ std::string target_of(const std::string& output) {
     return "";
 }
 
+// The files a conversion to target writes (a .gltf's buffer and OBJ's MTL and sidecar beside
+// the output, as the exporters name them), for the check against the inputs. POV-Ray's further
+// passes, <stem>.<pass>.pov, are named only by the export.
+std::vector<NamedFile> convert_outputs(const std::string& output, const std::string& target) {
+    std::vector<NamedFile> files = {{"the output", output}};
+    const fs::path stem = fs::path(output).replace_extension();
+    if (target == "gltf") files.push_back({"the output's buffer", stem.string() + ".bin"});
+    if (target == "obj") {
+        files.push_back({"the output's MTL file", stem.string() + ".mtl"});
+        files.push_back({"the output's sidecar", stem.string() + ".scene.json"});
+    }
+    return files;
+}
+
 int report_warnings(const std::vector<std::string>& warnings) {
     for (const std::string& w : warnings) {
         if (import_options().strict) {
@@ -54,6 +69,7 @@ int run_convert(const ConvertCommand& cmd) {
                      "' (.json, .gltf, .glb, .obj, .pov, .py); give --to");
         return kUsage;
     }
+    if (!outputs_spare_inputs("convert", convert_outputs(cmd.output, target), scene_inputs(cmd.input))) return kUsage;
     auto scene = load_scene_or_report(cmd.input);
     if (!scene) return kBadInput;
     std::vector<std::string> files, warnings;

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "crossval/blender_adapter.h"
@@ -106,6 +107,28 @@ Expected<bool> write_run(const std::string& dir, const nlohmann::json& doc) {
     return write_index_html(dir, &doc, nullptr);
 }
 
+// Whether no scene file is a file the run writes: --out's crossval.json and index.html, a
+// generated scene's kept copy, or anything inside a scene's folder (its images, heat maps and
+// renderer files). Prints one line otherwise.
+bool run_spares_inputs(const CrossvalCommand& cmd, const std::vector<Planned>& planned) {
+    const fs::path out(cmd.out_dir);
+    std::vector<NamedFile> inputs, outputs = {{"--out's", (out / "crossval.json").string()}, {"--out's", (out / "index.html").string()}};
+    for (const Planned& p : planned) {
+        if (!p.path.empty())
+            for (const NamedFile& f : scene_inputs(p.path)) inputs.push_back(f);
+        else outputs.push_back({"--out's kept failure", (out / "failed" / (p.name + ".json")).string()});
+    }
+    if (!outputs_spare_inputs("crossval", outputs, inputs)) return false;
+    for (const Planned& p : planned)
+        for (const NamedFile& in : inputs)
+            if (is_inside_folder(in.path, (out / p.name).string())) {
+                report_error("crossval: " + in.what + " " + in.path + " lies in " + (out / p.name).string() +
+                             ", which the run writes into; refusing to overwrite an input");
+                return false;
+            }
+    return true;
+}
+
 int run_crossval(const CrossvalCommand& cmd) {
     const auto wall_start = std::chrono::steady_clock::now();
     if (cmd.scenes.empty() && cmd.random == 0) {
@@ -161,6 +184,7 @@ int run_crossval(const CrossvalCommand& cmd) {
         const std::string name = "random-s" + std::to_string(*seed) + "-" + std::to_string(i);
         planned.push_back({name, name, "", i});
     }
+    if (!cmd.out_dir.empty() && !run_spares_inputs(cmd, planned)) return kUsage;
     nlohmann::json run = {{"phongref_version", PHONGREF_VERSION}, {"renderers", renderers}};
     run["scenes"] = nlohmann::json::array();
     for (size_t i = 0; i < planned.size(); ++i)
@@ -445,23 +469,10 @@ void add_crossval_command(CLI::App& app, Action& action) {
         ->excludes(exact);
     sub->add_option("--samples", cmd->samples, "Blender: Cycles samples per pixel")->check(CLI::Range(1, 4096));
     sub->add_option("--threads", cmd->threads, "Render threads (0: all cores)")->check(CLI::Range(0, 256));
-    // A Range check alone lets NaN through (every comparison with it is false), and NaN would
-    // switch the time limit off.
+    // number_in, not CLI::Range: a Range check lets NaN through, and NaN would switch the time
+    // limit off.
     sub->add_option("--timeout", cmd->timeout, "Seconds allowed per external render of one scene, in [0.001, 86400]")
-        ->check(CLI::Validator(
-            [](std::string& s) -> std::string {
-                double v = 0;
-                try {
-                    size_t used = 0;
-                    v = std::stod(s, &used);
-                    if (used != s.size()) return "'" + s + "' is not a number";
-                } catch (const std::exception&) {
-                    return "'" + s + "' is not a number";
-                }
-                if (!(v >= 1e-3 && v <= 86400)) return "must be a number of seconds in [0.001, 86400], not " + s;
-                return "";
-            },
-            "SECONDS in [0.001, 86400]"))
+        ->check(number_in(0.001, 86400))
         ->capture_default_str();
     sub->add_flag("--json", cmd->json, "Print only the merged JSON report (no progress, no table)");
     sub->add_flag("--quiet", cmd->quiet, "Print only the summary table (no progress)");

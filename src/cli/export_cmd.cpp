@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "blender/blender_export.h"
 #include "povray/povray_export.h"
@@ -60,6 +61,7 @@ int run_export(const ExportCommand& cmd) {
         report_error("--exact applies to --to blender only");
         return kUsage;
     }
+    if (!outputs_spare_inputs("export", {{"-o", cmd.output}}, scene_inputs(cmd.scene))) return kUsage;
     auto scene = load_scene_or_report(cmd.scene);
     if (!scene) return kBadInput;
     return cmd.target == "povray" ? export_povray_file(cmd, scene.value()) : export_blender_file(cmd, scene.value());

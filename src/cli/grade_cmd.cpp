@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "grade/grade_report.h"
@@ -47,6 +48,31 @@ void print_summary(const nlohmann::json& doc) {
     }
 }
 
+// Whether the reports leave the inputs alone: --out is not the submissions folder or inside it
+// (its images/ and students/ would be read as students), and no report file is the assignment
+// or one of its scenes. Prints one line otherwise.
+bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
+    if (is_inside_folder(cmd.out_dir, cmd.submissions)) {
+        report_error("grade: --out " + cmd.out_dir + " lies in the submissions folder " + cmd.submissions +
+                     "; refusing to write the reports among the students' folders");
+        return false;
+    }
+    const fs::path out(cmd.out_dir);
+    std::vector<NamedFile> inputs = {{"the assignment", a.path}}, outputs;
+    for (const AssignmentScene& s : a.scenes)
+        for (const NamedFile& f : scene_inputs(s.file, "the scene file of '" + s.name + "'")) inputs.push_back(f);
+    for (const char* name : {"grades.json", "gradebook.csv", "index.html"}) outputs.push_back({"--out's", (out / name).string()});
+    if (!outputs_spare_inputs("grade", outputs, inputs)) return false;
+    for (const NamedFile& in : inputs)
+        for (const char* folder : {"images", "students"})
+            if (is_inside_folder(in.path, (out / folder).string())) {
+                report_error("grade: " + in.what + " " + in.path + " lies in " + (out / folder).string() +
+                             ", which grading writes into; refusing to overwrite an input");
+                return false;
+            }
+    return true;
+}
+
 int run_grade(const GradeCommand& cmd) {
     std::pair<long, long> shard{1, 1};
     if (!cmd.shard.empty()) {
@@ -67,6 +93,7 @@ int run_grade(const GradeCommand& cmd) {
         report_error(cmd.submissions + ": not a folder of student folders");
         return kBadInput;
     }
+    if (!grading_spares_inputs(cmd, *a)) return kUsage;
     std::optional<Progress> progress;  // sized when grade_class has listed this shard's students
     GradeOptions o;
     o.threads = cmd.threads;

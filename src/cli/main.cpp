@@ -76,6 +76,11 @@ int main(int argc, char** argv) {
         "phongref: the reference renderer for the classic Phong / Blinn-Phong local illumination model.\n"
         "Run with no arguments to render the embedded default scene to phongref-default.png."};
     app.require_subcommand(0, 1);
+    // CLI11's message is the error and a second line "Run with --help for more information":
+    // every bad command line gets one line, escaped, as every other error does.
+    app.failure_message([](const CLI::App*, const CLI::Error& e) {
+        return "phongref: " + phongref::escape_input(e.what()) + " (see --help)\n";
+    });
     app.fallthrough();  // the scene-reading options may follow the subcommand
     add_import_options(app);
     app.set_version_flag("--version", "phongref 0.1.0");

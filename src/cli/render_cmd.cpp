@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "image/image.h"
 #include "raster/render.h"
@@ -69,12 +70,22 @@ bool has_extension(const std::string& path, const char* ext) {
     return e == ext;
 }
 
-// Whether two names reach one file (the same path, a hard link, a symlink to it); a file that
-// does not exist yet cannot be the input.
-bool same_file(const std::string& a, const std::string& b) {
-    std::error_code ec;
-    if (std::filesystem::equivalent(a, b, ec)) return true;
-    return std::filesystem::weakly_canonical(a, ec) == std::filesystem::weakly_canonical(b, ec) && !ec;
+// The passes' file stems in the order write_passes writes them, with per-light passes for
+// `lights` lights (0: none).
+std::vector<std::string> pass_names(size_t lights) {
+    std::vector<std::string> names = {"ambient", "diffuse", "specular", "normal", "depth", "coverage"};
+    for (size_t i = 0; i < lights; ++i)
+        for (const char* kind : {"diffuse_light", "specular_light", "lambert_light"}) names.push_back(kind + std::to_string(i));
+    return names;
+}
+
+// Every file the render writes, for the check against its inputs.
+std::vector<NamedFile> render_outputs(const RenderCommand& cmd, size_t lights) {
+    std::vector<NamedFile> outputs = {{"-o", cmd.output}};
+    if (!cmd.passes_dir.empty())
+        for (const std::string& name : pass_names(cmd.per_light ? lights : 0))
+            outputs.push_back({"--passes", (std::filesystem::path(cmd.passes_dir) / (name + ".exr")).string()});
+    return outputs;
 }
 
 // Writes the passes as linear float EXR files into dir (docs/cli.md lists the names).
@@ -85,16 +96,12 @@ int write_passes(const RenderPasses& p, const std::string& dir) {
         report_error(dir + ": cannot create the passes folder: " + ec.message());
         return kRuntime;
     }
-    std::vector<std::pair<std::string, const Image*>> files = {
-        {"ambient", &p.ambient}, {"diffuse", &p.diffuse}, {"specular", &p.specular},
-        {"normal", &p.normal},   {"depth", &p.depth},     {"coverage", &p.coverage}};
-    for (size_t i = 0; i < p.diffuse_light.size(); ++i) {
-        files.push_back({"diffuse_light" + std::to_string(i), &p.diffuse_light[i]});
-        files.push_back({"specular_light" + std::to_string(i), &p.specular_light[i]});
-        files.push_back({"lambert_light" + std::to_string(i), &p.lambert_light[i]});
-    }
-    for (const auto& [name, image] : files) {
-        auto written = write_image((std::filesystem::path(dir) / (name + ".exr")).string(), *image);
+    const std::vector<std::string> names = pass_names(p.diffuse_light.size());
+    std::vector<const Image*> images = {&p.ambient, &p.diffuse, &p.specular, &p.normal, &p.depth, &p.coverage};
+    for (size_t i = 0; i < p.diffuse_light.size(); ++i)
+        images.insert(images.end(), {&p.diffuse_light[i], &p.specular_light[i], &p.lambert_light[i]});
+    for (size_t k = 0; k < names.size(); ++k) {
+        auto written = write_image((std::filesystem::path(dir) / (names[k] + ".exr")).string(), *images[k]);
         if (!written) {
             report_error(written.error().message);
             return kRuntime;
@@ -209,7 +216,9 @@ void add_render_command(CLI::App& app, Action& action) {
         ->expected(1)
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     CLI::Option* factor_option = sub->add_option("--shininess-factor", cmd->shininess_factor,
-                                                 "With --mistake shininess-scaled: the factor on every shininess");
+                                                 "With --mistake shininess-scaled: the factor on every shininess")
+                                      // 1e12: the scene loader's bound on any number it reads
+                                      ->check(number_in(0, 1e12));
     sub->add_flag("-q,--quiet", cmd->quiet, "Print nothing on success");
     sub->callback([cmd, factor_option, &action] {
         action = [cmd, factor_option] {
@@ -217,19 +226,22 @@ void add_render_command(CLI::App& app, Action& action) {
                 report_error(cmd->output + ": output must end in .png or .exr");
                 return int(kUsage);
             }
-            if (!cmd->scene.empty() && same_file(cmd->scene, cmd->output)) {
-                report_error(cmd->output + ": -o names the scene file itself; refusing to overwrite the input");
-                return int(kUsage);
-            }
             if (cmd->per_light && cmd->passes_dir.empty()) {
                 report_error("--per-light needs --passes DIR");
                 return int(kUsage);
             }
+            // Before loading, -o and the passes every render writes; the per-light passes are
+            // named after the scene's lights, so they are checked once it is loaded.
+            if (!cmd->scene.empty() && !outputs_spare_inputs("render", render_outputs(*cmd, 0), scene_inputs(cmd->scene)))
+                return int(kUsage);
             cmd->shininess_factor_given = factor_option->count() > 0;
             if (!parse_mistakes(*cmd)) return int(kUsage);
             Expected<Scene> scene = cmd->scene.empty() ? load_scene_text(default_scene_json(), "<default scene>", ".")
                                                        : load_scene_or_report(cmd->scene);
             if (!scene) return int(kBadInput);
+            if (!cmd->scene.empty() && cmd->per_light && !outputs_spare_inputs("render", render_outputs(*cmd, scene->lights.size()),
+                                                             scene_inputs(cmd->scene)))
+                return int(kUsage);
             if (cmd->scene.empty()) cmd->scene = "<default scene>";
             return run_render(*cmd, scene.value());
         };

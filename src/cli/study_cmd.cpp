@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "study/study_output.h"
 #include "study/study_run.h"
@@ -67,6 +68,17 @@ int run_study(StudyCommand& cmd) {
         !valid_list(range.cycles_samples, 1, 4096, "--samples") || !valid_list(range.cycles_segments, 3, 4096, "--cycles-segments") ||
         !valid_list(range.povray_method1, 1, 9, "--povray-method1") || !valid_list(range.povray_method2, 1, 9, "--povray-method2"))
         return kUsage;
+    {
+        // study.csv, study.json, index.html and one <stem>.svg a scene (study_output.h).
+        const std::filesystem::path out(cmd.out);
+        std::vector<NamedFile> inputs, outputs;
+        for (const char* name : {"study.csv", "study.json", "index.html"}) outputs.push_back({"--out's", (out / name).string()});
+        for (const std::string& path : cmd.scenes) {
+            for (const NamedFile& f : scene_inputs(path)) inputs.push_back(f);
+            outputs.push_back({"--out's", (out / (std::filesystem::path(path).stem().string() + ".svg")).string()});
+        }
+        if (!outputs_spare_inputs("study", outputs, inputs)) return kUsage;
+    }
     const int64_t limit = cmd.memory_gib > 0 ? int64_t(cmd.memory_gib * double(int64_t(1) << 30)) : physical_memory_bytes();
 
     // Everything is checked before anything renders: a bad file, a scene without a reference or
@@ -195,8 +207,8 @@ void add_study_command(CLI::App& app, Action& action) {
         ->check(CLI::Range(2, 64));
     sub->add_option("--repeats", cmd->repeats, "Timed runs per point, median taken (default 3; --quick 1)")->check(CLI::Range(1, 100));
     sub->add_option("--threads", cmd->threads, "phongref render threads (0: all cores)")->check(CLI::Range(0, 256));
-    sub->add_option("--timeout", cmd->timeout, "Seconds allowed per external process")->check(CLI::Range(0.001, 86400.0));
-    sub->add_option("--max-memory", cmd->memory_gib, "GiB a point may use (default: the machine's memory)")->check(CLI::Range(0.001, 1e6));
+    sub->add_option("--timeout", cmd->timeout, "Seconds allowed per external process")->check(number_in(0.001, 86400));
+    sub->add_option("--max-memory", cmd->memory_gib, "GiB a point may use (default: the machine's memory)")->check(number_in(0.001, 1e6));
     sub->add_flag("--quiet", cmd->quiet, "Print nothing but errors");
     sub->callback([cmd, &action] { action = [cmd] { return run_study(*cmd); }; });
 }

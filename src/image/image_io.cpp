@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "image/image.h"
+#include "scene/read_file.h"
 #include "scene/text_file.h"
 
 namespace phongref {
@@ -330,7 +331,7 @@ bool write_exr(const fs::path& path, const Image& image, std::string& cause) {
 
 // The OpenImageIO reader module, loaded once per process: first the path CMake built it at, then
 // next to the running executable.
-using OiioRead = bool (*)(const std::string&, int64_t, Image&, ImageFileInfo&, std::string&);
+using OiioRead = bool (*)(const std::string&, int, int64_t, Image&, ImageFileInfo&, std::string&);
 
 Expected<OiioRead> oiio_reader() {
     static std::once_flag once;
@@ -347,9 +348,9 @@ Expected<OiioRead> oiio_reader() {
                 load_error = dlerror();
                 continue;
             }
-            read = reinterpret_cast<OiioRead>(dlsym(handle, "phongref_oiio_read_image_v2"));
+            read = reinterpret_cast<OiioRead>(dlsym(handle, "phongref_oiio_read_image_v3"));
             if (read) return;
-            load_error = candidate + ": no phongref_oiio_read_image_v2";
+            load_error = candidate + ": no phongref_oiio_read_image_v3";
         }
     });
     if (!read) return Error{"cannot load the image reader module (OpenImageIO): " + load_error};
@@ -405,6 +406,14 @@ Expected<bool> write_palette_png(const std::string& path, int width, int height,
 Expected<Image> read_image(const std::string& path, bool linear_png) { return read_image(path, linear_png, nullptr); }
 
 namespace {
+
+// The largest image file read_image opens for a max_pixels limit: max_pixels pixels of RGBA
+// float, uncompressed (16 bytes a pixel: an EXR as phongref writes it), and 64 MiB of headers
+// and metadata. A file past it cannot hold an image within the limit worth decoding.
+int64_t max_image_file_bytes(int64_t max_pixels) {
+    constexpr int64_t kBytesPerPixel = 16, kHeaderBytes = int64_t(64) << 20;
+    return max_pixels > (INT64_MAX - kHeaderBytes) / kBytesPerPixel ? INT64_MAX : max_pixels * kBytesPerPixel + kHeaderBytes;
+}
 
 // PNG through libpng directly: ~10x faster than OpenImageIO's float path for the 8-bit images a
 // class hands in, and its own error messages. 1: read; 0: a PNG that cannot be read (cause);
@@ -475,11 +484,9 @@ int decode_png(FILE* f, int64_t max_pixels, PngErrors& errors, PngRead& read, st
     return 1;
 }
 
-int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image& image, ImageFileInfo& file, std::string& cause) {
-    std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
-    if (!f) return -1;
+int read_png(FILE* f, int64_t max_pixels, bool linear_png, Image& image, ImageFileInfo& file, std::string& cause) {
     unsigned char head[24];
-    const size_t got = std::fread(head, 1, 24, f.get());
+    const size_t got = std::fread(head, 1, 24, f);
     if (got < 8 || png_sig_cmp(head, 0, 8) != 0) return -1;
     // The size from the IHDR chunk (PNG 1.2, 11.2.2: the first chunk, width and height big-endian
     // at bytes 16 to 23), before libpng reads anything more: a file claiming 100000 x 100000 is
@@ -497,12 +504,12 @@ int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image
             return 0;
         }
     }
-    if (std::fseek(f.get(), 8, SEEK_SET) != 0) return -1;
+    if (std::fseek(f, 8, SEEK_SET) != 0) return -1;
     PngErrors errors;
     PngRead read;
     std::vector<uint8_t> pixels;
     std::vector<png_bytep> rows;
-    const int status = decode_png(f.get(), max_pixels, errors, read, pixels, rows);
+    const int status = decode_png(f, max_pixels, errors, read, pixels, rows);
     const png_uint_32 w = read.width, h = read.height;
     const int depth = read.depth, ch = read.channels;
     if (read.header_read) {
@@ -549,13 +556,21 @@ int read_png(const std::string& path, int64_t max_pixels, bool linear_png, Image
 }  // namespace
 
 Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileInfo* info, int64_t max_pixels) {
+    // A FIFO or a device (/dev/zero) would make libpng or OpenImageIO wait or read forever, so
+    // both read the one regular file checked here: libpng through this FILE, OpenImageIO through
+    // its descriptor.
+    auto opened = open_regular_file(path, max_image_file_bytes(max_pixels));
+    if (!opened) return opened.error();
+    std::unique_ptr<FILE, int (*)(FILE*)> f(fdopen(opened->fd(), "rb"), &std::fclose);
+    if (!f) return Error{path + ": cannot open: " + std::strerror(errno)};
+    opened->release();  // closed with f
     {
         Image image;
         ImageFileInfo local;
         ImageFileInfo& file = info ? *info : local;
         file = {};
         std::string cause;
-        const int png = read_png(path, max_pixels, linear_png, image, file, cause);
+        const int png = read_png(f.get(), max_pixels, linear_png, image, file, cause);
         if (png == 1) return image;
         if (png == 0) return Error{path + ": " + cause};
     }
@@ -566,7 +581,7 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
     ImageFileInfo& file = info ? *info : local;
     file = {};
     std::string cause;
-    if (!(*reader.value())(path, max_pixels, image, file, cause)) return Error{path + ": " + cause};
+    if (!(*reader.value())(path, fileno(f.get()), max_pixels, image, file, cause)) return Error{path + ": " + cause};
     const std::string& format = file.format;
 
     // The caller's flag decides, not oiio:ColorSpace: POV-Ray's linear PNGs still carry sRGB tags.

@@ -1,33 +1,58 @@
 #include "scene/read_file.h"
 
-#include <cstdio>
-#include <filesystem>
-#include <memory>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 namespace phongref {
 
-namespace fs = std::filesystem;
+InputFile::~InputFile() {
+    if (fd_ >= 0) ::close(fd_);
+}
+
+Expected<InputFile> open_regular_file(const std::string& path, int64_t max_bytes) {
+    // First by name, so that a device is not even opened (opening one can have effects: a tape
+    // rewinds, a terminal becomes the controlling one); then on the descriptor, which is what
+    // is read.
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+        return Error{path + (S_ISDIR(st.st_mode) ? ": cannot open: is a directory" : ": cannot open: not a regular file")};
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0) {
+        const int e = errno;
+        if (e == ENOENT || e == ENOTDIR) return Error{path + ": cannot open: file does not exist"};
+        if (e == EACCES || e == EPERM) return Error{path + ": cannot open: file is not readable"};
+        return Error{path + ": cannot open: " + std::strerror(e)};
+    }
+    InputFile file(fd, 0);
+    if (::fstat(fd, &st) != 0) return Error{path + ": cannot open: " + std::strerror(errno)};
+    if (S_ISDIR(st.st_mode)) return Error{path + ": cannot open: is a directory"};
+    if (!S_ISREG(st.st_mode)) return Error{path + ": cannot open: not a regular file"};
+    if (int64_t(st.st_size) > max_bytes)
+        return Error{path + ": larger than the limit of " + std::to_string(max_bytes) + " bytes"};
+    // Blocking reads from here on (O_NONBLOCK only guarded the open; a regular file ignores it).
+    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    return InputFile(file.release(), int64_t(st.st_size));
+}
 
 Expected<std::string> read_regular_file(const std::string& path, int64_t max_bytes) {
-    std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
-    if (ec || !fs::exists(st)) return Error{path + ": cannot open: file does not exist"};
-    if (fs::is_directory(st)) return Error{path + ": cannot open: is a directory"};
-    if (!fs::is_regular_file(st)) return Error{path + ": cannot open: not a regular file"};
-    const auto size = fs::file_size(path, ec);
-    const std::string limit = path + ": larger than the limit of " + std::to_string(max_bytes) + " bytes";
-    if (!ec && int64_t(size) > max_bytes) return Error{limit};
-    std::unique_ptr<FILE, int (*)(FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
-    if (!f) return Error{path + ": cannot open: file is not readable"};
+    auto file = open_regular_file(path, max_bytes);
+    if (!file) return file.error();
     std::string text;
+    text.reserve(size_t(file->size()));
     char buffer[1 << 16];
     for (;;) {
-        const size_t n = std::fread(buffer, 1, sizeof buffer, f.get());
+        const ssize_t n = ::read(file->fd(), buffer, sizeof buffer);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) return Error{path + ": cannot read: " + std::strerror(errno)};
         if (n == 0) break;
-        if (int64_t(text.size() + n) > max_bytes) return Error{limit};
-        text.append(buffer, n);
+        if (int64_t(text.size()) + n > max_bytes)
+            return Error{path + ": larger than the limit of " + std::to_string(max_bytes) + " bytes"};
+        text.append(buffer, size_t(n));
     }
-    if (std::ferror(f.get())) return Error{path + ": cannot read: I/O error"};
     return text;
 }
 

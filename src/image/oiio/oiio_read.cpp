@@ -4,6 +4,7 @@
 // render that only writes an image should not pay it. Not for: writing (image_io.cpp).
 #include <OpenImageIO/imageio.h>
 
+#include <memory>
 #include <string>
 
 #include "image/image.h"
@@ -18,20 +19,50 @@ std::string oiio_message(const std::string& local, const std::string& global) {
     return m;
 }
 
+// The reader for path: chosen by its extension as ImageInput::open chooses, but opened on the
+// descriptor the caller checked (/proc/self/fd/N names that very file, not whatever the path
+// names by now). Without a known extension, OpenImageIO tries each of its formats on the bytes.
+std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, int fd, const OIIO::ImageSpec& config, std::string& error) {
+    namespace oiio = OIIO;
+    const std::string fd_path = "/proc/self/fd/" + std::to_string(fd);
+    auto in = oiio::ImageInput::create(path, false, &config);
+    if (!in) {
+        (void)oiio::geterror();  // "no reader for this extension": not this file's error
+        in = oiio::ImageInput::open(fd_path, &config);
+    } else {
+        oiio::ImageSpec spec;
+        if (!in->open(fd_path, spec, config)) {
+            error = oiio_message(in->geterror(), oiio::geterror());
+            return nullptr;
+        }
+    }
+    if (!in) error = oiio_message("", oiio::geterror());
+    return in;
+}
+
+// Replaces the descriptor's name in OpenImageIO's message by the path the user gave.
+std::string name_path(std::string message, int fd, const std::string& path) {
+    const std::string fd_path = "/proc/self/fd/" + std::to_string(fd);
+    for (size_t at = message.find(fd_path); at != std::string::npos; at = message.find(fd_path, at + path.size()))
+        message.replace(at, fd_path.size(), path);
+    return message;
+}
+
 }  // namespace
 
-// Reads path into image (float, all channels) and describes the file in info. An image of more
-// than max_pixels is refused from its header, before any pixel is decoded (a file can claim
-// 100000 x 100000 in a few bytes). Returns false with a one-line cause in error.
-extern "C" bool phongref_oiio_read_image_v2(const std::string& path, int64_t max_pixels, phongref::Image& image,
+// Reads the open regular file fd (path: its name, for the format and the messages) into image
+// (float, all channels) and describes the file in info. An image of more than max_pixels is
+// refused from its header, before any pixel is decoded (a file can claim 100000 x 100000 in a
+// few bytes). Returns false with a one-line cause in error.
+extern "C" bool phongref_oiio_read_image_v3(const std::string& path, int fd, int64_t max_pixels, phongref::Image& image,
                                              phongref::ImageFileInfo& info, std::string& error) {
     namespace oiio = OIIO;
     // Ask for unassociated alpha so PNG colour is not premultiplied on read (we never premultiply).
     oiio::ImageSpec config;
     config.attribute("oiio:UnassociatedAlpha", 1);
-    auto in = oiio::ImageInput::open(path, &config);
+    auto in = open_input(path, fd, config, error);
     if (!in) {
-        error = oiio_message("", oiio::geterror());
+        error = name_path(error, fd, path);
         return false;
     }
     const oiio::ImageSpec& spec = in->spec();
@@ -53,7 +84,7 @@ extern "C" bool phongref_oiio_read_image_v2(const std::string& path, int64_t max
     }
     image = phongref::Image(spec.width, spec.height, spec.nchannels);
     if (!in->read_image(0, 0, 0, spec.nchannels, oiio::TypeDesc::FLOAT, image.data())) {
-        error = oiio_message(in->geterror(), oiio::geterror());
+        error = name_path(oiio_message(in->geterror(), oiio::geterror()), fd, path);
         return false;
     }
     in->close();

@@ -1,0 +1,88 @@
+// The command-line checks of cli/checks.h: numeric ranges, and outputs that would overwrite an
+// input. Not for: file contents (the loaders).
+#include "cli/checks.h"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+
+#include "cli/commands.h"
+#include "scene/text_file.h"
+
+namespace phongref::cli {
+
+namespace fs = std::filesystem;
+
+CLI::Validator number_in(double lo, double hi) {
+    const std::string range = "[" + format_shortest(lo) + ", " + format_shortest(hi) + "]";
+    return CLI::Validator(
+        [lo, hi, range](std::string& text) -> std::string {
+            // strtod, not CLI11's conversion: it reads "nan" and "inf" as numbers, which is what
+            // must be refused here, and tells where the number ends.
+            const char* begin = text.c_str();
+            char* end = nullptr;
+            errno = 0;
+            const double v = std::strtod(begin, &end);
+            const bool whole = !text.empty() && end == begin + text.size();
+            if (!whole || !(v >= lo && v <= hi) || !std::isfinite(v))
+                return "must be a number in " + range + ", not " + text;
+            return "";
+        },
+        "NUMBER in " + range);
+}
+
+namespace {
+
+std::optional<std::pair<dev_t, ino_t>> file_id(const std::string& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return std::nullopt;  // follows symlinks: a link to an input is the input
+    return std::pair{st.st_dev, st.st_ino};
+}
+
+}  // namespace
+
+bool outputs_spare_inputs(const std::string& command, const std::vector<NamedFile>& outputs,
+                          const std::vector<NamedFile>& inputs) {
+    for (const NamedFile& out : outputs) {
+        const auto out_id = file_id(out.path);
+        if (!out_id) continue;
+        for (const NamedFile& in : inputs)
+            if (file_id(in.path) == out_id) {
+                report_error(command + ": " + out.what + " " + out.path + " names " + in.what + " itself (" + in.path +
+                             "); refusing to overwrite an input");
+                return false;
+            }
+    }
+    return true;
+}
+
+std::vector<NamedFile> scene_inputs(const std::string& scene_path, const std::string& what) {
+    std::vector<NamedFile> files{{what, scene_path}};
+    if (scene_format_of(scene_path) == SceneFormat::obj) {
+        const std::string& sidecar = import_options().sidecar;
+        files.push_back({what + "'s sidecar",
+                         !sidecar.empty() ? sidecar : fs::path(scene_path).replace_extension(".scene.json").string()});
+    }
+    return files;
+}
+
+bool is_inside_folder(const std::string& dir, const std::string& folder) {
+    const auto folder_id = file_id(folder);
+    if (!folder_id) return false;
+    std::error_code ec;
+    // Absolute and without "..", so that the walk up reaches the root ("a/b" has parents "a"
+    // and "" only, "/x/y/.." has "/x/y").
+    fs::path p = fs::weakly_canonical(fs::absolute(dir, ec), ec);
+    if (ec) return false;
+    for (;;) {
+        if (file_id(p.string()) == folder_id) return true;
+        if (!p.has_relative_path()) return false;  // the root
+        p = p.parent_path();
+    }
+}
+
+}  // namespace phongref::cli
