@@ -35,7 +35,10 @@ struct CliRun {
 };
 CliRun phongref(const std::string& args) {
     const std::string err_file = test::make_temp_dir("faults_cli_err") + "/stderr";
-    const auto r = test::run("{ timeout 60 " + q(test::cli_path()) + " " + args + " 2>" + q(err_file) + "; }");
+    // GLIBC_TUNABLES set: phongref does not re-run itself for huge pages (src/cli/main.cpp), which
+    // halves the processes of the ~300 runs here and changes nothing they check.
+    const auto r = test::run("{ GLIBC_TUNABLES=glibc.malloc.hugetlb=0 timeout 60 " + q(test::cli_path()) + " " + args + " 2>" +
+                             q(err_file) + "; }");
     return {r.exit_code, r.output, test::read_text(err_file)};
 }
 
@@ -200,6 +203,16 @@ std::map<std::string, std::string> snapshot(const std::string& dir) {
     return files;
 }
 
+// The files that differ between two snapshots, by name: a short line, not the files' bytes.
+std::string changed(const std::map<std::string, std::string>& before, const std::map<std::string, std::string>& after) {
+    std::string names;
+    for (const auto& [name, bytes] : after)
+        if (!before.count(name) || before.at(name) != bytes) names += " " + name;
+    for (const auto& [name, bytes] : before)
+        if (!after.count(name)) names += " -" + name;
+    return names;
+}
+
 // A small valid native scene.
 std::string scene_text() {
     return R"({"image": {"width": 16, "height": 12}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
@@ -270,7 +283,7 @@ TEST(FaultsCli, NoCommandWritesOverOneOfItsInputs) {
         }
         expect_one_line(r, 2, c);
         EXPECT_NE(r.err.find("refusing"), std::string::npos) << c << "\n" << r.err;
-        EXPECT_EQ(snapshot(dir), before) << c << ": something was written";
+        EXPECT_EQ(changed(before, snapshot(dir)), "") << c << ": written or removed";
     }
 }
 
@@ -288,7 +301,7 @@ TEST(FaultsCli, RenderRefusesPassesThatAreItsInput) {
         if (e.path().filename() != "lambert_light0.exr") fs::remove(e.path());
     const CliRun r = phongref(args + " --per-light");
     expect_one_line(r, 2, args);
-    EXPECT_EQ(snapshot(dir), before);
+    EXPECT_EQ(changed(before, snapshot(dir)), "") << "written or removed";
 }
 
 // ---- item 8: image reads take regular files only, bounded ----
