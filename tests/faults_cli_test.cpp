@@ -240,6 +240,8 @@ TEST(FaultsCli, NoCommandWritesOverOneOfItsInputs) {
     // grades.json (a hard link to the assignment).
     fs::create_directories(dir + "/cv");
     fs::create_hard_link(dir + "/s.json", dir + "/cv/index.html");
+    fs::create_directories(dir + "/cvs/s");  // a scene in the folder crossval --out cvs writes its scene "s" into
+    fs::copy_file(dir + "/s.json", dir + "/cvs/s/s.json");
     fs::create_directories(dir + "/st");
     fs::create_symlink(dir + "/s.json", dir + "/st/study.json");
     fs::copy(test::source_dir() + "/examples/assignment", dir + "/assignment", fs::copy_options::recursive);
@@ -264,6 +266,7 @@ TEST(FaultsCli, NoCommandWritesOverOneOfItsInputs) {
         "convert " + q(dir + "/s.scene.json") + " " + q(dir + "/s.obj"),  // s.obj's sidecar is s.scene.json
         "convert " + s + " " + q(dir + "/soft.pov"),
         "crossval " + q(dir + "/cv/index.html") + " --out " + q(dir + "/cv"),
+        "crossval " + q(dir + "/cvs/s/s.json") + " --out " + q(dir + "/cvs"),
         "study " + s + " --out " + q(dir + "/st") + " --quick",
         "grade " + q(dir + "/assignment/assignment.toml") + " " + q(dir + "/class") + " --out " + q(dir + "/grades"),
         "grade " + q(dir + "/assignment/assignment.toml") + " " + q(dir + "/class") + " --out " + q(dir + "/class"),

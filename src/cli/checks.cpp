@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include "cli/commands.h"
@@ -70,17 +71,20 @@ std::vector<NamedFile> scene_inputs(const std::string& scene_path, const std::st
     return files;
 }
 
-bool is_inside_folder(const std::string& dir, const std::string& folder) {
-    const auto folder_id = file_id(folder);
-    if (!folder_id) return false;
+std::optional<std::string> folder_holding(const std::string& path, const std::vector<std::string>& folders) {
+    std::map<std::pair<dev_t, ino_t>, const std::string*> ids;
+    for (const std::string& f : folders)
+        if (const auto id = file_id(f)) ids.emplace(*id, &f);
+    if (ids.empty()) return std::nullopt;
     std::error_code ec;
     // Absolute and without "..", so that the walk up reaches the root ("a/b" has parents "a"
     // and "" only, "/x/y/.." has "/x/y").
-    fs::path p = fs::weakly_canonical(fs::absolute(dir, ec), ec);
-    if (ec) return false;
+    fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec);
+    if (ec) return std::nullopt;
     for (;;) {
-        if (file_id(p.string()) == folder_id) return true;
-        if (!p.has_relative_path()) return false;  // the root
+        if (const auto id = file_id(p.string()))
+            if (const auto it = ids.find(*id); it != ids.end()) return *it->second;
+        if (!p.has_relative_path()) return std::nullopt;  // the root
         p = p.parent_path();
     }
 }

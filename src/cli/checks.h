@@ -2,6 +2,7 @@
 // finite and in range, and no output reaches one of the command's inputs.
 // Not for: checking file contents (the loaders) or writing files (scene/text_file.h).
 #pragma once
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -34,9 +35,10 @@ bool outputs_spare_inputs(const std::string& command, const std::vector<NamedFil
 // for an OBJ scene, its sidecar (--scene, else <stem>.scene.json beside it).
 std::vector<NamedFile> scene_inputs(const std::string& scene_path, const std::string& what = "the scene file");
 
-// Whether dir is the folder `folder` or lies inside it (ancestors compared by st_dev and st_ino,
-// so symlinked spellings count too). A dir that does not exist yet is judged by its nearest
-// existing ancestor.
-bool is_inside_folder(const std::string& dir, const std::string& folder);
+// The one of folders that path is or lies inside (ancestors compared by st_dev and st_ino, so
+// symlinked spellings count too), or nullopt. A path that does not exist yet is judged by its
+// existing ancestors; folders that do not exist hold nothing. Linear in folders plus path's
+// depth, so a run of many scenes checks each against every scene folder cheaply.
+std::optional<std::string> folder_holding(const std::string& path, const std::vector<std::string>& folders);
 
 }  // namespace phongref::cli

@@ -119,13 +119,14 @@ bool run_spares_inputs(const CrossvalCommand& cmd, const std::vector<Planned>& p
         else outputs.push_back({"--out's kept failure", (out / "failed" / (p.name + ".json")).string()});
     }
     if (!outputs_spare_inputs("crossval", outputs, inputs)) return false;
-    for (const Planned& p : planned)
-        for (const NamedFile& in : inputs)
-            if (is_inside_folder(in.path, (out / p.name).string())) {
-                report_error("crossval: " + in.what + " " + in.path + " lies in " + (out / p.name).string() +
-                             ", which the run writes into; refusing to overwrite an input");
-                return false;
-            }
+    std::vector<std::string> folders;
+    for (const Planned& p : planned) folders.push_back((out / p.name).string());
+    for (const NamedFile& in : inputs)
+        if (const auto folder = folder_holding(in.path, folders)) {
+            report_error("crossval: " + in.what + " " + in.path + " lies in " + *folder +
+                         ", which the run writes into; refusing to overwrite an input");
+            return false;
+        }
     return true;
 }
 

@@ -52,7 +52,7 @@ void print_summary(const nlohmann::json& doc) {
 // (its images/ and students/ would be read as students), and no report file is the assignment
 // or one of its scenes. Prints one line otherwise.
 bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
-    if (is_inside_folder(cmd.out_dir, cmd.submissions)) {
+    if (folder_holding(cmd.out_dir, {cmd.submissions})) {
         report_error("grade: --out " + cmd.out_dir + " lies in the submissions folder " + cmd.submissions +
                      "; refusing to write the reports among the students' folders");
         return false;
@@ -64,12 +64,11 @@ bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
     for (const char* name : {"grades.json", "gradebook.csv", "index.html"}) outputs.push_back({"--out's", (out / name).string()});
     if (!outputs_spare_inputs("grade", outputs, inputs)) return false;
     for (const NamedFile& in : inputs)
-        for (const char* folder : {"images", "students"})
-            if (is_inside_folder(in.path, (out / folder).string())) {
-                report_error("grade: " + in.what + " " + in.path + " lies in " + (out / folder).string() +
-                             ", which grading writes into; refusing to overwrite an input");
-                return false;
-            }
+        if (const auto folder = folder_holding(in.path, {(out / "images").string(), (out / "students").string()})) {
+            report_error("grade: " + in.what + " " + in.path + " lies in " + *folder +
+                         ", which grading writes into; refusing to overwrite an input");
+            return false;
+        }
     return true;
 }
 

@@ -4,6 +4,8 @@
 // render that only writes an image should not pay it. Not for: writing (image_io.cpp).
 #include <OpenImageIO/imageio.h>
 
+#include <cctype>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -21,22 +23,29 @@ std::string oiio_message(const std::string& local, const std::string& global) {
 
 // The reader for path: chosen by its extension as ImageInput::open chooses, but opened on the
 // descriptor the caller checked (/proc/self/fd/N names that very file, not whatever the path
-// names by now). Without a known extension, OpenImageIO tries each of its formats on the bytes.
+// names by now). The reader is created from the bare format name ("exr"): given a file name,
+// ImageInput::create would open it by name to check it. Without an extension OpenImageIO knows,
+// it tries each of its formats on the descriptor's bytes.
 std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, int fd, const OIIO::ImageSpec& config, std::string& error) {
     namespace oiio = OIIO;
     const std::string fd_path = "/proc/self/fd/" + std::to_string(fd);
-    auto in = oiio::ImageInput::create(path, false, &config);
+    // The extension without its dot, lower case (image.h's lower_extension lives in the
+    // executable, which a module cannot call).
+    std::string format = std::filesystem::path(path).extension().string();
+    if (!format.empty()) format.erase(0, 1);
+    for (char& c : format) c = char(std::tolower(static_cast<unsigned char>(c)));
+    auto in = format.empty() ? nullptr : oiio::ImageInput::create(format, false, &config);
     if (!in) {
         (void)oiio::geterror();  // "no reader for this extension": not this file's error
         in = oiio::ImageInput::open(fd_path, &config);
-    } else {
-        oiio::ImageSpec spec;
-        if (!in->open(fd_path, spec, config)) {
-            error = oiio_message(in->geterror(), oiio::geterror());
-            return nullptr;
-        }
+        if (!in) error = oiio_message("", oiio::geterror());
+        return in;
     }
-    if (!in) error = oiio_message("", oiio::geterror());
+    oiio::ImageSpec spec;
+    if (!in->open(fd_path, spec, config)) {
+        error = oiio_message(in->geterror(), oiio::geterror());
+        return nullptr;
+    }
     return in;
 }
 
