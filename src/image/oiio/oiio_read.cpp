@@ -25,7 +25,7 @@ std::string oiio_message(const std::string& local, const std::string& global) {
 // descriptor the caller checked (/proc/self/fd/N names that very file, not whatever the path
 // names by now). The reader is created from the bare format name ("exr"): given a file name,
 // ImageInput::create would open it by name to check it. Without an extension OpenImageIO knows,
-// it tries each of its formats on the descriptor's bytes.
+// or when the bytes are not of that format, it tries each of its formats on the descriptor.
 std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, int fd, const OIIO::ImageSpec& config, std::string& error) {
     namespace oiio = OIIO;
     const std::string fd_path = "/proc/self/fd/" + std::to_string(fd);
@@ -35,11 +35,17 @@ std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, int fd, co
     if (!format.empty()) format.erase(0, 1);
     for (char& c : format) c = char(std::tolower(static_cast<unsigned char>(c)));
     auto in = format.empty() ? nullptr : oiio::ImageInput::create(format, false, &config);
-    if (!in) {
+    // A file whose bytes are another format than its name says (an EXR named .png) is read as
+    // what it holds, as ImageInput::open does; when no format takes it, the extension's reader
+    // says why (as ImageInput::open does too: "'x.exr' is not an OpenEXR file").
+    if (!in || !in->valid_file(fd_path)) {
         (void)oiio::geterror();  // "no reader for this extension": not this file's error
-        in = oiio::ImageInput::open(fd_path, &config);
-        if (!in) error = oiio_message("", oiio::geterror());
-        return in;
+        if (auto any = oiio::ImageInput::open(fd_path, &config)) return any;
+        if (!in) {
+            error = oiio_message("", oiio::geterror());
+            return nullptr;
+        }
+        (void)oiio::geterror();
     }
     oiio::ImageSpec spec;
     if (!in->open(fd_path, spec, config)) {
