@@ -48,15 +48,17 @@ std::optional<std::pair<dev_t, ino_t>> file_id(const std::string& path) {
 
 bool outputs_spare_inputs(const std::string& command, const std::vector<NamedFile>& outputs,
                           const std::vector<NamedFile>& inputs) {
+    std::map<std::pair<dev_t, ino_t>, const NamedFile*> input_ids;  // each file stat'ed once
+    for (const NamedFile& in : inputs)
+        if (const auto id = file_id(in.path)) input_ids.emplace(*id, &in);
     for (const NamedFile& out : outputs) {
         const auto out_id = file_id(out.path);
-        if (!out_id) continue;
-        for (const NamedFile& in : inputs)
-            if (file_id(in.path) == out_id) {
-                report_error(command + ": " + out.what + " " + out.path + " names " + in.what + " itself (" + in.path +
-                             "); refusing to overwrite an input");
-                return false;
-            }
+        const auto it = out_id ? input_ids.find(*out_id) : input_ids.end();
+        if (it == input_ids.end()) continue;
+        const NamedFile& in = *it->second;
+        report_error(command + ": " + out.what + " " + out.path + " names " + in.what + " itself (" + in.path +
+                     "); refusing to overwrite an input");
+        return false;
     }
     return true;
 }
@@ -71,22 +73,26 @@ std::vector<NamedFile> scene_inputs(const std::string& scene_path, const std::st
     return files;
 }
 
-std::optional<std::string> folder_holding(const std::string& path, const std::vector<std::string>& folders) {
+std::optional<std::pair<size_t, std::string>> path_in_folders(const std::vector<std::string>& paths,
+                                                              const std::vector<std::string>& folders) {
     std::map<std::pair<dev_t, ino_t>, const std::string*> ids;
     for (const std::string& f : folders)
         if (const auto id = file_id(f)) ids.emplace(*id, &f);
     if (ids.empty()) return std::nullopt;
-    std::error_code ec;
-    // Absolute and without "..", so that the walk up reaches the root ("a/b" has parents "a"
-    // and "" only, "/x/y/.." has "/x/y").
-    fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec);
-    if (ec) return std::nullopt;
-    for (;;) {
-        if (const auto id = file_id(p.string()))
-            if (const auto it = ids.find(*id); it != ids.end()) return *it->second;
-        if (!p.has_relative_path()) return std::nullopt;  // the root
-        p = p.parent_path();
+    for (size_t i = 0; i < paths.size(); ++i) {
+        std::error_code ec;
+        // Absolute and without "..", so that the walk up reaches the root ("a/b" has parents "a"
+        // and "" only, "/x/y/.." has "/x/y").
+        fs::path p = fs::weakly_canonical(fs::absolute(paths[i], ec), ec);
+        if (ec) continue;
+        for (;;) {
+            if (const auto id = file_id(p.string()))
+                if (const auto it = ids.find(*id); it != ids.end()) return std::pair{i, *it->second};
+            if (!p.has_relative_path()) break;  // the root
+            p = p.parent_path();
+        }
     }
+    return std::nullopt;
 }
 
 }  // namespace phongref::cli

@@ -35,10 +35,12 @@ bool outputs_spare_inputs(const std::string& command, const std::vector<NamedFil
 // for an OBJ scene, its sidecar (--scene, else <stem>.scene.json beside it).
 std::vector<NamedFile> scene_inputs(const std::string& scene_path, const std::string& what = "the scene file");
 
-// The one of folders that path is or lies inside (ancestors compared by st_dev and st_ino, so
-// symlinked spellings count too), or nullopt. A path that does not exist yet is judged by its
-// existing ancestors; folders that do not exist hold nothing. Linear in folders plus path's
-// depth, so a run of many scenes checks each against every scene folder cheaply.
-std::optional<std::string> folder_holding(const std::string& path, const std::vector<std::string>& folders);
+// The first of paths that is or lies inside one of folders (ancestors compared by st_dev and
+// st_ino, so symlinked spellings count too), as its index and that folder, or nullopt. A path
+// that does not exist yet is judged by its existing ancestors; folders that do not exist hold
+// nothing. Linear in the folders plus the paths' depths, so that a run of many scenes checks
+// each against every scene folder cheaply.
+std::optional<std::pair<size_t, std::string>> path_in_folders(const std::vector<std::string>& paths,
+                                                              const std::vector<std::string>& folders);
 
 }  // namespace phongref::cli

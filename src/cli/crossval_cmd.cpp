@@ -119,14 +119,15 @@ bool run_spares_inputs(const CrossvalCommand& cmd, const std::vector<Planned>& p
         else outputs.push_back({"--out's kept failure", (out / "failed" / (p.name + ".json")).string()});
     }
     if (!outputs_spare_inputs("crossval", outputs, inputs)) return false;
-    std::vector<std::string> folders;
+    std::vector<std::string> folders, paths;
     for (const Planned& p : planned) folders.push_back((out / p.name).string());
-    for (const NamedFile& in : inputs)
-        if (const auto folder = folder_holding(in.path, folders)) {
-            report_error("crossval: " + in.what + " " + in.path + " lies in " + *folder +
-                         ", which the run writes into; refusing to overwrite an input");
-            return false;
-        }
+    for (const NamedFile& in : inputs) paths.push_back(in.path);
+    if (const auto held = path_in_folders(paths, folders)) {
+        const NamedFile& in = inputs[held->first];
+        report_error("crossval: " + in.what + " " + in.path + " lies in " + held->second +
+                     ", which the run writes into; refusing to overwrite an input");
+        return false;
+    }
     return true;
 }
 

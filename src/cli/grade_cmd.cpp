@@ -52,7 +52,7 @@ void print_summary(const nlohmann::json& doc) {
 // (its images/ and students/ would be read as students), and no report file is the assignment
 // or one of its scenes. Prints one line otherwise.
 bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
-    if (folder_holding(cmd.out_dir, {cmd.submissions})) {
+    if (path_in_folders({cmd.out_dir}, {cmd.submissions})) {
         report_error("grade: --out " + cmd.out_dir + " lies in the submissions folder " + cmd.submissions +
                      "; refusing to write the reports among the students' folders");
         return false;
@@ -63,12 +63,14 @@ bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
         for (const NamedFile& f : scene_inputs(s.file, "the scene file of '" + s.name + "'")) inputs.push_back(f);
     for (const char* name : {"grades.json", "gradebook.csv", "index.html"}) outputs.push_back({"--out's", (out / name).string()});
     if (!outputs_spare_inputs("grade", outputs, inputs)) return false;
-    for (const NamedFile& in : inputs)
-        if (const auto folder = folder_holding(in.path, {(out / "images").string(), (out / "students").string()})) {
-            report_error("grade: " + in.what + " " + in.path + " lies in " + *folder +
-                         ", which grading writes into; refusing to overwrite an input");
-            return false;
-        }
+    std::vector<std::string> paths;
+    for (const NamedFile& in : inputs) paths.push_back(in.path);
+    if (const auto held = path_in_folders(paths, {(out / "images").string(), (out / "students").string()})) {
+        const NamedFile& in = inputs[held->first];
+        report_error("grade: " + in.what + " " + in.path + " lies in " + held->second +
+                     ", which grading writes into; refusing to overwrite an input");
+        return false;
+    }
     return true;
 }
 
