@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 
+#include "cli/checks.h"
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "grade/grade_report.h"
@@ -54,6 +55,32 @@ void print_summary(const nlohmann::json& doc) {
     }
 }
 
+// Whether the reports leave the inputs alone: --out is not the submissions folder or inside it
+// (its images/ and students/ would be read as students), and no report file is the assignment
+// or one of its scenes. Prints one line otherwise.
+bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
+    if (path_in_folders({cmd.out_dir}, {cmd.submissions})) {
+        report_error("grade: --out " + cmd.out_dir + " lies in the submissions folder " + cmd.submissions +
+                     "; refusing to write the reports among the students' folders");
+        return false;
+    }
+    const fs::path out(cmd.out_dir);
+    std::vector<NamedFile> inputs = {{"the assignment", a.path}}, outputs;
+    for (const AssignmentScene& s : a.scenes)
+        for (const NamedFile& f : scene_inputs(s.file, "the scene file of '" + s.name + "'")) inputs.push_back(f);
+    for (const char* name : {"grades.json", "gradebook.csv", "index.html"}) outputs.push_back({"--out's", (out / name).string()});
+    if (!outputs_spare_inputs("grade", outputs, inputs)) return false;
+    std::vector<std::string> paths;
+    for (const NamedFile& in : inputs) paths.push_back(in.path);
+    if (const auto held = path_in_folders(paths, {(out / "images").string(), (out / "students").string()})) {
+        const NamedFile& in = inputs[held->first];
+        report_error("grade: " + in.what + " " + in.path + " lies in " + held->second +
+                     ", which grading writes into; refusing to overwrite an input");
+        return false;
+    }
+    return true;
+}
+
 int run_grade(const GradeCommand& cmd) {
     std::pair<long, long> shard{1, 1};
     if (!cmd.shard.empty()) {
@@ -82,6 +109,7 @@ int run_grade(const GradeCommand& cmd) {
         report_error(cmd.submissions + ": not a folder of student folders");
         return kBadInput;
     }
+    if (!grading_spares_inputs(cmd, *a)) return kUsage;
     std::optional<Progress> progress;  // sized when grade_class has listed this shard's students
     GradeOptions o;
     o.threads = cmd.threads;
