@@ -11,8 +11,12 @@
 #include "gltf/gltf_export.h"
 #include "obj/obj_export.h"
 #include "povray/povray_export.h"
+#include "scene/import_scene.h"
+#include "scene/load_scene.h"
 #include "scene/text_file.h"
 #include "scene/write_scene.h"
+
+#include <stdlib.h>
 
 namespace phongref::cli {
 
@@ -47,6 +51,46 @@ int report_warnings(const std::vector<std::string>& warnings) {
     return kOk;
 }
 
+// convert never writes a scene phongref would refuse to read (issue 20): a target phongref
+// reads is first written into a private folder (the native JSON: kept in memory, since its mesh
+// files are named relative to OUT's folder) and loaded from there as the command's own options
+// would load it; only then is it written for real, so a refusal leaves nothing behind
+// (docs/convert.md, "Checked by reading it back"). Error: the loader's line, naming OUT.
+Expected<bool> check_reloads(const Scene& scene, const std::string& target, const std::string& output) {
+    ImportOptions options = import_options();
+    options.strict = false;  // what the command warns about is not a reason to refuse its output
+    options.sidecar.clear();  // an OBJ target reads the sidecar written beside it
+    const fs::path out_dir = fs::path(output).parent_path().empty() ? fs::path(".") : fs::path(output).parent_path();
+    if (target == "native") {
+        const std::string text = scene_to_json(scene, out_dir.string()).dump(2) + "\n";
+        auto loaded = load_scene_text(text, output, out_dir.string(), {.allow_outside = options.allow_outside});
+        if (!loaded) return Error{"convert: the scene as written would not load back: " + loaded.error().message};
+        return true;
+    }
+    std::string folder = (fs::temp_directory_path() / "phongref-convert-check-XXXXXX").string();
+    if (!mkdtemp(folder.data())) return Error{"convert: cannot make a folder to check the output in: " + folder};
+    struct Remove {
+        std::string folder;
+        ~Remove() {
+            std::error_code ec;
+            fs::remove_all(folder, ec);
+        }
+    } remove{folder};
+    const std::string name = fs::path(output).filename().string(), copy = folder + "/" + name;
+    std::string refused;
+    if (target == "obj") {
+        if (auto written = export_obj_scene(scene, copy); !written) refused = written.error().message;
+    } else if (auto written = export_gltf_file(scene, copy); !written) {
+        refused = written.error().message;
+    }
+    if (refused.empty())
+        if (auto loaded = import_scene(copy, options); !loaded) refused = loaded.error().message;
+    if (refused.empty()) return true;
+    // The copy's folder in the message is OUT's.
+    for (size_t at; (at = refused.find(folder + "/")) != std::string::npos;) refused.replace(at, folder.size() + 1, (out_dir / "").string());
+    return Error{"convert: the scene as written would not load back: " + refused};
+}
+
 int run_convert(const ConvertCommand& cmd) {
     const std::string target = cmd.to.empty() ? target_of(cmd.output) : cmd.to;
     if (target.empty()) {
@@ -59,6 +103,10 @@ int run_convert(const ConvertCommand& cmd) {
     std::vector<std::string> files, warnings;
     if (target == "native") {
         const std::string text = scene_to_json(*scene, fs::path(cmd.output).parent_path().string()).dump(2) + "\n";
+        if (auto ok = check_reloads(*scene, target, cmd.output); !ok) {
+            report_error(ok.error().message);
+            return kBadInput;
+        }
         if (auto ok = write_text_file_atomically(cmd.output, text); !ok) {
             report_error(ok.error().message);
             return kRuntime;
@@ -71,6 +119,10 @@ int run_convert(const ConvertCommand& cmd) {
         }
         if (import_options().strict)  // refused before anything is written
             if (auto f = export_gltf(*scene, target == "glb"); f && !f->warnings.empty()) return report_warnings(f->warnings);
+        if (auto ok = check_reloads(*scene, target, cmd.output); !ok) {
+            report_error(ok.error().message);
+            return kBadInput;
+        }
         auto written = export_gltf_file(*scene, cmd.output);
         if (!written) {
             report_error(written.error().message);
@@ -78,6 +130,10 @@ int run_convert(const ConvertCommand& cmd) {
         }
         files = written->files, warnings = written->warnings;
     } else if (target == "obj") {
+        if (auto ok = check_reloads(*scene, target, cmd.output); !ok) {
+            report_error(ok.error().message);
+            return kBadInput;
+        }
         auto written = export_obj_scene(*scene, cmd.output);
         if (!written) {
             report_error(written.error().message);

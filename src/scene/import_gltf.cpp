@@ -12,9 +12,12 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <string_view>
+#include <variant>
 
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"
+#include "scene/text_file.h"
 
 namespace phongref {
 
@@ -38,7 +41,7 @@ double gltf_intensity_to_colour_scale() { return 1 / (kLumensPerWatt * M_PI); }
 namespace {
 
 // The same bound the native loader puts on every number (docs/scene-format.md).
-constexpr double kMaxMagnitude = 1e12;
+constexpr double kMaxMagnitude = kMaxSceneMagnitude;
 constexpr int kMaxNodeDepth = 1024;
 
 struct Failure {
@@ -110,6 +113,172 @@ bool write_whole_file(std::string* err, const std::string&, const std::vector<un
 }
 // Images are not decoded: textures are reported and left out.
 bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) { return true; }
+
+// ---- The GLB container: checked before tinygltf sees it ----------------------------------
+
+// glTF 2.0, 4.4 ("GLB File Format Specification"): a 12-byte header (magic "glTF", version 2,
+// the file's length), then chunks of an 8-byte header (length, type) and `length` bytes, each
+// length a multiple of 4; the first chunk JSON, an optional second one BIN, and chunks of other
+// types after them skipped (4.4.3.1: "Client implementations MUST ignore chunks with unknown
+// types"). tinygltf 2.7 checks a BIN chunk's length without its 8-byte header, so a length 8
+// bytes too long read 8 bytes past the file (issue 20): every length is checked here against
+// the bytes actually read.
+constexpr uint32_t kGlbJson = 0x4E4F534Au, kGlbBin = 0x004E4942u;  // "JSON", "BIN\0" little-endian
+
+struct GlbLayout {
+    size_t json_offset = 0, json_length = 0;
+    size_t kept_length = 0;  // header, JSON chunk and BIN chunk: what tinygltf reads
+};
+
+// The layout, or "offset N: cause".
+std::variant<GlbLayout, std::string> read_glb_container(const std::string& bytes) {
+    auto u32 = [&](size_t at) {
+        uint32_t v = 0;
+        for (int k = 0; k < 4; ++k) v |= uint32_t(static_cast<unsigned char>(bytes[at + size_t(k)])) << (8 * k);
+        return v;
+    };
+    auto at = [](size_t offset, const std::string& cause) { return "offset " + std::to_string(offset) + ": " + cause; };
+    const size_t size = bytes.size();
+    if (size < 12) return at(0, "truncated: " + std::to_string(size) + " bytes, a GLB header needs 12");
+    if (bytes.compare(0, 4, "glTF") != 0) return at(0, "wrong magic (not a binary glTF file)");
+    if (u32(4) != 2) return at(4, "GLB version " + std::to_string(u32(4)) + ", only 2 is supported");
+    if (u32(8) != size)
+        return at(8, "the header says " + std::to_string(u32(8)) + " bytes, the file has " + std::to_string(size) +
+                         (u32(8) > size ? " (truncated)" : ""));
+    GlbLayout layout;
+    size_t index = 0;
+    for (size_t offset = 12; offset < size; ++index) {
+        if (size - offset < 8)
+            return at(offset, "chunk " + std::to_string(index) + ": its 8-byte header has only " + std::to_string(size - offset) +
+                                  " bytes before the end of the file (truncated)");
+        const uint32_t length = u32(offset), type = u32(offset + 4);
+        if (length % 4 != 0) return at(offset, "chunk " + std::to_string(index) + ": length " + std::to_string(length) + " is not a multiple of 4");
+        if (length > size - offset - 8)
+            return at(offset, "chunk " + std::to_string(index) + ": " + std::to_string(length) + " bytes from offset " +
+                                  std::to_string(offset + 8) + " run past the end of the file (" + std::to_string(size) + " bytes)");
+        if (index == 0 && type != kGlbJson) return at(offset + 4, "the first chunk is not JSON");
+        if (index > 0 && type == kGlbJson) return at(offset + 4, "chunk " + std::to_string(index) + " is a second JSON chunk");
+        if (index > 1 && type == kGlbBin) return at(offset + 4, "chunk " + std::to_string(index) + " is BIN: a BIN chunk must be the second chunk");
+        if (index == 0) layout.json_offset = offset + 8, layout.json_length = length;
+        if (index == 0 || (index == 1 && type == kGlbBin)) layout.kept_length = offset + 8 + length;
+        offset += 8 + size_t(length);
+    }
+    if (index == 0) return at(12, "no JSON chunk (the file ends after its header)");
+    return layout;
+}
+
+// ---- Indices and offsets, checked in the JSON itself ----------------------------------------
+
+// Calls visit(pointer, value) for each value at `path` below j: a '/'-separated list of keys,
+// "*" standing for every element of an array or every member of an object. Values of another
+// type on the way are left to tinygltf.
+void each_at(const json& j, std::string_view path, const std::string& pointer,
+             const std::function<void(const std::string&, const json&)>& visit) {
+    if (path.empty()) return visit(pointer, j);
+    const size_t slash = path.find('/');
+    const std::string_view key = path.substr(0, slash), rest = slash == std::string_view::npos ? std::string_view() : path.substr(slash + 1);
+    if (key == "*") {
+        if (j.is_array())
+            for (size_t i = 0; i < j.size(); ++i) each_at(j[i], rest, pointer + "/" + std::to_string(i), visit);
+        else if (j.is_object())
+            for (const auto& [k, v] : j.items()) each_at(v, rest, pointer + "/" + pointer_token(k), visit);
+        return;
+    }
+    if (!j.is_object()) return;
+    const auto it = j.find(std::string(key));
+    if (it != j.end()) each_at(*it, rest, pointer + "/" + std::string(key), visit);
+}
+
+// tinygltf 2.7 reads these into an int or size_t: a negative value or one of another type is
+// silently dropped (a light index "0", a byteOffset of -4), and 3e9 became -2147483648. Each
+// must be a non-negative integer, and each index one of its array's (glTF 2.0, 5: "glTFid",
+// an integer >= 0). "pointer: cause" quoting the value as written, or empty.
+std::string raw_index_problem(const json& doc) {
+    struct Rule {
+        const char* path;
+        const char* array;  // the array it indexes, or nullptr for a count or offset
+    };
+    static const Rule rules[] = {
+        {"scene", "scenes"},
+        {"scenes/*/nodes/*", "nodes"},
+        {"nodes/*/children/*", "nodes"},
+        {"nodes/*/mesh", "meshes"},
+        {"nodes/*/camera", "cameras"},
+        {"nodes/*/skin", "skins"},
+        {"nodes/*/extensions/KHR_lights_punctual/light", "extensions/KHR_lights_punctual/lights"},
+        {"meshes/*/primitives/*/indices", "accessors"},
+        {"meshes/*/primitives/*/material", "materials"},
+        {"meshes/*/primitives/*/attributes/*", "accessors"},
+        {"meshes/*/primitives/*/targets/*/*", "accessors"},
+        {"meshes/*/primitives/*/mode", nullptr},
+        {"accessors/*/bufferView", "bufferViews"},
+        {"accessors/*/byteOffset", nullptr},
+        {"accessors/*/count", nullptr},
+        {"accessors/*/componentType", nullptr},
+        {"accessors/*/sparse/count", nullptr},
+        {"accessors/*/sparse/indices/bufferView", "bufferViews"},
+        {"accessors/*/sparse/indices/byteOffset", nullptr},
+        {"accessors/*/sparse/values/bufferView", "bufferViews"},
+        {"accessors/*/sparse/values/byteOffset", nullptr},
+        {"bufferViews/*/buffer", "buffers"},
+        {"bufferViews/*/byteOffset", nullptr},
+        {"bufferViews/*/byteLength", nullptr},
+        {"bufferViews/*/byteStride", nullptr},
+        {"buffers/*/byteLength", nullptr},
+    };
+    if (!doc.is_object()) return "";
+    std::string problem;
+    for (const Rule& rule : rules) {
+        size_t count = 0;
+        if (rule.array) each_at(doc, rule.array, "", [&](const std::string&, const json& a) { count = a.is_array() ? a.size() : 0; });
+        each_at(doc, rule.path, "", [&](const std::string& pointer, const json& v) {
+            if (!problem.empty()) return;
+            const std::string given = escape_input(v.dump(), kMaxQuotedBytes);
+            // 2^53: beyond it a JSON number is not an exact integer in most readers.
+            const bool integer = v.is_number() && v.get<double>() == std::floor(v.get<double>()) && std::abs(v.get<double>()) <= 9007199254740992.0;
+            if (!integer || v.get<double>() < 0) {
+                problem = pointer + ": " + given + " is not " + (rule.array ? "an index (an integer >= 0)" : "an integer >= 0");
+            } else if (rule.array && v.get<double>() >= double(count)) {
+                problem = pointer + ": index " + given + " does not exist (/" + rule.array + " has " + std::to_string(count) + ")";
+            }
+        });
+        if (!problem.empty()) return problem;
+    }
+    return "";
+}
+
+// glTF 2.0, 3.5.3 ("Nodes and Hierarchy"): the nodes form disjoint strict trees, so no node is
+// the child of two nodes or its own ancestor. Checked for every node, whether a scene lists it
+// or not (without `scenes`, a cycle has no root and was silently left out).
+std::string node_forest_problem(const tinygltf::Model& model) {
+    const size_t n = model.nodes.size();
+    std::vector<int> parent(n, -1);
+    for (size_t i = 0; i < n; ++i)
+        for (int c : model.nodes[i].children) {
+            if (c < 0 || size_t(c) >= n) continue;  // refused by raw_index_problem
+            const std::string place = "/nodes/" + std::to_string(c);
+            if (parent[size_t(c)] >= 0)
+                return place + ": the node hierarchy is not a tree (a child of both /nodes/" + std::to_string(parent[size_t(c)]) +
+                       " and /nodes/" + std::to_string(i) + ")";
+            parent[size_t(c)] = int(i);
+        }
+    // Every node reached from a root (a node without a parent) lies in a tree; any other has
+    // ancestors without end: a cycle.
+    std::vector<char> reached(n, 0);
+    std::vector<size_t> stack;
+    for (size_t i = 0; i < n; ++i)
+        if (parent[i] < 0) stack.push_back(i);
+    while (!stack.empty()) {
+        const size_t i = stack.back();
+        stack.pop_back();
+        reached[i] = 1;
+        for (int c : model.nodes[i].children)
+            if (c >= 0 && size_t(c) < n && !reached[size_t(c)]) stack.push_back(size_t(c));
+    }
+    for (size_t i = 0; i < n; ++i)
+        if (!reached[i]) return "/nodes/" + std::to_string(i) + ": the node hierarchy is not a tree (the node is its own ancestor)";
+    return "";
+}
 
 // ---- Accessors ----------------------------------------------------------------------------
 
@@ -188,13 +357,23 @@ std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index) {
 
 // ---- Transforms ---------------------------------------------------------------------------
 
+// The native loader's bound on every number it reads (docs/scene-format.md, "Limits"), on a
+// node's own numbers: the culprit is named here, where its pointer is known (nested scales of
+// 1e200 made a camera eye of (inf, inf, nan), issue 20). What they make together is bounded after
+// import (check_imported_scene: world positions within 1e12).
+void check_numbers(const std::vector<double>& values, const std::string& place, const std::string& name) {
+    for (size_t i = 0; i < values.size(); ++i)
+        if (!(std::abs(values[i]) <= kMaxMagnitude))
+            fail(place + ": " + name + "[" + std::to_string(i) + "] is " + format_shortest(values[i]) +
+                 (std::isfinite(values[i]) ? ", beyond the supported magnitude 1e12" : ", not a finite number"));
+}
+
 Mat4 node_matrix(const tinygltf::Node& n, const std::string& place) {
     Mat4 m;
     if (n.matrix.size() == 16) {
         for (int r = 0; r < 4; ++r)
             for (int c = 0; c < 4; ++c) m(r, c) = n.matrix[size_t(c * 4 + r)];  // glTF is column-major
-        for (double v : n.matrix)
-            if (!std::isfinite(v)) fail(place + "/matrix: not finite");
+        check_numbers(n.matrix, place + "/matrix", "matrix");
         // glTF 2.0, 5.25 (node.matrix): a matrix must be decomposable to TRS, so its last row
         // is (0, 0, 0, 1). Any other makes points projective: a last row of zeros sent every
         // vertex to infinity and the framing camera with it (found by tests/fuzz).
@@ -202,6 +381,9 @@ Mat4 node_matrix(const tinygltf::Node& n, const std::string& place) {
             fail(place + "/matrix: its last row is not (0, 0, 0, 1); a glTF node matrix must be an affine (TRS) transform");
         return m;
     }
+    check_numbers(n.translation, place + "/translation", "translation");
+    check_numbers(n.rotation, place + "/rotation", "rotation");
+    check_numbers(n.scale, place + "/scale", "scale");
     Mat4 t, r, s;
     if (n.translation.size() == 3) t = translate({n.translation[0], n.translation[1], n.translation[2]});
     if (n.rotation.size() == 4) {
@@ -215,10 +397,42 @@ Mat4 node_matrix(const tinygltf::Node& n, const std::string& place) {
         r(2, 0) = 2 * (x * z - y * w), r(2, 1) = 2 * (y * z + x * w), r(2, 2) = 1 - 2 * (x * x + y * y);
     }
     if (n.scale.size() == 3) s = scale({n.scale[0], n.scale[1], n.scale[2]});
-    for (const auto* v : {&n.translation, &n.rotation, &n.scale})
-        for (double x : *v)
-            if (!std::isfinite(x)) fail(place + ": translation, rotation or scale not finite");
     return t * r * s;
+}
+
+// ---- Normals that survive round trips -----------------------------------------------------
+
+// d rounded to float32 and back. Out of line and through a volatile: GCC 12 at -O2 folds
+// double(float(x)) away for vector pairs (SLP), which here would skip the very rounding a glTF
+// buffer applies.
+[[gnu::noinline]] double float32_rounded(double d) {
+    volatile float f = float(d);
+    return f;
+}
+Vec3d float32_rounded(Vec3d v) { return {float32_rounded(v.x), float32_rounded(v.y), float32_rounded(v.z)}; }
+
+// g survives both formats: JSON holds g and the loader reads it as loaded_direction(g); glTF
+// holds that rounded to float32, which must be g again.
+bool survives_round_trips(Vec3d g) { return float32_rounded(loaded_direction(g)) == g; }
+
+// A near-unit normal n as the float32 vector closest to it that survives round trips
+// (docs/convert.md, "Normals"): float32(n) itself for about 99.2% of unit vectors, else one of
+// its 26 neighbours one float32 step away per component (every one of 10^6 random directions
+// had one). A Blender normal otherwise came back from .json -> .glb -> .json one bit off (issue 20).
+Vec3d stable_normal(Vec3d n) {
+    const Vec3d g = float32_rounded(n);
+    if (survives_round_trips(g)) return g;
+    Vec3d best = g;
+    double best_distance = INFINITY;
+    for (int k = 0; k < 27; ++k) {
+        const int step[3] = {k % 3 - 1, k / 3 % 3 - 1, k / 9 - 1};
+        Vec3d c = g;
+        for (int i = 0; i < 3; ++i)
+            if (step[i] != 0) c[i] = std::nextafter(float(g[i]), step[i] > 0 ? INFINITY : -INFINITY);
+        const double distance = length(normalize(c) - normalize(n));
+        if (distance < best_distance && survives_round_trips(c)) best = c, best_distance = distance;
+    }
+    return best;
 }
 
 // ---- phongref's own extras ----------------------------------------------------------------
@@ -303,6 +517,8 @@ struct Reader {
     std::vector<int> material_of;  // glTF material -> phongref material (-1 not yet made)
     int default_material = -1;
     std::set<std::string> material_names, object_names, light_names;
+    std::vector<std::pair<std::string, std::string>> places;  // ImportedScene::places
+    void source_of(const std::string& native, const std::string& source) { places.emplace_back(native, file + ": " + source); }
     int64_t triangles = 0;
     bool have_camera = false;
     // The world bounds of every object: only a scene without a camera or far plane needs them.
@@ -342,6 +558,7 @@ struct Reader {
                 m.ks = {1, 1, 1};
                 m.shininess = shininess_from_roughness(1);
                 default_material = int(scene.materials.size());
+                source_of("/materials/" + pointer_token(m.name), "glTF's default material (glTF 2.0, 3.9.6)");
                 scene.materials.push_back(m);
                 warnings.add("glTF primitives without a material get glTF's default (metallic 1, roughness 1)", "default");
             }
@@ -395,6 +612,7 @@ struct Reader {
             if (g.alphaMode != "OPAQUE" && !g.alphaMode.empty()) warnings.add("transparency left out (alphaMode)", name);
         }
         m.name = name;
+        source_of("/materials/" + pointer_token(name), extras.is_null() ? place : place + "/extras/phongref");
         material_of[size_t(index)] = int(scene.materials.size());
         scene.materials.push_back(m);
         return material_of[size_t(index)];
@@ -413,8 +631,10 @@ struct Reader {
             for (size_t i = 0; i < mesh.normals.size(); ++i) {
                 const double len = length(mesh.normals[i]);
                 if (!(len > 0)) fail(accessor_place(nrm->second) + ": normal " + std::to_string(i) + " is zero-length");
-                // Unit normals as written stay bit for bit; others are normalised.
+                // Unit normals as written stay (to the last bit, unless that bit would not survive
+                // a round trip: stable_normal); others are normalised.
                 if (std::abs(len - 1) > 1e-6) mesh.normals[i] = mesh.normals[i] / len;
+                mesh.normals[i] = stable_normal(mesh.normals[i]);
             }
         }
         std::vector<uint32_t> idx;
@@ -476,6 +696,9 @@ struct Reader {
             if (extras.contains("name") && extras["name"].is_string()) name = extras["name"].get<std::string>();
         }
         o.name = unique_name(name, "object" + std::to_string(scene.objects.size()), object_names);
+        const std::string native = "/objects/" + std::to_string(scene.objects.size());
+        source_of(native, analytic ? "/nodes/" + std::to_string(node_index) + "/extras/phongref" : place);
+        source_of(native + "/transform", "/nodes/" + std::to_string(node_index));
         scene.objects.push_back(std::move(o));
     }
 
@@ -524,6 +747,10 @@ struct Reader {
             if (g.range > 0) warnings.add("light range left out (phongref's attenuation has no cut-off)", g.name);
         }
         l.name = unique_name(g.name.empty() ? l.name : g.name, "light" + std::to_string(scene.lights.size()), light_names);
+        const std::string native = "/lights/" + std::to_string(scene.lights.size());
+        source_of(native, extras.is_null() ? place : place + "/extras/phongref");
+        if (extras.is_null())
+            for (const char* field : {"/position", "/direction"}) source_of(native + field, "/nodes/" + std::to_string(node_index));
         scene.lights.push_back(std::move(l));
     }
 
@@ -538,6 +765,7 @@ struct Reader {
         const tinygltf::Camera& c = model.cameras[size_t(node.camera)];
         const json extras = phongref_extras(c.extras_json_string, place);
         if (!extras.is_null()) {
+            source_of("/camera", place + "/extras/phongref");
             Camera cam = native_piece({{"camera", extras}}, place + "/extras/phongref").camera;
             cam.up = raw_vec(extras, "up", cam.up);
             const int w = scene.camera.width, h = scene.camera.height;
@@ -545,6 +773,7 @@ struct Reader {
             scene.camera.width = w, scene.camera.height = h;
             return;
         }
+        source_of("/camera", "/nodes/" + std::to_string(node_index));
         Camera& cam = scene.camera;
         cam.eye = transform_point(world, {0, 0, 0});
         const Vec3d forward = transform_vector(world, {0, 0, -1}), up = transform_vector(world, {0, 1, 0});
@@ -558,15 +787,20 @@ struct Reader {
             cam.near = c.perspective.znear > 0 ? c.perspective.znear : 0.1;
             cam.far = c.perspective.zfar > cam.near ? c.perspective.zfar : 0;  // 0: set from the bounds below
             aspect = c.perspective.aspectRatio;
+            source_of("/camera/fov_y", place + "/perspective/yfov");
         } else if (c.type == "orthographic") {
             if (!(c.orthographic.ymag > 0)) fail(place + "/orthographic/ymag: must be > 0");
             cam.projection = OrthographicCamera{2 * c.orthographic.ymag};
             cam.near = c.orthographic.znear > 0 ? c.orthographic.znear : 0.1;
             cam.far = c.orthographic.zfar > cam.near ? c.orthographic.zfar : 0;
             aspect = c.orthographic.xmag / c.orthographic.ymag;
+            source_of("/camera/height", place + "/orthographic/ymag");
         } else {
             fail(place + "/type: unknown camera type '" + c.type + "'");
         }
+        const std::string projection = place + "/" + c.type;
+        source_of("/camera/near", projection + "/znear");
+        source_of("/camera/far", cam.far > 0 ? projection + "/zfar" : projection + " (no zfar: far set from the scene's bounds, docs/convert.md)");
         if (aspect > 0 && std::isfinite(aspect) && !settings_image) {
             cam.height = 512;
             cam.width = std::clamp(int(std::lround(512 * aspect)), 1, kMaxImageSide);
@@ -628,28 +862,23 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     const bool binary = ext == ".glb";
-    // The GLB header (glTF 2.0, 4.4): magic, version 2, the total length, then the JSON chunk.
     std::string json_text = bytes;
+    size_t handed_over = bytes.size();  // the bytes tinygltf is given
     if (binary) {
-        auto u32 = [&](size_t at) {
-            uint32_t v = 0;
-            for (int k = 0; k < 4; ++k) v |= uint32_t(static_cast<unsigned char>(bytes[at + size_t(k)])) << (8 * k);
-            return v;
-        };
-        if (bytes.size() < 20) return Error{path + ": offset 0: truncated: " + std::to_string(bytes.size()) + " bytes, a GLB header and chunk need 20"};
-        if (bytes.compare(0, 4, "glTF") != 0) return Error{path + ": offset 0: wrong magic (not a binary glTF file)"};
-        if (u32(4) != 2) return Error{path + ": offset 4: GLB version " + std::to_string(u32(4)) + ", only 2 is supported"};
-        if (u32(8) != bytes.size())
-            return Error{path + ": offset 8: the header says " + std::to_string(u32(8)) + " bytes, the file has " + std::to_string(bytes.size()) +
-                         (u32(8) > bytes.size() ? " (truncated)" : "")};
-        const uint32_t chunk = u32(12);
-        if (u32(16) != 0x4E4F534Au) return Error{path + ": offset 16: the first chunk is not JSON"};
-        if (chunk > bytes.size() - 20) return Error{path + ": offset 12: the JSON chunk runs past the end of the file (truncated)"};
-        json_text = bytes.substr(20, chunk);
+        auto glb = read_glb_container(bytes);
+        if (const auto* problem = std::get_if<std::string>(&glb)) return Error{path + ": " + *problem};
+        const GlbLayout& layout = std::get<GlbLayout>(glb);
+        json_text = bytes.substr(layout.json_offset, layout.json_length);
+        // tinygltf reads the header, the JSON chunk and a BIN chunk second, and refuses any
+        // other second chunk: it is given just those, the length field saying so.
+        handed_over = layout.kept_length;
+        for (int k = 0; k < 4; ++k) bytes[8 + size_t(k)] = char((uint32_t(handed_over) >> (8 * k)) & 0xff);
     }
     // Data URIs are decoded by tinygltf: bound them first (docs/convert.md).
     try {
         const json doc = json::parse(json_text);
+        // What tinygltf 2.7 would read into an int silently wrong (docs/convert.md, "Indices").
+        if (const std::string problem = raw_index_problem(doc); !problem.empty()) return Error{path + ": " + problem};
         if (doc.is_object() && doc.contains("buffers") && doc["buffers"].is_array())
             for (size_t i = 0; i < doc["buffers"].size(); ++i) {
                 const json& b = doc["buffers"][i];
@@ -677,11 +906,12 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
     std::string err, warn;
     const std::string base = fs::absolute(path).parent_path().string();
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                                         unsigned(bytes.size()), base)
+                                                         unsigned(handed_over), base)
                            : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), base);
     if (!access.refused.empty()) return Error{path + ": " + access.refused};
     if (!ok) return Error{path + ": " + one_line(err.empty() ? "tinygltf could not load the file" : err)};
 
+    if (const std::string problem = node_forest_problem(model); !problem.empty()) return Error{path + ": " + problem};
     Reader r(model, path);
     try {
         // The scene's own settings, if phongref wrote the file.
@@ -702,6 +932,8 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
             r.scene.crossval = s.crossval;
             r.scene.camera.width = s.camera.width, r.scene.camera.height = s.camera.height;
             r.settings_image = true;
+            for (const char* key : {"/image", "/ambient", "/description", "/crossval"})
+                r.source_of(key, "/scenes/" + std::to_string(which) + "/extras/phongref" + key);
         }
         std::vector<char> visited(model.nodes.size(), 0);
         if (!model.scenes.empty()) {
@@ -730,6 +962,7 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
         const bool ours = !settings.is_null();  // a file phongref wrote says what it has, defaults included
         if (r.scene.objects.empty() && !ours) r.warnings.lines.push_back("glTF scene has no triangle meshes: the scene is empty");
         if (!r.have_camera) {
+            r.source_of("/camera", "the camera framing the scene's bounds (the file has none; docs/convert.md)");
             frame_bounds(r.scene.camera, r.bounds());
             r.warnings.lines.push_back("glTF scene has no camera: one frames the bounding box from +Z (docs/convert.md)");
         } else if (r.scene.camera.far == 0) {
@@ -747,6 +980,7 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
             Light head;
             head.name = "headlight";
             head.kind = PointLight{r.scene.camera.eye, {}};
+            r.source_of("/lights/" + std::to_string(r.scene.lights.size()), "the headlight at the camera's eye (the file has no lights; docs/convert.md)");
             r.scene.lights.push_back(head);
             r.warnings.lines.push_back("glTF scene has no lights: one headlight at the eye (docs/convert.md)");
         }
@@ -764,7 +998,7 @@ Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportO
     }
     // The model the rest of phongref relies on: what the native loader would accept.
     if (r.scene.materials.empty() && !r.scene.objects.empty()) return Error{path + ": internal error: objects without materials"};
-    ImportedScene out{std::move(r.scene), r.warnings.all()};
+    ImportedScene out{std::move(r.scene), r.warnings.all(), std::move(r.places)};
     return out;
 }
 

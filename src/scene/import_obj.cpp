@@ -912,8 +912,19 @@ ImportedScene import(const std::string& obj_path, const ImportOptions& options) 
         index[name] = int(s.materials.size());
         s.materials.push_back(m);
     }
+    // Where each part came from, for the native loader's rules applied after import
+    // (check_imported_scene in import_scene.cpp).
+    auto source_of = [&](const std::string& native, const std::string& place) { result.places.emplace_back(native, place); };
+    const std::string settings = sidecar ? sidecar_file : obj_path + " (the defaults without a sidecar, docs/convert.md)";
+    for (const char* key : {"/image", "/camera", "/ambient", "/lights", "/description", "/crossval"})
+        source_of(key, sidecar ? settings + ": " + key : settings);
+    // An MTL's statements override the sidecar's: its place comes first, and the first of equal prefixes wins.
+    for (const MtlMaterial& m : mtl) source_of("/materials/" + pointer_token(m.name), at(m.file, m.line));
+    for (const auto& [name, m] : materials) source_of("/materials/" + pointer_token(name), sidecar_file.empty() ? obj_path : sidecar_file + ": /materials/" + pointer_token(name));
     s.objects.clear();
     for (size_t i = 0; i < parts.size(); ++i) {
+        const Part& part = obj.parts[i];
+        source_of("/objects/" + std::to_string(i), part.faces.empty() ? obj_path : at(obj_path, obj.faces[part.faces.front()].line));
         Object o;
         o.name = parts[i].name;
         const std::string& mat = obj.parts[i].material.empty() ? std::string(kObjDefaultMaterial) : obj.parts[i].material;
@@ -923,7 +934,9 @@ ImportedScene import(const std::string& obj_path, const ImportOptions& options) 
     }
     // The sidecar's own objects (a ground plane, say) come after the OBJ's.
     if (sidecar)
-        for (Object o : sidecar->objects) {
+        for (size_t i = 0; i < sidecar->objects.size(); ++i) {
+            Object o = sidecar->objects[i];
+            source_of("/objects/" + std::to_string(s.objects.size()), sidecar_file + ": /objects/" + std::to_string(i));
             o.material = index.at(sidecar->materials[size_t(o.material)].name);
             s.objects.push_back(std::move(o));
         }

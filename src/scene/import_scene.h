@@ -4,6 +4,7 @@
 #pragma once
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "scene/error.h"
@@ -33,10 +34,23 @@ struct ImportedScene {
     // One line per kind of thing left out or approximated, naming the objects affected
     // ("glTF material 'Skin': metallic-roughness mapped to Phong (docs/convert.md)").
     std::vector<std::string> warnings;
+    // Where each part of the scene came from, for errors found after import: a native JSON
+    // pointer prefix ("/objects/3", "/lights/0/position", "/materials/red") and the place in the
+    // source it stands for, file included ("x.glb: /nodes/5", "x.mtl:12"). The longest prefix
+    // that matches a pointer wins; a part without one is named by its native pointer.
+    std::vector<std::pair<std::string, std::string>> places;
 };
 
 // Errors: one line "<file>: <place>: <cause>" (place a JSON pointer, an accessor index or
-// line:column), never a partly loaded scene.
+// line:column), never a partly loaded scene. A glTF or OBJ scene is held to the native loader's
+// rules after import (check_imported_scene), so every scene any command sees is one the native
+// format could hold.
 Expected<ImportedScene> import_scene(const std::string& path, const ImportOptions& options = {});
+
+// The native loader's rules (load_scene.cpp) over a scene another reader built: every mesh as
+// mesh_problem and world_reach_problem check it, and everything else written as native JSON
+// (scene_to_json's pieces, mesh arrays left out) and read back by load_scene_text. Error: the
+// culprit's place from `imported.places` (else "<file>: <native pointer>") and the loader's cause.
+Expected<bool> check_imported_scene(const ImportedScene& imported, const std::string& file);
 
 }  // namespace phongref

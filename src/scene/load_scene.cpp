@@ -37,10 +37,9 @@ struct LoadFailure {
 // Below this sine of the angle between up and the view direction the camera's right vector
 // cross(f, up) loses more than 6 of double's ~16 significant digits; call it parallel.
 constexpr double kParallelSine = 1e-6;
-// Largest magnitude of any number in a scene. The renderer works in float: with coordinates
-// below 1e12, squared distances (1e24) and their products with colours stay far from float's
-// 3.4e38, and no difference of two inputs (eye - target, say) can overflow a double either.
-constexpr double kMaxMagnitude = 1e12;
+// Largest magnitude of any number in a scene (load_scene.h says why); no difference of two
+// inputs (eye - target, say) can overflow a double either.
+constexpr double kMaxMagnitude = kMaxSceneMagnitude;
 // Singularity test for transforms, scale-invariant via Hadamard's inequality
 // |det M| <= |row0| |row1| |row2|: a ratio below 1e-12 means the 3x3 block is singular to within
 // the rounding of a few chained double operations (each ~1e-16 relative).
@@ -115,40 +114,6 @@ std::string suggestion(const std::string& word, const std::vector<std::string>& 
     return " (expected one of: " + list + ")";
 }
 
-// The largest |coordinate| any point of the object's surface has in world space (NaN or inf if
-// the transform overflows). Exact for the convex shapes' corners and for mesh vertices; for a
-// sphere the exact extent of the ellipsoid, |M c + t|_i + r |row_i of M|.
-double world_reach(const Object& o) {
-    const Mat4& m = o.transform;
-    double reach = 0;
-    auto point = [&](Vec3d q) {
-        const Vec3d w = transform_point(m, q);
-        for (int i = 0; i < 3; ++i) reach = std::isnan(w[i]) ? w[i] : std::max(reach, std::abs(w[i]));
-    };
-    std::visit([&](const auto& shape) {
-        using S = std::decay_t<decltype(shape)>;
-        if constexpr (std::is_same_v<S, Sphere>) {
-            const Vec3d c = transform_point(m, shape.center);
-            for (int i = 0; i < 3; ++i) {
-                const double row = std::sqrt(m(i, 0) * m(i, 0) + m(i, 1) * m(i, 1) + m(i, 2) * m(i, 2));
-                const double r = std::abs(c[i]) + shape.radius * row;
-                reach = std::isnan(r) ? r : std::max(reach, r);
-            }
-        } else if constexpr (std::is_same_v<S, Quad>) {
-            const Vec3d v = cross(shape.normal, shape.u);
-            for (double a : {-0.5, 0.5})
-                for (double b : {-0.5, 0.5}) point(shape.center + a * shape.size[0] * shape.u + b * shape.size[1] * v);
-        } else if constexpr (std::is_same_v<S, Box>) {
-            for (int k = 0; k < 8; ++k)
-                point({(k & 1) ? shape.max.x : shape.min.x, (k & 2) ? shape.max.y : shape.min.y,
-                       (k & 4) ? shape.max.z : shape.min.z});
-        } else {
-            for (const Vec3d& q : shape.positions) point(q);
-        }
-    }, o.shape);
-    return reach;
-}
-
 struct ReadMaterial {
     Material material;
     std::string error;  // non-empty: this material is invalid (material is then only its name)
@@ -185,6 +150,47 @@ struct MaterialsRead {
         add(std::move(r.material), r.order);
     }
 };
+
+// The largest |coordinate| any point of the object's surface has in world space (NaN or inf if
+// the transform overflows). Exact for the convex shapes' corners and for mesh vertices; for a
+// sphere the exact extent of the ellipsoid, |M c + t|_i + r |row_i of M|.
+double world_reach_of(const Object& o) {
+    const Mat4& m = o.transform;
+    double reach = 0;
+    auto point = [&](Vec3d q) {
+        const Vec3d w = transform_point(m, q);
+        for (int i = 0; i < 3; ++i) reach = std::isnan(w[i]) ? w[i] : std::max(reach, std::abs(w[i]));
+    };
+    std::visit([&](const auto& shape) {
+        using S = std::decay_t<decltype(shape)>;
+        if constexpr (std::is_same_v<S, Sphere>) {
+            const Vec3d c = transform_point(m, shape.center);
+            for (int i = 0; i < 3; ++i) {
+                const double row = std::sqrt(m(i, 0) * m(i, 0) + m(i, 1) * m(i, 1) + m(i, 2) * m(i, 2));
+                const double r = std::abs(c[i]) + shape.radius * row;
+                reach = std::isnan(r) ? r : std::max(reach, r);
+            }
+        } else if constexpr (std::is_same_v<S, Quad>) {
+            const Vec3d v = cross(shape.normal, shape.u);
+            for (double a : {-0.5, 0.5})
+                for (double b : {-0.5, 0.5}) point(shape.center + a * shape.size[0] * shape.u + b * shape.size[1] * v);
+        } else if constexpr (std::is_same_v<S, Box>) {
+            for (int k = 0; k < 8; ++k)
+                point({(k & 1) ? shape.max.x : shape.min.x, (k & 2) ? shape.max.y : shape.min.y,
+                       (k & 4) ? shape.max.z : shape.min.z});
+        } else {
+            for (const Vec3d& q : shape.positions) point(q);
+        }
+    }, o.shape);
+    return reach;
+}
+
+std::string reach_problem(const Object& o) {
+    const double reach = world_reach_of(o);
+    if (reach <= kMaxMagnitude) return "";
+    return "object " + quote_input(o.name) + " reaches " + format_number(reach) +
+           " in world space after its transform, beyond the supported magnitude 1e12";
+}
 
 class Reader {
 public:
@@ -304,11 +310,7 @@ private:
         Vec3d v = vec3(j, p, name);
         double len = length(v);
         if (!(len > 0) || !std::isfinite(len)) fail(p, name + " is zero-length (or too long to normalise)");
-        // A direction already unit to rounding is kept as written: dividing it by its computed
-        // length (1 +- an ulp for a third of unit doubles) would move its last bit, so a scene
-        // phongref wrote would not read back the same.
-        if (std::abs(len - 1) <= 4e-16) return v;
-        return v / len;
+        return loaded_direction(v);
     }
     // Colour: [r, g, b] or one number meaning grey; every channel >= 0.
     Rgbd colour(const json& j, const std::string& p, const std::string& name) const {
@@ -592,11 +594,8 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
     if (const json* t = find(j, "transform")) o.transform = transform(*t, child(p, "transform"));
     // Each input number is within 1e12, but a product of steps is not (a scale of 1e12 three
     // times reaches 1e36, and exporters wrote inf): bound where the object ends up as well.
-    const double reach = world_reach(o);
-    if (!(reach <= kMaxMagnitude))
-        fail(find(j, "transform") ? child(p, "transform") : p,
-             "object " + quote_input(o.name) + " reaches " + format_number(reach) +
-                 " in world space after its transform, beyond the supported magnitude 1e12");
+    if (const std::string problem = reach_problem(o); !problem.empty())
+        fail(find(j, "transform") ? child(p, "transform") : p, problem);
     return o;
 }
 
@@ -1171,6 +1170,43 @@ private:
 };
 
 }  // namespace
+
+Vec3d loaded_direction(Vec3d v) {
+    // A direction already unit to rounding is kept as written: dividing it by its computed
+    // length (1 +- an ulp for a third of unit doubles) would move its last bit, so a scene
+    // phongref wrote would not read back the same.
+    const double len = length(v);
+    if (std::abs(len - 1) <= 4e-16) return v;
+    return v / len;
+}
+
+std::string pointer_token(const std::string& key) { return escape_token(key); }
+
+double world_reach(const Object& object) { return world_reach_of(object); }
+std::string world_reach_problem(const Object& object) { return reach_problem(object); }
+
+// What Reader::inline_mesh and check_triangles refuse, on a mesh another reader built.
+std::string mesh_problem(const TriangleMesh& m) {
+    if (m.triangles.empty()) return "mesh has no triangles";
+    if (!m.normals.empty() && m.normals.size() != m.positions.size())
+        return "mesh has " + std::to_string(m.normals.size()) + " normals but " + std::to_string(m.positions.size()) +
+               " positions; normals must be absent or one per position";
+    for (size_t i = 0; i < m.positions.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            if (!(std::abs(m.positions[i][c]) <= kMaxMagnitude))
+                return "positions[" + std::to_string(i) + "][" + std::to_string(c) + "] is " + format_number(m.positions[i][c]) +
+                       ", not finite or beyond the supported magnitude 1e12";
+    for (size_t i = 0; i < m.normals.size(); ++i) {
+        const double len = length(m.normals[i]);
+        if (!(len > 0) || !std::isfinite(len)) return "normals[" + std::to_string(i) + "] is zero-length (or too long to normalise)";
+    }
+    for (size_t i = 0; i < m.triangles.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            if (m.triangles[i][size_t(k)] >= m.positions.size())
+                return "triangles[" + std::to_string(i) + "][" + std::to_string(k) + "]: index " + std::to_string(m.triangles[i][size_t(k)]) +
+                       " out of range (mesh has " + std::to_string(m.positions.size()) + " positions)";
+    return "";
+}
 
 Expected<Scene> load_scene_text(const std::string& json_text, const std::string& file_label, const std::string& base_dir,
                                 const LoadOptions& options) {

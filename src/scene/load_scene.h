@@ -16,6 +16,12 @@ inline constexpr int kMinSphereRings = 2;
 inline constexpr int kMaxSphereSegments = 4096;
 inline constexpr int kMaxSphereRings = 4096;
 
+// Largest magnitude of any number in a scene, and of any point of an object in world space after
+// its transform (docs/scene-format.md, "Limits"): the renderer works in float, and with
+// coordinates below 1e12 squared distances (1e24) and their products with colours stay far from
+// float's 3.4e38.
+inline constexpr double kMaxSceneMagnitude = 1e12;
+
 struct LoadOptions {
     // OBJ files may lie outside the scene file's folder (absolute paths, "..", symlinks out of it).
     bool allow_outside = false;
@@ -30,6 +36,24 @@ Expected<Scene> load_scene_file(const std::string& path, const LoadOptions& opti
 // resolves relative OBJ paths.
 Expected<Scene> load_scene_text(const std::string& json_text, const std::string& file_label,
                                 const std::string& base_dir, const LoadOptions& options = {});
+// The native loader's rules that bound an object's geometry, for scenes built by other readers
+// (import_scene.cpp checks every imported scene with them and with load_scene_text):
+// the largest |coordinate| any point of the object has in world space (NaN or inf if its
+// transform overflows), and the cause the loader gives when that is beyond kMaxSceneMagnitude
+// (empty if it is not).
+double world_reach(const Object& object);
+std::string world_reach_problem(const Object& object);
+// A mesh as the loader accepts one: triangles, every index in range, positions finite and
+// within kMaxSceneMagnitude, normals absent or one per position, each finite and not zero.
+// The cause, or empty.
+std::string mesh_problem(const TriangleMesh& mesh);
+
+// A direction (a normal, an axis, camera up) as the loader keeps it: as written when its length
+// is 1 to rounding (4e-16), else divided by its length. v must have a finite, non-zero length.
+Vec3d loaded_direction(Vec3d v);
+// One reference token of the loader's JSON pointers (RFC 6901: '~' -> "~0", '/' -> "~1").
+std::string pointer_token(const std::string& key);
+
 // The scene `phongref` renders when given no scene file: a red Blinn-Phong sphere over a grey
 // ground quad, two point lights and a little ambient light, 640x480.
 const char* default_scene_json();

@@ -85,7 +85,7 @@ namespace {
 }
 
 // The bound every loader puts on numbers (load_scene.cpp, import_gltf.cpp, import_obj.cpp).
-constexpr double kMaxMagnitude = 1e12;
+constexpr double kMaxMagnitude = kMaxSceneMagnitude;
 
 bool bounded(const Vec3d& v) {
     return is_finite(v) && std::abs(v.x) <= kMaxMagnitude && std::abs(v.y) <= kMaxMagnitude && std::abs(v.z) <= kMaxMagnitude;
@@ -119,7 +119,7 @@ void check_scene(const Scene& s, const char* loader) {
     for (const Light& l : s.lights) {
         const std::string who = "light '" + l.name + "'";
         for (const Rgbd& c : {l.colours.La, l.colours.Ld, l.colours.Ls})
-            if (!is_finite(Vec3d{c.r, c.g, c.b}) || c.r < 0 || c.g < 0 || c.b < 0) broken(loader, who + ": a colour not finite and >= 0");
+            if (!bounded(Vec3d{c.r, c.g, c.b}) || c.r < 0 || c.g < 0 || c.b < 0) broken(loader, who + ": a colour not within [0, 1e12]");
         auto attenuation_ok = [](const Attenuation& a) {
             return std::isfinite(a.a) && std::isfinite(a.b) && std::isfinite(a.c) && a.a >= 0 && a.b >= 0 && a.c >= 0 &&
                    (a.a > 0 || a.b > 0 || a.c > 0);
@@ -137,9 +137,9 @@ void check_scene(const Scene& s, const char* loader) {
     }
     for (const Material& m : s.materials)
         for (const Rgbd& c : {m.ka, m.kd, m.ks, m.ke})
-            if (!is_finite(Vec3d{c.r, c.g, c.b}) || c.r < 0 || c.g < 0 || c.b < 0 || !std::isfinite(m.shininess) ||
-                !(m.shininess >= 0))
-                broken(loader, "material '" + m.name + "': a colour or shininess not finite and >= 0");
+            if (!bounded(Vec3d{c.r, c.g, c.b}) || c.r < 0 || c.g < 0 || c.b < 0 || !(m.shininess >= 0) ||
+                !(m.shininess <= kMaxSceneMagnitude))
+                broken(loader, "material '" + m.name + "': a colour or shininess not within [0, 1e12]");
     for (size_t i = 0; i < s.objects.size(); ++i) {
         const Object& o = s.objects[i];
         const std::string who = "object " + std::to_string(i) + " '" + o.name + "'";
@@ -148,6 +148,8 @@ void check_scene(const Scene& s, const char* loader) {
                                std::to_string(s.materials.size()) + " materials");
         for (double v : o.transform.m)
             if (!std::isfinite(v)) broken(loader, who + ": a transform that is not finite");
+        // The native loader's bound on where an object ends up (issue 20: nested glTF scales).
+        if (!(world_reach(o) <= kMaxSceneMagnitude)) broken(loader, who + ": reaches beyond 1e12 in world space");
         if (const auto* sphere = std::get_if<Sphere>(&o.shape)) {
             // Beyond these the tessellation (done when rendering) would not fit in memory.
             if (sphere->segments < kMinSphereSegments || sphere->segments > kMaxSphereSegments ||
