@@ -94,7 +94,10 @@ TEST(FaultsGltf, GlbContainerIsCheckedAgainstTheBytesReadBeforeTinygltf) {
         const std::string path = dir + "/bad.glb";
         write_bytes(path, bytes);
         auto r = import_scene(path);
-        ASSERT_FALSE(r) << c.name << ": loaded";
+        if (r) {  // each case on its own: one that loads does not hide the others
+            ADD_FAILURE() << c.name << ": loaded";
+            continue;
+        }
         EXPECT_NE(r.error().message.find(path + ": " + c.says), std::string::npos) << c.name << ": " << r.error().message;
         const Converted cli = convert(path, dir + "/out.json");
         EXPECT_EQ(cli.exit_code, 3) << c.name << ": " << cli.output;
@@ -160,7 +163,10 @@ void expect_refused(const std::vector<Refused>& cases, const std::string& tag) {
         const std::string dir = test::make_temp_dir(tag);
         const std::string path = write_gltf(dir, c.edit);
         auto r = import_scene(path);
-        ASSERT_FALSE(r) << c.name << ": loaded";
+        if (r) {
+            ADD_FAILURE() << c.name << ": loaded";
+            continue;
+        }
         const std::string& m = r.error().message;
         EXPECT_EQ(m.rfind(path + ": " + c.says, 0), 0u) << c.name << ": " << m;
         EXPECT_NE(m.find(c.cause), std::string::npos) << c.name << ": " << m;
