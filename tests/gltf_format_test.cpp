@@ -209,7 +209,7 @@ TEST(GltfImport, BadInputGetsOneLineWithThePlaceAndTheCause) {
         {"view beyond buffer", [](json& d, auto&) { d["bufferViews"][1]["byteLength"] = 600; }, "/bufferViews/1"},
         {"accessor count", [](json& d, auto&) { d["accessors"][0]["count"] = 4000000000LL; }, "/accessors/0: count"},
         {"index out of range", [](json&, auto& bin) { bin[36] = 7; }, "index 7"},
-        {"no such view", [](json& d, auto&) { d["accessors"][1]["bufferView"] = 9; }, "accessor[1]"},
+        {"no such view", [](json& d, auto&) { d["accessors"][1]["bufferView"] = 9; }, "/accessors/1/bufferView: index 9 does not exist"},
         {"lines", [](json& d, auto&) { d["meshes"][0]["primitives"][0]["mode"] = 1; }, "/meshes/0/primitives/0: mode 1"},
         {"NaN position", [](json&, auto& bin) { const float nan = NAN; std::memcpy(bin.data() + 4, &nan, 4); }, "position 0 is not finite"},
         {"Inf position", [](json&, auto& bin) { const float inf = INFINITY; std::memcpy(bin.data() + 20, &inf, 4); }, "position 1 is not finite"},
