@@ -213,6 +213,26 @@ TEST(FaultsGltf, ImportedValuesAreHeldToTheNativeLoadersBounds) {
         "faults-gltf-bounds");
 }
 
+// Item 7 for OBJ, through the same check: without a sidecar the camera framing a mesh 9.9e11
+// deep stands within 1e12 (at z 8e11) but its far plane, set to reach the far side, does not
+// (3.6e12). The OBJ loaded, and `convert` to .json wrote a scene the native loader refused.
+TEST(FaultsGltf, ObjScenesAreHeldToTheNativeRulesToo) {
+    const std::string dir = test::make_temp_dir("faults-obj-far");
+    test::write_text(dir + "/far.obj", "v 0 0 -990000000000\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    auto r = import_scene(dir + "/far.obj");
+    ASSERT_FALSE(r) << "loaded";
+    EXPECT_EQ(r.error().message.rfind(dir + "/far.obj (the defaults without a sidecar, docs/convert.md) (phongref's /camera/far): far is ", 0), 0u)
+        << r.error().message;
+    const Converted cli = convert(dir + "/far.obj", dir + "/out.json");
+    EXPECT_EQ(cli.exit_code, 3) << cli.output;
+    EXPECT_FALSE(cli.wrote);
+    // A mesh a tenth as deep is fine, and its .json loads.
+    test::write_text(dir + "/near.obj", "v 0 0 -99000000000\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const Converted near = convert(dir + "/near.obj", dir + "/near.json");
+    EXPECT_EQ(near.exit_code, 0) << near.output;
+    EXPECT_TRUE(load_scene_file(dir + "/near.json"));
+}
+
 // Item 16: what tinygltf 2.7 reads into an int, checked in the JSON; the node forest.
 TEST(FaultsGltf, IndicesOffsetsAndTheNodeHierarchyAreChecked) {
     expect_refused(
