@@ -651,11 +651,9 @@ Mat4 Reader::transform(const json& j, const std::string& p) const {
     return m;
 }
 
+// The same rules every imported mesh is held to (mesh_problem, import_scene.cpp).
 void Reader::check_triangles(const TriangleMesh& m, const std::string& p) const {
-    if (m.triangles.empty()) fail(p, "mesh has no triangles");
-    if (!m.normals.empty() && m.normals.size() != m.positions.size())
-        fail(p, "mesh has " + std::to_string(m.normals.size()) + " normals but " + std::to_string(m.positions.size()) +
-                    " positions; normals must be absent or one per position");
+    if (const std::string problem = mesh_problem(m); !problem.empty()) fail(p, problem);
 }
 
 TriangleMesh Reader::inline_mesh(const json& j, const std::string& p) const {
