@@ -114,43 +114,6 @@ std::string suggestion(const std::string& word, const std::vector<std::string>& 
     return " (expected one of: " + list + ")";
 }
 
-struct ReadMaterial {
-    Material material;
-    std::string error;  // non-empty: this material is invalid (material is then only its name)
-    size_t order = 0;   // its name's position among the document's keys
-};
-struct ReadMaterials {
-    std::vector<Material> list;
-    std::string error;
-};
-
-// The top-level materials as the parser delivers them, in document order. 10^6 of them are
-// 144 MB: the vector grows into memory advised to huge pages (4 KiB page faults on fresh memory
-// and its TLB misses were over a third of the time to load them; bench/README.md, "Loading a
-// large scene"), and is put in name order in place rather than copied. Errors are few: they are
-// kept apart, by document index.
-struct MaterialsRead {
-    std::vector<Material> list;
-    std::vector<size_t> order;  // each one's position among the document's keys
-    std::vector<std::pair<size_t, std::string>> errors;
-
-    void add(Material&& m, size_t key_order) {
-        if (list.size() == list.capacity()) {
-            std::vector<Material> grown;
-            grown.reserve(std::max<size_t>(64, 2 * list.size()));
-            advise_huge_pages(grown.data(), grown.capacity() * sizeof(Material));
-            for (Material& old : list) grown.push_back(std::move(old));
-            list.swap(grown);
-        }
-        list.push_back(std::move(m));
-        order.push_back(key_order);
-    }
-    void add(ReadMaterial&& r) {
-        if (!r.error.empty()) errors.emplace_back(list.size(), std::move(r.error));
-        add(std::move(r.material), r.order);
-    }
-};
-
 // The largest |coordinate| any point of the object's surface has in world space (NaN or inf if
 // the transform overflows). Exact for the convex shapes' corners and for mesh vertices; for a
 // sphere the exact extent of the ellipsoid, |M c + t|_i + r |row_i of M|.
@@ -191,6 +154,43 @@ std::string reach_problem(const Object& o) {
     return "object " + quote_input(o.name) + " reaches " + format_number(reach) +
            " in world space after its transform, beyond the supported magnitude 1e12";
 }
+
+struct ReadMaterial {
+    Material material;
+    std::string error;  // non-empty: this material is invalid (material is then only its name)
+    size_t order = 0;   // its name's position among the document's keys
+};
+struct ReadMaterials {
+    std::vector<Material> list;
+    std::string error;
+};
+
+// The top-level materials as the parser delivers them, in document order. 10^6 of them are
+// 144 MB: the vector grows into memory advised to huge pages (4 KiB page faults on fresh memory
+// and its TLB misses were over a third of the time to load them; bench/README.md, "Loading a
+// large scene"), and is put in name order in place rather than copied. Errors are few: they are
+// kept apart, by document index.
+struct MaterialsRead {
+    std::vector<Material> list;
+    std::vector<size_t> order;  // each one's position among the document's keys
+    std::vector<std::pair<size_t, std::string>> errors;
+
+    void add(Material&& m, size_t key_order) {
+        if (list.size() == list.capacity()) {
+            std::vector<Material> grown;
+            grown.reserve(std::max<size_t>(64, 2 * list.size()));
+            advise_huge_pages(grown.data(), grown.capacity() * sizeof(Material));
+            for (Material& old : list) grown.push_back(std::move(old));
+            list.swap(grown);
+        }
+        list.push_back(std::move(m));
+        order.push_back(key_order);
+    }
+    void add(ReadMaterial&& r) {
+        if (!r.error.empty()) errors.emplace_back(list.size(), std::move(r.error));
+        add(std::move(r.material), r.order);
+    }
+};
 
 class Reader {
 public:
