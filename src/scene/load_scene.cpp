@@ -37,10 +37,9 @@ struct LoadFailure {
 // Below this sine of the angle between up and the view direction the camera's right vector
 // cross(f, up) loses more than 6 of double's ~16 significant digits; call it parallel.
 constexpr double kParallelSine = 1e-6;
-// Largest magnitude of any number in a scene. The renderer works in float: with coordinates
-// below 1e12, squared distances (1e24) and their products with colours stay far from float's
-// 3.4e38, and no difference of two inputs (eye - target, say) can overflow a double either.
-constexpr double kMaxMagnitude = 1e12;
+// Largest magnitude of any number in a scene (load_scene.h says why); no difference of two
+// inputs (eye - target, say) can overflow a double either.
+constexpr double kMaxMagnitude = kMaxSceneMagnitude;
 // Singularity test for transforms, scale-invariant via Hadamard's inequality
 // |det M| <= |row0| |row1| |row2|: a ratio below 1e-12 means the 3x3 block is singular to within
 // the rounding of a few chained double operations (each ~1e-16 relative).
@@ -118,7 +117,7 @@ std::string suggestion(const std::string& word, const std::vector<std::string>& 
 // The largest |coordinate| any point of the object's surface has in world space (NaN or inf if
 // the transform overflows). Exact for the convex shapes' corners and for mesh vertices; for a
 // sphere the exact extent of the ellipsoid, |M c + t|_i + r |row_i of M|.
-double world_reach(const Object& o) {
+double world_reach_of(const Object& o) {
     const Mat4& m = o.transform;
     double reach = 0;
     auto point = [&](Vec3d q) {
@@ -147,6 +146,13 @@ double world_reach(const Object& o) {
         }
     }, o.shape);
     return reach;
+}
+
+std::string reach_problem(const Object& o) {
+    const double reach = world_reach_of(o);
+    if (reach <= kMaxMagnitude) return "";
+    return "object " + quote_input(o.name) + " reaches " + format_number(reach) +
+           " in world space after its transform, beyond the supported magnitude 1e12";
 }
 
 struct ReadMaterial {
@@ -304,11 +310,7 @@ private:
         Vec3d v = vec3(j, p, name);
         double len = length(v);
         if (!(len > 0) || !std::isfinite(len)) fail(p, name + " is zero-length (or too long to normalise)");
-        // A direction already unit to rounding is kept as written: dividing it by its computed
-        // length (1 +- an ulp for a third of unit doubles) would move its last bit, so a scene
-        // phongref wrote would not read back the same.
-        if (std::abs(len - 1) <= 4e-16) return v;
-        return v / len;
+        return loaded_direction(v);
     }
     // Colour: [r, g, b] or one number meaning grey; every channel >= 0.
     Rgbd colour(const json& j, const std::string& p, const std::string& name) const {
@@ -592,11 +594,8 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
     if (const json* t = find(j, "transform")) o.transform = transform(*t, child(p, "transform"));
     // Each input number is within 1e12, but a product of steps is not (a scale of 1e12 three
     // times reaches 1e36, and exporters wrote inf): bound where the object ends up as well.
-    const double reach = world_reach(o);
-    if (!(reach <= kMaxMagnitude))
-        fail(find(j, "transform") ? child(p, "transform") : p,
-             "object " + quote_input(o.name) + " reaches " + format_number(reach) +
-                 " in world space after its transform, beyond the supported magnitude 1e12");
+    if (const std::string problem = reach_problem(o); !problem.empty())
+        fail(find(j, "transform") ? child(p, "transform") : p, problem);
     return o;
 }
 
@@ -652,11 +651,9 @@ Mat4 Reader::transform(const json& j, const std::string& p) const {
     return m;
 }
 
+// The same rules every imported mesh is held to (mesh_problem, import_scene.cpp).
 void Reader::check_triangles(const TriangleMesh& m, const std::string& p) const {
-    if (m.triangles.empty()) fail(p, "mesh has no triangles");
-    if (!m.normals.empty() && m.normals.size() != m.positions.size())
-        fail(p, "mesh has " + std::to_string(m.normals.size()) + " normals but " + std::to_string(m.positions.size()) +
-                    " positions; normals must be absent or one per position");
+    if (const std::string problem = mesh_problem(m); !problem.empty()) fail(p, problem);
 }
 
 TriangleMesh Reader::inline_mesh(const json& j, const std::string& p) const {
@@ -1171,6 +1168,43 @@ private:
 };
 
 }  // namespace
+
+Vec3d loaded_direction(Vec3d v) {
+    // A direction already unit to rounding is kept as written: dividing it by its computed
+    // length (1 +- an ulp for a third of unit doubles) would move its last bit, so a scene
+    // phongref wrote would not read back the same.
+    const double len = length(v);
+    if (std::abs(len - 1) <= 4e-16) return v;
+    return v / len;
+}
+
+std::string pointer_token(const std::string& key) { return escape_token(key); }
+
+double world_reach(const Object& object) { return world_reach_of(object); }
+std::string world_reach_problem(const Object& object) { return reach_problem(object); }
+
+// What Reader::inline_mesh and check_triangles refuse, on a mesh another reader built.
+std::string mesh_problem(const TriangleMesh& m) {
+    if (m.triangles.empty()) return "mesh has no triangles";
+    if (!m.normals.empty() && m.normals.size() != m.positions.size())
+        return "mesh has " + std::to_string(m.normals.size()) + " normals but " + std::to_string(m.positions.size()) +
+               " positions; normals must be absent or one per position";
+    for (size_t i = 0; i < m.positions.size(); ++i)
+        for (int c = 0; c < 3; ++c)
+            if (!(std::abs(m.positions[i][c]) <= kMaxMagnitude))
+                return "positions[" + std::to_string(i) + "][" + std::to_string(c) + "] is " + format_number(m.positions[i][c]) +
+                       ", not finite or beyond the supported magnitude 1e12";
+    for (size_t i = 0; i < m.normals.size(); ++i) {
+        const double len = length(m.normals[i]);
+        if (!(len > 0) || !std::isfinite(len)) return "normals[" + std::to_string(i) + "] is zero-length (or too long to normalise)";
+    }
+    for (size_t i = 0; i < m.triangles.size(); ++i)
+        for (int k = 0; k < 3; ++k)
+            if (m.triangles[i][size_t(k)] >= m.positions.size())
+                return "triangles[" + std::to_string(i) + "][" + std::to_string(k) + "]: index " + std::to_string(m.triangles[i][size_t(k)]) +
+                       " out of range (mesh has " + std::to_string(m.positions.size()) + " positions)";
+    return "";
+}
 
 Expected<Scene> load_scene_text(const std::string& json_text, const std::string& file_label, const std::string& base_dir,
                                 const LoadOptions& options) {
