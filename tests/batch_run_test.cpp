@@ -308,15 +308,19 @@ TEST(BatchRun, CtrlCStopsTheRunAndStillWritesTheReport) {
         execl("/bin/sh", "sh", "-c", cmd.c_str(), (char*)nullptr);
         _exit(127);
     }
-    // Wait until the good scene's images are back (its POV-Ray process is done), then Ctrl-C.
-    const std::string done = out + "/lambert_sphere/povray/files/lambert_sphere.log";
-    const auto start = std::chrono::steady_clock::now();
-    while (!fs::exists(done) && std::chrono::steady_clock::now() - start < std::chrono::seconds(120))
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    std::this_thread::sleep_for(std::chrono::seconds(2));
-    kill(pid, SIGINT);
+    // Ctrl-C once the good scene is finished: the event is its progress line ("[1/2]
+    // lambert_sphere povray PASS ..."), printed when its report is complete, whatever the
+    // machine's speed. The hung scene cannot finish, so the line is the good one's.
     int status = 0;
-    waitpid(pid, &status, 0);
+    bool exited = false;
+    while (!exited && test::read_text(log).find("] lambert_sphere povray ") == std::string::npos) {
+        exited = waitpid(pid, &status, WNOHANG) == pid;  // it ended by itself: the checks below say how
+        if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (!exited) {
+        kill(pid, SIGINT);
+        waitpid(pid, &status, 0);
+    }
     const std::string output = test::read_text(log);
     ASSERT_TRUE(WIFEXITED(status)) << output;
     EXPECT_EQ(WEXITSTATUS(status), 4) << output;

@@ -295,15 +295,15 @@ Expected<GltfWritten> export_gltf_file(const Scene& scene, const std::string& pa
         return w;
     }
     const std::string bin_path = (fs::path(path).parent_path() / bin).string();
+    // The .bin and the .gltf together or neither, also under a signal (text_file.h's OutputBatch):
+    // the .bin alone is no scene, and a .gltf without it names a missing file.
+    OutputBatch batch;
     if (!file->bytes.empty()) {
         if (auto ok = write_bytes(bin_path, file->bytes); !ok) return ok.error();
         w.files.push_back(bin_path);
     }
-    if (auto ok = write_text_file_atomically(path, file->json); !ok) {
-        std::error_code ec;
-        std::filesystem::remove(bin_path, ec);  // nothing half-written: the .bin alone is no scene
-        return ok.error();
-    }
+    if (auto ok = write_text_file_atomically(path, file->json); !ok) return ok.error();
+    if (auto ok = batch.commit(); !ok) return ok.error();
     w.files.push_back(path);
     return w;
 }

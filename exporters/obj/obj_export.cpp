@@ -260,15 +260,12 @@ Expected<std::vector<std::string>> export_obj_scene(const Scene& scene, const st
     files.push_back({mtl_file.string(), &mtl});
     if (options.sidecar) files.push_back({sidecar_file, &sidecar});
     files.push_back({obj_path, &obj});
-    std::vector<std::string> written;
-    for (const auto& [path, text] : files) {
-        if (auto ok = write_text_file_atomically(path, *text); !ok) {
-            std::error_code ec;
-            for (const std::string& w : written) fs::remove(w, ec);
-            return ok.error();
-        }
-        written.push_back(path);
-    }
+    // All of them or none, also under a signal: renamed together once every one is written
+    // (text_file.h's OutputBatch); a failure removes the temporaries and leaves the folder as it was.
+    OutputBatch batch;
+    for (const auto& [path, text] : files)
+        if (auto ok = write_text_file_atomically(path, *text); !ok) return ok.error();
+    if (auto ok = batch.commit(); !ok) return ok.error();
     return warnings;
 }
 

@@ -20,8 +20,8 @@ struct ObjExportOptions {
 };
 
 // Writes obj_path, <stem>.mtl beside it (named by the OBJ's mtllib line) and the sidecar
-// <stem>.scene.json, each atomically; on failure none of them is left behind (files already
-// written by this call are removed). Returns the warnings: one line per kind of thing OBJ cannot
+// <stem>.scene.json, all or none of them, also when a signal ends the process (renamed together
+// once all are written: text_file.h's OutputBatch); on failure the folder is left as it was. Returns the warnings: one line per kind of thing OBJ cannot
 // hold, naming the objects or materials ("<obj_path>: objects 'ball' (sphere) ... written as
 // their triangles ..."). Names are made safe for OBJ/MTL lines: every blank, control character
 // and '#' becomes '_', an empty name becomes object<i> / material<i>, and a name already taken

@@ -88,6 +88,7 @@ int run_convert(const ConvertCommand& cmd) {
         files = {cmd.output, stem.string() + ".mtl", stem.string() + ".scene.json"};
         if (import_options().strict && !warnings.empty()) {  // nothing half-done: take the files back
             std::error_code ec;
+            const SignalDeferral all_or_none;  // a signal must not leave some of them
             for (const std::string& f : files) fs::remove(f, ec);
             return report_warnings(warnings);
         }

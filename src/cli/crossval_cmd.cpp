@@ -89,14 +89,6 @@ nlohmann::json error_report(const Planned& p, const std::string& renderer, const
     return nlohmann::json::parse(report_json(r));
 }
 
-// Ctrl-C: the first one stops the run (children are killed, the scenes not yet done are
-// reported as interrupted, the table, crossval.json and index.html are still written); a second
-// one ends phongref at once.
-extern "C" void on_interrupt(int) {
-    request_interrupt();
-    std::signal(SIGINT, SIG_DFL);
-}
-
 Expected<bool> write_run(const std::string& dir, const nlohmann::json& doc) {
     std::error_code ec;
     fs::create_directories(dir, ec);
@@ -249,11 +241,15 @@ int run_crossval(const CrossvalCommand& cmd) {
     // ---- Run, a batch at a time; the renderers side by side.
     Progress progress(inputs.size() * adapters.size(), !cmd.json && !cmd.quiet);
     options.run.on_rendered = [&](size_t) { progress.rendered(); };
-    std::signal(SIGINT, on_interrupt);
-    const std::string interrupted_before = std::string(kInterrupted) + ": the run stopped before this scene was rendered";
+    // Ctrl-C, SIGTERM or SIGHUP: the first one stops the run (children are killed and waited
+    // for, their temporary folders removed, the scenes not yet done are reported as interrupted,
+    // the table, crossval.json and index.html are still written, exit 4); a second one ends
+    // phongref at once. The handlers stay until the end, so that the last writes complete.
+    stop_children_on_signals();
     for (size_t begin = 0; begin < inputs.size(); begin += kBatchScenes) {
         const size_t end = std::min(inputs.size(), begin + kBatchScenes);
         if (interrupt_requested()) {
+            const std::string interrupted_before = interrupt_cause() + ": the run stopped before this scene was rendered";
             for (size_t i = begin; i < end; ++i)
                 for (const std::string& r : renderers) add_report(error_report(planned[inputs[i].index], r, interrupted_before), inputs[i].index);
             continue;
@@ -314,7 +310,6 @@ int run_crossval(const CrossvalCommand& cmd) {
             for (size_t k = 0; k < found[a].size(); ++k) add_report(std::move(found[a][k]), inputs[begin + k].index);
     }
     progress.close();
-    std::signal(SIGINT, SIG_DFL);
 
     nlohmann::json doc = {{"format", kRunFormat}, {"run", run}, {"reports", std::move(reports)}};
     sort_reports(doc);

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "cli/commands.h"
+#include "crossval/subprocess.h"
 #include "study/study_output.h"
 #include "study/study_run.h"
 
@@ -103,6 +104,9 @@ int run_study(StudyCommand& cmd) {
     options.phongref_exe = "/proc/self/exe";
     if (!cmd.quiet) options.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", escape_input(line).c_str()); };
 
+    // Ctrl-C, SIGTERM or SIGHUP: POV-Ray and Blender are killed and waited for, their temporary
+    // folders removed, the points not measured marked failed, what is complete written, exit 4.
+    stop_children_on_signals();
     StudyRun run;
     run.range = custom ? "custom" : (cmd.quick ? "quick" : "full");
     run.repeats = range.repeats;
@@ -125,6 +129,7 @@ int run_study(StudyCommand& cmd) {
     }
     bool physical_noise_free = use_cycles && cyc.unavailable.empty(), any_physical = false;
     for (const Loaded& l : scenes) {
+        if (interrupt_requested()) break;  // the scenes not begun are left out
         auto refs = make_references(l.scene, range, cmd.threads);
         if (!refs) {
             report_error(l.path + ": " + refs.error().message);
@@ -162,6 +167,11 @@ int run_study(StudyCommand& cmd) {
         run.notes.push_back("Cycles physical mode has no sampling noise here: the exporter's point, sun and spot lights have "
                             "radius 0, there are no bounces and every sample sits at the pixel centre, so every sample "
                             "count gives the same image and no samples^-0.5 order can be measured (docs/study.md)");
+    if (interrupt_requested()) {
+        report_error("study: " + interrupt_cause() + ": the points not measured are marked failed, the scenes not begun "
+                     "left out; what is complete is written");
+        failed = true;
+    }
     run.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (auto ok = write_study(cmd.out, run); !ok) {
         report_error(ok.error().message);

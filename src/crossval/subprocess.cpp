@@ -24,7 +24,7 @@ namespace phongref {
 namespace fs = std::filesystem;
 
 namespace {
-volatile std::sig_atomic_t interrupt_flag = 0;
+volatile std::sig_atomic_t interrupt_flag = 0;  // 0, or the signal that asked for the interrupt
 
 // "120", "0.5": a time limit as the user wrote it, not truncated to whole seconds.
 std::string seconds_text(double s) {
@@ -34,8 +34,40 @@ std::string seconds_text(double s) {
 }
 }  // namespace
 
-void request_interrupt() { interrupt_flag = 1; }
+void request_interrupt(int sig) {
+    if (interrupt_flag == 0) interrupt_flag = sig > 0 ? sig : SIGINT;
+}
 bool interrupt_requested() { return interrupt_flag != 0; }
+
+std::string interrupt_cause() {
+    switch (interrupt_flag) {
+        case 0:
+        case SIGINT: return kInterrupted;
+        case SIGTERM: return std::string(kInterruptedPrefix) + "SIGTERM)";
+        case SIGHUP: return std::string(kInterruptedPrefix) + "SIGHUP)";
+        default: return std::string(kInterruptedPrefix) + "signal " + std::to_string(int(interrupt_flag)) + ")";
+    }
+}
+
+namespace {
+extern "C" void on_stop_signal(int sig) {
+    request_interrupt(sig);
+    // The next one of the same signal ends the process (SA_RESETHAND has already restored the
+    // default action of this one); async-signal-safe calls only.
+}
+}  // namespace
+
+void stop_children_on_signals() {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        struct sigaction act {};
+        act.sa_handler = on_stop_signal;
+        sigemptyset(&act.sa_mask);
+        // SA_RESETHAND: the handler runs once, then the default action is back (a second Ctrl-C
+        // ends phongref at once); SA_RESTART: reads and writes in progress are not cut short.
+        act.sa_flags = SA_RESETHAND | SA_RESTART;
+        sigaction(sig, &act, nullptr);
+    }
+}
 
 std::string find_on_path(const std::string& name) {
     const char* path = std::getenv("PATH");
@@ -70,7 +102,7 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
     if (log_fd < 0) return Error{label + ": cannot write " + options.log_path + ": " + std::strerror(errno)};
     if (interrupt_requested()) {
         close(log_fd);
-        return Error{label + ": " + kInterrupted};
+        return Error{label + ": " + interrupt_cause()};
     }
     // A chdir or execve failure in the child is reported through this pipe (which a successful
     // execve closes, O_CLOEXEC): {stage, errno}, stage 1 chdir, 2 execve.
@@ -141,7 +173,7 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
             waitpid(pid, &status, 0);
             return Error{label + ": timed out after " + seconds_text(options.timeout_seconds) + " s (killed)"};
         }
-        std::string stop = interrupt_requested() ? std::string(kInterrupted) : options.watch ? options.watch() : std::string();
+        std::string stop = interrupt_requested() ? interrupt_cause() : options.watch ? options.watch() : std::string();
         if (!stop.empty()) {
             kill(-pid, SIGKILL);
             waitpid(pid, &status, 0);
@@ -218,7 +250,7 @@ RunnerError split_runner_error(const std::string& message) {
 }
 
 bool stopped_by_limit(const std::string& cause) {
-    return cause.find(": timed out after ") != std::string::npos || cause.find(kInterrupted) != std::string::npos ||
+    return cause.find(": timed out after ") != std::string::npos || cause.find(kInterruptedPrefix) != std::string::npos ||
            cause.find(": did not start its first job within ") != std::string::npos;
 }
 

@@ -2,6 +2,7 @@
 // fork/exec in its own process group with a private HOME, a time limit, output to a log file.
 // Not for: what the renderer is asked to do or how its images are read (povray_runner, blender_runner).
 #pragma once
+#include <csignal>
 #include <functional>
 #include <string>
 #include <vector>
@@ -31,11 +32,23 @@ struct ProcessOptions {
     std::function<std::string()> watch;
 };
 
-// An interrupt (Ctrl-C) for every running and later child: each run_process kills its child's
-// group at its next poll and fails with "interrupted". request_interrupt is async-signal-safe.
-void request_interrupt();
+// An interrupt (Ctrl-C, SIGTERM, SIGHUP) for every running and later child: each run_process
+// kills its child's group at its next poll, waits for it and fails with interrupt_cause().
+// request_interrupt is async-signal-safe; `sig` is the signal that asked (SIGINT by default).
+void request_interrupt(int sig = SIGINT);
 bool interrupt_requested();
+// "interrupted (Ctrl-C)" for SIGINT, "interrupted (SIGTERM)", "interrupted (SIGHUP)": what a
+// report says of the scenes the interrupt stopped. Every one starts with kInterruptedPrefix.
+std::string interrupt_cause();
 inline constexpr const char* kInterrupted = "interrupted (Ctrl-C)";
+inline constexpr const char* kInterruptedPrefix = "interrupted (";
+
+// For the commands that run renderers as children (crossval, study): from now on SIGINT, SIGTERM
+// and SIGHUP request_interrupt instead of ending the process, so that the children's groups are
+// killed and waited for, the temporary work folders removed and what is complete still written
+// (the process would otherwise die at once and leave the children running, reparented to init).
+// The first such signal does this; a second one ends the process at once (its default action).
+void stop_children_on_signals();
 
 // Runs argv (argv[0] an absolute path) and returns its exit status. Errors: cannot open the log,
 // fork or waitpid failed, cannot enter the working folder or execute argv[0] (with the errno text),
@@ -76,7 +89,7 @@ struct RunnerError {
 RunnerError split_runner_error(const std::string& message);
 
 // Whether a runner's cause is its time limit or an interrupt (run_process's "timed out after",
-// kInterrupted, or a watch's "did not start ... within"): the child's group was killed, and what
+// interrupt_cause(), or a watch's "did not start ... within"): the child's group was killed, and what
 // it left is not worth keeping in a temporary folder.
 bool stopped_by_limit(const std::string& cause);
 

@@ -1,5 +1,6 @@
 #include "scene/text_file.h"
 
+#include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -24,37 +25,75 @@ std::string shortest(T v) {
     return std::string(buffer, r.ptr);
 }
 
-// Temporaries being written or waiting for their batch, removed if SIGINT or SIGTERM ends the
-// process first (a SIGTERM during a large PNG write left .NAME.tmp-PID-N.png, issue 13). The
-// handler may only make async-signal-safe calls, so the names are C strings in fixed slots it
+// Temporaries being written or waiting for their batch, removed if SIGINT, SIGTERM or SIGHUP
+// ends the process first (a SIGTERM during a large PNG write left .NAME.tmp-PID-N.png, issue 13).
+// The handler may only make async-signal-safe calls, so the names are C strings in fixed slots it
 // reads without locking; a name is registered before its file is created and unregistered after
 // its rename. Slots beyond kTempSlots (a render's passes with 1,300 lights) go unregistered.
 constexpr size_t kTempSlots = 4096;
 std::atomic<char*> temp_slots[kTempSlots];
 std::mutex temp_mutex;  // registration only, never in the handler
-struct sigaction previous_int, previous_term;
+constexpr int kEndingSignals[] = {SIGINT, SIGTERM, SIGHUP};
+struct sigaction previous_action[3];
 
-void remove_temporaries_and_die(int sig) {
+// SignalDeferral's state: the number of guards alive, or -1 once a signal is ending the process
+// (then no guard may begin: its steps would be cut). Lock-free atomics, so the handler may use
+// them (C++20 [support.signal]). pending_signal: the signal that came while guards were alive.
+std::atomic<int> deferral_state{0};
+std::atomic<int> pending_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+struct sigaction& previous_of(int sig) {
+    for (size_t i = 0; i < 3; ++i)
+        if (kEndingSignals[i] == sig) return previous_action[i];
+    return previous_action[0];
+}
+
+// Called with deferral_state at -1: no guarded sequence is in progress or can begin.
+[[noreturn]] void remove_temporaries_and_die(int sig) {
     for (auto& slot : temp_slots)
         if (char* name = slot.load()) unlink(name);
     // Then die of the signal as if no handler had been installed (the shell sees 128 + sig).
-    sigaction(sig, sig == SIGINT ? &previous_int : &previous_term, nullptr);
+    sigaction(sig, &previous_of(sig), nullptr);
+    sigset_t only;
+    sigemptyset(&only);
+    sigaddset(&only, sig);
+    pthread_sigmask(SIG_UNBLOCK, &only, nullptr);  // from the handler, the signal is blocked
     raise(sig);
+    _exit(128 + sig);  // the default action of these signals ends the process: not reached
+}
+
+// Takes deferral_state from 0 to -1: true if this caller is to end the process.
+bool begin_ending() {
+    int expected = 0;
+    return deferral_state.compare_exchange_strong(expected, -1);
+}
+
+void on_ending_signal(int sig) {
+    // The signal is recorded before the guards are counted: a guard ending after the load below
+    // finds it (every access is sequentially consistent) and ends the process itself.
+    pending_signal.store(sig);
+    for (;;) {
+        const int guards = deferral_state.load();
+        if (guards != 0) return;  // > 0: the last guard ends the process; -1: it is being ended
+        if (begin_ending()) remove_temporaries_and_die(sig);
+    }
 }
 
 void install_handler_once() {
     static std::once_flag once;
     std::call_once(once, [] {
         struct sigaction current {};
-        // Only where nobody else handles the signal: crossval's SIGINT handler stops its runs
-        // and removes its own files.
-        for (int sig : {SIGINT, SIGTERM}) {
+        // Only where nobody else handles the signal: crossval's and study's handlers stop their
+        // runs and remove their own files (stop_children_on_signals).
+        for (int sig : kEndingSignals) {
             sigaction(sig, nullptr, &current);
             if (current.sa_handler != SIG_DFL) continue;
-            (sig == SIGINT ? previous_int : previous_term) = current;
+            previous_of(sig) = current;
             struct sigaction act {};
-            act.sa_handler = remove_temporaries_and_die;
+            act.sa_handler = on_ending_signal;
             sigemptyset(&act.sa_mask);
+            act.sa_flags = SA_RESTART;
             sigaction(sig, &act, nullptr);
         }
     });
@@ -71,6 +110,8 @@ void register_temporary(const std::string& name) {
 }
 
 void unregister_temporary(const std::string& name) {
+    // Guarded, so that the handler never reads a name being freed.
+    SignalDeferral guard;
     std::lock_guard<std::mutex> lock(temp_mutex);
     for (auto& slot : temp_slots)
         if (char* p = slot.load(); p && name == p) {
@@ -83,6 +124,25 @@ void unregister_temporary(const std::string& name) {
 thread_local OutputBatch* current_batch = nullptr;
 
 }  // namespace
+
+SignalDeferral::SignalDeferral() {
+    install_handler_once();  // without the handler, the signal's default action cannot be held
+    int guards = deferral_state.load();
+    for (;;) {
+        if (guards < 0) {  // a signal is ending the process, on another thread: wait for the end
+            pause();
+            guards = deferral_state.load();
+            continue;
+        }
+        if (deferral_state.compare_exchange_weak(guards, guards + 1)) return;
+    }
+}
+
+SignalDeferral::~SignalDeferral() {
+    if (deferral_state.fetch_sub(1) != 1) return;
+    // The last guard: a signal that came meanwhile ends the process now.
+    if (const int sig = pending_signal.load(); sig != 0 && begin_ending()) remove_temporaries_and_die(sig);
+}
 
 OutputBatch::OutputBatch() : outer_(current_batch) { current_batch = this; }
 
@@ -103,6 +163,10 @@ Expected<bool> OutputBatch::commit() {
     // every file before any is renamed, so that a failure leaves none of them in place.
     for (const auto& [temp, target] : files_)
         if (std::filesystem::is_directory(target, ec)) return Error{target + ": cannot replace a folder with a file"};
+    // Renaming several files is not atomic: a signal between two renames would leave some of the
+    // outputs new and the rest missing (a SIGTERM left y.mtl and y.scene.json without y.obj,
+    // issue 20 item 18). It waits until the last rename.
+    SignalDeferral guard;
     for (size_t i = 0; i < files_.size(); ++i) {
         std::filesystem::rename(files_[i].first, files_[i].second, ec);
         if (ec) {

@@ -21,7 +21,8 @@ Expected<bool> write_file_atomically(const std::string& path,
 // temporary but leaves the rename to commit(): a command with several outputs (an image and its
 // passes, a multi-pass POV-Ray export) renames them only when every one has been written, and a
 // batch destroyed without commit() removes them, so a failure leaves none of them behind
-// (issue 13). Batches nest; the innermost takes the files.
+// (issue 13), and a signal during commit() waits until every rename is done (SignalDeferral),
+// so that a signal leaves all of them or none. Batches nest; the innermost takes the files.
 class OutputBatch {
 public:
     OutputBatch();
@@ -36,6 +37,21 @@ public:
 private:
     std::vector<std::pair<std::string, std::string>> files_;  // (temporary, target)
     OutputBatch* outer_ = nullptr;
+};
+
+// The temporaries of write_file_atomically are removed if SIGINT, SIGTERM or SIGHUP ends the
+// process first (where the command has not installed its own handler: then phongref dies of the
+// signal as it would have). While a SignalDeferral is alive, on any thread, such a signal waits
+// until the last one ends, and ends the process then: what must happen together or not at all
+// (OutputBatch::commit's renames, several files removed) is not cut in the middle, since
+// renaming several files is not atomic. Keep the guarded steps short: they delay the signal.
+// Guards nest; an OutputBatch's commit holds one.
+class SignalDeferral {
+public:
+    SignalDeferral();
+    ~SignalDeferral();
+    SignalDeferral(const SignalDeferral&) = delete;
+    SignalDeferral& operator=(const SignalDeferral&) = delete;
 };
 
 // The same for a text: error "<path>: cannot write[: <cause>]".

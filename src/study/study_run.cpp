@@ -136,8 +136,16 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
     };
     const std::pair<ShadingMode, const char*> modes[] = {
         {ShadingMode::flat, "flat"}, {ShadingMode::gouraud, "gouraud"}, {ShadingMode::phong, "phong"}};
+    // After an interrupt (stop_children_on_signals) the points not yet rendered are reported as
+    // stopped, so that the study still writes what is complete, soon.
+    auto stopped = [&](const std::string& renderer, const std::string& knob, const std::string& variant, double value) {
+        if (!interrupt_requested()) return false;
+        done(failed_point(name, renderer, knob, variant, value, interrupt_cause()));
+        return true;
+    };
     for (auto [mode, mode_name] : modes)
         for (int seg : range.segments) {
+            if (stopped("phongref-raster", "segments", mode_name, seg)) continue;
             const Scene s = with_segments(scene, seg);
             RenderOptions o;
             o.shading = mode;
@@ -154,6 +162,7 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
         }
     const Scene aa_scene = with_segments(scene, range.aa_segments);
     for (int aa : range.aa) {
+        if (stopped("phongref-raster", "aa", "phong, segments " + std::to_string(range.aa_segments), aa)) continue;
         RenderOptions o;
         o.shading = ShadingMode::phong;
         o.threads = options.threads;
@@ -170,6 +179,7 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
         done(p);
     }
     for (int aa : range.aa) {
+        if (stopped("phongref-analytic", "aa", "exact", aa)) continue;
         RenderOptions o;
         o.shading = ShadingMode::phong;
         o.threads = options.threads;
@@ -302,7 +312,9 @@ Expected<std::vector<StudyPoint>> study_povray(const std::string& name, const Sc
         o.analytic = analytic;
         char tag[64];
         std::snprintf(tag, sizeof tag, "p%zu", out.size());
-        auto r = povray_point(*program, w.path, tag, s, o, extra, range.repeats, options.timeout_seconds);
+        // After an interrupt, not even exported (a mesh2 file at 2048 segments is ~300 MB).
+        auto r = interrupt_requested() ? Expected<PovPoint>(Error{"povray: " + interrupt_cause()})
+                                       : povray_point(*program, w.path, tag, s, o, extra, range.repeats, options.timeout_seconds);
         if (!r) {
             out.push_back(failed_point(name, "povray", knob, variant, value, r.error().message));
         } else {

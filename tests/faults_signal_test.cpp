@@ -1,0 +1,393 @@
+// Signals and children (issue 20, items 17 and 18): SIGTERM and SIGHUP stop `crossval` and
+// `study` as Ctrl-C does (the renderers' process groups killed and waited for, the temporary work
+// folders removed, what is complete written, exit 4), and a SIGTERM at any moment of a `convert`
+// leaves all of its files or none. POV-Ray and Blender really run; the signal is sent on an event
+// (the renderer's process exists), never after a guessed delay. Not for: Ctrl-C (batch_run_test).
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "scene/import_scene.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// ---- Processes, as /proc shows them (proc(5): /proc/PID/stat, /proc/PID/cmdline) -------------
+
+struct ProcInfo {
+    pid_t pid = 0, ppid = 0, pgrp = 0;
+    char state = '?';
+    std::string comm, cmdline;  // cmdline: the arguments joined by spaces
+};
+
+// /proc/PID/stat: "pid (comm) state ppid pgrp ..."; comm may hold ')' and blanks, so the fields
+// after it are read from the last ')'.
+bool read_proc(pid_t pid, ProcInfo& p) {
+    const std::string stat = test::read_text("/proc/" + std::to_string(pid) + "/stat");
+    const size_t open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos || close < open) return false;
+    p.pid = pid;
+    p.comm = stat.substr(open + 1, close - open - 1);
+    std::istringstream rest(stat.substr(close + 1));
+    rest >> p.state >> p.ppid >> p.pgrp;
+    if (!rest) return false;
+    p.cmdline = test::read_text("/proc/" + std::to_string(pid) + "/cmdline");
+    for (char& c : p.cmdline)
+        if (c == '\0') c = ' ';
+    return true;
+}
+
+std::vector<ProcInfo> all_processes() {
+    std::vector<ProcInfo> out;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator("/proc", ec)) {
+        const std::string name = e.path().filename().string();
+        if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+        ProcInfo p;
+        if (read_proc(pid_t(std::stol(name)), p)) out.push_back(p);
+    }
+    return out;
+}
+
+// Whether any process of group `pgrp` still runs (a zombie has ended: it only waits to be reaped).
+bool group_alive(pid_t pgrp) {
+    for (const ProcInfo& p : all_processes())
+        if (p.pgrp == pgrp && p.state != 'Z') return true;
+    return false;
+}
+
+// Starts `command_line` in a shell (its output to `log`); the shell execs the command, so the
+// pid returned is phongref's.
+pid_t spawn(const std::string& command_line, const std::string& log) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const std::string cmd = "exec " + command_line + " > '" + log + "' 2>&1";
+        execl("/bin/sh", "sh", "-c", cmd.c_str(), (char*)nullptr);
+        _exit(127);
+    }
+    return pid;
+}
+
+// Watches the children of `pid` until `ready` (given every child seen so far, by pid, and the
+// ones alive now) says so: true; or until `pid` ends by itself: false, with its wait status.
+template <class Ready>
+bool wait_for_children(pid_t pid, std::map<pid_t, ProcInfo>& seen, int& status, Ready ready) {
+    for (;;) {
+        std::vector<ProcInfo> alive;
+        for (const ProcInfo& p : all_processes())
+            if (p.ppid == pid && p.state != 'Z') {
+                // The first look may be the instant between fork and exec (still phongref's name):
+                // the latest look names it.
+                seen[p.pid] = p;
+                alive.push_back(p);
+            }
+        if (ready(seen, alive)) return true;
+        if (waitpid(pid, &status, WNOHANG) == pid) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+}
+
+// After the signal: the process groups of every child seen that still run. They are killed
+// here, so that a failing test leaves no renderer running.
+std::vector<std::string> survivors(const std::map<pid_t, ProcInfo>& seen) {
+    std::vector<std::string> out;
+    for (const auto& [pid, p] : seen)
+        if (group_alive(pid)) {  // each child leads its own group (run_process's setpgid)
+            out.push_back(p.comm + " " + std::to_string(pid));
+            kill(-pid, SIGKILL);
+        }
+    return out;
+}
+
+std::vector<std::string> entries(const std::string& dir) {
+    std::vector<std::string> out;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) out.push_back(e.path().filename().string());
+    return out;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+    std::string s;
+    for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
+    return s;
+}
+
+void expect_no_temporaries(const std::string& dir) {
+    for (const auto& e : fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+std::string cli() { return "'" + test::cli_path() + "'"; }
+std::string reference(const std::string& name) { return test::source_dir() + "/reference_scenes/" + name; }
+
+// A reference scene at side x side pixels under another name: POV-Ray's time grows with the
+// pixels, so that it is still rendering when Blender (seconds to start) is.
+std::string scene_at(const std::string& dir, const std::string& from, const std::string& stem, int side) {
+    json j = json::parse(test::read_text(reference(from)));
+    j["image"] = {{"width", side}, {"height", side}};
+    const std::string path = dir + "/" + stem + ".json";
+    test::write_text(path, j.dump(2));
+    return path;
+}
+
+const char* signal_name(int sig) { return sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "SIGINT"; }
+
+// ---- crossval ---------------------------------------------------------------------------------
+
+// POV-Ray and Blender both rendering, then `sig`: neither survives, no work folder is left in
+// TMPDIR, the table, crossval.json and index.html are written with the unfinished scenes as
+// interrupted by that signal, and the exit code is 4.
+void expect_crossval_stopped_by(int sig) {
+    const std::string tag = signal_name(sig);
+    const std::string dir = test::make_temp_dir("signal-crossval-" + tag);
+    const std::string tmp = dir + "/tmp", out = dir + "/run", log = dir + "/out.txt";
+    fs::create_directories(tmp);
+    // 768 x 768: 9 times the reference's pixels, so that POV-Ray's passes take seconds.
+    const std::string scenes = scene_at(dir, "two_lights.json", "slow_a", 768) + " " + scene_at(dir, "three_lights.json", "slow_b", 768);
+    const pid_t pid = spawn("env TMPDIR='" + tmp + "' " + cli() + " crossval " + scenes + " --with povray,blender --out " + out, log);
+    ASSERT_GT(pid, 0);
+    std::map<pid_t, ProcInfo> seen;
+    int status = 0;
+    const bool both = wait_for_children(pid, seen, status, [](const auto&, const std::vector<ProcInfo>& alive) {
+        bool povray = false, blender = false;
+        for (const ProcInfo& p : alive) povray |= p.comm == "povray", blender |= p.comm == "blender";
+        return povray && blender;
+    });
+    ASSERT_TRUE(both) << "the run ended before POV-Ray and Blender rendered side by side (make the scenes larger):\n"
+                      << test::read_text(log);
+    kill(pid, sig);
+    waitpid(pid, &status, 0);
+    const std::string output = test::read_text(log);
+    EXPECT_EQ(joined(survivors(seen)), "") << tag << ": these renderers outlived phongref\n" << output;
+    EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
+    ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
+                                   << output;
+    EXPECT_EQ(WEXITSTATUS(status), 4) << output;
+    EXPECT_NE(output.find("total: "), std::string::npos) << "the table:\n" << output;
+    ASSERT_TRUE(fs::exists(out + "/crossval.json")) << output;
+    const json doc = json::parse(test::read_text(out + "/crossval.json"));
+    const std::string cause = std::string("interrupted (") + tag + ")";
+    int interrupted = 0;
+    ASSERT_EQ(doc["reports"].size(), 4u) << "2 scenes x 2 renderers";
+    for (const json& r : doc["reports"]) {
+        const std::string error = r.value("error", "");
+        // A scene either finished before the signal (a verdict, no error) or is interrupted.
+        if (!error.empty()) {
+            EXPECT_NE(error.find(cause), std::string::npos) << error;
+            ++interrupted;
+        }
+    }
+    // Blender was rendering when the signal came, so its scenes at least are unfinished.
+    EXPECT_GE(interrupted, 1) << doc.dump(2);
+    EXPECT_NE(test::read_text(out + "/index.html").find(cause), std::string::npos);
+    expect_no_temporaries(out);
+}
+
+TEST(FaultsSignal, SigtermToCrossvalKillsTheRenderersAndStillWritesTheReport) { expect_crossval_stopped_by(SIGTERM); }
+TEST(FaultsSignal, SighupToCrossvalKillsTheRenderersAndStillWritesTheReport) { expect_crossval_stopped_by(SIGHUP); }
+
+// ---- study ------------------------------------------------------------------------------------
+
+// `study` with phongref and `renderer`, signalled once `ready` sees the renderer's process it
+// waits for: the renderer does not survive, TMPDIR is left empty, study.json is written with
+// phongref's points measured and the renderer's points failed as interrupted, exit 4.
+template <class Ready>
+void expect_study_stopped_by(int sig, const std::string& renderer, Ready ready) {
+    const std::string tag = signal_name(sig);
+    const std::string dir = test::make_temp_dir("signal-study-" + tag);
+    const std::string tmp = dir + "/tmp", out = dir + "/study", log = dir + "/out.txt";
+    fs::create_directories(tmp);
+    const pid_t pid = spawn("env TMPDIR='" + tmp + "' " + cli() + " study " + reference("lambert_sphere.json") +
+                                " --quick --with phongref," + renderer + " --out " + out,
+                            log);
+    ASSERT_GT(pid, 0);
+    std::map<pid_t, ProcInfo> seen;
+    int status = 0;
+    ASSERT_TRUE(wait_for_children(pid, seen, status, ready)) << "the study ended first:\n" << test::read_text(log);
+    kill(pid, sig);
+    waitpid(pid, &status, 0);
+    const std::string output = test::read_text(log);
+    EXPECT_EQ(joined(survivors(seen)), "") << tag << ": these renderers outlived phongref\n" << output;
+    EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
+    ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
+                                   << output;
+    EXPECT_EQ(WEXITSTATUS(status), 4) << output;
+    ASSERT_TRUE(fs::exists(out + "/study.json")) << output;
+    const json doc = json::parse(test::read_text(out + "/study.json"));
+    ASSERT_EQ(doc["scenes"].size(), 1u) << doc.dump(2);
+    const std::string cause = std::string("interrupted (") + tag + ")";
+    int measured = 0, interrupted = 0;
+    for (const json& p : doc["scenes"][0]["points"]) {
+        const std::string note = p.value("note", "");
+        if (p["renderer"].get<std::string>().rfind("phongref", 0) == 0 && note.rfind("failed", 0) != 0) ++measured;
+        if (note.find(cause) != std::string::npos) ++interrupted;
+    }
+    // The renderer runs after every phongref point of the scene: those are complete.
+    EXPECT_GT(measured, 0) << doc.dump(2);
+    EXPECT_GT(interrupted, 0) << doc.dump(2);
+    expect_no_temporaries(out);
+}
+
+TEST(FaultsSignal, SigtermToStudyKillsPovrayAndWritesWhatIsComplete) {
+    // The first measured point's POV-Ray (p0.pov), after the start-up runs and phongref's points.
+    expect_study_stopped_by(SIGTERM, "povray", [](const auto&, const std::vector<ProcInfo>& alive) {
+        for (const ProcInfo& p : alive)
+            if (p.comm == "povray" && p.cmdline.find("+Ip0.pov") != std::string::npos) return true;
+        return false;
+    });
+}
+
+TEST(FaultsSignal, SighupToStudyKillsBlenderAndWritesWhatIsComplete) {
+    // The second Blender process: the first one times Blender's start-up, the second renders the
+    // scene's points, after phongref's.
+    expect_study_stopped_by(SIGHUP, "blender", [](const std::map<pid_t, ProcInfo>& seen, const std::vector<ProcInfo>& alive) {
+        std::set<pid_t> blenders;
+        for (const auto& [pid, p] : seen)
+            if (p.comm == "blender") blenders.insert(pid);
+        if (blenders.size() < 2) return false;
+        for (const ProcInfo& p : alive)
+            if (p.pid == *blenders.rbegin() && p.comm == "blender") return true;
+        return false;
+    });
+}
+
+// ---- convert: all of the files or none ----------------------------------------------------------
+
+struct Shot {
+    int status = 0;
+    std::vector<std::string> present;  // of the expected files
+};
+
+// Runs `phongref convert in dir/name` and sends SIGTERM after `delay`, or (delay < 0) the moment
+// `trigger` appears in dir; returns the wait status and which of `files` exist.
+Shot convert_shot(const std::string& in, const std::string& dir, const std::string& name, const std::vector<std::string>& files,
+                  double delay, const std::string& trigger) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const std::string out = dir + "/" + name;
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const int null_fd = open("/dev/null", O_WRONLY);
+        dup2(null_fd, 1);
+        dup2(null_fd, 2);
+        execl(test::cli_path().c_str(), "phongref", "convert", in.c_str(), out.c_str(), (char*)nullptr);
+        _exit(127);
+    }
+    Shot s;
+    if (delay >= 0) {
+        std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+        kill(pid, SIGTERM);
+    } else {
+        while (!fs::exists(dir + "/" + trigger))
+            if (waitpid(pid, &s.status, WNOHANG) == pid) break;  // ended without it: cannot happen, seen below
+        kill(pid, SIGTERM);  // harmless if it has already ended (it is not reaped yet)
+    }
+    waitpid(pid, &s.status, 0);
+    for (const std::string& f : files)
+        if (fs::exists(dir + "/" + f)) s.present.push_back(f);
+    return s;
+}
+
+// A scene whose OBJ is ~11 MB (2 spheres of 256 x 128: 130,048 triangles), so that the run and
+// its writes last long enough for the signal to land in each of their phases.
+std::string big_scene(const std::string& dir) {
+    json j = json::parse(test::read_text(reference("two_lights.json")));
+    j["objects"] = json::array({{{"type", "sphere"}, {"center", {-1, 0, 0}}, {"radius", 0.9}, {"segments", 256}, {"rings", 128}},
+                                {{"type", "sphere"}, {"center", {1, 0, 0}}, {"radius", 0.9}, {"segments", 256}, {"rings", 128}}});
+    for (json& o : j["objects"]) o["material"] = "grey";
+    const std::string path = dir + "/big.json";
+    test::write_text(path, j.dump(2));
+    return path;
+}
+
+// Sweeps SIGTERM over a convert's run: after each shot either every file exists, byte for byte
+// the one an undisturbed run writes (so complete), or none does, and no temporary is left.
+// `writes_begin`: the first file the export renames (the sweep is dense over the writes, and
+// extra shots are sent the moment it appears, where a sequence of renames would be cut).
+void sweep_convert(const std::string& tag, const std::string& name, const std::vector<std::string>& files,
+                   const std::string& writes_begin) {
+    const std::string dir = test::make_temp_dir("signal-convert-" + tag);
+    const std::string in = big_scene(dir);
+    // Calibration: an undisturbed run, timed, and the moments its first and last files appear.
+    const std::string ref_dir = dir + "/reference";
+    fs::create_directories(ref_dir);
+    const auto start = Clock::now();
+    const pid_t pid = fork();
+    if (pid == 0) {
+        execl(test::cli_path().c_str(), "phongref", "convert", in.c_str(), (ref_dir + "/" + name).c_str(), (char*)nullptr);
+        _exit(127);
+    }
+    double first = -1, last = -1;
+    int status = 0;
+    for (;;) {
+        const double t = std::chrono::duration<double>(Clock::now() - start).count();
+        if (first < 0 && fs::exists(ref_dir + "/" + writes_begin)) first = t;
+        if (last < 0 && fs::exists(ref_dir + "/" + files.back())) last = t;
+        if (waitpid(pid, &status, WNOHANG) == pid) break;
+    }
+    const double total = std::chrono::duration<double>(Clock::now() - start).count();
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the calibration run failed";
+    if (first < 0) first = total;
+    if (last < 0) last = total;
+    std::map<std::string, std::string> expected;
+    for (const std::string& f : files) expected[f] = test::read_text(ref_dir + "/" + f);
+    auto loaded = import_scene(ref_dir + "/" + name);
+    ASSERT_TRUE(loaded) << loaded.error().message;  // what "complete" means: it loads
+
+    // 24 shots over the whole run (and a little beyond), 16 over the writes, 8 at the first
+    // rename: enough that, with the defect, some land between two renames (each such shot did).
+    std::vector<double> delays;
+    for (int k = 0; k < 24; ++k) delays.push_back(total * 1.1 * k / 23.0);
+    const double from = std::max(0.0, first - 0.1 * total), to = last + 0.05 * total;
+    for (int k = 0; k < 16; ++k) delays.push_back(from + (to - from) * k / 15.0);
+    for (int k = 0; k < 8; ++k) delays.push_back(-1);
+    int all = 0, none = 0;
+    for (size_t k = 0; k < delays.size(); ++k) {
+        const Shot s = convert_shot(in, dir + "/shot", name, files, delays[k], writes_begin);
+        const std::string what = tag + " shot " + std::to_string(k) + " (delay " + std::to_string(delays[k]) + " s)";
+        // Either it finished before the signal (exit 0) or it died of it, as without a handler.
+        EXPECT_TRUE((WIFEXITED(s.status) && WEXITSTATUS(s.status) == 0) || (WIFSIGNALED(s.status) && WTERMSIG(s.status) == SIGTERM))
+            << what << ": status " << s.status;
+        EXPECT_TRUE(s.present.empty() || s.present.size() == files.size()) << what << ": only " << joined(s.present);
+        if (s.present.size() == files.size()) {
+            ++all;
+            for (const std::string& f : files) EXPECT_TRUE(test::read_text(dir + "/shot/" + f) == expected[f]) << what << ": " << f << " differs";
+        } else if (s.present.empty()) {
+            ++none;
+        }
+        if (WIFEXITED(s.status) && WEXITSTATUS(s.status) == 0) EXPECT_EQ(s.present.size(), files.size()) << what;
+        expect_no_temporaries(dir + "/shot");
+    }
+    // The sweep reached both ends of the run: some shots before the writes, some after.
+    EXPECT_GT(none, 0);
+    EXPECT_GT(all, 0);
+}
+
+TEST(FaultsSignal, SigtermDuringConvertToObjLeavesAllThreeFilesOrNone) {
+    // The export renames the MTL first and the OBJ last (obj_export.cpp).
+    sweep_convert("obj", "y.obj", {"y.mtl", "y.scene.json", "y.obj"}, "y.mtl");
+}
+
+TEST(FaultsSignal, SigtermDuringConvertToGltfLeavesBothFilesOrNeither) {
+    sweep_convert("gltf", "y.gltf", {"y.bin", "y.gltf"}, "y.bin");
+}
+
+}  // namespace
+}  // namespace phongref
