@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "scene/import_scene.h"
+#include "scene/text_file.h"
 #include "support.h"
 
 namespace phongref {
@@ -295,14 +296,29 @@ Shot convert_shot(const std::string& in, const std::string& dir, const std::stri
         std::this_thread::sleep_for(std::chrono::duration<double>(delay));
         kill(pid, SIGTERM);
     } else {
-        while (!fs::exists(dir + "/" + trigger))
-            if (waitpid(pid, &s.status, WNOHANG) == pid) break;  // ended without it: cannot happen, seen below
+        // Looks every 0.2 ms: a spinning loop would take the CPU from the run it watches. With
+        // the defect, the file after the trigger took ~10 ms to write, 50 looks.
+        while (!fs::exists(dir + "/" + trigger)) {
+            if (waitpid(pid, &s.status, WNOHANG) == pid) break;  // ended without it: seen below
+            std::this_thread::sleep_for(std::chrono::microseconds(200));
+        }
         kill(pid, SIGTERM);  // harmless if it has already ended (it is not reaped yet)
     }
     waitpid(pid, &s.status, 0);
     for (const std::string& f : files)
         if (fs::exists(dir + "/" + f)) s.present.push_back(f);
     return s;
+}
+
+// A whole file in one read (test::read_text's stream copy takes ~0.1 s for the 10 MB OBJ).
+std::string bytes_of(const std::string& path) {
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec) return {};
+    std::string bytes(size_t(size), '\0');
+    std::ifstream f(path, std::ios::binary);
+    f.read(bytes.data(), std::streamsize(bytes.size()));
+    return f ? bytes : std::string();
 }
 
 // A scene whose OBJ is ~11 MB (2 spheres of 256 x 128: 130,048 triangles), so that the run and
@@ -331,6 +347,9 @@ void sweep_convert(const std::string& tag, const std::string& name, const std::v
     const auto start = Clock::now();
     const pid_t pid = fork();
     if (pid == 0) {
+        const int null_fd = open("/dev/null", O_WRONLY);
+        dup2(null_fd, 1);
+        dup2(null_fd, 2);
         execl(test::cli_path().c_str(), "phongref", "convert", in.c_str(), (ref_dir + "/" + name).c_str(), (char*)nullptr);
         _exit(127);
     }
@@ -341,23 +360,25 @@ void sweep_convert(const std::string& tag, const std::string& name, const std::v
         if (first < 0 && fs::exists(ref_dir + "/" + writes_begin)) first = t;
         if (last < 0 && fs::exists(ref_dir + "/" + files.back())) last = t;
         if (waitpid(pid, &status, WNOHANG) == pid) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(200));  // leaves the CPU to the run
     }
     const double total = std::chrono::duration<double>(Clock::now() - start).count();
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the calibration run failed";
     if (first < 0) first = total;
     if (last < 0) last = total;
     std::map<std::string, std::string> expected;
-    for (const std::string& f : files) expected[f] = test::read_text(ref_dir + "/" + f);
+    for (const std::string& f : files) expected[f] = bytes_of(ref_dir + "/" + f);
     auto loaded = import_scene(ref_dir + "/" + name);
     ASSERT_TRUE(loaded) << loaded.error().message;  // what "complete" means: it loads
 
-    // 24 shots over the whole run (and a little beyond), 16 over the writes, 8 at the first
-    // rename: enough that, with the defect, some land between two renames (each such shot did).
+    // 16 shots over the whole run (and a tenth beyond), 12 over the writes (from a tenth of the
+    // run before the first file appears to a twentieth after the last), 6 at the first rename:
+    // with the defect, every one of those 6 and some of the 12 land between two renames.
     std::vector<double> delays;
-    for (int k = 0; k < 24; ++k) delays.push_back(total * 1.1 * k / 23.0);
+    for (int k = 0; k < 16; ++k) delays.push_back(total * 1.1 * k / 15.0);
     const double from = std::max(0.0, first - 0.1 * total), to = last + 0.05 * total;
-    for (int k = 0; k < 16; ++k) delays.push_back(from + (to - from) * k / 15.0);
-    for (int k = 0; k < 8; ++k) delays.push_back(-1);
+    for (int k = 0; k < 12; ++k) delays.push_back(from + (to - from) * k / 11.0);
+    for (int k = 0; k < 6; ++k) delays.push_back(-1);
     int all = 0, none = 0;
     for (size_t k = 0; k < delays.size(); ++k) {
         const Shot s = convert_shot(in, dir + "/shot", name, files, delays[k], writes_begin);
@@ -368,16 +389,47 @@ void sweep_convert(const std::string& tag, const std::string& name, const std::v
         EXPECT_TRUE(s.present.empty() || s.present.size() == files.size()) << what << ": only " << joined(s.present);
         if (s.present.size() == files.size()) {
             ++all;
-            for (const std::string& f : files) EXPECT_TRUE(test::read_text(dir + "/shot/" + f) == expected[f]) << what << ": " << f << " differs";
+            for (const std::string& f : files) EXPECT_TRUE(bytes_of(dir + "/shot/" + f) == expected[f]) << what << ": " << f << " differs";
         } else if (s.present.empty()) {
             ++none;
         }
-        if (WIFEXITED(s.status) && WEXITSTATUS(s.status) == 0) EXPECT_EQ(s.present.size(), files.size()) << what;
+        if (WIFEXITED(s.status) && WEXITSTATUS(s.status) == 0) {
+            EXPECT_EQ(s.present.size(), files.size()) << what;
+        }
         expect_no_temporaries(dir + "/shot");
     }
     // The sweep reached both ends of the run: some shots before the writes, some after.
     EXPECT_GT(none, 0);
     EXPECT_GT(all, 0);
+    if (!::testing::Test::HasFailure()) fs::remove_all(dir);  // ~10 MB a file set
+}
+
+// The mechanism itself, in a child process: a SIGTERM raised inside a SignalDeferral waits for
+// the guard's end (the step after it still happens), then ends the process as SIGTERM does, and
+// the temporary being written is removed. Without the guard the step would never run.
+TEST(FaultsSignal, SigtermInsideASignalDeferralWaitsForItsEnd) {
+    const std::string dir = test::make_temp_dir("signal-deferral");
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        // A temporary left waiting for its batch: the handler is installed, and must remove it.
+        OutputBatch batch;
+        if (!write_text_file_atomically(dir + "/pending.txt", "x")) _exit(10);
+        {
+            SignalDeferral guard;
+            raise(SIGTERM);
+            test::write_text(dir + "/after-raise", "reached");  // the guarded step after the signal
+        }
+        test::write_text(dir + "/after-guard", "reached");  // must not happen: the signal ends it first
+        _exit(0);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << "status " << status;
+    EXPECT_TRUE(fs::exists(dir + "/after-raise"));
+    EXPECT_FALSE(fs::exists(dir + "/after-guard"));
+    EXPECT_FALSE(fs::exists(dir + "/pending.txt"));
+    expect_no_temporaries(dir);
 }
 
 TEST(FaultsSignal, SigtermDuringConvertToObjLeavesAllThreeFilesOrNone) {

@@ -337,7 +337,8 @@ int run_crossval(const CrossvalCommand& cmd) {
             report_error(ok.error().message);
             return kRuntime;
         }
-    return run_exit_code(doc);
+    // A signal after the last scene still stopped the run as asked: its exit code says so.
+    return interrupt_requested() ? int(kRuntime) : run_exit_code(doc);
 }
 
 struct MergeCommand {
