@@ -419,8 +419,12 @@ Expected<std::vector<StudyPoint>> study_cycles(const std::string& name, const Sc
     ro.timeout_seconds = options.timeout_seconds;
     ro.threads = options.threads;
     auto run = batch.jobs.empty() ? Expected<BlenderBatchRun>(BlenderBatchRun{}) : run_blender_batch(batch, ro);
-    if (!run) return run.error();
     std::vector<StudyPoint> out;
+    if (!run && interrupt_requested()) {  // every point stopped: each says so in study.json
+        for (const Slot& s : slots) out.push_back(failed_point(name, "cycles", s.knob, s.variant, s.value, run.error().message));
+        return out;
+    }
+    if (!run) return run.error();
     const Image* last_physical = nullptr;
     std::vector<std::pair<size_t, const Image*>> physical_images;  // (index in out, image)
     for (size_t i = 0; i < slots.size(); ++i) {
