@@ -105,15 +105,27 @@ bool wait_for_children(pid_t pid, std::map<pid_t, ProcInfo>& seen, int& status, 
     }
 }
 
-// After the signal: the process groups of every child seen that still run. They are killed
-// here, so that a failing test leaves no renderer running.
-std::vector<std::string> survivors(const std::map<pid_t, ProcInfo>& seen) {
-    std::vector<std::string> out;
+// After the signal: what of the run still runs, killed here so that a failing test leaves no
+// renderer running. The run's processes are the process groups of every child seen (each leads
+// its own: run_process's setpgid) and any process working in the test's folder `dir` (every
+// renderer's working folder is in it, under --out or TMPDIR: this finds a child started after
+// the last look, too).
+std::vector<std::string> survivors(const std::map<pid_t, ProcInfo>& seen, const std::string& dir) {
+    std::set<pid_t> groups;
     for (const auto& [pid, p] : seen)
-        if (group_alive(pid)) {  // each child leads its own group (run_process's setpgid)
-            out.push_back(p.comm + " " + std::to_string(pid));
-            kill(-pid, SIGKILL);
-        }
+        if (group_alive(pid)) groups.insert(pid);
+    const std::string root = fs::weakly_canonical(dir).string() + "/";  // /proc shows resolved paths
+    for (const ProcInfo& p : all_processes()) {
+        std::error_code ec;
+        const std::string cwd = fs::read_symlink("/proc/" + std::to_string(p.pid) + "/cwd", ec).string();
+        if (!ec && p.state != 'Z' && cwd.rfind(root, 0) == 0 && p.pgrp != getpgrp()) groups.insert(p.pgrp);
+    }
+    std::vector<std::string> out;
+    for (pid_t g : groups) {
+        for (const ProcInfo& p : all_processes())
+            if (p.pgrp == g && p.state != 'Z') out.push_back(p.comm + " " + std::to_string(p.pid));
+        kill(-g, SIGKILL);
+    }
     return out;
 }
 
@@ -176,7 +188,7 @@ void expect_crossval_stopped_by(int sig) {
     kill(pid, sig);
     waitpid(pid, &status, 0);
     const std::string output = test::read_text(log);
-    EXPECT_EQ(joined(survivors(seen)), "") << tag << ": these renderers outlived phongref\n" << output;
+    EXPECT_EQ(joined(survivors(seen, dir)), "") << tag << ": these renderers outlived phongref\n" << output;
     EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
     ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
                                    << output;
@@ -225,7 +237,7 @@ void expect_study_stopped_by(int sig, const std::string& renderer, Ready ready) 
     kill(pid, sig);
     waitpid(pid, &status, 0);
     const std::string output = test::read_text(log);
-    EXPECT_EQ(joined(survivors(seen)), "") << tag << ": these renderers outlived phongref\n" << output;
+    EXPECT_EQ(joined(survivors(seen, dir)), "") << tag << ": these renderers outlived phongref\n" << output;
     EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
     ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
                                    << output;
