@@ -308,12 +308,20 @@ TEST(BatchRun, CtrlCStopsTheRunAndStillWritesTheReport) {
         execl("/bin/sh", "sh", "-c", cmd.c_str(), (char*)nullptr);
         _exit(127);
     }
-    // Ctrl-C once the good scene is finished: the event is its progress line ("[1/2]
-    // lambert_sphere povray PASS ..."), printed when its report is complete, whatever the
-    // machine's speed. The hung scene cannot finish, so the line is the good one's.
+    // Ctrl-C once the good scene's POV-Ray is done, whatever the machine's speed: the event is
+    // its images written (lambert_sphere1.png, the first of its passes, exists) and its process
+    // gone (no child of phongref renders lambert_sphere.pov). Its report is made after the
+    // batch's last POV-Ray, so no progress line can say so.
+    const std::string first_image = out + "/lambert_sphere/povray/files/lambert_sphere1.png";
+    auto good_done = [&] {
+        if (!fs::exists(first_image)) return false;
+        for (const test::ProcessInfo& p : test::all_processes())
+            if (p.ppid == pid && p.state != 'Z' && p.cmdline.find("lambert_sphere.pov") != std::string::npos) return false;
+        return true;
+    };
     int status = 0;
     bool exited = false;
-    while (!exited && test::read_text(log).find("] lambert_sphere povray ") == std::string::npos) {
+    while (!exited && !good_done()) {
         exited = waitpid(pid, &status, WNOHANG) == pid;  // it ended by itself: the checks below say how
         if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }

@@ -32,40 +32,8 @@ using Clock = std::chrono::steady_clock;
 
 // ---- Processes, as /proc shows them (proc(5): /proc/PID/stat, /proc/PID/cmdline) -------------
 
-struct ProcInfo {
-    pid_t pid = 0, ppid = 0, pgrp = 0;
-    char state = '?';
-    std::string comm, cmdline;  // cmdline: the arguments joined by spaces
-};
-
-// /proc/PID/stat: "pid (comm) state ppid pgrp ..."; comm may hold ')' and blanks, so the fields
-// after it are read from the last ')'.
-bool read_proc(pid_t pid, ProcInfo& p) {
-    const std::string stat = test::read_text("/proc/" + std::to_string(pid) + "/stat");
-    const size_t open = stat.find('('), close = stat.rfind(')');
-    if (open == std::string::npos || close == std::string::npos || close < open) return false;
-    p.pid = pid;
-    p.comm = stat.substr(open + 1, close - open - 1);
-    std::istringstream rest(stat.substr(close + 1));
-    rest >> p.state >> p.ppid >> p.pgrp;
-    if (!rest) return false;
-    p.cmdline = test::read_text("/proc/" + std::to_string(pid) + "/cmdline");
-    for (char& c : p.cmdline)
-        if (c == '\0') c = ' ';
-    return true;
-}
-
-std::vector<ProcInfo> all_processes() {
-    std::vector<ProcInfo> out;
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator("/proc", ec)) {
-        const std::string name = e.path().filename().string();
-        if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-        ProcInfo p;
-        if (read_proc(pid_t(std::stol(name)), p)) out.push_back(p);
-    }
-    return out;
-}
+using ProcInfo = test::ProcessInfo;
+using test::all_processes;
 
 // Whether any process of group `pgrp` still runs (a zombie has ended: it only waits to be reaped).
 bool group_alive(pid_t pgrp) {

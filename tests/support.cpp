@@ -13,6 +13,37 @@
 namespace phongref::test {
 
 std::string source_dir() { return PHONGREF_SOURCE_DIR; }
+
+namespace {
+// /proc/PID/stat: "pid (comm) state ppid pgrp ..."; comm may hold ')' and blanks, so the fields
+// after it are read from the last ')'.
+bool read_process(int pid, ProcessInfo& p) {
+    const std::string stat = read_text("/proc/" + std::to_string(pid) + "/stat");
+    const size_t open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos || close < open) return false;
+    p.pid = pid;
+    p.comm = stat.substr(open + 1, close - open - 1);
+    std::istringstream rest(stat.substr(close + 1));
+    rest >> p.state >> p.ppid >> p.pgrp;
+    if (!rest) return false;
+    p.cmdline = read_text("/proc/" + std::to_string(pid) + "/cmdline");
+    for (char& c : p.cmdline)
+        if (c == '\0') c = ' ';
+    return true;
+}
+}  // namespace
+
+std::vector<ProcessInfo> all_processes() {
+    std::vector<ProcessInfo> out;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator("/proc", ec)) {
+        const std::string name = e.path().filename().string();
+        if (name.empty() || name.size() > 9 || name.find_first_not_of("0123456789") != std::string::npos) continue;
+        ProcessInfo p;
+        if (read_process(std::stoi(name), p)) out.push_back(p);
+    }
+    return out;
+}
 std::string cli_path() { return PHONGREF_CLI; }
 
 std::string make_temp_dir(const std::string& tag) {

@@ -28,4 +28,13 @@ CommandResult run(const std::string& command_line);
 // decoding itself.
 std::vector<uint32_t> decode_base64_words(const std::string& text);
 
+// A process as /proc shows it (proc(5): /proc/PID/stat and /proc/PID/cmdline), for tests that
+// wait on a child process or check that none survives.
+struct ProcessInfo {
+    int pid = 0, ppid = 0, pgrp = 0;
+    char state = '?';           // 'Z': ended, waiting to be reaped
+    std::string comm, cmdline;  // cmdline: the arguments joined by spaces
+};
+std::vector<ProcessInfo> all_processes();
+
 }  // namespace phongref::test
