@@ -301,15 +301,27 @@ TEST(BatchRun, CtrlCStopsTheRunAndStillWritesTheReport) {
         execl("/bin/sh", "sh", "-c", cmd.c_str(), (char*)nullptr);
         _exit(127);
     }
-    // Wait until the good scene's images are back (its POV-Ray process is done), then Ctrl-C.
-    const std::string done = out + "/lambert_sphere/povray/files/lambert_sphere.log";
-    const auto start = std::chrono::steady_clock::now();
-    while (!fs::exists(done) && std::chrono::steady_clock::now() - start < std::chrono::seconds(120))
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    std::this_thread::sleep_for(std::chrono::seconds(2));
-    kill(pid, SIGINT);
+    // Ctrl-C once the good scene's POV-Ray is done, whatever the machine's speed: the event is
+    // its images written (lambert_sphere1.png, the first of its passes, exists) and its process
+    // gone (no child of phongref renders lambert_sphere.pov). Its report is made after the
+    // batch's last POV-Ray, so no progress line can say so.
+    const std::string first_image = out + "/lambert_sphere/povray/files/lambert_sphere1.png";
+    auto good_done = [&] {
+        if (!fs::exists(first_image)) return false;
+        for (const test::ProcessInfo& p : test::all_processes())
+            if (p.ppid == pid && p.state != 'Z' && p.cmdline.find("lambert_sphere.pov") != std::string::npos) return false;
+        return true;
+    };
     int status = 0;
-    waitpid(pid, &status, 0);
+    bool exited = false;
+    while (!exited && !good_done()) {
+        exited = waitpid(pid, &status, WNOHANG) == pid;  // it ended by itself: the checks below say how
+        if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (!exited) {
+        kill(pid, SIGINT);
+        waitpid(pid, &status, 0);
+    }
     const std::string output = test::read_text(log);
     ASSERT_TRUE(WIFEXITED(status)) << output;
     EXPECT_EQ(WEXITSTATUS(status), 4) << output;

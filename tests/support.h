@@ -36,4 +36,13 @@ std::vector<uint32_t> decode_base64_words(const std::string& text);
 nlohmann::json crossval_doc_without_times(nlohmann::json doc);
 std::string crossval_page_without_times(const std::string& page);
 
+// A process as /proc shows it (proc(5): /proc/PID/stat and /proc/PID/cmdline), for tests that
+// wait on a child process or check that none survives.
+struct ProcessInfo {
+    int pid = 0, ppid = 0, pgrp = 0;
+    char state = '?';           // 'Z': ended, waiting to be reaped
+    std::string comm, cmdline;  // cmdline: the arguments joined by spaces
+};
+std::vector<ProcessInfo> all_processes();
+
 }  // namespace phongref::test
