@@ -70,16 +70,25 @@ add_library(phongref_exporters STATIC ${exporter_sources})
 target_include_directories(phongref_exporters PUBLIC exporters)
 target_link_libraries(phongref_exporters PUBLIC phongref_core)
 
-# Seeded random scenes and scene mutations for the cross-validation (reads only the scene model).
+# Seeded random scenes and scene mutations for the cross-validation. The generator redraws a
+# scene until the cross-validation's checkability rule holds (phongref_masks, which renders it).
 # -ffp-contract=off: no a * b + c fused into an FMA on one machine and not on another, so the
-# generated scene text is the same everywhere (src/scenegen/random_scene.cpp).
+# drawn scene text is the same everywhere (src/scenegen/random_scene.cpp).
 file(GLOB scenegen_sources CONFIGURE_DEPENDS src/scenegen/*.cpp)
 add_library(phongref_scenegen STATIC ${scenegen_sources})
-target_link_libraries(phongref_scenegen PUBLIC phongref_core)
+target_link_libraries(phongref_scenegen PUBLIC phongref_core phongref_masks)
 target_compile_options(phongref_scenegen PRIVATE -ffp-contract=off)
+
+# The cross-validation's masks and the checkability rule built on them (src/crossval/masks.h,
+# checkable.h): what the comparison leaves out, shared with the scene generator, which must
+# draw only scenes the comparison can check.
+set(masks_sources ${CMAKE_CURRENT_SOURCE_DIR}/src/crossval/masks.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/crossval/checkable.cpp)
+add_library(phongref_masks STATIC ${masks_sources})
+target_link_libraries(phongref_masks PUBLIC phongref_render phongref_compare)
 
 # External runners and the cross-validation that drives renderer, exporters and comparison.
 file(GLOB crossval_sources CONFIGURE_DEPENDS src/crossval/*.cpp)
+list(REMOVE_ITEM crossval_sources ${masks_sources})
 add_library(phongref_crossval STATIC ${crossval_sources})
 target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters phongref_scenegen)
 

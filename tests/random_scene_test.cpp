@@ -23,6 +23,10 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 
+#include "crossval/checkable.h"
+#include "crossval/core.h"
+#include "crossval/phongref_adapter.h"
+#include "crossval/povray_adapter.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"
@@ -135,16 +139,19 @@ TEST(RandomScene, SameSeedAndIndexGiveTheSameTextAndOthersDiffer) {
     EXPECT_EQ(in_order, random_scene_json(3, 37));
 }
 
-// FNV-1a over the text of scenes 0..99 of seed 1 (no mesh folder, so no machine-specific path).
-// This pins the generator's output: a different value on another machine or compiler means
-// the text is not portable (see the top of random_scene.cpp). A deliberate change to the
-// generator changes it too; the failure message prints the new value to put here.
+// FNV-1a over the text of the first draws of scenes 0..99 of seed 1 (no mesh folder, so no
+// machine-specific path). This pins the drawing: a different value on another machine or
+// compiler means the text is not portable (see the top of random_scene.cpp). A deliberate
+// change to the drawing changes it too; the failure message prints the new value to put here.
+// (Draw 0 is pinned rather than random_scene_json's choice among the draws, which the
+// checkability rule makes on phongref's float render: random_scene.h.) The value is the one
+// random_scene_json's text had before the rule existed: draw 0 is that stream, unchanged.
 constexpr uint64_t kGoldenHash = 15269627993843065008ULL;
 TEST(RandomScene, TextIsPinned) {
     uint64_t h = 1469598103934665603ULL;
     for (uint64_t i = 0; i < 100; ++i)
-        for (unsigned char ch : random_scene_json(1, i)) h = (h ^ ch) * 1099511628211ULL;
-    EXPECT_EQ(h, kGoldenHash) << "FNV-1a of seed 1 scenes 0..99";
+        for (unsigned char ch : random_scene_draw(1, i, 0)) h = (h ^ ch) * 1099511628211ULL;
+    EXPECT_EQ(h, kGoldenHash) << "FNV-1a of seed 1 scenes 0..99, draw 0";
 }
 
 TEST(RandomScene, NumbersAreWrittenShort) {
@@ -391,6 +398,131 @@ TEST(RandomScene, ScenesShowLitGeometryInASaneRange) {
     // faces, may not, and that is a valid scene).
     std::cout << lights_seen << " of " << lights << " lights light something in view\n";
     EXPECT_GE(lights_seen, lights * 9 / 10);
+}
+
+// ---- checkability ------------------------------------------------------------------------------
+
+Scene load_text(const std::string& text) {
+    auto s = load_scene_text(text, "checkability.json", "", {.allow_outside = true});
+    EXPECT_TRUE(s) << (s ? "" : s.error().message) << "\n" << text;
+    return s ? std::move(*s) : Scene{};
+}
+
+TEST(RandomScene, EveryEmittedSceneIsCheckable) {
+    // 50 seeds x 20 scenes (generation and phongref's own renders only): every scene
+    // random_scene_json emits meets the rule, and it is the first of its draws that does (so
+    // the generator neither emits a refused draw nor skips an accepted one).
+    int redrawn = 0;
+    uint64_t most_draws = 0;
+    for (uint64_t seed = 100; seed < 150; ++seed)
+        for (uint64_t i = 0; i < 20; ++i) {
+            const std::string text = random_scene_json(seed, i, mesh_options());
+            uint64_t draw = 0;
+            for (; draw < kMaxRandomSceneDraws; ++draw) {
+                const std::string d = random_scene_draw(seed, i, draw, mesh_options());
+                const Scene scene = load_text(d);
+                const auto c = checkability(scene);
+                if (d == text) {
+                    EXPECT_TRUE(c.checkable()) << "scene " << seed << "/" << i << ": " << c.reason;
+                    for (int64_t n : c.object_pixels) EXPECT_GE(n, kMinCheckablePixels);
+                    for (int64_t n : c.light_pixels) EXPECT_TRUE(n < 0 || n >= kMinCheckablePixels);
+                    break;
+                }
+                EXPECT_FALSE(c.checkable()) << "scene " << seed << "/" << i << " draw " << draw << " was skipped but meets the rule";
+            }
+            ASSERT_LT(draw, kMaxRandomSceneDraws) << "scene " << seed << "/" << i << " is none of its draws";
+            redrawn += draw > 0;
+            most_draws = std::max(most_draws, draw + 1);
+        }
+    std::printf("%d of 1000 scenes redrawn, at most %llu draws\n", redrawn, (unsigned long long)most_draws);
+    // The rule refuses a scene now and then, not most of them: were most draws refused, the
+    // generator's distribution would be the rule's rather than its own. A quarter is far above
+    // what a sound generator needs and far below "most".
+    EXPECT_LT(redrawn, 250);
+    // Far below the cap: the cap's fallback (an unchecked draw) is never reached.
+    EXPECT_LT(most_draws, kMaxRandomSceneDraws / 4);
+}
+
+// A 160 x 160 perspective view along -z from (0, 0, 10) with fov_y 40: at z = 0 one unit is
+// 160 / (2 * 10 * tan 20) = 21.98 px, the image centre is the pixel corner (80, 80), and a
+// pixel is covered when its centre is (one sample per pixel).
+std::string one_plane_scene(double width, double height, const std::string& lights) {
+    return R"({"image": {"width": 160, "height": 160},
+  "camera": {"type": "perspective", "eye": [0, 0, 10], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40,
+             "near": 1, "far": 100},
+  "lights": [)" + lights + R"(],
+  "materials": {"m": {"kd": [0.5, 0.5, 0.5], "ks": 0.3, "shininess": 20}},
+  "objects": [{"type": "plane", "name": "card", "material": "m", "center": [0, 0, 0], "normal": [0, 0, 1],
+               "u": [1, 0, 0], "size": [)" + std::to_string(width) + ", " + std::to_string(height) + "]}]}";
+}
+const char* const kFrontLight = R"({"type": "point", "name": "front", "position": [0, 0, 10], "Ld": [1, 1, 1], "Ls": [1, 1, 1]})";
+
+TEST(RandomScene, RuleRefusesAPlaneSeenOnlyAtItsSilhouette) {
+    // Like random-s7-8's plane (55 pixels, all at its silhouette): 0.1 x 0.9 units is 2.2 x
+    // 19.8 px, centred on the pixel corner: two columns of pixel centres (79.5 and 80.5) inside,
+    // each next to an empty column, so the 1 px silhouette margin (kErodePx) leaves none.
+    const auto thin = checkability(load_text(one_plane_scene(0.1, 0.9, kFrontLight)));
+    EXPECT_FALSE(thin.checkable());
+    EXPECT_EQ(thin.object_pixels, std::vector<int64_t>{0});
+    EXPECT_NE(thin.reason.find("\"card\" shows 0 compared pixel(s)"), std::string::npos) << thin.reason;
+    // 1 x 1 unit, 21.98 px: centres 69.5 .. 90.5 inside (22 columns and rows). The 1 px margin
+    // takes the edge pixels 69 and 90 out; the fold mask takes their inner neighbours too
+    // (1/depth drops to 0 beyond the edge, a kink at pixels 68-69 and 90-91, each left out with
+    // its 8 neighbours): 71 .. 88, 18 x 18.
+    const auto square = checkability(load_text(one_plane_scene(1, 1, kFrontLight)));
+    EXPECT_TRUE(square.checkable()) << square.reason;
+    EXPECT_EQ(square.object_pixels, std::vector<int64_t>{324});
+    // The front light: n.l = 10 / sqrt(100 + r^2) >= 0.999 on the card, and its diffuse value
+    // varies by far less than the floor share: every compared pixel counts.
+    EXPECT_EQ(square.light_pixels, std::vector<int64_t>{324});
+}
+
+TEST(RandomScene, RuleRefusesALightThatReachesNothingCompared) {
+    // A point light behind the card: two-sided shading turns the normal to the viewer, so
+    // n.l < 0 on every pixel and the light is in no check. A spot in front aimed away from the
+    // card: its cone misses it.
+    const std::string back = R"({"type": "point", "name": "back", "position": [0, 0, -10], "Ld": [1, 1, 1], "Ls": [1, 1, 1]})";
+    const std::string away = R"({"type": "spot", "name": "away", "position": [0, 0, 10], "direction": [0, 1, 0], "cutoff": 20, "Ld": [1, 1, 1], "Ls": [1, 1, 1]})";
+    for (const std::string& extra : {back, away}) {
+        const auto c = checkability(load_text(one_plane_scene(1, 1, std::string(kFrontLight) + ", " + extra)));
+        EXPECT_FALSE(c.checkable());
+        EXPECT_EQ(c.light_pixels, (std::vector<int64_t>{324, 0})) << extra;
+        EXPECT_NE(c.reason.find("lights 0 compared pixel(s)"), std::string::npos) << c.reason;
+    }
+}
+
+TEST(RandomScene, TheIssuesUncheckableSceneIsRedrawn) {
+    // issue 20: `crossval --random 100 --seed 7` failed scene 8, "nothing to compare". Its draw 0
+    // is that scene; the rule refuses it, so random_scene_json emits another draw.
+    const std::string first = random_scene_draw(7, 8, 0, mesh_options());
+    const auto c = checkability(load_text(first));
+    EXPECT_FALSE(c.checkable());
+    std::printf("seed 7 scene 8, draw 0: %s\n", c.reason.c_str());
+    EXPECT_NE(random_scene_json(7, 8, mesh_options()), first);
+}
+
+TEST(RandomScene, CheckableScenesLeaveSomethingToCompare) {
+    // The rule against the comparison itself: phongref's render as the external one (POV-Ray's
+    // checks, thresholds, sampling offset and output precision), so that only the scene decides
+    // what is measurable. Seed 7 scenes 0..19 (scene 8 was the issue's "nothing to compare"):
+    // every report passes and measures something.
+    const Adapter adapter = phongref_adapter(povray_adapter());
+    std::vector<CrossvalCase> cases;
+    for (uint64_t i = 0; i < 20; ++i)
+        cases.push_back({load_text(random_scene_json(7, i, mesh_options())), std::nullopt, "random-s7-" + std::to_string(i),
+                         "random-s7-" + std::to_string(i), ""});
+    // And the issue's scene as it was drawn: the comparison finds nothing to compare in it.
+    cases.push_back({load_text(random_scene_draw(7, 8, 0, mesh_options())), std::nullopt, "random-s7-8 draw 0", "s7-8-0", ""});
+    const std::vector<Report> reports = crossval(adapter, cases);
+    ASSERT_EQ(reports.size(), cases.size());
+    for (size_t i = 0; i + 1 < reports.size(); ++i) {
+        const Report& r = reports[i];
+        EXPECT_TRUE(r.passed) << report_summary(r);
+        for (const std::string& f : r.failures) EXPECT_EQ(f.find(kNothingToCompare), std::string::npos) << f;
+    }
+    bool nothing = false;
+    for (const std::string& f : reports.back().failures) nothing = nothing || f.find(kNothingToCompare) != std::string::npos;
+    EXPECT_TRUE(nothing) << report_summary(reports.back());
 }
 
 // ---- mutations -----------------------------------------------------------------------------------

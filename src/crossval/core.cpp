@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "crossval/checkable.h"
 #include "crossval/masks.h"
 #include "scene/tessellate.h"
 #include "scene/text_file.h"
@@ -19,11 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Silhouette margin: pixels within 1 px of a partly covered pixel are left out. A silhouette
-// pixel's single sample may hit the object in one renderer and miss in the other (same
-// triangles, different intersection arithmetic), and its neighbours' normals come from the
-// grazing end of the interpolation.
-constexpr int kErodePx = 1;
+// The silhouette margin kErodePx is in masks.h; the falloff's floor share and sample count in
+// checkable.h, which the scene generator's checkability rule shares.
 // phongref's own values: float kernels within 1e-6 relative of the double model on smooth
 // surfaces (tests/conformance_test.cpp measures the kernels against phong.h), so 1e-6 is the
 // precision its images are taken to have when a fit asks how far noise can move it.
@@ -46,14 +44,6 @@ constexpr double kSteepShare = 0.25;
 // The shift of the two probe renders (sensitivity_mask): 8 of phongref's 1/256 px snapping steps,
 // so that the snapping does not swallow it; their changes are scaled to the adapter's offset.
 constexpr double kProbePx = 1.0 / 32.0;
-// Below this share of a light's brightest diffuse value a ratio is not taken, even from float
-// images: a relative deviation there is invisible (1e-4 of a 0.5 peak is 1/80 of an 8-bit step),
-// and a spot's cos^e or an attenuation can drive the values into float's denormal range, where
-// the ratio of two correct renderers is anything.
-constexpr double kFalloffFloorShare = 1e-4;
-// A light's falloff needs this many samples to say anything: with fewer the law is a handful
-// of pixels, which a single mis-sampled one could decide.
-constexpr int kMinFalloffSamples = 8;
 // Highlights: phongref's local maxima above this share of its brightest specular value of the
 // light (inside the compared region) are compared; weaker ones are dominated by tessellation
 // ripple and quantisation of the external image.
@@ -239,21 +229,14 @@ struct CaseMasks {
 CaseMasks build_masks(const Scene& scene, const Reference& ref, const ExternalImages& ext, Report& report) {
     const RenderPasses& p = ref.render.passes;
     CaseMasks m;
-    // phongref's coverage counts fragments before the depth test, so it holds geometry that the
-    // near or far plane then clips; what the image shows is where a depth was kept.
-    Image shown = p.coverage;
-    for (int y = 0; y < shown.height(); ++y)
-        for (int x = 0; x < shown.width(); ++x)
-            if (!std::isfinite(p.depth.at(x, y))) shown.at(x, y) = 0;
-    m.base = silhouette_mask(shown, ext.coverage, kErodePx);
-    multiply_into(m.base, same_object_mask(ref.object_id, ext.object_id));
+    // The same function the scene generator's checkability rule calls (checkable.h), here with
+    // the external renderer's coverage and ids, and its depth on top.
+    const Image shown = shown_coverage(p);
+    m.base = base_mask(scene, p, ref.positions, ref.object_id, ext.coverage, ext.object_id);
     if (ext.depth.size() > 0) {
         const double range = coverage_depth_range(scene.camera, tessellate(scene));
         multiply_into(m.base, same_surface_mask(p.depth, ext.depth, range, report.depth_disagreements));
     }
-    multiply_into(m.base, fold_mask(p.depth));
-    multiply_into(m.base, crease_mask(scene));
-    multiply_into(m.base, grazing_mask(scene.camera, ref.positions, p.normal));
     for (int y = 0; y < p.coverage.height(); ++y)
         for (int x = 0; x < p.coverage.width(); ++x) {
             report.coverage_disagreements += (shown.at(x, y) >= kFullCoverage) != (ext.coverage.at(x, y) >= kFullCoverage);
@@ -749,24 +732,6 @@ Thresholds apply_scene_thresholds(Thresholds t, const CrossvalThresholds& s) {
         {&s.falloff_rel, &t.falloff_rel}, {&s.highlight_px, &t.highlight_px}, {&s.highlight_width_rel, &t.highlight_width_rel}};
     for (const auto& [value, field] : fields)
         if (*value) *field = **value;
-    return t;
-}
-
-bool SceneTerms::any_diffuse() const { return std::find(diffuse.begin(), diffuse.end(), true) != diffuse.end(); }
-bool SceneTerms::any_specular() const { return std::find(specular.begin(), specular.end(), true) != specular.end(); }
-
-SceneTerms scene_terms(const Scene& s) {
-    SceneTerms t;
-    t.diffuse.assign(s.lights.size(), false);
-    t.specular.assign(s.lights.size(), false);
-    t.ambient = has_ambient_term(s);
-    for (const Object& o : s.objects) {
-        const Material& m = s.materials[size_t(o.material)];
-        for (size_t i = 0; i < s.lights.size(); ++i) {
-            t.diffuse[i] = t.diffuse[i] || !is_black(kd_Ld(m, s.lights[i]));
-            t.specular[i] = t.specular[i] || !is_black(ks_Ls(m, s.lights[i]));
-        }
-    }
     return t;
 }
 

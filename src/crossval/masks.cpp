@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 
+#include "compare/compare.h"
 #include "raster/render.h"
 #include "scene/camera.h"
 #include "scene/tessellate.h"
@@ -276,6 +277,24 @@ Image sensitivity_mask(const Image& image, const Image& shifted_x, const Image& 
                 if (!(change <= abs_tolerance + rel_tolerance * std::abs(v))) mask.at(x, y) = 0;
             }
     return mask;
+}
+
+Image shown_coverage(const RenderPasses& p) {
+    Image shown = p.coverage;
+    for (int y = 0; y < shown.height(); ++y)
+        for (int x = 0; x < shown.width(); ++x)
+            if (!std::isfinite(p.depth.at(x, y))) shown.at(x, y) = 0;
+    return shown;
+}
+
+Image base_mask(const Scene& scene, const RenderPasses& p, const Image& positions, const Image& ids,
+                const Image& other_coverage, const Image& other_ids) {
+    Image base = silhouette_mask(shown_coverage(p), other_coverage, kErodePx);
+    multiply_into(base, same_object_mask(ids, other_ids));
+    multiply_into(base, fold_mask(p.depth));
+    multiply_into(base, crease_mask(scene));
+    multiply_into(base, grazing_mask(scene.camera, positions, p.normal));
+    return base;
 }
 
 void multiply_into(Image& a, const Image& b) {

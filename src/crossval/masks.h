@@ -8,6 +8,14 @@
 
 namespace phongref {
 
+struct RenderPasses;
+
+// Silhouette margin: pixels within 1 px of a partly covered pixel are left out. A silhouette
+// pixel's single sample may hit the object in one renderer and miss in the other (same
+// triangles, different intersection arithmetic), and its neighbours' normals come from the
+// grazing end of the interpolation.
+inline constexpr int kErodePx = 1;
+
 // World position of each covered pixel's sample, from the depth pass (eye-space distance along
 // the view axis) and the primary ray through the pixel centre; NaN where the depth is +inf.
 Image world_positions(const Camera& camera, const Image& depth);
@@ -73,6 +81,18 @@ Camera shifted_camera(const Camera& camera, double dx_px, double dy_px);
 // than a pixel, the flank of a highlight sharper than a pixel all change steeply under the shift.
 Image sensitivity_mask(const Image& image, const Image& shifted_x, const Image& shifted_y, double offset_px,
                        double probe_px, double abs_tolerance, double rel_tolerance);
+
+// What phongref's image shows: its coverage pass where a depth was kept. The coverage counts
+// fragments before the depth test, so it holds geometry that the near or far plane then clips.
+Image shown_coverage(const RenderPasses& passes);
+
+// The base mask of the comparison (silhouettes, object boundaries, folds, creases, grazing
+// normals) from phongref's render of `scene` (its passes, world positions and object ids) and
+// the other renderer's coverage and object ids. crossval passes the external renderer's (and
+// multiplies in the depth agreement, same_surface_mask); the generator's checkability rule
+// (checkable.h) passes phongref's own, the premise of a correct renderer.
+Image base_mask(const Scene& scene, const RenderPasses& passes, const Image& positions, const Image& ids,
+                const Image& other_coverage, const Image& other_ids);
 
 // a * b per pixel (in place into a).
 void multiply_into(Image& a, const Image& b);

@@ -1,6 +1,7 @@
 // The seeded scene generator: draws objects, a ground plane, camera, lights and materials in
-// world units, then writes them as scene JSON. Not for: loading or checking scenes (the loader
-// does that) or anything that renders.
+// world units, writes them as scene JSON, and redraws until the cross-validation's
+// checkability rule holds. Not for: validating scenes (the loader does that) or the rule
+// itself (src/crossval/checkable.h, which renders).
 //
 // Determinism across machines and compilers rests on three things: every random number comes
 // from the xoshiro256** stream below (never a std distribution, whose algorithms are
@@ -23,7 +24,9 @@
 #include <mutex>
 #include <vector>
 
+#include "crossval/checkable.h"
 #include "math/vec.h"
+#include "scene/load_scene.h"
 
 namespace phongref {
 namespace {
@@ -121,12 +124,14 @@ SinCos sin_cos(double x) {
 }
 SinCos sin_cos_deg(double degrees) { return sin_cos(degrees * (kPi / 180)); }
 
-// xoshiro256** (Blackman and Vigna), its state filled by splitmix64 from (seed, index), so that
-// scene i of a stream is drawn without drawing scenes 0..i-1.
+// xoshiro256** (Blackman and Vigna), its state filled by splitmix64 from (seed, index, draw), so
+// that scene i of a stream is drawn without drawing scenes 0..i-1. Draw 0 is the stream of
+// (seed, index) alone, as before draws existed; a redraw k >= 1 mixes k in.
 class Rng {
 public:
-    Rng(uint64_t seed, uint64_t index) {
+    Rng(uint64_t seed, uint64_t index, uint64_t draw) {
         uint64_t state = mix64(mix64(seed) ^ index);
+        if (draw > 0) state = mix64(state ^ mix64(draw));
         for (uint64_t& w : s_) w = splitmix64(state);
     }
     uint64_t next() {
@@ -606,8 +611,8 @@ std::string short_number(double x) {
     return exact_number(r6(x));
 }
 
-std::string random_scene_json(uint64_t seed, uint64_t index, const RandomSceneOptions& options) {
-    Rng rng(seed, index);
+std::string random_scene_draw(uint64_t seed, uint64_t index, uint64_t draw, const RandomSceneOptions& options) {
+    Rng rng(seed, index, draw);
     const bool have_meshes = !options.mesh_dir.empty();
 
     // ---- global scale: everything in world units is drawn relative to S ----
@@ -1002,8 +1007,8 @@ std::string random_scene_json(uint64_t seed, uint64_t index, const RandomSceneOp
             }
 
     // ---- writing ----
-    std::string desc = "random scene seed " + std::to_string(seed) + " index " + std::to_string(index) + ": " +
-                       scale_label + "; " + std::to_string(lights.size()) + (lights.size() == 1 ? " light (" : " lights (");
+    std::string desc = "random scene seed " + std::to_string(seed) + " index " + std::to_string(index) +
+                       (draw > 0 ? " draw " + std::to_string(draw) : std::string()) + ": " + scale_label + "; " + std::to_string(lights.size()) + (lights.size() == 1 ? " light (" : " lights (");
     for (size_t i = 0; i < lights.size(); ++i) desc += (i ? ", " : "") + lights[i].label;
     desc += "); " + std::to_string(objects.size()) + (objects.size() == 1 ? " object (" : " objects (");
     for (size_t i = 0; i < objects.size(); ++i)
@@ -1107,6 +1112,20 @@ std::string random_scene_json(uint64_t seed, uint64_t index, const RandomSceneOp
     }
     j += "  ]\n}\n";
     return j;
+}
+
+std::string random_scene_json(uint64_t seed, uint64_t index, const RandomSceneOptions& options) {
+    std::string text;
+    for (uint64_t draw = 0; draw < kMaxRandomSceneDraws; ++draw) {
+        text = random_scene_draw(seed, index, draw, options);
+        // The mesh paths are the ones the generator read its vertices from (relative to the
+        // working folder if relative), so the check loads them from there too.
+        auto scene = load_scene_text(text, "random scene " + std::to_string(seed) + "/" + std::to_string(index) + ".json", "",
+                                     {.allow_outside = true});
+        if (!scene) return text;  // the generator's own bug: the caller's loader reports it
+        if (checkability(*scene).checkable()) return text;
+    }
+    return text;
 }
 
 }  // namespace phongref

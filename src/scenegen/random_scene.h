@@ -1,6 +1,6 @@
 // Seeded random scenes for cross-validation: valid scene files (docs/scene-format.md) covering
-// every light kind, attenuation case, material, shape and camera, identical on any machine.
-// Not for: rendering, exporting or judging images; mutations of scenes are in mutate.h.
+// every light kind, attenuation case, material, shape and camera, which the cross-validation
+// can check. Not for: exporting or judging images; mutations of scenes are in mutate.h.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -20,10 +20,24 @@ struct RandomSceneOptions {
 };
 
 // The scene number `index` of the stream `seed`, as JSON text in the format of
-// docs/scene-format.md. Deterministic: the same (seed, index, options) and mesh files give
-// byte-identical text on any machine and compiler (own PRNG and own exp2/log2/sin/cos on IEEE + - * / sqrt
-// only, no std distributions, no libm transcendentals). Scene i does not depend on scenes < i.
+// docs/scene-format.md, and one the cross-validation can check: the first of the draws
+// 0, 1, 2, ... (random_scene_draw) that meets the checkability rule (src/crossval/checkable.h:
+// every object shows kMinCheckablePixels compared pixels, every light lights as many; the
+// numbers and why are in docs/crossval-report.md). Scene i does not depend on scenes < i.
+// Deterministic on a given build. Across machines and compilers each draw's text is identical,
+// but the rule is judged on phongref's float render: a draw within a pixel of the rule's limit
+// could be accepted on one build and redrawn on another.
 std::string random_scene_json(uint64_t seed, uint64_t index, const RandomSceneOptions& options = {});
+
+// Draw number `draw` of scene (seed, index), unchecked. Byte-identical on any machine and
+// compiler (own PRNG and own exp2/log2/sin/cos on IEEE + - * / sqrt only, no std
+// distributions, no libm transcendentals). Draw 0 is the scene the generator made before it
+// checked its scenes.
+std::string random_scene_draw(uint64_t seed, uint64_t index, uint64_t draw, const RandomSceneOptions& options = {});
+
+// random_scene_json gives up redrawing after this many draws and returns the last one (the
+// tests measure how many draws 1000 scenes need: at most a few).
+inline constexpr uint64_t kMaxRandomSceneDraws = 64;
 
 // The number form the generator writes: rounded to 6 significant digits, then the shortest
 // text that reads back to that double ("0.1", "1.23457e-05", "90"); -0 is written "0".
