@@ -307,10 +307,17 @@ TEST(RandomScene, EveryFeatureAppearsInManyScenes) {
         "ks = 0", "ka != 0", "ke != 0", "kd with a zero channel", "a material shared by objects",
         "shape: sphere", "shape: box", "shape: small plane", "shape: ground plane", "shape: obj octahedron",
         "shape: obj suzanne", "shape: obj spot", "transformed object", "non-uniform scale", "mirroring transform",
-        "objects with overlapping boxes", "camera below the ground", "scene scale < 1e-2 (every object under 1 cm)",
+        "objects with overlapping boxes", "scene scale < 1e-2 (every object under 1 cm)",
         "scene scale > 10 (every object over 10 units)", "camera perspective", "camera orthographic", "fov_y < 20",
         "up not +Y", "sides two", "sides one", "shading flat", "shading gouraud", "shading phong"};
     for (const char* k : required) EXPECT_GE(count[k], kAtLeast) << k;
+    // No view from below the ground is emitted any more: the generator still draws them, but
+    // every one hides something from the comparison (two-sided, the ground's underside hides
+    // every object above it; one-sided, the ground is a back face and culled), so the
+    // checkability rule refuses them all. Getting them back needs drawing differently (objects
+    // hanging under the ground, every light below it); this fails when that is done, so that
+    // the feature goes back into the list above.
+    EXPECT_EQ(count["camera below the ground"], 0);
     // The render cost stays moderate: every scene under 60k triangles.
     EXPECT_LT(max_triangles, 60000u);
 }
