@@ -10,11 +10,13 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <set>
 
 #include "gltf/gltf_export.h"
 #include "raster/render.h"
 #include "scene/import_scene.h"
 #include "scene/load_scene.h"
+#include "scene/text_sanitize.h"
 #include "support.h"
 
 namespace phongref {
@@ -231,6 +233,29 @@ TEST(FaultsGltf, ObjScenesAreHeldToTheNativeRulesToo) {
     const Converted near = convert(dir + "/near.obj", dir + "/near.json");
     EXPECT_EQ(near.exit_code, 0) << near.output;
     EXPECT_TRUE(load_scene_file(dir + "/near.json"));
+}
+
+// Found by fuzz_run's obj target: an MTL name that is not UTF-8 (Latin-1, as older exporters
+// write) made the after-import check's JSON writer throw (an internal error). Names are made
+// valid UTF-8 on import; two names that differ only in their bad bytes stay distinct.
+TEST(FaultsGltf, ObjNamesThatAreNotUtf8AreImportedAsValidUtf8) {
+    const std::string dir = test::make_temp_dir("faults-obj-latin1");
+    test::write_text(dir + "/m.mtl", "newmtl mat\xe9riau\nKd 1 0 0\nnewmtl mat\xe8riau\nKd 0 1 0\n");
+    test::write_text(dir + "/m.obj", "mtllib m.mtl\nv 0 0 -3\nv 1 0 -3\nv 0 1 -3\nv 1 1 -3\no \xffpart\n"
+                                     "usemtl mat\xe9riau\nf 1 2 3\nusemtl mat\xe8riau\nf 2 4 3\n");
+    auto r = import_scene(dir + "/m.obj");
+    ASSERT_TRUE(r) << r.error().message;
+    std::set<std::string> names;
+    for (const Material& m : r->scene.materials) {
+        EXPECT_EQ(valid_utf8(m.name), m.name) << "not UTF-8: " << m.name;
+        names.insert(m.name);
+    }
+    EXPECT_EQ(names.size(), r->scene.materials.size()) << "two materials got one name";
+    for (const Object& o : r->scene.objects) EXPECT_EQ(valid_utf8(o.name), o.name);
+    // And the scene converts to native JSON that loads (before the fix: exit 4, internal error).
+    const Converted cli = convert(dir + "/m.obj", dir + "/m.json");
+    EXPECT_EQ(cli.exit_code, 0) << cli.output;
+    EXPECT_TRUE(load_scene_file(dir + "/m.json"));
 }
 
 // Item 16: what tinygltf 2.7 reads into an int, checked in the JSON; the node forest.

@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <set>
 
 #include "scene/import_gltf.h"
 #include "scene/import_obj.h"
 #include "scene/load_scene.h"
+#include "scene/text_sanitize.h"
 #include "scene/write_scene.h"
 
 namespace phongref {
@@ -107,11 +109,28 @@ Expected<bool> check_imported_scene(const ImportedScene& imported, const std::st
     return Error{place_of(imported, file, rest.substr(0, colon)) + rest.substr(colon)};
 }
 
+// OBJ and MTL files do not say their encoding, and older exporters write Latin-1 names: every
+// text of an imported scene is made valid UTF-8 (bad bytes become U+FFFD), since JSON, glTF and
+// the reports can hold nothing else. A material name that then equals an earlier one gets "~N"
+// (the first free N from 2), so the names stay distinct as the native format requires.
+static void make_text_utf8(Scene& s) {
+    s.description = valid_utf8(s.description);
+    for (Light& l : s.lights) l.name = valid_utf8(l.name);
+    for (Object& o : s.objects) o.name = valid_utf8(o.name);
+    std::set<std::string> taken;
+    for (Material& m : s.materials) {
+        const std::string base = valid_utf8(m.name);
+        m.name = base;
+        for (int k = 2; !taken.insert(m.name).second; ++k) m.name = base + "~" + std::to_string(k);
+    }
+}
+
 Expected<ImportedScene> import_scene(const std::string& path, const ImportOptions& options) {
     const auto format = scene_format_of(path);
     if (format == SceneFormat::gltf || format == SceneFormat::glb || format == SceneFormat::obj) {
         auto imported = format == SceneFormat::obj ? import_obj_scene(path, options) : import_gltf_scene(path, options);
         if (!imported) return imported.error();
+        make_text_utf8(imported->scene);
         if (auto ok = check_imported_scene(*imported, path); !ok) return ok.error();
         return imported;
     }
