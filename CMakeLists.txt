@@ -42,10 +42,10 @@ add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
 target_include_directories(phongref_oiio PRIVATE src)
 target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
 
-file(GLOB core_sources CONFIGURE_DEPENDS src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
+file(GLOB core_sources CONFIGURE_DEPENDS src/base/*.cpp src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
 add_library(phongref_core STATIC ${core_sources})
 target_include_directories(phongref_core PUBLIC src)
-target_link_libraries(phongref_core PUBLIC nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader
+target_link_libraries(phongref_core PUBLIC nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader Threads::Threads
   PRIVATE PkgConfig::OPENEXR PNG::PNG ${CMAKE_DL_LIBS})
 # tinygltf (header-only, implementation in src/scene/tinygltf_impl.cpp): phongref decodes and
 # encodes no images, so stb_image stays out of every file that includes it.

@@ -13,7 +13,7 @@
 #include "gltf/gltf_export.h"
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scene/write_scene.h"
 
 namespace {

@@ -23,7 +23,7 @@
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace {
 

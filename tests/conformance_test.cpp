@@ -23,9 +23,10 @@
 
 #include "blender/blender_export.h"
 #include "povray/povray_export.h"
+#include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/camera.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "shading/fast_pow.h"
 #include "shading/phong.h"
 #include "support.h"

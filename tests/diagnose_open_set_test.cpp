@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "crossval/masks.h"
+#include "raster/render.h"
 #include "grade/grade.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"

@@ -18,7 +18,7 @@
 
 #include "scene/import_scene.h"
 #include "scene/load_scene.h"
-#include "scene/read_file.h"
+#include "base/read_file.h"
 #include "support.h"
 
 namespace phongref {

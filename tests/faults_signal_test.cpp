@@ -20,7 +20,7 @@
 #include <thread>
 
 #include "scene/import_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "support.h"
 
 namespace phongref {

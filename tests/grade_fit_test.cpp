@@ -14,6 +14,7 @@
 
 #include "grade/fit.h"
 #include "grade/grade.h"
+#include "raster/render.h"
 #include "grade/grade_report.h"
 #include "support.h"
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "grade/grade.h"
+#include "raster/render.h"
 #include "grade/grade_report.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"

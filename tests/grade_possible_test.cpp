@@ -13,6 +13,7 @@
 #include <string>
 
 #include "grade/grade.h"
+#include "raster/render.h"
 #include "support.h"
 
 namespace phongref {

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include "grade/grade.h"
+#include "raster/render.h"
 #include "grade/grade_report.h"
 #include "runreport/html_page.h"
 #include "scene/load_scene.h"

@@ -15,6 +15,7 @@
 
 #include "compare/compare.h"
 #include "grade/grade.h"
+#include "raster/render.h"
 #include "scene/import_scene.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"

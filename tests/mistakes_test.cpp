@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "image/image.h"
+#include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"

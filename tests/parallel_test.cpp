@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-#include "raster/parallel.h"
+#include "base/parallel.h"
 
 namespace phongref {
 namespace {

@@ -10,6 +10,7 @@
 
 #include "compare/compare.h"
 #include "compare/highlights.h"
+#include "analytic/raycast.h"
 #include "raster/render.h"
 #include "raster/shade_kernels.h"
 #include "scene/camera.h"

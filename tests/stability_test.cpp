@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "stability_reference.h"

@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "raster/render.h"
+#include "analytic/raycast.h"
 #include "scene/load_scene.h"
 #include "stability_reference.h"
 #include "study/study_output.h"

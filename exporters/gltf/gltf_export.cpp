@@ -12,7 +12,7 @@
 
 #include "scene/import_gltf.h"
 #include "scene/tessellate.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scene/write_scene.h"
 
 namespace phongref {

@@ -13,7 +13,7 @@
 
 #include "scene/import_obj.h"
 #include "scene/tessellate.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace phongref {
 namespace {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/scene.h"
 
 namespace phongref {

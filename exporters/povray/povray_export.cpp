@@ -14,7 +14,7 @@
 
 #include "scene/camera.h"
 #include "scene/tessellate.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "shading/phong.h"
 
 namespace phongref {

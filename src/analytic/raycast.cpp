@@ -6,8 +6,8 @@
 #include <cmath>
 #include <optional>
 
-#include "raster/parallel.h"
-#include "raster/render.h"
+#include "base/parallel.h"
+#include "analytic/raycast.h"
 #include "scene/camera.h"
 #include "shading/phong.h"
 

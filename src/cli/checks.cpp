@@ -12,7 +12,7 @@
 #include <optional>
 
 #include "cli/commands.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace phongref::cli {
 

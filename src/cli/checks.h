@@ -1,6 +1,6 @@
 // Checks every subcommand makes on its command line before any work: numeric options are
 // finite and in range, and no output reaches one of the command's inputs.
-// Not for: checking file contents (the loaders) or writing files (scene/text_file.h).
+// Not for: checking file contents (the loaders) or writing files (base/text_file.h).
 #pragma once
 #include <optional>
 #include <string>

@@ -9,7 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/import_scene.h"
 #include "scene/scene.h"
 

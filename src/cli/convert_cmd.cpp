@@ -14,7 +14,7 @@
 #include "povray/povray_export.h"
 #include "scene/import_scene.h"
 #include "scene/load_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scene/write_scene.h"
 
 #include <stdlib.h>

@@ -27,9 +27,9 @@
 #include "runreport/html_page.h"
 #include "runreport/run_doc.h"
 #include "scene/load_scene.h"
-#include "scene/read_file.h"
+#include "base/read_file.h"
 #include "scene/safe_copy.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scenegen/mutate.h"
 #include "scenegen/random_scene.h"
 

@@ -15,7 +15,7 @@
 #include "grade/grade_report.h"
 #include "grade/staged_folder.h"
 #include "runreport/json_fields.h"
-#include "scene/read_file.h"
+#include "base/read_file.h"
 #include "scene/safe_copy.h"
 #include "scene/text_sanitize.h"
 

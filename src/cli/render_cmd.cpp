@@ -9,9 +9,10 @@
 #include "cli/checks.h"
 #include "cli/commands.h"
 #include "image/image.h"
+#include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace phongref::cli {
 

@@ -14,8 +14,8 @@
 
 #include "compare/compare.h"
 #include "image/image.h"
-#include "raster/render.h"
-#include "scene/error.h"
+#include "render_api/render_types.h"
+#include "base/error.h"
 #include "scene/scene.h"
 
 namespace phongref {

@@ -10,8 +10,10 @@
 
 #include "crossval/checkable.h"
 #include "crossval/masks.h"
+#include "analytic/raycast.h"
+#include "raster/render.h"
 #include "scene/tessellate.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "shading/phong.h"
 
 namespace phongref {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "crossval/masks.h"
+#include "raster/render.h"
 
 namespace phongref {
 

@@ -10,7 +10,7 @@
 
 #include "image/image.h"
 #include "povray/povray_export.h"
-#include "scene/error.h"
+#include "base/error.h"
 
 namespace phongref {
 

@@ -14,7 +14,7 @@
 #include "runreport/html_page.h"
 #include "runreport/run_doc.h"
 #include "scene/load_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scenegen/random_scene.h"
 
 namespace phongref {

@@ -15,7 +15,7 @@
 
 #include "crossval/adapter.h"
 #include "crossval/core.h"
-#include "scene/error.h"
+#include "base/error.h"
 #include "scenegen/mutate.h"
 
 namespace phongref {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "image/image.h"
-#include "scene/error.h"
+#include "base/error.h"
 
 namespace phongref {
 

@@ -10,7 +10,7 @@
 #include <set>
 
 #include "scene/import_scene.h"
-#include "scene/read_file.h"
+#include "base/read_file.h"
 
 namespace phongref {
 

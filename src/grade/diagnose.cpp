@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "raster/render.h"
+
 namespace phongref {
 
 bool mistake_only_scales_a_term(const Scene& scene, Mistake m) {

@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "crossval/masks.h"
+#include "raster/render.h"
 #include "raster/shade_kernels.h"
 #include "scene/camera.h"
 #include "scene/tessellate.h"

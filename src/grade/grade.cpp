@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <set>
 
-#include "raster/parallel.h"
+#include "base/parallel.h"
 #include "scene/text_sanitize.h"
 
 namespace phongref {

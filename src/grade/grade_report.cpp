@@ -11,7 +11,7 @@
 #include "runreport/html_page.h"
 #include "runreport/json_fields.h"
 #include "scene/safe_copy.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 #include "scene/text_sanitize.h"
 
 namespace phongref {

@@ -8,6 +8,7 @@
 #include "compare/falloff.h"
 #include "compare/highlights.h"
 #include "crossval/masks.h"
+#include "raster/render.h"
 
 namespace phongref {
 

@@ -13,7 +13,7 @@
 
 #include "compare/compare.h"
 #include "grade/assignment.h"
-#include "raster/render.h"
+#include "render_api/render_types.h"
 
 namespace phongref {
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "image/huge_pages.h"
-#include "scene/error.h"
+#include "base/huge_pages.h"
+#include "base/error.h"
 
 namespace phongref {
 

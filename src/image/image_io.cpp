@@ -27,8 +27,8 @@
 #include <vector>
 
 #include "image/image.h"
-#include "scene/read_file.h"
-#include "scene/text_file.h"
+#include "base/read_file.h"
+#include "base/text_file.h"
 
 namespace phongref {
 

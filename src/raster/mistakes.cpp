@@ -1,7 +1,7 @@
 // Names and descriptions of the student mistakes, and which of them a scene can show at all.
 // How each is rendered lives where its formula is evaluated (shade_kernels.cpp, render.cpp);
 // docs/mistakes.md has both sides.
-#include "raster/mistakes.h"
+#include "render_api/mistakes.h"
 
 #include <algorithm>
 #include <cmath>

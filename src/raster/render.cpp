@@ -8,7 +8,7 @@
 #include <immintrin.h>
 #include <memory>
 
-#include "raster/parallel.h"
+#include "base/parallel.h"
 #include "raster/render.h"
 #include "raster/setup.h"
 #include "raster/shade_kernels.h"

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "image/huge_pages.h"
+#include "base/huge_pages.h"
 #include "scene/scene.h"
 #include "scene/tessellate.h"
 

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "raster/mistakes.h"
+#include "render_api/mistakes.h"
 #include "scene/scene.h"
 #include "shading/fast_pow.h"
 #include "shading/simd.h"

@@ -10,8 +10,8 @@
 
 #include "runreport/json_fields.h"
 #include "runreport/run_doc.h"
-#include "scene/read_file.h"
-#include "scene/text_file.h"
+#include "base/read_file.h"
+#include "base/text_file.h"
 
 namespace phongref {
 

@@ -5,7 +5,7 @@
 // must be read correctly rounded (std::from_chars), so that an exported scene reads back bit for
 // bit. Failures are thrown as a private ImportFailure and become one Error at the entry point.
 #include "scene/import_obj.h"
-#include "scene/read_file.h"
+#include "base/read_file.h"
 
 #include <algorithm>
 #include <array>
@@ -24,7 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scene/load_scene.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace phongref {
 namespace {

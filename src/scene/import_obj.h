@@ -6,7 +6,7 @@
 #pragma once
 #include <string>
 
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/import_scene.h"
 
 namespace phongref {

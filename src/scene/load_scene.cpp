@@ -2,8 +2,8 @@
 // Validation failures are thrown as a private LoadFailure inside this file and turned into one
 // Error at the entry points, so a scene is either complete or not returned at all.
 #include "scene/load_scene.h"
-#include "scene/read_file.h"
-#include "image/huge_pages.h"
+#include "base/read_file.h"
+#include "base/huge_pages.h"
 
 #include <algorithm>
 #include <cctype>

@@ -3,7 +3,7 @@
 #pragma once
 #include <string>
 
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/scene.h"
 
 namespace phongref {

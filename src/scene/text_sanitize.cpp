@@ -1,6 +1,6 @@
 #include "scene/text_sanitize.h"
 
-#include "scene/error.h"
+#include "base/error.h"
 
 namespace phongref {
 

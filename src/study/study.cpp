@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "raster/render.h"
+#include "analytic/raycast.h"
 #include "scene/tessellate.h"
 
 namespace phongref {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "image/image.h"
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/scene.h"
 
 namespace phongref {

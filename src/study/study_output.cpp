@@ -7,7 +7,7 @@
 #include <map>
 
 #include "runreport/html_page.h"
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 namespace phongref {
 

@@ -12,6 +12,7 @@
 #include "crossval/povray_runner.h"
 #include "crossval/subprocess.h"
 #include "povray/povray_export.h"
+#include "analytic/raycast.h"
 #include "raster/render.h"
 
 namespace phongref {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "scene/error.h"
+#include "base/error.h"
 #include "scene/scene.h"
 #include "study/study_output.h"
 #include "study/study_run.h"

@@ -16,7 +16,7 @@
 
 #include "grade/grade.h"
 #include "image/image.h"
-#include "raster/mistakes.h"
+#include "render_api/mistakes.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "scene/error.h"
+#include "base/error.h"
 
 namespace phongref {
 

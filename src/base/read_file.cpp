@@ -1,4 +1,4 @@
-#include "scene/read_file.h"
+#include "base/read_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

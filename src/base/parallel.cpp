@@ -1,4 +1,4 @@
-#include "raster/parallel.h"
+#include "base/parallel.h"
 
 #include <algorithm>
 #include <atomic>

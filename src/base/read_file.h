@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-#include "scene/error.h"
+#include "base/error.h"
 
 namespace phongref {
 

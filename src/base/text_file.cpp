@@ -1,4 +1,4 @@
-#include "scene/text_file.h"
+#include "base/text_file.h"
 
 #include <pthread.h>
 #include <signal.h>
