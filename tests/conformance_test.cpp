@@ -26,7 +26,7 @@
 #include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/camera.h"
-#include "base/text_file.h"
+#include "base/format.h"
 #include "shading/fast_pow.h"
 #include "shading/phong.h"
 #include "support.h"

@@ -1,4 +1,4 @@
-// The student mistakes of raster/mistakes.h held to independent expectations: for every pixel of
+// The student mistakes of render_api/mistakes.h held to independent expectations: for every pixel of
 // small scenes the mistaken model is evaluated here in double, written out from docs/mistakes.md
 // (not through phong.h or the kernels), at the surface point and normal the rasteriser used (read
 // back from its depth and normal passes, which are themselves checked against ray-cast geometry),

@@ -13,6 +13,7 @@
 
 #include "scene/import_obj.h"
 #include "scene/tessellate.h"
+#include "base/format.h"
 #include "base/text_file.h"
 
 namespace phongref {

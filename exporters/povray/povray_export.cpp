@@ -14,6 +14,7 @@
 
 #include "scene/camera.h"
 #include "scene/tessellate.h"
+#include "base/format.h"
 #include "base/text_file.h"
 #include "shading/phong.h"
 

@@ -8,7 +8,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
-#include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <system_error>
@@ -16,14 +15,6 @@
 namespace phongref {
 
 namespace {
-
-template <class T>
-std::string shortest(T v) {
-    if (v == 0) return "0";  // also turns -0 into 0
-    char buffer[64];
-    auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
-    return std::string(buffer, r.ptr);
-}
 
 // Temporaries being written or waiting for their batch, removed if SIGINT, SIGTERM or SIGHUP
 // ends the process first (a SIGTERM during a large PNG write left .NAME.tmp-PID-N.png, issue 13).
@@ -179,9 +170,6 @@ Expected<bool> OutputBatch::commit() {
     files_.clear();
     return true;
 }
-
-std::string format_shortest(double v) { return shortest(v); }
-std::string format_shortest(float v) { return shortest(v); }
 
 Expected<bool> write_file_atomically(const std::string& path,
                                      const std::function<bool(const std::string& temp, std::string& cause)>& write_to) {

@@ -57,9 +57,4 @@ public:
 // The same for a text: error "<path>: cannot write[: <cause>]".
 Expected<bool> write_text_file_atomically(const std::string& path, const std::string& text);
 
-// Shortest decimal that reads back to the same value (std::to_chars); zero (also -0) is "0".
-// Non-finite values come out as std::to_chars writes them ("inf", "-inf", "nan").
-std::string format_shortest(double v);
-std::string format_shortest(float v);
-
 }  // namespace phongref

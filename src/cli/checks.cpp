@@ -12,7 +12,7 @@
 #include <optional>
 
 #include "cli/commands.h"
-#include "base/text_file.h"
+#include "base/format.h"
 
 namespace phongref::cli {
 

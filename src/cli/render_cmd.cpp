@@ -12,6 +12,7 @@
 #include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
+#include "base/format.h"
 #include "base/text_file.h"
 
 namespace phongref::cli {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <sstream>
 
+#include "base/format.h"
 #include "crossval/checkable.h"
 #include "crossval/masks.h"
 #include "analytic/raycast.h"
@@ -67,12 +67,7 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-std::string num(double v) {
-    std::ostringstream s;
-    s.precision(3);
-    s << v;
-    return s.str();
-}
+std::string num(double v) { return format_figure(v, "%.3g"); }
 std::string pixel(int x, int y) { return "(" + std::to_string(x) + ", " + std::to_string(y) + ")"; }
 std::string point(double x, double y) { return "(" + num(x) + ", " + num(y) + ")"; }
 

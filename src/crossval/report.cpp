@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "base/format.h"
 #include "crossval/core.h"
 
 namespace phongref {
@@ -87,12 +88,7 @@ json figures_json(const CheckResult& c) {
     return json::object();
 }
 
-std::string num(double v) {
-    std::ostringstream s;
-    s.precision(3);
-    s << v;
-    return s.str();
-}
+std::string num(double v) { return format_figure(v, "%.3g"); }
 
 }  // namespace
 

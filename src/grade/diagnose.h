@@ -1,5 +1,5 @@
 // Mistake diagnosis: phongref renders a scene again with each common student mistake injected
-// (raster/mistakes.h), alone and in pairs, and finds the variant nearest a student's image. A
+// (render_api/mistakes.h), alone and in pairs, and finds the variant nearest a student's image. A
 // variant is named only when it explains the image: the image lies inside that variant's
 // tolerance band as a correct image lies inside the correct render's (the variant would pass
 // the overall criterion), and it is clearly nearer than the correct render. Otherwise nothing

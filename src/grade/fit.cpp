@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 
+#include "base/format.h"
 #include "crossval/masks.h"
 #include "raster/render.h"
 #include "raster/shade_kernels.h"
@@ -831,11 +832,7 @@ std::string pct_of(double share) {
     std::snprintf(b, sizeof b, "%.2f%%", 100 * share);
     return b;
 }
-std::string num(double v) {
-    char b[48];
-    std::snprintf(b, sizeof b, "%g", v);
-    return b;
-}
+std::string num(double v) { return format_figure(v, "%g"); }
 
 }  // namespace
 

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "base/format.h"
 #include "runreport/html_page.h"
 #include "runreport/json_fields.h"
 #include "scene/safe_copy.h"
@@ -27,12 +28,7 @@ json number_or_text(double v) {
     return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
 }
 
-std::string fmt(double v, const char* f = "%.4g") {
-    if (!std::isfinite(v)) return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
-    char b[48];
-    std::snprintf(b, sizeof b, f, v);
-    return b;
-}
+std::string fmt(double v, const char* f = "%.4g") { return format_figure(v, f); }
 
 double num(const json& j, const char* key) {
     auto it = j.find(key);

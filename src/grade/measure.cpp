@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "base/format.h"
 #include "compare/falloff.h"
 #include "compare/highlights.h"
 #include "crossval/masks.h"
@@ -20,16 +21,9 @@ double luminance(const Image& im, int x, int y) {
     return kY[0] * im.at(x, y, 0) + kY[1] * im.at(x, y, 1) + kY[2] * im.at(x, y, 2);
 }
 
-std::string fmt(const char* f, double a) {
-    char b[512];  // formats here are sentences of up to ~150 characters
-    std::snprintf(b, sizeof b, f, a);
-    return b;
-}
-std::string fmt(const char* f, double a, double b2) {
-    char b[512];
-    std::snprintf(b, sizeof b, f, a, b2);
-    return b;
-}
+// Each figure as a double, as the formats' conversions (%f, %g) read them.
+template <class... Figures>
+std::string fmt(const char* f, Figures... figures) { return format_sentence(f, double(figures)...); }
 
 // The median of v (the upper one for an even count), reordering v.
 double median_of(std::vector<double>& v) {

@@ -21,7 +21,7 @@ struct RenderOptions {
     std::optional<ShadingMode> shading;  // overrides the scene's shading mode
     bool passes = false;     // fill RenderResult::passes
     bool per_light = false;  // also the per-light diffuse, specular and lambert passes
-    // Student mistakes to inject (raster/mistakes.h, docs/mistakes.md); empty: the model as
+    // Student mistakes to inject (render_api/mistakes.h, docs/mistakes.md); empty: the model as
     // specified, through the very same code as without the field.
     Mistakes mistakes;
 };

@@ -8,6 +8,7 @@
 #include <optional>
 #include <sstream>
 
+#include "base/format.h"
 #include "runreport/json_fields.h"
 #include "runreport/run_doc.h"
 #include "base/read_file.h"
@@ -25,12 +26,7 @@ double number(const json& j, const char* key, double fallback = 0) {
     return it != j.end() && it->is_number() ? it->get<double>() : fallback;
 }
 
-std::string fmt(double v, const char* f = "%.3g") {
-    if (!std::isfinite(v)) return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
-    char b[48];
-    std::snprintf(b, sizeof b, f, v);
-    return b;
-}
+std::string fmt(double v, const char* f = "%.3g") { return format_figure(v, f); }
 
 std::string verdict(const json& r) {
     if (!text(r, "error").empty()) return "ERROR";

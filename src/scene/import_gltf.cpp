@@ -18,7 +18,7 @@
 
 #include "scene/load_scene.h"
 #include "scene/tessellate.h"
-#include "base/text_file.h"
+#include "base/format.h"
 
 namespace phongref {
 

@@ -24,7 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scene/load_scene.h"
-#include "base/text_file.h"
+#include "base/format.h"
 
 namespace phongref {
 namespace {

@@ -2,6 +2,7 @@
 // Validation failures are thrown as a private LoadFailure inside this file and turned into one
 // Error at the entry points, so a scene is either complete or not returned at all.
 #include "scene/load_scene.h"
+#include "base/format.h"
 #include "base/read_file.h"
 #include "base/huge_pages.h"
 
@@ -44,13 +45,6 @@ constexpr double kMaxMagnitude = kMaxSceneMagnitude;
 // |det M| <= |row0| |row1| |row2|: a ratio below 1e-12 means the 3x3 block is singular to within
 // the rounding of a few chained double operations (each ~1e-16 relative).
 constexpr double kSingularRatio = 1e-12;
-
-// Shortest round-trip form ("0.5", "180", "1e+300"), so that a number quoted in a message reads back to the same value.
-std::string format_number(double d) {
-    char buf[32];
-    auto r = std::to_chars(buf, buf + sizeof buf, d);
-    return std::string(buf, r.ptr);
-}
 
 // RFC 6901 escaping of one reference token: '~' -> "~0", '/' -> "~1".
 std::string escape_token(const std::string& key) {
@@ -151,7 +145,7 @@ double world_reach_of(const Object& o) {
 std::string reach_problem(const Object& o) {
     const double reach = world_reach_of(o);
     if (reach <= kMaxMagnitude) return "";
-    return "object " + quote_input(o.name) + " reaches " + format_number(reach) +
+    return "object " + quote_input(o.name) + " reaches " + format_shortest(reach) +
            " in world space after its transform, beyond the supported magnitude 1e12";
 }
 
@@ -248,24 +242,24 @@ private:
         double d = j.get<double>();
         if (!std::isfinite(d)) fail(p, name + " is not a finite number");
         if (std::abs(d) > kMaxMagnitude)
-            fail(p, name + " is " + format_number(d) + ", beyond the supported magnitude 1e12");
+            fail(p, name + " is " + format_shortest(d) + ", beyond the supported magnitude 1e12");
         return d;
     }
     double non_negative(const json& j, const std::string& p, const std::string& name) const {
         double d = number(j, p, name);
-        if (d < 0) fail(p, name + " is " + format_number(d) + ", must be >= 0");
+        if (d < 0) fail(p, name + " is " + format_shortest(d) + ", must be >= 0");
         return d;
     }
     double positive(const json& j, const std::string& p, const std::string& name) const {
         double d = number(j, p, name);
-        if (!(d > 0)) fail(p, name + " is " + format_number(d) + ", must be > 0");
+        if (!(d > 0)) fail(p, name + " is " + format_shortest(d) + ", must be > 0");
         return d;
     }
     long long integer(const json& j, const std::string& p, const std::string& name) const {
         double d = number(j, p, name);
         // 2^53: the largest range in which every double is an integer exactly representable.
         if (d != std::floor(d) || std::abs(d) > 9007199254740992.0)
-            fail(p, name + " must be an integer, got " + format_number(d));
+            fail(p, name + " must be an integer, got " + format_shortest(d));
         return static_cast<long long>(d);
     }
     std::string string(const json& j, const std::string& p, const std::string& name) const {
@@ -324,14 +318,14 @@ private:
             c = {v.x, v.y, v.z};
         }
         for (int i = 0; i < 3; ++i)
-            if (c[i] < 0) fail(p, name + " has a negative component (" + format_number(c[i]) + "); colours must be >= 0");
+            if (c[i] < 0) fail(p, name + " has a negative component (" + format_shortest(c[i]) + "); colours must be >= 0");
         return c;
     }
     Attenuation attenuation(const json& j, const std::string& p) const {
         auto v = numbers(j, p, "attenuation", 3);
         for (int i = 0; i < 3; ++i)
             if (v[i] < 0)
-                fail(p, "attenuation[" + std::to_string(i) + "] is " + format_number(v[i]) + ", must be >= 0");
+                fail(p, "attenuation[" + std::to_string(i) + "] is " + format_shortest(v[i]) + ", must be >= 0");
         if (v[0] == 0 && v[1] == 0 && v[2] == 0)
             fail(p, "attenuation is [0, 0, 0]; a + b d + c d^2 must not be zero");
         return {v[0], v[1], v[2]};
@@ -434,7 +428,7 @@ void Reader::camera(const json& j, const std::string& p, Camera& cam) const {
     if (type == "perspective") {
         std::string q = child(p, "fov_y");
         double fov = number(require(j, p, "fov_y"), q, "fov_y");
-        if (!(fov > 0 && fov < 180)) fail(q, "fov_y is " + format_number(fov) + ", must be in (0, 180) degrees");
+        if (!(fov > 0 && fov < 180)) fail(q, "fov_y is " + format_shortest(fov) + ", must be in (0, 180) degrees");
         cam.projection = PerspectiveCamera{fov};
     } else {
         cam.projection = OrthographicCamera{positive(require(j, p, "height"), child(p, "height"), "height")};
@@ -444,7 +438,7 @@ void Reader::camera(const json& j, const std::string& p, Camera& cam) const {
     if (const json* n = find(j, "near")) cam.near = positive(*n, child(p, "near"), "near");
     if (const json* fr = find(j, "far")) cam.far = number(*fr, child(p, "far"), "far");
     if (!(cam.far > cam.near))
-        fail(child(p, "far"), "far (" + format_number(cam.far) + ") must be greater than near (" + format_number(cam.near) + ")");
+        fail(child(p, "far"), "far (" + format_shortest(cam.far) + ") must be greater than near (" + format_shortest(cam.near) + ")");
 }
 
 Light Reader::light(const json& j, const std::string& p, size_t index) const {
@@ -480,7 +474,7 @@ Light Reader::light(const json& j, const std::string& p, size_t index) const {
         s.direction = direction(require(j, p, "direction"), child(p, "direction"), "direction");
         std::string q = child(p, "cutoff");
         s.cutoff = number(require(j, p, "cutoff"), q, "cutoff");
-        if (!(s.cutoff > 0 && s.cutoff <= 90)) fail(q, "cutoff is " + format_number(s.cutoff) + ", must be in (0, 90] degrees");
+        if (!(s.cutoff > 0 && s.cutoff <= 90)) fail(q, "cutoff is " + format_shortest(s.cutoff) + ", must be in (0, 90] degrees");
         if (const json* e = find(j, "exponent")) s.exponent = non_negative(*e, child(p, "exponent"), "exponent");
         s.attenuation = att;
         l.kind = s;
@@ -550,7 +544,7 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
         std::string sp = child(p, "size");
         auto sz = numbers(require(j, p, "size"), sp, "size", 2);
         for (int i = 0; i < 2; ++i)
-            if (!(sz[i] > 0)) fail(sp, "size[" + std::to_string(i) + "] is " + format_number(sz[i]) + ", must be > 0");
+            if (!(sz[i] > 0)) fail(sp, "size[" + std::to_string(i) + "] is " + format_shortest(sz[i]) + ", must be > 0");
         q.size[0] = sz[0];
         q.size[1] = sz[1];
         o.shape = q;
@@ -561,9 +555,9 @@ Object Reader::object(const json& j, const std::string& p, size_t index, const s
         b.max = vec3(require(j, p, "max"), child(p, "max"), "max");
         for (int i = 0; i < 3; ++i)
             if (!(b.max[i] > b.min[i]))
-                fail(child(p, "max"), "max[" + std::to_string(i) + "] (" + format_number(b.max[i]) +
+                fail(child(p, "max"), "max[" + std::to_string(i) + "] (" + format_shortest(b.max[i]) +
                                           ") must be greater than min[" + std::to_string(i) + "] (" +
-                                          format_number(b.min[i]) + ")");
+                                          format_shortest(b.min[i]) + ")");
         o.shape = b;
     } else if (type == "mesh") {
         check_keys(j, p, {"type", "name", "material", "transform", "positions", "normals", "triangles"});
@@ -645,7 +639,7 @@ Mat4 Reader::transform(const json& j, const std::string& p) const {
     double bound = 1;
     for (int r = 0; r < 3; ++r) bound *= std::sqrt(m(r, 0) * m(r, 0) + m(r, 1) * m(r, 1) + m(r, 2) * m(r, 2));
     if (!std::isfinite(det) || !(std::abs(det) > kSingularRatio * bound))
-        fail(p, "transform is singular (determinant of its 3x3 part is " + format_number(det) + ")");
+        fail(p, "transform is singular (determinant of its 3x3 part is " + format_shortest(det) + ")");
     for (double e : m.m)
         if (!std::isfinite(e)) fail(p, "transform has a non-finite entry");
     return m;
@@ -1192,7 +1186,7 @@ std::string mesh_problem(const TriangleMesh& m) {
     for (size_t i = 0; i < m.positions.size(); ++i)
         for (int c = 0; c < 3; ++c)
             if (!(std::abs(m.positions[i][c]) <= kMaxMagnitude))
-                return "positions[" + std::to_string(i) + "][" + std::to_string(c) + "] is " + format_number(m.positions[i][c]) +
+                return "positions[" + std::to_string(i) + "][" + std::to_string(c) + "] is " + format_shortest(m.positions[i][c]) +
                        ", not finite or beyond the supported magnitude 1e12";
     for (size_t i = 0; i < m.normals.size(); ++i) {
         const double len = length(m.normals[i]);

@@ -24,6 +24,7 @@
 #include <mutex>
 #include <vector>
 
+#include "base/format.h"
 #include "crossval/checkable.h"
 #include "math/vec.h"
 #include "scene/load_scene.h"
@@ -143,12 +144,7 @@ Rgbd r6(Rgbd c) { return {r6(c.r), r6(c.g), r6(c.b)}; }
 
 // Shortest round-trip text of x exactly as it is (for the double-root attenuation, whose
 // b^2 = 4ac must survive the round trip bit for bit).
-std::string exact_number(double x) {
-    if (x == 0) return "0";
-    char buf[40];
-    auto r = std::to_chars(buf, buf + sizeof buf, x);
-    return std::string(buf, r.ptr);
-}
+std::string exact_number(double x) { return format_shortest(x); }
 std::string num(double x) { return short_number(x); }
 std::string triple(double x, double y, double z) {
     // Appended piece by piece: "[" + std::string temporaries trips GCC 12's -Wrestrict false positive.

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 
+#include "base/format.h"
 #include "runreport/html_page.h"
 #include "base/text_file.h"
 
@@ -13,12 +14,8 @@ namespace phongref {
 
 namespace {
 
-std::string num(double v) {
-    if (!std::isfinite(v)) return "nan";
-    char b[32];
-    std::snprintf(b, sizeof b, "%.6g", v);
-    return b;
-}
+// The study's CSV and SVG figures; any non-finite value is "nan" there.
+std::string num(double v) { return std::isfinite(v) ? format_figure(v, "%.6g") : "nan"; }
 
 
 nlohmann::json stats_json(const ErrorStats& s) {

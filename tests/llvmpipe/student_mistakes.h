@@ -1,7 +1,7 @@
 // The bugs glsl_render's GLSL can be written with (shaders.h), by the name --mistake takes: the
 // catalogue's (docs/mistakes.md, with the names phongref's --mistake uses) and a held-out set that
 // is deliberately in no catalogue, to measure how the grader treats bugs it does not know.
-// Not for: phongref's own mistakes (src/raster/mistakes.h); the rates tool (rates.h) asks
+// Not for: phongref's own mistakes (src/render_api/mistakes.h); the rates tool (rates.h) asks
 // phongref's parse_mistake whether it knows a name, so a catalogue name phongref does not know
 // yet is measured as an open-set bug.
 #pragma once
