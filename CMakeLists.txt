@@ -35,83 +35,104 @@ find_package(tinyobjloader REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-# Scene model, loaders, image I/O: what every other part builds on.
-# Images are written with libpng and OpenEXR; OpenImageIO reads them, from a module loaded on
-# first use so that a process that only writes never loads its ~260 libraries (~0.45 s here).
+# One static library per layer (docs/architecture.md, "Layers"), each linking only the layers of
+# lower rows that it includes; tests/layering_test.cpp holds every #include to the same order.
+# A layer of headers only (shading, render_api) is an INTERFACE library until it has sources.
+function(phongref_layer name)
+  cmake_parse_arguments(PARSE_ARGV 1 L "" "" "SOURCES;LINK")
+  if(L_SOURCES)
+    add_library(phongref_${name} STATIC ${L_SOURCES})
+    target_include_directories(phongref_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+    target_link_libraries(phongref_${name} PUBLIC ${L_LINK})
+  else()
+    add_library(phongref_${name} INTERFACE)
+    target_include_directories(phongref_${name} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+    target_link_libraries(phongref_${name} INTERFACE ${L_LINK})
+  endif()
+endfunction()
+
+# Row 0. base: errors, file reading and writing, number formatting, memory, threads.
+file(GLOB base_sources CONFIGURE_DEPENDS src/base/*.cpp)
+phongref_layer(base SOURCES ${base_sources} LINK Threads::Threads)
+
+# Row 1. math: vectors and matrices. image: images, written with libpng and OpenEXR and read by
+# OpenImageIO from a module loaded on first use, so that a process that only writes never loads
+# its ~260 libraries (~0.45 s here).
+file(GLOB math_sources CONFIGURE_DEPENDS src/math/*.cpp)
+phongref_layer(math SOURCES ${math_sources})
 add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
 target_include_directories(phongref_oiio PRIVATE src)
 target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+file(GLOB image_sources CONFIGURE_DEPENDS src/image/*.cpp)
+phongref_layer(image SOURCES ${image_sources} LINK phongref_base)
+target_link_libraries(phongref_image PRIVATE PkgConfig::OPENEXR PNG::PNG ${CMAKE_DL_LIBS})
+target_compile_definitions(phongref_image PRIVATE PHONGREF_OIIO_MODULE="$<TARGET_FILE:phongref_oiio>")
+add_dependencies(phongref_image phongref_oiio)
 
-file(GLOB core_sources CONFIGURE_DEPENDS src/base/*.cpp src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
-add_library(phongref_core STATIC ${core_sources})
-target_include_directories(phongref_core PUBLIC src)
-target_link_libraries(phongref_core PUBLIC nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader Threads::Threads
-  PRIVATE PkgConfig::OPENEXR PNG::PNG ${CMAKE_DL_LIBS})
+# Row 2. scene: the scene model and its loaders and writer, what every later part shares.
+# compare: image metrics and the falloff and highlight checks (images only, never a renderer).
+file(GLOB scene_sources CONFIGURE_DEPENDS src/scene/*.cpp)
+phongref_layer(scene SOURCES ${scene_sources} LINK phongref_math phongref_base nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader)
 # tinygltf (header-only, implementation in src/scene/tinygltf_impl.cpp): phongref decodes and
 # encodes no images, so stb_image stays out of every file that includes it.
-target_compile_definitions(phongref_core PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
-target_compile_definitions(phongref_core PUBLIC PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json"
-  PRIVATE PHONGREF_OIIO_MODULE="$<TARGET_FILE:phongref_oiio>")
-add_dependencies(phongref_core phongref_oiio)
-
-# The system of record: rasteriser and analytic reference.
-file(GLOB render_sources CONFIGURE_DEPENDS src/raster/*.cpp src/analytic/*.cpp src/shading/*.cpp)
-add_library(phongref_render STATIC ${render_sources})
-target_link_libraries(phongref_render PUBLIC phongref_core Threads::Threads)
-
-# Comparison metrics and the falloff and highlight checks (never includes the renderer).
+target_compile_definitions(phongref_scene PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE
+  PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json")
 file(GLOB compare_sources CONFIGURE_DEPENDS src/compare/*.cpp)
-add_library(phongref_compare STATIC ${compare_sources})
-target_link_libraries(phongref_compare PUBLIC phongref_core)
+phongref_layer(compare SOURCES ${compare_sources} LINK phongref_image)
 
-# Exporters read only the scene model.
+# Row 3. shading: the model's formulas. render_api: the renderers' options, passes and results
+# (its mistakes.h names are defined by the rasteriser, raster/mistakes.cpp). runreport: run
+# documents and their pages.
+file(GLOB shading_sources CONFIGURE_DEPENDS src/shading/*.cpp)
+phongref_layer(shading SOURCES ${shading_sources} LINK phongref_scene)
+file(GLOB render_api_sources CONFIGURE_DEPENDS src/render_api/*.cpp)
+phongref_layer(render_api SOURCES ${render_api_sources} LINK phongref_scene phongref_image)
+file(GLOB runreport_sources CONFIGURE_DEPENDS src/runreport/*.cpp)
+phongref_layer(runreport SOURCES ${runreport_sources} LINK phongref_scene)
+
+# Row 4. The system of record (the rasteriser, the analytic reference) and the exporters, which
+# read only the scene model and the model's formulas.
+file(GLOB raster_sources CONFIGURE_DEPENDS src/raster/*.cpp)
+phongref_layer(raster SOURCES ${raster_sources} LINK phongref_render_api phongref_shading)
+file(GLOB analytic_sources CONFIGURE_DEPENDS src/analytic/*.cpp)
+phongref_layer(analytic SOURCES ${analytic_sources} LINK phongref_render_api phongref_shading)
 file(GLOB exporter_sources CONFIGURE_DEPENDS exporters/*/*.cpp)
-add_library(phongref_exporters STATIC ${exporter_sources})
+phongref_layer(exporters SOURCES ${exporter_sources} LINK phongref_shading)
 target_include_directories(phongref_exporters PUBLIC exporters)
-target_link_libraries(phongref_exporters PUBLIC phongref_core)
 
-# Seeded random scenes and scene mutations for the cross-validation. The generator redraws a
-# scene until the cross-validation's checkability rule holds (phongref_masks, which renders it).
+# Row 5. masks: what two correct renderers can be expected to agree on, and the checkability
+# rule built on them, shared by the scene generator (which must draw only scenes the comparison
+# can check), the cross-validation and the grader.
+file(GLOB masks_sources CONFIGURE_DEPENDS src/masks/*.cpp)
+phongref_layer(masks SOURCES ${masks_sources} LINK phongref_raster phongref_compare)
+
+# Row 6. Seeded random scenes and scene mutations for the cross-validation. The generator
+# redraws a scene until the checkability rule holds (masks, which renders it).
 # -ffp-contract=off: no a * b + c fused into an FMA on one machine and not on another, so the
 # drawn scene text is the same everywhere (src/scenegen/random_scene.cpp).
 file(GLOB scenegen_sources CONFIGURE_DEPENDS src/scenegen/*.cpp)
-add_library(phongref_scenegen STATIC ${scenegen_sources})
-target_link_libraries(phongref_scenegen PUBLIC phongref_core phongref_masks)
+phongref_layer(scenegen SOURCES ${scenegen_sources} LINK phongref_masks)
 target_compile_options(phongref_scenegen PRIVATE -ffp-contract=off)
 
-# The cross-validation's masks and the checkability rule built on them (src/crossval/masks.h,
-# checkable.h): what the comparison leaves out, shared with the scene generator, which must
-# draw only scenes the comparison can check.
-set(masks_sources ${CMAKE_CURRENT_SOURCE_DIR}/src/crossval/masks.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/crossval/checkable.cpp)
-add_library(phongref_masks STATIC ${masks_sources})
-target_link_libraries(phongref_masks PUBLIC phongref_render phongref_compare)
-
-# External runners and the cross-validation that drives renderer, exporters and comparison.
+# Row 7. The cross-validation (external runners and the core that drives renderers, exporters
+# and comparison; the run API writes the run's document) and the coursework grader.
 file(GLOB crossval_sources CONFIGURE_DEPENDS src/crossval/*.cpp)
-list(REMOVE_ITEM crossval_sources ${masks_sources})
-add_library(phongref_crossval STATIC ${crossval_sources})
-# runreport: the run API (src/crossval/run.h) assembles and writes the run's document.
-target_link_libraries(phongref_crossval PUBLIC phongref_render phongref_compare phongref_exporters phongref_scenegen phongref_runreport)
-
-# The coursework grader: assignments, the rubric's measurements, the mistake diagnosis, reports.
+phongref_layer(crossval SOURCES ${crossval_sources}
+  LINK phongref_analytic phongref_exporters phongref_scenegen phongref_runreport)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 file(GLOB grade_sources CONFIGURE_DEPENDS src/grade/*.cpp)
-add_library(phongref_grade STATIC ${grade_sources})
-target_link_libraries(phongref_grade PUBLIC phongref_crossval phongref_runreport PRIVATE PkgConfig::TOMLPP)
+phongref_layer(grade SOURCES ${grade_sources} LINK phongref_masks phongref_runreport)
+target_link_libraries(phongref_grade PRIVATE PkgConfig::TOMLPP)
 
-file(GLOB runreport_sources CONFIGURE_DEPENDS src/runreport/*.cpp)
-add_library(phongref_runreport STATIC ${runreport_sources})
-target_link_libraries(phongref_runreport PUBLIC phongref_core)
-
-# The work-precision study (docs/study.md): sweeps each renderer's cost knob against the analytic
-# reference; drives the renderer, the exporters and the external runners, as crossval does.
+# Row 8. The work-precision study (docs/study.md): sweeps each renderer's cost knob against the
+# analytic reference; drives the renderer, the exporters and the external runners, as crossval does.
 file(GLOB study_sources CONFIGURE_DEPENDS src/study/*.cpp)
-add_library(phongref_study STATIC ${study_sources})
-target_link_libraries(phongref_study PUBLIC phongref_crossval phongref_runreport)
+phongref_layer(study SOURCES ${study_sources} LINK phongref_crossval)
 
+# Row 9. The command line.
 file(GLOB cli_sources CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(phongref ${cli_sources})
-target_link_libraries(phongref PRIVATE phongref_crossval phongref_grade phongref_runreport phongref_study CLI11::CLI11)
+target_link_libraries(phongref PRIVATE phongref_study phongref_grade CLI11::CLI11)
 target_compile_definitions(phongref PRIVATE PHONGREF_VERSION="${PROJECT_VERSION}")
 # `crossval --random` draws meshes from the repository's reference meshes unless --meshes says otherwise.
 target_compile_definitions(phongref PRIVATE PHONGREF_MESH_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference_scenes/meshes")
@@ -127,7 +148,7 @@ if(PHONGREF_BUILD_TESTS)
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_executable(${test_name} ${test_source} tests/support.cpp)
-    target_link_libraries(${test_name} PRIVATE phongref_crossval phongref_grade phongref_runreport phongref_study GTest::gtest_main)
+    target_link_libraries(${test_name} PRIVATE phongref_study phongref_grade GTest::gtest_main)
     target_compile_definitions(${test_name} PRIVATE
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")
@@ -157,7 +178,7 @@ endif()
 if(PHONGREF_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_executable(phongref_bench bench/render_bench.cpp)
-  target_link_libraries(phongref_bench PRIVATE phongref_render benchmark::benchmark)
+  target_link_libraries(phongref_bench PRIVATE phongref_raster benchmark::benchmark)
   target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_bench phongref)
@@ -172,10 +193,10 @@ if(PHONGREF_BUILD_BENCH)
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_convert_bench phongref)
   add_executable(phongref_load_bench bench/load_bench.cpp)
-  target_link_libraries(phongref_load_bench PRIVATE phongref_core benchmark::benchmark)
+  target_link_libraries(phongref_load_bench PRIVATE phongref_scene benchmark::benchmark)
   target_compile_definitions(phongref_load_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_executable(phongref_grade_bench bench/grade_bench.cpp)
-  target_link_libraries(phongref_grade_bench PRIVATE phongref_render phongref_scenegen benchmark::benchmark)
+  target_link_libraries(phongref_grade_bench PRIVATE phongref_raster phongref_scenegen benchmark::benchmark)
   target_compile_definitions(phongref_grade_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_grade_bench phongref)
@@ -196,7 +217,7 @@ if(PHONGREF_BUILD_TESTS)
   pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
   pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
   add_executable(glsl_render tests/llvmpipe/glsl_render.cpp)
-  target_link_libraries(glsl_render PRIVATE phongref_core PkgConfig::EGL PkgConfig::OPENGL)
+  target_link_libraries(glsl_render PRIVATE phongref_scene phongref_image PkgConfig::EGL PkgConfig::OPENGL)
   target_compile_definitions(llvmpipe_grade_test PRIVATE PHONGREF_GLSL_RENDER="$<TARGET_FILE:glsl_render>")
   add_dependencies(llvmpipe_grade_test glsl_render)
   # The rates on an independent class (docs/grading.md, "Rates on an independent class"):

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "crossval/masks.h"
+#include "masks/masks.h"
 #include "raster/render.h"
 #include "grade/grade.h"
 #include "scene/load_scene.h"

@@ -23,7 +23,7 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 
-#include "crossval/checkable.h"
+#include "masks/checkable.h"
 #include "crossval/core.h"
 #include "crossval/phongref_adapter.h"
 #include "crossval/povray_adapter.h"

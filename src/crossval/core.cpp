@@ -8,8 +8,8 @@
 #include <limits>
 
 #include "base/format.h"
-#include "crossval/checkable.h"
-#include "crossval/masks.h"
+#include "masks/checkable.h"
+#include "masks/masks.h"
 #include "analytic/raycast.h"
 #include "raster/render.h"
 #include "scene/tessellate.h"

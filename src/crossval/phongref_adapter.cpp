@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "crossval/masks.h"
+#include "masks/masks.h"
 #include "raster/render.h"
 
 namespace phongref {

@@ -9,7 +9,7 @@
 #include <memory>
 
 #include "base/format.h"
-#include "crossval/masks.h"
+#include "masks/masks.h"
 #include "raster/render.h"
 #include "raster/shade_kernels.h"
 #include "scene/camera.h"

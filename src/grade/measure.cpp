@@ -8,7 +8,7 @@
 #include "base/format.h"
 #include "compare/falloff.h"
 #include "compare/highlights.h"
-#include "crossval/masks.h"
+#include "masks/masks.h"
 #include "raster/render.h"
 
 namespace phongref {

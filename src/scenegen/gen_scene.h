@@ -1,6 +1,6 @@
 // The scene generator's stages over one plain struct, GenScene: scale and image, objects, ground,
 // camera, lights, materials, each drawn from one Rng in a fixed order, then the writer. Not for:
-// callers who want a scene (random_scene.h) or a check of one (the loader, src/crossval/checkable.h).
+// callers who want a scene (random_scene.h) or a check of one (the loader, src/masks/checkable.h).
 //
 // The stages are the generator's own: each must draw the same numbers in the same order as it
 // always has, or every seed's scenes change (tests/gen_scene_test.cpp, random_scene_test.cpp).

@@ -1,7 +1,7 @@
 // The seeded scene generator: draws objects, a ground plane, camera, lights and materials in
 // world units, writes them as scene JSON, and redraws until the cross-validation's
 // checkability rule holds. Not for: validating scenes (the loader does that) or the rule
-// itself (src/crossval/checkable.h, which renders).
+// itself (src/masks/checkable.h, which renders).
 //
 // Determinism across machines and compilers rests on three things: every random number comes
 // from the xoshiro256** stream below (never a std distribution, whose algorithms are
@@ -25,7 +25,7 @@
 #include <vector>
 
 #include "base/format.h"
-#include "crossval/checkable.h"
+#include "masks/checkable.h"
 #include "math/vec.h"
 #include "scene/load_scene.h"
 #include "scenegen/gen_scene.h"

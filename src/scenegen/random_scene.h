@@ -21,7 +21,7 @@ struct RandomSceneOptions {
 
 // The scene number `index` of the stream `seed`, as JSON text in the format of
 // docs/scene-format.md, and one the cross-validation can check: the first of the draws
-// 0, 1, 2, ... (random_scene_draw) that meets the checkability rule (src/crossval/checkable.h:
+// 0, 1, 2, ... (random_scene_draw) that meets the checkability rule (src/masks/checkable.h:
 // every object shows kMinCheckablePixels compared pixels, every light lights as many; the
 // numbers and why are in docs/crossval-report.md). Scene i does not depend on scenes < i.
 // Deterministic on a given build. Across machines and compilers each draw's text is identical,

@@ -11,6 +11,17 @@
 
 namespace phongref {
 
+// What the scene holds, term by term, as the checks (crossval/adapter.h) and the checkability
+// rule need to know it: only materials some object uses, only lights whose colour row is non-zero.
+struct SceneTerms {
+    bool ambient = false;             // some used material has ke + ka La != 0
+    std::vector<bool> diffuse;        // per light: kd Ld != 0 for some used material
+    std::vector<bool> specular;       // per light: ks Ls != 0 for some used material
+    bool any_diffuse() const;
+    bool any_specular() const;
+};
+SceneTerms scene_terms(const Scene& scene);
+
 // Below this share of a light's brightest diffuse value (inside the compared region) the
 // falloff takes no ratio, even from float images: a relative deviation there is invisible (1e-4
 // of a 0.5 peak is 1/80 of an 8-bit step), and a spot's cos^e or an attenuation can drive the

@@ -1,5 +1,5 @@
 // The cross-validation masks (masks.h).
-#include "crossval/masks.h"
+#include "masks/masks.h"
 
 #include <algorithm>
 #include <array>

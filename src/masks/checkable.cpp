@@ -1,13 +1,12 @@
-// The checkability rule (checkable.h) and the scene's terms it shares with the checks (adapter.h).
-#include "crossval/checkable.h"
+// The checkability rule (checkable.h) and the scene's terms it shares with the checks (crossval/adapter.h).
+#include "masks/checkable.h"
 
 #include <algorithm>
 #include <cstdio>
 
 #include "compare/compare.h"
 #include "compare/falloff.h"
-#include "crossval/adapter.h"
-#include "crossval/masks.h"
+#include "masks/masks.h"
 #include "raster/render.h"
 #include "shading/phong.h"
 
