@@ -2,7 +2,8 @@
 # Regenerates the table of docs/grading.md, "Measured margins": every mistake injected into every
 # scene of examples/assignment, graded, with the margin by which the diagnosis tells it from the
 # correct render, the share of the compared surface outside the named variant's band (the
-# absolute test: at most the overall tolerance) and the criteria it costs.
+# absolute test: at most the overall tolerance, and no pixel beyond the outliers tolerance) and
+# the criteria it costs.
 # Usage: bash scripts/grading_margins.sh [BUILD_DIR]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -57,7 +58,9 @@ for st in doc["students"]:
                                    if isinstance(p["value"], float) and isinstance(p["sigma"], float))
                 named = "no mistake named; fit %s (%s)" % (f["group"], values)
             else:
-                named = "none named (nearest %s, %s outside its band)" % (d["best"], share)
+                gross = d.get("gross_pixels")
+                gross = ", %d pixels more than %g band widths outside it" % (gross, d["gross_tolerance"]) if isinstance(gross, int) and gross > 0 else ""
+                named = "none named (nearest %s, %s outside its band%s)" % (d["best"], share, gross)
             cells.append("%s; fails %s" % (named, ", ".join(failed)))
         else:
             cells.append("not diagnosed; fails %s" % ", ".join(failed))

@@ -264,17 +264,21 @@ TEST(DiagnoseOpenSet, APairIsNamedWithOneDescriptionPerMistake) {
     expect_measured_wording(g, "pair");
 }
 
-// The rule itself: the relative margin is not enough, and the overall tolerance is the bound.
-TEST(DiagnoseOpenSet, ExplainNeedsBothTheBandAndTheMargin) {
+// The rule itself: the relative margin is not enough, the overall tolerance bounds the share,
+// and no pixel may be a gross outlier of the variant's band.
+TEST(DiagnoseOpenSet, ExplainNeedsTheBandNoGrossPixelAndTheMargin) {
     Diagnosis d;
     d.best = {Mistake::swapped_model};
     d.margin = 100;
-    explain(d, 0.02, 0.01);  // twice the share overall allows: not explained, however near
+    explain(d, 0.02, 0.01, GrossCount{}, 4);  // twice the share overall allows: not explained, however near
     EXPECT_FALSE(d.diagnosed);
-    explain(d, 0.01, 0.01);  // overall passes at its tolerance (within_overall is <=)
+    explain(d, 0.01, 0.01, GrossCount{}, 4);  // overall passes at its tolerance (within_overall is <=)
     EXPECT_TRUE(d.diagnosed);
+    explain(d, 0.001, 0.01, GrossCount{1, 4.5}, 4);  // one pixel 4.5 widths out: a correct render has none
+    EXPECT_FALSE(d.diagnosed);
+    EXPECT_EQ(d.gross_pixels, 1);
     d.margin = 1.5;          // inside the band but not clearly nearer than the correct render
-    explain(d, 0.0, 0.01);
+    explain(d, 0.0, 0.01, GrossCount{}, 4);
     EXPECT_FALSE(d.diagnosed);
     EXPECT_FALSE(Diagnosis{}.diagnosed);  // nothing is named before the absolute test
 }

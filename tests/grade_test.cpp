@@ -214,6 +214,33 @@ int check_mistakes(const Assignment& a, const ClassGrade& c, const std::vector<I
                 if (g.fit && g.fit->named) EXPECT_EQ(g.fit->tried[*g.fit->named].group, FitGroup::colours) << m.id << " " << g.scene;
                 continue;
             }
+            if (m.main == Mistake::shininess_scaled) {
+                // A number, not a formula (diagnose.h, is_shininess_factor): where the shininess
+                // fit can run (Phong shading, re-shaded per sample), it measures the factor, which
+                // must be the injected one within 3 sigma (1e-6 for float rounding when the
+                // residual is all quantisation), and the discrete factor is not named; elsewhere
+                // the discrete variant with the injected factor is.
+                const bool phong = a.scenes[si].scene.shading == ShadingMode::phong;
+                if (!phong) {
+                    if (!g.diagnosis) {
+                        ADD_FAILURE() << m.id << " " << g.scene << ": not diagnosed";
+                        continue;
+                    }
+                    EXPECT_TRUE(g.diagnosis->diagnosed && is_shininess_factor(*g.diagnosis)) << m.id << " " << g.scene << ": " << g.diagnosis->best_label;
+                    EXPECT_EQ(g.diagnosis->best_mistakes.shininess_factor, m.mistakes.shininess_factor) << m.id << " " << g.scene;
+                    continue;
+                }
+                EXPECT_FALSE(g.diagnosis && g.diagnosis->diagnosed) << m.id << " " << g.scene << ": named " << g.diagnosis->best_label;
+                if (!(g.fit && g.fit->named)) {
+                    ADD_FAILURE() << m.id << " " << g.scene << ": no fit named";
+                    continue;
+                }
+                const FitResult& f = g.fit->tried[*g.fit->named];
+                EXPECT_EQ(f.group, FitGroup::shininess) << m.id << " " << g.scene;
+                EXPECT_LE(std::abs(f.parameters[0].value - m.mistakes.shininess_factor), 3 * f.parameters[0].sigma + 1e-6)
+                    << m.id << " " << g.scene << ": fitted " << f.parameters[0].value << " +- " << f.parameters[0].sigma;
+                continue;
+            }
             if (!g.diagnosis) {
                 ADD_FAILURE() << m.id << " " << g.scene << ": not diagnosed";
                 continue;

@@ -140,11 +140,21 @@ Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, co
     return d;
 }
 
-void explain(Diagnosis& d, double share, double tolerance) {
+double naming_share(double sampling_share, int64_t compared_pixels, double overall_tolerance) {
+    const double one_pixel = compared_pixels > 0 ? 1.0 / double(compared_pixels) : 0.0;
+    return std::min(std::max(sampling_share, one_pixel), overall_tolerance);
+}
+
+bool is_shininess_factor(const Diagnosis& d) { return d.best.size() == 1 && d.best[0] == Mistake::shininess_scaled; }
+
+void explain(Diagnosis& d, double share, double tolerance, const GrossCount& gross, double gross_tolerance) {
     d.share_outside = share;
     d.share_tolerance = tolerance;
-    d.explains = within_overall(share, tolerance);
-    d.diagnosed = d.explains && d.margin >= kClearMargin && !d.best.empty();
+    d.gross_pixels = gross.pixels;
+    d.gross_farthest = gross.farthest;
+    d.gross_tolerance = gross_tolerance;
+    d.explains = within_overall(share, tolerance) && gross.pixels == 0;
+    d.diagnosed = d.explains && d.margin >= kClearMargin && !d.best.empty() && !is_shininess_factor(d);
 }
 
 }  // namespace phongref

@@ -60,9 +60,14 @@ struct Diagnosis {
     double error_best = 0;
     double margin = 0;                // (error_correct + floor) / (error_best + floor)
     // The absolute test (explain): the share of the compared pixels outside the best variant's
-    // full tolerance band, the overall tolerance it is held to, and whether it passes.
+    // full tolerance band and the overall tolerance it is held to; the pixels lying more than the
+    // outliers tolerance (band widths) outside that band beyond its unresolved detail, which must
+    // be none, the farthest pixel's widths and that tolerance; and whether it passes.
     double share_outside = NAN;
     double share_tolerance = NAN;
+    int64_t gross_pixels = -1;
+    double gross_farthest = NAN;
+    double gross_tolerance = NAN;
     bool explains = false;
     // The best variant is named: margin >= kClearMargin and it explains the image. false until
     // explain() has run, so that a diagnosis never names without the absolute test.
@@ -89,10 +94,31 @@ struct Diagnosis {
 Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, const std::vector<double>& single_errors,
                    const std::vector<Variant>& pairs, const std::vector<double>& pair_errors,
                    const std::vector<double>& single_shares = {}, double tolerance = 0);
-// The absolute test: share is outside_share of the student's image against the best variant's
-// tolerance_band (measure.h), tolerance the rubric's overall tolerance (overall_tolerance). The
-// best variant is named when within_overall(share, tolerance), the overall criterion's own test,
-// and the relative margin holds.
-void explain(Diagnosis& d, double share, double tolerance);
+// The share of the compared pixels a named variant may leave outside its full band: what
+// phongref's own renders of it at other sample positions leave (FullBand::sampling_share), at
+// least one pixel (float evaluation order differs between renderers), at most the rubric's
+// overall tolerance. A correct image lies outside the correct band on nothing but sampling
+// differences (the independent class's correct renders: 0 to 0.07% of the surface), so an image
+// of the mistake lies outside the variant's on no more; the overall tolerance, a grading
+// allowance of 1%, admitted images 0.2-0.5% outside whose bug was another one.
+double naming_share(double sampling_share, int64_t compared_pixels, double overall_tolerance);
+// The absolute test: the variant explains the image when the image would pass the overall and
+// outliers criteria against the variant's full band (full_band, measure.h) as a correct image
+// passes them against the correct render's. share is outside_share of the image against that
+// band, tolerance the share it may leave (naming_share); gross is count_gross
+// against the band and its unresolved detail at the rubric's outliers tolerance
+// (outliers_tolerance), which allows no pixel, as the criterion does. The overall share alone
+// was not enough: an image 0.2-0.5% outside a variant's band on a region where the student's
+// bug differs from that variant (a 1/d^2 attenuation named as reversed-light) was within it,
+// while correct renders of the same scenes lie nowhere more than 0.9 band widths outside
+// (docs/grading.md, "outliers"). The best variant is named when it explains the image and the
+// relative margin holds.
+void explain(Diagnosis& d, double share, double tolerance, const GrossCount& gross, double gross_tolerance);
+// The best variant is the shininess scaled by one of the discrete factors, alone. A shininess is
+// a number, not a formula: explain() does not name such a variant, and the shininess fit, which
+// starts from it (fit.h), measures the number instead; where that fit cannot run or names
+// nothing, the grader names the variant after all (grade.cpp). The independent class had a shininess
+// truncated to an integer named as "shininess-scaled x0.5" (docs/grading.md, "Rates").
+bool is_shininess_factor(const Diagnosis& d);
 
 }  // namespace phongref

@@ -733,11 +733,11 @@ std::shared_ptr<const FitScene> prepare_fit_scene(const AssignmentScene& scene, 
 }
 
 FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, const Image& student, const Diagnosis* diagnosis,
-                    double tolerance) {
-    return fit_image(*prepare_fit_scene(scene, ref), student, diagnosis, tolerance);
+                    double tolerance, double gross_tolerance) {
+    return fit_image(*prepare_fit_scene(scene, ref), student, diagnosis, tolerance, gross_tolerance);
 }
 
-FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* diagnosis, double tolerance) {
+FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* diagnosis, double tolerance, double gross_tolerance) {
     // Thread CPU time: a fit runs on one thread, and on a loaded machine wall time says more about
     // the other processes than about the fit.
     auto cpu = [] {
@@ -751,6 +751,7 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
     const std::vector<uint32_t>& px = fs.px;
     FitReport report;
     report.tolerance = tolerance;
+    report.gross_tolerance = gross_tolerance;
     std::vector<float> target;
     gather(student, px, ref.encoding, target);
     const Job job{scene, ref, fs.meshes, px, target, fs.surface ? &*fs.surface : nullptr};
@@ -807,7 +808,8 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
         const Band band = fitted_band(scene, fr, ref.encoding);
         ++fr.renders;
         fr.share_outside = outside_share(count_outside_band(student, band, ref.compared), ref.compared_pixels);
-        fr.explains = within_overall(fr.share_outside, tolerance);
+        fr.gross_pixels = count_gross(student, band, ref.unresolved, ref.compared, gross_tolerance).pixels;
+        fr.explains = within_overall(fr.share_outside, tolerance) && fr.gross_pixels == 0;
         if (fr.explains) report.named = order[k];
     }
     for (const FitResult& fr : report.tried) report.renders += fr.renders;
@@ -823,6 +825,11 @@ std::string with_sigma(double v, double s) {
     if (s > 0 && std::isfinite(s)) decimals = std::clamp(1 - int(std::floor(std::log10(s))), 0, 6);
     char b[96];
     std::snprintf(b, sizeof b, "%.*f +- %.*f", decimals, v, decimals, s);
+    return b;
+}
+std::string with_widths(double widths) {
+    char b[64];
+    std::snprintf(b, sizeof b, "more than %g band widths outside it", widths);
     return b;
 }
 std::string pct_of(double share) {
@@ -859,11 +866,14 @@ std::vector<std::string> fit_sentences(const FitReport& report, const Scene& sce
                       std::to_string(unexplained) +
                       " converged without explaining your image (a fit is named only when a value differs from the scene's by more "
                       "than 3 sigma, the fit is twice as near your image as the correct render, and the fitted render's tolerance "
-                      "band holds your image on all but " + pct_of(report.tolerance) + " of the compared surface).");
+                      "band holds your image on all but " + pct_of(report.tolerance) + " of the compared surface, with no pixel " +
+                      with_widths(report.gross_tolerance) + ").");
         return out;
     }
     const FitResult& fr = report.tried[*report.named];
-    const std::string with = fr.start == "correct" ? "" : " together with the mistake " + fr.start;
+    // A shininess fit from the shininess-scaled variant replaces that variant's factor: no other mistake.
+    const bool factor_only = fr.group == FitGroup::shininess && fr.start_mistakes.set == Mistakes::bit(Mistake::shininess_scaled);
+    const std::string with = fr.start == "correct" || factor_only ? "" : " together with the mistake " + fr.start;
     const std::string share = " (the fitted render's tolerance band holds your image on all but " + pct_of(fr.share_outside) + " of the compared surface)";
     const auto& P = fr.parameters;
     switch (fr.group) {

@@ -41,6 +41,7 @@ struct FitResult {
     // The absolute test, when it ran: the share of the compared pixels outside the fitted
     // render's tolerance band and the overall tolerance.
     double share_outside = NAN, share_tolerance = NAN;
+    int64_t gross_pixels = -1;  // pixels beyond the outliers tolerance (diagnose.h, explain()): none allowed
     bool explains = false;
     std::string note;            // why the fit did not converge or determine its values
 };
@@ -50,6 +51,7 @@ struct FitReport {
     std::optional<size_t> named;  // the fit the feedback reports (index into tried)
     int renders = 0;
     double tolerance = 0;  // the overall tolerance the absolute test used
+    double gross_tolerance = 0;  // and its outliers tolerance (band widths)
     double seconds = 0;  // the fit's thread CPU time (not in the reports: it differs run to run)
 };
 
@@ -72,11 +74,15 @@ std::shared_ptr<const FitScene> prepare_fit_scene(const AssignmentScene& scene, 
 
 // Fits the groups the scene can show, from the correct scene and from the diagnosis's best
 // variant (when it has one), and names the best fit that explains the image. tolerance: the
-// rubric's overall tolerance (overall_tolerance). Single-threaded; FitScene is only read.
-FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance);
+// rubric's overall tolerance (overall_tolerance), gross_tolerance its outliers tolerance
+// (outliers_tolerance): the fitted render's 1-sample band must hold the image as explain()
+// asks of a variant's, with the correct render's unresolved detail. Single-threaded; FitScene
+// is only read.
+FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance,
+                    double gross_tolerance = default_tolerance(CriterionKind::outliers));
 // The same with the scene prepared for this image alone.
 FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, const Image& student, const Diagnosis* diagnosis,
-                    double tolerance);
+                    double tolerance, double gross_tolerance = default_tolerance(CriterionKind::outliers));
 
 // One sentence per fitted value of the named fit that differs from what the scene asks for by
 // more than 3 sigma, with its figure and uncertainty; empty when no fit is named.

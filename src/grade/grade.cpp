@@ -66,13 +66,14 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         out.push_back("Diagnosis: no mistake of phongref's catalogue changes this scene's image, so none is named.");
         return;
     }
-    const std::string share = fmt("%.2f%%", 100 * d.share_outside), allowed = fmt("%.2f%%", 100 * d.share_tolerance);
-    const std::string margin = fmt("%.3g", d.margin);
+    const std::string share = fmt("%.3g%%", 100 * d.share_outside), allowed = fmt("%.3g%%", 100 * d.share_tolerance);
+    const std::string margin = fmt("%.3g", d.margin), widths = fmt("%g band widths", d.gross_tolerance);
     if (d.diagnosed) {
         out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " +
                       std::string(d.pair ? "two mistakes" : "one mistake") + " injected (" + d.best_label + ") on all but " + share +
-                      " of the compared surface (a mistake is named only within " + allowed + "), and it is " + margin +
-                      "x nearer that render than the correct one. " + (d.pair ? "The mistakes:" : "The mistake:"));
+                      " of the compared surface (a mistake is named only within " + allowed + ") and nowhere more than " + widths +
+                      " outside it, and it is " + margin + "x nearer that render than the correct one. " +
+                      (d.pair ? "The mistakes:" : "The mistake:"));
         // One description per mistake, each its own item.
         for (size_t i = 0; i < d.best.size(); ++i)
             out.push_back((d.pair ? std::to_string(i + 1) + ". " : std::string()) + std::string(mistake_name(d.best[i])) + ": " +
@@ -86,8 +87,18 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         }
         return;
     }
+    if (is_shininess_factor(d) && d.explains && d.margin >= kClearMargin) {
+        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with every shininess scaled (" +
+                      d.best_label + ") on all but " + share + " of the compared surface and nowhere more than " + widths +
+                      " outside it, and it is " + margin + "x nearer that render than the correct one. A shininess is a number, so "
+                      "the fit below measures it rather than naming a factor.");
+        return;
+    }
     std::string why = "Diagnosis: no known mistake explains your image. The nearest, " + d.best_label + ", leaves " + share +
                       " of the compared surface outside its tolerance band (a mistake is named only within " + allowed + ")";
+    if (d.gross_pixels > 0)
+        why += ", " + std::to_string(d.gross_pixels) + (d.gross_pixels == 1 ? " pixel lies" : " pixels lie") + " more than " + widths +
+               fmt(" outside it (the farthest %.3g; named only with none)", d.gross_farthest);
     if (d.margin < kClearMargin) why += fmt(", and is only %.3gx nearer than the correct render (named from ", d.margin) + fmt("%gx)", kClearMargin);
     out.push_back(why + ".");
     out.push_back("Measured over the " + std::to_string(g.metrics.pixels_compared) + fmt(" compared pixels: rms difference %.3g", g.metrics.rmse) +
@@ -138,7 +149,6 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
         // explains twice as well as every single one contains a good single one in practice,
         // and a class of single mistakes then costs no pair renders at all.
         std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
-        std::vector<std::vector<int64_t>> pair_outside(who.size(), std::vector<int64_t>(pairs.size(), -1));
         std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
         for (size_t w = 0; w < who.size(); ++w) {
             std::vector<size_t> order(singles.size());
@@ -162,15 +172,10 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
             const size_t p = needed[size_t(k)];
             const Band band = variant_band(scene.scene, pairs[p], a.encoding);
             for (size_t w : wanted[p])
-                pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
+                pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared);
         });
-        const double tolerance = overall_tolerance(a.rubric);
-        // The absolute test, against the best variant's band built as the correct render's.
-        // Its 1-sample band (ranked on above) is contained in that one, so a share within the
-        // tolerance there already passes: the full band is rendered only for the images it
-        // does not settle, once per variant.
-        std::vector<size_t> unsettled;
-        std::vector<std::string> full_labels;
+        const double tolerance = overall_tolerance(a.rubric), gross_tolerance = outliers_tolerance(a.rubric);
+        std::vector<std::string> full_labels;  // the best variants of this scene's images, once each
         std::vector<Mistakes> full_mistakes;
         for (size_t w = 0; w < who.size(); ++w) {
             std::vector<double> se, shares;
@@ -180,30 +185,22 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
             }
             const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
             Diagnosis d = diagnose(e0, singles, se, pairs, pair_errors[w], shares, tolerance);
-            int64_t outside = -1;
-            for (size_t v = 0; v < singles.size() && outside < 0; ++v)
-                if (singles[v].label == d.best_label) outside = single_outside[v][w];
-            for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
-                if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
-            if (!d.best.empty()) {
-                if (outside >= 0 && within_overall(outside_share(outside, ref.compared_pixels), tolerance)) {
-                    explain(d, outside_share(outside, ref.compared_pixels), tolerance);
-                } else {
-                    unsettled.push_back(w);
-                    if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
-                        full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
-                }
-            }
+            if (!d.best.empty() && std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
+                full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
             cls.students[size_t(who[w])].scenes[si].diagnosis = std::move(d);
         }
-        std::vector<Band> full(full_labels.size());
+        // The absolute test, against the best variant's band built as the correct render's.
+        std::vector<FullBand> full(full_labels.size());
         parallel_for(int(full_labels.size()), threads,
-                     [&](int k, int) { full[size_t(k)] = tolerance_band(scene, full_mistakes[size_t(k)], a.encoding); });
-        for (size_t w : unsettled) {
+                     [&](int k, int) { full[size_t(k)] = full_band(scene, full_mistakes[size_t(k)], a.encoding, ref.compared); });
+        for (size_t w = 0; w < who.size(); ++w) {
             Diagnosis& d = *cls.students[size_t(who[w])].scenes[si].diagnosis;
-            const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
-            const int64_t outside = count_outside_band(*pending[size_t(who[w])], full[k], ref.compared);
-            explain(d, outside_share(outside, ref.compared_pixels), tolerance);
+            if (d.best.empty()) continue;
+            const FullBand& fb = full[size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin())];
+            const Image& image = *pending[size_t(who[w])];
+            const int64_t outside = count_outside_band(image, fb.band, ref.compared);
+            explain(d, outside_share(outside, ref.compared_pixels), naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
+                    count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
         }
         lap("pairs");
         // The continuous fits, for the images no discrete mistake explains (one that does is
@@ -216,7 +213,15 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
         parallel_for(int(unexplained.size()), threads, [&](int k, int) {
             const size_t w = unexplained[size_t(k)];
             SceneGrade& g = cls.students[size_t(who[w])].scenes[si];
-            g.fit = fit_image(*fs, *pending[size_t(who[w])], &*g.diagnosis, tolerance);
+            g.fit = fit_image(*fs, *pending[size_t(who[w])], &*g.diagnosis, tolerance, gross_tolerance);
+            // A shininess factor the fit could not measure (Gouraud or flat shading, say) is
+            // named as the discrete variant after all: it explains the image.
+            Diagnosis& d = *g.diagnosis;
+            const bool fitted = g.fit->named && g.fit->tried[*g.fit->named].group == FitGroup::shininess;
+            if (is_shininess_factor(d) && d.explains && d.margin >= kClearMargin && !fitted) {
+                d.diagnosed = true;
+                g.fit.reset();
+            }
         });
         if (std::getenv("PHONGREF_GRADE_TIMES")) {  // the cost of a fit, for docs/grading.md "Fits"
             double sum = 0;

@@ -73,9 +73,9 @@ json fit_json(const FitReport& r) {
                          {"determined", f.determined}, {"iterations", f.iterations}, {"trials", f.trials}, {"renders", f.renders},
                          {"rms_start", number_or_text(f.rms_start)}, {"rms", number_or_text(f.rms)},
                          {"share_outside", number_or_text(f.share_outside)}, {"share_tolerance", number_or_text(f.share_tolerance)},
-                         {"explains", f.explains}, {"note", f.note}, {"parameters", params}});
+                         {"gross_pixels", f.gross_pixels}, {"explains", f.explains}, {"note", f.note}, {"parameters", params}});
     }
-    return {{"named", r.named ? json(*r.named) : json()}, {"renders", r.renders}, {"tolerance", r.tolerance}, {"tried", tried}};
+    return {{"named", r.named ? json(*r.named) : json()}, {"renders", r.renders}, {"tolerance", r.tolerance}, {"gross_tolerance", r.gross_tolerance}, {"tried", tried}};
 }
 
 json scene_json(const SceneGrade& g) {
@@ -110,7 +110,9 @@ json scene_json(const SceneGrade& g) {
         json dj = {{"diagnosed", d.diagnosed}, {"best", d.best_label}, {"pair", d.pair},
                    {"error_correct", d.error_correct}, {"error_best", d.error_best}, {"margin", number_or_text(d.margin)},
                    {"pair_margin", number_or_text(d.pair_margin)}, {"explains", d.explains},
-                   {"share_outside", number_or_text(d.share_outside)}, {"share_tolerance", number_or_text(d.share_tolerance)}};
+                   {"share_outside", number_or_text(d.share_outside)}, {"share_tolerance", number_or_text(d.share_tolerance)},
+                   {"gross_pixels", d.gross_pixels}, {"gross_farthest", number_or_text(d.gross_farthest)},
+                   {"gross_tolerance", number_or_text(d.gross_tolerance)}};
         dj["mistakes"] = json::array();
         for (Mistake m : d.best) dj["mistakes"].push_back(std::string(mistake_name(m)));
         dj["equally"] = d.equally_labels;

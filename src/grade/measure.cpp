@@ -173,17 +173,21 @@ CriterionResult overall(Student& st, CriterionResult r) {
 // widths: per channel (excess - SceneReference::unresolved) / (hi - lo), the width at least one
 // quantisation step plus 2 kBandSlack; the largest of the three, 0 within; infinite for a
 // non-finite value.
-float gross_widths(const SceneReference& ref, const Image& s, size_t p) {
+float gross_widths(const Band& band, const Image& unresolved, const Image& s, size_t p) {
     float r = 0;
     for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
         const float v = s.data()[c];
         if (!(v - v == 0)) return INFINITY;
-        const float lo = ref.band.lo.data()[c], hi = ref.band.hi.data()[c];
-        const float e = std::max(lo - v, v - hi) - ref.unresolved.data()[p];
+        const float lo = band.lo.data()[c], hi = band.hi.data()[c];
+        const float e = std::max(lo - v, v - hi) - unresolved.data()[p];
         if (e > 0) r = std::max(r, e / (hi - lo));
     }
     return r;
 }
+
+// The image's outermost ring: a shift of one pixel brings in what lies beyond the frame, which
+// no sample of the band saw (an object just outside it).
+bool on_frame(size_t p, size_t w, size_t h) { return p % w == 0 || p % w == w - 1 || p < w || p >= (h - 1) * w; }
 
 // How far outside the band pixel p's farthest channel lies in the encoding's own units: 8-bit
 // sRGB steps for PNG (the distance of the two values' codes, unrounded), linear for EXR.
@@ -268,11 +272,9 @@ CriterionResult outliers(Student& st, CriterionResult r) {
     const size_t w = size_t(s.width()), h = size_t(s.height());
     for (size_t p = 0; p < ref.compared.size(); ++p) {
         if (ref.compared.data()[p] == 0) continue;
-        // The image's outermost ring: a shift of one pixel brings in what lies beyond the frame,
-        // which no sample of the band saw (an object just outside it).
-        if (p % w == 0 || p % w == w - 1 || p < w || p >= (h - 1) * w) continue;
+        if (on_frame(p, w, h)) continue;
         ++measured;
-        const float widths = gross_widths(ref, s, p);
+        const float widths = gross_widths(ref.band, ref.unresolved, s, p);
         if (!(widths > 0)) continue;
         r.figure = std::max(r.figure, double(widths));
         if (!(widths > r.tolerance)) continue;
@@ -1265,6 +1267,25 @@ double overall_tolerance(const std::vector<Criterion>& rubric) {
     return default_tolerance(CriterionKind::overall);
 }
 
+double outliers_tolerance(const std::vector<Criterion>& rubric) {
+    for (const Criterion& c : rubric)
+        if (c.kind == CriterionKind::outliers) return c.tolerance;
+    return default_tolerance(CriterionKind::outliers);
+}
+
+GrossCount count_gross(const Image& student, const Band& band, const Image& unresolved, const Image& compared, double widths) {
+    GrossCount g;
+    const size_t w = size_t(student.width()), h = size_t(student.height());
+    for (size_t p = 0; p < compared.size(); ++p) {
+        if (compared.data()[p] == 0 || on_frame(p, w, h)) continue;
+        const float d = gross_widths(band, unresolved, student, p);
+        if (!(d > 0)) continue;
+        g.farthest = std::max(g.farthest, double(d));
+        g.pixels += d > widths;
+    }
+    return g;
+}
+
 namespace {
 CriterionResult measure_one(Student& st, const Criterion& criterion);
 
@@ -1291,6 +1312,28 @@ Image unresolved_detail(const Image& one, const Image& supersampled) {
     return out;
 }
 }  // namespace
+
+FullBand full_band(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image& compared) {
+    RenderOptions one;
+    one.threads = 1;  // classes are graded in parallel over students and variants instead
+    one.mistakes = mistakes;
+    const Image color = render(scene.scene, one).color;
+    FullBand f;
+    Image supersampled;
+    f.band = tolerance_band(scene, mistakes, encoding, &color, &supersampled);
+    f.unresolved = unresolved_detail(displayable(color, encoding), displayable(supersampled, encoding));
+    int64_t compared_pixels = 0;
+    for (size_t p = 0; p < compared.size(); ++p) compared_pixels += compared.data()[p] != 0;
+    // Sample positions the band's own renders (the centre, and 4 x 4) do not use: 2 x 2 puts
+    // them at quarter pixels, 3 x 3 at thirds.
+    for (int aa : {2, 3}) {
+        RenderOptions o = one;
+        o.aa = aa;
+        const Image other = handed_in(render(scene.scene, o).color, encoding);
+        f.sampling_share = std::max(f.sampling_share, outside_share(count_outside_band(other, f.band, compared), compared_pixels));
+    }
+    return f;
+}
 
 SceneReference make_reference(const AssignmentScene& scene, Encoding encoding, const std::vector<Criterion>& rubric) {
     SceneReference ref;

@@ -69,6 +69,30 @@ double outside_share(int64_t outside, int64_t compared);
 inline bool within_overall(double share, double tolerance) { return share <= tolerance; }
 // The rubric's overall tolerance, or the default one when the rubric has no overall criterion.
 double overall_tolerance(const std::vector<Criterion>& rubric);
+// The rubric's outliers tolerance (band widths), or the default one when it has no outliers
+// criterion: the diagnosis holds a named variant to it as well (diagnose.h, explain()).
+double outliers_tolerance(const std::vector<Criterion>& rubric);
+
+// The band a mistake variant is held to when it would be named, the detail its samples leave
+// unresolved (SceneReference::unresolved, of this variant's renders), and the share of the
+// compared pixels that phongref's own renders of the variant at other sample positions (2 x 2
+// and 3 x 3 ordered grids, as handed in) leave outside that band: what a student who made
+// exactly this mistake, but samples differently, may leave outside it (diagnose.h, explain()).
+struct FullBand {
+    Band band;
+    Image unresolved;
+    double sampling_share = 0;
+};
+FullBand full_band(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image& compared);
+
+// The outliers criterion's measure against any band: the compared pixels away from the image's
+// outermost ring that lie more than `widths` band widths outside `band` beyond `unresolved`
+// (docs/grading.md, "outliers"), and the farthest compared pixel's distance in widths.
+struct GrossCount {
+    int64_t pixels = 0;
+    double farthest = 0;
+};
+GrossCount count_gross(const Image& student, const Band& band, const Image& unresolved, const Image& compared, double widths);
 
 enum class Verdict { pass, fail, not_measurable };
 const char* to_string(Verdict v);

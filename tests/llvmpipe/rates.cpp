@@ -150,6 +150,12 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
         CorrectRate& r = rates.correct[w];
         for (const SceneGrade& g : st->scenes) {
             ++r.images;
+            if (FILE* f = std::fopen((root + "/correct.tsv").c_str(), "a")) {
+                for (const CriterionResult& c : g.criteria)
+                    if (c.kind == CriterionKind::overall)
+                        std::fprintf(f, "%s\t%s\t%.6g\n", correct_ways()[w].name.c_str(), g.scene.c_str(), c.figure);
+                std::fclose(f);
+            }
             if (!lost(g)) continue;
             ++r.lost_points;
             if (r.first_loss.empty()) r.first_loss = g.scene + ", " + first_failure(g);
@@ -172,6 +178,16 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
             if (!shows) continue;
             ++r.shows;
             r.lost_points += lost(g);
+            // The shininess is fitted, not named (diagnose.h, is_shininess_factor): a named
+            // shininess fit whose factor is the bug's within 3 sigma is the right answer.
+            if (b.known == Mistake::shininess_scaled && !(g.diagnosis && g.diagnosis->diagnosed)) {
+                const FitResult* f = g.fit && g.fit->named ? &g.fit->tried[*g.fit->named] : nullptr;
+                if (f && f->group == FitGroup::shininess &&
+                    std::abs(f->parameters[0].value - b.m->shininess_factor) <= 3 * f->parameters[0].sigma) {
+                    ++r.named_right;
+                    continue;
+                }
+            }
             const bool named = g.diagnosis && g.diagnosis->diagnosed;
             if (!named) {
                 ++r.unnamed;
@@ -181,6 +197,11 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
             const std::string want = expected_label(*b.m);
             const bool right = !r.open_set && (d.best_label == want ||
                                std::find(d.equally_labels.begin(), d.equally_labels.end(), want) != d.equally_labels.end());
+            if (FILE* f = std::fopen((root + "/named.tsv").c_str(), "a")) {
+                std::fprintf(f, "%s\t%s\t%s\t%s\t%.6g\t%.6g\n", b.m->name.c_str(), g.scene.c_str(), right ? "right" : "wrong",
+                             d.best_label.c_str(), d.share_outside, d.margin);
+                std::fclose(f);
+            }
             if (right) {
                 ++r.named_right;
             } else {
