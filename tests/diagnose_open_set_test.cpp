@@ -252,7 +252,7 @@ TEST(DiagnoseOpenSet, APairIsNamedWithOneDescriptionPerMistake) {
     bool share_said = false;
     for (const std::string& line : g.feedback) {
         if (line.rfind("1. ", 0) == 0 || line.rfind("2. ", 0) == 0) items.push_back(line);
-        share_said = share_said || (line.rfind("Diagnosis", 0) == 0 && line.find("on all but 0.00% of the compared surface") != std::string::npos);
+        share_said = share_said || (line.rfind("Diagnosis", 0) == 0 && line.find("on all but 0% of the compared surface") != std::string::npos);
     }
     EXPECT_TRUE(share_said);
     ASSERT_EQ(items.size(), 2u);
