@@ -68,10 +68,11 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
     }
     const std::string share = fmt("%.3g%%", 100 * d.share_outside), allowed = fmt("%.3g%%", 100 * d.share_tolerance);
     const std::string margin = fmt("%.3g", d.margin), widths = fmt("%g band widths", d.gross_tolerance);
+    const std::string within = ", what phongref's own renders of that mistake at other sample positions leave, at least one pixel";
     if (d.diagnosed) {
         out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " +
                       std::string(d.pair ? "two mistakes" : "one mistake") + " injected (" + d.best_label + ") on all but " + share +
-                      " of the compared surface (a mistake is named only within " + allowed + ") and nowhere more than " + widths +
+                      " of the compared surface (a mistake is named only within " + allowed + within + ") and nowhere more than " + widths +
                       " outside it, and it is " + margin + "x nearer that render than the correct one. " +
                       (d.pair ? "The mistakes:" : "The mistake:"));
         // One description per mistake, each its own item.
@@ -95,7 +96,7 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         return;
     }
     std::string why = "Diagnosis: no known mistake explains your image. The nearest, " + d.best_label + ", leaves " + share +
-                      " of the compared surface outside its tolerance band (a mistake is named only within " + allowed + ")";
+                      " of the compared surface outside its tolerance band (a mistake is named only within " + allowed + within + ")";
     if (d.gross_pixels > 0)
         why += ", " + std::to_string(d.gross_pixels) + (d.gross_pixels == 1 ? " pixel lies" : " pixels lie") + " more than " + widths +
                fmt(" outside it (the farthest %.3g; named only with none)", d.gross_farthest);
