@@ -84,12 +84,13 @@ const std::string& class_dir() {
                 variants.push_back({std::string(mistake_name(m)) + "+" + std::string(mistake_name(other)), o});
             }
         }
+        RenderContext context;  // the class's images are frames one after another
         for (const auto& [name, o] : variants)
             for (int s = 0; s < kScenes; ++s)
-                if (!write_image(variant_path(name, s), render(scenes[size_t(s)], o).color)) std::abort();
+                if (!write_image(variant_path(name, s), render(scenes[size_t(s)], o, context).color)) std::abort();
         // phongref's render as handed in, with the 8-bit codes of two discs moved by 128.
         for (int s = 0; s < kScenes; ++s) {
-            Image im = render(scenes[size_t(s)]).color;
+            Image im = render(scenes[size_t(s)], {}, context).color;
             for (auto [cx, cy, radius] : {std::array<int, 3>{kSide / 2, kSide / 2, 10}, {kSide / 3, 2 * kSide / 3, 3}})
                 for (int y = cy - radius; y <= cy + radius; ++y)
                     for (int x = cx - radius; x <= cx + radius; ++x)

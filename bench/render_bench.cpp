@@ -47,8 +47,10 @@ void frame(benchmark::State& state, const std::string& scene_name) {
     options.threads = int(state.range(2));
     options.shading = ShadingMode::phong;
     double tiles = 0, setup = 0, vertex = 0;
+    // Frames drawn one after another reuse one context's buffers, as a long-running renderer's.
+    RenderContext context;
     for (auto _ : state) {
-        RenderResult r = render(p.scene, p.meshes, options);
+        RenderResult r = render(p.scene, p.meshes, options, context);
         benchmark::DoNotOptimize(r.color.data());
         tiles += r.stats.tiles_seconds;
         setup += r.stats.setup_seconds;

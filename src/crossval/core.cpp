@@ -179,9 +179,10 @@ Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCa
     ro.threads = o.run.threads;
     ro.passes = true;
     ro.per_light = true;
+    RenderContext context;  // the case's three or four frames reuse one set of buffers
     auto draw = [&](const Scene& s) -> Expected<RenderResult> {
         if (o.analytic) return render_analytic(s, ro);
-        return render(s, ro);
+        return render(s, ro, context);
     };
     auto main = draw(out.scene);
     if (!main) return main.error();
@@ -196,7 +197,7 @@ Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCa
     if (sub) {
         RenderOptions plain;
         plain.threads = o.run.threads;
-        const RenderResult mine = render(own, plain);
+        const RenderResult mine = render(own, plain, context);
         out.substitution = sub->second;
         if (auto m = compare_images(out.ref.render.color, mine.color, 4e-3); m) out.substitution_distance = *m;
     }

@@ -15,12 +15,13 @@ BatchResult phongref_render(const std::vector<RenderRequest>& requests, const Ru
                             const std::vector<ExternalImages>* visibility) {
     BatchResult out;
     const auto start = std::chrono::steady_clock::now();
+    RenderContext context;  // the batch's frames reuse one set of buffers
     for (const RenderRequest& q : requests) {
         RenderOptions o;
         o.threads = settings.threads;
         o.passes = true;
         o.per_light = true;
-        const RenderResult r = render(*q.scene, o);
+        const RenderResult r = render(*q.scene, o, context);
         ExternalImages ext;
         ext.seconds = ext.process_seconds = r.stats.seconds;
         const int w = r.color.width(), h = r.color.height();

@@ -20,9 +20,50 @@ namespace {
 constexpr int kLogTailLines = 30;  // enough for a POV-Ray parse error with its context lines
 constexpr int kCrashRetries = 2;
 
+// A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp), or
+// the requested one; either way with a private HOME inside.
+Expected<bool> setup_work_dir(WorkDir& w, const PovrayRunOptions& options) {
+    if (auto ok = open_work_dir(w, options.work_dir, options.keep_files, "povray"); !ok) return ok.error();
+    return prepare_povray_dir(w.path);
+}
+
+// POV-Ray 3.7.0.10 now and then fails while starting when many run side by side on a loaded
+// machine: SIGSEGV (seen once in ~2,000 runs), or exit status 1 with "Timed out waiting for
+// worker thread startup" (its own start-up limit). The same file then renders: such a failure
+// is run again, twice at most. Runs `pov` in `dir` (prepare_povray_dir) to `png`, with `extra`
+// switches after povray_arguments' own, POV-Ray's output in `log`; the exit status, a signal
+// as 128 + its number.
+Expected<int> run_povray_process(const std::string& program, const std::string& dir, const std::string& pov,
+                                 const std::string& png, int width, int height, const std::vector<std::string>& extra,
+                                 double timeout, const std::string& log) {
+    // Relative names: POV-Ray resolves them against its cwd, which its I/O restrictions allow.
+    std::vector<std::string> argv{program};
+    for (std::string& a : povray_arguments(pov, png, width, height)) argv.push_back(std::move(a));
+    // After povray_arguments' switches, so that they take precedence (POV-Ray reads them in order).
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    // 2 ms polls: POV-Ray's start-up is ~0.7 s, so this costs well under 1% of a run.
+    const ProcessOptions po{.label = "povray",
+                            .working_dir = dir,
+                            .home = (fs::path(dir) / "home").string(),
+                            .log_path = log,
+                            .timeout_seconds = timeout,
+                            .poll_milliseconds = 2,
+                            .signal_as_status = true};
+    auto failed_to_start = [&](const Expected<int>& st) {
+        if (!st) return false;
+        return *st > 128 || (*st == 1 && read_all(log).find("Timed out waiting for worker thread startup") != std::string::npos);
+    };
+    auto status = run_process(argv, po);
+    for (int retry = 0; retry < kCrashRetries && failed_to_start(status); ++retry) status = run_process(argv, po);
+    return status;
+}
+
+}  // namespace
+
 // POV-Ray reads $HOME/.povray/3.7/povray.conf and warns when it is missing; an empty one is
 // enough, and a private HOME keeps the user's own settings out of the comparison.
-Expected<bool> prepare_home(const fs::path& home) {
+Expected<bool> prepare_povray_dir(const std::string& dir) {
+    const fs::path home = fs::path(dir) / "home";
     std::error_code ec;
     fs::create_directories(home / ".povray" / "3.7", ec);
     if (ec || !write_all(home / ".povray" / "3.7" / "povray.conf", ""))
@@ -30,14 +71,18 @@ Expected<bool> prepare_home(const fs::path& home) {
     return true;
 }
 
-// A fresh folder under the system temp dir (POV-Ray's Debian I/O restrictions allow /tmp), or
-// the requested one; either way with a private HOME inside.
-Expected<bool> setup_work_dir(WorkDir& w, const PovrayRunOptions& options) {
-    if (auto ok = open_work_dir(w, options.work_dir, options.keep_files, "povray"); !ok) return ok.error();
-    return prepare_home(fs::path(w.path) / "home");
+Expected<double> run_povray_file(const std::string& program, const std::string& dir, const std::string& pov,
+                                 const std::string& png, int width, int height, const std::vector<std::string>& extra,
+                                 double timeout_seconds) {
+    const std::string log = (fs::path(dir) / (png + ".log")).string();
+    const auto start = std::chrono::steady_clock::now();
+    auto st = run_povray_process(program, dir, pov, png, width, height, extra, timeout_seconds, log);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!st) return Error{st.error().message + "; POV-Ray's output ends:\n" + tail_lines(read_all(log), 10)};
+    if (*st > 128) return Error{"povray: killed by signal " + std::to_string(*st - 128) + "; output ends:\n" + tail_lines(read_all(log), 10)};
+    if (*st != 0) return Error{"povray: exited with status " + std::to_string(*st) + "; output ends:\n" + tail_lines(read_all(log), 10)};
+    return seconds;
 }
-
-}  // namespace
 
 Expected<std::string> find_povray() {
     std::string found = find_on_path("povray");
@@ -92,28 +137,9 @@ Expected<ProcessRun> run_in(const std::string& program, const std::string& dir, 
     std::error_code ec;
     for (int f = 1; f <= frames; ++f) fs::remove(d / frame_file(png, f, frames), ec);
     const auto start = std::chrono::steady_clock::now();
-    // Relative names: POV-Ray resolves them against its cwd, which its I/O restrictions allow.
-    std::vector<std::string> argv{program};
-    for (std::string& a : povray_arguments(pov, png, width, height)) argv.push_back(std::move(a));
-    if (frames > 1) argv.insert(argv.end(), {"+KFI1", "+KFF" + std::to_string(frames)});
-    // 2 ms polls: POV-Ray's start-up is ~0.7 s, so this costs well under 1% of a run.
-    const ProcessOptions po{.label = "povray",
-                            .working_dir = dir,
-                            .home = (d / "home").string(),
-                            .log_path = log,
-                            .timeout_seconds = timeout,
-                            .poll_milliseconds = 2,
-                            .signal_as_status = true};
-    // POV-Ray 3.7.0.10 now and then fails while starting when many run side by side on a loaded
-    // machine: SIGSEGV (seen once in ~2,000 runs), or exit status 1 with "Timed out waiting for
-    // worker thread startup" (its own start-up limit). The same file then renders: such a
-    // failure is run again, twice at most.
-    auto failed_to_start = [&](const Expected<int>& st) {
-        if (!st) return false;
-        return *st > 128 || (*st == 1 && read_all(log).find("Timed out waiting for worker thread startup") != std::string::npos);
-    };
-    auto status = run_process(argv, po);
-    for (int retry = 0; retry < kCrashRetries && failed_to_start(status); ++retry) status = run_process(argv, po);
+    std::vector<std::string> frame_range;
+    if (frames > 1) frame_range = {"+KFI1", "+KFF" + std::to_string(frames)};
+    const auto status = run_povray_process(program, dir, pov, png, width, height, frame_range, timeout, log);
     ProcessRun run;
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.log = read_all(log);

@@ -1,7 +1,8 @@
 // Runs POV-Ray 3.7 headless on exported SDL and reads the images back in linear light: finds
 // `povray` on PATH, gives it its own HOME (with an empty .povray/3.7/povray.conf), a time limit
-// and a log of its output, renders 16-bit linear PNG and sums an export's passes.
-// Not for: writing SDL (exporters/povray/) or comparing images (crossval.h, compare/).
+// and a log of its output, renders 16-bit linear PNG and sums an export's passes. Every POV-Ray
+// process phongref starts (crossval, the study, the tests) is started here.
+// Not for: writing SDL (exporters/povray/) or comparing images (crossval/core.h, compare/).
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -16,6 +17,20 @@ namespace phongref {
 
 // The absolute path of `povray` on PATH, or an error saying how to install it.
 Expected<std::string> find_povray();
+
+// Makes `dir` a folder POV-Ray can be run in: a private HOME at dir/home with an empty
+// .povray/3.7/povray.conf, so that the user's own settings stay out of the run.
+Expected<bool> prepare_povray_dir(const std::string& dir);
+
+// Runs the .pov file `pov` of `dir` (prepared by prepare_povray_dir; names relative to it) to the
+// 16-bit linear PNG `png`, width x height, with `extra` switches after the runner's own (so
+// that they take precedence: the study's +A settings), POV-Ray's output in <png>.log. Returns
+// the process's wall seconds. Errors: cannot start, timeout, a signal or a non-zero exit, each
+// with the tail of POV-Ray's output. For a caller that times repeated runs of one file; the
+// batch below is for rendering exports.
+Expected<double> run_povray_file(const std::string& program, const std::string& dir, const std::string& pov,
+                                 const std::string& png, int width, int height, const std::vector<std::string>& extra,
+                                 double timeout_seconds);
 
 struct PovrayRunOptions {
     double timeout_seconds = 120;  // per POV-Ray process; killed (with its process group) after that

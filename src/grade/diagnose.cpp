@@ -77,10 +77,15 @@ std::vector<Variant> pair_variants(const std::vector<Variant>& singles) {
 }
 
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding) {
+    RenderContext context;
+    return variant_band(scene, v, encoding, context);
+}
+
+Band variant_band(const Scene& scene, const Variant& v, Encoding encoding, RenderContext& context) {
     RenderOptions o;
     o.threads = 1;
     o.mistakes = v.mistakes;
-    return make_band(render(scene, o).color, encoding);
+    return make_band(render(scene, o, context).color, encoding);
 }
 
 double band_error(const Image& student, const Band& band, const Image& compared, int64_t* outside) {

@@ -35,7 +35,9 @@ std::vector<Variant> pair_variants(const std::vector<Variant>& singles);
 // The variant's band for ranking: make_band of its 1-sample render (measure.h), one render per
 // variant. The absolute test takes the variant's full band instead, built as the correct
 // render's (tolerance_band), for the one variant that would be named.
+// With a context, its buffers are reused from the caller's last render (render.h).
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding);
+Band variant_band(const Scene& scene, const Variant& v, Encoding encoding, RenderContext& context);
 
 // How far the image lies outside a band: the root mean square of band_excess over the compared
 // pixels. 0 for an image inside the band everywhere. outside: when given, set to how many of

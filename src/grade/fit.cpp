@@ -540,14 +540,14 @@ struct StartRender {
     bool rendered = false;
 };
 
-StartRender start_render(const Job& job, const Mistakes& m) {
+StartRender start_render(const Job& job, const Mistakes& m, RenderContext& context) {
     StartRender sr;
     RenderResult rr;
     const RenderResult* from = &job.ref.render;
     if (!m.empty() || !job.ref.render.passes.ambient.size()) {
         RenderOptions o = trial_options(m);
         o.passes = true;
-        rr = render(job.scene.scene, job.meshes, o);
+        rr = render(job.scene.scene, job.meshes, o, context);
         from = &rr;
         sr.rendered = true;
     }
@@ -676,7 +676,7 @@ FitResult fit_by_render(const Job& job, const Spec& spec, const std::string& sta
 
 // The 1-sample band of the fitted render (make_band, as the diagnosis ranks with), through the
 // fitted output curve for a transfer fit.
-Band fitted_band(const AssignmentScene& as, const FitResult& fr, Encoding e) {
+Band fitted_band(const AssignmentScene& as, const FitResult& fr, Encoding e, RenderContext& context) {
     Spec spec{fr.group, fr.light, fr.start_mistakes};
     std::vector<double> x;
     for (const FitParameter& p : fr.parameters) x.push_back(p.value);
@@ -685,7 +685,7 @@ Band fitted_band(const AssignmentScene& as, const FitResult& fr, Encoding e) {
     Scene copy = as.scene;
     Mistakes m;
     apply(spec, x, copy, m);
-    Image im = render(copy, trial_options(m)).color;
+    Image im = render(copy, trial_options(m), context).color;
     if (fr.group == FitGroup::transfer)
         for (size_t i = 0; i < im.size(); ++i) im.data()[i] = power_law_linear(im.data()[i], x[0], e);
     return make_band(im, e);
@@ -727,7 +727,8 @@ std::shared_ptr<const FitScene> prepare_fit_scene(const AssignmentScene& scene, 
         ++fs->renders;  // the object ids
     }
     const std::vector<float> none;
-    fs->correct = start_render(Job{scene, ref, fs->meshes, fs->px, none, nullptr}, Mistakes{});
+    RenderContext context;
+    fs->correct = start_render(Job{scene, ref, fs->meshes, fs->px, none, nullptr}, Mistakes{}, context);
     fs->renders += fs->correct.rendered;
     return fs;
 }
@@ -738,6 +739,12 @@ FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, con
 }
 
 FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* diagnosis, double tolerance) {
+    RenderContext context;
+    return fit_image(fs, student, diagnosis, tolerance, context);
+}
+
+FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* diagnosis, double tolerance,
+                    RenderContext& context) {
     // Thread CPU time: a fit runs on one thread, and on a loaded machine wall time says more about
     // the other processes than about the fit.
     auto cpu = [] {
@@ -759,7 +766,7 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
     bool specular = false;
     for (const Material& m : scene.scene.materials) specular = specular || m.ks.r > 0 || m.ks.g > 0 || m.ks.b > 0;
     for (const auto& [mistakes, label] : starts) {
-        const StartRender sr = mistakes.empty() ? fs.correct : start_render(job, mistakes);
+        const StartRender sr = mistakes.empty() ? fs.correct : start_render(job, mistakes, context);
         report.renders += sr.rendered && !mistakes.empty();
         for (FitGroup g : {FitGroup::transfer, FitGroup::colours}) report.tried.push_back(fit_from_passes(job, {g, -1, mistakes}, label, sr));
         if (specular) report.tried.push_back(fit_by_render(job, {FitGroup::shininess, -1, mistakes}, label, sr));
@@ -804,7 +811,7 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
     for (size_t k = 0; k < order.size() && !report.named; ++k) {
         FitResult& fr = report.tried[order[k]];
         fr.share_tolerance = tolerance;
-        const Band band = fitted_band(scene, fr, ref.encoding);
+        const Band band = fitted_band(scene, fr, ref.encoding, context);
         ++fr.renders;
         fr.share_outside = outside_share(count_outside_band(student, band, ref.compared), ref.compared_pixels);
         fr.explains = within_overall(fr.share_outside, tolerance);

@@ -74,6 +74,10 @@ std::shared_ptr<const FitScene> prepare_fit_scene(const AssignmentScene& scene, 
 // variant (when it has one), and names the best fit that explains the image. tolerance: the
 // rubric's overall tolerance (overall_tolerance). Single-threaded; FitScene is only read.
 FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance);
+// The same rendering into the caller's context (render.h), whose buffers a grader's worker
+// keeps from one image's fit to the next.
+FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance,
+                    RenderContext& context);
 // The same with the scene prepared for this image alone.
 FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, const Image& student, const Diagnosis* diagnosis,
                     double tolerance);

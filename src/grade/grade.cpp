@@ -127,8 +127,10 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
         // Every single mistake against every image that failed.
         std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
         std::vector<std::vector<int64_t>> single_outside(singles.size(), std::vector<int64_t>(who.size()));
-        parallel_for(int(singles.size()), threads, [&](int v, int) {
-            const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding);
+        // Each worker's renders reuse its own buffers (RenderContext, render.h).
+        std::vector<RenderContext> contexts(size_t(std::max(1, threads)));
+        parallel_for(int(singles.size()), threads, [&](int v, int worker) {
+            const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding, contexts[size_t(worker)]);
             for (size_t w = 0; w < who.size(); ++w)
                 single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared, &single_outside[size_t(v)][w]);
         });
@@ -158,9 +160,9 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
         for (size_t p = 0; p < pairs.size(); ++p)
             if (!wanted[p].empty()) needed.push_back(p);
         lap("singles");
-        parallel_for(int(needed.size()), threads, [&](int k, int) {
+        parallel_for(int(needed.size()), threads, [&](int k, int worker) {
             const size_t p = needed[size_t(k)];
-            const Band band = variant_band(scene.scene, pairs[p], a.encoding);
+            const Band band = variant_band(scene.scene, pairs[p], a.encoding, contexts[size_t(worker)]);
             for (size_t w : wanted[p])
                 pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
         });
@@ -213,10 +215,10 @@ void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const Sce
         for (size_t w = 0; w < who.size(); ++w)
             if (!cls.students[size_t(who[w])].scenes[si].diagnosis->diagnosed) unexplained.push_back(w);
         const std::shared_ptr<const FitScene> fs = unexplained.empty() ? nullptr : prepare_fit_scene(scene, ref);
-        parallel_for(int(unexplained.size()), threads, [&](int k, int) {
+        parallel_for(int(unexplained.size()), threads, [&](int k, int worker) {
             const size_t w = unexplained[size_t(k)];
             SceneGrade& g = cls.students[size_t(who[w])].scenes[si];
-            g.fit = fit_image(*fs, *pending[size_t(who[w])], &*g.diagnosis, tolerance);
+            g.fit = fit_image(*fs, *pending[size_t(who[w])], &*g.diagnosis, tolerance, contexts[size_t(worker)]);
         });
         if (std::getenv("PHONGREF_GRADE_TIMES")) {  // the cost of a fit, for docs/grading.md "Fits"
             double sum = 0;

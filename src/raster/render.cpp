@@ -851,14 +851,6 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
     _mm_sfence();  // the tile's streamed pixels are in memory before the frame is handed back
 }
 
-struct FrameBuffers {
-    VertexStream stream;
-    std::vector<SetupChunk> chunks;
-    // Per worker, each allocated by the worker that uses it, so that its structure and arrays
-    // come from that thread's heap and share no cache line with another worker's.
-    std::vector<std::unique_ptr<TileScratch>> scratch;
-};
-
 FrameContext make_context(const Scene& scene, const RenderOptions& options) {
     FrameContext fc;
     fc.scene = &scene;
@@ -1011,17 +1003,87 @@ void apply_gamma_mistakes(const FrameContext& fc, int threads, Image& color) {
 
 }  // namespace
 
+// A RenderContext's buffers (render.h); defined outside the anonymous namespace because the
+// public RenderContext names it.
+struct FrameBuffers {
+    VertexStream stream;
+    std::vector<SetupChunk> chunks;
+    // Per worker, each allocated by the worker that uses it, so that its structure and arrays
+    // come from that thread's heap and share no cache line with another worker's.
+    std::vector<std::unique_ptr<TileScratch>> scratch;
+};
+
+RenderContext::RenderContext() = default;
+RenderContext::~RenderContext() = default;
+RenderContext::RenderContext(RenderContext&&) noexcept = default;
+RenderContext& RenderContext::operator=(RenderContext&&) noexcept = default;
+
+namespace {
+
+template <class V>
+size_t capacity_bytes(const V& v) {
+    return v.capacity() * sizeof(typename V::value_type);
+}
+
+size_t held_bytes(const Batch& b) {
+    size_t n = 0;
+    for (const auto* a : {&b.px, &b.py, &b.pz, &b.nx, &b.ny, &b.nz, &b.vx, &b.vy, &b.vz, &b.dr, &b.dg, &b.db, &b.sr, &b.sg,
+                          &b.sb, &b.depth, &b.light_terms, &b.ar, &b.ag, &b.ab})
+        n += capacity_bytes(*a);
+    return n;
+}
+
+size_t held_bytes(const SampleTargets& t) {
+    size_t n = 0;
+    for (const Image* im : {&t.color, &t.ambient, &t.diffuse, &t.specular, &t.normal, &t.depth, &t.coverage})
+        n += im->size() * sizeof(float);
+    for (const std::vector<Image>* v : {&t.diffuse_light, &t.specular_light, &t.lambert_light})
+        for (const Image& im : *v) n += im.size() * sizeof(float);
+    return n;
+}
+
+}  // namespace
+
+size_t held_bytes(const RenderContext& context) {
+    if (!context.buffers) return 0;
+    const FrameBuffers& b = *context.buffers;
+    const VertexStream& s = b.stream;
+    size_t n = capacity_bytes(s.world) + capacity_bytes(s.screen) + capacity_bytes(s.attr) + capacity_bytes(s.plane_values) +
+               capacity_bytes(s.triangles) + capacity_bytes(s.triangle_material) + capacity_bytes(b.chunks) +
+               capacity_bytes(b.scratch);
+    for (const SetupChunk& c : b.chunks)
+        n += capacity_bytes(c.triangles) + capacity_bytes(c.planes) + capacity_bytes(c.bin_begin) + capacity_bytes(c.bin_items);
+    for (const std::unique_ptr<TileScratch>& t : b.scratch) {
+        if (!t) continue;
+        n += sizeof(TileScratch) + capacity_bytes(t->depth) + capacity_bytes(t->material) + capacity_bytes(t->planes) +
+             capacity_bytes(t->coverage) + capacity_bytes(t->ambient) + held_bytes(t->row) + held_bytes(t->work) +
+             held_bytes(t->mixed) + held_bytes(t->samples);
+    }
+    return n;
+}
+
 RenderResult render(const Scene& scene, const RenderOptions& options) {
+    RenderContext context;
+    return render(scene, options, context);
+}
+
+RenderResult render(const Scene& scene, const RenderOptions& options, RenderContext& context) {
     const auto start = std::chrono::steady_clock::now();
     const std::vector<WorldMesh> meshes = tessellate(scene);
     const double tessellate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    RenderResult result = render(scene, meshes, options);
+    RenderResult result = render(scene, meshes, options, context);
     result.stats.tessellate_seconds = tessellate_seconds;
     result.stats.seconds += tessellate_seconds;
     return result;
 }
 
 RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options) {
+    RenderContext context;
+    return render(scene, meshes, options, context);
+}
+
+RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options,
+                    RenderContext& context) {
     const auto start = std::chrono::steady_clock::now();
     const int threads = resolve_thread_count(options.threads);
     const FrameContext fc = make_context(scene, options);
@@ -1047,10 +1109,9 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     vp.tile = kTileSize / fc.aa * fc.aa;
     vp.tiles_x = (vp.width + vp.tile - 1) / vp.tile;
     vp.tiles_y = (vp.height + vp.tile - 1) / vp.tile;
-    // A renderer drawing frame after frame keeps its per-frame buffers: first touching fresh
-    // pages costs ~20 us each on the VMs phongref is measured on (bench/README.md). Each thread
-    // keeps the buffers of its last frame; render() on another thread has its own.
-    static thread_local FrameBuffers buffers;
+    // The caller's buffers, kept from its last frame (RenderContext, render.h).
+    if (!context.buffers) context.buffers = std::make_unique<FrameBuffers>();
+    FrameBuffers& buffers = *context.buffers;
     VertexStream& stream = buffers.stream;
     build_vertex_stream(fc, meshes, layout, vp, threads, stream);
     result.stats.vertex_seconds = lap();

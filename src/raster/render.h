@@ -2,6 +2,7 @@
 // reference, both evaluating the model of docs/shading.md at the same pixel centres.
 // Not for: file I/O, exporters or comparison.
 #pragma once
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -53,12 +54,33 @@ struct RenderResult {
     RenderStats stats;
 };
 
-// Rasterise the tessellated scene. Never fails for a validated scene.
+// The rasteriser's per-frame buffers (vertex stream, set-up chunks, each worker's tile
+// scratch), owned by the caller so that the caller decides how long that memory lives. A
+// renderer drawing frame after frame passes one context to every render() call and its buffers
+// are reused: first touching fresh pages costs ~20 us each on the VMs phongref is measured on
+// (bench/README.md), ~10 ms for a 1M-triangle frame. The buffers are freed when the context is
+// destroyed. One context serves one render() call at a time; it may move between threads.
+// Empty until its first frame. The images a frame returns are the caller's, never the context's.
+struct FrameBuffers;
+struct RenderContext {
+    RenderContext();
+    ~RenderContext();
+    RenderContext(RenderContext&&) noexcept;
+    RenderContext& operator=(RenderContext&&) noexcept;
+    std::unique_ptr<FrameBuffers> buffers;  // null until the first frame
+};
+// The bytes of buffer capacity the context holds (0 for an empty one).
+size_t held_bytes(const RenderContext& context);
+
+// Rasterise the tessellated scene. Never fails for a validated scene. Without a context the
+// call makes a temporary one, so its buffers are freed when it returns.
 RenderResult render(const Scene& scene, const RenderOptions& options = {});
+RenderResult render(const Scene& scene, const RenderOptions& options, RenderContext& context);
 // The same with the scene's meshes already tessellated (tessellate(scene)), so repeated frames
 // of one scene, as the benchmark draws them, do not tessellate again.
 struct WorldMesh;
 RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options = {});
+RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, const RenderOptions& options, RenderContext& context);
 // Ray-cast the exact spheres and planes in double precision through the same sample
 // positions. Fails (one line) for scenes with other shapes, shading modes other than phong,
 // sphere transforms that are not similarities, or a non-empty options.mistakes.

@@ -134,6 +134,9 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
         }
         return wall;
     };
+    // The study's frames reuse one set of buffers, as a renderer drawing frame after frame does,
+    // so that the timed renders do not measure first touches of fresh pages (render.h).
+    RenderContext context;
     const std::pair<ShadingMode, const char*> modes[] = {
         {ShadingMode::flat, "flat"}, {ShadingMode::gouraud, "gouraud"}, {ShadingMode::phong, "phong"}};
     // After an interrupt (stop_children_on_signals) the points not yet rendered are reported as
@@ -151,13 +154,13 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
             o.shading = mode;
             o.threads = options.threads;
             o.passes = true;
-            const RenderResult first = render(s, o);
+            const RenderResult first = render(s, o, context);
             o.passes = false;
             StudyPoint p;
             p.scene = name, p.renderer = "phongref-raster", p.knob = "segments", p.variant = mode_name, p.value = seg;
             p.reference = "centres";
             set_errors(p, first.color, refs.centres, and_mask(refs.centres_mask, first.passes.coverage));
-            set_times(p, timed([&](bool) { (void)render(s, o); }), startup);
+            set_times(p, timed([&](bool) { (void)render(s, o, context); }), startup);
             done(p);
         }
     const Scene aa_scene = with_segments(scene, range.aa_segments);
@@ -168,14 +171,14 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
         o.threads = options.threads;
         o.aa = aa;
         o.passes = true;
-        const RenderResult first = render(aa_scene, o);
+        const RenderResult first = render(aa_scene, o, context);
         o.passes = false;
         StudyPoint p;
         p.scene = name, p.renderer = "phongref-raster", p.knob = "aa", p.value = aa;
         p.variant = "phong, segments " + std::to_string(range.aa_segments);
         p.reference = box_name(refs.box_grid);
         set_errors(p, first.color, refs.box, and_mask(refs.box_mask, first.passes.coverage));
-        set_times(p, timed([&](bool) { (void)render(aa_scene, o); }), startup);
+        set_times(p, timed([&](bool) { (void)render(aa_scene, o, context); }), startup);
         done(p);
     }
     for (int aa : range.aa) {
@@ -200,40 +203,10 @@ std::vector<StudyPoint> study_phongref(const std::string& name, const Scene& sce
 }
 
 // ---------------------------------------------------------------------------------------------
-// POV-Ray, run here rather than through povray_runner's batch: the study needs +A settings,
-// which that runner's fixed command line (povray_arguments: -A) does not take.
+// POV-Ray, each run through povray_runner's run_povray_file: the study times repeated runs of
+// one file with +A settings, which the runner's batch (povray_arguments: -A) does not take.
 
 namespace {
-
-Expected<bool> prepare_povray_home(const std::string& dir) {
-    // An empty user povray.conf, as povray_runner gives it: the user's own settings stay out.
-    std::error_code ec;
-    fs::create_directories(fs::path(dir) / "home" / ".povray" / "3.7", ec);
-    if (ec || !write_all((fs::path(dir) / "home" / ".povray" / "3.7" / "povray.conf").string(), ""))
-        return Error{"povray: cannot prepare " + dir + "/home"};
-    return true;
-}
-
-// Runs one .pov in dir to `png` with the extra arguments; returns the wall seconds.
-Expected<double> run_pov_file(const std::string& program, const std::string& dir, const std::string& pov,
-                              const std::string& png, int w, int h, const std::vector<std::string>& extra,
-                              double timeout) {
-    std::vector<std::string> argv{program};
-    for (std::string& a : povray_arguments(pov, png, w, h)) argv.push_back(std::move(a));
-    // After povray_arguments' -A, so that they take precedence (POV-Ray reads switches in order).
-    argv.insert(argv.end(), extra.begin(), extra.end());
-    const std::string log = (fs::path(dir) / (png + ".log")).string();
-    const auto start = Clock::now();
-    ProcessOptions po;
-    po.label = "povray", po.working_dir = dir, po.home = (fs::path(dir) / "home").string(), po.log_path = log;
-    po.timeout_seconds = timeout, po.poll_milliseconds = 2;  // POV-Ray's start-up is ~0.7 s: 2 ms polls cost < 1%
-    auto st = run_process(argv, po);
-    const double seconds = since(start);
-    if (!st) return Error{st.error().message + "; POV-Ray's output ends:\n" + tail_lines(read_all(log), 10)};
-    if (*st != 0)
-        return Error{"povray: exited with status " + std::to_string(*st) + "; output ends:\n" + tail_lines(read_all(log), 10)};
-    return seconds;
-}
 
 struct PovPoint {
     Image image;
@@ -258,7 +231,7 @@ Expected<PovPoint> povray_point(const std::string& program, const std::string& d
         const std::string pov = i == 0 ? tag + ".pov" : tag + "." + pass.name + ".pov";
         const std::string png = tag + "." + std::to_string(i) + ".png";
         for (int r = 0; r < std::max(1, repeats); ++r) {
-            auto s = run_pov_file(program, dir, pov, png, w, h, extra, timeout);
+            auto s = run_povray_file(program, dir, pov, png, w, h, extra, timeout);
             if (!s) return s.error();
             p.wall[size_t(r)] += *s;
         }
@@ -281,13 +254,13 @@ Expected<double> povray_startup_seconds(int repeats, double timeout_seconds) {
     if (!program) return program.error();
     WorkDir w;
     if (auto ok = open_work_dir(w, "", false, "study-povray"); !ok) return ok.error();
-    if (auto ok = prepare_povray_home(w.path); !ok) return ok.error();
+    if (auto ok = prepare_povray_dir(w.path); !ok) return ok.error();
     // A camera and nothing else, one pixel: what every run pays before its first ray.
     if (!write_all(w.path + "/trivial.pov", "#version 3.7;\nglobal_settings { assumed_gamma 1.0 }\ncamera { location <0,0,-1> look_at <0,0,0> }\n"))
         return Error{"povray: cannot write " + w.path + "/trivial.pov"};
     std::vector<double> t;
     for (int i = 0; i < std::max(1, repeats); ++i) {
-        auto s = run_pov_file(*program, w.path, "trivial.pov", "trivial.png", 1, 1, {}, timeout_seconds);
+        auto s = run_povray_file(*program, w.path, "trivial.pov", "trivial.png", 1, 1, {}, timeout_seconds);
         if (!s) return s.error();
         t.push_back(*s);
     }
@@ -300,7 +273,7 @@ Expected<std::vector<StudyPoint>> study_povray(const std::string& name, const Sc
     if (!program) return program.error();
     WorkDir w;
     if (auto ok = open_work_dir(w, "", false, "study-povray"); !ok) return ok.error();
-    if (auto ok = prepare_povray_home(w.path); !ok) return ok.error();
+    if (auto ok = prepare_povray_dir(w.path); !ok) return ok.error();
     const KnobRange& range = options.range;
     std::vector<StudyPoint> out;
     PovrayOptions po;
