@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -92,7 +93,7 @@ int run_grade(const GradeCommand& cmd) {
         shard = *sh;
     }
     // First, before any thread exists: the outputs appear together or not at all, also when a
-    // signal ends the run (the staging folder is removed; issue 20, items 10 and 18).
+    // signal ends the run (the staging folder is removed; docs/grading.md).
     auto staged = StagedFolder::begin(cmd.out_dir, {"images", "students", "index.html", "gradebook.csv", "grades.json"});
     if (!staged) {
         report_error("grade: " + staged.error().message);
@@ -116,6 +117,8 @@ int run_grade(const GradeCommand& cmd) {
     o.shard_index = int(shard.first - 1);
     o.shard_count = int(shard.second);
     o.images_dir = (fs::path(work) / "images").string();
+    if (std::getenv("PHONGREF_GRADE_TIMES"))  // phase times on stderr, for profiling (docs/cli.md)
+        o.on_phase_time = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
     o.on_listed = [&](size_t students) { progress.emplace(students * a->scenes.size(), !cmd.json && !cmd.quiet); };
     o.on_graded = [&](const StudentGrade& student, size_t scene) {
         progress->rendered();

@@ -1,11 +1,12 @@
 #include "grade/grade.h"
 
+#include "grade/grade_stages.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
 #include <set>
 
@@ -55,6 +56,15 @@ namespace {
 std::string fmt(const char* f, double a) {
     char b[256];  // the longest format here is under 100 characters before its figures
     std::snprintf(b, sizeof b, f, a);
+    return b;
+}
+
+// A line of GradeOptions::on_phase_time: a scene's name (at most a path component's 255 bytes)
+// and a few figures.
+template <class... Args>
+std::string fmt_line(const char* f, Args... args) {
+    char b[512];
+    std::snprintf(b, sizeof b, f, args...);
     return b;
 }
 
@@ -113,126 +123,186 @@ std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene)
     return out;
 }
 
-// Diagnosis: the variants are rendered once for the scene, each compared with every image that
-// failed a criterion (pending[k] set), whose student's diagnosis of scene si it sets.
-void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const SceneReference& ref, size_t si,
-                    const std::vector<std::optional<Image>>& pending, int threads, ClassGrade& cls,
-                    const std::function<void(const char*)>& lap) {
-    std::vector<int> who;
-    for (int k = 0; k < int(pending.size()); ++k)
-        if (pending[size_t(k)]) who.push_back(k);
-    if (!who.empty()) {
-        const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
-        const std::vector<Variant> pairs = pair_variants(singles);
-        // Every single mistake against every image that failed.
-        std::vector<std::vector<double>> single_errors(singles.size(), std::vector<double>(who.size()));
-        std::vector<std::vector<int64_t>> single_outside(singles.size(), std::vector<int64_t>(who.size()));
-        // Each worker's renders reuse its own buffers (RenderContext, render.h).
-        std::vector<RenderContext> contexts(size_t(std::max(1, threads)));
-        parallel_for(int(singles.size()), threads, [&](int v, int worker) {
-            const Band band = variant_band(scene.scene, singles[size_t(v)], a.encoding, contexts[size_t(worker)]);
-            for (size_t w = 0; w < who.size(); ++w)
-                single_errors[size_t(v)][w] = band_error(*pending[size_t(who[w])], band, ref.compared, &single_outside[size_t(v)][w]);
-        });
-        // Pairs only for an image its best single mistake leaves more than float slack of
-        // error in (kBandSlack: an exact render of one mistake has none), and among those
-        // only the pairs holding one of that image's two best single mistakes: a pair that
-        // explains twice as well as every single one contains a good single one in practice,
-        // and a class of single mistakes then costs no pair renders at all.
-        std::vector<std::vector<double>> pair_errors(who.size(), std::vector<double>(pairs.size(), INFINITY));
-        std::vector<std::vector<int64_t>> pair_outside(who.size(), std::vector<int64_t>(pairs.size(), -1));
-        std::vector<std::vector<size_t>> wanted(pairs.size());  // per pair: the images (index into who)
-        for (size_t w = 0; w < who.size(); ++w) {
-            std::vector<size_t> order(singles.size());
-            for (size_t v = 0; v < order.size(); ++v) order[v] = v;
-            std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return single_errors[x][w] < single_errors[y][w]; });
-            if (order.empty() || single_errors[order[0]][w] <= kBandSlack) continue;
-            for (size_t p = 0; p < pairs.size(); ++p)
-                for (size_t t = 0; t < 2 && t < order.size(); ++t)
-                    if ((pairs[p].mistakes.set & singles[order[t]].mistakes.set) == singles[order[t]].mistakes.set &&
-                        (singles[order[t]].list[0] != Mistake::shininess_scaled ||
-                         pairs[p].mistakes.shininess_factor == singles[order[t]].mistakes.shininess_factor)) {
-                        wanted[p].push_back(w);
-                        break;
-                    }
-        }
-        std::vector<size_t> needed;
+}  // namespace
+
+// ---- the diagnosis of one scene, in stages ---------------------------------------------------
+
+std::vector<std::vector<size_t>> wanted_pairs(const std::vector<Variant>& singles, const std::vector<Variant>& pairs,
+                                              const VariantErrors& single) {
+    std::vector<std::vector<size_t>> wanted(pairs.size());
+    const size_t images = single.error.empty() ? 0 : single.error[0].size();
+    for (size_t w = 0; w < images; ++w) {
+        std::vector<size_t> order(singles.size());
+        for (size_t v = 0; v < order.size(); ++v) order[v] = v;
+        std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return single.error[x][w] < single.error[y][w]; });
+        if (order.empty() || single.error[order[0]][w] <= kBandSlack) continue;
         for (size_t p = 0; p < pairs.size(); ++p)
-            if (!wanted[p].empty()) needed.push_back(p);
-        lap("singles");
-        parallel_for(int(needed.size()), threads, [&](int k, int worker) {
-            const size_t p = needed[size_t(k)];
-            const Band band = variant_band(scene.scene, pairs[p], a.encoding, contexts[size_t(worker)]);
-            for (size_t w : wanted[p])
-                pair_errors[w][p] = band_error(*pending[size_t(who[w])], band, ref.compared, &pair_outside[w][p]);
-        });
-        const double tolerance = overall_tolerance(a.rubric);
-        // The absolute test, against the best variant's band built as the correct render's.
-        // Its 1-sample band (ranked on above) is contained in that one, so a share within the
-        // tolerance there already passes: the full band is rendered only for the images it
-        // does not settle, once per variant.
-        std::vector<size_t> unsettled;
-        std::vector<std::string> full_labels;
-        std::vector<Mistakes> full_mistakes;
-        for (size_t w = 0; w < who.size(); ++w) {
-            std::vector<double> se, shares;
-            for (size_t v = 0; v < singles.size(); ++v) {
-                se.push_back(single_errors[v][w]);
-                shares.push_back(outside_share(single_outside[v][w], ref.compared_pixels));
-            }
-            const double e0 = band_error(*pending[size_t(who[w])], ref.band, ref.compared);
-            Diagnosis d = diagnose(e0, singles, se, pairs, pair_errors[w], shares, tolerance);
-            int64_t outside = -1;
-            for (size_t v = 0; v < singles.size() && outside < 0; ++v)
-                if (singles[v].label == d.best_label) outside = single_outside[v][w];
-            for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
-                if (pairs[p].label == d.best_label) outside = pair_outside[w][p];
-            if (!d.best.empty()) {
-                if (outside >= 0 && within_overall(outside_share(outside, ref.compared_pixels), tolerance)) {
-                    explain(d, outside_share(outside, ref.compared_pixels), tolerance);
-                } else {
-                    unsettled.push_back(w);
-                    if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
-                        full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
+            for (size_t t = 0; t < 2 && t < order.size(); ++t)
+                if ((pairs[p].mistakes.set & singles[order[t]].mistakes.set) == singles[order[t]].mistakes.set &&
+                    (singles[order[t]].list[0] != Mistake::shininess_scaled ||
+                     pairs[p].mistakes.shininess_factor == singles[order[t]].mistakes.shininess_factor)) {
+                    wanted[p].push_back(w);
+                    break;
                 }
+    }
+    return wanted;
+}
+
+namespace {
+
+// Every single mistake's 1-sample band against every image that failed (one render per variant,
+// the variants in parallel on the workers' contexts).
+VariantErrors rank_singles(const DiagnosisInputs& in, const std::vector<Variant>& singles, std::vector<RenderContext>& contexts) {
+    VariantErrors out;
+    out.error.assign(singles.size(), std::vector<double>(in.images.size()));
+    out.outside.assign(singles.size(), std::vector<int64_t>(in.images.size()));
+    parallel_for(int(singles.size()), in.threads, [&](int v, int worker) {
+        const Band band = variant_band(in.scene->scene, singles[size_t(v)], in.encoding, contexts[size_t(worker)]);
+        for (size_t w = 0; w < in.images.size(); ++w)
+            out.error[size_t(v)][w] = band_error(*in.images[w], band, in.ref->compared, &out.outside[size_t(v)][w]);
+    });
+    return out;
+}
+
+// The pairs wanted_pairs chose, each rendered once and compared with the images that want it;
+// per image and pair (the transpose of VariantErrors), INFINITY and -1 where not compared.
+VariantErrors rank_pairs(const DiagnosisInputs& in, const std::vector<Variant>& pairs, const std::vector<std::vector<size_t>>& wanted,
+                         std::vector<RenderContext>& contexts) {
+    VariantErrors out;
+    out.error.assign(in.images.size(), std::vector<double>(pairs.size(), INFINITY));
+    out.outside.assign(in.images.size(), std::vector<int64_t>(pairs.size(), -1));
+    std::vector<size_t> needed;
+    for (size_t p = 0; p < pairs.size(); ++p)
+        if (!wanted[p].empty()) needed.push_back(p);
+    parallel_for(int(needed.size()), in.threads, [&](int k, int worker) {
+        const size_t p = needed[size_t(k)];
+        const Band band = variant_band(in.scene->scene, pairs[p], in.encoding, contexts[size_t(worker)]);
+        for (size_t w : wanted[p]) out.error[w][p] = band_error(*in.images[w], band, in.ref->compared, &out.outside[w][p]);
+    });
+    return out;
+}
+
+}  // namespace
+
+std::vector<Diagnosis> decide_diagnoses(const DiagnosisInputs& in, const std::vector<Variant>& singles, const VariantErrors& single,
+                                        const std::vector<Variant>& pairs, const VariantErrors& pair) {
+    const SceneReference& ref = *in.ref;
+    const double tolerance = overall_tolerance(in.rubric);
+    // The absolute test, against the best variant's band built as the correct render's. Its
+    // 1-sample band (ranked on above) is contained in that one, so a share within the tolerance
+    // there already passes: the full band is rendered only for the images it does not settle,
+    // once per variant.
+    std::vector<Diagnosis> out;
+    std::vector<size_t> unsettled;
+    std::vector<std::string> full_labels;
+    std::vector<Mistakes> full_mistakes;
+    for (size_t w = 0; w < in.images.size(); ++w) {
+        std::vector<double> se, shares;
+        for (size_t v = 0; v < singles.size(); ++v) {
+            se.push_back(single.error[v][w]);
+            shares.push_back(outside_share(single.outside[v][w], ref.compared_pixels));
+        }
+        const double e0 = band_error(*in.images[w], ref.band, ref.compared);
+        Diagnosis d = diagnose(e0, singles, se, pairs, pair.error[w], shares, tolerance);
+        int64_t outside = -1;
+        for (size_t v = 0; v < singles.size() && outside < 0; ++v)
+            if (singles[v].label == d.best_label) outside = single.outside[v][w];
+        for (size_t p = 0; p < pairs.size() && outside < 0; ++p)
+            if (pairs[p].label == d.best_label) outside = pair.outside[w][p];
+        if (!d.best.empty()) {
+            if (outside >= 0 && within_overall(outside_share(outside, ref.compared_pixels), tolerance)) {
+                explain(d, outside_share(outside, ref.compared_pixels), tolerance);
+            } else {
+                unsettled.push_back(w);
+                if (std::find(full_labels.begin(), full_labels.end(), d.best_label) == full_labels.end())
+                    full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
             }
-            cls.students[size_t(who[w])].scenes[si].diagnosis = std::move(d);
         }
-        std::vector<Band> full(full_labels.size());
-        parallel_for(int(full_labels.size()), threads,
-                     [&](int k, int) { full[size_t(k)] = tolerance_band(scene, full_mistakes[size_t(k)], a.encoding); });
-        for (size_t w : unsettled) {
-            Diagnosis& d = *cls.students[size_t(who[w])].scenes[si].diagnosis;
-            const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
-            const int64_t outside = count_outside_band(*pending[size_t(who[w])], full[k], ref.compared);
-            explain(d, outside_share(outside, ref.compared_pixels), tolerance);
-        }
-        lap("pairs");
-        // The continuous fits, for the images no discrete mistake explains (one that does is
-        // already the answer within the absolute test's tolerance): each single-threaded, the
-        // images in parallel, so the result is the same on any thread count.
-        std::vector<size_t> unexplained;
-        for (size_t w = 0; w < who.size(); ++w)
-            if (!cls.students[size_t(who[w])].scenes[si].diagnosis->diagnosed) unexplained.push_back(w);
-        const std::shared_ptr<const FitScene> fs = unexplained.empty() ? nullptr : prepare_fit_scene(scene, ref);
-        parallel_for(int(unexplained.size()), threads, [&](int k, int worker) {
-            const size_t w = unexplained[size_t(k)];
-            SceneGrade& g = cls.students[size_t(who[w])].scenes[si];
-            g.fit = fit_image(*fs, *pending[size_t(who[w])], &*g.diagnosis, tolerance, contexts[size_t(worker)]);
-        });
-        if (std::getenv("PHONGREF_GRADE_TIMES")) {  // the cost of a fit, for docs/grading.md "Fits"
-            double sum = 0;
-            int renders = 0;
-            for (size_t w : unexplained) {
-                sum += cls.students[size_t(who[w])].scenes[si].fit->seconds;
-                renders += cls.students[size_t(who[w])].scenes[si].fit->renders;
-            }
-            std::fprintf(stderr, "grade: %s %zu fits, %.3f s of thread time, %d renders\n", scene.name.c_str(), unexplained.size(), sum, renders);
-        }
-        lap("fits");
+        out.push_back(std::move(d));
+    }
+    std::vector<Band> full(full_labels.size());
+    parallel_for(int(full_labels.size()), in.threads,
+                 [&](int k, int) { full[size_t(k)] = tolerance_band(*in.scene, full_mistakes[size_t(k)], in.encoding); });
+    for (size_t w : unsettled) {
+        Diagnosis& d = out[w];
+        const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
+        const int64_t outside = count_outside_band(*in.images[w], full[k], ref.compared);
+        explain(d, outside_share(outside, ref.compared_pixels), tolerance);
+    }
+    return out;
+}
+
+namespace {
+
+// The time of each phase of a scene since the last, for GradeOptions::on_phase_time.
+struct PhaseClock {
+    const GradeOptions* options;
+    const std::string* scene;
+    std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    void lap(const char* what) {
+        const auto t = std::chrono::steady_clock::now();
+        if (options->on_phase_time)
+            options->on_phase_time(fmt_line("grade: %s %s %.3f s", scene->c_str(), what, std::chrono::duration<double>(t - t0).count()));
+        t0 = t;
+    }
+};
+
+// The continuous fits, for the images no discrete mistake explains (one that does is already
+// the answer within the absolute test's tolerance): each single-threaded, the images in
+// parallel, so the result is the same on any thread count.
+void fit_unexplained(const DiagnosisInputs& in, const std::vector<Diagnosis>& diagnoses, std::vector<RenderContext>& contexts,
+                     std::vector<std::optional<FitReport>>& fits, const GradeOptions& options) {
+    std::vector<size_t> unexplained;
+    for (size_t w = 0; w < diagnoses.size(); ++w)
+        if (!diagnoses[w].diagnosed) unexplained.push_back(w);
+    const std::shared_ptr<const FitScene> fs = unexplained.empty() ? nullptr : prepare_fit_scene(*in.scene, *in.ref);
+    const double tolerance = overall_tolerance(in.rubric);
+    parallel_for(int(unexplained.size()), in.threads, [&](int k, int worker) {
+        const size_t w = unexplained[size_t(k)];
+        fits[w] = fit_image(*fs, *in.images[w], &diagnoses[w], tolerance, contexts[size_t(worker)]);
+    });
+    if (options.on_phase_time) {  // the cost of a fit, for docs/grading.md "Fits"
+        double sum = 0;
+        int renders = 0;
+        for (size_t w : unexplained) sum += fits[w]->seconds, renders += fits[w]->renders;
+        options.on_phase_time(fmt_line("grade: %s %zu fits, %.3f s of thread time, %d renders", in.scene->name.c_str(),
+                                       unexplained.size(), sum, renders));
     }
 }
+
+// Diagnosis: the variants are rendered once for the scene, each compared with every image that
+// failed a criterion (pending[k] set), whose student's diagnosis and fit of scene si it sets.
+void diagnose_scene(const Assignment& a, const AssignmentScene& scene, const SceneReference& ref, size_t si,
+                    const std::vector<std::optional<Image>>& pending, int threads, ClassGrade& cls, PhaseClock& clock,
+                    const GradeOptions& options) {
+    DiagnosisInputs in{&scene, &ref, a.encoding, a.rubric, threads, {}};
+    std::vector<int> who;  // the students the images are of
+    for (int k = 0; k < int(pending.size()); ++k)
+        if (pending[size_t(k)]) who.push_back(k), in.images.push_back(&*pending[size_t(k)]);
+    if (who.empty()) return;
+    // Each worker's renders reuse its own buffers (RenderContext, render.h).
+    std::vector<RenderContext> contexts(size_t(std::max(1, threads)));
+    const std::vector<Variant> singles = single_variants(scene.scene, a.shininess_factors);
+    const std::vector<Variant> pairs = pair_variants(singles);
+    const VariantErrors single = rank_singles(in, singles, contexts);
+    const std::vector<std::vector<size_t>> wanted = wanted_pairs(singles, pairs, single);
+    clock.lap("singles");
+    const VariantErrors pair = rank_pairs(in, pairs, wanted, contexts);
+    std::vector<Diagnosis> diagnoses = decide_diagnoses(in, singles, single, pairs, pair);
+    clock.lap("pairs");
+    std::vector<std::optional<FitReport>> fits(who.size());
+    fit_unexplained(in, diagnoses, contexts, fits, options);
+    clock.lap("fits");
+    for (size_t w = 0; w < who.size(); ++w) {
+        SceneGrade& g = cls.students[size_t(who[w])].scenes[si];
+        g.diagnosis = std::move(diagnoses[w]);
+        g.fit = std::move(fits[w]);
+    }
+}
+
 }  // namespace
+
+// ---- listing the class and grading its images ------------------------------------------------
 
 namespace {
 
@@ -281,6 +351,113 @@ std::optional<Error> list_class(const Assignment& a, const std::string& submissi
     return std::nullopt;
 }
 
+// The images folder, with reference/ and one folder per student (GradeOptions::images_dir).
+std::optional<Error> make_image_folders(const std::string& images_dir, const std::vector<StudentGrade>& students) {
+    if (images_dir.empty()) return std::nullopt;
+    std::error_code mk;
+    const fs::path images(images_dir);
+    if (!fs::is_directory(images, mk)) fs::create_directories(images, mk);
+    if (!mk) fs::create_directory(images / "reference", mk);
+    for (const StudentGrade& st : students)
+        if (!mk) fs::create_directory(images / st.slug, mk);
+    if (mk) return Error{images_dir + ": cannot create: " + mk.message()};
+    return std::nullopt;
+}
+
+// The preview of the image as handed in and its heat map, into `folder`; the error, if any.
+std::string write_student_images(const Submission& sub, const StudentPass& pass, const std::string& folder, const std::string& scene) {
+    const fs::path dir(folder);
+    // An 8-bit RGB PNG is shown as handed in (copied, not decoded and encoded again).
+    const std::string preview = (dir / (scene + ".png")).string();
+    Expected<bool> w1 = true;
+    std::error_code ce;
+    if (!sub.linear_file && sub.problems.empty()) {
+        fs::copy_file(sub.path, preview, fs::copy_options::overwrite_existing, ce);
+        if (ce) w1 = Error{preview + ": cannot copy: " + ce.message()};
+    } else {
+        w1 = write_image(preview, *sub.image);
+    }
+    auto w2 = write_palette_png((dir / (scene + "_diff.png")).string(), sub.image->width(), sub.image->height(), pass.heat,
+                                heat_palette());
+    if (!w1) return w1.error().message;
+    if (!w2) return w2.error().message;
+    return "";
+}
+
+}  // namespace
+
+double possible_points(const SceneReference& ref) {
+    double possible = 0;
+    for (const CriterionResult& c : ref.on_reference)
+        if (c.verdict != Verdict::not_measurable) possible += c.points;
+    return possible;
+}
+
+ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submission sub, double possible, const std::string& image_folder) {
+    ImageGrade out;
+    SceneGrade& g = out.grade;
+    g.scene = ref.scene->name;
+    g.image_path = sub.path;
+    g.problems = sub.problems;
+    g.possible = possible;
+    g.graded = gradable(sub, a);
+    if (!g.graded) return out;
+    // White at a difference of 0.1 in linear light: a tenth of full scale. Without an images
+    // folder no heat map is written, so none is made.
+    const StudentPass pass = student_pass(ref, *sub.image, image_folder.empty() ? 0 : 10);
+    g.criteria = measure_criteria(ref, *sub.image, a.rubric, &pass);
+    bool failed = false;
+    for (const CriterionResult& c : g.criteria) {
+        failed = failed || c.verdict == Verdict::fail;
+        g.score += c.score;
+    }
+    g.metrics = pass.metrics;
+    if (!image_folder.empty()) out.write_error = write_student_images(sub, pass, image_folder, ref.scene->name);
+    if (failed) out.pending = std::move(*sub.image);
+    return out;
+}
+
+namespace {
+
+// Scene si for every student of the class: the reference, each image's criteria (the students
+// in parallel), the diagnosis of those that failed, and the feedback.
+std::optional<Error> grade_scene(const Assignment& a, size_t si, const std::string& submissions, const std::vector<std::string>& folders,
+                                 const GradeOptions& options, int threads, ClassGrade& cls) {
+    const AssignmentScene& scene = a.scenes[si];
+    PhaseClock clock{&options, &scene.name};
+    // The rubric measured on phongref's own render decides what the scene can measure.
+    const SceneReference ref = make_reference(scene, a.encoding, a.rubric);
+    clock.lap("reference");
+    // The possible points are the scene's, the same for every student of it whatever their
+    // image: a criterion the reference cannot be measured on is out of everyone's total, and
+    // one a student's image cannot be measured on fails (measure_criteria).
+    const double possible = possible_points(ref);
+    if (!options.images_dir.empty())
+        if (auto w = write_image((fs::path(options.images_dir) / "reference" / (scene.name + ".png")).string(), ref.render.color); !w)
+            return w.error();
+    const int n = int(cls.students.size());
+    std::vector<std::string> write_errors(static_cast<size_t>(n));
+    std::vector<std::optional<Image>> pending(size_t(n), std::nullopt);  // images to diagnose
+    parallel_for(n, threads, [&](int k, int) {
+        StudentGrade& st = cls.students[size_t(k)];
+        const std::string folder = options.images_dir.empty() ? "" : (fs::path(options.images_dir) / st.slug).string();
+        ImageGrade ig = grade_image(ref, a, read_submission(submissions, folders[size_t(k)], scene, a), possible, folder);
+        st.scenes[si] = std::move(ig.grade);
+        write_errors[size_t(k)] = std::move(ig.write_error);
+        pending[size_t(k)] = std::move(ig.pending);
+    });
+    clock.lap("students");
+    for (const std::string& e : write_errors)
+        if (!e.empty()) return Error{e};
+    diagnose_scene(a, scene, ref, si, pending, threads, cls, clock, options);
+    for (int k = 0; k < n; ++k) {
+        SceneGrade& g = cls.students[size_t(k)].scenes[si];
+        g.feedback = feedback_lines(g, scene.scene);
+        if (options.on_graded) options.on_graded(cls.students[size_t(k)], si);
+    }
+    return std::nullopt;
+}
+
 }  // namespace
 
 Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submissions, const GradeOptions& options) {
@@ -291,97 +468,15 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
     std::vector<std::string> folders;
     if (auto e = list_class(a, submissions, options, cls, folders)) return *e;
     if (options.on_listed) options.on_listed(cls.students.size());
+    if (auto e = make_image_folders(options.images_dir, cls.students)) return *e;
     const int threads = resolve_thread_count(options.threads);
-    const int n = int(cls.students.size());
-    std::error_code mk;
-    if (!options.images_dir.empty()) {
-        const fs::path images(options.images_dir);
-        if (!fs::is_directory(images, mk)) fs::create_directories(images, mk);
-        if (!mk) fs::create_directory(images / "reference", mk);
-        for (const StudentGrade& st : cls.students)
-            if (!mk) fs::create_directory(images / st.slug, mk);
-        if (mk) return Error{options.images_dir + ": cannot create: " + mk.message()};
-    }
-    std::vector<std::string> write_errors(static_cast<size_t>(n));
-
-    for (size_t si = 0; si < a.scenes.size(); ++si) {
-        const AssignmentScene& scene = a.scenes[si];
-        const bool times = std::getenv("PHONGREF_GRADE_TIMES") != nullptr;  // phase times on stderr, for profiling
-        auto t0 = std::chrono::steady_clock::now();
-        auto lap = [&](const char* what) {
-            const auto t = std::chrono::steady_clock::now();
-            if (times) std::fprintf(stderr, "grade: %s %s %.3f s\n", scene.name.c_str(), what, std::chrono::duration<double>(t - t0).count());
-            t0 = t;
-        };
-        // The rubric measured on phongref's own render decides what the scene can measure.
-        const SceneReference ref = make_reference(scene, a.encoding, a.rubric);
-        lap("reference");
-        // The possible points are the scene's, the same for every student of it whatever their
-        // image: a criterion the reference cannot be measured on is out of everyone's total, and
-        // one a student's image cannot be measured on fails (measure_criteria).
-        double possible = 0;
-        for (const CriterionResult& c : ref.on_reference)
-            if (c.verdict != Verdict::not_measurable) possible += c.points;
-        if (!options.images_dir.empty())
-            if (auto w = write_image((fs::path(options.images_dir) / "reference" / (scene.name + ".png")).string(), ref.render.color); !w)
-                return w.error();
-        std::vector<std::optional<Image>> pending(size_t(n), std::nullopt);  // images to diagnose
-        parallel_for(n, threads, [&](int k, int) {
-            StudentGrade& st = cls.students[size_t(k)];
-            SceneGrade& g = st.scenes[si];
-            g.scene = scene.name;
-            Submission sub = read_submission(submissions, folders[size_t(k)], scene, a);
-            g.image_path = sub.path;
-            g.problems = sub.problems;
-            g.possible = possible;
-            g.graded = gradable(sub, a);
-            if (g.graded) {
-                // White at a difference of 0.1 in linear light: a tenth of full scale. Without an
-                // images folder no heat map is written, so none is made.
-                const StudentPass pass = student_pass(ref, *sub.image, options.images_dir.empty() ? 0 : 10);
-                g.criteria = measure_criteria(ref, *sub.image, a.rubric, &pass);
-                bool failed = false;
-                for (const CriterionResult& c : g.criteria) {
-                    failed = failed || c.verdict == Verdict::fail;
-                    g.score += c.score;
-                }
-                g.metrics = pass.metrics;
-                if (!options.images_dir.empty()) {
-                    const fs::path dir = fs::path(options.images_dir) / st.slug;
-                    // An 8-bit RGB PNG is shown as handed in (copied, not decoded and encoded again).
-                    const std::string preview = (dir / (scene.name + ".png")).string();
-                    Expected<bool> w1 = true;
-                    std::error_code ce;
-                    if (!sub.linear_file && sub.problems.empty()) {
-                        fs::copy_file(sub.path, preview, fs::copy_options::overwrite_existing, ce);
-                        if (ce) w1 = Error{preview + ": cannot copy: " + ce.message()};
-                    } else {
-                        w1 = write_image(preview, *sub.image);
-                    }
-                    auto w2 = write_palette_png((dir / (scene.name + "_diff.png")).string(), sub.image->width(),
-                                                sub.image->height(), pass.heat, heat_palette());
-                    if (!w1) write_errors[size_t(k)] = w1.error().message;
-                    else if (!w2) write_errors[size_t(k)] = w2.error().message;
-                }
-                if (failed) pending[size_t(k)] = std::move(*sub.image);
-            }
-        });
-        lap("students");
-        for (const std::string& e : write_errors)
-            if (!e.empty()) return Error{e};
-        diagnose_scene(a, scene, ref, si, pending, threads, cls, lap);
-        for (int k = 0; k < n; ++k) {
-            SceneGrade& g = cls.students[size_t(k)].scenes[si];
-            g.feedback = feedback_lines(g, scene.scene);
-            if (options.on_graded) options.on_graded(cls.students[size_t(k)], si);
-        }
-    }
-    for (StudentGrade& s : cls.students) {
+    for (size_t si = 0; si < a.scenes.size(); ++si)
+        if (auto e = grade_scene(a, si, submissions, folders, options, threads, cls)) return *e;
+    for (StudentGrade& s : cls.students)
         for (const SceneGrade& g : s.scenes) {
             s.score += g.score;
             s.possible += g.possible;
         }
-    }
     cls.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return cls;
 }

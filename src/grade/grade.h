@@ -50,6 +50,11 @@ struct GradeOptions {
     // subfolders are made one level at a time, so that none is made again inside a folder a
     // signal handler has just moved away (StagedFolder, grade/staged_folder.h).
     std::string images_dir;
+    // Non-empty: called from the calling thread with one line per phase of each scene as it ends
+    // ("grade: <scene> <phase> <seconds> s", the phases reference, students, singles, pairs and
+    // fits) and one with the cost of its fits, for profiling (docs/grading.md, "Fits"). The CLI
+    // prints them on stderr when PHONGREF_GRADE_TIMES is set (docs/cli.md).
+    std::function<void(const std::string& line)> on_phase_time;
 };
 
 // Limits of a run (docs/grading.md, "Limits"), checked when the submissions folder is listed,
