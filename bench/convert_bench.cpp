@@ -1,4 +1,4 @@
-// Issue 10's speed goal: importing a 1M-triangle .glb and rendering it at 1920x1080 in one
+// The speed goal (bench/README.md): importing a 1M-triangle .glb and rendering it at 1920x1080 in one
 // `phongref render` process takes at most 0.3 s wall; beside it the same mesh as inline JSON.
 // The mesh is a plain triangle mesh (no phongref extras: a file any tool could have written),
 // the 1000 x 501 UV sphere of reference_scenes/bench/sphere_1m.json tessellated once, with the

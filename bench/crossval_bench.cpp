@@ -1,6 +1,6 @@
 // Wall time of the reference-comparison run as its users start it: every reference scene,
 // `phongref crossval ... --quiet --out DIR`, with POV-Ray and Blender together and each alone.
-// Issue 9's goal: both together in at most 25 s on the 2-core machine (66 s before). One
+// The goal (bench/README.md): both together in at most 25 s on the 2-core machine (66 s before). One
 // iteration per benchmark by default (a run is ~10-25 s); bench/README.md has the command and the
 // last figures. Not a test: a goal of speed is measured here, never asserted in ctest.
 #include <benchmark/benchmark.h>

@@ -1,4 +1,4 @@
-// Issue 11's speed goal, kept by issue 21 (item 8): `phongref grade` on 300 students x 10 scenes
+// The grading speed goal (bench/README.md, docs/grading.md): `phongref grade` on 300 students x 10 scenes
 // at 512 x 512 takes at most 60 s on this 2-core machine, references and mistake variants
 // rendered once per scene, with a tenth of the images wrong. The class: generated scenes
 // (scenegen, the cross-validation's random scenes, at 512 x 512); 70% of the students hand in
@@ -180,7 +180,7 @@ void BM_GradeClass300x10(benchmark::State& state) {
         state.counters["diagnosed_images"] = diagnosed;
         for (const auto& [phase, seconds] : phase_seconds(d + "/grade.log")) {
             state.counters["phase_" + phase + "_s"] = seconds;
-            // A fitting phase (issue 21, item 2) runs once per diagnosed image: its time per image.
+            // A fitting phase (docs/grading.md, "Fits") runs once per diagnosed image: its time per image.
             if (phase.find("fit") != std::string::npos && diagnosed > 0) state.counters["phase_" + phase + "_s_per_image"] = seconds / diagnosed;
         }
     }

@@ -1,4 +1,4 @@
-// Issue 13's loading goal: a scene with 10^6 materials (siblings in one JSON object) loads in
+// The loading goal (bench/README.md): a scene with 10^6 materials (siblings in one JSON object) loads in
 // under 2 s. The duplicate-key check made loading quadratic in sibling keys (80k materials took
 // 55 s, 10^6 did not finish in 120 s); it is now a hash set per open object. Beside it 10^5
 // objects, and an unknown 100k-character material name among 10^5 materials (the "did you mean"

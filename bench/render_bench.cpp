@@ -1,4 +1,4 @@
-// Frame time of the system of record on the benchmark scenes (issue 2's targets), and the
+// Frame time of the system of record on the benchmark scenes (bench/README.md's targets), and the
 // time of a whole `phongref render` process. Run: build/phongref_bench (see bench/README.md).
 #include <benchmark/benchmark.h>
 #include <malloc.h>
@@ -86,7 +86,7 @@ BENCHMARK(BM_Sphere1M)->ArgNames({"w", "h", "threads"})->Args({1920, 1080, 1})->
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ProcessToExr)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
 
-// The console table, then issue 2's figures side by side: each frame time (the median when
+// The console table, then the targets' figures side by side: each frame time (the median when
 // --benchmark_repetitions is given), the speed-up from one to two threads, and the target.
 class SummaryReporter : public benchmark::ConsoleReporter {
 public:
@@ -113,7 +113,7 @@ public:
              "BM_Sphere1M/w:1920/h:1080/threads:2/real_time", 60},
             {"process to EXR, 1920x1080", nullptr, "BM_ProcessToExr/iterations:10/real_time", 250},
         };
-        std::printf("\n%-28s %10s %10s %9s %10s\n", "issue 2 figure", "1 thread", "2 threads", "speed-up", "target");
+        std::printf("\n%-28s %10s %10s %9s %10s\n", "figure", "1 thread", "2 threads", "speed-up", "target");
         for (const Row& row : rows) {
             const auto two = ms_.find(row.two);
             if (two == ms_.end()) continue;

@@ -3,8 +3,8 @@
 //   exact mode (the model as shader nodes) against phongref's whole image on every reference scene;
 //   physical mode (BSDFs and mapped lights): Lambert falloff and highlight placement;
 //   deliberately wrong variants (power mapping, mirrored camera, shifted light) fail the checks.
-// Thresholds: crossval/blender_crossval.h and docs/blender.md. If Blender is missing these tests
-// FAIL with a message to run `bash scripts/bootstrap.sh test`.
+// Thresholds: blender_thresholds() in crossval/blender_adapter.h, and docs/blender.md. If
+// Blender is missing these tests FAIL with a message to run `bash scripts/bootstrap.sh test`.
 #include <gtest/gtest.h>
 
 #include <algorithm>

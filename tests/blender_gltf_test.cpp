@@ -1,4 +1,4 @@
-// Real files nobody here wrote (issue 10): Blender 3.4 builds a scene (a camera at a non-trivial
+// Real files nobody here wrote: Blender 3.4 builds a scene (a camera at a non-trivial
 // pose, a point, a spot and a sun light, Suzanne and a UV sphere with Principled BSDF materials, a
 // parented, rotated and non-uniformly scaled child) and exports it with its own glTF (.glb and
 // .gltf + .bin) and OBJ exporters (tests/blender/build_and_export.py). phongref imports the files;

@@ -1,7 +1,7 @@
 // The diagnosis on the open set: images made by bugs that are not in phongref's mistake catalogue
 // must not be named as one of its mistakes, since the student did not make it. The wrong images
-// are shaded here, independently of phongref's --mistake machinery: the lecture's model written
-// out per pixel in double (docs/shading.md) on phongref's geometry passes (normal, depth, object
+// are shaded here, independently of phongref's --mistake machinery: the model of docs/shading.md written
+// out per pixel in double on phongref's geometry passes (normal, depth, object
 // id), with one held-out bug each. The evaluation without a bug must itself score full marks,
 // which holds it to phongref's render. Also: how a diagnosis is worded (one description per
 // mistake, the share left different) and the absolute test's rule. Not for: the catalogue's
@@ -198,7 +198,7 @@ TEST(DiagnoseOpenSet, HeldOutBugsOnTheExampleAreNotNamed) {
     // 5 bugs x 4 scenes: most bugs show in most of the example's scenes; fewer than 10 failing
     // images would leave the check nearly empty.
     EXPECT_GE(n.failing, 10);
-    // The relative margin alone names some of them (issue 21's finding): without any, this test
+    // The relative margin alone names some of them (docs/grading.md, "Diagnosis"): without any, this test
     // could not tell the absolute test from none.
     EXPECT_GE(n.relative_only, 1);
 }

@@ -1,4 +1,4 @@
-// Hostile glTF files (issue 20, items 6, 7 and 16) and the idempotence of conversion: the GLB
+// Hostile glTF files (docs/convert.md) and the idempotence of conversion: the GLB
 // container checked before tinygltf reads it, the native loader's bounds on every imported
 // scene with the glTF pointer of the culprit, `convert` refusing what it could not read back,
 // indices that tinygltf reads into an int, and a second round trip that changes no bit.
@@ -326,7 +326,7 @@ void expect_identical_render(const std::string& a, const std::string& b) {
 
 // Blender 3.4's own .glb (tests/fuzz/corpus/gltf, made by blender_small_seeds.py): its float
 // normals, renormalised by the loader and stored as float again, moved in the last bit from the
-// first .json to the second (issue 20). The first conversion now makes them fixed points
+// first .json to the second. The first conversion now makes them fixed points
 // (docs/convert.md, "Normals"), so every later file of each format is the same bytes.
 TEST(FaultsGltf, ConversionOfABlenderGlbIsIdempotentFromTheFirstRoundTrip) {
     const std::string dir = test::make_temp_dir("faults-gltf-idempotent");

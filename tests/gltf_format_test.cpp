@@ -1,4 +1,4 @@
-// glTF 2.0 in and out (issue 10): every reference scene round-trips native -> glTF -> native
+// glTF 2.0 in and out (docs/convert.md): every reference scene round-trips native -> glTF -> native
 // to the same model and a bit-identical render; the writer leaves out what a scene does not
 // need; hand-written files check the metallic-roughness mapping against its closed form and each
 // kind of bad input against its one-line error. Files from Blender's own exporter are in

@@ -1,4 +1,4 @@
-// The outliers criterion (issue 21, item 6): a few pixels grossly wrong away from every
+// The outliers criterion (docs/grading.md, "outliers"): a few pixels grossly wrong away from every
 // silhouette fail it with their place in the feedback and on the report page, while correct
 // renders of many scenes, sampled as other correct renderers sample, never do.
 // Not for: the overall share or the diagnosis (grade_test.cpp).

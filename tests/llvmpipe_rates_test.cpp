@@ -1,4 +1,4 @@
-// The goals of issue 21 item 5 that must hold on an independent class (tests/llvmpipe/rates.h):
+// The goals (docs/grading.md) that must hold on an independent class (tests/llvmpipe/rates.h):
 // bugs the grader does not know are never named as a mistake the student did not make, and no
 // correct render lost a point, whichever way it was drawn. On the example assignment and two
 // generated scenes, held-out bugs only, so that it stays short; glsl_rates measures the full

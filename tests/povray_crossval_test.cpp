@@ -13,6 +13,7 @@
 #include "crossval/core.h"
 #include "crossval/povray_adapter.h"
 #include "crossval/povray_runner.h"
+#include "crossval/subprocess.h"
 #include "scene/load_scene.h"
 #include "support.h"
 
@@ -287,6 +288,40 @@ TEST(PovrayRunner, TimeoutKillsPovray) {
     auto r = run_povray("#version 3.7;\ncamera { location <0,0,-3> look_at 0 }\n", "slow", 64, 64, o);
     ASSERT_FALSE(r);
     EXPECT_NE(r.error().message.find("timed out"), std::string::npos) << r.error().message;
+}
+
+// The study's way in (run_povray_file): one file in a folder prepare_povray_dir made, with extra
+// switches after the runner's, timed. A flat background gives every pixel the same known value.
+TEST(PovrayRunner, OneFileWithExtraSwitchesInAPreparedFolder) {
+    auto program = find_povray();
+    if (!program) FAIL() << kSetUp;
+    const std::string dir = test::make_temp_dir("povray-file");
+    auto prepared = prepare_povray_dir(dir);
+    ASSERT_TRUE(prepared) << prepared.error().message;
+    const fs::path conf = fs::path(dir) / "home" / ".povray" / "3.7" / "povray.conf";
+    ASSERT_TRUE(fs::exists(conf));
+    EXPECT_EQ(fs::file_size(conf), 0u) << "the user's own settings stay out";
+    test::write_text(dir + "/flat.pov", "#version 3.7;\nglobal_settings { assumed_gamma 1.0 }\nbackground { rgb <0.25, 0.5, 1> }\n"
+                                        "camera { location <0, 0, -3> look_at 0 }\n");
+    auto seconds = run_povray_file(*program, dir, "flat.pov", "flat.png", 8, 6, {"+A0.1", "+AM2"}, 60);
+    ASSERT_TRUE(seconds) << seconds.error().message;
+    EXPECT_GT(*seconds, 0);
+    auto image = read_rgb_output(dir + "/flat.png", 8, 6, /*linear_png=*/true, "povray");
+    ASSERT_TRUE(image) << image.error().message;
+    // The 16-bit linear PNG holds each value to half a step, 0.5 / 65535; one step allows for
+    // POV-Ray's own rounding.
+    for (int y = 0; y < 6; ++y)
+        for (int x = 0; x < 8; ++x) {
+            EXPECT_NEAR(image->at(x, y, 0), 0.25, 1.0 / 65535) << x << ", " << y;
+            EXPECT_NEAR(image->at(x, y, 1), 0.5, 1.0 / 65535) << x << ", " << y;
+            EXPECT_NEAR(image->at(x, y, 2), 1.0, 1.0 / 65535) << x << ", " << y;
+        }
+    // A parse error: the exit status and the end of POV-Ray's output, which names the error.
+    test::write_text(dir + "/broken.pov", "#version 3.7;\nsphere { <0,0,0> oops }\n");
+    auto broken = run_povray_file(*program, dir, "broken.pov", "broken.png", 8, 6, {}, 60);
+    ASSERT_FALSE(broken);
+    EXPECT_NE(broken.error().message.find("exited with status"), std::string::npos) << broken.error().message;
+    EXPECT_NE(broken.error().message.find("Parse Error"), std::string::npos) << broken.error().message;
 }
 
 }  // namespace

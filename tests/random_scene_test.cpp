@@ -506,7 +506,7 @@ TEST(RandomScene, RuleRefusesALightThatReachesNothingCompared) {
 }
 
 TEST(RandomScene, TheIssuesUncheckableSceneIsRedrawn) {
-    // issue 20: `crossval --random 100 --seed 7` failed scene 8, "nothing to compare". Its draw 0
+    // `crossval --random 100 --seed 7` failed scene 8 (docs/crossval-report.md), "nothing to compare". Its draw 0
     // is that scene; the rule refuses it, so random_scene_json emits another draw.
     const std::string first = random_scene_draw(7, 8, 0, mesh_options());
     const auto c = checkability(load_text(first));

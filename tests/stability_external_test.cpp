@@ -110,7 +110,7 @@ int ring_for(const Scene& s) { return silhouette_pixels(s, ref_scene(s)); }
 TEST(StabilityExternal, PovrayRendersEveryStiffCase) {
     ASSERT_TRUE(find_povray()) << "POV-Ray 3.7 is needed: run the README's set-up";
     const std::vector<std::string> names = stiff_names();
-    ASSERT_GE(names.size(), 24u);  // the 24 cases of issue 12: fewer means some were lost
+    ASSERT_GE(names.size(), 24u);  // the 24 cases of docs/stability.md: fewer means some were lost
     std::vector<PovrayBatchItem> items;
     std::vector<RefImage> refs;
     std::vector<Scene> scenes;

@@ -1,4 +1,4 @@
-// The stiff and extreme cases of reference_scenes/stiff/ (issue 12), each rendered by the
+// The stiff and extreme cases of reference_scenes/stiff/ (docs/stability.md), each rendered by the
 // rasteriser and by the analytic mode and held to an evaluation of the same pixels in long
 // double written here from docs/shading.md: its own camera rays, ray-sphere, ray-plane and
 // ray-triangle intersections and the model's formula. Nothing of phongref's camera, intersection
@@ -108,7 +108,7 @@ INSTANTIATE_TEST_SUITE_P(Stiff, StiffCase, testing::ValuesIn(kCases), [](const t
 
 // ---- Closed forms of single cases --------------------------------------------------------------
 
-// Issue 12's known problem: at |eye - centre| = 4e4 the textbook discriminant b^2 - c cancelled
+// known_far_narrow_blinn5000 (docs/stability.md): at |eye - centre| = 4e4 the textbook discriminant b^2 - c cancelled
 // 1.6e9 against 1.6e9 - 0.6 and the analytic mode was off by 7.3e-5 at (row 74, column 46) and by
 // 1.1e-3 at its worst pixel (row 73, column 47), measured with that formula in double against this
 // file's long double (docs/stability.md). With the discriminant r^2 - |f - (f.d) d|^2 what is left

@@ -126,8 +126,8 @@ TEST(Study, ReferenceAgreesWithLongDouble) {
 
 // The rasteriser's tessellation knob: a UV sphere's chord error (sagitta r h^2 / 8) and its
 // interpolated normals' error both fall as h^2, h = 2 pi / segments, so the covered rmse should
-// fall as segments^-2 (issue 12 measured 2.4e-3, 6.1e-4, 1.5e-4, 4.0e-5, 1.5e-5 at 64..1024).
-// +-0.3 is the issue's tolerance: wide enough for the pre-asymptotic bend at 64 and the
+// fall as segments^-2 (measured 2.4e-3, 6.1e-4, 1.5e-4, 4.0e-5, 1.5e-5 at 64..1024).
+// +-0.3 is the tolerance docs/study.md states: wide enough for the pre-asymptotic bend at 64 and the
 // rasteriser's float floor starting to show at 1024 (the issue's own last step is -1.4), narrow
 // enough to tell -2 from the -1 of flat shading (face normals: error h) and from -3.
 TEST(Study, RasteriserRmseFallsAsSegmentsToTheMinus2) {
@@ -279,7 +279,7 @@ TEST(StudyCli, StudySectionJoinsTheBatchReportInEitherOrder) {
     const auto e = test::run(test::cli_path() + " crossval " + scene + " --with povray --quiet --out " + dir + " 2>&1");
     EXPECT_EQ(e.exit_code, 4) << e.output;
     EXPECT_NE(e.output.find("study.json: repeats: expected a number, not a string; index.html not written"), std::string::npos)
-        << e.output;  // the field named (issue 20)
+        << e.output;  // the field named
     // crossval's table is printed first (--quiet leaves out only the progress); the error is one line.
     const size_t at = e.output.find("phongref: ");
     ASSERT_NE(at, std::string::npos) << e.output;

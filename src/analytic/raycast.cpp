@@ -39,7 +39,7 @@ struct Hit {
 // as r^2 - |f - (f.d) d|^2, f = o - c: the squared distance from the centre to the ray's closest
 // point, subtracted from r^2. The textbook b^2 - c subtracts two numbers of size |f|^2 and
 // loses about log2(|f|^2 / r^2) bits (at |f| = 4e4, r = 1: 1.6e9, so 2e-7 of the discriminant
-// and a normal off by as much; issue 12's known case). The roots are then q = -(b + sign(b)
+// and a normal off by as much: docs/stability.md's known_far_narrow_blinn5000). The roots are then q = -(b + sign(b)
 // sqrt(disc)) and c / q, which avoids the cancellation of -b + sqrt(disc) at grazing hits.
 // After E. Haines, J. Guenther, T. Akenine-Moller, "Precision Improvements for Ray/Sphere
 // Intersection", Ray Tracing Gems (2019), chapter 7.

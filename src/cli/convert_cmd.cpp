@@ -66,7 +66,7 @@ int report_warnings(const std::vector<std::string>& warnings) {
     return kOk;
 }
 
-// convert never writes a scene phongref would refuse to read (issue 20): a target phongref
+// convert never writes a scene phongref would refuse to read: a target phongref
 // reads is first written into a private folder (the native JSON: kept in memory, since its mesh
 // files are named relative to OUT's folder) and loaded from there as the command's own options
 // would load it; only then is it written for real, so a refusal leaves nothing behind

@@ -20,7 +20,7 @@ int export_povray_file(const ExportCommand& cmd, const Scene& scene) {
     PovrayOptions options;
     options.analytic = cmd.analytic;
     // One pass over the scene, streamed to the files: exporting first in memory to find the
-    // scene's errors held the whole SDL twice (issue 13). An error of the export itself names
+    // scene's errors held the whole SDL twice. An error of the export itself names
     // the exporter ("povray export: ..."); anything else is the file system's.
     auto exported = write_povray_files(scene, cmd.output, options);
     if (!exported) {

@@ -156,7 +156,7 @@ int run_render(const RenderCommand& cmd, const Scene& scene) {
     }
     {
         // The colour image and every pass, or none of them: a failing pass must not leave the
-        // image (and the passes before it) looking like a finished render (issue 13).
+        // image (and the passes before it) looking like a finished render.
         OutputBatch batch;
         auto written = write_image(cmd.output, result.color);
         if (!written) {

@@ -1,4 +1,4 @@
-// `phongref study`: the work-precision study of issue 12 (docs/study.md). Parses, checks the
+// `phongref study`: the work-precision study (docs/study.md). Parses, checks the
 // whole run before anything renders (scenes, references, memory), calls src/study, reports.
 #include <chrono>
 #include <cmath>

@@ -2,7 +2,7 @@
 // on PATH, writes one driver script that renders a whole list of (scene script, pass, output)
 // jobs in ONE Blender process (start-up is ~2 s, a small render ~0.1 s), with a time limit and
 // a log of Blender's output that failures quote.
-// Not for: writing scene scripts (exporters/blender/) or comparing images (blender_crossval.h).
+// Not for: writing scene scripts (exporters/blender/) or comparing images (crossval/core.h).
 #pragma once
 #include <functional>
 #include <string>

@@ -81,7 +81,7 @@ Error keep_for_inspection(WorkDir& w, const std::string& label, const Error& e);
 
 // A runner's error message: its first line is the one-line error (the renderer, the cause, where
 // the log is), for the terminal; the lines after it, if any, are the end of the renderer's log,
-// for the report (crossval.json's "error_log") and never for the terminal (issue 13, item 7).
+// for the report (crossval.json's "error_log") and never for the terminal.
 struct RunnerError {
     std::string line;
     std::string log_tail;

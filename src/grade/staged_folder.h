@@ -1,6 +1,6 @@
 // A run's outputs that appear together or not at all, also under SIGINT, SIGTERM and SIGHUP:
 // `grade` writes images/, students/, index.html, gradebook.csv and grades.json into a hidden
-// staging folder and moves them into --out only when all are written (issue 20, items 10, 18).
+// staging folder and moves them into --out only when all are written (docs/grading.md).
 // Not for: a single file or a few files (OutputBatch in scene/text_file.h).
 #pragma once
 #include <signal.h>

@@ -162,7 +162,7 @@ bool write_pfm(const fs::path& path, const Image& image, std::string& cause) {
 // libpng's own error and warning handlers print to stderr (a second line beside the command's
 // one), and its default fwrite-based writer turns ENOSPC into a bare "Write Error": these
 // capture the message instead, write and flush with their errors checked, and keep errno's cause
-// so the one-line error says why (issue 13, item 7).
+// so the one-line error says why.
 // libpng's error callbacks must not throw (they run inside libpng's C frames and end in longjmp),
 // so its message is copied into a fixed buffer rather than a std::string.
 constexpr size_t kPngMessageBytes = 256;

@@ -41,7 +41,7 @@ template <class T> constexpr Vec3T<T> reflect(Vec3T<T> w, Vec3T<T> n) { return T
 template <class T> Vec3T<T> half_vector(Vec3T<T> l, Vec3T<T> v) { return normalize(l + v); }
 
 // Linear-light RGB. Same layout as Vec3 but a distinct type, so a colour is never
-// passed where a direction is expected. Products are per channel (the lecture's ⊗).
+// passed where a direction is expected. Products are per channel (docs/shading.md's ⊗).
 template <class T>
 struct RgbT {
     T r{}, g{}, b{};

@@ -90,7 +90,7 @@ struct PlaneVertex {
 // exact for (setup.h). The guard band keeps projected vertices within 2^27, but a vertex the
 // clipper interpolates in float from coordinates near 1e12 can land far outside the band (its
 // rounding is ~1e12 * 2^-24 in clip units, divided by a small w), and converting a double
-// beyond int32's range to int32 is undefined behaviour (UBSan saw INT_MIN, issue 13). Such a
+// beyond int32's range to int32 is undefined behaviour (UBSan saw INT_MIN). Such a
 // vertex is clamped to the limit: it stays at least 2^19 samples outside the image, so only the
 // slope of a triangle that float clipping had already misplaced changes, and a NaN (which no
 // loaded scene produces) becomes the limit too instead of an undefined conversion.

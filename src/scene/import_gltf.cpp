@@ -122,7 +122,7 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
 // length a multiple of 4; the first chunk JSON, an optional second one BIN, and chunks of other
 // types after them skipped (4.4.3.1: "Client implementations MUST ignore chunks with unknown
 // types"). tinygltf 2.7 checks a BIN chunk's length without its 8-byte header, so a length 8
-// bytes too long read 8 bytes past the file (issue 20): every length is checked here against
+// bytes too long read 8 bytes past the file: every length is checked here against
 // the bytes actually read.
 constexpr uint32_t kGlbJson = 0x4E4F534Au, kGlbBin = 0x004E4942u;  // "JSON", "BIN\0" little-endian
 
@@ -360,7 +360,7 @@ std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index) {
 
 // The native loader's bound on every number it reads (docs/scene-format.md, "Limits"), on a
 // node's own numbers: the culprit is named here, where its pointer is known (nested scales of
-// 1e200 made a camera eye of (inf, inf, nan), issue 20). What they make together is bounded after
+// 1e200 made a camera eye of (inf, inf, nan)). What they make together is bounded after
 // import (check_imported_scene: world positions within 1e12).
 void check_numbers(const std::vector<double>& values, const std::string& place, const std::string& name) {
     for (size_t i = 0; i < values.size(); ++i)
@@ -419,7 +419,7 @@ bool survives_round_trips(Vec3d g) { return float32_rounded(loaded_direction(g))
 // A near-unit normal n as the float32 vector closest to it that survives round trips
 // (docs/convert.md, "Normals"): float32(n) itself for about 99.2% of unit vectors, else one of
 // its 26 neighbours one float32 step away per component (every one of 10^6 random directions
-// had one). A Blender normal otherwise came back from .json -> .glb -> .json one bit off (issue 20).
+// had one). A Blender normal otherwise came back from .json -> .glb -> .json one bit off.
 Vec3d stable_normal(Vec3d n) {
     const Vec3d g = float32_rounded(n);
     if (survives_round_trips(g)) return g;

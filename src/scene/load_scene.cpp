@@ -80,7 +80,7 @@ size_t edit_distance(const std::string& a, const std::string& b) {
 
 // Names longer than this are not compared letter by letter: the edit distance costs
 // length x length, and no typo of a name this long is worth a quadratic search (a 100k-character
-// unknown name took 18.7 s, issue 13).
+// unknown name took 18.7 s).
 constexpr size_t kMaxComparedName = 64;
 // At most this many candidates are listed when none is close: one readable line, not every one
 // of 20k material names, yet every key of the schema's largest object (a spot light's 11).
@@ -903,7 +903,7 @@ std::string parse_cause(const std::string& what) {
 // so 10^6 levels of nesting are fine): a key is inserted into its object's map at once, and an
 // insertion that finds the key already there is the repeat. Linear in the document; the parser
 // callback used before re-ran nlohmann's end_object bookkeeping per sibling and was quadratic
-// (issue 13: 80k materials took 55 s).
+// (80k materials took 55 s).
 //
 // The members of the top-level "materials" object are not kept in the tree: each is built on its
 // own, handed to `on_material` as soon as it is complete, and freed. nlohmann's tree costs ~3 us

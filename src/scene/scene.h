@@ -45,7 +45,7 @@ struct Attenuation {
     friend bool operator==(const Attenuation&, const Attenuation&) = default;
 };
 
-// Each light carries the lecture's 3x3 matrix L_i as three RGB rows La, Ld, Ls.
+// Each light carries its 3x3 colour matrix L_i (docs/shading.md) as three RGB rows La, Ld, Ls.
 struct LightColours {
     Rgbd La{0, 0, 0}, Ld{1, 1, 1}, Ls{1, 1, 1};
     friend bool operator==(const LightColours&, const LightColours&) = default;

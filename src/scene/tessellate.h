@@ -39,7 +39,7 @@ size_t triangle_count(const std::vector<WorldMesh>& meshes);
 
 // The most triangles a scene may tessellate to (docs/cli.md, "Limits"): 2^25, one sphere at the
 // loader's largest tessellation (2 * 4096 * 4095 = 33,546,240) and no more. Measured at one such
-// sphere (issue 13; 2 shared cores): `info` peaks at 1.6 GB, `render` at 3.0 GB, `export --to
+// sphere (2 shared cores): `info` peaks at 1.6 GB, `render` at 3.0 GB, `export --to
 // blender` at 4.5 GB, so every command's memory stays below 8 GiB; eight such spheres in a 1.2 KB
 // scene asked for 268M triangles and ended in std::bad_alloc.
 inline constexpr int64_t kMaxSceneTriangles = int64_t(1) << 25;

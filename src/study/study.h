@@ -1,4 +1,4 @@
-// The work-precision study (issue 12, docs/study.md): for each scene and renderer, sweep that
+// The work-precision study (docs/study.md): for each scene and renderer, sweep that
 // renderer's cost knob, measure the error against the analytic reference integrated over the
 // pixel with the image's own filter, and the time; fit each knob's convergence order.
 // Plain structs and free functions; running the external renderers is in study_run.h, the

@@ -3,7 +3,7 @@
 // and the Blender export (physical and exact), all in memory. Input as for scene_json: the scene
 // text, optionally followed by kPartMarker and mesh.obj, then another marker and mesh.mtl. A
 // refusal at any stage is a normal outcome; a crash, leak, sanitizer report, or an export of a
-// scene the loader accepted that yields a non-finite number, is a finding (issue 13 found the
+// scene the loader accepted that yields a non-finite number, is a finding (one found the
 // exports writing inf for transforms the loader let through).
 #include <cmath>
 #include <cstddef>

@@ -148,7 +148,7 @@ void check_scene(const Scene& s, const char* loader) {
                                std::to_string(s.materials.size()) + " materials");
         for (double v : o.transform.m)
             if (!std::isfinite(v)) broken(loader, who + ": a transform that is not finite");
-        // The native loader's bound on where an object ends up (issue 20: nested glTF scales).
+        // The native loader's bound on where an object ends up (nested glTF scales overflowed).
         if (!(world_reach(o) <= kMaxSceneMagnitude)) broken(loader, who + ": reaches beyond 1e12 in world space");
         if (const auto* sphere = std::get_if<Sphere>(&o.shape)) {
             // Beyond these the tessellation (done when rendering) would not fit in memory.
