@@ -28,7 +28,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string cli() { return "'" + test::cli_path() + "'"; }
 std::string reference(const std::string& name) { return test::source_dir() + "/reference_scenes/" + name; }
 
 // A copy of a reference scene under another name (the name is what the wrappers look for); its
@@ -79,7 +78,7 @@ TEST(BatchRun, PageOpensInChromiumWithEverySceneAndNoBrokenImage) {
     const std::string bad = dir + "/broken.json";
     test::write_text(bad, "{\"camera\": [1, 2");
     const std::string out = dir + "/run";
-    const auto r = test::run(cli() + " crossval " + reference("two_lights.json") + " " + reference("lambert_sphere.json") + " " + bad +
+    const auto r = test::run(test::quoted_cli() + " crossval " + reference("two_lights.json") + " " + reference("lambert_sphere.json") + " " + bad +
                              " --with povray,blender --out " + out);
     // The scene that does not load is a failed scene of the run, not the end of it.
     EXPECT_EQ(r.exit_code, 4) << r.output;
@@ -148,7 +147,7 @@ TEST(BatchRun, ShardsMergeIntoTheUnshardedRun) {
     const std::string dir = test::make_temp_dir("batch-shards");
     const std::string scenes = reference("lambert_sphere.json") + " " + reference("two_lights.json") + " " +
                                reference("spot_light.json") + " " + reference("phong_vs_blinn.json") + " " + reference("obj_mesh.json");
-    const std::string common = cli() + " crossval " + scenes + " --with povray --quiet";
+    const std::string common = test::quoted_cli() + " crossval " + scenes + " --with povray --quiet";
     ASSERT_EQ(test::run(common + " --out " + dir + "/full").exit_code, 0);
     for (const char* s : {"1/3", "2/3", "3/3"}) {
         const std::string out = dir + "/shard" + std::string(1, s[0]);
@@ -160,7 +159,7 @@ TEST(BatchRun, ShardsMergeIntoTheUnshardedRun) {
     ASSERT_EQ(first["reports"].size(), 2u);
     EXPECT_EQ(first["reports"][0]["index"], 0);
     EXPECT_EQ(first["reports"][1]["index"], 3);
-    const auto m = test::run(cli() + " crossval merge " + dir + "/shard3 " + dir + "/shard1 " + dir + "/shard2 --out " + dir + "/merged");
+    const auto m = test::run(test::quoted_cli() + " crossval merge " + dir + "/shard3 " + dir + "/shard1 " + dir + "/shard2 --out " + dir + "/merged");
     ASSERT_EQ(m.exit_code, 0) << m.output;
     EXPECT_EQ(without_times(run_doc(dir + "/merged")).dump(2), without_times(run_doc(dir + "/full")).dump(2));
     EXPECT_EQ(page_without_times(test::read_text(dir + "/merged/index.html")), page_without_times(test::read_text(dir + "/full/index.html")));
@@ -171,7 +170,7 @@ TEST(BatchRun, ShardsMergeIntoTheUnshardedRun) {
     // Refused, in one line saying what differs: a missing shard, a shard twice, other options,
     // another scene set.
     auto refused = [&](const std::string& args, const std::string& says) {
-        const auto r = test::run(cli() + " crossval merge " + args + " --out " + dir + "/refused");
+        const auto r = test::run(test::quoted_cli() + " crossval merge " + args + " --out " + dir + "/refused");
         EXPECT_EQ(r.exit_code, 3) << args << "\n" << r.output;
         EXPECT_NE(r.output.find(says), std::string::npos) << args << "\n" << r.output;
         EXPECT_FALSE(fs::exists(dir + "/refused/crossval.json")) << args;
@@ -180,7 +179,7 @@ TEST(BatchRun, ShardsMergeIntoTheUnshardedRun) {
     refused(dir + "/shard1 " + dir + "/shard1 " + dir + "/shard2 " + dir + "/shard3", "the same shard 1/3");
     ASSERT_EQ(test::run(common + " --timeout 60 --shard 3/3 --out " + dir + "/other_options").exit_code, 0);
     refused(dir + "/shard1 " + dir + "/shard2 " + dir + "/other_options", "differ in their options");
-    ASSERT_EQ(test::run(cli() + " crossval " + reference("lambert_sphere.json") + " --with povray --quiet --shard 1/3 --out " + dir + "/other_scenes").exit_code, 0);
+    ASSERT_EQ(test::run(test::quoted_cli() + " crossval " + reference("lambert_sphere.json") + " --with povray --quiet --shard 1/3 --out " + dir + "/other_scenes").exit_code, 0);
     refused(dir + "/other_scenes " + dir + "/shard2 " + dir + "/shard3", "differ in their scene sets");
 }
 
@@ -198,7 +197,7 @@ TEST(BatchRun, PovrayFaultsFailTheirSceneAndTheRestRuns) {
     const std::string out = dir + "/run";
     // A normal scene takes POV-Ray ~1-3 s here; 20 s leaves room for a loaded machine and stops
     // the hang long before it ends by itself.
-    const auto r = test::run(with_path(wrappers) + cli() + " crossval " + good + " " + hang + " " + crash +
+    const auto r = test::run(with_path(wrappers) + test::quoted_cli() + " crossval " + good + " " + hang + " " + crash +
                              " --with povray --timeout 20 --out " + out);
     EXPECT_EQ(r.exit_code, 4) << r.output;
     const json doc = run_doc(out);
@@ -216,7 +215,7 @@ TEST(BatchRun, PovrayFaultsFailTheirSceneAndTheRestRuns) {
 
     // Missing from PATH: every scene fails saying so; the run still writes its table and page.
     const std::string empty = test::make_temp_dir("empty-path");
-    const auto missing = test::run("PATH='" + empty + "' " + cli() + " crossval " + good + " --with povray --out " + dir + "/missing");
+    const auto missing = test::run("PATH='" + empty + "' " + test::quoted_cli() + " crossval " + good + " --with povray --out " + dir + "/missing");
     EXPECT_EQ(missing.exit_code, 4) << missing.output;
     EXPECT_NE(missing.output.find("not found on PATH"), std::string::npos) << missing.output;
     EXPECT_NE(test::read_text(dir + "/missing/index.html").find("not found on PATH"), std::string::npos);
@@ -237,7 +236,7 @@ TEST(BatchRun, BlenderFaultsFailTheirSceneAndTheRestRuns) {
         "    if 'crashme' in script: import os; os.kill(os.getpid(), 9)/\" \"$last\"");
     const std::string out = dir + "/run";
     // Blender's start-up is ~2-6 s and a scene's jobs ~1 s here; 30 s tells a hang apart.
-    const auto r = test::run(with_path(wrappers) + cli() + " crossval " + reference("two_lights.json") + " " + hang + " " + crash + " " +
+    const auto r = test::run(with_path(wrappers) + test::quoted_cli() + " crossval " + reference("two_lights.json") + " " + hang + " " + crash + " " +
                              reference("lambert_sphere.json") + " --with blender --timeout 30 --out " + out);
     EXPECT_EQ(r.exit_code, 4) << r.output;
     const json doc = run_doc(out);
@@ -271,7 +270,7 @@ TEST(BatchRun, UnwritableOutputFolderFailsThatScene) {
         } else {
             GTEST_SKIP() << "a full folder needs a small tmpfs, which only root can mount";
         }
-        const auto r = test::run(cli() + " crossval " + reference("lambert_sphere.json") + " " + reference("two_lights.json") +
+        const auto r = test::run(test::quoted_cli() + " crossval " + reference("lambert_sphere.json") + " " + reference("two_lights.json") +
                                  " --with povray --out " + out);
         const json doc = run_doc(out);
         if (mounted) umount(victim.c_str());
@@ -296,7 +295,7 @@ TEST(BatchRun, CtrlCStopsTheRunAndStillWritesTheReport) {
     const pid_t pid = fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
-        const std::string cmd = with_path(wrappers) + "exec " + cli() + " crossval " + reference("lambert_sphere.json") + " " + hang +
+        const std::string cmd = with_path(wrappers) + "exec " + test::quoted_cli() + " crossval " + reference("lambert_sphere.json") + " " + hang +
                                 " --with povray --timeout 600 --out " + out + " > '" + log + "' 2>&1";
         execl("/bin/sh", "sh", "-c", cmd.c_str(), (char*)nullptr);
         _exit(127);

@@ -1,4 +1,4 @@
-// `phongref compare` (issue 11) against closed forms: images written here with known differences
+// `phongref compare` (docs/cli.md) against closed forms: images written here with known differences
 // give known RMSE, largest difference, place and shares, and idiff's verdict rules give known
 // exit codes (0 pass, 1 warning, 2 failure; 3 unreadable or mismatched input).
 #include <gtest/gtest.h>
@@ -12,7 +12,6 @@
 namespace phongref {
 namespace {
 
-std::string cli() { return "'" + test::cli_path() + "'"; }
 
 // IEC 61966-2-1, written here rather than taken from phongref: the value an 8-bit sRGB code means.
 double srgb_to_linear(double code) {
@@ -40,7 +39,7 @@ Pair write_pair() {
 
 TEST(CompareCli, FiguresAreTheClosedFormOnes) {
     const Pair p = write_pair();
-    const auto r = test::run(cli() + " compare " + p.a + " " + p.b + " --json --fail 0.05 --warn 0.001");
+    const auto r = test::run(test::quoted_cli() + " compare " + p.a + " " + p.b + " --json --fail 0.05 --warn 0.001");
     ASSERT_EQ(r.exit_code, 2) << r.output;  // one pixel over the fail threshold: 0.1% > the default 0%
     const auto j = nlohmann::json::parse(r.output);
     // Differences as stored in float: 0.5f + 0.002f - 0.5f and 0.5f + 0.1f - 0.5f.
@@ -57,7 +56,7 @@ TEST(CompareCli, FiguresAreTheClosedFormOnes) {
 
 TEST(CompareCli, VerdictsFollowIdiffsRules) {
     const Pair p = write_pair();
-    auto code = [&](const std::string& args) { return test::run(cli() + " compare " + p.a + " " + p.b + " " + args).exit_code; };
+    auto code = [&](const std::string& args) { return test::run(test::quoted_cli() + " compare " + p.a + " " + p.b + " " + args).exit_code; };
     EXPECT_EQ(code(""), 2);                                                  // defaults: any pixel over 1e-6 fails
     EXPECT_EQ(code("--fail 0.2 --warn 0.2"), 0);                             // nothing over 0.2
     EXPECT_EQ(code("--fail 0.2 --warn 0.05"), 1);                            // one pixel over the warning threshold
@@ -65,7 +64,7 @@ TEST(CompareCli, VerdictsFollowIdiffsRules) {
     EXPECT_EQ(code("--fail 0.001 --failpercent 10 --warn 0.2"), 2);          // ... but more than 10%
     EXPECT_EQ(code("--fail 0.2 --warn 0.2 --hardfail 0.05"), 2);             // one pixel beyond the hard limit
     EXPECT_EQ(code("--fail 0.2 --warn 0.2 --hardwarn 0.05"), 1);
-    EXPECT_EQ(test::run(cli() + " compare " + p.a + " " + p.a).exit_code, 0);  // an image against itself
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + p.a + " " + p.a).exit_code, 0);  // an image against itself
 }
 
 TEST(CompareCli, PngIsSrgbUnlessLinearAndBadInputIsExit3) {
@@ -78,19 +77,19 @@ TEST(CompareCli, PngIsSrgbUnlessLinearAndBadInputIsExit3) {
     Image srgb_meaning(16, 16, 3, float(srgb_to_linear(128))), raw_meaning(16, 16, 3, 128.0f / 255.0f);
     ASSERT_TRUE(write_image(dir + "/srgb.exr", srgb_meaning));
     ASSERT_TRUE(write_image(dir + "/raw.exr", raw_meaning));
-    EXPECT_EQ(test::run(cli() + " compare " + dir + "/srgb.exr " + dir + "/p.png --fail 1e-6").exit_code, 0);
-    EXPECT_EQ(test::run(cli() + " compare " + dir + "/raw.exr " + dir + "/p.png --linear --fail 1e-6").exit_code, 0);
-    EXPECT_EQ(test::run(cli() + " compare " + dir + "/raw.exr " + dir + "/p.png --fail 1e-6").exit_code, 2);
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + dir + "/srgb.exr " + dir + "/p.png --fail 1e-6").exit_code, 0);
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + dir + "/raw.exr " + dir + "/p.png --linear --fail 1e-6").exit_code, 0);
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + dir + "/raw.exr " + dir + "/p.png --fail 1e-6").exit_code, 2);
     // Sizes differ, a file is missing: one line, exit 3.
     ASSERT_TRUE(write_image(dir + "/small.exr", Image(8, 8, 3, 0.5f)));
-    const auto size = test::run(cli() + " compare " + dir + "/srgb.exr " + dir + "/small.exr");
+    const auto size = test::run(test::quoted_cli() + " compare " + dir + "/srgb.exr " + dir + "/small.exr");
     EXPECT_EQ(size.exit_code, 3) << size.output;
     EXPECT_NE(size.output.find("16x16"), std::string::npos) << size.output;
-    EXPECT_EQ(test::run(cli() + " compare " + dir + "/nothere.exr " + dir + "/small.exr").exit_code, 3);
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + dir + "/nothere.exr " + dir + "/small.exr").exit_code, 3);
     // A scene as the reference is rendered; --diff writes the heat map.
     const std::string scene = test::source_dir() + "/reference_scenes/two_lights.json";
-    ASSERT_EQ(test::run(cli() + " render " + scene + " -o " + dir + "/r.exr").exit_code, 0);
-    EXPECT_EQ(test::run(cli() + " compare " + scene + " " + dir + "/r.exr --diff " + dir + "/d.png").exit_code, 0);
+    ASSERT_EQ(test::run(test::quoted_cli() + " render " + scene + " -o " + dir + "/r.exr").exit_code, 0);
+    EXPECT_EQ(test::run(test::quoted_cli() + " compare " + scene + " " + dir + "/r.exr --diff " + dir + "/d.png").exit_code, 0);
     auto heat = read_image(dir + "/d.png");
     ASSERT_TRUE(heat);
     EXPECT_EQ(heat->width(), 256);
@@ -103,17 +102,17 @@ TEST(CompareCli, PngIsSrgbUnlessLinearAndBadInputIsExit3) {
 TEST(CompareCli, SceneReferenceRunsFalloffAndHighlightChecks) {
     const std::string dir = test::make_temp_dir("compare-scene");
     const std::string scene = test::source_dir() + "/examples/assignment/scenes/sphere.json";
-    ASSERT_EQ(test::run(cli() + " render '" + scene + "' --output " + dir + "/ok.png").exit_code, 0);
-    ASSERT_EQ(test::run(cli() + " render '" + scene + "' --output " + dir + "/wide.png --mistake shininess-scaled --shininess-factor 0.5").exit_code, 0);
+    ASSERT_EQ(test::run(test::quoted_cli() + " render '" + scene + "' --output " + dir + "/ok.png").exit_code, 0);
+    ASSERT_EQ(test::run(test::quoted_cli() + " render '" + scene + "' --output " + dir + "/wide.png --mistake shininess-scaled --shininess-factor 0.5").exit_code, 0);
     // 8-bit sRGB steps are at most 0.5/255 of the encoded value, < 0.01 in linear light; 0.01
     // leaves room for them and nothing else.
     const std::string t = " --fail 0.01 --warn 0.01 --json";
-    const auto ok = test::run(cli() + " compare '" + scene + "' " + dir + "/ok.png" + t);
+    const auto ok = test::run(test::quoted_cli() + " compare '" + scene + "' " + dir + "/ok.png" + t);
     ASSERT_EQ(ok.exit_code, 0) << ok.output;
     const auto j = nlohmann::json::parse(ok.output);
     ASSERT_EQ(j["checks"].size(), 3u) << ok.output;
     for (const auto& c : j["checks"]) EXPECT_EQ(c["status"], "pass") << c.dump();
-    const auto wide = test::run(cli() + " compare '" + scene + "' " + dir + "/wide.png --fail 1 --warn 1 --json");
+    const auto wide = test::run(test::quoted_cli() + " compare '" + scene + "' " + dir + "/wide.png --fail 1 --warn 1 --json");
     EXPECT_EQ(wide.exit_code, 2) << wide.output;
     const auto w = nlohmann::json::parse(wide.output);
     bool width_failed = false;

@@ -1,5 +1,5 @@
-// Issue 20, the command line's side: every numeric option of every command refuses NaN, the
-// infinities and values out of its range (item 15); no command writes over one of its inputs
+// Hostile input, the command line's side: every numeric option of every command refuses NaN, the
+// infinities and values out of its range; no command writes over one of its inputs
 // (item 5); image reads take regular files only, bounded (item 8). Each refusal is one line on
 // stderr and an exit code, with nothing written.
 // Not for: the loaders' own refusals (faults_load_test.cpp) or output faults (faults_output_test.cpp).
@@ -25,7 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
 
 // A run of phongref with its stderr apart; `timeout 60` turns a hang into exit 124, so a
 // regression fails the test instead of stopping the suite (every run here takes well under 1 s).
@@ -37,8 +36,8 @@ CliRun phongref(const std::string& args) {
     const std::string err_file = test::make_temp_dir("faults_cli_err") + "/stderr";
     // GLIBC_TUNABLES set: phongref does not re-run itself for huge pages (src/cli/main.cpp), which
     // halves the processes of the ~300 runs here and changes nothing they check.
-    const auto r = test::run("{ GLIBC_TUNABLES=glibc.malloc.hugetlb=0 timeout 60 " + q(test::cli_path()) + " " + args + " 2>" +
-                             q(err_file) + "; }");
+    const auto r = test::run("{ GLIBC_TUNABLES=glibc.malloc.hugetlb=0 timeout 60 " + test::quoted(test::cli_path()) + " " + args + " 2>" +
+                             test::quoted(err_file) + "; }");
     return {r.exit_code, r.output, test::read_text(err_file)};
 }
 
@@ -68,12 +67,12 @@ struct NumericOption {
 const std::vector<std::string> kAlwaysBad = {"nan", "-nan", "inf", "-Infinity", "-1", "1e300", "1e999", "x"};
 
 std::vector<NumericOption> numeric_options(const std::string& dir) {
-    const std::string missing = q(dir + "/missing.json");
-    const std::string render = missing + " -o " + q(dir + "/o.png");
-    const std::string compare = q(dir + "/missing-a.png") + " " + q(dir + "/missing-b.png");
+    const std::string missing = test::quoted(dir + "/missing.json");
+    const std::string render = missing + " -o " + test::quoted(dir + "/o.png");
+    const std::string compare = test::quoted(dir + "/missing-a.png") + " " + test::quoted(dir + "/missing-b.png");
     const std::string crossval = missing + " --with povray";
-    const std::string grade = q(dir + "/missing.toml") + " " + q(dir) + " --out " + q(dir + "/grade");
-    const std::string study = missing + " --out " + q(dir + "/study");
+    const std::string grade = test::quoted(dir + "/missing.toml") + " " + test::quoted(dir) + " --out " + test::quoted(dir + "/grade");
+    const std::string study = missing + " --out " + test::quoted(dir + "/study");
     return {
         {"render", "--aa", render, "4", {"0", "17", "1.5"}},
         {"render", "--threads", render, "2", {"257"}},
@@ -174,7 +173,7 @@ TEST(FaultsCli, EveryNumericOptionRefusesNanInfinitiesAndOutOfRangeValues) {
         if (!kNumbersAsText.count(o.command + " " + o.option)) bad.insert(bad.end(), kAlwaysBad.begin(), kAlwaysBad.end());
         for (const std::string& v : bad) {
             // --option=value: "-1" after a space would be read as an option name.
-            const std::string args = o.command + " " + o.base + " " + o.option + "=" + q(v);
+            const std::string args = o.command + " " + o.base + " " + o.option + "=" + test::quoted(v);
             const CliRun r = phongref(args);
             expect_one_line(r, 2, args);
             EXPECT_NE(r.err.find(o.option), std::string::npos) << args << ": the line must name the option\n" << r.err;
@@ -222,12 +221,12 @@ std::string scene_text() {
 
 TEST(FaultsCli, NoCommandWritesOverOneOfItsInputs) {
     const std::string dir = test::make_temp_dir("faults_cli_self");
-    const std::string d = q(dir);
+    const std::string d = test::quoted(dir);
     test::write_text(dir + "/s.json", scene_text());
     test::write_text(dir + "/s.scene.json", scene_text());  // the sidecar `convert s.json s.obj` would write
     // Two images to compare, made by phongref itself.
-    ASSERT_EQ(phongref("render " + q(dir + "/s.json") + " -q -o " + q(dir + "/a.png")).exit_code, 0);
-    ASSERT_EQ(phongref("render " + q(dir + "/s.json") + " -q --aa 2 -o " + q(dir + "/b.png")).exit_code, 0);
+    ASSERT_EQ(phongref("render " + test::quoted(dir + "/s.json") + " -q -o " + test::quoted(dir + "/a.png")).exit_code, 0);
+    ASSERT_EQ(phongref("render " + test::quoted(dir + "/s.json") + " -q --aa 2 -o " + test::quoted(dir + "/b.png")).exit_code, 0);
     // Another name of a.png and of s.json in each way a name can reach a file.
     fs::create_hard_link(dir + "/a.png", dir + "/hard.png");
     fs::create_symlink(dir + "/a.png", dir + "/soft.png");
@@ -248,29 +247,29 @@ TEST(FaultsCli, NoCommandWritesOverOneOfItsInputs) {
     fs::create_directories(dir + "/class/ada");
     fs::create_directories(dir + "/grades");
     fs::create_hard_link(dir + "/assignment/assignment.toml", dir + "/grades/grades.json");
-    const std::string a = q(dir + "/a.png"), b = q(dir + "/b.png"), s = q(dir + "/s.json");
+    const std::string a = test::quoted(dir + "/a.png"), b = test::quoted(dir + "/b.png"), s = test::quoted(dir + "/s.json");
     const std::vector<std::string> cases = {
         "compare " + a + " " + b + " --diff " + a,
-        "compare " + a + " " + b + " --diff " + q(dir + "/./a.png"),
-        "compare " + a + " " + b + " --diff " + q(dir + "/hard.png"),
-        "compare " + a + " " + b + " --diff " + q(dir + "/soft.png"),
-        "compare " + a + " " + b + " --diff " + q(dir + "/here/a.png"),
-        "compare " + s + " " + a + " --diff " + q(dir + "/hard.json"),
-        "render " + s + " -o " + q(dir + "/soft.exr"),
-        "render " + q(dir + "/a.png") + " -o " + q(dir + "/hard.png"),  // any name is read as a scene
-        "render " + s + " -o " + q(dir + "/o.png") + " --passes " + d + " --per-light",  // passes are new files...
-        "export " + s + " --to povray -o " + q(dir + "/soft.pov"),
-        "export " + s + " --to blender -o " + q(dir + "/soft.py"),
-        "convert " + s + " " + q(dir + "/hard.json"),
-        "convert " + s + " " + q(dir + "/here/s.json"),
-        "convert " + q(dir + "/s.scene.json") + " " + q(dir + "/s.obj"),  // s.obj's sidecar is s.scene.json
-        "convert " + s + " " + q(dir + "/soft.pov"),
-        "crossval " + q(dir + "/cv/index.html") + " --out " + q(dir + "/cv"),
-        "crossval " + q(dir + "/cvs/s/s.json") + " --out " + q(dir + "/cvs"),
-        "study " + s + " --out " + q(dir + "/st") + " --quick",
-        "grade " + q(dir + "/assignment/assignment.toml") + " " + q(dir + "/class") + " --out " + q(dir + "/grades"),
-        "grade " + q(dir + "/assignment/assignment.toml") + " " + q(dir + "/class") + " --out " + q(dir + "/class"),
-        "grade " + q(dir + "/assignment/assignment.toml") + " " + q(dir + "/class") + " --out " + q(dir + "/class/report"),
+        "compare " + a + " " + b + " --diff " + test::quoted(dir + "/./a.png"),
+        "compare " + a + " " + b + " --diff " + test::quoted(dir + "/hard.png"),
+        "compare " + a + " " + b + " --diff " + test::quoted(dir + "/soft.png"),
+        "compare " + a + " " + b + " --diff " + test::quoted(dir + "/here/a.png"),
+        "compare " + s + " " + a + " --diff " + test::quoted(dir + "/hard.json"),
+        "render " + s + " -o " + test::quoted(dir + "/soft.exr"),
+        "render " + test::quoted(dir + "/a.png") + " -o " + test::quoted(dir + "/hard.png"),  // any name is read as a scene
+        "render " + s + " -o " + test::quoted(dir + "/o.png") + " --passes " + d + " --per-light",  // passes are new files...
+        "export " + s + " --to povray -o " + test::quoted(dir + "/soft.pov"),
+        "export " + s + " --to blender -o " + test::quoted(dir + "/soft.py"),
+        "convert " + s + " " + test::quoted(dir + "/hard.json"),
+        "convert " + s + " " + test::quoted(dir + "/here/s.json"),
+        "convert " + test::quoted(dir + "/s.scene.json") + " " + test::quoted(dir + "/s.obj"),  // s.obj's sidecar is s.scene.json
+        "convert " + s + " " + test::quoted(dir + "/soft.pov"),
+        "crossval " + test::quoted(dir + "/cv/index.html") + " --out " + test::quoted(dir + "/cv"),
+        "crossval " + test::quoted(dir + "/cvs/s/s.json") + " --out " + test::quoted(dir + "/cvs"),
+        "study " + s + " --out " + test::quoted(dir + "/st") + " --quick",
+        "grade " + test::quoted(dir + "/assignment/assignment.toml") + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/grades"),
+        "grade " + test::quoted(dir + "/assignment/assignment.toml") + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/class"),
+        "grade " + test::quoted(dir + "/assignment/assignment.toml") + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/class/report"),
     };
     const auto before = snapshot(dir);
     for (const std::string& c : cases) {
@@ -297,7 +296,7 @@ TEST(FaultsCli, RenderRefusesPassesThatAreItsInput) {
     fs::create_directories(dir + "/p");
     fs::create_hard_link(dir + "/s.json", dir + "/p/lambert_light0.exr");
     const auto before = snapshot(dir);
-    const std::string args = "render " + q(dir + "/s.json") + " -o " + q(dir + "/o.png") + " --passes " + q(dir + "/p");
+    const std::string args = "render " + test::quoted(dir + "/s.json") + " -o " + test::quoted(dir + "/o.png") + " --passes " + test::quoted(dir + "/p");
     EXPECT_EQ(phongref(args).exit_code, 0) << "without --per-light no lambert pass is written";
     fs::remove(dir + "/o.png");
     for (const auto& e : fs::directory_iterator(dir + "/p"))
@@ -312,8 +311,8 @@ TEST(FaultsCli, RenderRefusesPassesThatAreItsInput) {
 TEST(FaultsCli, CompareRefusesFifosDevicesAndOversizedFilesAtOnce) {
     const std::string dir = test::make_temp_dir("faults_cli_fifo");
     test::write_text(dir + "/s.json", scene_text());
-    ASSERT_EQ(phongref("render " + q(dir + "/s.json") + " -q -o " + q(dir + "/b.png")).exit_code, 0);
-    ASSERT_EQ(phongref("render " + q(dir + "/s.json") + " -q -o " + q(dir + "/b.exr")).exit_code, 0);
+    ASSERT_EQ(phongref("render " + test::quoted(dir + "/s.json") + " -q -o " + test::quoted(dir + "/b.png")).exit_code, 0);
+    ASSERT_EQ(phongref("render " + test::quoted(dir + "/s.json") + " -q -o " + test::quoted(dir + "/b.exr")).exit_code, 0);
     // A FIFO under each reader's extension (.png: libpng; .exr and none: OpenImageIO) and
     // /dev/zero, which has none. Reading any would wait for a writer or read forever: the
     // timeout in phongref() makes that exit 124, not a hung suite.
@@ -324,8 +323,8 @@ TEST(FaultsCli, CompareRefusesFifosDevicesAndOversizedFilesAtOnce) {
     test::write_text(big, "\x89PNG\r\n\x1a\n");
     fs::resize_file(big, uint64_t(3) << 30);
     for (const std::string& input : {dir + "/f.png", dir + "/f.exr", dir + "/f", std::string("/dev/zero"), big}) {
-        const std::string other = q(dir + (input.find(".exr") != std::string::npos ? "/b.exr" : "/b.png"));
-        for (const std::string& args : {"compare " + q(input) + " " + other, "compare " + other + " " + q(input)}) {
+        const std::string other = test::quoted(dir + (input.find(".exr") != std::string::npos ? "/b.exr" : "/b.png"));
+        for (const std::string& args : {"compare " + test::quoted(input) + " " + other, "compare " + other + " " + test::quoted(input)}) {
             const CliRun r = phongref(args);
             expect_one_line(r, 3, args);
             EXPECT_NE(r.err.find(input), std::string::npos) << r.err;

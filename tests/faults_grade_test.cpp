@@ -1,4 +1,4 @@
-// `phongref grade` against hostile classes and assignments (issue 20, items 9 to 14 and 18):
+// `phongref grade` against hostile classes and assignments (docs/grading.md, "Limits"):
 // bounded scenes, entries and held pixels, refused before any work; names that are not UTF-8,
 // that are 255 bytes long or that hold control characters; the CSV formula guard; repeated keys
 // in a JSON assignment; and outputs that appear whole or not at all when SIGTERM ends the run.
@@ -38,8 +38,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
-std::string cli() { return q(test::cli_path()); }
 std::string example(const std::string& file) { return test::source_dir() + "/examples/assignment/" + file; }
 
 // The number of lines a command printed (its stdout and stderr together).
@@ -91,7 +89,7 @@ TEST(FaultsGrade, MoreScenesThanTheLimitAreRefusedBeforeAnyIsLoaded) {
         json scenes = json::array();
         for (size_t i = 0; i < count; ++i) scenes.push_back({{"file", "nowhere.json"}, {"image", "s" + std::to_string(i) + ".png"}});
         test::write_text(dir + "/a.json", json{{"scenes", scenes}, {"rubric", {{"overall", 1}}}}.dump());
-        const auto r = test::run(cli() + " grade " + q(dir + "/a.json") + " " + q(dir + "/class") + " --out " + q(dir + "/out"));
+        const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(dir + "/a.json") + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out"));
         EXPECT_EQ(r.exit_code, 3) << r.output;
         EXPECT_EQ(lines_of(r.output), 1u) << r.output;
         const std::string want = count > kMaxAssignmentScenes ? "scenes: 101 scenes, more than the 100" : "nowhere.json";
@@ -105,7 +103,7 @@ TEST(FaultsGrade, MoreEntriesThanTheLimitAreRefusedBeforeAnyWork) {
     const std::string a = small_assignment(dir, 8, 8);
     fs::create_directories(dir + "/class");
     for (size_t i = 0; i <= kMaxSubmissionEntries; ++i) fs::create_directory(dir + "/class/" + std::to_string(i));
-    const auto r = test::run(cli() + " grade " + q(a) + " " + q(dir + "/class") + " --out " + q(dir + "/out") + " --quiet");
+    const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(a) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out") + " --quiet");
     EXPECT_EQ(r.exit_code, 3) << r.output.substr(0, 2000);
     EXPECT_EQ(lines_of(r.output), 1u) << r.output.substr(0, 2000);
     EXPECT_NE(r.output.find("more than 10000 entries"), std::string::npos) << r.output.substr(0, 2000);
@@ -118,7 +116,7 @@ TEST(FaultsGrade, MoreHeldPixelsThanTheLimitAreRefusedBeforeAnyWork) {
     // the 8192 x 8192 reference is rendered).
     const std::string a = small_assignment(dir, 8192, 8192);
     for (int i = 0; i < 5; ++i) fs::create_directories(dir + "/class/s" + std::to_string(i));
-    const auto r = test::run(cli() + " grade " + q(a) + " " + q(dir + "/class") + " --out " + q(dir + "/out"));
+    const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(a) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out"));
     EXPECT_EQ(r.exit_code, 3) << r.output;
     EXPECT_EQ(lines_of(r.output), 1u) << r.output;
     EXPECT_NE(r.output.find("5 students at 8192x8192"), std::string::npos) << r.output;
@@ -133,7 +131,7 @@ TEST(FaultsGrade, NonUtf8FolderNameIsGradedWithTheReplacementCharacter) {
     const std::string bad = "bad\xff\xfe name";  // 0xff and 0xfe never occur in UTF-8 (RFC 3629)
     put_student(dir + "/class", bad);
     put_student(dir + "/class", "ana");
-    const auto r = test::run(cli() + " grade " + q(example("assignment.toml")) + " " + q(dir + "/class") + " --out " + q(dir + "/out"));
+    const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(example("assignment.toml")) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out"));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const json doc = json::parse(test::read_text(dir + "/out/grades.json"));
     ASSERT_EQ(doc["students"].size(), 2u);
@@ -188,7 +186,7 @@ TEST(FaultsGrade, NamesUpToTheFileSystemLimitGetBoundedUniqueSlugs) {
         "x y", "x_20y", "ana"};
     for (const std::string& n : names) ASSERT_TRUE(fs::create_directories(dir + "/class/" + n)) << n.size();
     // No images: every scene is "missing", which is enough to make every file of every student.
-    const auto r = test::run(cli() + " grade " + q(example("assignment.toml")) + " " + q(dir + "/class") + " --out " + q(dir + "/out") + " --quiet");
+    const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(example("assignment.toml")) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out") + " --quiet");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const json doc = json::parse(test::read_text(dir + "/out/grades.json"));
     ASSERT_EQ(doc["students"].size(), names.size());
@@ -218,7 +216,7 @@ TEST(FaultsGrade, ControlCharactersAreVisibleEscapesInEveryOutput) {
     put_student(dir + "/class", evil);
     test::write_text(dir + "/class/stray\x1b[31m.txt", "an ignored entry with ESC in its name");
     const std::string out = dir + "/out";
-    const auto r = test::run(cli() + " grade " + q(example("assignment.toml")) + " " + q(dir + "/class") + " --out " + q(out));
+    const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(example("assignment.toml")) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(out));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     // No control character but the line breaks the formats use themselves.
     auto controls = [](const std::string& s) {
@@ -281,7 +279,7 @@ TEST(FaultsGrade, RepeatedKeyIsRefusedInJsonAsInToml) {
     for (const Case& c : cases) {
         const std::string path = dir + "/a" + fs::path(c.file).extension().string();
         test::write_text(path, c.text);
-        const auto r = test::run(cli() + " grade " + q(path) + " " + q(dir + "/class") + " --out " + q(dir + "/out"));
+        const auto r = test::run(test::quoted_cli() + " grade " + test::quoted(path) + " " + test::quoted(dir + "/class") + " --out " + test::quoted(dir + "/out"));
         EXPECT_EQ(r.exit_code, 3) << c.file << ": " << r.output;
         EXPECT_EQ(lines_of(r.output), 1u) << c.file << ": " << r.output;
         EXPECT_NE(r.output.find(c.place), std::string::npos) << c.file << ": " << r.output;
@@ -323,11 +321,11 @@ TEST(FaultsGrade, SigtermAtAnyMomentLeavesTheOutputWholeOrAsItWas) {
     put_student(root, "cleo");
     put_student(root, "dan", Mistake::no_attenuation);
     put_student(dir + "/old_class", "old");
-    ASSERT_EQ(test::run(cli() + " grade " + q(assignment) + " " + q(dir + "/old_class") + " --out " + q(dir + "/old") + " --quiet").exit_code, 0);
+    ASSERT_EQ(test::run(test::quoted_cli() + " grade " + test::quoted(assignment) + " " + test::quoted(dir + "/old_class") + " --out " + test::quoted(dir + "/old") + " --quiet").exit_code, 0);
 
     // The calibration run: the complete result, and how long a run takes on this machine now.
     const auto start = std::chrono::steady_clock::now();
-    const auto full = test::run(cli() + " grade " + q(assignment) + " " + q(root) + " --out " + q(dir + "/full") + " --quiet");
+    const auto full = test::run(test::quoted_cli() + " grade " + test::quoted(assignment) + " " + test::quoted(root) + " --out " + test::quoted(dir + "/full") + " --quiet");
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ASSERT_EQ(full.exit_code, 0) << full.output;
     const std::set<std::string> whole = tree(dir + "/full"), old = tree(dir + "/old");

@@ -1,4 +1,4 @@
-// Issue 13 ("Faults and bad input"), the loader's side: each bad input the probe found is refused
+// Faults and bad input, the loader's side: each bad input the probe found is refused
 // with exit 3 and one line naming the file, the place and the cause, and the loader stays linear
 // in the size of what it reads. The command-side items (render, export, crossval) are in
 // faults_output_test.cpp.
@@ -36,10 +36,9 @@ json base_scene() {
         "objects": [{"type": "sphere", "material": "m"}]})");
 }
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
 
 // `phongref info FILE`: its exit code and output.
-test::CommandResult info(const std::string& file) { return test::run(q(test::cli_path()) + " info " + q(file)); }
+test::CommandResult info(const std::string& file) { return test::run(test::quoted(test::cli_path()) + " info " + test::quoted(file)); }
 
 // The output is one line (a final newline only) that starts "phongref: " and names the file.
 void expect_one_line_error(const test::CommandResult& r, const std::string& file) {
@@ -84,7 +83,7 @@ TEST(FaultsLoad, ObjMtllibNamingAFifoIsNeverOpened) {
     s["objects"] = json::array({{{"type", "obj"}, {"material", "m"}, {"file", "mesh.obj"}}});
     test::write_text(dir + "/s.json", s.dump());
     // Reading the FIFO would block: `timeout 20` turns a hang into exit 124.
-    const auto r = test::run("timeout 20 " + q(test::cli_path()) + " info " + q(dir + "/s.json"));
+    const auto r = test::run("timeout 20 " + test::quoted(test::cli_path()) + " info " + test::quoted(dir + "/s.json"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
 }
 
@@ -137,7 +136,7 @@ void expect_loads(const std::string& text) {
 }
 
 TEST(FaultsLoad, SiblingKeysLoadInLinearTime) {
-    // 20k took 2.2 s and 80k 55 s with the quadratic check (issue 13). Ten times the materials:
+    // 20k took 2.2 s and 80k 55 s with the quadratic check. Ten times the materials:
     // linear work is 10x (12x with the sort by name, n log n), quadratic 100x. The two loads are
     // measured in CPU time of this thread, in turns, least of 5 (least_cpu_seconds), so the ratio
     // is the work's, whatever the machine's speed or load; 40x lies between 12x and 100x with
@@ -325,7 +324,7 @@ TEST(FaultsLoad, LongUnknownNameIsAnsweredQuickly) {
     const auto [unknown, loaded] = least_cpu_seconds(
         3, [&] { r = load_scene_text(text, "long.json", "."); }, [&] { expect_loads(known_text); });
     ASSERT_FALSE(r);
-    // 18.7 s against ~10 ms of parsing before (issue 13): comparing the name with each of the
+    // 18.7 s against ~10 ms of parsing before: comparing the name with each of the
     // 2000 candidates letter by letter is ~2e10 steps. Bounded, answering costs about what
     // parsing does; 10x the CPU time of the same document with a known name (measured in turns,
     // least_cpu_seconds) says "bounded" whatever the machine, and the quadratic search is
@@ -390,7 +389,7 @@ TEST(FaultsLoad, ManyCandidatesAreNotAllListed) {
     s["objects"][0]["material"] = "zzzzzzzz";
     auto r = load_scene_text(s.dump(), "many.json", ".");
     ASSERT_FALSE(r);
-    // 149 KB with every name listed (issue 13); twelve names of a few bytes fit in 400.
+    // 149 KB with every name listed; twelve names of a few bytes fit in 400.
     EXPECT_LT(r.error().message.size(), 400u) << r.error().message;
     EXPECT_NE(r.error().message.find("and 19989 more"), std::string::npos) << r.error().message;
 }
@@ -452,7 +451,7 @@ TEST(FaultsLoad, TotalTrianglesAreBoundedBeforeTessellating) {
     json s = base_scene();
     s["objects"] = json::array();
     // Eight spheres at the largest tessellation: 268M triangles, a 1.2 KB file that exhausted
-    // memory (issue 13). The refusal comes before any tessellation, so in well under the ~24 s
+    // memory. The refusal comes before any tessellation, so in well under the ~24 s
     // info took for one such sphere: 10 s.
     for (int i = 0; i < 8; ++i) s["objects"].push_back({{"type", "sphere"}, {"material", "m"}, {"segments", 4096}, {"rings", 4096}});
     test::write_text(dir + "/eight.json", s.dump());

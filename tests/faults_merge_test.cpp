@@ -1,4 +1,4 @@
-// Shards tried as an attacker would (issue 20, items 1-4): a shard comes back from a Slurm node or
+// Shards tried as an attacker would: a shard comes back from a Slurm node or
 // a CI artifact, which anyone who can open a pull request can make, so `crossval merge` and
 // `grade merge` must refuse report names and slugs that are not one safe path component, any
 // symbolic link inside a shard, and fields of another type, in one line with exit 3 and nothing
@@ -32,8 +32,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string cli() { return "'" + test::cli_path() + "'"; }
-std::string q(const std::string& s) { return "'" + s + "'"; }
 json read_json(const std::string& path) { return json::parse(test::read_text(path)); }
 void write_json(const std::string& path, const json& j) { test::write_text(path, j.dump(1)); }
 
@@ -47,7 +45,7 @@ const std::string& crossval_shard() {
         scene["image"]["width"] = 64;
         scene["image"]["height"] = 64;
         write_json(dir + "/small.json", scene);
-        const auto r = test::run(cli() + " crossval " + dir + "/small.json --with povray --quiet --out " + dir + "/shard");
+        const auto r = test::run(test::quoted_cli() + " crossval " + dir + "/small.json --with povray --quiet --out " + dir + "/shard");
         EXPECT_LE(r.exit_code, 1) << r.output;  // 0 or 1 (a check that fails at 64 x 64 is still a run)
         return dir + "/shard";
     }();
@@ -78,7 +76,7 @@ void expect_refused(const test::CommandResult& r, const std::string& out, const 
 }
 
 test::CommandResult crossval_merge(const std::string& shard, const std::string& out) {
-    return test::run(cli() + " crossval merge " + q(shard) + " --out " + q(out));
+    return test::run(test::quoted_cli() + " crossval merge " + test::quoted(shard) + " --out " + test::quoted(out));
 }
 
 // ---- crossval merge ---------------------------------------------------------------------------
@@ -260,10 +258,10 @@ TEST(FaultsMerge, NamesCrossvalMakesAreSafeAndUnique) {
     for (const std::string& stem : std::vector<std::string>{"my scene", "Zoë Ünal", ".hidden", ".", "a_b", "a b", "a_b-2", std::string(200, 'x')}) {
         const std::string path = dir + "/scenes/" + stem + ".json";
         test::write_text(path, "{");
-        scenes += " " + q(path);
+        scenes += " " + test::quoted(path);
     }
-    scenes += " " + q(fs::path(crossval_shard()).parent_path().string() + "/small.json");
-    const std::string common = cli() + " crossval" + scenes + " --with povray --quiet";
+    scenes += " " + test::quoted(fs::path(crossval_shard()).parent_path().string() + "/small.json");
+    const std::string common = test::quoted_cli() + " crossval" + scenes + " --with povray --quiet";
     for (const char* s : {"1/2", "2/2"}) {
         const auto r = test::run(common + " --shard " + s + " --out " + dir + "/shard" + s[0]);
         EXPECT_EQ(r.exit_code, 4) << r.output;  // the scenes that do not load
@@ -278,7 +276,7 @@ TEST(FaultsMerge, NamesCrossvalMakesAreSafeAndUnique) {
     }
     EXPECT_EQ(names.size(), 9u);  // 8 broken files and the small scene
     EXPECT_EQ(merged_from[0]["run"]["scenes"], merged_from[1]["run"]["scenes"]);  // the same names on both shards
-    const auto m = test::run(cli() + " crossval merge " + dir + "/shard1 " + dir + "/shard2 --out " + dir + "/merged");
+    const auto m = test::run(test::quoted_cli() + " crossval merge " + dir + "/shard1 " + dir + "/shard2 --out " + dir + "/merged");
     EXPECT_EQ(m.exit_code, 4) << m.output;  // merged; the broken scenes are still errors
     EXPECT_TRUE(fs::exists(dir + "/merged/index.html")) << m.output;
 }
@@ -298,13 +296,13 @@ std::string grade_shard(const std::string& dir) {
     s->scene.camera.width = s->scene.camera.height = 64;
     fs::create_directories(dir + "/class/ana");
     EXPECT_TRUE(write_image(dir + "/class/ana/sphere.png", render(s->scene).color));
-    const auto r = test::run(cli() + " grade " + dir + "/a/lab.toml " + dir + "/class --quiet --out " + dir + "/shard");
+    const auto r = test::run(test::quoted_cli() + " grade " + dir + "/a/lab.toml " + dir + "/class --quiet --out " + dir + "/shard");
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return dir + "/shard";
 }
 
 test::CommandResult grade_merge(const std::string& shard, const std::string& out) {
-    return test::run(cli() + " grade merge " + q(shard) + " --out " + q(out));
+    return test::run(test::quoted_cli() + " grade merge " + test::quoted(shard) + " --out " + test::quoted(out));
 }
 
 TEST(FaultsMerge, RealGradeShardMerges) {

@@ -1,4 +1,4 @@
-// Issue 13 ("Faults and bad input"), the commands' side: crossval's time limit, set-up's fixed
+// Faults and bad input, the commands' side: crossval's time limit, set-up's fixed
 // point at the coordinate bound, outputs that appear whole or not at all (also under SIGTERM),
 // the memory of a large POV-Ray export, file names that are not UTF-8, the Blender export's
 // size, and `render -o` naming its input. The loader's items are in faults_load_test.cpp.
@@ -27,8 +27,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
-std::string cli() { return q(test::cli_path()); }
 
 json base_scene(int width = 32, int height = 24) {
     json s = json::parse(R"({"camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 40},
@@ -81,8 +79,8 @@ int lines_of(const std::string& text, const std::string& what) {
 
 TEST(FaultsOutput, PovrayTimeoutIsReportedKilledAndCleanedUp) {
     const std::string tmp = test::make_temp_dir("faults_timeout_tmp");
-    const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
-                             q(test::source_dir() + "/reference_scenes/three_lights.json") + " --timeout 0.001");
+    const auto r = test::run("TMPDIR=" + test::quoted(tmp) + " " + test::quoted_cli() + " crossval " +
+                             test::quoted(test::source_dir() + "/reference_scenes/three_lights.json") + " --timeout 0.001");
     // Exit 4 (a failing external renderer), not 134 (the SIGABRT of tail_lines("")).
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_NE(r.output.find("timed out after 0.001 s"), std::string::npos) << r.output;
@@ -99,8 +97,8 @@ TEST(FaultsOutput, BlenderTimeoutIsReportedKilledAndCleanedUp) {
     // The set-up installs Blender (scripts/bootstrap.sh): missing, this test fails rather than skips.
     ASSERT_EQ(test::run("command -v blender").exit_code, 0) << "no blender on PATH";
     const std::string tmp = test::make_temp_dir("faults_timeout_blender_tmp");
-    const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
-                             q(test::source_dir() + "/reference_scenes/three_lights.json") + " --with blender --timeout 0.001");
+    const auto r = test::run("TMPDIR=" + test::quoted(tmp) + " " + test::quoted_cli() + " crossval " +
+                             test::quoted(test::source_dir() + "/reference_scenes/three_lights.json") + " --with blender --timeout 0.001");
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_NE(r.output.find("timed out after 0.001 s"), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("basic_string"), std::string::npos) << r.output;
@@ -113,9 +111,9 @@ TEST(FaultsOutput, BlenderTimeoutIsReportedKilledAndCleanedUp) {
 // where its log is.
 TEST(FaultsOutput, PovrayTimeoutUnderOutKeepsTheLogThere) {
     const std::string tmp = test::make_temp_dir("faults_timeout_out_tmp"), out = test::make_temp_dir("faults_timeout_out");
-    const auto r = test::run("TMPDIR=" + q(tmp) + " " + cli() + " crossval " +
-                             q(test::source_dir() + "/reference_scenes/three_lights.json") + " --timeout 0.001 --out " +
-                             q(out + "/cv"));
+    const auto r = test::run("TMPDIR=" + test::quoted(tmp) + " " + test::quoted_cli() + " crossval " +
+                             test::quoted(test::source_dir() + "/reference_scenes/three_lights.json") + " --timeout 0.001 --out " +
+                             test::quoted(out + "/cv"));
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_TRUE(fs::is_empty(tmp)) << fs::directory_iterator(tmp)->path();
     const std::string log = out + "/cv/three_lights/povray/files/three_lights.log";
@@ -143,9 +141,9 @@ TEST(FaultsOutput, CrossvalErrorIsOneLineAndTheLogTailIsInTheReport) {
     };
     for (const Case c : {Case{"povray", 30}, Case{"blender", 40}}) {
         const std::string bin = fake_renderer_dir(c.renderer), out = test::make_temp_dir("faults_tail_out");
-        const auto r = test::run("PATH=" + q(bin) + ":\"$PATH\" " + cli() + " crossval " +
-                                 q(test::source_dir() + "/reference_scenes/three_lights.json") + " --with " + c.renderer +
-                                 " --out " + q(out + "/cv"));
+        const auto r = test::run("PATH=" + test::quoted(bin) + ":\"$PATH\" " + test::quoted_cli() + " crossval " +
+                                 test::quoted(test::source_dir() + "/reference_scenes/three_lights.json") + " --with " + c.renderer +
+                                 " --out " + test::quoted(out + "/cv"));
         EXPECT_EQ(r.exit_code, 4) << r.output;
         // Not one of the renderer's lines reaches the terminal; the error line names the cause and the log.
         EXPECT_EQ(r.output.find("fake " + std::string(c.renderer) + " line"), std::string::npos) << r.output;
@@ -170,7 +168,7 @@ TEST(FaultsOutput, CrossvalErrorIsOneLineAndTheLogTailIsInTheReport) {
 }
 
 TEST(FaultsOutput, TimeoutNanIsAUsageErrorWithAReadableRange) {
-    const auto r = test::run(cli() + " crossval " + q(test::source_dir() + "/reference_scenes/three_lights.json") +
+    const auto r = test::run(test::quoted_cli() + " crossval " + test::quoted(test::source_dir() + "/reference_scenes/three_lights.json") +
                              " --timeout nan");
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("[0.001, 86400]"), std::string::npos) << r.output;
@@ -182,7 +180,7 @@ TEST(FaultsOutput, TimeoutNanIsAUsageErrorWithAReadableRange) {
 
 TEST(FaultsOutput, VerticesAtTheCoordinateBoundRender) {
     // Each loads (every number within 1e12) and must render; under the debug-asan preset UBSan
-    // aborts on the signed overflow set-up had here (issue 13), in the normal build the image
+    // aborts on the signed overflow set-up had here, in the normal build the image
     // must still be written and the run succeed.
     const std::string dir = test::make_temp_dir("faults_bound");
     std::vector<json> objects = {
@@ -202,7 +200,7 @@ TEST(FaultsOutput, VerticesAtTheCoordinateBoundRender) {
             if (std::string(camera) == "orthographic") s["camera"] = {{"type", "orthographic"}, {"eye", {0, 0, 5}}, {"target", {0, 0, 0}}, {"height", 4}};
             const std::string file = dir + "/b" + std::to_string(k++) + ".json";
             test::write_text(file, s.dump());
-            const auto r = test::run(cli() + " render " + q(file) + " -o " + q(file + ".exr") + " -q");
+            const auto r = test::run(test::quoted_cli() + " render " + test::quoted(file) + " -o " + test::quoted(file + ".exr") + " -q");
             EXPECT_EQ(r.exit_code, 0) << s.dump() << "\n" << r.output;
             EXPECT_TRUE(fs::exists(file + ".exr")) << s.dump();
         }
@@ -215,16 +213,16 @@ TEST(FaultsOutput, FailingPassesLeaveNoColourImage) {
     const std::string dir = test::make_temp_dir("faults_passes");
     test::write_text(dir + "/s.json", base_scene().dump());
     test::write_text(dir + "/passes", "a file where the passes folder should be");
-    const auto r = test::run(cli() + " render " + q(dir + "/s.json") + " -o " + q(dir + "/out.exr") + " --passes " +
-                             q(dir + "/passes"));
+    const auto r = test::run(test::quoted_cli() + " render " + test::quoted(dir + "/s.json") + " -o " + test::quoted(dir + "/out.exr") + " --passes " +
+                             test::quoted(dir + "/passes"));
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_FALSE(fs::exists(dir + "/out.exr")) << "the colour image outlived the failing passes";
     EXPECT_EQ(temporaries_in(dir), 0);
     // A pass whose name is taken by a folder: refused before any file is renamed into place.
     fs::remove(dir + "/passes");
     fs::create_directories(dir + "/passes/depth.exr");
-    const auto r2 = test::run(cli() + " render " + q(dir + "/s.json") + " -o " + q(dir + "/out.exr") + " --passes " +
-                              q(dir + "/passes"));
+    const auto r2 = test::run(test::quoted_cli() + " render " + test::quoted(dir + "/s.json") + " -o " + test::quoted(dir + "/out.exr") + " --passes " +
+                              test::quoted(dir + "/passes"));
     EXPECT_EQ(r2.exit_code, 4) << r2.output;
     EXPECT_FALSE(fs::exists(dir + "/out.exr"));
     EXPECT_FALSE(fs::exists(dir + "/passes/ambient.exr"));
@@ -238,11 +236,11 @@ TEST(FaultsOutput, FailingLaterPovrayPassLeavesNoFirstFile) {
     s["ambient"] = 0.2;
     s["materials"]["m"] = {{"ka", 1}, {"kd", {0, 0.5, 0.5}}};
     test::write_text(dir + "/s.json", s.dump());
-    const auto ok = test::run(cli() + " export " + q(dir + "/s.json") + " --to povray -o " + q(dir + "/probe.pov"));
+    const auto ok = test::run(test::quoted_cli() + " export " + test::quoted(dir + "/s.json") + " --to povray -o " + test::quoted(dir + "/probe.pov"));
     ASSERT_EQ(ok.exit_code, 0) << ok.output;
     ASSERT_TRUE(fs::exists(dir + "/probe.ambient.pov")) << ok.output;
     fs::create_directories(dir + "/out.ambient.pov");  // the second pass cannot take its name
-    const auto r = test::run(cli() + " export " + q(dir + "/s.json") + " --to povray -o " + q(dir + "/out.pov"));
+    const auto r = test::run(test::quoted_cli() + " export " + test::quoted(dir + "/s.json") + " --to povray -o " + test::quoted(dir + "/out.pov"));
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_FALSE(fs::exists(dir + "/out.pov"));
     EXPECT_EQ(temporaries_in(dir), 0);
@@ -289,15 +287,15 @@ TEST(FaultsOutput, PovrayExportMemoryStaysBelowItsFileSize) {
     s["objects"][0]["segments"] = 1024;
     s["objects"][0]["rings"] = 1024;  // 2.1M triangles, a ~140 MB file
     test::write_text(dir + "/s.json", s.dump());
-    const auto r = test::run("/usr/bin/time -f 'maxrss_kb %M' " + cli() + " export " + q(dir + "/s.json") +
-                             " --to povray -o " + q(dir + "/s.pov"));
+    const auto r = test::run("/usr/bin/time -f 'maxrss_kb %M' " + test::quoted_cli() + " export " + test::quoted(dir + "/s.json") +
+                             " --to povray -o " + test::quoted(dir + "/s.pov"));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const size_t at = r.output.find("maxrss_kb ");
     ASSERT_NE(at, std::string::npos) << r.output;
     const double rss = std::stod(r.output.substr(at + 10)) * 1024;
     const double file = double(fs::file_size(dir + "/s.pov"));
     // Built in memory, the SDL was held twice, once by the export that checked the scene and
-    // once by the one written (7.9 GB for a 2.4 GB file, issue 13): a peak of at least twice the
+    // once by the one written (7.9 GB for a 2.4 GB file): a peak of at least twice the
     // file. Streamed, the process holds the tessellation, about as many bytes a triangle as the
     // SDL takes, so 1.5 times the file separates the two.
     EXPECT_LT(rss, 1.5 * file) << "peak " << rss / 1e6 << " MB for a " << file / 1e6 << " MB file";
@@ -314,8 +312,8 @@ TEST(FaultsOutput, PngWriteFailureIsOneLineWithItsCause) {
     test::write_text(dir + "/s.json", base_scene(256, 256).dump());
     // 2 blocks of 512 bytes (sh's ulimit -f unit): the 256 x 256 sphere's PNG is tens of KB,
     // so the limit is hit inside libpng's row writes, not at its header.
-    const auto r = test::run("trap '' XFSZ; ulimit -f 2; " + cli() + " render " + q(dir + "/s.json") + " -o " +
-                             q(dir + "/out.png") + " -q");
+    const auto r = test::run("trap '' XFSZ; ulimit -f 2; " + test::quoted_cli() + " render " + test::quoted(dir + "/s.json") + " -o " +
+                             test::quoted(dir + "/out.png") + " -q");
     EXPECT_EQ(r.exit_code, 4) << r.output;
     EXPECT_NE(r.output.find(std::strerror(EFBIG)), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("libpng"), std::string::npos) << r.output;
@@ -332,7 +330,7 @@ TEST(FaultsOutput, CrossvalWritesItsReportForANonUtf8FileName) {
     const std::string dir = test::make_temp_dir("faults_utf8");
     const std::string name = dir + "/caf\xe9.json";  // Latin-1 e-acute: not UTF-8
     test::write_text(name, base_scene().dump());
-    const auto r = test::run(cli() + " crossval " + q(name) + " --with povray --out " + q(dir + "/cv"));
+    const auto r = test::run(test::quoted_cli() + " crossval " + test::quoted(name) + " --with povray --out " + test::quoted(dir + "/cv"));
     EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.output;
     EXPECT_EQ(r.output.find("type_error"), std::string::npos) << r.output;
     ASSERT_TRUE(fs::exists(dir + "/cv/crossval.json")) << r.output;
@@ -351,7 +349,7 @@ TEST(FaultsOutput, BlenderExportWritesOnlyUsedMaterials) {
     for (int i = 0; i < 500; ++i) s["materials"]["unused" + std::to_string(i)] = {{"kd", 0.3}};
     test::write_text(dir + "/many.json", s.dump());
     for (const char* f : {"one", "many"}) {
-        const auto r = test::run(cli() + " export " + q(dir + "/" + f + ".json") + " --to blender -o " + q(dir + "/" + f + ".py"));
+        const auto r = test::run(test::quoted_cli() + " export " + test::quoted(dir + "/" + f + ".json") + " --to blender -o " + test::quoted(dir + "/" + f + ".py"));
         ASSERT_EQ(r.exit_code, 0) << r.output;
     }
     // 500 unused materials x 100 lights were ~2 MB of per-light lists (two colours of ~20
@@ -366,15 +364,15 @@ TEST(FaultsOutput, RenderRefusesToOverwriteItsInput) {
     const std::string scene = dir + "/s.png";  // any name is read as a native scene
     const std::string text = base_scene().dump();
     test::write_text(scene, text);
-    auto r = test::run(cli() + " render " + q(scene) + " -o " + q(scene));
+    auto r = test::run(test::quoted_cli() + " render " + test::quoted(scene) + " -o " + test::quoted(scene));
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("names the scene file itself"), std::string::npos) << r.output;
     EXPECT_EQ(test::read_text(scene), text);
     // Through a symlink and through another spelling of the same path.
     fs::create_symlink(scene, dir + "/link.exr");
-    r = test::run(cli() + " render " + q(scene) + " -o " + q(dir + "/link.exr"));
+    r = test::run(test::quoted_cli() + " render " + test::quoted(scene) + " -o " + test::quoted(dir + "/link.exr"));
     EXPECT_EQ(r.exit_code, 2) << r.output;
-    r = test::run(cli() + " render " + q(scene) + " -o " + q(dir + "/./s.png"));
+    r = test::run(test::quoted_cli() + " render " + test::quoted(scene) + " -o " + test::quoted(dir + "/./s.png"));
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_EQ(test::read_text(scene), text);
 }

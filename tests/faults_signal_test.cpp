@@ -1,4 +1,4 @@
-// Signals and children (issue 20, items 17 and 18): SIGTERM and SIGHUP stop `crossval` and
+// Signals and children: SIGTERM and SIGHUP stop `crossval` and
 // `study` as Ctrl-C does (the renderers' process groups killed and waited for, the temporary work
 // folders removed, what is complete written, exit 4), and a SIGTERM at any moment of a `convert`
 // leaves all of its files or none. POV-Ray and Blender really run; the signal is sent on an event
@@ -115,7 +115,6 @@ void expect_no_temporaries(const std::string& dir) {
         EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
 }
 
-std::string cli() { return "'" + test::cli_path() + "'"; }
 std::string reference(const std::string& name) { return test::source_dir() + "/reference_scenes/" + name; }
 
 // A reference scene at side x side pixels under another name: POV-Ray's time grows with the
@@ -130,6 +129,31 @@ std::string scene_at(const std::string& dir, const std::string& from, const std:
 
 const char* signal_name(int sig) { return sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "SIGINT"; }
 
+// Runs `phongref <args>` with TMPDIR at dir/tmp, sends `sig` once `ready(seen, alive)` holds,
+// and checks what every interrupted run owes: no renderer it started outlives it, TMPDIR is
+// left empty, and phongref ends by itself with exit code 4. `output`: what it printed.
+// `too_soon`: the failure message when the run ends before `ready` holds.
+template <class Ready>
+void expect_stopped_cleanly(int sig, const std::string& dir, const std::string& args, Ready ready, const std::string& too_soon,
+                            std::string& output) {
+    const std::string tag = signal_name(sig);
+    const std::string tmp = dir + "/tmp", log = dir + "/out.txt";
+    fs::create_directories(tmp);
+    const pid_t pid = spawn("env TMPDIR='" + tmp + "' " + test::quoted_cli() + " " + args, log);
+    ASSERT_GT(pid, 0);
+    std::map<pid_t, ProcInfo> seen;
+    int status = 0;
+    ASSERT_TRUE(wait_for_children(pid, seen, status, ready)) << too_soon << "\n" << test::read_text(log);
+    kill(pid, sig);
+    waitpid(pid, &status, 0);
+    output = test::read_text(log);
+    EXPECT_EQ(joined(survivors(seen, dir)), "") << tag << ": these renderers outlived phongref\n" << output;
+    EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
+    ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
+                                   << output;
+    EXPECT_EQ(WEXITSTATUS(status), 4) << output;
+}
+
 // ---- crossval ---------------------------------------------------------------------------------
 
 // POV-Ray and Blender both rendering, then `sig`: neither survives, no work folder is left in
@@ -138,29 +162,18 @@ const char* signal_name(int sig) { return sig == SIGTERM ? "SIGTERM" : sig == SI
 void expect_crossval_stopped_by(int sig) {
     const std::string tag = signal_name(sig);
     const std::string dir = test::make_temp_dir("signal-crossval-" + tag);
-    const std::string tmp = dir + "/tmp", out = dir + "/run", log = dir + "/out.txt";
-    fs::create_directories(tmp);
+    const std::string out = dir + "/run";
     // 768 x 768: 9 times the reference's pixels, so that POV-Ray's passes take seconds.
     const std::string scenes = scene_at(dir, "two_lights.json", "slow_a", 768) + " " + scene_at(dir, "three_lights.json", "slow_b", 768);
-    const pid_t pid = spawn("env TMPDIR='" + tmp + "' " + cli() + " crossval " + scenes + " --with povray,blender --out " + out, log);
-    ASSERT_GT(pid, 0);
-    std::map<pid_t, ProcInfo> seen;
-    int status = 0;
-    const bool both = wait_for_children(pid, seen, status, [](const auto&, const std::vector<ProcInfo>& alive) {
+    auto both = [](const auto&, const std::vector<ProcInfo>& alive) {
         bool povray = false, blender = false;
         for (const ProcInfo& p : alive) povray |= p.comm == "povray", blender |= p.comm == "blender";
         return povray && blender;
-    });
-    ASSERT_TRUE(both) << "the run ended before POV-Ray and Blender rendered side by side (make the scenes larger):\n"
-                      << test::read_text(log);
-    kill(pid, sig);
-    waitpid(pid, &status, 0);
-    const std::string output = test::read_text(log);
-    EXPECT_EQ(joined(survivors(seen, dir)), "") << tag << ": these renderers outlived phongref\n" << output;
-    EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
-    ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
-                                   << output;
-    EXPECT_EQ(WEXITSTATUS(status), 4) << output;
+    };
+    std::string output;
+    expect_stopped_cleanly(sig, dir, "crossval " + scenes + " --with povray,blender --out " + out, both,
+                           "the run ended before POV-Ray and Blender rendered side by side (make the scenes larger):", output);
+    if (::testing::Test::HasFatalFailure()) return;
     EXPECT_NE(output.find("total: "), std::string::npos) << "the table:\n" << output;
     ASSERT_TRUE(fs::exists(out + "/crossval.json")) << output;
     const json doc = json::parse(test::read_text(out + "/crossval.json"));
@@ -193,23 +206,11 @@ template <class Ready>
 void expect_study_stopped_by(int sig, const std::string& renderer, Ready ready) {
     const std::string tag = signal_name(sig);
     const std::string dir = test::make_temp_dir("signal-study-" + tag);
-    const std::string tmp = dir + "/tmp", out = dir + "/study", log = dir + "/out.txt";
-    fs::create_directories(tmp);
-    const pid_t pid = spawn("env TMPDIR='" + tmp + "' " + cli() + " study " + reference("lambert_sphere.json") +
-                                " --quick --with phongref," + renderer + " --out " + out,
-                            log);
-    ASSERT_GT(pid, 0);
-    std::map<pid_t, ProcInfo> seen;
-    int status = 0;
-    ASSERT_TRUE(wait_for_children(pid, seen, status, ready)) << "the study ended first:\n" << test::read_text(log);
-    kill(pid, sig);
-    waitpid(pid, &status, 0);
-    const std::string output = test::read_text(log);
-    EXPECT_EQ(joined(survivors(seen, dir)), "") << tag << ": these renderers outlived phongref\n" << output;
-    EXPECT_EQ(joined(entries(tmp)), "") << tag << ": work folders left in TMPDIR\n" << output;
-    ASSERT_TRUE(WIFEXITED(status)) << tag << ": phongref died of signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << "\n"
-                                   << output;
-    EXPECT_EQ(WEXITSTATUS(status), 4) << output;
+    const std::string out = dir + "/study";
+    std::string output;
+    expect_stopped_cleanly(sig, dir, "study " + reference("lambert_sphere.json") + " --quick --with phongref," + renderer + " --out " + out,
+                           ready, "the study ended first:", output);
+    if (::testing::Test::HasFatalFailure()) return;
     ASSERT_TRUE(fs::exists(out + "/study.json")) << output;
     const json doc = json::parse(test::read_text(out + "/study.json"));
     ASSERT_EQ(doc["scenes"].size(), 1u) << doc.dump(2);

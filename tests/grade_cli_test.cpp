@@ -20,7 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string cli() { return "'" + test::cli_path() + "'"; }
 std::string assignment() { return test::source_dir() + "/examples/assignment/assignment.toml"; }
 
 // Three students: a correct one, one with Phong and Blinn-Phong swapped, one with a missing image
@@ -50,7 +49,7 @@ TEST(GradeCli, ReportsAndPageOpenInChromium) {
     const std::string dir = test::make_temp_dir("grade-cli");
     const std::string root = write_class(dir);
     const std::string out = dir + "/out";
-    const auto r = test::run(cli() + " grade '" + assignment() + "' '" + root + "' --out '" + out + "'");
+    const auto r = test::run(test::quoted_cli() + " grade '" + assignment() + "' '" + root + "' --out '" + out + "'");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     // One progress line per student when stderr is not a terminal, and the summary table.
     for (const char* who : {"ana", "ben", "Zoë Ünal"}) EXPECT_NE(r.output.find(std::string("] ") + who), std::string::npos) << r.output;
@@ -90,13 +89,13 @@ TEST(GradeCli, ReportsAndPageOpenInChromium) {
 TEST(GradeCli, ShardsMergeIntoTheUnshardedGrades) {
     const std::string dir = test::make_temp_dir("grade-shards");
     const std::string root = write_class(dir);
-    const std::string common = cli() + " grade '" + assignment() + "' '" + root + "' --quiet";
+    const std::string common = test::quoted_cli() + " grade '" + assignment() + "' '" + root + "' --quiet";
     ASSERT_EQ(test::run(common + " --out " + dir + "/full").exit_code, 0);
     for (const char* s : {"1/2", "2/2"}) {
         const auto r = test::run(common + " --shard " + s + " --out " + dir + "/part" + std::string(1, s[0]));
         ASSERT_EQ(r.exit_code, 0) << r.output;
     }
-    const auto m = test::run(cli() + " grade merge " + dir + "/part1 " + dir + "/part2 --out " + dir + "/merged");
+    const auto m = test::run(test::quoted_cli() + " grade merge " + dir + "/part1 " + dir + "/part2 --out " + dir + "/merged");
     ASSERT_EQ(m.exit_code, 0) << m.output;
     json full = json::parse(test::read_text(dir + "/full/grades.json"));
     json merged = json::parse(test::read_text(dir + "/merged/grades.json"));
@@ -104,24 +103,24 @@ TEST(GradeCli, ShardsMergeIntoTheUnshardedGrades) {
     EXPECT_EQ(test::read_text(dir + "/full/gradebook.csv"), test::read_text(dir + "/merged/gradebook.csv"));
     EXPECT_TRUE(fs::exists(dir + "/merged/images/ben/sphere_diff.png"));
     // A missing shard, and a shard given twice, are refused.
-    const auto missing = test::run(cli() + " grade merge " + dir + "/part1 --out " + dir + "/bad");
+    const auto missing = test::run(test::quoted_cli() + " grade merge " + dir + "/part1 --out " + dir + "/bad");
     EXPECT_EQ(missing.exit_code, 3) << missing.output;
     EXPECT_NE(missing.output.find("shard 2/2 is missing"), std::string::npos) << missing.output;
-    const auto twice = test::run(cli() + " grade merge " + dir + "/part1 " + dir + "/part1 --out " + dir + "/bad");
+    const auto twice = test::run(test::quoted_cli() + " grade merge " + dir + "/part1 " + dir + "/part1 --out " + dir + "/bad");
     EXPECT_EQ(twice.exit_code, 3) << twice.output;
 }
 
 TEST(GradeCli, BadInputIsOneLineAndExit3Or2) {
     const std::string dir = test::make_temp_dir("grade-bad");
     test::write_text(dir + "/a.toml", "title = 3\n");
-    auto r = test::run(cli() + " grade " + dir + "/a.toml " + dir + " --out " + dir + "/o");
+    auto r = test::run(test::quoted_cli() + " grade " + dir + "/a.toml " + dir + " --out " + dir + "/o");
     EXPECT_EQ(r.exit_code, 3) << r.output;
     EXPECT_NE(r.output.find("a.toml: title: expected a string"), std::string::npos) << r.output;
-    r = test::run(cli() + " grade '" + assignment() + "' " + dir + "/none --out " + dir + "/o");
+    r = test::run(test::quoted_cli() + " grade '" + assignment() + "' " + dir + "/none --out " + dir + "/o");
     EXPECT_EQ(r.exit_code, 3) << r.output;
-    r = test::run(cli() + " grade '" + assignment() + "' " + dir + " --out " + dir + "/o --shard 3/2");
+    r = test::run(test::quoted_cli() + " grade '" + assignment() + "' " + dir + " --out " + dir + "/o --shard 3/2");
     EXPECT_EQ(r.exit_code, 2) << r.output;
-    r = test::run(cli() + " grade '" + assignment() + "'");
+    r = test::run(test::quoted_cli() + " grade '" + assignment() + "'");
     EXPECT_EQ(r.exit_code, 2) << r.output;
 }
 

@@ -27,13 +27,12 @@ namespace fs = std::filesystem;
 
 std::string glsl_render() { return PHONGREF_GLSL_RENDER; }
 std::string example() { return test::source_dir() + "/examples/assignment/assignment.toml"; }
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
 // Renders one scene of the assignment, at the assignment's size, into `out`.
 test::CommandResult render_glsl(const Assignment& a, const AssignmentScene& s, const std::string& out,
                                 const std::vector<std::string>& extra = {}) {
     fs::create_directories(fs::path(out).parent_path());
-    std::string cmd = quoted(glsl_render()) + " " + quoted(s.file) + " " + quoted(out) + " --size " +
+    std::string cmd = test::quoted(glsl_render()) + " " + test::quoted(s.file) + " " + test::quoted(out) + " --size " +
                       std::to_string(a.width) + "x" + std::to_string(a.height);
     for (const std::string& e : extra) cmd += " " + e;
     return test::run(cmd);
@@ -287,14 +286,14 @@ TEST(LlvmpipeGrade, FailuresAreOneLine) {
         EXPECT_EQ(r.output.compare(start, 13, "glsl_render: "), 0) << r.output;
         EXPECT_EQ(r.output.find("glsl_render: "), start) << r.output;
     };
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(dir + "/none.json") + " " + quoted(dir + "/o.png")), 3);
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(scene) + " " + quoted(dir + "/o.png") + " --mistake nonsense"), 2);
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(scene)), 2);
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(scene) + " " + quoted(dir + "/o.png") + " --size 0x5"), 2);
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(scene) + " " + quoted(dir + "/o.png") + " --samples 64"), 4);
-    one_line(test::run(quoted(glsl_render()) + " " + quoted(scene) + " " + quoted(dir + "/no/such/dir/o.png")), 4);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(dir + "/none.json") + " " + test::quoted(dir + "/o.png")), 3);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(scene) + " " + test::quoted(dir + "/o.png") + " --mistake nonsense"), 2);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(scene)), 2);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(scene) + " " + test::quoted(dir + "/o.png") + " --size 0x5"), 2);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(scene) + " " + test::quoted(dir + "/o.png") + " --samples 64"), 4);
+    one_line(test::run(test::quoted(glsl_render()) + " " + test::quoted(scene) + " " + test::quoted(dir + "/no/such/dir/o.png")), 4);
     // No llvmpipe: another Gallium driver is refused rather than graded as if it were llvmpipe.
-    one_line(test::run("GALLIUM_DRIVER=softpipe " + quoted(glsl_render()) + " " + quoted(scene) + " " + quoted(dir + "/o.png")), 4);
+    one_line(test::run("GALLIUM_DRIVER=softpipe " + test::quoted(glsl_render()) + " " + test::quoted(scene) + " " + test::quoted(dir + "/o.png")), 4);
 }
 
 }  // namespace

@@ -613,6 +613,32 @@ Light point_light(const char* name, Vec3d p, Attenuation a, LightColours c) {
     return l;
 }
 
+// A perspective camera at `eye` looking at the origin, near 0.5 and far 20 around the scenes' few
+// units, width x height pixels.
+Camera camera_at(Vec3d eye, double fov_y, int width, int height) {
+    Camera c;
+    c.eye = eye;
+    c.target = {0, 0, 0};
+    c.projection = PerspectiveCamera{fov_y};
+    c.near = 0.5;
+    c.far = 20;
+    c.width = width;
+    c.height = height;
+    return c;
+}
+
+Material material(const char* name, Rgbd ka, Rgbd kd, Rgbd ks, double shininess, SpecularModel model, Rgbd ke = {0, 0, 0}) {
+    Material m;
+    m.name = name;
+    m.ka = ka;
+    m.kd = kd;
+    m.ks = ks;
+    m.ke = ke;
+    m.shininess = shininess;
+    m.model = model;
+    return m;
+}
+
 // The scene most checks use: a coarse UV sphere (12 x 8, so that interpolated normals are visibly
 // shorter than 1 and face normals visibly different) in Blinn-Phong on a ground quad in Phong
 // with a fractional shininess (fast_pow01), seen in perspective from above. Lights: an attenuated
@@ -621,29 +647,10 @@ Light point_light(const char* name, Vec3d p, Attenuation a, LightColours c) {
 // The ground is sheared, which moves no shading normal but the model-matrix one.
 Scene sphere_scene() {
     Scene s;
-    s.camera.eye = {0.4, 1.1, 3.2};
-    s.camera.target = {0, 0, 0};
-    s.camera.projection = PerspectiveCamera{45};
-    s.camera.near = 0.5;
-    s.camera.far = 20;
-    s.camera.width = 96;
-    s.camera.height = 72;
+    s.camera = camera_at({0.4, 1.1, 3.2}, 45, 96, 72);
     s.ambient = {0.04, 0.05, 0.06};
-    Material shiny, matte;
-    shiny.name = "shiny";
-    shiny.ka = {0.3, 0.25, 0.2};
-    shiny.kd = {0.6, 0.5, 0.4};
-    shiny.ks = {0.5, 0.5, 0.45};
-    shiny.ke = {0.01, 0.0, 0.02};
-    shiny.shininess = 12;
-    shiny.model = SpecularModel::blinn_phong;
-    matte.name = "matte";
-    matte.ka = {0.2, 0.3, 0.2};
-    matte.kd = {0.3, 0.5, 0.35};
-    matte.ks = {0.35, 0.3, 0.3};
-    matte.shininess = 7.5;
-    matte.model = SpecularModel::phong;
-    s.materials = {shiny, matte};
+    s.materials = {material("shiny", {0.3, 0.25, 0.2}, {0.6, 0.5, 0.4}, {0.5, 0.5, 0.45}, 12, SpecularModel::blinn_phong, {0.01, 0.0, 0.02}),
+                   material("matte", {0.2, 0.3, 0.2}, {0.3, 0.5, 0.35}, {0.35, 0.3, 0.3}, 7.5, SpecularModel::phong)};
     Light spot;
     spot.name = "spot";
     SpotLight sp;
@@ -678,22 +685,9 @@ Scene sphere_scene() {
 // La) and one behind it: its normal is constant, so here the normal-changing mistakes cannot show.
 Scene plane_scene() {
     Scene s;
-    s.camera.eye = {0, 0, 3};
-    s.camera.target = {0, 0, 0};
-    s.camera.projection = PerspectiveCamera{40};
-    s.camera.near = 0.5;
-    s.camera.far = 20;
-    s.camera.width = 64;
-    s.camera.height = 48;
+    s.camera = camera_at({0, 0, 3}, 40, 64, 48);
     s.ambient = {0.05, 0.05, 0.05};
-    Material m;
-    m.name = "m";
-    m.ka = {0.3, 0.3, 0.3};
-    m.kd = {0.5, 0.6, 0.7};
-    m.ks = {0.6, 0.5, 0.4};
-    m.shininess = 37.5;
-    m.model = SpecularModel::blinn_phong;
-    s.materials = {m};
+    s.materials = {material("m", {0.3, 0.3, 0.3}, {0.5, 0.6, 0.7}, {0.6, 0.5, 0.4}, 37.5, SpecularModel::blinn_phong)};
     s.lights = {point_light("front", {0.3, 0.2, 1.1}, {1, 0.5, 0.2}, {{0.1, 0.08, 0.06}, {0.8, 0.8, 0.8}, {1, 1, 1}}),
                 point_light("behind", {-0.4, 0.3, -0.8}, {0.5, 0, 1}, {{0.02, 0.03, 0.04}, {0.5, 0.4, 0.3}, {0.7, 0.7, 0.7}})};
     Object q;

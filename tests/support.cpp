@@ -47,6 +47,9 @@ std::vector<ProcessInfo> all_processes() {
 }
 std::string cli_path() { return PHONGREF_CLI; }
 
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+std::string quoted_cli() { return quoted(cli_path()); }
+
 std::string make_temp_dir(const std::string& tag) {
     static std::atomic<int> counter{0};
     auto dir = std::filesystem::temp_directory_path() /

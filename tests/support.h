@@ -24,6 +24,10 @@ std::string headless_chromium(const std::string& chromium, const std::string& pr
 
 // Runs a shell command line and captures what it prints.
 CommandResult run(const std::string& command_line);
+// `s` in single quotes, one word of a shell command line (the tests' paths hold no single
+// quote), and the built phongref executable so quoted: the start of a command line for run().
+std::string quoted(const std::string& s);
+std::string quoted_cli();
 
 // Base64 (RFC 4648) to little-endian 32-bit words, as the Blender export writes mesh arrays:
 // written from the RFC, not shared with the exporter, so a wrong encoder cannot pass by
