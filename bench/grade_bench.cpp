@@ -1,4 +1,4 @@
-// Issue 11's speed goal, kept by issue 21 (item 8): `phongref grade` on 300 students x 10 scenes
+// The grading speed goal (bench/README.md, docs/grading.md): `phongref grade` on 300 students x 10 scenes
 // at 512 x 512 takes at most 60 s on this 2-core machine, references and mistake variants
 // rendered once per scene, with a tenth of the images wrong. The class: generated scenes
 // (scenegen, the cross-validation's random scenes, at 512 x 512); 70% of the students hand in
@@ -84,12 +84,13 @@ const std::string& class_dir() {
                 variants.push_back({std::string(mistake_name(m)) + "+" + std::string(mistake_name(other)), o});
             }
         }
+        RenderContext context;  // the class's images are frames one after another
         for (const auto& [name, o] : variants)
             for (int s = 0; s < kScenes; ++s)
-                if (!write_image(variant_path(name, s), render(scenes[size_t(s)], o).color)) std::abort();
+                if (!write_image(variant_path(name, s), render(scenes[size_t(s)], o, context).color)) std::abort();
         // phongref's render as handed in, with the 8-bit codes of two discs moved by 128.
         for (int s = 0; s < kScenes; ++s) {
-            Image im = render(scenes[size_t(s)]).color;
+            Image im = render(scenes[size_t(s)], {}, context).color;
             for (auto [cx, cy, radius] : {std::array<int, 3>{kSide / 2, kSide / 2, 10}, {kSide / 3, 2 * kSide / 3, 3}})
                 for (int y = cy - radius; y <= cy + radius; ++y)
                     for (int x = cx - radius; x <= cx + radius; ++x)
@@ -179,7 +180,7 @@ void BM_GradeClass300x10(benchmark::State& state) {
         state.counters["diagnosed_images"] = diagnosed;
         for (const auto& [phase, seconds] : phase_seconds(d + "/grade.log")) {
             state.counters["phase_" + phase + "_s"] = seconds;
-            // A fitting phase (issue 21, item 2) runs once per diagnosed image: its time per image.
+            // A fitting phase (docs/grading.md, "Fits") runs once per diagnosed image: its time per image.
             if (phase.find("fit") != std::string::npos && diagnosed > 0) state.counters["phase_" + phase + "_s_per_image"] = seconds / diagnosed;
         }
     }

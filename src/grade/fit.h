@@ -80,6 +80,10 @@ std::shared_ptr<const FitScene> prepare_fit_scene(const AssignmentScene& scene, 
 // is only read.
 FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance,
                     double gross_tolerance = default_tolerance(CriterionKind::outliers));
+// The same rendering into the caller's context (render.h), whose buffers a grader's worker
+// keeps from one image's fit to the next.
+FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis* diagnosis, double tolerance,
+                    double gross_tolerance, RenderContext& context);
 // The same with the scene prepared for this image alone.
 FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, const Image& student, const Diagnosis* diagnosis,
                     double tolerance, double gross_tolerance = default_tolerance(CriterionKind::outliers));
