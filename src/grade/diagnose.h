@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "grade/measure.h"
+#include "raster/render.h"
 
 namespace phongref {
 
