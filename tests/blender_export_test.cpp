@@ -5,6 +5,7 @@
 // Blender really runs; if it is missing the Blender tests FAIL (run `bash scripts/bootstrap.sh test`).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include <nlohmann/json.hpp>
@@ -273,6 +274,56 @@ TEST(BlenderRunner, HungOrKilledSceneFailsAloneAndTheRestRenders) {
         EXPECT_EQ(done, (std::vector<size_t>{0, 1}));
         EXPECT_LT(r->wall_seconds, 100) << "the hung job was not stopped at its limit";
     }
+}
+
+// A spot cone of 1e-3 degrees (reference_scenes/stiff/spot_cutoff_1e-3): exact mode must light
+// the disc the rasteriser lights. The script once tested -l.s >= cos(cutoff) in Cycles' float,
+// where cos(1e-3 degrees) = 1 - 1.5e-10 is 1.0f, so every pixel of the view was lit (4096 of 4096);
+// it now tests the chord |l + s|^2 <= 4 sin^2(cutoff / 2) as the kernels do (phong.h).
+TEST(BlenderExport, TinySpotConeLightsTheDiscTheRasteriserLights) {
+    ASSERT_TRUE(find_blender()) << kSetUp;
+    const Scene s = load_reference("stiff/spot_cutoff_1e-3.json");
+    BlenderBatch batch;
+    batch.scripts.push_back({"tiny_cone", export_text(s, BlenderMode::exact), "", ""});
+    batch.jobs.push_back({"tiny_cone", "diffuse", -1, 1, ""});
+    BlenderRunOptions o;
+    o.threads = 2;  // the machine's cores; 64 x 64 at one sample
+    auto run = run_blender_batch(batch, o);
+    ASSERT_TRUE(run) << run.error().message;
+    ASSERT_TRUE(run->jobs[0].error.empty()) << run->jobs[0].error;
+    const Image& cycles = run->jobs[0].image;
+    RenderOptions ro;
+    ro.passes = true;
+    const Image& raster = render(s, ro).passes.diffuse;
+    ASSERT_EQ(cycles.width(), 64);
+    ASSERT_EQ(cycles.height(), 64);
+    // The lit disc, independently: the light is 1 above the plane, so its radius is tan(1e-3
+    // degrees); the camera 0.5 above the disc's centre sees 2 * 0.5 * tan(fov_y / 2) over 64 rows.
+    const double deg = 3.14159265358979323846 / 180;
+    const double pixel = std::tan(0.0115 / 2 * deg) / 64, radius_px = std::tan(0.001 * deg) / pixel;  // ~11.1
+    auto lit = [](const Image& im, int x, int y) { return im.at(x, y, 0) > 0; };
+    int cycles_lit = 0, raster_lit = 0, disagree = 0, cycles_wrong = 0, raster_wrong = 0;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) {
+            cycles_lit += lit(cycles, x, y);
+            raster_lit += lit(raster, x, y);
+            disagree += lit(cycles, x, y) != lit(raster, x, y);
+            // Away from the edge both must say what the geometry says; within half a pixel of
+            // it, a pixel centre's float position (~1e-7 relative) may fall either side.
+            const double r = std::hypot(x + 0.5 - 32, y + 0.5 - 32);
+            if (std::abs(r - radius_px) < 0.5) continue;
+            cycles_wrong += lit(cycles, x, y) != (r < radius_px);
+            raster_wrong += lit(raster, x, y) != (r < radius_px);
+        }
+    EXPECT_EQ(cycles_wrong, 0) << "Cycles lit " << cycles_lit << " pixels";
+    EXPECT_EQ(raster_wrong, 0) << "the rasteriser lit " << raster_lit << " pixels";
+    // pi 11.1^2 ~ 389 pixels, give or take the edge ring (2 pi 11.1 ~ 70 pixels). The two renderers
+    // may differ only where a pixel centre lies within rounding of the edge: Cycles' float hit
+    // point on the 4-unit plane carries ~2 * 2^-24 = 1.2e-7 (0.08 px), which moved 4 pixels here
+    // (docs/stability.md); 10 leaves room for a Cycles build that rounds otherwise, and is far
+    // below the 3700 the cosine test got wrong.
+    EXPECT_NEAR(raster_lit, 3.14159265358979323846 * radius_px * radius_px, 2 * 3.14159265358979323846 * radius_px);
+    EXPECT_LE(disagree, 10) << "Cycles lit " << cycles_lit << " pixels, the rasteriser " << raster_lit;
 }
 
 // The script's own command line (as `phongref export --to blender` users run it), and the images

@@ -1107,7 +1107,8 @@ BlenderTerms blender_exact(const Py& scene, int object, Vec3d p, Vec3d eye) {
             if (!(a == 1 && b == 0 && c == 0)) factor = 1 / (a + d * (b + c * d));
             if (light["type"].s == "spot") {
                 const double cos_angle = dot(l, -light["direction"].vec());
-                const double inside = 1 - (cos_angle < light["cos_cutoff"].n ? 1 : 0);
+                const Vec3d chord = l + light["direction"].vec();
+                const double inside = 1 - (dot(chord, chord) > light["spot_chord2_max"].n ? 1 : 0);
                 double spot = inside;
                 if (light["exponent"].n != 0) spot = inside * std::pow(std::max(cos_angle, 0.0), light["exponent"].n);
                 factor *= spot;

@@ -142,8 +142,8 @@ void write_light(Writer& w, const Light& light, int index, std::vector<std::stri
                     w.vec(k.direction);
                     w.out += ", 'cutoff': ";
                     w.num(radians(k.cutoff));
-                    w.out += ", 'cos_cutoff': ";
-                    w.num(cos_cutoff(k));
+                    w.out += ", 'spot_chord2_max': ";
+                    w.num(spot_chord2_max(k));
                     w.out += ", 'exponent': ";
                     w.num(k.exponent);
                     // Cycles' spot already applies one power of the cosine (docs/blender.md, "Spot light").

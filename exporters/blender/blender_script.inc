@@ -225,7 +225,7 @@ def new_material(name):
 def exact_material(m, pass_name, lights):
     """phongref's model (docs/shading.md) as nodes: ke + ka La + sum_i att_i spot_i
     (kd Ld_i max(n.l, 0) + ks Ls_i S_i), S_i = 0 where n.l <= 0; emitted with strength 1.
-    The constants (ambient, kd_Ld, ks_Ls, cos_cutoff) come from phongref's src/shading/phong.h;
+    The constants (ambient, kd_Ld, ks_Ls, spot_chord2_max) come from phongref's src/shading/phong.h;
     each node group below names the phong.h formula it spells out per pixel."""
     mat = new_material(m['name'])
     g = Nodes(mat.node_tree)
@@ -260,8 +260,12 @@ def exact_material(m, pass_name, lights):
                 factor = g.math('DIVIDE', 1.0, g.math('MULTIPLY_ADD', d, g.math('MULTIPLY_ADD', d, c, b), a))
             if light['type'] == 'spot':
                 cos_angle = g.vmath('DOT_PRODUCT', l, tuple(-x for x in light['direction']))
-                # inside_spot_cone: -l.s >= cos(cutoff), boundary included
-                inside = g.math('SUBTRACT', 1.0, g.math('LESS_THAN', cos_angle, light['cos_cutoff']))
+                # inside_spot_chord: |l + s|^2 <= 4 sin^2(cutoff / 2), boundary included, as the
+                # kernels test it: in float, -l.s >= cos(cutoff) lights every point within ~3e-4 rad
+                # of the axis, the whole view at cutoff 1e-3 degrees (phong.h spot_chord2_max)
+                chord = g.vmath('ADD', l, tuple(light['direction']))
+                outside = g.math('GREATER_THAN', g.vmath('DOT_PRODUCT', chord, chord), light['spot_chord2_max'])
+                inside = g.math('SUBTRACT', 1.0, outside)
                 spot = inside
                 if light['exponent'] != 0:
                     spot = g.math('MULTIPLY', inside,
