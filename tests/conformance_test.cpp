@@ -276,7 +276,7 @@ std::vector<PointExpect> expected_points(const Scene& scene) {
                     std::visit(
                         [&](const auto& k) {
                             if constexpr (!std::is_same_v<std::decay_t<decltype(k)>, DirectionalLight>)
-                                le.att = attenuation_factor(k.attenuation, ls.distance);
+                                le.att = light_attenuation(k.attenuation, ls.distance);
                         },
                         light.kind);
                     const Vec3d n = e.sp.n, l = ls.l;

@@ -198,7 +198,7 @@ FadeMapping fit_single_fade(const Attenuation& k, double lo, double hi) {
     hi = std::max(hi, lo * 1.0001);
     for (int i = 0; i < kSamples; ++i) {
         ds[i] = lo + (hi - lo) * i / (kSamples - 1);
-        target[i] = k.a + k.b * ds[i] + k.c * ds[i] * ds[i];
+        target[i] = attenuation_denominator(k, ds[i]);
     }
     auto evaluate = [&](double log_f, double p, double* s_out) {
         double rmin = 1e300, rmax = 0;
@@ -250,7 +250,7 @@ FadeMapping fit_fade_sum(const Attenuation& k, double lo, double hi) {
     std::vector<double> ds(kSamples), A(kSamples);
     for (int i = 0; i < kSamples; ++i) {
         ds[i] = lo + (hi - lo) * i / (kSamples - 1);
-        A[i] = k.a + k.b * ds[i] + k.c * ds[i] * ds[i];
+        A[i] = attenuation_denominator(k, ds[i]);
     }
     struct Basis {
         double f, p;
@@ -409,7 +409,7 @@ FadeMapping map_attenuation(const Attenuation& k, double d_min, double d_max) {
     constexpr int kCheck = 2049;
     for (int i = 0; i < kCheck; ++i) {
         const double d = d_min + (d_max - d_min) * i / (kCheck - 1);
-        m.max_relative_error = std::max(m.max_relative_error, std::abs(evaluate_fade(m, d) * (a + b * d + c * d * d) - 1));
+        m.max_relative_error = std::max(m.max_relative_error, std::abs(evaluate_fade(m, d) * attenuation_denominator(k, d) - 1));
     }
     std::string terms;
     for (const FadeTerm& t : m.terms)
@@ -665,15 +665,12 @@ void fit_attenuations(Context& ctx, PovrayExport& out) {
     const Scene& scene = ctx.scene;
     for (size_t i = 0; i < scene.lights.size(); ++i) {
         const Light& light = scene.lights[i];
-        const Attenuation* k = nullptr;
-        Vec3d position;
-        if (const auto* p = std::get_if<PointLight>(&light.kind)) k = &p->attenuation, position = p->position;
-        if (const auto* p = std::get_if<SpotLight>(&light.kind)) k = &p->attenuation, position = p->position;
+        const Attenuation* k = attenuation_of(light);
         FadeMapping m;
-        if (!k || k->is_none()) {
+        if (!is_attenuated(light)) {
             m.terms = {{1, 0, 0}};
         } else {
-            const Range r = distance_range(position, ctx.meshes);
+            const Range r = distance_range(*position_of(light), ctx.meshes);
             m = map_attenuation(*k, r.lo, r.hi);
             if (m.terms.size() > 1 || m.max_relative_error > 0) {
                 std::string line = "light " + std::to_string(i) + " \"" + sdl_comment_text(light.name) +

@@ -17,6 +17,7 @@
 #include "raster/render.h"
 #include "scene/error.h"
 #include "scene/scene.h"
+#include "shading/phong.h"  // SceneTerms, scene_terms: what the scene holds, term by term
 
 namespace phongref {
 
@@ -71,17 +72,6 @@ struct Thresholds {
     double highlight_width_rel = 0.01;  // highlights: |FWHM_phongref / FWHM_ext - 1|
 };
 Thresholds apply_scene_thresholds(Thresholds defaults, const CrossvalThresholds& scene);
-
-// What the scene holds, term by term, as the checks need to know it: only materials some
-// object uses, only lights whose colour row is non-zero.
-struct SceneTerms {
-    bool ambient = false;             // some used material has ke + ka La != 0
-    std::vector<bool> diffuse;        // per light: kd Ld != 0 for some used material
-    std::vector<bool> specular;       // per light: ks Ls != 0 for some used material
-    bool any_diffuse() const;
-    bool any_specular() const;
-};
-SceneTerms scene_terms(const Scene& scene);
 
 // A light whose scalar factor (attenuation times spot) the renderer's export approximates:
 // factor(p) = what the renderer applies at world point p / what the scene asks for there.

@@ -1,4 +1,4 @@
-// The checkability rule (checkable.h) and the scene's terms it shares with the checks (adapter.h).
+// The checkability rule (checkable.h).
 #include "crossval/checkable.h"
 
 #include <algorithm>
@@ -12,24 +12,6 @@
 #include "shading/phong.h"
 
 namespace phongref {
-
-bool SceneTerms::any_diffuse() const { return std::find(diffuse.begin(), diffuse.end(), true) != diffuse.end(); }
-bool SceneTerms::any_specular() const { return std::find(specular.begin(), specular.end(), true) != specular.end(); }
-
-SceneTerms scene_terms(const Scene& s) {
-    SceneTerms t;
-    t.diffuse.assign(s.lights.size(), false);
-    t.specular.assign(s.lights.size(), false);
-    t.ambient = has_ambient_term(s);
-    for (const Object& o : s.objects) {
-        const Material& m = s.materials[size_t(o.material)];
-        for (size_t i = 0; i < s.lights.size(); ++i) {
-            t.diffuse[i] = t.diffuse[i] || !is_black(kd_Ld(m, s.lights[i]));
-            t.specular[i] = t.specular[i] || !is_black(ks_Ls(m, s.lights[i]));
-        }
-    }
-    return t;
-}
 
 namespace {
 

@@ -12,6 +12,7 @@
 #include "crossval/subprocess.h"
 #include "povray/povray_export.h"
 #include "scene/tessellate.h"
+#include "shading/phong.h"
 
 namespace phongref {
 
@@ -86,25 +87,18 @@ std::vector<LightApproximation> povray_approximations(const Scene& s, bool analy
     for (size_t i = 0; i < s.lights.size() && i < e->attenuation.size(); ++i) {
         const FadeMapping& m = e->attenuation[i];
         if (!(m.max_relative_error > 0)) continue;
-        const Attenuation k = std::visit(
-            [](const auto& l) {
-                if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DirectionalLight>) return Attenuation{};
-                else return l.attenuation;
-            },
-            s.lights[i].kind);
-        const Vec3d position = std::visit(
-            [](const auto& l) {
-                if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DirectionalLight>) return Vec3d{};
-                else return l.position;
-            },
-            s.lights[i].kind);
+        // A directional light has no fade (max_relative_error 0): only point and spot lights get here.
+        const Attenuation* att = attenuation_of(s.lights[i]);
+        if (!att) continue;
+        const Attenuation k = *att;
+        const Vec3d position = *position_of(s.lights[i]);
         LightApproximation a;
         a.light = int(i);
         a.what = "light " + std::to_string(i) + " \"" + s.lights[i].name + "\": POV-Ray's fade " + m.method;
         // What POV-Ray applies over what the scene asks for: fade(d) * (a + b d + c d^2).
         a.factor = [m, k, position](Vec3d p) {
             const double d = length(p - position);
-            return evaluate_fade(m, d) * (k.a + k.b * d + k.c * d * d);
+            return evaluate_fade(m, d) * attenuation_denominator(k, d);
         };
         out.push_back(std::move(a));
     }

@@ -72,16 +72,6 @@ float power_law_linear(float linear, double gamma, Encoding e) {
     return e == Encoding::srgb_png ? srgb_decode(p) : p;
 }
 
-Vec3d light_position(const Light& l) {
-    if (const auto* p = std::get_if<PointLight>(&l.kind)) return p->position;
-    if (const auto* s = std::get_if<SpotLight>(&l.kind)) return s->position;
-    return {0, 0, 0};
-}
-Attenuation* attenuation_of(Light& l) {
-    if (auto* p = std::get_if<PointLight>(&l.kind)) return &p->attenuation;
-    if (auto* s = std::get_if<SpotLight>(&l.kind)) return &s->attenuation;
-    return nullptr;
-}
 
 // The scene and mistakes a trial renders. The colour scales fold into the material: the
 // ambient term ke + ka La scales with ke and ka, the diffuse kd Ld with kd, the specular ks Ls
@@ -648,7 +638,7 @@ FitResult fit_by_render(const Job& job, const Spec& spec, const std::string& sta
         fr.parameters = {{"shininess factor", NAN, NAN, 1.0, false}};
         b = {{0.01}, {100.0}, {1e-3 * x0[0]}};
     } else if (spec.group == FitGroup::attenuation) {
-        const Attenuation a = *attenuation_of(const_cast<Light&>(base.lights[size_t(spec.light)]));
+        const Attenuation a = *attenuation_of(base.lights[size_t(spec.light)]);
         x0 = {a.a, a.b, a.c};
         fr.parameters = {{"a", NAN, NAN, a.a, false}, {"b", NAN, NAN, a.b, false}, {"c", NAN, NAN, a.c, false}};
         const double scale = std::max({a.a, a.b, a.c, 1e-3});
@@ -656,7 +646,8 @@ FitResult fit_by_render(const Job& job, const Spec& spec, const std::string& sta
         if (x0[0] == 0 && x0[1] == 0 && x0[2] == 0) x0[0] = 1;
     } else {
         x0 = {0, 0, 0};
-        const Vec3d p = light_position(base.lights[size_t(spec.light)]);
+        const Vec3d* at = position_of(base.lights[size_t(spec.light)]);
+        const Vec3d p = at ? *at : Vec3d{0, 0, 0};
         fr.parameters = {{"x", NAN, NAN, p.x, false}, {"y", NAN, NAN, p.y, false}, {"z", NAN, NAN, p.z, false}};
         // A step of 1e-3 of the light's distance to the camera's target: a float change of the image.
         const double d = std::max(1e-3, length(p - base.camera.target));

@@ -8,6 +8,7 @@
 #include "compare/falloff.h"
 #include "compare/highlights.h"
 #include "crossval/masks.h"
+#include "shading/phong.h"
 
 namespace phongref {
 
@@ -318,9 +319,7 @@ std::vector<SceneReference::DiffusePixel> diffuse_pixels(const SceneReference& r
     std::vector<SceneReference::DiffusePixel> out;
     const RenderPasses& p = ref.render.passes;
     const Light& light = ref.scene->scene.lights[i];
-    const Vec3d* position = nullptr;
-    if (const auto* pl = std::get_if<PointLight>(&light.kind)) position = &pl->position;
-    if (const auto* sl = std::get_if<SpotLight>(&light.kind)) position = &sl->position;
+    const Vec3d* position = position_of(light);
     for (int y = 0; y < ref.surface.height(); ++y)
         for (int x = 0; x < ref.surface.width(); ++x) {
             if (ref.surface.at(x, y) == 0) continue;
@@ -509,10 +508,8 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
         }
     };
     for (size_t i = 0; i < scene.lights.size(); ++i) {
-        const Attenuation* att = nullptr;
-        if (const auto* pl = std::get_if<PointLight>(&scene.lights[i].kind)) att = &pl->attenuation;
-        if (const auto* sl = std::get_if<SpotLight>(&scene.lights[i].kind)) att = &sl->attenuation;
-        if (!att || att->is_none() || !light_has_diffuse(scene, i)) continue;
+        const Attenuation* att = attenuation_of(scene.lights[i]);
+        if (!is_attenuated(scene.lights[i]) || !light_has_diffuse(scene, i)) continue;
         any = true;
         if (by_reference && !ref.attenuation_lights[i]) continue;  // not measurable on this scene for anyone
         std::vector<DiffuseSample> samples = samples_of(st, i);
@@ -522,10 +519,7 @@ CriterionResult attenuation(Student& st, CriterionResult r) {
             continue;
         }
         double s_missing = 0;
-        for (const DiffuseSample& d : samples) {
-            const double den = att->a + att->b * d.distance + att->c * d.distance * d.distance;
-            s_missing += (att->b * d.distance + 2 * att->c * d.distance * d.distance) / den;
-        }
+        for (const DiffuseSample& d : samples) s_missing += attenuation_log_slope(*att, d.distance);
         s_missing /= double(samples.size());
         {
             // In order of distance, through the reference's permutation (samples skip clipped pixels).

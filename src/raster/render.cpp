@@ -965,15 +965,15 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
         Material m = scene_material;
         if (mistakes.has(Mistake::emission_missing)) m.ke = {0, 0, 0};
         std::vector<KernelLight> ks;
-        // attenuated_ambient: a light whose kernel adds ka La_i att_i spot_i per point leaves
-        // the constant sum (same order of addition as la_total otherwise).
-        Rgbd La = per_light_ambient ? Rgbd{0, 0, 0} : scene.ambient;
         for (const Light& light : lights) {
             ks.push_back(make_kernel_light(light, m, mistakes));
             if (ks.back().attenuated_ambient) fc.ambient_per_point = true;
-            else La += light.colours.La;
             if (ks.back().specular_unclamped) fc.specular_unclamped = true;
         }
+        // attenuated_ambient: a light whose kernel adds ka La_i att_i spot_i per point leaves
+        // the constant sum.
+        const Rgbd La = la_total(per_light_ambient ? Rgbd{0, 0, 0} : scene.ambient, lights,
+                                 [&](size_t i) { return !ks[i].attenuated_ambient; });
         fc.ambient.push_back(cast<float>(ambient_term(m, La)));
         fc.kernels.push_back(std::move(ks));
     }

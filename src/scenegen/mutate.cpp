@@ -11,6 +11,7 @@
 
 #include "scene/tessellate.h"
 #include "scenegen/random_scene.h"
+#include "shading/phong.h"
 
 namespace phongref {
 namespace {
@@ -65,19 +66,6 @@ std::vector<size_t> used_materials(const Scene& s) {
     for (const Object& o : s.objects)
         if (o.material >= 0 && size_t(o.material) < s.materials.size()) used.insert(size_t(o.material));
     return {used.begin(), used.end()};
-}
-
-const Attenuation* attenuation_of(const Light& l) {
-    if (auto* p = std::get_if<PointLight>(&l.kind)) return &p->attenuation;
-    if (auto* s = std::get_if<SpotLight>(&l.kind)) return &s->attenuation;
-    return nullptr;
-}
-Attenuation* attenuation_of(Light& l) { return const_cast<Attenuation*>(attenuation_of(std::as_const(l))); }
-
-const Vec3d* position_of(const Light& l) {
-    if (auto* p = std::get_if<PointLight>(&l.kind)) return &p->position;
-    if (auto* s = std::get_if<SpotLight>(&l.kind)) return &s->position;
-    return nullptr;
 }
 
 // Centre of the world bounding box of every object's triangles, or nullopt without any.

@@ -11,7 +11,11 @@
 // Depends only on the scene model, so the exporters may include it (never the renderer).
 // Not for: anything about pixels, triangles or files.
 #pragma once
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <variant>
+#include <vector>
 
 #include "scene/scene.h"
 
@@ -25,10 +29,17 @@ inline double radians(double degrees) { return degrees * 3.14159265358979323846 
 // La = La_global + sum_i La_i: every light's ambient row joins the scene's ambient light
 // unattenuated, whatever the light's position (lecture "Ambient Reflection": "the same at every
 // point"; docs/shading.md "Ambient is not attenuated", where phongref departs from OpenGL).
-inline Rgbd la_total(const Scene& scene) {
-    Rgbd La = scene.ambient;
-    for (const Light& light : scene.lights) La += light.colours.La;
+// keep(i) leaves light i's La_i out where it is false (the rasteriser's attenuated_ambient
+// mistake adds it per point instead); the sum is taken in light order either way.
+template <class Keep>
+Rgbd la_total(const Rgbd& La_global, const std::vector<Light>& lights, Keep keep) {
+    Rgbd La = La_global;
+    for (size_t i = 0; i < lights.size(); ++i)
+        if (keep(i)) La += lights[i].colours.La;
     return La;
+}
+inline Rgbd la_total(const Scene& scene) {
+    return la_total(scene.ambient, scene.lights, [](size_t) { return true; });
 }
 
 // The ambient and emission part, the same at every point of a material: ke + ka La
@@ -49,6 +60,51 @@ inline bool has_ambient_term(const Scene& scene) {
 // diffuse row kd (x) Ld_i and the specular row ks (x) Ls_i, constant per material and light.
 inline Rgbd kd_Ld(const Material& m, const Light& light) { return m.kd * light.colours.Ld; }
 inline Rgbd ks_Ls(const Material& m, const Light& light) { return m.ks * light.colours.Ls; }
+
+// The attenuation of a point or spot light, null for a directional one (which has none).
+inline const Attenuation* attenuation_of(const Light& light) {
+    if (const auto* p = std::get_if<PointLight>(&light.kind)) return &p->attenuation;
+    if (const auto* s = std::get_if<SpotLight>(&light.kind)) return &s->attenuation;
+    return nullptr;
+}
+inline Attenuation* attenuation_of(Light& light) { return const_cast<Attenuation*>(attenuation_of(std::as_const(light))); }
+
+// The position of a point or spot light, null for a directional one (which has none).
+inline const Vec3d* position_of(const Light& light) {
+    if (const auto* p = std::get_if<PointLight>(&light.kind)) return &p->position;
+    if (const auto* s = std::get_if<SpotLight>(&light.kind)) return &s->position;
+    return nullptr;
+}
+
+// Whether att_i varies over the scene: a point or spot light whose a + b d + c d^2 is not 1.
+inline bool is_attenuated(const Light& light) {
+    const Attenuation* k = attenuation_of(light);
+    return k && !k->is_none();
+}
+
+// What a scene holds, term by term: only materials some object uses count, and per light only
+// a non-black colour row (kd Ld, ks Ls). Which checks, passes and criteria apply follows from it.
+struct SceneTerms {
+    bool ambient = false;             // some used material has ke + ka La != 0
+    std::vector<bool> diffuse;        // per light: kd Ld != 0 for some used material
+    std::vector<bool> specular;       // per light: ks Ls != 0 for some used material
+    bool any_diffuse() const { return std::find(diffuse.begin(), diffuse.end(), true) != diffuse.end(); }
+    bool any_specular() const { return std::find(specular.begin(), specular.end(), true) != specular.end(); }
+};
+inline SceneTerms scene_terms(const Scene& s) {
+    SceneTerms t;
+    t.diffuse.assign(s.lights.size(), false);
+    t.specular.assign(s.lights.size(), false);
+    t.ambient = has_ambient_term(s);
+    for (const Object& o : s.objects) {
+        const Material& m = s.materials[size_t(o.material)];
+        for (size_t i = 0; i < s.lights.size(); ++i) {
+            t.diffuse[i] = t.diffuse[i] || !is_black(kd_Ld(m, s.lights[i]));
+            t.specular[i] = t.specular[i] || !is_black(ks_Ls(m, s.lights[i]));
+        }
+    }
+    return t;
+}
 
 // cos(cutoff), the spot cone's bound on -l.s (glLight GL_SPOT_CUTOFF, a half-angle in degrees).
 inline double cos_cutoff(const SpotLight& s) { return std::cos(radians(s.cutoff)); }
@@ -80,6 +136,21 @@ template <class T, class K>
 template <class T, class K>
 [[gnu::always_inline]] inline T light_attenuation(K a, K b, K c, T d, T d2) {
     return d > 0 ? 1 / attenuation_denominator(a, b, c, d, d2) : T{};
+}
+
+// Both for a light's Attenuation at a distance d in double: what the exporters' fade fits, the
+// cross-validation and grading evaluate along a distance, where no d^2 is at hand. c d^2 is
+// formed as (c d) d, the order those callers have always used, so that their fits and figures
+// stay bit for bit what they were.
+inline double attenuation_denominator(const Attenuation& k, double d) {
+    return attenuation_denominator(k.a, k.b, k.c * d, d, d);
+}
+inline double light_attenuation(const Attenuation& k, double d) { return light_attenuation(k.a, k.b, k.c * d, d, d); }
+
+// The slope of ln(a + b d + c d^2) against ln d, (b d + 2 c d^2) / (a + b d + c d^2): how fast
+// the distance term grows, i.e. how an image without attenuation departs from one with it.
+inline double attenuation_log_slope(const Attenuation& k, double d) {
+    return (k.b * d + 2 * k.c * d * d) / attenuation_denominator(k, d);
 }
 
 // The spot cone test -l.s >= cos(cutoff), boundary included (docs/shading.md, "The spot edge is
@@ -135,12 +206,6 @@ struct SurfacePoint {
     Vec3T<T> n;  // unit shading normal, already flipped towards the viewer when two-sided
     Vec3T<T> v;  // unit direction to the eye
 };
-
-// OpenGL fixed-function attenuation (glLight GL_*_ATTENUATION): att = 1 / (a + b d + c d^2).
-template <class T>
-T attenuation_factor(const Attenuation& k, T d) {
-    return T(1) / attenuation_denominator(T(k.a), T(k.b), T(k.c), d, d * d);
-}
 
 // OpenGL spot factor: max(-l.s, 0)^exponent inside the cone, 0 outside
 // (glLight GL_SPOT_EXPONENT / GL_SPOT_CUTOFF). l points from the surface to the light.
