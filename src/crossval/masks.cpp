@@ -173,14 +173,19 @@ LightContinuity light_continuity(const Light& light, const Image& positions, con
     const int w = positions.width(), h = positions.height();
     std::vector<signed char> lit(size_t(w) * h, -1), in_cone(size_t(w) * h, -1);
     const SpotLight* spot = std::get_if<SpotLight>(&light.kind);
-    const double cos_cut = spot ? cos_cutoff(*spot) : 0;
+    // The cone as the kernels and spot_factor test it, on the chord |l + s|^2 (phong.h
+    // spot_chord2_max), so that the edge flagged is the edge every renderer draws.
+    const double chord2_max = spot ? spot_chord2_max(*spot) : 0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             if (!covered(positions, x, y)) continue;
             const LightSample<double> ls = sample_light(light, at3(positions, x, y));
             const size_t i = size_t(y) * w + x;
             lit[i] = is_lit(dot(at3(normals, x, y), ls.l));
-            if (spot) in_cone[i] = inside_spot_cone(-dot(ls.l, spot->direction), cos_cut);
+            if (spot) {
+                const Vec3d chord = ls.l + spot->direction;
+                in_cone[i] = inside_spot_chord(dot(chord, chord), chord2_max);
+            }
         }
     LightContinuity c;
     c.terminator = flag_steps(lit, positions);

@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "raster/render.h"
+#include "raster/shade_kernels.h"
 #include "scene/camera.h"
 #include "shading/phong.h"
 
@@ -90,14 +91,6 @@ std::vector<const Material*> used_materials(const Scene& scene) {
     return out;
 }
 
-bool attenuated(const Light& light) {
-    return std::visit(
-        [](const auto& k) {
-            if constexpr (std::is_same_v<std::decay_t<decltype(k)>, DirectionalLight>) return false;
-            else return !k.attenuation.is_none();
-        },
-        light.kind);
-}
 
 }  // namespace
 
@@ -106,6 +99,8 @@ Rgbd ambient_per_light_La(const Scene& scene) {
     for (size_t i = 0; i < scene.lights.size(); ++i) La += scene.ambient;
     return La;
 }
+
+bool shininess_factor_applies(double factor) { return factor >= 0 && std::isfinite(factor) && factor != 1; }
 
 bool conformal_transform(const Mat4& m) {
     double g[3][3];
@@ -144,8 +139,8 @@ bool mistake_changes_scene(const Scene& scene, Mistake mistake, const RenderOpti
                 if (pred(*m, light)) return true;
         return false;
     };
-    auto diffuse = [](const Material& m, const Light& l) { return !is_black(m.kd * l.colours.Ld); };
-    auto specular = [](const Material& m, const Light& l) { return !is_black(m.ks * l.colours.Ls); };
+    auto diffuse = [](const Material& m, const Light& l) { return !is_black(kd_Ld(m, l)); };
+    auto specular = [](const Material& m, const Light& l) { return !is_black(ks_Ls(m, l)); };
     auto lit = [&](const Material& m, const Light& l) { return diffuse(m, l) || specular(m, l); };
     // With alpha = 0 every highlight is 1 wherever lit, whatever the cosine: r.v against n.h,
     // or a v, cannot show.
@@ -179,10 +174,11 @@ bool mistake_changes_scene(const Scene& scene, Mistake mistake, const RenderOpti
             return view != Mat4{} && any_pair(lit);
         }
         case Mistake::no_attenuation:
-            return any_pair([&](const Material& m, const Light& l) { return attenuated(l) && lit(m, l); });
+            return any_pair([&](const Material& m, const Light& l) { return is_attenuated(l) && lit(m, l); });
         case Mistake::attenuated_ambient:
-            return any_pair([&](const Material& m, const Light& l) {
-                return !is_black(m.ka * l.colours.La) && (attenuated(l) || std::holds_alternative<SpotLight>(l.kind));
+            // make_kernel_light's own decision: where ka La_i != 0 and att_i spot_i is not 1.
+            return any_pair([](const Material& m, const Light& l) {
+                return make_kernel_light(l, m, Mistakes{}.add(Mistake::attenuated_ambient)).attenuated_ambient;
             });
         case Mistake::flat_normals: return mode != ShadingMode::flat && curved_object();
         case Mistake::gamma_missing:
@@ -191,7 +187,7 @@ bool mistake_changes_scene(const Scene& scene, Mistake mistake, const RenderOpti
             return !scene.objects.empty();
         case Mistake::shininess_scaled: {
             const double f = options.mistakes.shininess_factor;
-            if (f == 1 || !(f >= 0) || !std::isfinite(f)) return false;  // make_kernel_light ignores those
+            if (!shininess_factor_applies(f)) return false;  // make_kernel_light ignores it
             return any_pair(shaped_specular);
         }
         case Mistake::ld_ls_swapped:

@@ -80,6 +80,9 @@ std::string_view mistake_description(Mistake m);
 // Shared by the renderer and mistake_changes_scene, so that both decide the same way.
 // ambient_per_light: the ambient colour the student's loop adds up, La_global once per light.
 Rgbd ambient_per_light_La(const Scene& scene);
+// shininess_scaled: whether the factor changes alpha at all. 1 does not, and one outside
+// [0, inf) has no meaning (the CLI refuses it), so the renderer ignores it.
+bool shininess_factor_applies(double factor);
 // normals_model_matrix: whether M's linear part is a rotation times a uniform scale (M M^T = s I
 // to 1e-9 of s), where a normal through M points as one through the inverse transpose does.
 bool conformal_transform(const Mat4& m);

@@ -27,11 +27,10 @@ KernelLight make_kernel_light(const Light& light, const Material& m, const Mista
         k.ks_Ls[c] = float(specular[c]);
     }
     double shininess = m.shininess;
-    if (mistakes.has(Mistake::shininess_scaled)) {
-        // A factor outside [0, inf) has no meaning (the CLI refuses it); an exponent past float's
-        // range would make inf * log2(1) = NaN in fast_pow01, so it stops at FLT_MAX.
-        const double f = mistakes.shininess_factor;
-        if (f >= 0 && std::isfinite(f) && f != 1) shininess = std::min(shininess * f, double(std::numeric_limits<float>::max()));
+    if (mistakes.has(Mistake::shininess_scaled) && shininess_factor_applies(mistakes.shininess_factor)) {
+        // An exponent past float's range would make inf * log2(1) = NaN in fast_pow01, so it
+        // stops at FLT_MAX.
+        shininess = std::min(shininess * mistakes.shininess_factor, double(std::numeric_limits<float>::max()));
     }
     k.shininess = float(shininess);
     k.shininess_int = repeated_squaring_exponent(shininess);
@@ -45,7 +44,7 @@ KernelLight make_kernel_light(const Light& light, const Material& m, const Mista
                 k.kind = std::is_same_v<K, SpotLight> ? KernelLightKind::spot : KernelLightKind::point;
                 for (int c = 0; c < 3; ++c) k.position[c] = float(kind.position[c]);
                 if (!mistakes.has(Mistake::no_attenuation)) {
-                    k.attenuated = !kind.attenuation.is_none();
+                    k.attenuated = is_attenuated(light);
                     k.att_a = float(kind.attenuation.a);
                     k.att_b = float(kind.attenuation.b);
                     k.att_c = float(kind.attenuation.c);

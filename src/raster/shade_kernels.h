@@ -2,7 +2,7 @@
 // a mesh's vertices for Gouraud, its faces for flat shading). One specialised loop per
 // (light kind, specular model, attenuation, diffuse) combination, chosen once per material and
 // light, so a scene without specular, attenuation or spots never evaluates them per point.
-// The formulas are shading/phong.h's: its constants (kd Ld, ks Ls, cos(cutoff)) are formed once
+// The formulas are shading/phong.h's: its constants (kd Ld, ks Ls, the cone's chord bound) are formed once
 // per material and light, its per-point formulas are inlined into the loops; only the powers
 // differ (shading/fast_pow.h here, std::pow in double). tests/conformance_test.cpp holds the two
 // to each other term by term.

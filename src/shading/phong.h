@@ -1,6 +1,6 @@
 // The local illumination model of docs/shading.md, written once. Three layers:
 //   1. constants of a scene, a material and a light (double, formed once per draw): the ambient
-//      sum, kd Ld and ks Ls, cos(cutoff). The rasteriser's kernels, the analytic reference and
+//      sum, kd Ld and ks Ls, the spot cone's bound. The rasteriser's kernels, the analytic reference and
 //      both exporters take them from here.
 //   2. per-point formulas generic over the scalar: double here and in the tests, 16 float lanes
 //      (shading/simd.h's f32x16) in the rasteriser's kernels, which inline them into their
@@ -154,14 +154,9 @@ inline double attenuation_log_slope(const Attenuation& k, double d) {
 }
 
 // The spot cone test -l.s >= cos(cutoff), boundary included (docs/shading.md, "The spot edge is
-// hard"). A bool for double, a lane mask for vectors.
-template <class T, class K>
-[[gnu::always_inline]] inline auto inside_spot_cone(T cos_angle, K cos_cutoff_value) {
-    return cos_angle >= cos_cutoff_value;
-}
-
-// The same test on the squared chord |l + s|^2 <= 4 sin^2(cutoff / 2) (spot_chord2_max), which the
-// kernels and spot_factor use: equal in exact arithmetic, and not blind to narrow cones in float.
+// hard"), on the squared chord: |l + s|^2 <= 4 sin^2(cutoff / 2) (spot_chord2_max). Equal in exact
+// arithmetic, and not blind to narrow cones in float; the kernels, spot_factor, the crossval masks
+// and the Blender export all test this form. A bool for double, a lane mask for vectors.
 template <class T, class K>
 [[gnu::always_inline]] inline auto inside_spot_chord(T chord2, K chord2_max) {
     return chord2 <= chord2_max;
