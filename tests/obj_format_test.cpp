@@ -21,6 +21,7 @@
 #include "obj/obj_export.h"
 #include "raster/render.h"
 #include "scene/load_scene.h"
+#include "scene/write_scene.h"
 #include "scene/tessellate.h"
 #include "scenegen/random_scene.h"
 #include "support.h"
@@ -429,6 +430,33 @@ TEST(ObjExport, DiffuseOnlySceneWritesOnlyWhatItNeeds) {
 
     ASSERT_EQ(w->size(), 1u) << joined(*w);
     EXPECT_NE((*w)[0].find("'crate' (box)"), std::string::npos) << (*w)[0];
+}
+
+// Every threshold of a scene's crossval block (docs/scene-format.md lists six) comes back from
+// the OBJ sidecar and from write_scene's JSON, each with its own value; and a material without
+// ks keeps its shininess and model in the sidecar (MTL writes no Ns without Ks, and has no model).
+TEST(ObjExport, SidecarKeepsEveryCrossvalThresholdAndMaterialField) {
+    const Scene s = scene_from(R"({"image": {"width": 32, "height": 32}, "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_y": 45},
+        "materials": {"matte": {"kd": 0.5, "shininess": 7, "model": "phong"}},
+        "objects": [{"type": "plane", "name": "floor", "normal": [0, 1, 0], "size": [2, 2]}],
+        "crossval": {"rmse": 0.1, "max_abs": 0.2, "falloff_rel": 0.3, "highlight_px": 0.4, "highlight_width_rel": 0.5, "pixel_share": 0.6}})");
+    const std::string dir = test::make_temp_dir("obj-thresholds");
+    ASSERT_TRUE(export_obj_scene(s, dir + "/floor.obj"));
+    auto back = import_obj_scene(dir + "/floor.obj", {});
+    ASSERT_TRUE(back) << back.error().message;
+    const CrossvalThresholds& t = back->scene.crossval;
+    EXPECT_EQ(t.rmse, 0.1);
+    EXPECT_EQ(t.max_abs, 0.2);
+    EXPECT_EQ(t.falloff_rel, 0.3);
+    EXPECT_EQ(t.highlight_px, 0.4);
+    EXPECT_EQ(t.highlight_width_rel, 0.5);
+    EXPECT_EQ(t.pixel_share, 0.6);
+    ASSERT_EQ(back->scene.materials.size(), 1u);
+    EXPECT_EQ(back->scene.materials[0].shininess, 7);
+    EXPECT_EQ(back->scene.materials[0].model, SpecularModel::phong);
+    auto written = load_scene_text(scene_to_json(s, dir).dump(), "written.json", dir);
+    ASSERT_TRUE(written) << written.error().message;
+    EXPECT_EQ(written->crossval, s.crossval);
 }
 
 TEST(ObjExport, SpecularAmbientAndEmissionLines) {

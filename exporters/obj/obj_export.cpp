@@ -14,6 +14,7 @@
 #include "scene/import_obj.h"
 #include "scene/tessellate.h"
 #include "scene/text_file.h"
+#include "scene/write_scene.h"
 
 namespace phongref {
 namespace {
@@ -57,84 +58,21 @@ std::string num(double v) { return format_shortest(v); }
 std::string xyz(Vec3 v) { return format_shortest(v.x) + " " + format_shortest(v.y) + " " + format_shortest(v.z); }
 std::string rgb(Rgbd c) { return num(c.r) + " " + num(c.g) + " " + num(c.b); }
 
-// ---- the sidecar, a native scene (docs/scene-format.md) with every field explicit ----
+// ---- the sidecar, a native scene (docs/scene-format.md) ----
 
-std::string json_text(const std::string& s) {
-    // Names read from an OBJ may hold any bytes; invalid UTF-8 becomes U+FFFD rather than a throw.
-    return nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-}
-std::string json_list(double a, double b, double c) {
-    // Appended piecewise: GCC 12 warns (-Wrestrict, falsely) about "[" + std::string.
-    std::string r = "[";
-    r += num(a);
-    r += ", ";
-    r += num(b);
-    r += ", ";
-    r += num(c);
-    r += "]";
-    return r;
-}
-std::string json_vec(Vec3d v) { return json_list(v.x, v.y, v.z); }
-std::string json_rgb(Rgbd c) { return json_list(c.r, c.g, c.b); }
-std::string json_attenuation(const Attenuation& a) { return json_list(a.a, a.b, a.c); }
-
+// The sidecar through write_scene.h: every material with all its fields (MTL has no specular
+// model, and a material without ks keeps its shininess and model), no objects (the OBJ has them).
 std::string sidecar_text(const Scene& s, const std::vector<std::string>& material_names) {
-    const Camera& c = s.camera;
-    std::string j = "{\n";
-    if (!s.description.empty()) j += "  \"description\": " + json_text(s.description) + ",\n";
-    j += "  \"image\": {\"width\": " + std::to_string(c.width) + ", \"height\": " + std::to_string(c.height) + "},\n";
-    j += "  \"camera\": {";
-    if (const auto* p = std::get_if<PerspectiveCamera>(&c.projection))
-        j += "\"type\": \"perspective\", \"fov_y\": " + num(p->fov_y);
-    else
-        j += "\"type\": \"orthographic\", \"height\": " + num(std::get<OrthographicCamera>(c.projection).height);
-    j += ", \"eye\": " + json_vec(c.eye) + ", \"target\": " + json_vec(c.target) + ", \"up\": " + json_vec(c.up) +
-         ", \"near\": " + num(c.near) + ", \"far\": " + num(c.far) + "},\n";
-    j += "  \"ambient\": " + json_rgb(s.ambient) + ",\n";
-    j += std::string("  \"shading\": \"") +
-         (s.shading == ShadingMode::flat ? "flat" : s.shading == ShadingMode::gouraud ? "gouraud" : "phong") + "\",\n";
-    j += std::string("  \"sides\": \"") + (s.two_sided ? "two" : "one") + "\",\n";
-    j += "  \"lights\": [";
-    for (size_t i = 0; i < s.lights.size(); ++i) {
-        const Light& l = s.lights[i];
-        j += (i ? ",\n    {" : "\n    {");
-        if (const auto* p = std::get_if<PointLight>(&l.kind)) {
-            j += "\"type\": \"point\", \"name\": " + json_text(l.name) + ", \"position\": " + json_vec(p->position) +
-                 ", \"attenuation\": " + json_attenuation(p->attenuation);
-        } else if (const auto* d = std::get_if<DirectionalLight>(&l.kind)) {
-            j += "\"type\": \"directional\", \"name\": " + json_text(l.name) + ", \"direction\": " + json_vec(d->direction);
-        } else {
-            const auto& sp = std::get<SpotLight>(l.kind);
-            j += "\"type\": \"spot\", \"name\": " + json_text(l.name) + ", \"position\": " + json_vec(sp.position) +
-                 ", \"direction\": " + json_vec(sp.direction) + ", \"cutoff\": " + num(sp.cutoff) +
-                 ", \"exponent\": " + num(sp.exponent) + ", \"attenuation\": " + json_attenuation(sp.attenuation);
-        }
-        j += ", \"La\": " + json_rgb(l.colours.La) + ", \"Ld\": " + json_rgb(l.colours.Ld) + ", \"Ls\": " +
-             json_rgb(l.colours.Ls) + "}";
-    }
-    j += s.lights.empty() ? "],\n" : "\n  ],\n";
-    j += "  \"materials\": {";
-    for (size_t i = 0; i < s.materials.size(); ++i) {
-        const Material& m = s.materials[i];
-        j += (i ? ",\n    " : "\n    ") + json_text(material_names[i]) + ": {\"ka\": " + json_rgb(m.ka) +
-             ", \"kd\": " + json_rgb(m.kd) + ", \"ks\": " + json_rgb(m.ks) + ", \"ke\": " + json_rgb(m.ke) +
-             ", \"shininess\": " + num(m.shininess) +
-             ", \"model\": " + (m.model == SpecularModel::phong ? "\"phong\"" : "\"blinn-phong\"") + "}";
-    }
-    j += s.materials.empty() ? "},\n" : "\n  },\n";
-    j += "  \"objects\": []";
-    std::string cv;
-    auto threshold = [&](const char* key, const std::optional<double>& v) {
-        if (v) cv += std::string(cv.empty() ? "" : ", ") + "\"" + key + "\": " + num(*v);
-    };
-    threshold("rmse", s.crossval.rmse);
-    threshold("max_abs", s.crossval.max_abs);
-    threshold("falloff_rel", s.crossval.falloff_rel);
-    threshold("highlight_px", s.crossval.highlight_px);
-    threshold("highlight_width_rel", s.crossval.highlight_width_rel);
-    threshold("pixel_share", s.crossval.pixel_share);
-    if (!cv.empty()) j += ",\n  \"crossval\": {" + cv + "}";
-    return j + "\n}\n";
+    using nlohmann::json;
+    json j = settings_json(s);
+    j["camera"] = camera_json(s.camera);
+    j["lights"] = json::array();
+    for (const Light& l : s.lights) j["lights"].push_back(light_json(l));
+    j["materials"] = json::object();
+    for (size_t i = 0; i < s.materials.size(); ++i) j["materials"][material_names[i]] = material_json(s.materials[i], true);
+    j["objects"] = json::array();
+    // Names read from an OBJ may hold any bytes; invalid UTF-8 becomes U+FFFD rather than a throw.
+    return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 const char* shape_name(const Shape& shape) {

@@ -71,6 +71,23 @@ struct Thresholds {
     double highlight_px = 0.2;       // highlights: distance between the centres
     double highlight_width_rel = 0.01;  // highlights: |FWHM_phongref / FWHM_ext - 1|
 };
+// Every field of Thresholds, listed once: its name in reports and scene files, and the member.
+// scaled, apply_scene_thresholds (by name, against scene.h's kCrossvalThresholdFields) and the
+// report writer walk it.
+struct ThresholdField {
+    const char* key;
+    double Thresholds::*member;
+};
+inline constexpr ThresholdField kThresholdFields[] = {
+    {"rmse", &Thresholds::rmse},
+    {"max_abs", &Thresholds::max_abs},
+    {"pixel_share", &Thresholds::pixel_share},
+    {"pixel_threshold", &Thresholds::pixel_threshold},
+    {"falloff_rel", &Thresholds::falloff_rel},
+    {"falloff_fit_rel", &Thresholds::falloff_fit_rel},
+    {"highlight_px", &Thresholds::highlight_px},
+    {"highlight_width_rel", &Thresholds::highlight_width_rel},
+};
 Thresholds apply_scene_thresholds(Thresholds defaults, const CrossvalThresholds& scene);
 
 // A light whose scalar factor (attenuation times spot) the renderer's export approximates:

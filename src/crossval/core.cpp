@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 #include <sstream>
+#include <string_view>
 
 #include "crossval/checkable.h"
 #include "crossval/masks.h"
@@ -212,9 +213,7 @@ Expected<ReferenceRun> render_reference(const Adapter& adapter, const CrossvalCa
 }
 
 Thresholds scaled(Thresholds t, double k) {
-    for (double* f : {&t.rmse, &t.max_abs, &t.pixel_share, &t.pixel_threshold, &t.falloff_rel, &t.falloff_fit_rel,
-                      &t.highlight_px, &t.highlight_width_rel})
-        *f *= k;
+    for (const ThresholdField& f : kThresholdFields) t.*f.member *= k;
     return t;
 }
 
@@ -738,11 +737,10 @@ const char* to_string(Status s) {
 }
 
 Thresholds apply_scene_thresholds(Thresholds t, const CrossvalThresholds& s) {
-    const std::pair<const std::optional<double>*, double*> fields[] = {
-        {&s.rmse, &t.rmse},           {&s.max_abs, &t.max_abs},           {&s.pixel_share, &t.pixel_share},
-        {&s.falloff_rel, &t.falloff_rel}, {&s.highlight_px, &t.highlight_px}, {&s.highlight_width_rel, &t.highlight_width_rel}};
-    for (const auto& [value, field] : fields)
-        if (*value) *field = **value;
+    for (const CrossvalThresholdField& scene_field : kCrossvalThresholdFields)
+        if (const std::optional<double>& value = s.*scene_field.member)
+            for (const ThresholdField& f : kThresholdFields)
+                if (std::string_view(f.key) == scene_field.key) t.*f.member = *value;
     return t;
 }
 

@@ -110,14 +110,8 @@ std::string report_json(const Report& r) {
     if (!r.error_log.empty()) j["error_log"] = r.error_log;
     j["failures"] = r.failures;
     const Thresholds& t = r.thresholds;
-    j["thresholds"] = {{"rmse", t.rmse},
-                       {"max_abs", t.max_abs},
-                       {"pixel_share", t.pixel_share},
-                       {"pixel_threshold", t.pixel_threshold},
-                       {"falloff_rel", t.falloff_rel},
-                       {"falloff_fit_rel", t.falloff_fit_rel},
-                       {"highlight_px", t.highlight_px},
-                       {"highlight_width_rel", t.highlight_width_rel}};
+    j["thresholds"] = json::object();
+    for (const ThresholdField& f : kThresholdFields) j["thresholds"][f.key] = t.*f.member;
     j["notes"] = r.notes;
     if (!r.substitution.empty()) {
         json d;

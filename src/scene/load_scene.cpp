@@ -227,6 +227,9 @@ private:
         if (!j.is_object()) fail(p, what + " must be an object, got " + j.type_name());
     }
     void check_keys(const json& j, const std::string& p, std::initializer_list<const char*> allowed) const {
+        check_keys(j, p, std::vector<const char*>(allowed));
+    }
+    void check_keys(const json& j, const std::string& p, const std::vector<const char*>& allowed) const {
         for (const auto& [key, value] : j.get_ref<const json::object_t&>())
             if (std::none_of(allowed.begin(), allowed.end(), [&k = key](const char* a) { return k == a; })) {
                 const std::vector<std::string> names(allowed.begin(), allowed.end());
@@ -382,16 +385,11 @@ Scene Reader::scene(const json& root, ReadMaterials* read) const {
     for (size_t i = 0; i < objs.size(); ++i) s.objects.push_back(object(objs[i], child("/objects", i), i, s.materials));
     if (const json* c = find(root, "crossval")) {
         expect_object(*c, "/crossval", "crossval");
-        check_keys(*c, "/crossval", {"rmse", "max_abs", "falloff_rel", "highlight_px", "highlight_width_rel", "pixel_share"});
-        auto opt = [&](const char* key, std::optional<double>& out) {
-            if (const json* v = find(*c, key)) out = non_negative(*v, child("/crossval", key), key);
-        };
-        opt("rmse", s.crossval.rmse);
-        opt("max_abs", s.crossval.max_abs);
-        opt("falloff_rel", s.crossval.falloff_rel);
-        opt("highlight_px", s.crossval.highlight_px);
-        opt("highlight_width_rel", s.crossval.highlight_width_rel);
-        opt("pixel_share", s.crossval.pixel_share);
+        std::vector<const char*> keys;
+        for (const CrossvalThresholdField& f : kCrossvalThresholdFields) keys.push_back(f.key);
+        check_keys(*c, "/crossval", keys);
+        for (const CrossvalThresholdField& f : kCrossvalThresholdFields)
+            if (const json* v = find(*c, f.key)) s.crossval.*f.member = non_negative(*v, child("/crossval", f.key), f.key);
     }
     return s;
 }

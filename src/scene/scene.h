@@ -134,6 +134,22 @@ struct CrossvalThresholds {
     friend bool operator==(const CrossvalThresholds&, const CrossvalThresholds&) = default;
 };
 
+// The crossval block's fields, listed once: the key in a scene file and the member it sets. The
+// loader, the writer (write_scene.h, and so the OBJ sidecar) and the cross-validation's
+// apply_scene_thresholds all walk this table, so a new threshold is one row here.
+struct CrossvalThresholdField {
+    const char* key;
+    std::optional<double> CrossvalThresholds::*member;
+};
+inline constexpr CrossvalThresholdField kCrossvalThresholdFields[] = {
+    {"rmse", &CrossvalThresholds::rmse},
+    {"max_abs", &CrossvalThresholds::max_abs},
+    {"falloff_rel", &CrossvalThresholds::falloff_rel},
+    {"highlight_px", &CrossvalThresholds::highlight_px},
+    {"highlight_width_rel", &CrossvalThresholds::highlight_width_rel},
+    {"pixel_share", &CrossvalThresholds::pixel_share},
+};
+
 struct Scene {
     std::string description;
     Camera camera;

@@ -76,7 +76,10 @@ json light_json(const Light& l) {
     return j;
 }
 
-json material_json(const Material& m) {
+json material_json(const Material& m, bool every_field) {
+    if (every_field)
+        return {{"ka", rgb(m.ka)}, {"kd", rgb(m.kd)}, {"ks", rgb(m.ks)}, {"ke", rgb(m.ke)}, {"shininess", m.shininess},
+                {"model", m.model == SpecularModel::phong ? "phong" : "blinn-phong"}};
     json j = json::object();
     // Only what differs from the defaults: a diffuse-only material carries no specular fields.
     if (!is_black(m.ka)) j["ka"] = rgb(m.ka);
@@ -141,15 +144,8 @@ json settings_json(const Scene& s) {
     if (s.shading != ShadingMode::phong) j["shading"] = s.shading == ShadingMode::flat ? "flat" : "gouraud";
     if (!s.two_sided) j["sides"] = "one";
     json c = json::object();
-    auto opt = [&](const char* key, const std::optional<double>& v) {
-        if (v) c[key] = *v;
-    };
-    opt("rmse", s.crossval.rmse);
-    opt("max_abs", s.crossval.max_abs);
-    opt("falloff_rel", s.crossval.falloff_rel);
-    opt("highlight_px", s.crossval.highlight_px);
-    opt("highlight_width_rel", s.crossval.highlight_width_rel);
-    opt("pixel_share", s.crossval.pixel_share);
+    for (const CrossvalThresholdField& f : kCrossvalThresholdFields)
+        if (const std::optional<double>& v = s.crossval.*f.member) c[f.key] = *v;
     if (!c.empty()) j["crossval"] = c;
     return j;
 }

@@ -18,7 +18,9 @@ Scene needed_parts(const Scene& scene);
 
 nlohmann::json camera_json(const Camera& camera);  // the "camera" block (without "image")
 nlohmann::json light_json(const Light& light);
-nlohmann::json material_json(const Material& material);  // without its name (the key)
+// A material's JSON without its name (the key): only what differs from the defaults, or with
+// every_field every field (the OBJ sidecar's, which the MTL's statements then override).
+nlohmann::json material_json(const Material& material, bool every_field = false);
 // An object's JSON; `mesh_file`, when not empty, is written as {"type": "obj", "file": ...}
 // for a mesh, else a mesh is written inline. `with_mesh_data` false leaves out the inline arrays
 // (the glTF export's extras, whose geometry is in the buffers).
