@@ -14,8 +14,14 @@ option(PHONGREF_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PHONGREF_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra)
-if(PHONGREF_NATIVE)
-  add_compile_options(-march=native)
+# Only where the compiler can tell the machine's CPU: not when cross-compiling (the build machine
+# is not the target), nor with a compiler that lacks the flag.
+if(PHONGREF_NATIVE AND NOT CMAKE_CROSSCOMPILING)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native PHONGREF_HAS_MARCH_NATIVE)
+  if(PHONGREF_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  endif()
 endif()
 # No errno from sqrt and no trapping floating-point exceptions let GCC if-convert and vectorise
 # the shading loops (a guarded 1/d is otherwise kept as a branch). Rounding, NaN and Inf

@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/platform.h"
 #include "raster/parallel.h"
 
 namespace phongref {
@@ -29,13 +30,14 @@ TEST(Parallel, EveryItemRunsExactlyOnceForAnyThreadCount) {
 }
 
 TEST(Parallel, WorkersFlushDenormalsAndTheCallerGetsItsModeBack) {
-    const unsigned before = _mm_getcsr();
+    if (!kFlushesDenormals) GTEST_SKIP() << "this target has no denormal flushing (src/base/platform.h)";
+    const FloatMode before = float_mode();
     std::atomic<int> flushed{0};
     parallel_for(64, 2, [&](int, int) {
-        if ((_mm_getcsr() & 0x8040) == 0x8040) flushed.fetch_add(1);
+        if ((float_mode() & kFlushBits) == kFlushBits) flushed.fetch_add(1);
     });
     EXPECT_EQ(flushed.load(), 64);
-    EXPECT_EQ(_mm_getcsr(), before);
+    EXPECT_EQ(float_mode(), before);
 }
 
 TEST(Parallel, TwoCallersAtOnceAreBothServed) {

@@ -1,5 +1,7 @@
 #include "raster/parallel.h"
 
+#include "base/platform.h"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -20,10 +22,10 @@ struct Job {
 };
 
 void work_on(Job& job, int worker) {
-    const unsigned saved = _mm_getcsr();
+    const FloatMode saved = float_mode();
     flush_denormals();
     for (int i; (i = job.next.fetch_add(1, std::memory_order_relaxed)) < job.count;) job.body(job.context, i, worker);
-    _mm_setcsr(saved);
+    set_float_mode(saved);
 }
 
 class Pool {
@@ -73,7 +75,7 @@ private:
             // microseconds, and waking a sleeping thread costs tens of them on a VM.
             const auto spin_until = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
             while (generation_.load(std::memory_order_acquire) == seen && std::chrono::steady_clock::now() < spin_until)
-                _mm_pause();
+                spin_pause();
             bool take_part;
             {
                 // The job's fields and its generation are read together, under the lock the

@@ -1,18 +1,12 @@
 // A fork-join loop over a persistent pool of workers: items [0, count) handed out one at a time
 // from an atomic counter to `threads` workers (the calling thread among them). Each worker
-// flushes denormals to zero while it works, as the shading assumes. What an item computes must
+// flushes denormals to zero while it works, as the shading assumes (src/base/platform.h). What an item computes must
 // not depend on which worker runs it; that is what keeps images bit-identical for any thread
 // count. The pool outlives a call, so a frame's stages do not each pay for starting threads.
 #pragma once
 #include <thread>
-#include <xmmintrin.h>
 
 namespace phongref {
-
-inline void flush_denormals() {
-    // MXCSR bits FTZ (15) and DAZ (6).
-    _mm_setcsr(_mm_getcsr() | 0x8040);
-}
 
 inline int resolve_thread_count(int requested) {
     if (requested > 0) return requested;

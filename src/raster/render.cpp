@@ -5,9 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <immintrin.h>
 #include <memory>
 
+#include "base/platform.h"  // the SIMD intrinsics on x86
 #include "raster/parallel.h"
 #include "raster/render.h"
 #include "raster/setup.h"
@@ -370,14 +370,13 @@ constexpr int32_t kNoMaterial = -1;
 inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b, bool stream) {
     // Output vector k holds floats 16k .. 16k + 15, float i being channel i % 3 of pixel i / 3:
     // the first shuffle places r and g, the second b.
-    constexpr i32x16 rg[3] = {{0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5},
-                              {21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26},
-                              {0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0}};
-    constexpr i32x16 with_b[3] = {{0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15},
-                                  {0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15},
-                                  {26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31}};
-    f32x16 v[3];
-    for (int k = 0; k < 3; ++k) v[k] = __builtin_shuffle(__builtin_shuffle(r, g, rg[k]), b, with_b[k]);
+    const f32x16 v[3] = {
+        shuffle<0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15>(
+            shuffle<0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5>(r, g), b),
+        shuffle<0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15>(
+            shuffle<21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26>(r, g), b),
+        shuffle<26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31>(
+            shuffle<0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0>(r, g), b)};
     if (n == 16) {
 #ifdef __AVX512F__
         // The image is written once and not read while rendering: streaming stores skip
@@ -406,15 +405,15 @@ inline void material_range(const int32_t* material, int tw, int& lo, int& hi) {
         vhi = valid && m > vhi ? m : vhi;
     }
     // Fold the 16 lanes in halves: 4 shuffle steps instead of 16 scalar ones per row.
-    constexpr i32x16 fold[4] = {{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7},
-                                {4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11},
-                                {2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13},
-                                {1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14}};
-    for (const i32x16& f : fold) {
-        const i32x16 other_lo = __builtin_shuffle(vlo, f), other_hi = __builtin_shuffle(vhi, f);
+    auto fold = [&](auto swap) __attribute__((always_inline)) {
+        const i32x16 other_lo = swap(vlo), other_hi = swap(vhi);
         vlo = other_lo < vlo ? other_lo : vlo;
         vhi = other_hi > vhi ? other_hi : vhi;
-    }
+    };
+    fold([](i32x16 v) { return shuffle<8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7>(v, v); });
+    fold([](i32x16 v) { return shuffle<4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11>(v, v); });
+    fold([](i32x16 v) { return shuffle<2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13>(v, v); });
+    fold([](i32x16 v) { return shuffle<1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14>(v, v); });
     lo = vlo[0];
     hi = vhi[0];
 }
@@ -848,7 +847,7 @@ void rasterize_tile(const TileJob& job, int tile, TileScratch& ts) {
             for (int x = 0; x < tw; ++x)
                 o.coverage.data()[size_t(oy + y) * stride + ox + x] = float(ts.coverage[size_t(y) * kTileSize + x]);
     if (aa > 1) resolve_tile(ts.samples, aa, tx0, ty0, tw, th, *job.out);
-    _mm_sfence();  // the tile's streamed pixels are in memory before the frame is handed back
+    streaming_store_fence();  // the tile's streamed pixels are in memory before the frame is handed back
 }
 
 struct FrameBuffers {

@@ -4,7 +4,8 @@
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <immintrin.h>
+
+#include "base/platform.h"  // the SIMD intrinsics on x86
 
 namespace phongref {
 
@@ -327,7 +328,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, rects);
         }
     }
-    _mm_sfence();  // the streaming stores above are visible before the tiles read them
+    streaming_store_fence();  // the streaming stores above are visible before the tiles read them
     bin_triangles(vp, rects, chunk);
 }
 
