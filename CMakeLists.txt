@@ -12,6 +12,10 @@ endif()
 option(PHONGREF_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(PHONGREF_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PHONGREF_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# The aarch64 cross build (cmake/aarch64-linux-gnu.cmake) has Debian's arm64 libraries for the
+# renderer, the exporters and the tests, but not OpenImageIO or EGL/OpenGL: it leaves out the
+# image-reading module (read_image then fails with its "cannot load" error) and the llvmpipe tools.
+option(PHONGREF_CROSS_SUBSET "Leave out the OpenImageIO reader module and the llvmpipe tools" OFF)
 
 add_compile_options(-Wall -Wextra)
 # Only where the compiler can tell the machine's CPU: not when cross-compiling (the build machine
@@ -33,7 +37,9 @@ add_compile_options(-fno-math-errno -fno-trapping-math -fopenmp-simd)
 find_package(PkgConfig REQUIRED)
 # Debian's OpenImageIO CMake config names /usr/include/opencv4 and breaks generation;
 # pkg-config is the working route.
-pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+if(NOT PHONGREF_CROSS_SUBSET)
+  pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+endif()
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -44,9 +50,14 @@ find_package(Threads REQUIRED)
 # Scene model, loaders, image I/O: what every other part builds on.
 # Images are written with libpng and OpenEXR; OpenImageIO reads them, from a module loaded on
 # first use so that a process that only writes never loads its ~260 libraries (~0.45 s here).
-add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
-target_include_directories(phongref_oiio PRIVATE src)
-target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+if(NOT PHONGREF_CROSS_SUBSET)
+  add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
+  target_include_directories(phongref_oiio PRIVATE src)
+  target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+  set(phongref_oiio_module "$<TARGET_FILE:phongref_oiio>")
+else()
+  set(phongref_oiio_module "${CMAKE_CURRENT_BINARY_DIR}/libphongref_oiio.so")  # never built
+endif()
 
 file(GLOB core_sources CONFIGURE_DEPENDS src/math/*.cpp src/scene/*.cpp src/image/*.cpp)
 add_library(phongref_core STATIC ${core_sources})
@@ -57,8 +68,10 @@ target_link_libraries(phongref_core PUBLIC nlohmann_json::nlohmann_json tinyobjl
 # encodes no images, so stb_image stays out of every file that includes it.
 target_compile_definitions(phongref_core PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
 target_compile_definitions(phongref_core PUBLIC PHONGREF_SCHEMA_PATH="${CMAKE_CURRENT_SOURCE_DIR}/docs/scene.schema.json"
-  PRIVATE PHONGREF_OIIO_MODULE="$<TARGET_FILE:phongref_oiio>")
-add_dependencies(phongref_core phongref_oiio)
+  PRIVATE PHONGREF_OIIO_MODULE="${phongref_oiio_module}")
+if(TARGET phongref_oiio)
+  add_dependencies(phongref_core phongref_oiio)
+endif()
 
 # The system of record: rasteriser and analytic reference.
 file(GLOB render_sources CONFIGURE_DEPENDS src/raster/*.cpp src/analytic/*.cpp src/shading/*.cpp)
@@ -156,8 +169,17 @@ if(PHONGREF_BUILD_TESTS)
     if(test_name MATCHES "^llvmpipe_")
       set(test_labels "llvmpipe")
     endif()
+    # The renderer, shading and scene tests: no external renderer, no CLI subprocess, no image
+    # reading, so they also run under another compiler and, under qemu, another architecture
+    # (README.md, "Other compilers and architectures"): `ctest -L portable`.
+    if(test_name MATCHES "^(render|parallel|platform|conformance|stability|tessellate|scene_load|compare)_test$")
+      set(test_labels "portable")
+      list(APPEND portable_test_targets ${test_name})
+    endif()
     gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${PHONGREF_TEST_TIMEOUT} LABELS "${test_labels}")
   endforeach()
+  # What `ctest -L portable` runs, built alone: `cmake --build <dir> --target portable_tests`.
+  add_custom_target(portable_tests DEPENDS ${portable_test_targets})
 endif()
 
 if(PHONGREF_BUILD_BENCH)
@@ -198,7 +220,7 @@ endif()
 # A "student" renderer on another rasteriser (tests/llvmpipe): phongref's tessellation drawn with
 # GLSL on Mesa's llvmpipe through headless EGL, graded by tests/llvmpipe_grade_test.cpp. Test
 # tooling only; the phongref executable does not link OpenGL.
-if(PHONGREF_BUILD_TESTS)
+if(PHONGREF_BUILD_TESTS AND NOT PHONGREF_CROSS_SUBSET)
   pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
   pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
   add_executable(glsl_render tests/llvmpipe/glsl_render.cpp)

@@ -17,7 +17,8 @@ packages=(
   libtinygltf-dev libtinyobjloader-dev libcli11-dev nlohmann-json3-dev libvalijson-dev libtomlplusplus-dev
   googletest libgtest-dev libbenchmark-dev
   povray povray-includes blender python3-numpy chromium
-  clang-14 libclang-rt-14-dev
+  clang-14 libclang-rt-14-dev  # the fuzz targets, and the "clang" preset's build of the portable tests
+  g++-aarch64-linux-gnu qemu-user  # the "aarch64" preset: cross build, tests under qemu-aarch64
   time  # /usr/bin/time: a fault test reads the POV-Ray export's peak memory from it
   libegl-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri
   slurm-wlm munge  # tests/slurm_recipe_test.cpp: a one-node Slurm cluster runs docs/batch.md's recipes
@@ -35,6 +36,10 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
+# The arm64 libraries of the aarch64 cross build, unpacked into a folder of their own (nothing
+# is installed for arm64, so the amd64 packages stay as they are); again: nothing.
+bash scripts/arm64-sysroot.sh
+
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 
@@ -44,3 +49,9 @@ if [ "$mode" = run ]; then
 fi
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
+# The renderer, shading and scene tests again, built with Clang 14 (the "clang" preset): the
+# code must not depend on GCC. Only those (`ctest -L portable`): the whole tree twice would not
+# fit CI's time.
+cmake --preset clang
+cmake --build --preset clang -j"$jobs" --target portable_tests
+ctest --preset clang -L portable -j"$jobs"

@@ -952,19 +952,17 @@ struct Py {
     enum Type { number, string, boolean, list, dict } type = number;
     double n = 0;
     std::string s;
-    std::vector<Py> items;
-    std::vector<std::pair<std::string, Py>> entries;
+    std::vector<Py> items;  // a list's items, or a dict's values in the order of keys
+    // Keys apart from the values: a vector of pair<string, Py> would need Py complete inside its
+    // own definition (std::pair is not one of the containers that allow that; Clang refuses it).
+    std::vector<std::string> keys;
     const Py& operator[](const std::string& key) const {
-        for (const auto& [k, v] : entries)
-            if (k == key) return v;
+        for (size_t k = 0; k < keys.size(); ++k)
+            if (keys[k] == key) return items[k];
         throw std::runtime_error("SCENE has no key '" + key + "'");
     }
     const Py& operator[](size_t i) const { return items.at(i); }
-    bool has(const std::string& key) const {
-        for (const auto& [k, v] : entries)
-            if (k == key) return true;
-        return false;
-    }
+    bool has(const std::string& key) const { return std::find(keys.begin(), keys.end(), key) != keys.end(); }
     Vec3d vec() const { return {items.at(0).n, items.at(1).n, items.at(2).n}; }
     Rgbd rgb() const { return {items.at(0).n, items.at(1).n, items.at(2).n}; }
 };
@@ -1002,7 +1000,8 @@ struct PyParser {
                 space();
                 const std::string key = quoted();
                 if (!eat(":")) throw std::runtime_error("SCENE: ':' expected");
-                v.entries.emplace_back(key, value());
+                v.keys.push_back(key);
+                v.items.push_back(value());
                 eat(",");
             }
         } else if (eat("[") || eat("(")) {

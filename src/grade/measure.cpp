@@ -105,7 +105,7 @@ struct HighlightMatch;
 
 // A student's image and what several criteria take from it, each computed at most once.
 struct Student {
-    Student(const SceneReference& r, const Image& image) : ref(r), s(image) {}
+    Student(const SceneReference& r, const Image& image);  // after HighlightMatch is complete
     const SceneReference& ref;
     const Image& s;
     int64_t outside_band = -1;  // compared pixels outside the band (StudentPass); -1: not counted
@@ -674,6 +674,10 @@ struct HighlightMatch {
     double distance = 0;
     double radius = 0;  // of the disc both were measured in
 };
+
+// Here, not in Student: its vector<HighlightMatch> member's constructor needs the complete type
+// (Clang refuses it where HighlightMatch is only declared; GCC happens to defer it).
+Student::Student(const SceneReference& r, const Image& image) : ref(r), s(image) {}
 
 // Fewer pixels above half maximum than this and the centroid rests on a handful of quantised
 // values: the blob is not resolved.

@@ -367,7 +367,7 @@ constexpr int32_t kNoMaterial = -1;
 
 // Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them;
 // `stream`: to memory that is not read again while rendering.
-inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b, bool stream) {
+inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b, [[maybe_unused]] bool stream) {
     // Output vector k holds floats 16k .. 16k + 15, float i being channel i % 3 of pixel i / 3:
     // the first shuffle places r and g, the second b.
     const f32x16 v[3] = {
