@@ -8,6 +8,7 @@ set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 
 set(PHONGREF_ARM64_ROOT /opt/phongref-arm64 CACHE PATH "Debian's arm64 -dev packages, unpacked (scripts/arm64-sysroot.sh)")
 set(libdir ${PHONGREF_ARM64_ROOT}/usr/lib/aarch64-linux-gnu)
+set(rootlibdir ${PHONGREF_ARM64_ROOT}/lib/aarch64-linux-gnu)  # zlib1g's libz.so.1 is there
 
 # Libraries and their CMake packages from the unpacked arm64 packages (GTest, tinyobjloader) or
 # the cross toolchain's own (libc, libstdc++); headers may also come from the host's /usr/include,
@@ -25,7 +26,7 @@ set(ENV{PKG_CONFIG_SYSROOT_DIR} ${PHONGREF_ARM64_ROOT})
 
 # The unpacked libraries are not where the loader looks: name them at link time (the libraries
 # they need in turn, such as Imath under OpenEXR) and at run time, for qemu's guest only.
-set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}")
-set(CMAKE_SHARED_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}")
-set(CMAKE_MODULE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}")
-set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64 -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=${libdir})
+set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}:${rootlibdir}")
+set(CMAKE_SHARED_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}:${rootlibdir}")
+set(CMAKE_MODULE_LINKER_FLAGS_INIT "-Wl,-rpath-link,${libdir}:${rootlibdir}")
+set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64 -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=${libdir}:${rootlibdir})

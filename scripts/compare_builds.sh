@@ -2,7 +2,7 @@
 # Renders every reference scene (reference_scenes/*.json and stiff/*.json) with two phongref
 # builds, each with 1, 2 and 3 threads, colour and every pass (--passes --per-light), and reports
 # whether the images are the same bits: across thread counts within each build, and between the
-# builds (for a difference: how many values and the largest distance in float ulps).
+# builds (for a difference: how many pixels, idiff's largest difference in float ulps).
 # Not for: accuracy (docs/stability.md's tables) or speed (bench/).
 # Usage: scripts/compare_builds.sh OUT 'COMMAND_A' 'COMMAND_B'
 #   e.g. scripts/compare_builds.sh /tmp/arch build/phongref \
@@ -18,33 +18,27 @@ for scene in "$here"/reference_scenes/*.json "$here"/reference_scenes/stiff/*.js
     cmd=$a; [ $side = b ] && cmd=$b
     for t in 1 2 3; do
       dir="$out/$side/$name-t$t"
-      # PFM: raw 32-bit floats, so the colour's bits are what the file holds; passes are EXR.
-      $cmd render "$scene" -o "$dir.pfm" --passes "$dir" --per-light --threads $t >/dev/null 2>&1 \
+      # EXR (32-bit float, uncompressed): equal bytes are equal bits; others go to idiff.
+      $cmd render "$scene" -o "$dir.exr" --passes "$dir" --per-light --threads $t >/dev/null 2>&1 \
         || { echo "render failed: $side $name --threads $t" >&2; exit 1; }
     done
   done
 done
-python3 - "$out" <<'PY'
-import os, subprocess, sys, tempfile
+/usr/bin/python3 - "$out" <<'PY'  # Debian's, which has python3-numpy
+import os, re, subprocess, sys
 import numpy as np
 out = sys.argv[1]
 
-def floats(path):
-    # PFM as written by src/image/image_io.cpp; an EXR pass through oiiotool to PFM first.
-    if path.endswith(".exr"):
-        tmp = tempfile.NamedTemporaryFile(suffix=".pfm", delete=False).name
-        subprocess.run(["oiiotool", path, "-d", "float", "-o", tmp], check=True, capture_output=True)
-        path = tmp
-    with open(path, "rb") as f:
-        f.readline(); f.readline(); scale = float(f.readline())
-        return np.frombuffer(f.read(), dtype="<f4" if scale < 0 else ">f4").copy()
-
-def ulps(x, y):
-    # Distance in representable floats: map each float's bits to a monotone integer line.
-    def line(v):
-        i = v.view(np.int32).astype(np.int64)
-        return np.where(i < 0, -(i & 0x7fffffff), i)
-    return np.abs(line(x) - line(y))
+def idiff(p, q):
+    # OpenImageIO's idiff with every threshold 0: the pixels that differ at all, and the largest
+    # difference with the two values there (printed to 8 digits: the ulp figure is approximate).
+    r = subprocess.run(["idiff", "-fail", "0", "-failpercent", "0", "-warn", "0", "-warnpercent", "0", p, q],
+                       capture_output=True, text=True).stdout
+    pixels = re.search(r"(\d+) pixels \([^)]*\) over 0", r)
+    peak = re.search(r"Max error\s*=\s*([0-9.eE+-]+).*values are ([0-9.eE+-]+).* vs ([0-9.eE+-]+)", r)
+    if not pixels: return 0, 0
+    ulp = abs(float(peak.group(2)) - float(peak.group(3))) / np.spacing(np.float32(max(abs(float(peak.group(2))), 1e-38))) if peak else -1
+    return int(pixels.group(1)), float(ulp)
 
 def files(root):
     for d, _, names in os.walk(root):
@@ -53,11 +47,7 @@ def files(root):
 
 def compare(p, q):
     if open(p, "rb").read() == open(q, "rb").read(): return 0, 0
-    x, y = floats(p), floats(q)
-    if x.shape != y.shape: return -1, -1
-    same = (x.view(np.uint32) == y.view(np.uint32))
-    if same.all(): return 0, 0
-    return int((~same).sum()), int(ulps(x, y).max())
+    return idiff(p, q)
 
 names = sorted(files(os.path.join(out, "a")))
 for side in "ab":
@@ -72,13 +62,13 @@ for n in names:
     count, worst_ulp = compare(os.path.join(out, "a", n), os.path.join(out, "b", n))
     if count != 0:
         differing += 1
-        values += max(count, 0)
+        values += count
         worst = max(worst, worst_ulp)
-        scene = n.split("/")[0].rsplit("-t", 1)[0].removesuffix(".pfm")
+        scene = n.split("/")[0].rsplit("-t", 1)[0].removesuffix(".exr")
         c, w = per_scene.get(scene, (0, 0))
-        per_scene[scene] = (c + max(count, 0), max(w, worst_ulp))
+        per_scene[scene] = (c + count, max(w, worst_ulp))
 print(f"A against B: {total} images, {total - differing} bit-identical, {differing} differ"
-      + (f" ({values} float values, at most {worst} ulp)" if differing else ""))
+      + (f" ({values} pixels, at most about {worst:.0f} ulp)" if differing else ""))
 for scene, (c, w) in sorted(per_scene.items()):
-    print(f"  {scene}: {c} values differ, at most {w} ulp")
+    print(f"  {scene}: {c} pixels differ, at most about {w:.0f} ulp")
 PY
