@@ -12,10 +12,20 @@ endif()
 option(PHONGREF_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(PHONGREF_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PHONGREF_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# The aarch64 cross build (cmake/aarch64-linux-gnu.cmake) has Debian's arm64 libraries for the
+# renderer, the exporters and the tests, but not OpenImageIO or EGL/OpenGL: it leaves out the
+# image-reading module (read_image then fails with its "cannot load" error) and the llvmpipe tools.
+option(PHONGREF_CROSS_SUBSET "Leave out the OpenImageIO reader module and the llvmpipe tools" OFF)
 
 add_compile_options(-Wall -Wextra)
-if(PHONGREF_NATIVE)
-  add_compile_options(-march=native)
+# Only where the compiler can tell the machine's CPU: not when cross-compiling (the build machine
+# is not the target), nor with a compiler that lacks the flag.
+if(PHONGREF_NATIVE AND NOT CMAKE_CROSSCOMPILING)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native PHONGREF_HAS_MARCH_NATIVE)
+  if(PHONGREF_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  endif()
 endif()
 # No errno from sqrt and no trapping floating-point exceptions let GCC if-convert and vectorise
 # the shading loops (a guarded 1/d is otherwise kept as a branch). Rounding, NaN and Inf
@@ -27,7 +37,9 @@ add_compile_options(-fno-math-errno -fno-trapping-math -fopenmp-simd)
 find_package(PkgConfig REQUIRED)
 # Debian's OpenImageIO CMake config names /usr/include/opencv4 and breaks generation;
 # pkg-config is the working route.
-pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+if(NOT PHONGREF_CROSS_SUBSET)
+  pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+endif()
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -60,14 +72,21 @@ phongref_layer(base SOURCES ${base_sources} LINK Threads::Threads)
 # its ~260 libraries (~0.45 s here).
 file(GLOB math_sources CONFIGURE_DEPENDS src/math/*.cpp)
 phongref_layer(math SOURCES ${math_sources})
-add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
-target_include_directories(phongref_oiio PRIVATE src)
-target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+if(NOT PHONGREF_CROSS_SUBSET)
+  add_library(phongref_oiio MODULE src/image/oiio/oiio_read.cpp)
+  target_include_directories(phongref_oiio PRIVATE src)
+  target_link_libraries(phongref_oiio PRIVATE PkgConfig::OIIO)
+  set(phongref_oiio_module "$<TARGET_FILE:phongref_oiio>")
+else()
+  set(phongref_oiio_module "${CMAKE_CURRENT_BINARY_DIR}/libphongref_oiio.so")  # never built
+endif()
 file(GLOB image_sources CONFIGURE_DEPENDS src/image/*.cpp)
 phongref_layer(image SOURCES ${image_sources} LINK phongref_base)
 target_link_libraries(phongref_image PRIVATE PkgConfig::OPENEXR PNG::PNG ${CMAKE_DL_LIBS})
-target_compile_definitions(phongref_image PRIVATE PHONGREF_OIIO_MODULE="$<TARGET_FILE:phongref_oiio>")
-add_dependencies(phongref_image phongref_oiio)
+target_compile_definitions(phongref_image PRIVATE PHONGREF_OIIO_MODULE="${phongref_oiio_module}")
+if(TARGET phongref_oiio)
+  add_dependencies(phongref_image phongref_oiio)
+endif()
 
 # Row 2. scene: the scene model and its loaders and writer, what every later part shares.
 # compare: image metrics and the falloff and highlight checks (images only, never a renderer).
@@ -171,8 +190,17 @@ if(PHONGREF_BUILD_TESTS)
     if(test_name MATCHES "^llvmpipe_")
       set(test_labels "llvmpipe")
     endif()
+    # The renderer, shading and scene tests: no external renderer, no CLI subprocess, no image
+    # reading, so they also run under another compiler and, under qemu, another architecture
+    # (README.md, "Other compilers and architectures"): `ctest -L portable`.
+    if(test_name MATCHES "^(render|parallel|platform|conformance|stability|tessellate|scene_load|compare)_test$")
+      set(test_labels "portable")
+      list(APPEND portable_test_targets ${test_name})
+    endif()
     gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${PHONGREF_TEST_TIMEOUT} LABELS "${test_labels}")
   endforeach()
+  # What `ctest -L portable` runs, built alone: `cmake --build <dir> --target portable_tests`.
+  add_custom_target(portable_tests DEPENDS ${portable_test_targets})
 endif()
 
 if(PHONGREF_BUILD_BENCH)
@@ -213,7 +241,7 @@ endif()
 # A "student" renderer on another rasteriser (tests/llvmpipe): phongref's tessellation drawn with
 # GLSL on Mesa's llvmpipe through headless EGL, graded by tests/llvmpipe_grade_test.cpp. Test
 # tooling only; the phongref executable does not link OpenGL.
-if(PHONGREF_BUILD_TESTS)
+if(PHONGREF_BUILD_TESTS AND NOT PHONGREF_CROSS_SUBSET)
   pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
   pkg_check_modules(OPENGL REQUIRED IMPORTED_TARGET opengl)
   add_executable(glsl_render tests/llvmpipe/glsl_render.cpp)
