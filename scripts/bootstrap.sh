@@ -36,10 +36,6 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-# The arm64 libraries of the aarch64 cross build, unpacked into a folder of their own (nothing
-# is installed for arm64, so the amd64 packages stay as they are); again: nothing.
-bash scripts/arm64-sysroot.sh
-
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 
