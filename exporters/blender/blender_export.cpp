@@ -235,7 +235,7 @@ Expected<BlenderExport> export_blender(const Scene& scene, const BlenderOptions&
     const Rgbd la = la_total(scene);
     // Only the materials some object uses, renumbered in scene order: each carries one entry
     // per light, so writing every material x every light made 316 MB of script for 5,000
-    // materials and 1,000 lights (issue 13).
+    // materials and 1,000 lights.
     std::vector<int> script_index(scene.materials.size(), -1);
     for (const Object& o : scene.objects) script_index[size_t(o.material)] = 0;
     int used = 0;

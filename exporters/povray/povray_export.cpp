@@ -577,7 +577,7 @@ void append_mesh(std::ostream& s, const WorldMesh& mesh, bool smooth, const std:
     }
     if (tris.empty()) return;
     // Written to the stream line by line, never built as one string: a 4096 x 4096 sphere is a
-    // 2.4 GB file, and building it in memory took 7.9 GB (issue 13).
+    // 2.4 GB file, and building it in memory took 7.9 GB (docs/cli.md, "Limits").
     s << "mesh2 {\n  vertex_vectors { " << mesh.positions.size();
     for (const Vec3& p : mesh.positions) s << ",\n    " << ctx.text.vecf(p);
     s << " }\n";

@@ -25,7 +25,7 @@ inline std::string one_line(std::string s) {
 }
 
 // The longest piece of input a message quotes: names and keys of a few words fit, and a
-// 100k-character name cannot turn one error into a page (issue 13).
+// 100k-character name cannot turn one error into a page (docs/cli.md, "Limits").
 inline constexpr size_t kMaxQuotedBytes = 120;
 
 // Input text made safe to print inside one message line: control characters (C0, DEL and the

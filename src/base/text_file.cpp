@@ -17,7 +17,7 @@ namespace phongref {
 namespace {
 
 // Temporaries being written or waiting for their batch, removed if SIGINT, SIGTERM or SIGHUP
-// ends the process first (a SIGTERM during a large PNG write left .NAME.tmp-PID-N.png, issue 13).
+// ends the process first (a SIGTERM during a large PNG write left .NAME.tmp-PID-N.png behind).
 // The handler may only make async-signal-safe calls, so the names are C strings in fixed slots it
 // reads without locking; a name is registered before its file is created and unregistered after
 // its rename. Slots beyond kTempSlots (a render's passes with 1,300 lights) go unregistered.
@@ -155,8 +155,8 @@ Expected<bool> OutputBatch::commit() {
     for (const auto& [temp, target] : files_)
         if (std::filesystem::is_directory(target, ec)) return Error{target + ": cannot replace a folder with a file"};
     // Renaming several files is not atomic: a signal between two renames would leave some of the
-    // outputs new and the rest missing (a SIGTERM left y.mtl and y.scene.json without y.obj,
-    // issue 20 item 18). It waits until the last rename.
+    // outputs new and the rest missing (a SIGTERM left y.mtl and y.scene.json without y.obj).
+    // It waits until the last rename.
     SignalDeferral guard;
     for (size_t i = 0; i < files_.size(); ++i) {
         std::filesystem::rename(files_[i].first, files_[i].second, ec);

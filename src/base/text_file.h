@@ -21,7 +21,7 @@ Expected<bool> write_file_atomically(const std::string& path,
 // temporary but leaves the rename to commit(): a command with several outputs (an image and its
 // passes, a multi-pass POV-Ray export) renames them only when every one has been written, and a
 // batch destroyed without commit() removes them, so a failure leaves none of them behind
-// (issue 13), and a signal during commit() waits until every rename is done (SignalDeferral),
+// (docs/cli.md, "Limits"), and a signal during commit() waits until every rename is done (SignalDeferral),
 // so that a signal leaves all of them or none. Batches nest; the innermost takes the files.
 class OutputBatch {
 public:

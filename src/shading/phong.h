@@ -56,7 +56,7 @@ inline bool has_ambient_term(const Scene& scene) {
     return false;
 }
 
-// The per-channel products of the lecture's "Phong Reflection Model" (I = sum R (x) L): the
+// The per-channel products of the Phong reflection model (docs/shading.md: I = sum R (x) L): the
 // diffuse row kd (x) Ld_i and the specular row ks (x) Ls_i, constant per material and light.
 inline Rgbd kd_Ld(const Material& m, const Light& light) { return m.kd * light.colours.Ld; }
 inline Rgbd ks_Ls(const Material& m, const Light& light) { return m.ks * light.colours.Ls; }
