@@ -117,6 +117,8 @@ struct Bug {
 std::string run_assignment(const Assignment& a, const std::string& dir, const RatesOptions& o, const std::vector<Bug>& bugs,
                            Rates& rates) {
     const std::string root = dir + "/class";
+    // The per-image tables are appended to image by image: a work folder used before starts them anew.
+    for (const char* table : {"/named.tsv", "/correct.tsv"}) fs::remove(root + table);
     std::vector<std::string> commands;
     auto glsl = [&](const AssignmentScene& s, const std::string& student, const std::string& options) {
         fs::create_directories(root + "/" + student);
