@@ -14,6 +14,30 @@
 
 namespace phongref {
 
+// One probe of a shader submission (src/shader_grade/probes.h; docs/shader-assignments.md,
+// "Probes"): the student's shaders and phongref drew the scene again with one term, light or
+// uniform switched, and the student's change of image was measured against phongref's.
+// Filled by the shader grader only; an image class has none.
+struct ProbeTerm {
+    std::string term;       // "light 2's specular term", "the ambient term"
+    bool changed = false;   // true: what the switch changes of that term in phongref's render; false: the term itself
+    int light = -1;         // its light's index, -1 for the ambient term
+    double coefficient = 0; // the least-squares weight of that term in the difference
+};
+struct ProbeResult {
+    std::string probe;     // "kd = 0", "ks = 0", "Ld = 0", "Ls = 0", "La = 0", "shininess x 2", "attenuation off", "light 2 off"
+    std::string verdict;   // "agrees", "differs", "cannot-show", "not-drawn"
+    int64_t surface = 0;   // the compared surface's pixels
+    double shows = 0;      // share of it where a drawing that ignored the switch would differ from phongref's change
+    double share = 0;      // share of it where the student's change differs from phongref's
+    double largest = 0;    // the largest difference there (linear; displayable values)
+    double explained = 0;  // share of the difference's sum of squares the fitted terms explain
+    std::vector<ProbeTerm> terms;  // the fit's terms that matter, largest contribution first
+    double unswitched_share = 1;   // share where the switched drawing lies outside the band of phongref's unswitched render
+    double switched_share = 1;     // share where the unswitched drawing lies outside the band of phongref's switched render
+    std::string message;   // the feedback sentence, with its figures
+};
+
 struct SceneGrade {
     std::string scene;                 // AssignmentScene::name
     std::string image_path;            // where the image was looked for
@@ -27,6 +51,7 @@ struct SceneGrade {
     std::optional<FitReport> fit;
     double score = 0, possible = 0;
     std::vector<std::string> feedback;   // lines a student can act on
+    std::vector<ProbeResult> probes;     // shader submissions: this scene's probes (their messages are in feedback too)
 };
 
 struct StudentGrade {

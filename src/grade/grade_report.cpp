@@ -74,6 +74,22 @@ json fit_json(const FitReport& r) {
     return {{"named", r.named ? json(*r.named) : json()}, {"renders", r.renders}, {"tolerance", r.tolerance}, {"gross_tolerance", r.gross_tolerance}, {"tried", tried}};
 }
 
+// A shader submission's probes (grade.h, ProbeResult; docs/shader-assignments.md, "Probes").
+json probes_json(const std::vector<ProbeResult>& probes) {
+    json out = json::array();
+    for (const ProbeResult& p : probes) {
+        json terms = json::array();
+        for (const ProbeTerm& t : p.terms)
+            terms.push_back({{"term", t.term}, {"changed", t.changed}, {"light", t.light}, {"coefficient", number_or_text(t.coefficient)}});
+        out.push_back({{"probe", p.probe}, {"verdict", p.verdict}, {"surface", p.surface}, {"shows", number_or_text(p.shows)},
+                       {"share", number_or_text(p.share)}, {"largest", number_or_text(p.largest)},
+                       {"explained", number_or_text(p.explained)}, {"terms", terms},
+                       {"unswitched_share", number_or_text(p.unswitched_share)}, {"switched_share", number_or_text(p.switched_share)},
+                       {"message", p.message}});
+    }
+    return out;
+}
+
 json scene_json(const SceneGrade& g) {
     json s;
     s["scene"] = g.scene;
@@ -117,6 +133,7 @@ json scene_json(const SceneGrade& g) {
         s["diagnosis"] = dj;
     }
     if (g.fit) s["fit"] = fit_json(*g.fit);
+    if (!g.probes.empty()) s["probes"] = probes_json(g.probes);
     s["feedback"] = g.feedback;
     return s;
 }
@@ -373,7 +390,8 @@ std::string wrong_in_student(const json& st, const std::string& at) {
         const std::string sc = at + ".scenes[" + std::to_string(k) + "]";
         if (std::string e = wrong_value(scenes[k], sc, "object"); !e.empty()) return e;
         if (auto e = first_wrong(scenes[k], sc + ".", {{"scene", "string"}, {"graded", "boolean"}, {"diagnosis", "object"},
-                                                       {"feedback", "array"}, {"criteria", "array"}, {"problems", "array"}});
+                                                       {"feedback", "array"}, {"criteria", "array"}, {"problems", "array"},
+                                                       {"probes", "array"}});
             !e.empty())
             return e;
         if (auto e = wrong_element(scenes[k], sc + ".", "feedback", "string"); !e.empty()) return e;

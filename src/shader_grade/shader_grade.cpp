@@ -12,6 +12,7 @@
 #include "scene/load_scene.h"
 #include "scene/text_sanitize.h"
 #include "scenegen/random_scene.h"
+#include "shader_grade/probes.h"
 
 namespace phongref {
 namespace fs = std::filesystem;
@@ -148,6 +149,8 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
             }
         }
     }
+    // "Which line is wrong" (probes.h): students whose shaders drew a scene but lost points on it.
+    if (auto p = probe_failing_students(out, submissions, listed->folders, ro, (work / "probes").string(), options.grade.threads); !p) return p.error();
     return std::move(out);
 }
 }  // namespace

@@ -1,0 +1,461 @@
+// The probes of a shader submission: switched scenes, phongref's renders of them, the student's
+// drawings, the measured change and its least-squares fit on the model's terms.
+// Not for: the criteria (grade/measure.cpp) or the contained run (shader_run.cpp).
+#include "shader_grade/probes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "base/format.h"
+#include "base/parallel.h"
+#include "glsl/glsl_export.h"
+#include "image/image.h"
+#include "raster/render.h"
+#include "scene/text_sanitize.h"
+
+namespace phongref {
+namespace fs = std::filesystem;
+
+namespace {
+
+template <class... Args>
+std::string fmt(const char* f, Args... args) { return format_sentence(f, args...); }
+
+std::string light_label(const Scene& scene, int i) {
+    std::string s = "light " + std::to_string(i + 1);
+    if (size_t(i) < scene.lights.size() && !scene.lights[size_t(i)].name.empty()) s += " ('" + scene.lights[size_t(i)].name + "')";
+    return s;
+}
+
+// Why a switch leaves the scene as it is (ProbeRender::same_scene).
+std::string same_scene_reason(const Scene& scene, const Probe& p) {
+    switch (p.kind) {
+        case ProbeKind::kd_zero: return "every material's kd is 0 already";
+        case ProbeKind::ks_zero: return "every material's ks is 0 already";
+        case ProbeKind::Ld_zero: return "every light's Ld is 0 already";
+        case ProbeKind::Ls_zero: return "every light's Ls is 0 already";
+        case ProbeKind::La_zero: return "no light has an La row";
+        case ProbeKind::shininess_doubled: return "every material's shininess is 0";
+        case ProbeKind::attenuation_off: return "no point or spot light is attenuated";
+        case ProbeKind::light_off: return light_label(scene, p.light) + " is black already";
+    }
+    return "";
+}
+
+// Whether the switch removes term `diffuse` (else specular) of light i in the model.
+bool removes(const Probe& p, bool diffuse, int light) {
+    switch (p.kind) {
+        case ProbeKind::kd_zero:
+        case ProbeKind::Ld_zero: return diffuse;
+        case ProbeKind::ks_zero:
+        case ProbeKind::Ls_zero: return !diffuse;
+        case ProbeKind::light_off: return light == p.light;
+        default: return false;
+    }
+}
+
+// The first three channels of a drawing as the encoding shows it; empty when its size is not the scene's.
+Image drawn_shown(const Image& drawn, const Image& like, Encoding encoding) {
+    if (drawn.width() != like.width() || drawn.height() != like.height() || drawn.channels() < 3) return {};
+    Image out = Image::uninitialized(drawn.width(), drawn.height(), 3);
+    for (size_t p = 0; p < size_t(drawn.width()) * size_t(drawn.height()); ++p)
+        for (size_t c = 0; c < 3; ++c) out.data()[3 * p + c] = drawn.data()[p * size_t(drawn.channels()) + c];
+    return displayable(out, encoding);
+}
+
+// How far v lies outside [lo, hi] (0 inside; a non-finite v is infinitely far).
+double outside(double v, double lo, double hi) {
+    if (!std::isfinite(v)) return INFINITY;
+    return std::max({lo - v, v - hi, 0.0});
+}
+
+// One column of the fit: a term of phongref's render as it is (b null), or what the switch
+// changes of it (a - b: unswitched less switched).
+struct Column {
+    const Image* a = nullptr;
+    const Image* b = nullptr;
+    ProbeTerm term;
+};
+
+std::vector<Column> fit_columns(const ProbeScene& ps, const ProbeRender& pr) {
+    const RenderPasses& b = ps.base.render.passes;
+    const Scene& scene = ps.scene->scene;
+    std::vector<Column> changed, kept;
+    changed.push_back({&b.ambient, &pr.passes.ambient, {"the ambient term", true, -1, 0}});
+    kept.push_back({&b.ambient, nullptr, {"the ambient term", false, -1, 0}});
+    for (size_t i = 0; i < b.diffuse_light.size() && i < pr.passes.diffuse_light.size(); ++i) {
+        const std::string l = light_label(scene, int(i)) + "'s ";
+        changed.push_back({&b.diffuse_light[i], &pr.passes.diffuse_light[i], {l + "diffuse term", true, int(i), 0}});
+        changed.push_back({&b.specular_light[i], &pr.passes.specular_light[i], {l + "specular term", true, int(i), 0}});
+        kept.push_back({&b.diffuse_light[i], nullptr, {l + "diffuse term", false, int(i), 0}});
+        kept.push_back({&b.specular_light[i], nullptr, {l + "specular term", false, int(i), 0}});
+    }
+    // What the switch changes comes first: a kept term the same as its change (a term the switch
+    // removes) is then left out as a combination of the columns before it.
+    changed.insert(changed.end(), kept.begin(), kept.end());
+    return changed;
+}
+
+// Least squares of the difference `e` (3 channels) on the columns over the pixels `use`:
+// normal equations, columns taken in order by an incremental Cholesky factorisation, one that
+// is (nearly) a combination of those before it left out. Fills r.terms and r.explained.
+void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vector<size_t>& use, ProbeResult& r) {
+    const size_t m = cols.size();
+    std::vector<double> g(m * m, 0.0), rhs(m, 0.0), x(m);
+    double ee = 0;
+    for (size_t p : use)
+        for (size_t c = 0; c < 3; ++c) {
+            const size_t k = 3 * p + c;
+            for (size_t j = 0; j < m; ++j) x[j] = cols[j].a->data()[k] - (cols[j].b ? cols[j].b->data()[k] : 0.0f);
+            const double ev = e.data()[k];
+            ee += ev * ev;
+            for (size_t j = 0; j < m; ++j) {
+                if (x[j] == 0) continue;
+                rhs[j] += x[j] * ev;
+                for (size_t i = 0; i <= j; ++i) g[j * m + i] += x[j] * x[i];
+            }
+        }
+    std::vector<size_t> acc;
+    std::vector<std::vector<double>> L;  // rows of the factor over the accepted columns
+    for (size_t j = 0; j < m; ++j) {
+        const double gjj = g[j * m + j];
+        if (!(gjj > 1e-20)) continue;
+        std::vector<double> y(acc.size() + 1, 0.0);
+        double d = gjj;
+        for (size_t a = 0; a < acc.size(); ++a) {
+            const size_t i = acc[a];
+            double s = i < j ? g[j * m + i] : g[i * m + j];
+            for (size_t k = 0; k < a; ++k) s -= L[a][k] * y[k];
+            y[a] = s / L[a][a];
+            d -= y[a] * y[a];
+        }
+        if (d <= 1e-6 * gjj) continue;  // within 0.1% of the span of the accepted columns (in norm)
+        y[acc.size()] = std::sqrt(d);
+        acc.push_back(j);
+        L.push_back(std::move(y));
+    }
+    const size_t n = acc.size();
+    std::vector<double> z(n), coef(n);
+    for (size_t a = 0; a < n; ++a) {
+        double s = rhs[acc[a]];
+        for (size_t k = 0; k < a; ++k) s -= L[a][k] * z[k];
+        z[a] = s / L[a][a];
+    }
+    for (size_t a = n; a-- > 0;) {
+        double s = z[a];
+        for (size_t k = a + 1; k < n; ++k) s -= L[k][a] * coef[k];
+        coef[a] = s / L[a][a];
+    }
+    double explained = 0;
+    for (double v : z) explained += v * v;
+    r.explained = ee > 0 ? std::min(1.0, explained / ee) : 0;
+    // The terms that matter: weight at least 0.05 and at least 5% of the explained sum of squares,
+    // the largest three (a sentence names no more).
+    std::vector<std::pair<double, ProbeTerm>> parts;
+    for (size_t a = 0; a < n; ++a) {
+        const double part = coef[a] * coef[a] * g[acc[a] * m + acc[a]];
+        if (std::abs(coef[a]) < 0.05 || part < 0.05 * explained) continue;
+        ProbeTerm t = cols[acc[a]].term;
+        t.coefficient = coef[a];
+        parts.push_back({part, t});
+    }
+    std::stable_sort(parts.begin(), parts.end(), [](const auto& u, const auto& v) { return u.first > v.first; });
+    for (size_t k = 0; k < parts.size() && k < 3; ++k) r.terms.push_back(parts[k].second);
+}
+
+}  // namespace
+
+std::string probe_name(const Probe& p) {
+    switch (p.kind) {
+        case ProbeKind::kd_zero: return "kd = 0";
+        case ProbeKind::ks_zero: return "ks = 0";
+        case ProbeKind::Ld_zero: return "Ld = 0";
+        case ProbeKind::Ls_zero: return "Ls = 0";
+        case ProbeKind::La_zero: return "La = 0";
+        case ProbeKind::shininess_doubled: return "shininess x 2";
+        case ProbeKind::attenuation_off: return "attenuation off";
+        case ProbeKind::light_off: return "light " + std::to_string(p.light + 1) + " off";
+    }
+    return "";
+}
+
+std::vector<Probe> scene_probes(const Scene& scene) {
+    std::vector<Probe> out;
+    for (ProbeKind k : {ProbeKind::kd_zero, ProbeKind::ks_zero, ProbeKind::Ld_zero, ProbeKind::Ls_zero, ProbeKind::La_zero,
+                        ProbeKind::shininess_doubled, ProbeKind::attenuation_off})
+        out.push_back({k, -1});
+    if (scene.lights.size() >= 2)
+        for (int i = 0; i < int(scene.lights.size()) && i < kMaxLightProbes; ++i) out.push_back({ProbeKind::light_off, i});
+    return out;
+}
+
+Scene switched_scene(const Scene& scene, const Probe& p) {
+    Scene s = scene;
+    for (Material& m : s.materials) {
+        if (p.kind == ProbeKind::kd_zero) m.kd = {0, 0, 0};
+        if (p.kind == ProbeKind::ks_zero) m.ks = {0, 0, 0};
+        if (p.kind == ProbeKind::shininess_doubled) m.shininess *= 2;
+    }
+    for (size_t i = 0; i < s.lights.size(); ++i) {
+        LightColours& c = s.lights[i].colours;
+        if (p.kind == ProbeKind::Ld_zero) c.Ld = {0, 0, 0};
+        if (p.kind == ProbeKind::Ls_zero) c.Ls = {0, 0, 0};
+        if (p.kind == ProbeKind::La_zero) c.La = {0, 0, 0};
+        if (p.kind == ProbeKind::light_off && int(i) == p.light) c = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+        if (p.kind == ProbeKind::attenuation_off) {
+            if (auto* pl = std::get_if<PointLight>(&s.lights[i].kind)) pl->attenuation = {};
+            if (auto* sl = std::get_if<SpotLight>(&s.lights[i].kind)) sl->attenuation = {};
+        }
+    }
+    return s;
+}
+
+ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, double tolerance, const std::string& dir) {
+    ProbeScene ps;
+    ps.scene = &scene;
+    ps.encoding = encoding;
+    ps.tolerance = tolerance;
+    ps.base = make_reference(scene, encoding);
+    GlslExportOptions eo;
+    eo.passes = {"total"};  // as grade_shader_class exports: the one pass the probes read
+    const fs::path root(dir);
+    if (auto w = write_glsl_folder(scene.scene, (root / "scene").string(), eo); w) ps.export_dir = (root / "scene").string();
+    else ps.export_error = w.error().message;
+    const std::vector<Probe> probes = scene_probes(scene.scene);
+    for (size_t k = 0; k < probes.size(); ++k) {
+        ProbeRender pr;
+        pr.probe = probes[k];
+        AssignmentScene sw{scene.name, scene.file, scene.image, switched_scene(scene.scene, pr.probe), {}};
+        pr.same_scene = sw.scene == scene.scene;
+        if (pr.same_scene) {
+            ps.probes.push_back(std::move(pr));
+            continue;
+        }
+        for (const Scene& alt : scene.alternatives) sw.alternatives.push_back(switched_scene(alt, pr.probe));
+        RenderOptions o;
+        o.passes = true;
+        o.per_light = true;
+        o.threads = 1;  // the class's scenes are prepared in parallel instead
+        RenderResult rr = render(sw.scene, o);
+        pr.shown = displayable(rr.color, encoding);
+        pr.band = tolerance_band(sw, Mistakes{}, encoding, &rr.color);
+        pr.passes.ambient = std::move(rr.passes.ambient);
+        pr.passes.diffuse_light = std::move(rr.passes.diffuse_light);
+        pr.passes.specular_light = std::move(rr.passes.specular_light);
+        const fs::path out = root / ("probe-" + std::to_string(k));
+        if (auto w = write_glsl_folder(sw.scene, out.string(), eo); w) pr.export_dir = out.string();
+        else pr.export_error = w.error().message;
+        ps.probes.push_back(std::move(pr));
+    }
+    return ps;
+}
+
+ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Image& drawn_base, const Image& drawn_switched) {
+    ProbeResult r;
+    r.verdict = "cannot-show";
+    const Image& r0 = ps.base.shown;
+    const Image i0 = drawn_shown(drawn_base, r0, ps.encoding), ip = drawn_shown(drawn_switched, r0, ps.encoding);
+    if (i0.size() == 0 || ip.size() == 0 || pr.shown.size() != r0.size()) {
+        r.verdict = "not-drawn";
+        return r;
+    }
+    const Image& rp = pr.shown;
+    const Band &b0 = ps.base.band, &bp = pr.band;
+    Image e = Image::uninitialized(r0.width(), r0.height(), 3);
+    int64_t shows = 0, differs = 0, unswitched = 0, switched = 0;
+    std::vector<size_t> use;  // pixels for the fit: no value clipped by the encoding
+    const size_t pixels = size_t(r0.width()) * size_t(r0.height());
+    for (size_t p = 0; p < pixels; ++p) {
+        if (ps.base.surface.data()[p] == 0) continue;
+        ++r.surface;
+        bool d = false, s = false, clipped = false;
+        double largest = 0;
+        for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
+            // The student's change less phongref's; a correct drawing of each scene lies in its
+            // band, so its difference lies in [lower, upper].
+            const double change = double(i0.data()[c]) - ip.data()[c], model = double(r0.data()[c]) - rp.data()[c];
+            const double lower = (b0.lo.data()[c] - r0.data()[c]) - (bp.hi.data()[c] - rp.data()[c]);
+            const double upper = (b0.hi.data()[c] - r0.data()[c]) - (bp.lo.data()[c] - rp.data()[c]);
+            e.data()[c] = float(change - model);
+            if (outside(change - model, lower, upper) > 0) d = true, largest = std::max(largest, std::abs(change - model));
+            if (outside(-model, lower, upper) > 0) s = true;  // a drawing whose change is 0 would differ here
+            for (const Image* im : {&r0, &rp, &i0, &ip})
+                clipped = clipped || !std::isfinite(im->data()[c]) || (ps.encoding == Encoding::srgb_png && im->data()[c] >= 1.0f);
+        }
+        shows += s;
+        differs += d;
+        if (d) r.largest = std::max(r.largest, largest);
+        unswitched += pixel_band_excess(ip, b0, p) > 0;
+        switched += pixel_band_excess(i0, bp, p) > 0;
+        if (!clipped) use.push_back(p);
+    }
+    r.shows = outside_share(shows, r.surface);
+    r.share = outside_share(differs, r.surface);
+    r.unswitched_share = outside_share(unswitched, r.surface);
+    r.switched_share = outside_share(switched, r.surface);
+    // Each of the two drawings may leave the overall tolerance outside its band and still be
+    // correct, so a change is told apart only beyond twice it.
+    const double allowed = 2 * ps.tolerance;
+    if (r.share > allowed) {
+        r.verdict = "differs";
+        fit_terms(fit_columns(ps, pr), e, use, r);
+    } else if (r.shows > allowed) {
+        r.verdict = "agrees";
+    }
+    return r;
+}
+
+namespace {
+
+// One fitted term in words: what the student's change holds of it.
+std::string term_words(const Probe& probe, const ProbeTerm& t) {
+    const double k = t.coefficient;
+    if (t.changed) {
+        const bool removed = t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light);
+        std::string s = fmt("your image changes by %.2f x phongref's change of ", 1 + k) + t.term;
+        if (removed && k < 0) s += fmt(", which %s removes: your image still has %.2f of it", probe_name(probe).c_str(), -k);
+        return s;
+    }
+    return fmt("your image also %s %.2f x ", k > 0 ? "loses" : "gains", std::abs(k)) + t.term + " of phongref's render, which " +
+           probe_name(probe) + (t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light) ? " removes too" : " keeps");
+}
+
+}  // namespace
+
+std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const ProbeResult& r) {
+    const std::string name = "Probe " + probe_name(pr.probe) + ": ";
+    const double allowed = 2 * ps.tolerance;
+    if (pr.same_scene) return name + "the scene cannot show it: " + same_scene_reason(ps.scene->scene, pr.probe) + ".";
+    if (r.verdict == "cannot-show")
+        return name + fmt("the scene cannot show it: phongref's render changes beyond what correct drawings may differ by on "
+                          "%.2f%% of the surface (it must on more than %.2f%%), so a drawing that ignored the switch would "
+                          "look the same; yours differs from phongref's change on %.2f%%.",
+                          100 * r.shows, 100 * allowed, 100 * r.share);
+    if (r.verdict == "agrees")
+        return name + fmt("your image changes as phongref's does: it differs from phongref's change on %.2f%% of the surface "
+                          "(%lld pixels; allowed %.2f%%), where the change shows on %.2f%%.",
+                          100 * r.share, (long long)r.surface, 100 * allowed, 100 * r.shows);
+    std::string s = name + fmt("your image changes differently from phongref's on %.2f%% of the surface (of %lld pixels; "
+                               "allowed %.2f%%), by up to %.3g",
+                               100 * r.share, (long long)r.surface, 100 * allowed, r.largest);
+    if (!r.terms.empty() && r.terms[0].light >= 0) s += " (" + light_label(ps.scene->scene, r.terms[0].light) + ")";
+    if (r.shows <= allowed) s += fmt("; phongref's render does not change there (%.2f%% of the surface)", 100 * r.shows);
+    if (!r.terms.empty()) {
+        s += ". Fitted by phongref's terms (explaining " + fmt("%.0f%%", 100 * r.explained) + " of the difference): ";
+        for (size_t k = 0; k < r.terms.size(); ++k) s += (k ? "; " : "") + term_words(pr.probe, r.terms[k]);
+    }
+    // Two band tests that need no fit: the drawing is phongref's render of the other scene.
+    if (r.shows > allowed && r.unswitched_share <= ps.tolerance)
+        s += fmt(". Your drawing with %s lies inside the band of phongref's render of the unswitched scene on all but %.2f%% of "
+                 "the surface: the switch has no effect on it",
+                 probe_name(pr.probe).c_str(), 100 * r.unswitched_share);
+    if (r.shows > allowed && r.switched_share <= ps.tolerance)
+        s += fmt(". Your drawing of the scene itself lies inside the band of phongref's render with %s on all but %.2f%% of the "
+                 "surface: you draw the scene as phongref draws it with %s",
+                 probe_name(pr.probe).c_str(), 100 * r.switched_share, probe_name(pr.probe).c_str());
+    return s + ".";
+}
+
+std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
+                                       const ShaderRunOptions& run, const std::string& work_dir) {
+    std::vector<ProbeResult> out;
+    ShaderRunOptions ro = run;
+    ro.passes = {"total"};
+    // One drawing: its total pass, or why there is none.
+    auto draw = [&](const std::string& folder, const std::string& export_error, const std::string& name, Image& image) -> std::string {
+        if (folder.empty()) return "the scene could not be exported: " + export_error;
+        const fs::path o = fs::path(work_dir) / name;
+        ShaderRun r = run_student_shaders(folder, vertex, fragment, o.string(), ro);
+        std::string why;
+        if (r.outcome != ShaderOutcome::rendered) why = std::string("your shaders: ") + shader_outcome_name(r.outcome) + ": " + r.message;
+        else if (auto im = read_image((o / "total.exr").string()); im) image = std::move(*im);
+        else why = "the drawing could not be read: " + im.error().message;
+        std::error_code ec;
+        fs::remove_all(o, ec);
+        while (!why.empty() && (why.back() == '.' || why.back() == ' ')) why.pop_back();
+        return why;
+    };
+    Image base;
+    const std::string base_error = draw(ps.export_dir, ps.export_error, "scene", base);
+    for (size_t k = 0; k < ps.probes.size(); ++k) {
+        const ProbeRender& pr = ps.probes[k];
+        ProbeResult r;
+        if (!pr.same_scene) {
+            Image drawn;
+            std::string why = base_error.empty() ? draw(pr.export_dir, pr.export_error, "probe-" + std::to_string(k), drawn) : base_error;
+            if (why.empty()) r = measure_probe(ps, pr, base, drawn);
+            if (why.empty() && r.verdict == "not-drawn") why = "the drawing is not of the scene's size";
+            if (!why.empty()) {
+                r = ProbeResult{};
+                r.verdict = "not-drawn";
+                r.message = "Probe " + probe_name(pr.probe) + ": not drawn: " + why + ".";
+            }
+        }
+        r.probe = probe_name(pr.probe);
+        if (r.message.empty()) r.message = probe_message(ps, pr, r);
+        out.push_back(std::move(r));
+    }
+    std::error_code ec;
+    fs::remove_all(work_dir, ec);
+    return out;
+}
+
+Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& submissions, const std::vector<std::string>& folders,
+                                      const ShaderRunOptions& run, const std::string& work_dir, int threads) {
+    const fs::path work(work_dir);
+    std::error_code ec;
+    if (fs::create_directories(work, ec); ec) return Error{work_dir + ": cannot create: " + ec.message()};
+    // Students matched to their folders as grade_shader_class matches them: by slug, else by id.
+    std::map<std::string, size_t> by_slug, by_id;
+    for (size_t k = 0; k < folders.size(); ++k) {
+        by_slug[slug_of(folders[k])] = k;
+        by_id[printable_text(folders[k])] = k;
+    }
+    struct Job {
+        size_t student, scene, folder;
+    };
+    std::vector<Job> jobs;
+    std::set<size_t> scenes;
+    for (size_t i = 0; i < out.grades.students.size(); ++i) {
+        const StudentGrade& st = out.grades.students[i];
+        auto found = by_slug.find(st.slug);
+        if (found == by_slug.end() && (found = by_id.find(st.id)) == by_id.end()) continue;
+        for (size_t si = 0; si < st.scenes.size() && si < out.graded.scenes.size(); ++si) {
+            const SceneGrade& g = st.scenes[si];
+            const bool drawn = std::none_of(g.problems.begin(), g.problems.end(), [](const SubmissionProblem& p) { return p.problem == ImageProblem::missing; });
+            if (!g.graded || !drawn || !(g.possible > 0) || g.score >= g.possible) continue;
+            jobs.push_back({i, si, found->second});
+            scenes.insert(si);
+            break;  // one scene per student bounds the cost
+        }
+    }
+    if (jobs.empty()) return true;
+    const std::vector<size_t> order(scenes.begin(), scenes.end());
+    std::map<size_t, ProbeScene> prepared;
+    std::mutex m;
+    const double tolerance = overall_tolerance(out.graded.rubric);
+    const int workers = resolve_thread_count(threads);
+    parallel_for(int(order.size()), workers, [&](int item, int) {
+        const size_t si = order[size_t(item)];
+        ProbeScene ps = prepare_probe_scene(out.graded.scenes[si], out.graded.encoding, tolerance, (work / ("scene-" + std::to_string(si))).string());
+        std::lock_guard<std::mutex> lock(m);
+        prepared.emplace(si, std::move(ps));
+    });
+    const std::string& vname = out.graded.shaders.vertex;
+    const std::string& fname = out.graded.shaders.fragment;
+    parallel_for(int(jobs.size()), workers, [&](int item, int) {
+        const Job& j = jobs[size_t(item)];
+        const fs::path src = fs::path(submissions) / folders[j.folder];
+        SceneGrade& g = out.grades.students[j.student].scenes[j.scene];
+        g.probes = probe_student(prepared.at(j.scene), (src / vname).string(), (src / fname).string(), run,
+                                 (work / ("student-" + std::to_string(j.folder))).string());
+        for (const ProbeResult& r : g.probes) g.feedback.push_back(r.message);
+    });
+    return true;
+}
+
+}  // namespace phongref
