@@ -27,7 +27,7 @@ std::string fmt(const char* f, Args... args) { return format_sentence(f, args...
 
 std::string light_label(const Scene& scene, int i) {
     std::string s = "light " + std::to_string(i + 1);
-    if (size_t(i) < scene.lights.size() && !scene.lights[size_t(i)].name.empty()) s += " ('" + scene.lights[size_t(i)].name + "')";
+    if (size_t(i) < scene.lights.size() && !scene.lights[size_t(i)].name.empty()) s += " '" + scene.lights[size_t(i)].name + "'";
     return s;
 }
 
@@ -72,6 +72,11 @@ double outside(double v, double lo, double hi) {
     if (!std::isfinite(v)) return INFINITY;
     return std::max({lo - v, v - hi, 0.0});
 }
+
+// The share of the difference's sum of squares the fitted terms must explain to be named: a
+// term switched wrongly is the whole difference (100% on the test's buggy shaders, clipped pixels
+// left out), while a change of shape (a wrong exponent) leaves half of it unexplained.
+constexpr double kFitExplains = 0.9;
 
 // One column of the fit: a term of phongref's render as it is (b null), or what the switch
 // changes of it (a - b: unswitched less switched).
@@ -164,6 +169,9 @@ void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vecto
         parts.push_back({part, t});
     }
     std::stable_sort(parts.begin(), parts.end(), [](const auto& u, const auto& v) { return u.first > v.first; });
+    // Terms are named only when together they explain the difference (kFitExplains); a partial
+    // fit names nothing, as the diagnosis names no mistake that does not explain the image.
+    if (r.explained < kFitExplains) return;
     for (size_t k = 0; k < parts.size() && k < 3; ++k) r.terms.push_back(parts[k].second);
 }
 
@@ -314,20 +322,17 @@ namespace {
 // One fitted term in words: what the student's change holds of it.
 std::string term_words(const Probe& probe, const ProbeTerm& t) {
     const double k = t.coefficient;
-    if (t.changed) {
-        const bool removed = t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light);
-        std::string s = fmt("your image changes by %.2f x phongref's change of ", 1 + k) + t.term;
-        if (removed && k < 0) s += fmt(", which %s removes: your image still has %.2f of it", probe_name(probe).c_str(), -k);
-        return s;
-    }
-    return fmt("your image also %s %.2f x ", k > 0 ? "loses" : "gains", std::abs(k)) + t.term + " of phongref's render, which " +
-           probe_name(probe) + (t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light) ? " removes too" : " keeps");
+    const bool removed = t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light);
+    if (t.changed && removed && k < 0) return fmt("still has %.2f x ", -k) + t.term + ", which " + probe_name(probe) + " removes";
+    if (t.changed) return "changes " + t.term + fmt(" by %.2f x phongref's change of it", 1 + k);
+    return fmt("also %s %.2f x ", k > 0 ? "loses" : "gains", std::abs(k)) + t.term + ", which " + probe_name(probe) +
+           (removed ? " removes too" : " keeps");
 }
 
 }  // namespace
 
 std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const ProbeResult& r) {
-    const std::string name = "Probe " + probe_name(pr.probe) + ": ";
+    const std::string probe = probe_name(pr.probe), name = "Probe " + probe + ": ";
     const double allowed = 2 * ps.tolerance;
     if (pr.same_scene) return name + "the scene cannot show it: " + same_scene_reason(ps.scene->scene, pr.probe) + ".";
     if (r.verdict == "cannot-show")
@@ -339,24 +344,28 @@ std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const Pro
         return name + fmt("your image changes as phongref's does: it differs from phongref's change on %.2f%% of the surface "
                           "(%lld pixels; allowed %.2f%%), where the change shows on %.2f%%.",
                           100 * r.share, (long long)r.surface, 100 * allowed, 100 * r.shows);
-    std::string s = name + fmt("your image changes differently from phongref's on %.2f%% of the surface (of %lld pixels; "
-                               "allowed %.2f%%), by up to %.3g",
-                               100 * r.share, (long long)r.surface, 100 * allowed, r.largest);
+    std::string s = name + "with " + probe + " your image ";
+    for (size_t k = 0; k < r.terms.size(); ++k) s += (k ? "; " : "") + term_words(pr.probe, r.terms[k]);
+    if (r.terms.empty()) s += "changes differently from phongref's";
+    s += fmt(": your change differs from phongref's on %.2f%% of the surface (of %lld pixels; allowed %.2f%%), by up to %.3g",
+             100 * r.share, (long long)r.surface, 100 * allowed, r.largest);
     if (!r.terms.empty() && r.terms[0].light >= 0) s += " (" + light_label(ps.scene->scene, r.terms[0].light) + ")";
-    if (r.shows <= allowed) s += fmt("; phongref's render does not change there (%.2f%% of the surface)", 100 * r.shows);
-    if (!r.terms.empty()) {
-        s += ". Fitted by phongref's terms (explaining " + fmt("%.0f%%", 100 * r.explained) + " of the difference): ";
-        for (size_t k = 0; k < r.terms.size(); ++k) s += (k ? "; " : "") + term_words(pr.probe, r.terms[k]);
-    }
+    if (r.shows <= allowed) s += fmt(", where phongref's render changes on %.2f%% of it", 100 * r.shows);
+    s += r.terms.empty() ? fmt("; no combination of phongref's terms explains it (the best explains %.0f%%)", 100 * r.explained)
+                         : fmt("; these terms explain %.0f%% of the difference", 100 * r.explained);
     // Two band tests that need no fit: the drawing is phongref's render of the other scene.
-    if (r.shows > allowed && r.unswitched_share <= ps.tolerance)
-        s += fmt(". Your drawing with %s lies inside the band of phongref's render of the unswitched scene on all but %.2f%% of "
-                 "the surface: the switch has no effect on it",
-                 probe_name(pr.probe).c_str(), 100 * r.unswitched_share);
+    if (r.shows > allowed && r.unswitched_share <= ps.tolerance) {
+        s += fmt(". Your drawing with %s lies inside the band of phongref's render of the scene as it is on all but %.2f%% of "
+                 "the surface: you draw with %s what phongref draws without it",
+                 probe.c_str(), 100 * r.unswitched_share, probe.c_str());
+        // The one reading of that measurement for the shininess: a shader whose exponent is
+        // half the uniform draws 2 alpha as the model draws alpha.
+        if (pr.probe.kind == ProbeKind::shininess_doubled) s += ", as a shader that uses half the shininess does";
+    }
     if (r.shows > allowed && r.switched_share <= ps.tolerance)
         s += fmt(". Your drawing of the scene itself lies inside the band of phongref's render with %s on all but %.2f%% of the "
                  "surface: you draw the scene as phongref draws it with %s",
-                 probe_name(pr.probe).c_str(), 100 * r.switched_share, probe_name(pr.probe).c_str());
+                 probe.c_str(), 100 * r.switched_share, probe.c_str());
     return s + ".";
 }
 
@@ -384,6 +393,7 @@ std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& 
     for (size_t k = 0; k < ps.probes.size(); ++k) {
         const ProbeRender& pr = ps.probes[k];
         ProbeResult r;
+        r.verdict = "cannot-show";  // a switch that changes nothing in the scene: nothing is drawn
         if (!pr.same_scene) {
             Image drawn;
             std::string why = base_error.empty() ? draw(pr.export_dir, pr.export_error, "probe-" + std::to_string(k), drawn) : base_error;

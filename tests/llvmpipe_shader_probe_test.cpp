@@ -1,0 +1,288 @@
+// The probes of a shader submission (src/shader_grade/probes.h) on llvmpipe: buggy student
+// shaders made by one-line edits of the test class's correct shader each get the probe that
+// names their term, with its figures; the correct shader gets no finding; a scene that cannot
+// show a probe says so; and grade_shader_class puts the probes into grades.json and the feedback.
+// Not for: the criteria (llvmpipe_shader_grade_test) or one contained run (llvmpipe_shader_run_test).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grade/assignment.h"
+#include "grade/grade_report.h"
+#include "shader_grade/probes.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Scene A shows every probe: two point lights with La rows and coloured Ld and Ls, the first
+// attenuated, broad highlights (shininess 4) on a sphere that fills most of the 64^2 frame,
+// nothing near the 8-bit ceiling. Scene B cannot show the specular probes: its one light has
+// Ls = 0, so ks, Ls and the shininess change nothing phongref draws, though ks is not 0.
+const char* kSceneA = R"({
+  "image": {"width": 64, "height": 64},
+  "camera": {"type": "perspective", "eye": [0, 0, 4], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40},
+  "ambient": [0.04, 0.04, 0.04],
+  "lights": [
+    {"name": "key", "type": "point", "position": [2.5, 2, 3], "La": [0.05, 0.05, 0.05], "Ld": [0.8, 0.6, 0.4],
+     "Ls": [0.6, 0.55, 0.5], "attenuation": [0.5, 0.05, 0.02]},
+    {"name": "fill", "type": "point", "position": [-3, -1, 2.5], "La": [0.03, 0.04, 0.05], "Ld": [0.3, 0.4, 0.6],
+     "Ls": [0.5, 0.6, 0.8]}
+  ],
+  "materials": {"m": {"ka": [0.5, 0.5, 0.5], "kd": [0.6, 0.6, 0.6], "ks": [0.4, 0.4, 0.4], "shininess": 4, "model": "phong"}},
+  "objects": [{"type": "sphere", "material": "m", "center": [0, 0, 0], "radius": 1.2, "segments": 48, "rings": 24}]
+})";
+const char* kSceneB = R"({
+  "image": {"width": 64, "height": 64},
+  "camera": {"type": "perspective", "eye": [0, 0, 4], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40},
+  "ambient": [0.05, 0.05, 0.05],
+  "lights": [{"name": "matte", "type": "point", "position": [2, 2, 3], "Ld": [0.9, 0.8, 0.7], "Ls": [0, 0, 0]}],
+  "materials": {"m": {"ka": [0.5, 0.5, 0.5], "kd": [0.6, 0.6, 0.6], "ks": [0.5, 0.5, 0.5], "shininess": 10, "model": "phong"}},
+  "objects": [{"type": "sphere", "material": "m", "center": [0, 0, 0], "radius": 1.2, "segments": 48, "rings": 24}]
+})";
+
+// The correct shader with one textual edit; the edit's text must be there, so a change of the
+// solution breaks the test loudly instead of leaving a student correct.
+std::string edited(const std::string& from, const std::string& to) {
+    std::string s = test::read_text(test::source_dir() + "/tests/llvmpipe/shader_solution.frag");
+    const size_t at = s.find(from);
+    if (at == std::string::npos) throw std::runtime_error("shader_solution.frag has no '" + from + "'");
+    for (size_t k = at; k != std::string::npos; k = s.find(from, k + to.size())) s.replace(k, from.size(), to);
+    return s;
+}
+
+struct Student {
+    std::string name, fragment;
+    int scene;                         // the assignment's scene: 0 B, 1 A
+    std::vector<std::string> probes;   // the probes run (all when empty), to keep the test short
+};
+
+const std::vector<Student>& students() {
+    static const std::vector<Student> s = {
+        {"correct", edited("void main() {", "void main() {"), 1, {}},
+        {"kd-specular", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 1, {"ks = 0", "kd = 0"}},
+        {"no-Ld", edited("u_material.kd * u_lights[i].Ld * nl", "u_material.kd * nl"), 1, {"Ld = 0"}},
+        {"light-0-only", edited("i < u_light_count && i < MAX_LIGHTS", "i < 1"), 1, {"light 1 off", "light 2 off"}},
+        {"half-shininess", edited("u_material.shininess)", "0.5 * u_material.shininess)"), 1, {"shininess x 2"}},
+        {"kd-specular-on-B", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 0,
+         {"ks = 0", "Ls = 0", "shininess x 2"}},
+    };
+    return s;
+}
+
+ShaderRunOptions run_options() {
+    ShaderRunOptions o;
+    o.gl_host = PHONGREF_GL_HOST;
+#ifdef PHONGREF_GLSLANG_VALIDATOR
+    o.validator = PHONGREF_GLSLANG_VALIDATOR;
+#endif
+    return o;
+}
+
+struct Probes : ::testing::Test {
+    static std::string dir;
+    static std::optional<Assignment> assignment;
+    static std::map<std::string, std::vector<ProbeResult>> results;
+    static std::optional<ShaderClassGrade> graded;
+    static void SetUpTestSuite() {
+        dir = test::make_temp_dir("shader_probe");
+        test::write_text(dir + "/a.json", kSceneA);
+        test::write_text(dir + "/b.json", kSceneB);
+        test::write_text(dir + "/a.toml", "title = \"probes\"\nsubmit = \"shaders\"\nencoding = \"srgb-png\"\nwidth = 64\nheight = 64\n"
+                                          "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n"
+                                          "[[scenes]]\nfile = \"b.json\"\nimage = \"b.png\"\n"
+                                          "[[scenes]]\nfile = \"a.json\"\nimage = \"a.png\"\n"
+                                          "[rubric]\noverall = { points = 4, tolerance = 0.01 }\n");
+        auto a = load_assignment(dir + "/a.toml");
+        ASSERT_TRUE(a) << a.error().message;
+        assignment = std::move(*a);
+        const std::string vert = test::read_text(test::source_dir() + "/examples/shader-assignment/student.vert");
+        ProbeScene scenes[2];
+        for (int s = 0; s < 2; ++s)
+            scenes[s] = prepare_probe_scene(assignment->scenes[size_t(s)], assignment->encoding, 0.01, dir + "/ref" + std::to_string(s));
+        // Each student on its own thread: the drawings are child processes.
+        std::vector<std::thread> threads;
+        std::vector<std::vector<ProbeResult>> got(students().size());
+        for (size_t k = 0; k < students().size(); ++k) {
+            const Student& st = students()[k];
+            const std::string folder = dir + "/class/" + st.name;
+            fs::create_directories(folder);
+            test::write_text(folder + "/student.vert", vert);
+            test::write_text(folder + "/student.frag", st.fragment);
+            ProbeScene ps = scenes[st.scene];
+            if (!st.probes.empty())
+                std::erase_if(ps.probes, [&](const ProbeRender& pr) {
+                    return std::find(st.probes.begin(), st.probes.end(), probe_name(pr.probe)) == st.probes.end();
+                });
+            threads.emplace_back([&got, k, folder, ps = std::move(ps)] {
+                got[k] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run_options(), folder + "-work");
+            });
+        }
+        for (std::thread& t : threads) t.join();
+        // The sentences, for the docs' examples (docs/shader-assignments.md, "Probes").
+        for (size_t k = 0; k < students().size(); ++k) {
+            for (const ProbeResult& r : got[k]) std::printf("%s: %s\n", students()[k].name.c_str(), r.message.c_str());
+            results[students()[k].name] = std::move(got[k]);
+        }
+        // The class as phongref grade runs it: the correct student and the one whose diffuse has no
+        // Ld, which fails both scenes; B is first, and has one light, so its probes are the fewer.
+        fs::create_directories(dir + "/graded");
+        for (const char* name : {"correct", "no-Ld"}) fs::rename(dir + "/class/" + std::string(name), dir + "/graded/" + name);
+        ShaderGradeOptions o;
+        o.run = run_options();
+        o.work_dir = dir + "/work";
+        auto g = grade_shader_class(*assignment, dir + "/graded", o);
+        ASSERT_TRUE(g) << g.error().message;
+        graded = std::move(*g);
+    }
+    static void TearDownTestSuite() { fs::remove_all(dir); }
+};
+std::string Probes::dir;
+std::optional<Assignment> Probes::assignment;
+std::map<std::string, std::vector<ProbeResult>> Probes::results;
+std::optional<ShaderClassGrade> Probes::graded;
+
+const ProbeResult& probe(const std::string& student, const std::string& name) {
+    for (const ProbeResult& r : Probes::results.at(student))
+        if (r.probe == name) return r;
+    throw std::runtime_error(student + " has no probe " + name);
+}
+
+// Every switch of scene A shows, and the correct shader follows each: no finding. Each drawing
+// may leave 1% of the surface outside its band and stay correct, so "agrees" allows 2%.
+TEST_F(Probes, TheCorrectShaderAgreesWithEveryProbe) {
+    const auto& all = results.at("correct");
+    ASSERT_EQ(all.size(), 9u) << "7 switches and 2 lights off";
+    for (const ProbeResult& r : all) {
+        EXPECT_EQ(r.verdict, "agrees") << r.message;
+        EXPECT_LE(r.share, 0.02) << r.message;
+        EXPECT_GT(r.shows, 0.02) << r.message;  // the scene can show the switch (else "cannot-show")
+        EXPECT_NE(r.message.find("changes as phongref's does"), std::string::npos) << r.message;
+    }
+}
+
+// Specular with kd: ks = 0 leaves the specular term as it was. The student's change is 0 where
+// phongref's is -ks Ls S, so the fit's weight on what ks = 0 changes of a specular term is -1
+// (within 0.1: clipped and band-edge pixels are the only departures from an exact -1).
+TEST_F(Probes, SpecularWithKdStillHasASpecularTermWithKsZero) {
+    const ProbeResult& r = probe("kd-specular", "ks = 0");
+    ASSERT_EQ(r.verdict, "differs") << r.message;
+    EXPECT_GT(r.share, 0.02) << r.message;
+    EXPECT_GT(r.largest, 0.02) << r.message;  // 0.4 x Ls x S: tenths at the highlights
+    ASSERT_FALSE(r.terms.empty()) << r.message;
+    EXPECT_TRUE(r.terms[0].changed) << r.message;
+    EXPECT_NE(r.terms[0].term.find("specular"), std::string::npos) << r.message;
+    EXPECT_NEAR(r.terms[0].coefficient, -1.0, 0.1) << r.message;
+    EXPECT_GT(r.explained, 0.9) << r.message;  // the difference is that term and nothing else
+    EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("specular term"), std::string::npos) << r.message;
+    // And kd = 0 takes the specular term away too: the student's change holds kd/ks = 0.6/0.4 =
+    // 1.5 x phongref's specular term, which kd = 0 keeps (within 0.15, 10%: as above).
+    const ProbeResult& k = probe("kd-specular", "kd = 0");
+    ASSERT_EQ(k.verdict, "differs") << k.message;
+    ASSERT_FALSE(k.terms.empty()) << k.message;
+    EXPECT_FALSE(k.terms[0].changed) << k.message;
+    EXPECT_NE(k.terms[0].term.find("specular"), std::string::npos) << k.message;
+    EXPECT_NEAR(k.terms[0].coefficient, 1.5, 0.15) << k.message;
+    EXPECT_NE(k.message.find("also loses"), std::string::npos) << k.message;
+}
+
+// Diffuse without Ld: Ld = 0 changes nothing of the student's diffuse term, where phongref's
+// loses all of it: weight -1 on what Ld = 0 changes of a diffuse term (within 0.1, as above).
+TEST_F(Probes, DiffuseWithoutLdStillHasADiffuseTermWithLdZero) {
+    const ProbeResult& r = probe("no-Ld", "Ld = 0");
+    ASSERT_EQ(r.verdict, "differs") << r.message;
+    ASSERT_FALSE(r.terms.empty()) << r.message;
+    for (const ProbeTerm& t : r.terms) {
+        EXPECT_TRUE(t.changed) << r.message;
+        EXPECT_NE(t.term.find("diffuse"), std::string::npos) << r.message;
+        EXPECT_NEAR(t.coefficient, -1.0, 0.1) << r.message;
+    }
+    EXPECT_GT(r.explained, 0.9) << r.message;
+    EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
+}
+
+// A loop over light 0 only: switching light 1 off changes the drawing as phongref's; switching
+// light 2 off changes nothing, where phongref loses light 2's terms (weight -1 on each, within 0.1).
+TEST_F(Probes, ALoopOverLightZeroIsFoundByLightTwoOff) {
+    const ProbeResult& one = probe("light-0-only", "light 1 off");
+    EXPECT_EQ(one.verdict, "agrees") << one.message;
+    const ProbeResult& r = probe("light-0-only", "light 2 off");
+    ASSERT_EQ(r.verdict, "differs") << r.message;
+    ASSERT_FALSE(r.terms.empty()) << r.message;
+    bool light_2 = false;
+    for (const ProbeTerm& t : r.terms) {
+        EXPECT_TRUE(t.changed) << r.message;
+        EXPECT_NE(t.light, 0) << r.message;  // light 2's terms or the ambient (its La), never light 1's
+        EXPECT_NEAR(t.coefficient, -1.0, 0.1) << r.message;
+        light_2 = light_2 || t.light == 1;
+    }
+    EXPECT_TRUE(light_2) << r.message;
+    EXPECT_NE(r.message.find("(light 2 'fill')"), std::string::npos) << r.message;
+}
+
+// Half the shininess: with the shininess doubled the student draws phongref's render of the
+// scene itself (inside its band on all but the 1% overall tolerance), which the sentence says.
+TEST_F(Probes, HalfTheShininessDrawsTheDoubledOneAsTheAskedOne) {
+    const ProbeResult& r = probe("half-shininess", "shininess x 2");
+    ASSERT_EQ(r.verdict, "differs") << r.message;
+    EXPECT_LE(r.unswitched_share, 0.01) << r.message;
+    EXPECT_GT(r.switched_share, 0.01) << r.message;  // its own image is not phongref's at twice the shininess
+    EXPECT_NE(r.message.find("half the shininess"), std::string::npos) << r.message;
+}
+
+// On scene B the specular probes cannot tell a specular with kd from a correct one: Ls = 0 is
+// the scene as it is, and ks = 0 and the doubled shininess change no pixel phongref draws.
+TEST_F(Probes, ASceneThatCannotShowAProbeSaysSo) {
+    for (const char* name : {"ks = 0", "Ls = 0", "shininess x 2"}) {
+        const ProbeResult& r = probe("kd-specular-on-B", name);
+        EXPECT_EQ(r.verdict, "cannot-show") << r.message;
+        EXPECT_NE(r.message.find("the scene cannot show it"), std::string::npos) << r.message;
+        EXPECT_TRUE(r.terms.empty()) << r.message;
+    }
+    EXPECT_NE(probe("kd-specular-on-B", "Ls = 0").message.find("every light's Ls is 0 already"), std::string::npos);
+    EXPECT_LE(probe("kd-specular-on-B", "ks = 0").shows, 0.02);  // measured, not structural: ks is 0.5 there
+}
+
+// grade_shader_class probes the student who lost points, on the first scene lost only (the
+// cost bound), and reports it: SceneGrade::probes, the feedback, grades.json and the text file.
+TEST_F(Probes, GradingProbesTheFailingStudentAndReportsIt) {
+    ASSERT_TRUE(graded);
+    const StudentGrade* ok = find_student(graded->grades, "correct");
+    const StudentGrade* bad = find_student(graded->grades, "no-Ld");
+    ASSERT_TRUE(ok && bad);
+    for (const SceneGrade& g : ok->scenes) EXPECT_TRUE(g.probes.empty()) << g.scene << ": a passing scene is not probed";
+    ASSERT_EQ(bad->scenes.size(), 2u);
+    for (const SceneGrade& g : bad->scenes) EXPECT_LT(g.score, g.possible) << g.scene;
+    EXPECT_TRUE(bad->scenes[1].probes.empty()) << "one scene per student";
+    const SceneGrade& b = bad->scenes[0];
+    ASSERT_EQ(b.probes.size(), 7u) << "one light: the 7 switches, no light off";
+    const ProbeResult* ld = nullptr;
+    for (const ProbeResult& r : b.probes) {
+        if (r.probe == "Ld = 0") ld = &r;
+        EXPECT_NE(std::find(b.feedback.begin(), b.feedback.end(), r.message), b.feedback.end()) << r.message;
+    }
+    ASSERT_TRUE(ld);
+    EXPECT_EQ(ld->verdict, "differs") << ld->message;
+    const nlohmann::json doc = class_doc(graded->graded, graded->grades, 0, 1);
+    bool found = false;
+    for (const auto& st : doc["students"])
+        if (st["id"] == "no-Ld")
+            for (const auto& p : st["scenes"][0]["probes"])
+                found = found || (p["probe"] == "Ld = 0" && p["verdict"] == "differs" && p["terms"][0]["coefficient"].is_number());
+    EXPECT_TRUE(found) << doc.dump(1);
+    ASSERT_TRUE(write_class_outputs(doc, dir + "/out"));
+    EXPECT_NE(test::read_text(dir + "/out/students/" + bad->slug + ".txt").find("Probe Ld = 0: with Ld = 0 your image still has"),
+              std::string::npos);
+}
+
+}  // namespace
+}  // namespace phongref
