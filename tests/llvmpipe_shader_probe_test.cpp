@@ -180,7 +180,7 @@ TEST_F(Probes, SpecularWithKdStillHasASpecularTermWithKsZero) {
     ASSERT_FALSE(r.terms.empty()) << r.message;
     EXPECT_TRUE(r.terms[0].changed) << r.message;
     EXPECT_NE(r.terms[0].term.find("specular"), std::string::npos) << r.message;
-    EXPECT_NEAR(r.terms[0].coefficient, -1.0, 0.1) << r.message;
+    for (double k : r.terms[0].coefficient) EXPECT_NEAR(k, -1.0, 0.1) << r.message;
     EXPECT_GT(r.explained, 0.9) << r.message;  // the difference is that term and nothing else
     EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
     EXPECT_NE(r.message.find("specular term"), std::string::npos) << r.message;
@@ -191,7 +191,7 @@ TEST_F(Probes, SpecularWithKdStillHasASpecularTermWithKsZero) {
     ASSERT_FALSE(k.terms.empty()) << k.message;
     EXPECT_FALSE(k.terms[0].changed) << k.message;
     EXPECT_NE(k.terms[0].term.find("specular"), std::string::npos) << k.message;
-    EXPECT_NEAR(k.terms[0].coefficient, 1.5, 0.15) << k.message;
+    for (double c : k.terms[0].coefficient) EXPECT_NEAR(c, 1.5, 0.15) << k.message;
     EXPECT_NE(k.message.find("also loses"), std::string::npos) << k.message;
 }
 
@@ -204,7 +204,7 @@ TEST_F(Probes, DiffuseWithoutLdStillHasADiffuseTermWithLdZero) {
     for (const ProbeTerm& t : r.terms) {
         EXPECT_TRUE(t.changed) << r.message;
         EXPECT_NE(t.term.find("diffuse"), std::string::npos) << r.message;
-        EXPECT_NEAR(t.coefficient, -1.0, 0.1) << r.message;
+        for (double k : t.coefficient) EXPECT_NEAR(k, -1.0, 0.1) << r.message;
     }
     EXPECT_GT(r.explained, 0.9) << r.message;
     EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
@@ -222,7 +222,7 @@ TEST_F(Probes, ALoopOverLightZeroIsFoundByLightTwoOff) {
     for (const ProbeTerm& t : r.terms) {
         EXPECT_TRUE(t.changed) << r.message;
         EXPECT_NE(t.light, 0) << r.message;  // light 2's terms or the ambient (its La), never light 1's
-        EXPECT_NEAR(t.coefficient, -1.0, 0.1) << r.message;
+        for (double k : t.coefficient) EXPECT_NEAR(k, -1.0, 0.1) << r.message;
         light_2 = light_2 || t.light == 1;
     }
     EXPECT_TRUE(light_2) << r.message;
@@ -277,7 +277,7 @@ TEST_F(Probes, GradingProbesTheFailingStudentAndReportsIt) {
     for (const auto& st : doc["students"])
         if (st["id"] == "no-Ld")
             for (const auto& p : st["scenes"][0]["probes"])
-                found = found || (p["probe"] == "Ld = 0" && p["verdict"] == "differs" && p["terms"][0]["coefficient"].is_number());
+                found = found || (p["probe"] == "Ld = 0" && p["verdict"] == "differs" && p["terms"][0]["coefficient"].size() == 3);
     EXPECT_TRUE(found) << doc.dump(1);
     ASSERT_TRUE(write_class_outputs(doc, dir + "/out"));
     EXPECT_NE(test::read_text(dir + "/out/students/" + bad->slug + ".txt").find("Probe Ld = 0: with Ld = 0 your image still has"),

@@ -3,6 +3,7 @@
 // inputs give the same grades, byte for byte, on any thread count. Not for: the command line
 // (cli/grade_cmd.cpp) or the report files (grade_report.h).
 #pragma once
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
@@ -22,7 +23,7 @@ struct ProbeTerm {
     std::string term;       // "light 2's specular term", "the ambient term"
     bool changed = false;   // true: what the switch changes of that term in phongref's render; false: the term itself
     int light = -1;         // its light's index, -1 for the ambient term
-    double coefficient = 0; // the least-squares weight of that term in the difference
+    std::array<double, 3> coefficient{};  // the least-squares weight of that term in the difference, per channel (RGB)
 };
 struct ProbeResult {
     std::string probe;     // "kd = 0", "ks = 0", "Ld = 0", "Ls = 0", "La = 0", "shininess x 2", "attenuation off", "light 2 off"

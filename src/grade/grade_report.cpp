@@ -80,7 +80,7 @@ json probes_json(const std::vector<ProbeResult>& probes) {
     for (const ProbeResult& p : probes) {
         json terms = json::array();
         for (const ProbeTerm& t : p.terms)
-            terms.push_back({{"term", t.term}, {"changed", t.changed}, {"light", t.light}, {"coefficient", number_or_text(t.coefficient)}});
+            terms.push_back({{"term", t.term}, {"changed", t.changed}, {"light", t.light}, {"coefficient", {number_or_text(t.coefficient[0]), number_or_text(t.coefficient[1]), number_or_text(t.coefficient[2])}}});
         out.push_back({{"probe", p.probe}, {"verdict", p.verdict}, {"surface", p.surface}, {"shows", number_or_text(p.shows)},
                        {"share", number_or_text(p.share)}, {"largest", number_or_text(p.largest)},
                        {"explained", number_or_text(p.explained)}, {"terms", terms},

@@ -4,6 +4,7 @@
 #include "shader_grade/probes.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -90,14 +91,14 @@ std::vector<Column> fit_columns(const ProbeScene& ps, const ProbeRender& pr) {
     const RenderPasses& b = ps.base.render.passes;
     const Scene& scene = ps.scene->scene;
     std::vector<Column> changed, kept;
-    changed.push_back({&b.ambient, &pr.passes.ambient, {"the ambient term", true, -1, 0}});
-    kept.push_back({&b.ambient, nullptr, {"the ambient term", false, -1, 0}});
+    changed.push_back({&b.ambient, &pr.passes.ambient, {"the ambient term", true, -1, {}}});
+    kept.push_back({&b.ambient, nullptr, {"the ambient term", false, -1, {}}});
     for (size_t i = 0; i < b.diffuse_light.size() && i < pr.passes.diffuse_light.size(); ++i) {
-        const std::string l = light_label(scene, int(i)) + "'s ";
-        changed.push_back({&b.diffuse_light[i], &pr.passes.diffuse_light[i], {l + "diffuse term", true, int(i), 0}});
-        changed.push_back({&b.specular_light[i], &pr.passes.specular_light[i], {l + "specular term", true, int(i), 0}});
-        kept.push_back({&b.diffuse_light[i], nullptr, {l + "diffuse term", false, int(i), 0}});
-        kept.push_back({&b.specular_light[i], nullptr, {l + "specular term", false, int(i), 0}});
+        const std::string l = " of " + light_label(scene, int(i));
+        changed.push_back({&b.diffuse_light[i], &pr.passes.diffuse_light[i], {"the diffuse term" + l, true, int(i), {}}});
+        changed.push_back({&b.specular_light[i], &pr.passes.specular_light[i], {"the specular term" + l, true, int(i), {}}});
+        kept.push_back({&b.diffuse_light[i], nullptr, {"the diffuse term" + l, false, int(i), {}}});
+        kept.push_back({&b.specular_light[i], nullptr, {"the specular term" + l, false, int(i), {}}});
     }
     // What the switch changes comes first: a kept term the same as its change (a term the switch
     // removes) is then left out as a combination of the columns before it.
@@ -105,35 +106,36 @@ std::vector<Column> fit_columns(const ProbeScene& ps, const ProbeRender& pr) {
     return changed;
 }
 
-// Least squares of the difference `e` (3 channels) on the columns over the pixels `use`:
-// normal equations, columns taken in order by an incremental Cholesky factorisation, one that
-// is (nearly) a combination of those before it left out. Fills r.terms and r.explained.
-void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vector<size_t>& use, ProbeResult& r) {
+// The least-squares weights of the columns in one channel of the difference over the pixels
+// `use`: normal equations, columns taken in order by an incremental Cholesky factorisation, one
+// that is (nearly) a combination of those before it left out (weight 0). Returns the explained
+// and the total sum of squares.
+std::pair<double, double> fit_channel(const std::vector<Column>& cols, const Image& e, const std::vector<size_t>& use, size_t c,
+                                      std::vector<double>& coef, std::vector<double>& norm2) {
     const size_t m = cols.size();
     std::vector<double> g(m * m, 0.0), rhs(m, 0.0), x(m);
     double ee = 0;
-    for (size_t p : use)
-        for (size_t c = 0; c < 3; ++c) {
-            const size_t k = 3 * p + c;
-            for (size_t j = 0; j < m; ++j) x[j] = cols[j].a->data()[k] - (cols[j].b ? cols[j].b->data()[k] : 0.0f);
-            const double ev = e.data()[k];
-            ee += ev * ev;
-            for (size_t j = 0; j < m; ++j) {
-                if (x[j] == 0) continue;
-                rhs[j] += x[j] * ev;
-                for (size_t i = 0; i <= j; ++i) g[j * m + i] += x[j] * x[i];
-            }
+    for (size_t p : use) {
+        const size_t k = 3 * p + c;
+        for (size_t j = 0; j < m; ++j) x[j] = cols[j].a->data()[k] - (cols[j].b ? cols[j].b->data()[k] : 0.0f);
+        const double ev = e.data()[k];
+        ee += ev * ev;
+        for (size_t j = 0; j < m; ++j) {
+            if (x[j] == 0) continue;
+            rhs[j] += x[j] * ev;
+            for (size_t i = 0; i <= j; ++i) g[j * m + i] += x[j] * x[i];
         }
+    }
     std::vector<size_t> acc;
     std::vector<std::vector<double>> L;  // rows of the factor over the accepted columns
     for (size_t j = 0; j < m; ++j) {
         const double gjj = g[j * m + j];
+        norm2[j] = gjj;
         if (!(gjj > 1e-20)) continue;
         std::vector<double> y(acc.size() + 1, 0.0);
         double d = gjj;
         for (size_t a = 0; a < acc.size(); ++a) {
-            const size_t i = acc[a];
-            double s = i < j ? g[j * m + i] : g[i * m + j];
+            double s = g[j * m + acc[a]];  // acc[a] < j: the lower triangle holds it
             for (size_t k = 0; k < a; ++k) s -= L[a][k] * y[k];
             y[a] = s / L[a][a];
             d -= y[a] * y[a];
@@ -144,7 +146,7 @@ void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vecto
         L.push_back(std::move(y));
     }
     const size_t n = acc.size();
-    std::vector<double> z(n), coef(n);
+    std::vector<double> z(n), w(n);
     for (size_t a = 0; a < n; ++a) {
         double s = rhs[acc[a]];
         for (size_t k = 0; k < a; ++k) s -= L[a][k] * z[k];
@@ -152,26 +154,43 @@ void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vecto
     }
     for (size_t a = n; a-- > 0;) {
         double s = z[a];
-        for (size_t k = a + 1; k < n; ++k) s -= L[k][a] * coef[k];
-        coef[a] = s / L[a][a];
+        for (size_t k = a + 1; k < n; ++k) s -= L[k][a] * w[k];
+        w[a] = s / L[a][a];
     }
+    std::fill(coef.begin(), coef.end(), 0.0);
     double explained = 0;
-    for (double v : z) explained += v * v;
-    r.explained = ee > 0 ? std::min(1.0, explained / ee) : 0;
-    // The terms that matter: weight at least 0.05 and at least 5% of the explained sum of squares,
-    // the largest three (a sentence names no more).
-    std::vector<std::pair<double, ProbeTerm>> parts;
-    for (size_t a = 0; a < n; ++a) {
-        const double part = coef[a] * coef[a] * g[acc[a] * m + acc[a]];
-        if (std::abs(coef[a]) < 0.05 || part < 0.05 * explained) continue;
-        ProbeTerm t = cols[acc[a]].term;
-        t.coefficient = coef[a];
-        parts.push_back({part, t});
+    for (size_t a = 0; a < n; ++a) coef[acc[a]] = w[a], explained += z[a] * z[a];
+    return {explained, ee};
+}
+
+// The difference `e` (3 channels) fitted per channel on the columns (a wrong colour, kd for ks,
+// scales each channel by its own factor). Fills r.terms and r.explained.
+void fit_terms(const std::vector<Column>& cols, const Image& e, const std::vector<size_t>& use, ProbeResult& r) {
+    const size_t m = cols.size();
+    std::vector<std::array<double, 3>> coef(m), norm2(m);
+    double explained = 0, total = 0;
+    std::vector<double> cc(m), nn(m);
+    for (size_t c = 0; c < 3; ++c) {
+        const auto [x, t] = fit_channel(cols, e, use, c, cc, nn);
+        explained += x, total += t;
+        for (size_t j = 0; j < m; ++j) coef[j][c] = cc[j], norm2[j][c] = nn[j];
     }
-    std::stable_sort(parts.begin(), parts.end(), [](const auto& u, const auto& v) { return u.first > v.first; });
+    r.explained = total > 0 ? std::min(1.0, explained / total) : 0;
     // Terms are named only when together they explain the difference (kFitExplains); a partial
     // fit names nothing, as the diagnosis names no mistake that does not explain the image.
     if (r.explained < kFitExplains) return;
+    // The terms that matter: a weight of at least 0.05 in some channel and at least 5% of the
+    // explained sum of squares, the largest three (a sentence names no more).
+    std::vector<std::pair<double, ProbeTerm>> parts;
+    for (size_t j = 0; j < m; ++j) {
+        double part = 0, most = 0;
+        for (size_t c = 0; c < 3; ++c) part += coef[j][c] * coef[j][c] * norm2[j][c], most = std::max(most, std::abs(coef[j][c]));
+        if (most < 0.05 || part < 0.05 * explained) continue;
+        ProbeTerm t = cols[j].term;
+        t.coefficient = coef[j];
+        parts.push_back({part, t});
+    }
+    std::stable_sort(parts.begin(), parts.end(), [](const auto& u, const auto& v) { return u.first > v.first; });
     for (size_t k = 0; k < parts.size() && k < 3; ++k) r.terms.push_back(parts[k].second);
 }
 
@@ -319,14 +338,24 @@ ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Ima
 
 namespace {
 
+// A weight per channel in words: one figure when the channels agree within 0.02 (a grey
+// factor), else the three.
+std::string weights(const std::array<double, 3>& k, double sign, double offset) {
+    const double r = offset + sign * k[0], g = offset + sign * k[1], b = offset + sign * k[2];
+    if (std::max({r, g, b}) - std::min({r, g, b}) <= 0.02) return fmt("%.2f x", (r + g + b) / 3);
+    return fmt("%.2f (red), %.2f (green), %.2f (blue) x", r, g, b);
+}
+
 // One fitted term in words: what the student's change holds of it.
 std::string term_words(const Probe& probe, const ProbeTerm& t) {
-    const double k = t.coefficient;
+    const auto& k = t.coefficient;
     const bool removed = t.light >= 0 && removes(probe, t.term.find("diffuse") != std::string::npos, t.light);
-    if (t.changed && removed && k < 0) return fmt("still has %.2f x ", -k) + t.term + ", which " + probe_name(probe) + " removes";
-    if (t.changed) return "changes " + t.term + fmt(" by %.2f x phongref's change of it", 1 + k);
-    return fmt("also %s %.2f x ", k > 0 ? "loses" : "gains", std::abs(k)) + t.term + ", which " + probe_name(probe) +
-           (removed ? " removes too" : " keeps");
+    if (t.changed && removed && std::max({k[0], k[1], k[2]}) < 0)
+        return "still has " + weights(k, -1, 0) + " " + t.term + ", which " + probe_name(probe) + " removes";
+    if (t.changed) return "changes " + t.term + " by " + weights(k, 1, 1) + " phongref's change of it";
+    const bool loses = k[0] + k[1] + k[2] > 0;
+    return std::string("also ") + (loses ? "loses " : "gains ") + weights(k, loses ? 1 : -1, 0) + " " + t.term + ", which " +
+           probe_name(probe) + (removed ? " removes too" : " keeps");
 }
 
 }  // namespace

@@ -150,7 +150,8 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
         }
     }
     // "Which line is wrong" (probes.h): students whose shaders drew a scene but lost points on it.
-    if (auto p = probe_failing_students(out, submissions, listed->folders, ro, (work / "probes").string(), options.grade.threads); !p) return p.error();
+    if (options.probes)
+        if (auto p = probe_failing_students(out, submissions, listed->folders, ro, (work / "probes").string(), options.grade.threads); !p) return p.error();
     return std::move(out);
 }
 }  // namespace

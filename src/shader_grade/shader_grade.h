@@ -15,6 +15,7 @@ struct ShaderGradeOptions {
     GradeOptions grade;    // for grade_class on the staged class
     ShaderRunOptions run;  // phongref-gl, glslangValidator and the limits; passes are set here
     std::string work_dir;  // an empty or absent folder for the exports and the staged class (required)
+    bool probes = true;    // probe each student who draws a scene but loses points on it (probes.h)
 };
 
 // What became of one student's shaders on one scene, for the students whose pair did not draw.
