@@ -8,7 +8,6 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
-#include <mutex>
 #include <set>
 
 #include "base/format.h"
@@ -241,7 +240,7 @@ Scene switched_scene(const Scene& scene, const Probe& p) {
     return s;
 }
 
-ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, double tolerance, const std::string& dir) {
+ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, double tolerance, const std::string& dir, int threads) {
     ProbeScene ps;
     ps.scene = &scene;
     ps.encoding = encoding;
@@ -253,20 +252,19 @@ ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, 
     if (auto w = write_glsl_folder(scene.scene, (root / "scene").string(), eo); w) ps.export_dir = (root / "scene").string();
     else ps.export_error = w.error().message;
     const std::vector<Probe> probes = scene_probes(scene.scene);
-    for (size_t k = 0; k < probes.size(); ++k) {
-        ProbeRender pr;
+    ps.probes.resize(probes.size());
+    parallel_for(int(probes.size()), resolve_thread_count(threads), [&](int item, int) {
+        const size_t k = size_t(item);
+        ProbeRender& pr = ps.probes[k];
         pr.probe = probes[k];
         AssignmentScene sw{scene.name, scene.file, scene.image, switched_scene(scene.scene, pr.probe), {}};
         pr.same_scene = sw.scene == scene.scene;
-        if (pr.same_scene) {
-            ps.probes.push_back(std::move(pr));
-            continue;
-        }
+        if (pr.same_scene) return;
         for (const Scene& alt : scene.alternatives) sw.alternatives.push_back(switched_scene(alt, pr.probe));
         RenderOptions o;
         o.passes = true;
         o.per_light = true;
-        o.threads = 1;  // the class's scenes are prepared in parallel instead
+        o.threads = 1;  // the probes are rendered in parallel instead
         RenderResult rr = render(sw.scene, o);
         pr.shown = displayable(rr.color, encoding);
         pr.band = tolerance_band(sw, Mistakes{}, encoding, &rr.color);
@@ -276,8 +274,7 @@ ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, 
         const fs::path out = root / ("probe-" + std::to_string(k));
         if (auto w = write_glsl_folder(sw.scene, out.string(), eo); w) pr.export_dir = out.string();
         else pr.export_error = w.error().message;
-        ps.probes.push_back(std::move(pr));
-    }
+    });
     return ps;
 }
 
@@ -341,7 +338,9 @@ namespace {
 // A weight per channel in words: one figure when the channels agree within 0.02 (a grey
 // factor), else the three.
 std::string weights(const std::array<double, 3>& k, double sign, double offset) {
-    const double r = offset + sign * k[0], g = offset + sign * k[1], b = offset + sign * k[2];
+    // A weight that rounds to 0 is written 0.00, never -0.00.
+    const auto w = [&](double v) { return std::abs(offset + sign * v) < 0.005 ? 0.0 : offset + sign * v; };
+    const double r = w(k[0]), g = w(k[1]), b = w(k[2]);
     if (std::max({r, g, b}) - std::min({r, g, b}) <= 0.02) return fmt("%.2f x", (r + g + b) / 3);
     return fmt("%.2f (red), %.2f (green), %.2f (blue) x", r, g, b);
 }
@@ -472,28 +471,25 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
             break;  // one scene per student bounds the cost
         }
     }
-    if (jobs.empty()) return true;
-    const std::vector<size_t> order(scenes.begin(), scenes.end());
-    std::map<size_t, ProbeScene> prepared;
-    std::mutex m;
+    // Scene by scene, so that phongref's renders of one scene's probes are all that is held.
     const double tolerance = overall_tolerance(out.graded.rubric);
     const int workers = resolve_thread_count(threads);
-    parallel_for(int(order.size()), workers, [&](int item, int) {
-        const size_t si = order[size_t(item)];
-        ProbeScene ps = prepare_probe_scene(out.graded.scenes[si], out.graded.encoding, tolerance, (work / ("scene-" + std::to_string(si))).string());
-        std::lock_guard<std::mutex> lock(m);
-        prepared.emplace(si, std::move(ps));
-    });
-    const std::string& vname = out.graded.shaders.vertex;
-    const std::string& fname = out.graded.shaders.fragment;
-    parallel_for(int(jobs.size()), workers, [&](int item, int) {
-        const Job& j = jobs[size_t(item)];
-        const fs::path src = fs::path(submissions) / folders[j.folder];
-        SceneGrade& g = out.grades.students[j.student].scenes[j.scene];
-        g.probes = probe_student(prepared.at(j.scene), (src / vname).string(), (src / fname).string(), run,
-                                 (work / ("student-" + std::to_string(j.folder))).string());
-        for (const ProbeResult& r : g.probes) g.feedback.push_back(r.message);
-    });
+    for (size_t si : scenes) {
+        const ProbeScene ps = prepare_probe_scene(out.graded.scenes[si], out.graded.encoding, tolerance,
+                                                  (work / ("scene-" + std::to_string(si))).string(), workers);
+        std::vector<const Job*> here;
+        for (const Job& j : jobs)
+            if (j.scene == si) here.push_back(&j);
+        parallel_for(int(here.size()), workers, [&](int item, int) {
+            const Job& j = *here[size_t(item)];
+            const fs::path src = fs::path(submissions) / folders[j.folder];
+            SceneGrade& g = out.grades.students[j.student].scenes[j.scene];
+            g.probes = probe_student(ps, (src / out.graded.shaders.vertex).string(), (src / out.graded.shaders.fragment).string(), run,
+                                     (work / ("student-" + std::to_string(j.folder))).string());
+            for (const ProbeResult& r : g.probes) g.feedback.push_back(r.message);
+        });
+        fs::remove_all(work / ("scene-" + std::to_string(si)), ec);
+    }
     return true;
 }
 

@@ -51,9 +51,10 @@ struct ProbeScene {
     std::vector<ProbeRender> probes;
     double tolerance = 0.01; // overall_tolerance of the rubric: a drawing's share outside a band
 };
-// Renders and exports the scene's probes into `dir` (created). Never fails: a folder that cannot
-// be written leaves its probe's export_error, which that probe reports.
-ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, double tolerance, const std::string& dir);
+// Renders and exports the scene's probes into `dir` (created), the probes on `threads` workers
+// (0: one per hardware thread). Never fails: a folder that cannot be written leaves its probe's
+// export_error, which that probe reports.
+ProbeScene prepare_probe_scene(const AssignmentScene& scene, Encoding encoding, double tolerance, const std::string& dir, int threads = 1);
 
 // The measurement of one probe on a student's two drawings (linear, the assignment's size): the
 // scene as it is and as switched. Fills every field of ProbeResult but `probe` and `message`
@@ -70,7 +71,8 @@ std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& 
 // After grading: for each student whose shaders drew a scene and lost points on it, the first
 // such scene (the assignment's own before the hidden ones) is probed, its results stored in
 // that SceneGrade's `probes` and their messages appended to its feedback. phongref's renders of
-// a probed scene are made once for all its students. `folders` are the submissions' raw names.
+// a probed scene are made once for all its students, one scene at a time (by count, 36 floats
+// a pixel per probe with 4 lights: about 100 MB at 256^2). `folders` are the submissions' raw names.
 // Errors: the work folder cannot be made.
 Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& submissions, const std::vector<std::string>& folders,
                                       const ShaderRunOptions& run, const std::string& work_dir, int threads);
