@@ -5,6 +5,7 @@
 // Not for: the criteria (llvmpipe_shader_grade_test) or one contained run (llvmpipe_shader_run_test).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -72,6 +73,10 @@ const std::vector<Student>& students() {
         {"no-Ld", edited("u_material.kd * u_lights[i].Ld * nl", "u_material.kd * nl"), 1, {"Ld = 0"}},
         {"light-0-only", edited("i < u_light_count && i < MAX_LIGHTS", "i < 1"), 1, {"light 1 off", "light 2 off"}},
         {"half-shininess", edited("u_material.shininess)", "0.5 * u_material.shininess)"), 1, {"shininess x 2"}},
+        // NaN (the square root of -1, at run time) wherever kd is 0: only the kd = 0 drawing has it.
+        {"nan-without-kd", edited("frag_color = vec4(colour, 1.0);",
+                                  "frag_color = vec4(u_material.kd.r == 0.0 ? vec3(sqrt(-1.0 - p.x * p.x)) : colour, 1.0);"),
+         1, {"kd = 0"}},
         {"kd-specular-on-B", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 0,
          {"ks = 0", "Ls = 0", "shininess x 2"}},
     };
@@ -237,6 +242,17 @@ TEST_F(Probes, HalfTheShininessDrawsTheDoubledOneAsTheAskedOne) {
     EXPECT_LE(r.unswitched_share, 0.01) << r.message;
     EXPECT_GT(r.switched_share, 0.01) << r.message;  // its own image is not phongref's at twice the shininess
     EXPECT_NE(r.message.find("half the shininess"), std::string::npos) << r.message;
+}
+
+// A drawing with NaN in it is measured, not a crash: every surface pixel differs, infinitely far,
+// and no term is named (the fit leaves non-finite pixels out and explains nothing).
+TEST_F(Probes, NotANumberInADrawingIsAnInfiniteDifference) {
+    const ProbeResult& r = probe("nan-without-kd", "kd = 0");
+    ASSERT_EQ(r.verdict, "differs") << r.message;
+    EXPECT_GT(r.share, 0.99) << r.message;  // NaN on every pixel of the sphere
+    EXPECT_TRUE(std::isinf(r.largest)) << r.message;
+    EXPECT_TRUE(r.terms.empty()) << r.message;
+    EXPECT_NE(r.message.find("by up to inf"), std::string::npos) << r.message;
 }
 
 // On scene B the specular probes cannot tell a specular with kd from a correct one: Ls = 0 is

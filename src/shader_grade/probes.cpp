@@ -304,8 +304,9 @@ ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Ima
             const double change = double(i0.data()[c]) - ip.data()[c], model = double(r0.data()[c]) - rp.data()[c];
             const double lower = (b0.lo.data()[c] - r0.data()[c]) - (bp.hi.data()[c] - rp.data()[c]);
             const double upper = (b0.hi.data()[c] - r0.data()[c]) - (bp.lo.data()[c] - rp.data()[c]);
-            e.data()[c] = float(change - model);
-            if (outside(change - model, lower, upper) > 0) d = true, largest = std::max(largest, std::abs(change - model));
+            e.data()[c] = float(change - model);  // pixels with a non-finite value stay out of the fit (clipped)
+            const double diff = change - model;  // NaN or infinite from a drawing: infinitely far
+            if (outside(diff, lower, upper) > 0) d = true, largest = std::max(largest, std::isfinite(diff) ? std::abs(diff) : INFINITY);
             if (outside(-model, lower, upper) > 0) s = true;  // a drawing whose change is 0 would differ here
             for (const Image* im : {&r0, &rp, &i0, &ip})
                 clipped = clipped || !std::isfinite(im->data()[c]) || (ps.encoding == Encoding::srgb_png && im->data()[c] >= 1.0f);
