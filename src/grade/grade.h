@@ -32,6 +32,7 @@ struct ProbeResult {
     double shows = 0;      // share of it where a drawing that ignored the switch would differ from phongref's change
     double share = 0;      // share of it where the student's change differs from phongref's
     double largest = 0;    // the largest difference there (linear; displayable values)
+    PixelRegion region;    // differs: the bounding box of those pixels, their count, `largest`
     double explained = 0;  // share of the difference's sum of squares the fitted terms explain
     std::vector<ProbeTerm> terms;  // the fit's terms that matter, largest contribution first
     double unswitched_share = 1;   // share where the switched drawing lies outside the band of phongref's unswitched render

@@ -83,6 +83,7 @@ json probes_json(const std::vector<ProbeResult>& probes) {
             terms.push_back({{"term", t.term}, {"changed", t.changed}, {"light", t.light}, {"coefficient", {number_or_text(t.coefficient[0]), number_or_text(t.coefficient[1]), number_or_text(t.coefficient[2])}}});
         out.push_back({{"probe", p.probe}, {"verdict", p.verdict}, {"surface", p.surface}, {"shows", number_or_text(p.shows)},
                        {"share", number_or_text(p.share)}, {"largest", number_or_text(p.largest)},
+                       {"region", {{"x0", p.region.x0}, {"y0", p.region.y0}, {"x1", p.region.x1}, {"y1", p.region.y1}, {"pixels", p.region.pixels}}},
                        {"explained", number_or_text(p.explained)}, {"terms", terms},
                        {"unswitched_share", number_or_text(p.unswitched_share)}, {"switched_share", number_or_text(p.switched_share)},
                        {"message", p.message}});

@@ -313,7 +313,14 @@ ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Ima
         }
         shows += s;
         differs += d;
-        if (d) r.largest = std::max(r.largest, largest);
+        if (d) {
+            const int x = int(p % size_t(r0.width())), y = int(p / size_t(r0.width()));
+            PixelRegion& g = r.region;
+            if (g.pixels == 0) g.x0 = g.x1 = x, g.y0 = g.y1 = y;
+            g.x0 = std::min(g.x0, x), g.x1 = std::max(g.x1, x), g.y0 = std::min(g.y0, y), g.y1 = std::max(g.y1, y);
+            ++g.pixels;
+            r.largest = g.outside = std::max(r.largest, largest);
+        }
         unswitched += pixel_band_excess(ip, b0, p) > 0;
         switched += pixel_band_excess(i0, bp, p) > 0;
         if (!clipped) use.push_back(p);
@@ -376,8 +383,9 @@ std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const Pro
     std::string s = name + "with " + probe + " your image ";
     for (size_t k = 0; k < r.terms.size(); ++k) s += (k ? "; " : "") + term_words(pr.probe, r.terms[k]);
     if (r.terms.empty()) s += "changes differently from phongref's";
-    s += fmt(": your change differs from phongref's on %.2f%% of the surface (of %lld pixels; allowed %.2f%%), by up to %.3g",
-             100 * r.share, (long long)r.surface, 100 * allowed, r.largest);
+    s += fmt(": your change differs from phongref's on %.2f%% of the surface (of %lld pixels; allowed %.2f%%), within x %d to %d, "
+             "y %d to %d, by up to %.3g",
+             100 * r.share, (long long)r.surface, 100 * allowed, r.region.x0, r.region.x1, r.region.y0, r.region.y1, r.largest);
     if (!r.terms.empty() && r.terms[0].light >= 0) s += " (" + light_label(ps.scene->scene, r.terms[0].light) + ")";
     if (r.shows <= allowed) s += fmt(", where phongref's render changes on %.2f%% of it", 100 * r.shows);
     s += r.terms.empty() ? fmt("; no combination of phongref's terms explains it (the best explains %.0f%%)", 100 * r.explained)
