@@ -11,7 +11,6 @@
 #include <map>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "grade/assignment.h"
@@ -92,11 +91,17 @@ ShaderRunOptions run_options() {
     return o;
 }
 
+void write_student(const std::string& folder, const std::string& fragment) {
+    fs::create_directories(folder);
+    test::write_text(folder + "/student.vert", test::read_text(test::source_dir() + "/examples/shader-assignment/student.vert"));
+    test::write_text(folder + "/student.frag", fragment);
+}
+
+// ctest runs each test in a process of its own, so each draws only what it reads: a student's
+// probes, and the graded class, are made on first use and kept for the other tests of the process.
 struct Probes : ::testing::Test {
     static std::string dir;
     static std::optional<Assignment> assignment;
-    static std::map<std::string, std::vector<ProbeResult>> results;
-    static std::optional<ShaderClassGrade> graded;
     static void SetUpTestSuite() {
         dir = test::make_temp_dir("shader_probe");
         test::write_text(dir + "/a.json", kSceneA);
@@ -109,54 +114,52 @@ struct Probes : ::testing::Test {
         auto a = load_assignment(dir + "/a.toml");
         ASSERT_TRUE(a) << a.error().message;
         assignment = std::move(*a);
-        const std::string vert = test::read_text(test::source_dir() + "/examples/shader-assignment/student.vert");
-        ProbeScene scenes[2];
-        for (int s = 0; s < 2; ++s)
-            scenes[s] = prepare_probe_scene(assignment->scenes[size_t(s)], assignment->encoding, 0.01, dir + "/ref" + std::to_string(s));
-        // Each student on its own thread: the drawings are child processes.
-        std::vector<std::thread> threads;
-        std::vector<std::vector<ProbeResult>> got(students().size());
-        for (size_t k = 0; k < students().size(); ++k) {
-            const Student& st = students()[k];
-            const std::string folder = dir + "/class/" + st.name;
-            fs::create_directories(folder);
-            test::write_text(folder + "/student.vert", vert);
-            test::write_text(folder + "/student.frag", st.fragment);
-            ProbeScene ps = scenes[st.scene];
-            if (!st.probes.empty())
-                std::erase_if(ps.probes, [&](const ProbeRender& pr) {
-                    return std::find(st.probes.begin(), st.probes.end(), probe_name(pr.probe)) == st.probes.end();
-                });
-            threads.emplace_back([&got, k, folder, ps = std::move(ps)] {
-                got[k] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run_options(), folder + "-work");
+    }
+    static void TearDownTestSuite() { fs::remove_all(dir); }
+
+    // The student's probes, printed for the docs' examples (docs/shader-assignments.md, "Probes").
+    static const std::vector<ProbeResult>& results(const std::string& name) {
+        static std::map<std::string, std::vector<ProbeResult>> done;
+        static std::map<int, ProbeScene> scenes;
+        if (auto it = done.find(name); it != done.end()) return it->second;
+        const Student& st = *std::find_if(students().begin(), students().end(), [&](const Student& s) { return s.name == name; });
+        if (!scenes.count(st.scene))
+            scenes[st.scene] = prepare_probe_scene(assignment->scenes[size_t(st.scene)], assignment->encoding, 0.01,
+                                                   dir + "/ref" + std::to_string(st.scene), 0);
+        ProbeScene ps = scenes[st.scene];
+        if (!st.probes.empty())
+            std::erase_if(ps.probes, [&](const ProbeRender& pr) {
+                return std::find(st.probes.begin(), st.probes.end(), probe_name(pr.probe)) == st.probes.end();
             });
-        }
-        for (std::thread& t : threads) t.join();
-        // The sentences, for the docs' examples (docs/shader-assignments.md, "Probes").
-        for (size_t k = 0; k < students().size(); ++k) {
-            for (const ProbeResult& r : got[k]) std::printf("%s: %s\n", students()[k].name.c_str(), r.message.c_str());
-            results[students()[k].name] = std::move(got[k]);
-        }
-        // The class as phongref grade runs it: the correct student and the one whose diffuse has no
-        // Ld, which fails both scenes; B is first, and has one light, so its probes are the fewer.
-        fs::create_directories(dir + "/graded");
-        for (const char* name : {"correct", "no-Ld"}) fs::rename(dir + "/class/" + std::string(name), dir + "/graded/" + name);
+        const std::string folder = dir + "/class/" + st.name;
+        write_student(folder, st.fragment);
+        std::vector<ProbeResult>& got = done[name] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run_options(), folder + "-work");
+        for (const ProbeResult& r : got) std::printf("%s: %s\n", name.c_str(), r.message.c_str());
+        return got;
+    }
+
+    // The class as phongref grade runs it: the correct student and the one whose diffuse has no
+    // Ld, which fails both scenes; B is first, and has one light, so its probes are the fewer.
+    static const ShaderClassGrade& graded() {
+        static std::optional<ShaderClassGrade> g;
+        if (g) return *g;
+        for (const char* name : {"correct", "no-Ld"})
+            write_student(dir + "/graded/" + name,
+                          std::find_if(students().begin(), students().end(), [&](const Student& s) { return s.name == name; })->fragment);
         ShaderGradeOptions o;
         o.run = run_options();
         o.work_dir = dir + "/work";
-        auto g = grade_shader_class(*assignment, dir + "/graded", o);
-        ASSERT_TRUE(g) << g.error().message;
-        graded = std::move(*g);
+        auto r = grade_shader_class(*assignment, dir + "/graded", o);
+        if (!r) throw std::runtime_error(r.error().message);
+        g = std::move(*r);
+        return *g;
     }
-    static void TearDownTestSuite() { fs::remove_all(dir); }
 };
 std::string Probes::dir;
 std::optional<Assignment> Probes::assignment;
-std::map<std::string, std::vector<ProbeResult>> Probes::results;
-std::optional<ShaderClassGrade> Probes::graded;
 
 const ProbeResult& probe(const std::string& student, const std::string& name) {
-    for (const ProbeResult& r : Probes::results.at(student))
+    for (const ProbeResult& r : Probes::results(student))
         if (r.probe == name) return r;
     throw std::runtime_error(student + " has no probe " + name);
 }
@@ -164,7 +167,7 @@ const ProbeResult& probe(const std::string& student, const std::string& name) {
 // Every switch of scene A shows, and the correct shader follows each: no finding. Each drawing
 // may leave 1% of the surface outside its band and stay correct, so "agrees" allows 2%.
 TEST_F(Probes, TheCorrectShaderAgreesWithEveryProbe) {
-    const auto& all = results.at("correct");
+    const auto& all = results("correct");
     ASSERT_EQ(all.size(), 9u) << "7 switches and 2 lights off";
     for (const ProbeResult& r : all) {
         EXPECT_EQ(r.verdict, "agrees") << r.message;
@@ -271,9 +274,9 @@ TEST_F(Probes, ASceneThatCannotShowAProbeSaysSo) {
 // grade_shader_class probes the student who lost points, on the first scene lost only (the
 // cost bound), and reports it: SceneGrade::probes, the feedback, grades.json and the text file.
 TEST_F(Probes, GradingProbesTheFailingStudentAndReportsIt) {
-    ASSERT_TRUE(graded);
-    const StudentGrade* ok = find_student(graded->grades, "correct");
-    const StudentGrade* bad = find_student(graded->grades, "no-Ld");
+    const ShaderClassGrade& c = graded();
+    const StudentGrade* ok = find_student(c.grades, "correct");
+    const StudentGrade* bad = find_student(c.grades, "no-Ld");
     ASSERT_TRUE(ok && bad);
     for (const SceneGrade& g : ok->scenes) EXPECT_TRUE(g.probes.empty()) << g.scene << ": a passing scene is not probed";
     ASSERT_EQ(bad->scenes.size(), 2u);
@@ -288,7 +291,7 @@ TEST_F(Probes, GradingProbesTheFailingStudentAndReportsIt) {
     }
     ASSERT_TRUE(ld);
     EXPECT_EQ(ld->verdict, "differs") << ld->message;
-    const nlohmann::json doc = class_doc(graded->graded, graded->grades, 0, 1);
+    const nlohmann::json doc = class_doc(c.graded, c.grades, 0, 1);
     bool found = false;
     for (const auto& st : doc["students"])
         if (st["id"] == "no-Ld")
