@@ -63,7 +63,18 @@ struct Student {
     std::string name, fragment;
     int scene;                         // the assignment's scene: 0 B, 1 A
     std::vector<std::string> probes;   // the probes run (all when empty), to keep the test short
+    int threads = 0;                   // drawings at a time (0: one per hardware thread)
+    int64_t cpu_seconds = 20;          // ShaderRunLimits' default
 };
+
+// A loop doing work each turn (llvmpipe's loop limiter ends a bare one: llvmpipe_shader_run_test)
+// wherever kd is 0: only the kd = 0 drawing loops.
+std::string loops_without_kd() {
+    std::string body;
+    for (int k = 0; k < 64; ++k) body += "x = sin(x) * 1.0001 + cos(x); ";
+    return edited("frag_color = vec4(colour, 1.0);", "if (u_material.kd.r == 0.0) { float x = p.x; while (u_pass >= 0) { " + body +
+                                                         "} frag_color = vec4(x); return; } frag_color = vec4(colour, 1.0);");
+}
 
 const std::vector<Student>& students() {
     static const std::vector<Student> s = {
@@ -76,6 +87,8 @@ const std::vector<Student>& students() {
         {"nan-without-kd", edited("frag_color = vec4(colour, 1.0);",
                                   "frag_color = vec4(u_material.kd.r == 0.0 ? vec3(sqrt(-1.0 - p.x * p.x)) : colour, 1.0);"),
          1, {"kd = 0"}},
+        // One drawing at a time, 1 s of CPU each (as llvmpipe_shader_grade_test's looping student).
+        {"loops-without-kd", loops_without_kd(), 1, {"kd = 0", "ks = 0", "Ld = 0"}, 1, 1},
         {"kd-specular-on-B", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 0,
          {"ks = 0", "Ls = 0", "shininess x 2"}},
     };
@@ -133,7 +146,9 @@ struct Probes : ::testing::Test {
             });
         const std::string folder = dir + "/class/" + st.name;
         write_student(folder, st.fragment);
-        std::vector<ProbeResult>& got = done[name] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run_options(), folder + "-work");
+        ShaderRunOptions run = run_options();
+        run.limits.cpu_seconds = st.cpu_seconds;
+        std::vector<ProbeResult>& got = done[name] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run, folder + "-work", st.threads);
         for (const ProbeResult& r : got) std::printf("%s: %s\n", name.c_str(), r.message.c_str());
         return got;
     }
@@ -256,6 +271,19 @@ TEST_F(Probes, NotANumberInADrawingIsAnInfiniteDifference) {
     EXPECT_TRUE(std::isinf(r.largest)) << r.message;
     EXPECT_TRUE(r.terms.empty()) << r.message;
     EXPECT_NE(r.message.find("by up to inf"), std::string::npos) << r.message;
+}
+
+// A pair that loops on a switched scene is that probe's timeout, and no drawing is started
+// after it: the probes cost the CPU limit once, not once per probe.
+TEST_F(Probes, AfterADrawingFailsNoOtherIsStarted) {
+    const ProbeResult& kd = probe("loops-without-kd", "kd = 0");
+    EXPECT_EQ(kd.verdict, "not-drawn") << kd.message;
+    EXPECT_NE(kd.message.find("not drawn: your shaders: timeout"), std::string::npos) << kd.message;
+    for (const char* name : {"ks = 0", "Ld = 0"}) {
+        const ProbeResult& r = probe("loops-without-kd", name);
+        EXPECT_EQ(r.verdict, "not-drawn") << r.message;
+        EXPECT_NE(r.message.find("not drawn: skipped after an earlier drawing failed"), std::string::npos) << r.message;
+    }
 }
 
 // On scene B the specular probes cannot tell a specular with kd from a correct one: Ls = 0 is

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -407,39 +408,48 @@ std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const Pro
 }
 
 std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
-                                       const ShaderRunOptions& run, const std::string& work_dir) {
-    std::vector<ProbeResult> out;
+                                       const ShaderRunOptions& run, const std::string& work_dir, int threads) {
     ShaderRunOptions ro = run;
     ro.passes = {"total"};
-    // One drawing: its total pass, or why there is none.
-    auto draw = [&](const std::string& folder, const std::string& export_error, const std::string& name, Image& image) -> std::string {
-        if (folder.empty()) return "the scene could not be exported: " + export_error;
-        const fs::path o = fs::path(work_dir) / name;
-        ShaderRun r = run_student_shaders(folder, vertex, fragment, o.string(), ro);
-        std::string why;
-        if (r.outcome != ShaderOutcome::rendered) why = std::string("your shaders: ") + shader_outcome_name(r.outcome) + ": " + r.message;
-        else if (auto im = read_image((o / "total.exr").string()); im) image = std::move(*im);
-        else why = "the drawing could not be read: " + im.error().message;
-        std::error_code ec;
-        fs::remove_all(o, ec);
-        while (!why.empty() && (why.back() == '.' || why.back() == ' ')) why.pop_back();
-        return why;
-    };
-    Image base;
-    const std::string base_error = draw(ps.export_dir, ps.export_error, "scene", base);
+    // Drawing 0 is the scene as it is, drawing k + 1 probe k's scene (none for a switch that
+    // leaves the scene as it is). After a drawing fails, no other is started: a pair that loops
+    // on every switched scene costs the CPU limit a few times, not once per probe.
+    const size_t n = ps.probes.size() + 1;
+    std::vector<Image> drawn(n);
+    std::vector<std::string> why(n);
+    std::atomic<bool> failed{false};
+    parallel_for(int(n), resolve_thread_count(threads), [&](int item, int) {
+        const size_t k = size_t(item);
+        if (k > 0 && ps.probes[k - 1].same_scene) return;
+        const std::string& folder = k == 0 ? ps.export_dir : ps.probes[k - 1].export_dir;
+        std::string& w = why[k];
+        if (failed.load()) w = "skipped after an earlier drawing failed";
+        else if (folder.empty()) w = "the scene could not be exported: " + (k == 0 ? ps.export_error : ps.probes[k - 1].export_error);
+        else {
+            const fs::path o = fs::path(work_dir) / std::to_string(k);
+            ShaderRun r = run_student_shaders(folder, vertex, fragment, o.string(), ro);
+            if (r.outcome != ShaderOutcome::rendered) w = std::string("your shaders: ") + shader_outcome_name(r.outcome) + ": " + r.message;
+            else if (auto im = read_image((o / "total.exr").string()); im) drawn[k] = std::move(*im);
+            else w = "the drawing could not be read: " + im.error().message;
+            std::error_code ec;
+            fs::remove_all(o, ec);
+            if (!w.empty()) failed.store(true);
+        }
+        while (!w.empty() && (w.back() == '.' || w.back() == ' ')) w.pop_back();
+    });
+    std::vector<ProbeResult> out;
     for (size_t k = 0; k < ps.probes.size(); ++k) {
         const ProbeRender& pr = ps.probes[k];
         ProbeResult r;
         r.verdict = "cannot-show";  // a switch that changes nothing in the scene: nothing is drawn
         if (!pr.same_scene) {
-            Image drawn;
-            std::string why = base_error.empty() ? draw(pr.export_dir, pr.export_error, "probe-" + std::to_string(k), drawn) : base_error;
-            if (why.empty()) r = measure_probe(ps, pr, base, drawn);
-            if (why.empty() && r.verdict == "not-drawn") why = "the drawing is not of the scene's size";
-            if (!why.empty()) {
+            std::string w = !why[0].empty() ? "the scene as it is: " + why[0] : why[k + 1];
+            if (w.empty()) r = measure_probe(ps, pr, drawn[0], drawn[k + 1]);
+            if (w.empty() && r.verdict == "not-drawn") w = "the drawing is not of the scene's size";
+            if (!w.empty()) {
                 r = ProbeResult{};
                 r.verdict = "not-drawn";
-                r.message = "Probe " + probe_name(pr.probe) + ": not drawn: " + why + ".";
+                r.message = "Probe " + probe_name(pr.probe) + ": not drawn: " + w + ".";
             }
         }
         r.probe = probe_name(pr.probe);
@@ -489,12 +499,14 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
         std::vector<const Job*> here;
         for (const Job& j : jobs)
             if (j.scene == si) here.push_back(&j);
+        // Students in parallel; the workers left over draw each student's probes in parallel.
+        const int each = std::max(1, workers / int(here.size()));
         parallel_for(int(here.size()), workers, [&](int item, int) {
             const Job& j = *here[size_t(item)];
             const fs::path src = fs::path(submissions) / folders[j.folder];
             SceneGrade& g = out.grades.students[j.student].scenes[j.scene];
             g.probes = probe_student(ps, (src / out.graded.shaders.vertex).string(), (src / out.graded.shaders.fragment).string(), run,
-                                     (work / ("student-" + std::to_string(j.folder))).string());
+                                     (work / ("student-" + std::to_string(j.folder))).string(), each);
             for (const ProbeResult& r : g.probes) g.feedback.push_back(r.message);
         });
         fs::remove_all(work / ("scene-" + std::to_string(si)), ec);

@@ -64,9 +64,10 @@ ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Ima
 std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const ProbeResult& r);
 
 // Every probe of the scene on one student's pair: 1 + (probes that change the scene) drawings,
-// in `work_dir` (removed afterwards). A drawing that fails is that probe's "not-drawn" result.
+// `threads` at a time (0: one per hardware thread), in `work_dir` (removed afterwards). A drawing
+// that fails is that probe's "not-drawn" result, and no drawing is started after it.
 std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
-                                       const ShaderRunOptions& run, const std::string& work_dir);
+                                       const ShaderRunOptions& run, const std::string& work_dir, int threads = 1);
 
 // After grading: for each student whose shaders drew a scene and lost points on it, the first
 // such scene (the assignment's own before the hidden ones) is probed, its results stored in
