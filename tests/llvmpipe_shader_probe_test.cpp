@@ -87,8 +87,9 @@ const std::vector<Student>& students() {
         {"nan-without-kd", edited("frag_color = vec4(colour, 1.0);",
                                   "frag_color = vec4(u_material.kd.r == 0.0 ? vec3(sqrt(-1.0 - p.x * p.x)) : colour, 1.0);"),
          1, {"kd = 0"}},
-        // One drawing at a time, 1 s of CPU each (as llvmpipe_shader_grade_test's looping student).
-        {"loops-without-kd", loops_without_kd(), 1, {"kd = 0", "ks = 0", "Ld = 0"}, 1, 1},
+        // 1 s of CPU per drawing (as llvmpipe_shader_grade_test's looping student), two at a time:
+        // ks = 0 is drawn beside the looping kd = 0 and must still count as skipped.
+        {"loops-without-kd", loops_without_kd(), 1, {"kd = 0", "ks = 0", "Ld = 0"}, 2, 1},
         {"kd-specular-on-B", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 0,
          {"ks = 0", "Ls = 0", "shininess x 2"}},
     };
@@ -274,7 +275,8 @@ TEST_F(Probes, NotANumberInADrawingIsAnInfiniteDifference) {
 }
 
 // A pair that loops on a switched scene is that probe's timeout, and no drawing is started
-// after it: the probes cost the CPU limit once, not once per probe.
+// after it: the probes cost the CPU limit once per drawing in flight, not once per probe. The
+// probes after it are skipped even when drawn beside it, so the report does not depend on timing.
 TEST_F(Probes, AfterADrawingFailsNoOtherIsStarted) {
     const ProbeResult& kd = probe("loops-without-kd", "kd = 0");
     EXPECT_EQ(kd.verdict, "not-drawn") << kd.message;

@@ -437,6 +437,13 @@ std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& 
         }
         while (!w.empty() && (w.back() == '.' || w.back() == ' ')) w.pop_back();
     });
+    // The items are handed out in order, so every drawing before the first that failed was made;
+    // which ones after it were is a matter of timing, so all of them count as skipped (the same
+    // report on any thread count).
+    for (size_t k = 0, first = n; k < n; ++k) {
+        if (first == n && !why[k].empty()) first = k;
+        else if (first < k && !(k > 0 && ps.probes[k - 1].same_scene)) why[k] = "skipped after an earlier drawing failed";
+    }
     std::vector<ProbeResult> out;
     for (size_t k = 0; k < ps.probes.size(); ++k) {
         const ProbeRender& pr = ps.probes[k];
@@ -483,7 +490,8 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
         if (found == by_slug.end() && (found = by_id.find(st.id)) == by_id.end()) continue;
         for (size_t si = 0; si < st.scenes.size() && si < out.graded.scenes.size(); ++si) {
             const SceneGrade& g = st.scenes[si];
-            const bool drawn = std::none_of(g.problems.begin(), g.problems.end(), [](const SubmissionProblem& p) { return p.problem == ImageProblem::missing; });
+            const bool drawn = std::none_of(g.problems.begin(), g.problems.end(),
+                                            [](const SubmissionProblem& p) { return p.problem == ImageProblem::missing; });
             if (!g.graded || !drawn || !(g.possible > 0) || g.score >= g.possible) continue;
             jobs.push_back({i, si, found->second});
             scenes.insert(si);
