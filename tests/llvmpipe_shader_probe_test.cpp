@@ -199,13 +199,13 @@ TEST_F(Probes, TheCorrectShaderAgreesWithEveryProbe) {
 TEST_F(Probes, SpecularWithKdStillHasASpecularTermWithKsZero) {
     const ProbeResult& r = probe("kd-specular", "ks = 0");
     ASSERT_EQ(r.verdict, "differs") << r.message;
-    EXPECT_GT(r.share, 0.02) << r.message;
+    EXPECT_GT(r.share, 0.02) << r.message;    // beyond the 2% two correct drawings may leave
     EXPECT_GT(r.largest, 0.02) << r.message;  // 0.4 x Ls x S: tenths at the highlights
     ASSERT_FALSE(r.terms.empty()) << r.message;
     EXPECT_TRUE(r.terms[0].changed) << r.message;
     EXPECT_NE(r.terms[0].term.find("specular"), std::string::npos) << r.message;
     for (double k : r.terms[0].coefficient) EXPECT_NEAR(k, -1.0, 0.1) << r.message;
-    EXPECT_GT(r.explained, 0.9) << r.message;  // the difference is that term and nothing else
+    EXPECT_GT(r.explained, 0.9) << r.message;  // kFitExplains: the difference is that term and nothing else
     EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
     EXPECT_NE(r.message.find("specular term"), std::string::npos) << r.message;
     // And kd = 0 takes the specular term away too: the student's change holds kd/ks = 0.6/0.4 =
@@ -230,7 +230,7 @@ TEST_F(Probes, DiffuseWithoutLdStillHasADiffuseTermWithLdZero) {
         EXPECT_NE(t.term.find("diffuse"), std::string::npos) << r.message;
         for (double k : t.coefficient) EXPECT_NEAR(k, -1.0, 0.1) << r.message;
     }
-    EXPECT_GT(r.explained, 0.9) << r.message;
+    EXPECT_GT(r.explained, 0.9) << r.message;  // kFitExplains
     EXPECT_NE(r.message.find("still has"), std::string::npos) << r.message;
 }
 
@@ -298,7 +298,9 @@ TEST_F(Probes, ASceneThatCannotShowAProbeSaysSo) {
         EXPECT_TRUE(r.terms.empty()) << r.message;
     }
     EXPECT_NE(probe("kd-specular-on-B", "Ls = 0").message.find("every light's Ls is 0 already"), std::string::npos);
-    EXPECT_LE(probe("kd-specular-on-B", "ks = 0").shows, 0.02);  // measured, not structural: ks is 0.5 there
+    // Measured, not structural (ks is 0.5 there): phongref's change shows on no more than the 2%
+    // two correct drawings may leave outside their bands.
+    EXPECT_LE(probe("kd-specular-on-B", "ks = 0").shows, 0.02);
 }
 
 // grade_shader_class probes the student who lost points, on the first scene lost only (the
