@@ -287,13 +287,17 @@ if(PHONGREF_BUILD_TESTS AND NOT PHONGREF_CROSS_SUBSET)
   add_dependencies(llvmpipe_grade_test glsl_render)
   # The rates on an independent class (docs/grading.md, "Rates on an independent class"):
   # glsl_rates writes the table, llvmpipe_rates_test holds the goals on a few scenes.
-  add_library(glsl_rates_lib STATIC tests/llvmpipe/rates.cpp)
-  target_link_libraries(glsl_rates_lib PUBLIC phongref_grade phongref_scenegen)
+  # `glsl_rates --shaders` hands the shader class of tests/llvmpipe/shader_students.h in instead.
+  add_library(glsl_rates_lib STATIC tests/llvmpipe/rates.cpp tests/llvmpipe/shader_students.cpp)
+  target_link_libraries(glsl_rates_lib PUBLIC phongref_grade phongref_scenegen phongref_shader_grade)
   add_executable(glsl_rates tests/llvmpipe/rates_main.cpp)
   target_link_libraries(glsl_rates PRIVATE glsl_rates_lib)
   target_compile_definitions(glsl_rates PRIVATE PHONGREF_GLSL_RENDER="$<TARGET_FILE:glsl_render>"
-    PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  add_dependencies(glsl_rates glsl_render)
+    PHONGREF_GL_HOST="$<TARGET_FILE:phongref-gl>" PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  if(PHONGREF_GLSLANG_VALIDATOR)
+    target_compile_definitions(glsl_rates PRIVATE PHONGREF_GLSLANG_VALIDATOR="${PHONGREF_GLSLANG_VALIDATOR}")
+  endif()
+  add_dependencies(glsl_rates glsl_render phongref-gl)
   target_link_libraries(llvmpipe_rates_test PRIVATE glsl_rates_lib)
   target_compile_definitions(llvmpipe_rates_test PRIVATE PHONGREF_GLSL_RENDER="$<TARGET_FILE:glsl_render>")
   add_dependencies(llvmpipe_rates_test glsl_render)

@@ -20,6 +20,8 @@
 #include "raster/render.h"
 #include "scene/load_scene.h"
 #include "scenegen/random_scene.h"
+#include "shader_grade/shader_grade.h"
+#include "shader_students.h"
 #include "student_mistakes.h"
 
 namespace phongref {
@@ -107,67 +109,53 @@ std::string first_failure(const SceneGrade& g) {
     return "a problem with the file";
 }
 
-// The bugs measured, with whether phongref knows each name.
+// The bugs measured: whether phongref knows each name, and whether the run can write it (the
+// shader class cannot write every bug: shader_students.h).
 struct Bug {
     const glsl_render::StudentMistake* m;
     std::optional<Mistake> known;
+    bool writable = true;
 };
 
-// One assignment: renders, grades, counts into `rates`.
-std::string run_assignment(const Assignment& a, const std::string& dir, const RatesOptions& o, const std::vector<Bug>& bugs,
-                           Rates& rates) {
-    const std::string root = dir + "/class";
-    // The per-image tables are appended to image by image: a work folder used before starts them anew.
-    for (const char* table : {"/named.tsv", "/correct.tsv"}) fs::remove(root + table);
-    std::vector<std::string> commands;
-    auto glsl = [&](const AssignmentScene& s, const std::string& student, const std::string& options) {
-        fs::create_directories(root + "/" + student);
-        commands.push_back(quoted(o.glsl_render) + " " + quoted(s.file) + " " + quoted(root + "/" + student + "/" + s.image) +
-                           " --allow-outside --size " + std::to_string(a.width) + "x" + std::to_string(a.height) + " " + options);
-    };
-    for (const AssignmentScene& s : a.scenes) {
-        for (const CorrectWay& w : correct_ways()) glsl(s, folder("correct-", w.name), w.options);
-        for (const Bug& b : bugs) glsl(s, "glsl-" + b.m->name, "--mistake " + b.m->name);
-    }
-    if (std::string f = run_all(commands, o.jobs); !f.empty()) return f;
-    // phongref's own variant of each bug it knows: where it loses a point, the scene shows it.
-    for (const AssignmentScene& s : a.scenes)
-        for (const Bug& b : bugs) {
-            if (!b.known) continue;
-            RenderOptions ro;
-            ro.mistakes.add(*b.known);
-            if (*b.known == Mistake::shininess_scaled) ro.mistakes.shininess_factor = b.m->shininess_factor;
-            const std::string d = root + "/phongref-" + b.m->name;
-            fs::create_directories(d);
-            auto w = write_image(d + "/" + s.image, render(s.scene, ro).color);
-            if (!w) return w.error().message;
-        }
-    auto c = grade_class(a, root);
-    if (!c) return c.error().message;
-    auto student = [&](const std::string& id) -> const StudentGrade* { return find_student(*c, id); };
+// Who is who in a graded class, for count_class.
+struct ClassIds {
+    const ClassGrade* students = nullptr;  // the independent students: correct ones and one per bug
+    const ClassGrade* variants = nullptr;  // phongref's variants, "phongref-NAME" (the same class for images)
+    std::vector<std::string> correct;      // per rates.correct, its student's id
+    std::string student_prefix;            // a bug's student is prefix + name
+    std::string scene_prefix;              // before scene names in the tables ("generated/")
+    std::string tables_dir;                // named.tsv and correct.tsv are appended to here
+};
 
-    for (size_t w = 0; w < correct_ways().size(); ++w) {
-        const StudentGrade* st = student(folder("correct-", correct_ways()[w].name));
-        if (!st) return "no student for " + correct_ways()[w].name;
+// Counts one graded class into `rates` (its mistakes parallel to `bugs`): per correct way the
+// images that lost a point, per bug (a), (b), (c) over the images where it shows.
+std::string count_class(const ClassIds& ids, const std::vector<Bug>& bugs, Rates& rates) {
+    const std::string root = ids.tables_dir;
+    auto student = [&](const std::string& id) -> const StudentGrade* { return find_student(*ids.students, id); };
+    for (size_t w = 0; w < ids.correct.size(); ++w) {
+        const StudentGrade* st = student(ids.correct[w]);
+        if (!st) return "no student for " + rates.correct[w].name;
         CorrectRate& r = rates.correct[w];
         for (const SceneGrade& g : st->scenes) {
             ++r.images;
             if (FILE* f = std::fopen((root + "/correct.tsv").c_str(), "a")) {
                 for (const CriterionResult& c : g.criteria)
                     if (c.kind == CriterionKind::overall)
-                        std::fprintf(f, "%s\t%s\t%.6g\n", correct_ways()[w].name.c_str(), g.scene.c_str(), c.figure);
+                        std::fprintf(f, "%s\t%s\t%.6g\n", rates.correct[w].name.c_str(), g.scene.c_str(), c.figure);
                 std::fclose(f);
             }
             if (!lost(g)) continue;
             ++r.lost_points;
-            if (r.first_loss.empty()) r.first_loss = g.scene + ", " + first_failure(g);
+            if (r.first_loss.empty()) r.first_loss = ids.scene_prefix + g.scene + ", " + first_failure(g);
         }
     }
-    const StudentGrade* reference = student(folder("correct-", correct_ways()[0].name));
+    const StudentGrade* reference = student(ids.correct[0]);
+    if (!reference) return "no correct student";
     for (size_t bi = 0; bi < bugs.size(); ++bi) {
         const Bug& b = bugs[bi];
-        const StudentGrade* st = student("glsl-" + b.m->name);
-        const StudentGrade* ph = b.known ? student("phongref-" + b.m->name) : nullptr;
+        if (!b.writable) continue;
+        const StudentGrade* st = student(ids.student_prefix + b.m->name);
+        const StudentGrade* ph = b.known ? find_student(*ids.variants, "phongref-" + b.m->name) : nullptr;
         if (!st || (b.known && !ph)) return "no student for " + b.m->name;
         MistakeRate& r = rates.mistakes[bi];
         for (size_t si = 0; si < st->scenes.size(); ++si) {
@@ -200,7 +188,7 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
             const bool right = !r.open_set && (d.best_label == want ||
                                std::find(d.equally_labels.begin(), d.equally_labels.end(), want) != d.equally_labels.end());
             if (FILE* f = std::fopen((root + "/named.tsv").c_str(), "a")) {
-                std::fprintf(f, "%s\t%s\t%s\t%s\t%.6g\t%.6g\n", b.m->name.c_str(), g.scene.c_str(), right ? "right" : "wrong",
+                std::fprintf(f, "%s\t%s\t%s\t%s\t%.6g\t%.6g\n", b.m->name.c_str(), (ids.scene_prefix + g.scene).c_str(), right ? "right" : "wrong",
                              d.best_label.c_str(), d.share_outside, d.margin);
                 std::fclose(f);
             }
@@ -209,34 +197,160 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
             } else {
                 ++r.named_wrong;
                 ++r.wrong_names[d.best_label];
-                if (r.first_wrong.empty()) r.first_wrong = g.scene + ": " + d.best_label;
+                if (r.first_wrong.empty()) r.first_wrong = ids.scene_prefix + g.scene + ": " + d.best_label;
                 char where[160];
                 std::snprintf(where, sizeof where, "%s: %s (%.2f%% of the compared surface outside its band, margin %.3gx)",
-                              g.scene.c_str(), d.best_label.c_str(), 100 * d.share_outside, d.margin);
+                              (ids.scene_prefix + g.scene).c_str(), d.best_label.c_str(), 100 * d.share_outside, d.margin);
                 r.wrong_where.push_back(where);
             }
         }
     }
+    return "";
+}
+
+// phongref's own variant of each bug it knows and the run writes, as "phongref-NAME" students
+// of `root`: where it loses a point, the scene shows the bug.
+std::string render_variants(const std::vector<AssignmentScene>& scenes, const std::vector<Bug>& bugs, const std::string& root) {
+    for (const AssignmentScene& s : scenes)
+        for (const Bug& b : bugs) {
+            if (!b.known || !b.writable) continue;
+            RenderOptions ro;
+            ro.mistakes.add(*b.known);
+            if (*b.known == Mistake::shininess_scaled) ro.mistakes.shininess_factor = b.m->shininess_factor;
+            const std::string d = root + "/phongref-" + b.m->name;
+            fs::create_directories(d);
+            auto w = write_image(d + "/" + s.image, render(s.scene, ro).color);
+            if (!w) return w.error().message;
+        }
+    return "";
+}
+
+// The bugs of student_mistakes.h the options ask for, and their rows in `rates`.
+std::vector<Bug> rates_bugs(const RatesOptions& o, Rates& rates) {
+    std::vector<Bug> bugs;
+    for (const glsl_render::StudentMistake& m : glsl_render::student_mistakes()) {
+        if (!m.held_out && !o.catalogue) continue;
+        Bug b{&m, m.held_out ? std::nullopt : parse_mistake(m.name)};
+        MistakeRate r;
+        r.name = m.name;
+        r.kind = m.held_out ? "held out" : b.known ? "catalogue" : "catalogue (unknown to phongref)";
+        r.open_set = !b.known;
+        if (o.shaders) {
+            const ShaderStudent* st = find_shader_student(m.name);
+            r.not_writable = st ? st->not_writable : "not in shader_students.h";
+            b.writable = r.not_writable.empty();
+        }
+        bugs.push_back(b);
+        rates.mistakes.push_back(r);
+    }
+    return bugs;
+}
+
+// One assignment: renders, grades, counts into `rates`.
+std::string run_assignment(const Assignment& a, const std::string& dir, const RatesOptions& o, const std::vector<Bug>& bugs,
+                           Rates& rates) {
+    const std::string root = dir + "/class";
+    // The per-image tables are appended to image by image: a work folder used before starts them anew.
+    for (const char* table : {"/named.tsv", "/correct.tsv"}) fs::remove(root + table);
+    std::vector<std::string> commands;
+    auto glsl = [&](const AssignmentScene& s, const std::string& student, const std::string& options) {
+        fs::create_directories(root + "/" + student);
+        commands.push_back(quoted(o.glsl_render) + " " + quoted(s.file) + " " + quoted(root + "/" + student + "/" + s.image) +
+                           " --allow-outside --size " + std::to_string(a.width) + "x" + std::to_string(a.height) + " " + options);
+    };
+    for (const AssignmentScene& s : a.scenes) {
+        for (const CorrectWay& w : correct_ways()) glsl(s, folder("correct-", w.name), w.options);
+        for (const Bug& b : bugs) glsl(s, "glsl-" + b.m->name, "--mistake " + b.m->name);
+    }
+    if (std::string f = run_all(commands, o.jobs); !f.empty()) return f;
+    if (std::string f = render_variants(a.scenes, bugs, root); !f.empty()) return f;
+    auto c = grade_class(a, root);
+    if (!c) return c.error().message;
+    ClassIds ids;
+    ids.students = ids.variants = &*c;
+    for (const CorrectWay& w : correct_ways()) ids.correct.push_back(folder("correct-", w.name));
+    ids.student_prefix = "glsl-";
+    ids.tables_dir = root;
+    if (std::string f = count_class(ids, bugs, rates); !f.empty()) return f;
     rates.scenes += int(a.scenes.size());
     return "";
+}
+
+// One shader assignment: the class of shader_students.h handed in and graded by
+// grade_shader_class on the assignment's scenes and its hidden ones, phongref's variants graded
+// as an image class on the same scenes, and both counted. `dir` is made anew.
+std::string run_shader_assignment(const Assignment& a, const std::string& dir, const RatesOptions& o, const std::vector<Bug>& bugs,
+                                  const std::string& prefix, Rates& rates) {
+    std::error_code ec;
+    fs::remove_all(dir, ec);  // grade_shader_class takes an empty or absent work folder
+    const std::string cls = dir + "/class", variants = dir + "/variants";
+    std::vector<std::pair<const ShaderStudent*, std::string>> students = {{find_shader_student("correct"), "correct"}};
+    for (const Bug& b : bugs)
+        if (b.writable) students.push_back({find_shader_student(b.m->name), "shader-" + b.m->name});
+    for (const auto& [st, id] : students) {
+        if (!st) return "no shader student for " + id;
+        if (auto w = write_shader_student(*st, o.shaders_dir, cls + "/" + id); !w) return w.error().message;
+    }
+    ShaderGradeOptions so;
+    so.run.gl_host = o.gl_host;
+    so.run.validator = o.validator;
+    so.grade.threads = o.jobs;
+    so.work_dir = dir + "/work";
+    auto g = grade_shader_class(a, cls, so);
+    if (!g) return g.error().message;
+    for (const ShaderProblem& p : g->problems)
+        if (p.student == "correct") return "the correct shaders did not draw " + p.scene + ": " + p.message;
+    if (std::string f = render_variants(g->graded.scenes, bugs, variants); !f.empty()) return f;
+    GradeOptions go;
+    go.threads = o.jobs;
+    auto v = grade_class(g->graded, variants, go);
+    if (!v) return v.error().message;
+    ClassIds ids;
+    ids.students = &g->grades;
+    ids.variants = &*v;
+    ids.correct = {"correct"};
+    ids.student_prefix = "shader-";
+    ids.scene_prefix = prefix;
+    ids.tables_dir = dir;
+    if (std::string f = count_class(ids, bugs, rates); !f.empty()) return f;
+    rates.scenes += int(g->graded.scenes.size());
+    return "";
+}
+
+// The shader run: the example shader assignment (its lab and hidden scenes) and the same
+// assignment with `generated` hidden scenes of the seed alone, 8-bit sRGB at `size`.
+Expected<Rates> measure_shader_rates(const RatesOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    Rates rates;
+    const std::vector<Bug> bugs = rates_bugs(o, rates);
+    rates.correct.push_back(CorrectRate{"correct shaders", 0, 0, ""});
+    fs::create_directories(o.work_dir);
+    auto a = load_assignment(o.source_dir + "/examples/shader-assignment/assignment.toml");
+    if (!a) return a.error();
+    if (o.example)
+        if (std::string f = run_shader_assignment(*a, o.work_dir + "/shader-example", o, bugs, "example/", rates); !f.empty())
+            return Error{f};
+    if (o.generated > 0) {
+        Assignment g = *a;
+        g.scenes.clear();
+        g.hidden_scenes = o.generated;
+        g.hidden_seed = o.seed;
+        g.encoding = Encoding::srgb_png;
+        g.width = g.height = o.size;
+        if (std::string f = run_shader_assignment(g, o.work_dir + "/shader-generated", o, bugs, "generated/", rates); !f.empty())
+            return Error{f};
+    }
+    rates.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return rates;
 }
 
 }  // namespace
 
 Expected<Rates> measure_rates(const RatesOptions& o) {
+    if (o.shaders) return measure_shader_rates(o);
     const auto start = std::chrono::steady_clock::now();
-    std::vector<Bug> bugs;
     Rates rates;
-    for (const glsl_render::StudentMistake& m : glsl_render::student_mistakes()) {
-        if (!m.held_out && !o.catalogue) continue;
-        Bug b{&m, m.held_out ? std::nullopt : parse_mistake(m.name)};
-        bugs.push_back(b);
-        MistakeRate r;
-        r.name = m.name;
-        r.kind = m.held_out ? "held out" : b.known ? "catalogue" : "catalogue (unknown to phongref)";
-        r.open_set = !b.known;
-        rates.mistakes.push_back(r);
-    }
+    const std::vector<Bug> bugs = rates_bugs(o, rates);
     for (const CorrectWay& w : correct_ways()) rates.correct.push_back(CorrectRate{w.name, 0, 0, ""});
     fs::create_directories(o.work_dir);
 
@@ -287,6 +401,10 @@ std::string rates_markdown(const Rates& r) {
     s << "| bug | kind | shows in | lost points | (a) named correctly | (b) left unnamed | (c) named as something else |\n";
     s << "|---|---|---|---|---|---|---|\n";
     for (const MistakeRate& m : r.mistakes) {
+        if (!m.not_writable.empty()) {
+            s << "| " << m.name << " | " << m.kind << " | cannot be written: " << cell(m.not_writable) << " | | | | |\n";
+            continue;
+        }
         std::string wrong = pct(m.named_wrong, m.shows);
         if (!m.wrong_names.empty()) {
             std::string names;

@@ -22,7 +22,13 @@ struct RatesOptions {
     uint64_t seed = 20261223;
     int size = 192;              // the generated assignment's image side
     bool catalogue = true;       // the catalogue's bugs too, not only the held-out ones
-    int jobs = 2;                // glsl_render processes at a time
+    int jobs = 2;                // glsl_render processes (or grading threads) at a time
+    // The shader run instead: the class of shader_students.h handed in as shader submissions
+    // (grade_shader_class) on the example shader assignment and `generated` hidden scenes.
+    bool shaders = false;
+    std::string gl_host;         // phongref-gl
+    std::string validator;       // glslangValidator; empty: found on PATH
+    std::string shaders_dir;     // tests/llvmpipe/student_shaders
 };
 
 // One bug over every image of the run.
@@ -37,6 +43,7 @@ struct MistakeRate {
     std::map<std::string, int> wrong_names;             // what (c) named, how often
     std::string first_wrong;     // the first (c): scene and the diagnosis's label
     std::vector<std::string> wrong_where;  // every (c): scene, label, share outside, margin
+    std::string not_writable;    // the shader run: why the host interface cannot express it; "" if it can
 };
 
 // One way of drawing the scene correctly.

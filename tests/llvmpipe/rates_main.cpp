@@ -2,8 +2,12 @@
 // docs/grading.md ("Rates on an independent class") holds. Not for: asserting the goals
 // (tests/llvmpipe_rates_test.cpp does).
 //
-//   glsl_rates [--generated N] [--seed S] [--size PX] [--no-example] [--held-out-only]
+//   glsl_rates [--shaders] [--generated N] [--seed S] [--size PX] [--no-example] [--held-out-only]
 //              [--jobs J] [--work DIR] [--out FILE.md]
+//
+// --shaders: the shader run (docs/grading.md, "Rates on shader submissions"): the students of
+// shader_students.h handed in to grade_shader_class on examples/shader-assignment and, with
+// --generated N, N hidden scenes of the seed at --size.
 //
 // Exit 0 when measured (whatever the numbers), 2 for a bad command line, 4 when a render, the
 // grading or the output fails (one line on stderr).
@@ -21,9 +25,14 @@ int main(int argc, char** argv) {
     o.glsl_render = PHONGREF_GLSL_RENDER;
     o.source_dir = PHONGREF_SOURCE_DIR;
     o.work_dir = (std::filesystem::temp_directory_path() / "glsl_rates").string();
+    o.gl_host = PHONGREF_GL_HOST;
+#ifdef PHONGREF_GLSLANG_VALIDATOR
+    o.validator = PHONGREF_GLSLANG_VALIDATOR;
+#endif
+    o.shaders_dir = o.source_dir + "/tests/llvmpipe/student_shaders";
     std::string out;
     const char* usage =
-        "usage: glsl_rates [--generated N] [--seed S] [--size PX] [--no-example] [--held-out-only] [--jobs J] [--work DIR] "
+        "usage: glsl_rates [--shaders] [--generated N] [--seed S] [--size PX] [--no-example] [--held-out-only] [--jobs J] [--work DIR] "
         "[--out FILE.md]";
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -49,6 +58,7 @@ int main(int argc, char** argv) {
         else if (a == "--size") o.size = int(number(16, 1024));
         else if (a == "--jobs") o.jobs = int(number(1, 64));
         else if (a == "--no-example") o.example = false;
+        else if (a == "--shaders") o.shaders = true;
         else if (a == "--held-out-only") o.catalogue = false;
         else if (a == "--work") o.work_dir = value();
         else if (a == "--out") out = value();
