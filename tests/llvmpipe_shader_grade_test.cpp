@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,50 +47,44 @@ const StudentGrade& student(const ClassGrade& c, const std::string& id) {
     return *s;
 }
 
-struct ShaderClass : ::testing::Test {
-    static std::string dir;
-    static std::optional<ShaderClassGrade> graded;
-    static void SetUpTestSuite() {
-        dir = test::make_temp_dir("shader_grade");
-        const std::string cls = dir + "/class";
-        const std::string vert = example("student.vert");
-        write_student(cls + "/correct", vert, test::read_text(test::source_dir() + "/tests/llvmpipe/shader_solution.frag"));
-        write_student(cls + "/skeleton", vert, example("student.frag"));
-        // An endless loop doing work each turn (llvmpipe's loop limiter ends a bare one: see
-        // llvmpipe_shader_run_test), and a syntax error.
-        std::string loop = example("student.frag"), body;
-        for (int k = 0; k < 64; ++k) body += "x = sin(x) * 1.0001 + cos(x); ";
-        loop.insert(loop.find("void main() {") + 13, "\nfloat x = v_position.x; while (u_pass >= 0) { " + body + "} frag_color = vec4(x); return;\n");
-        write_student(cls + "/loops", vert, loop);
-        // Hostile folder names, as grade_class reads them: a blank, a newline, a byte not UTF-8.
-        write_student(cls + "/bad name\n\xff", vert, "#version 330 core\nvoid main() { x }\n");
-        // The exporter's own pair of the first lab scene: specialised to that scene's lights.
-        auto e = test::run(test::quoted_cli() + " export " + test::quoted(test::source_dir() + "/examples/assignment/scenes/sphere.json") +
-                           " --to glsl -o " + test::quoted(dir + "/gl"));
-        ASSERT_EQ(e.exit_code, 0) << e.output;
-        write_student(cls + "/exporter", test::read_text(dir + "/gl/scene.vert"), test::read_text(dir + "/gl/scene.frag"));
-        test::write_text(dir + "/a.toml", assignment_text("hidden-scenes = 2\nhidden-seed = 11\n"));
-        auto a = load_assignment(dir + "/a.toml");
-        ASSERT_TRUE(a) << a.error().message;
-        ShaderGradeOptions o;
-        o.run.gl_host = PHONGREF_GL_HOST;
+// The class of five, graded once: ctest runs each test of a binary in a process of its own, so a
+// fixture shared by five tests graded it five times (about 16 s each on the loaded machine).
+void grade_the_class(const std::string& dir, std::optional<ShaderClassGrade>& graded) {
+    const std::string cls = dir + "/class";
+    const std::string vert = example("student.vert");
+    write_student(cls + "/correct", vert, test::read_text(test::source_dir() + "/tests/llvmpipe/shader_solution.frag"));
+    write_student(cls + "/skeleton", vert, example("student.frag"));
+    // An endless loop doing work each turn (llvmpipe's loop limiter ends a bare one: see
+    // llvmpipe_shader_run_test), and a syntax error.
+    std::string loop = example("student.frag"), body;
+    for (int k = 0; k < 64; ++k) body += "x = sin(x) * 1.0001 + cos(x); ";
+    loop.insert(loop.find("void main() {") + 13, "\nfloat x = v_position.x; while (u_pass >= 0) { " + body + "} frag_color = vec4(x); return;\n");
+    write_student(cls + "/loops", vert, loop);
+    // Hostile folder names, as grade_class reads them: a blank, a newline, a byte not UTF-8.
+    write_student(cls + "/bad name\n\xff", vert, "#version 330 core\nvoid main() { x }\n");
+    // The exporter's own pair of the first lab scene: specialised to that scene's lights.
+    auto e = test::run(test::quoted_cli() + " export " + test::quoted(test::source_dir() + "/examples/assignment/scenes/sphere.json") +
+                       " --to glsl -o " + test::quoted(dir + "/gl"));
+    ASSERT_EQ(e.exit_code, 0) << e.output;
+    write_student(cls + "/exporter", test::read_text(dir + "/gl/scene.vert"), test::read_text(dir + "/gl/scene.frag"));
+    test::write_text(dir + "/a.toml", assignment_text("hidden-scenes = 2\nhidden-seed = 11\n"));
+    auto a = load_assignment(dir + "/a.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    ShaderGradeOptions o;
+    o.run.gl_host = PHONGREF_GL_HOST;
 #ifdef PHONGREF_GLSLANG_VALIDATOR
-        o.run.validator = PHONGREF_GLSLANG_VALIDATOR;
+    o.run.validator = PHONGREF_GLSLANG_VALIDATOR;
 #endif
-        // 1 s of CPU is over six times what one 256^2 scene takes (0.15 s measured,
-        // docs/shader-assignments.md), and keeps the looping student's 4 scenes to seconds.
-        o.run.limits.cpu_seconds = 1;
-        o.work_dir = dir + "/work";
-        auto g = grade_shader_class(*a, cls, o);
-        ASSERT_TRUE(g) << g.error().message;
-        graded = std::move(*g);
-    }
-    static void TearDownTestSuite() { fs::remove_all(dir); }
-};
-std::string ShaderClass::dir;
-std::optional<ShaderClassGrade> ShaderClass::graded;
+    // 1 s of CPU is over six times what one 256^2 scene takes (0.15 s measured,
+    // docs/shader-assignments.md), and keeps the looping student's 4 scenes to seconds.
+    o.run.limits.cpu_seconds = 1;
+    o.work_dir = dir + "/work";
+    auto g = grade_shader_class(*a, cls, o);
+    ASSERT_TRUE(g) << g.error().message;
+    graded = std::move(*g);
+}
 
-TEST_F(ShaderClass, GradesTheLabScenesThenTheHiddenOnes) {
+void grades_the_lab_scenes_then_the_hidden_ones(const std::optional<ShaderClassGrade>& graded) {
     ASSERT_TRUE(graded);
     ASSERT_EQ(graded->visible, 2u);
     ASSERT_EQ(graded->graded.scenes.size(), 4u);
@@ -98,7 +93,7 @@ TEST_F(ShaderClass, GradesTheLabScenesThenTheHiddenOnes) {
     EXPECT_EQ(graded->grades.students.size(), 5u);
 }
 
-TEST_F(ShaderClass, CorrectShadersLoseNoPointOnLabOrHiddenScenes) {
+void correct_shaders_lose_no_point_on_lab_or_hidden_scenes(const std::optional<ShaderClassGrade>& graded) {
     ASSERT_TRUE(graded);
     const StudentGrade& s = student(graded->grades, "correct");
     for (const SceneGrade& g : s.scenes) {
@@ -112,14 +107,14 @@ TEST_F(ShaderClass, CorrectShadersLoseNoPointOnLabOrHiddenScenes) {
     EXPECT_EQ(graded->summaries[k], "your shaders pass 2 of 2 lab scenes and 2 of 2 hidden scenes");
 }
 
-TEST_F(ShaderClass, TheExportersPairPassesTheSceneItWasExportedFrom) {
+void the_exporters_pair_passes_the_scene_it_was_exported_from(const std::optional<ShaderClassGrade>& graded) {
     ASSERT_TRUE(graded);
     const SceneGrade& g = student(graded->grades, "exporter").scenes[0];
     EXPECT_TRUE(g.graded);
     EXPECT_EQ(g.score, g.possible);
 }
 
-TEST_F(ShaderClass, TheSkeletonFailsTheShadingCriteria) {
+void the_skeleton_fails_the_shading_criteria(const std::optional<ShaderClassGrade>& graded) {
     ASSERT_TRUE(graded);
     const StudentGrade& s = student(graded->grades, "skeleton");
     for (const SceneGrade& g : s.scenes) {
@@ -135,7 +130,7 @@ TEST_F(ShaderClass, TheSkeletonFailsTheShadingCriteria) {
     EXPECT_EQ(graded->summaries[k], "your shaders pass 0 of 2 lab scenes and 0 of 2 hidden scenes");
 }
 
-TEST_F(ShaderClass, FailedShadersAreTheirStudentsProblemRows) {
+void failed_shaders_are_their_students_problem_rows(const std::optional<ShaderClassGrade>& graded) {
     ASSERT_TRUE(graded);
     for (const auto& [id, outcome] : {std::pair<std::string, ShaderOutcome>{"loops", ShaderOutcome::timeout},
                                       {printable_text("bad name\n\xff"), ShaderOutcome::compile_error}}) {
@@ -153,6 +148,35 @@ TEST_F(ShaderClass, FailedShadersAreTheirStudentsProblemRows) {
         for (const ShaderProblem& p : graded->problems) rows += p.student == id && p.outcome == outcome ? 1 : 0;
         EXPECT_EQ(rows, 4u) << id << ": one problem row per scene, 2 lab and 2 hidden";
     }
+}
+
+// Each check of the class as it was a test of its own before, on the one grading.
+TEST(ShaderClass, GradedOnceEachCheckHolds) {
+    const std::string dir = test::make_temp_dir("shader_grade");
+    std::optional<ShaderClassGrade> graded;
+    grade_the_class(dir, graded);
+    ASSERT_TRUE(graded);
+    {
+        SCOPED_TRACE("GradesTheLabScenesThenTheHiddenOnes");
+        grades_the_lab_scenes_then_the_hidden_ones(graded);
+    }
+    {
+        SCOPED_TRACE("CorrectShadersLoseNoPointOnLabOrHiddenScenes");
+        correct_shaders_lose_no_point_on_lab_or_hidden_scenes(graded);
+    }
+    {
+        SCOPED_TRACE("TheExportersPairPassesTheSceneItWasExportedFrom");
+        the_exporters_pair_passes_the_scene_it_was_exported_from(graded);
+    }
+    {
+        SCOPED_TRACE("TheSkeletonFailsTheShadingCriteria");
+        the_skeleton_fails_the_shading_criteria(graded);
+    }
+    {
+        SCOPED_TRACE("FailedShadersAreTheirStudentsProblemRows");
+        failed_shaders_are_their_students_problem_rows(graded);
+    }
+    fs::remove_all(dir);
 }
 
 // `phongref grade` on a shader assignment grades it (it refused with exit 3 before) and prints

@@ -1,0 +1,154 @@
+// The independent shader class of tests/llvmpipe/shader_students.h handed in as shader
+// submissions (grade_shader_class on llvmpipe): every bug is an edit of the correct pair that
+// the reference compiler accepts, and on a small assignment the correct pair loses no point while
+// each bug is named rightly or not at all, never as a mistake the student did not make.
+// Not for: the full rates (glsl_rates --shaders, docs/grading.md) or hostile shaders
+// (llvmpipe_shader_run_test, llvmpipe_shader_grade_test).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "grade/assignment.h"
+#include "llvmpipe/shader_students.h"
+#include "llvmpipe/student_mistakes.h"
+#include "shader_grade/shader_grade.h"
+#include "support.h"
+
+namespace phongref {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string shaders_dir() { return test::source_dir() + "/tests/llvmpipe/student_shaders"; }
+
+std::string validator() {
+#ifdef PHONGREF_GLSLANG_VALIDATOR
+    return PHONGREF_GLSLANG_VALIDATOR;
+#else
+    return "glslangValidator";
+#endif
+}
+
+// Every bug of student_mistakes.h has its shader student, in the same order, after the correct
+// one; each writable one differs from the correct pair, and the reference compiler accepts it
+// (a bug that does not compile would be a compile-error row, not a measurement of the grader).
+TEST(ShaderStudents, EveryBugIsACompilingEditOfTheCorrectPair) {
+    const auto& bugs = glsl_render::student_mistakes();
+    const auto& students = shader_students();
+    ASSERT_EQ(students.size(), bugs.size() + 1);
+    EXPECT_EQ(students[0].name, "correct");
+    EXPECT_TRUE(students[0].edits.empty() && students[0].pair.empty());
+    const std::string dir = test::make_temp_dir("shader_students");
+    ASSERT_TRUE(write_shader_student(students[0], shaders_dir(), dir + "/correct"));
+    const std::string correct = test::read_text(dir + "/correct/student.vert") + test::read_text(dir + "/correct/student.frag");
+    int writable = 0;
+    for (size_t i = 0; i < bugs.size(); ++i) {
+        const ShaderStudent& s = students[i + 1];
+        EXPECT_EQ(s.name, bugs[i].name);
+        auto w = write_shader_student(s, shaders_dir(), dir + "/" + s.name);
+        if (!s.not_writable.empty()) {
+            ASSERT_FALSE(w) << s.name;
+            EXPECT_NE(w.error().message.find("cannot be written"), std::string::npos) << w.error().message;
+            continue;
+        }
+        ASSERT_TRUE(w) << w.error().message;
+        ++writable;
+        const std::string vert = dir + "/" + s.name + "/student.vert", frag = dir + "/" + s.name + "/student.frag";
+        EXPECT_NE(test::read_text(vert) + test::read_text(frag), correct) << s.name;
+        auto r = test::run(test::quoted(validator()) + " -l " + test::quoted(vert) + " " + test::quoted(frag));
+        EXPECT_EQ(r.exit_code, 0) << s.name << ": " << r.output;
+    }
+    // gamma-missing, normals-model-matrix and power-law-2.2 cannot be written (shader_students.cpp
+    // says why); every other bug of the 37 can.
+    EXPECT_EQ(writable, int(bugs.size()) - 3);
+    auto r = test::run(test::quoted(validator()) + " -l " + test::quoted(dir + "/correct/student.vert") + " " +
+                       test::quoted(dir + "/correct/student.frag"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    fs::remove_all(dir);
+}
+
+// An edit whose line is not in the pair is an error naming the student, never a silent copy of
+// the correct pair.
+TEST(ShaderStudents, AMissingLineIsAnError) {
+    ShaderStudent s{"broken", {{false, "no such line\n", "x\n"}}, "", ""};
+    const std::string dir = test::make_temp_dir("shader_students_bad");
+    auto w = write_shader_student(s, shaders_dir(), dir + "/broken");
+    ASSERT_FALSE(w);
+    EXPECT_NE(w.error().message.find("broken: the edited line is not once in correct.frag"), std::string::npos) << w.error().message;
+    EXPECT_FALSE(fs::exists(dir + "/broken/student.frag"));
+    fs::remove_all(dir);
+}
+
+// The bugs handed in: catalogue mistakes that the two lab scenes show (each loses points on both,
+// measured), and a held-out one. Each is named rightly or not at all.
+const std::vector<std::string>& handed_in_bugs() {
+    static const std::vector<std::string> bugs = {"reversed-light", "ks-ignored", "gamma-twice", "kd-on-specular"};
+    return bugs;
+}
+
+TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
+    const std::string dir = test::make_temp_dir("shader_students_class");
+    const std::string cls = dir + "/class";
+    ASSERT_TRUE(write_shader_student(*find_shader_student("correct"), shaders_dir(), cls + "/correct"));
+    for (const std::string& b : handed_in_bugs()) {
+        auto w = write_shader_student(*find_shader_student(b), shaders_dir(), cls + "/" + b);
+        ASSERT_TRUE(w) << w.error().message;
+    }
+    // Two lab scenes and one hidden one at 64 x 64, the example's rubric: every criterion is
+    // measurable there (asserted through `possible` below) and the class grades in seconds.
+    const std::string scenes = test::source_dir() + "/examples/assignment/scenes/";
+    test::write_text(dir + "/a.toml",
+                     "title = \"students\"\nsubmit = \"shaders\"\nhidden-scenes = 1\nhidden-seed = 11\n"
+                     "encoding = \"srgb-png\"\nwidth = 64\nheight = 64\n"
+                     "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n"
+                     "[[scenes]]\nfile = \"" + scenes + "sphere.json\"\nimage = \"sphere.png\"\n"
+                     "[[scenes]]\nfile = \"" + scenes + "two_lights.json\"\nimage = \"two_lights.png\"\n"
+                     "[rubric]\noverall = { points = 4, tolerance = 0.01 }\nfalloff = 1\nhighlight-position = 1\n"
+                     "highlight-size = 1\nambient = 1\nspecular-model = 1\nterm-colours = 1\n");
+    auto a = load_assignment(dir + "/a.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    ShaderGradeOptions o;
+    o.run.gl_host = PHONGREF_GL_HOST;
+    o.run.validator = validator();
+    o.work_dir = dir + "/work";
+    auto g = grade_shader_class(*a, cls, o);
+    ASSERT_TRUE(g) << g.error().message;
+    ASSERT_EQ(g->graded.scenes.size(), 3u);
+    EXPECT_TRUE(g->problems.empty()) << g->problems[0].student << " " << g->problems[0].message;
+
+    const StudentGrade* correct = find_student(g->grades, "correct");
+    ASSERT_NE(correct, nullptr);
+    for (const SceneGrade& s : correct->scenes) {
+        EXPECT_TRUE(s.graded) << s.scene;
+        EXPECT_GT(s.possible, 0) << s.scene;  // a scene that gives no point proves nothing
+        EXPECT_EQ(s.score, s.possible) << s.scene;
+        for (const CriterionResult& c : s.criteria)
+            EXPECT_NE(c.verdict, Verdict::fail) << s.scene << ": " << criterion_name(c.kind) << ": " << c.reason;
+    }
+    for (const std::string& b : handed_in_bugs()) {
+        const StudentGrade* st = find_student(g->grades, b);
+        ASSERT_NE(st, nullptr) << b;
+        const bool held_out = glsl_render::find_student_mistake(b)->held_out;
+        int named_right = 0;
+        for (size_t si = 0; si < st->scenes.size(); ++si) {
+            const SceneGrade& s = st->scenes[si];
+            ASSERT_TRUE(s.graded) << b << " " << s.scene;
+            if (si < 2) EXPECT_LT(s.score, s.possible) << b << " " << s.scene << ": the lab scenes show every bug handed in";
+            if (!s.diagnosis || !s.diagnosis->diagnosed) continue;
+            const Diagnosis& d = *s.diagnosis;
+            const bool right = !held_out && (d.best_label == b || std::count(d.equally_labels.begin(), d.equally_labels.end(), b) > 0);
+            EXPECT_TRUE(right) << b << " " << s.scene << ": named " << d.best_label;
+            named_right += right;
+        }
+        // A catalogue bug the lab scenes show is named on them (the grader's goal (a)); a
+        // held-out one never is.
+        if (!held_out) EXPECT_GE(named_right, 2) << b;
+    }
+    fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace phongref
