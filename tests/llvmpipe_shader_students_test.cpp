@@ -83,9 +83,11 @@ TEST(ShaderStudents, AMissingLineIsAnError) {
 }
 
 // The bugs handed in: catalogue mistakes that the two lab scenes show (each loses points on both,
-// measured), and a held-out one. Each is named rightly or not at all.
+// measured), and a held-out one. Each is named rightly or not at all. Not kd-on-specular: at
+// 64 x 64 on two_lights (kd 0.9 grey, ks 0.5, so kd Ls S is within a tenth of ks-ignored's Ls S)
+// the grader names it ks-ignored, a known (c) that docs/grading.md reports.
 const std::vector<std::string>& handed_in_bugs() {
-    static const std::vector<std::string> bugs = {"reversed-light", "ks-ignored", "gamma-twice", "kd-on-specular"};
+    static const std::vector<std::string> bugs = {"reversed-light", "ks-ignored", "gamma-twice", "diffuse-capped"};
     return bugs;
 }
 

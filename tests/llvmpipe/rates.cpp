@@ -109,6 +109,22 @@ std::string first_failure(const SceneGrade& g) {
     return "a problem with the file";
 }
 
+// Why a catalogue mistake's image was not named: the nearest variant and the absolute test's
+// figures, or that no diagnosis ran, with the first criterion it failed.
+std::string why_unnamed(const SceneGrade& g) {
+    char b[256];
+    if (!g.diagnosis) {
+        std::snprintf(b, sizeof b, "no diagnosis (%s)", first_failure(g).c_str());
+        return b;
+    }
+    const Diagnosis& d = *g.diagnosis;
+    std::snprintf(b, sizeof b, "nearest %s, %.2f%% of the compared surface outside its band (tolerance %.2f%%), margin %.3gx",
+                  d.best_label.c_str(), 100 * d.share_outside, 100 * d.share_tolerance, d.margin);
+    std::string why = b;
+    if (d.gross_pixels > 0) why += ", " + std::to_string(d.gross_pixels) + " pixels grossly outside it";
+    return why;
+}
+
 // The bugs measured: whether phongref knows each name, and whether the run can write it (the
 // shader class cannot write every bug: shader_students.h).
 struct Bug {
@@ -181,6 +197,7 @@ std::string count_class(const ClassIds& ids, const std::vector<Bug>& bugs, Rates
             const bool named = g.diagnosis && g.diagnosis->diagnosed;
             if (!named) {
                 ++r.unnamed;
+                if (!r.open_set) r.unnamed_where.push_back(ids.scene_prefix + g.scene + ": " + why_unnamed(g));
                 continue;
             }
             const Diagnosis& d = *g.diagnosis;
@@ -420,6 +437,13 @@ std::string rates_markdown(const Rates& r) {
         for (const std::string& w : m.wrong_where) {
             if (!any) s << "\nNamed as something else:\n\n";
             any = true;
+            s << "- " << m.name << ", " << cell(w) << "\n";
+        }
+    bool unnamed = false;
+    for (const MistakeRate& m : r.mistakes)
+        for (const std::string& w : m.unnamed_where) {
+            if (!unnamed) s << "\nCatalogue mistakes left unnamed:\n\n";
+            unnamed = true;
             s << "- " << m.name << ", " << cell(w) << "\n";
         }
     s << "\n| correct render | images | lost a point | first loss |\n|---|---|---|---|\n";

@@ -43,6 +43,7 @@ struct MistakeRate {
     std::map<std::string, int> wrong_names;             // what (c) named, how often
     std::string first_wrong;     // the first (c): scene and the diagnosis's label
     std::vector<std::string> wrong_where;  // every (c): scene, label, share outside, margin
+    std::vector<std::string> unnamed_where;  // every (b) of a catalogue mistake: scene, nearest variant, figures
     std::string not_writable;    // the shader run: why the host interface cannot express it; "" if it can
 };
 
