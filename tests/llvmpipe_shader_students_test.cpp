@@ -138,7 +138,9 @@ TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
         for (size_t si = 0; si < st->scenes.size(); ++si) {
             const SceneGrade& s = st->scenes[si];
             ASSERT_TRUE(s.graded) << b << " " << s.scene;
-            if (si < 2) EXPECT_LT(s.score, s.possible) << b << " " << s.scene << ": the lab scenes show every bug handed in";
+            if (si < 2) {
+                EXPECT_LT(s.score, s.possible) << b << " " << s.scene << ": the lab scenes show every bug handed in";
+            }
             if (!s.diagnosis || !s.diagnosis->diagnosed) continue;
             const Diagnosis& d = *s.diagnosis;
             const bool right = !held_out && (d.best_label == b || std::count(d.equally_labels.begin(), d.equally_labels.end(), b) > 0);
@@ -147,7 +149,9 @@ TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
         }
         // A catalogue bug the lab scenes show is named on them (the grader's goal (a)); a
         // held-out one never is.
-        if (!held_out) EXPECT_GE(named_right, 2) << b;
+        if (!held_out) {
+            EXPECT_GE(named_right, 2) << b;
+        }
     }
     fs::remove_all(dir);
 }

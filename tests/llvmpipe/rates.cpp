@@ -118,8 +118,8 @@ std::string why_unnamed(const SceneGrade& g) {
         return b;
     }
     const Diagnosis& d = *g.diagnosis;
-    std::snprintf(b, sizeof b, "nearest %s, %.2f%% of the compared surface outside its band (tolerance %.2f%%), margin %.3gx",
-                  d.best_label.c_str(), 100 * d.share_outside, 100 * d.share_tolerance, d.margin);
+    std::snprintf(b, sizeof b, "nearest %s, %.2f%% of the compared surface outside its band, margin %.3gx",
+                  d.best_label.c_str(), 100 * d.share_outside, d.margin);
     std::string why = b;
     if (d.gross_pixels > 0) why += ", " + std::to_string(d.gross_pixels) + " pixels grossly outside it";
     return why;

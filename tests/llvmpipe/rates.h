@@ -2,7 +2,8 @@
 // draws each scene correctly in several ways and with every bug of student_mistakes.h, the
 // grader grades them, and per bug the images where it shows are counted as (a) named correctly,
 // (b) left unnamed, (c) named as something else. docs/grading.md ("Rates on an independent
-// class") holds the table. Not for: changing the grader; the numbers are a measurement.
+// class") holds the table; with `shaders`, the class of shader_students.h is handed in as shader
+// submissions instead ("Rates on shader submissions"). Not for: changing the grader.
 #pragma once
 #include <cstdint>
 #include <map>
