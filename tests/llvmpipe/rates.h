@@ -2,7 +2,8 @@
 // draws each scene correctly in several ways and with every bug of student_mistakes.h, the
 // grader grades them, and per bug the images where it shows are counted as (a) named correctly,
 // (b) left unnamed, (c) named as something else. docs/grading.md ("Rates on an independent
-// class") holds the table. Not for: changing the grader; the numbers are a measurement.
+// class") holds the table; with `shaders`, the class of shader_students.h is handed in as shader
+// submissions instead ("Rates on shader submissions"). Not for: changing the grader.
 #pragma once
 #include <cstdint>
 #include <map>
@@ -22,7 +23,13 @@ struct RatesOptions {
     uint64_t seed = 20261223;
     int size = 192;              // the generated assignment's image side
     bool catalogue = true;       // the catalogue's bugs too, not only the held-out ones
-    int jobs = 2;                // glsl_render processes at a time
+    int jobs = 2;                // glsl_render processes (or grading threads) at a time
+    // The shader run instead: the class of shader_students.h handed in as shader submissions
+    // (grade_shader_class) on the example shader assignment and `generated` hidden scenes.
+    bool shaders = false;
+    std::string gl_host;         // phongref-gl
+    std::string validator;       // glslangValidator; empty: found on PATH
+    std::string shaders_dir;     // tests/llvmpipe/student_shaders
 };
 
 // One bug over every image of the run.
@@ -37,6 +44,8 @@ struct MistakeRate {
     std::map<std::string, int> wrong_names;             // what (c) named, how often
     std::string first_wrong;     // the first (c): scene and the diagnosis's label
     std::vector<std::string> wrong_where;  // every (c): scene, label, share outside, margin
+    std::vector<std::string> unnamed_where;  // every (b) of a catalogue mistake: scene, nearest variant, figures
+    std::string not_writable;    // the shader run: why the host interface cannot express it; "" if it can
 };
 
 // One way of drawing the scene correctly.
