@@ -233,7 +233,7 @@ endif()
 
 if(PHONGREF_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  add_executable(phongref_bench bench/render_bench.cpp)
+  add_executable(phongref_bench bench/render_bench.cpp bench/machine.cpp)
   target_link_libraries(phongref_bench PRIVATE phongref_raster benchmark::benchmark)
   target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
