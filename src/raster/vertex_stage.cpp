@@ -4,6 +4,8 @@
 #include "raster/vertex_stage.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 
 #include "base/parallel.h"
 #include "scene/camera.h"
@@ -41,15 +43,233 @@ std::vector<Vec3> model_matrix_normals(const Mat4& M, const std::vector<Vec3>& n
     return out;
 }
 
+using f64x8 = double __attribute__((vector_size(64)));
+using i32x8 = int32_t __attribute__((vector_size(32)));
+using f32x8 = float __attribute__((vector_size(32)));
+
+// setup.cpp's bound on a snapped coordinate (2^28, where its edge functions stay exact).
+constexpr double kMaxSnapped = double(int64_t(1) << 28);
+
+// Vertices per block of the vertex stage and triangles per block of its index copy: ten vertex
+// blocks for the 20k scene's 10k vertices, so two threads stay balanced; both multiples of 16.
+constexpr size_t kVertexBlock = 1024, kTriangleBlock = 4096;
+
+// setup.cpp's snap, eight lanes at a time: the nearest 1/256 of a sample, clamped to
+// +-kMaxSnapped before the conversion (a NaN becomes -kMaxSnapped, as there).
+inline i32x8 snap8(f64x8 v) {
+    f64x8 s = v * double(kSubpixelOne) + 0.5;
+    for (int i = 0; i < 8; ++i) s[i] = std::floor(s[i]);
+    const f64x8 lo = f64x8{} - kMaxSnapped, hi = f64x8{} + kMaxSnapped;
+    s = s >= lo ? s : lo;
+    s = s <= hi ? s : hi;
+    return __builtin_convertvector(s, i32x8);
+}
+
+// screen_vertex (setup.cpp) of 16 clip positions, lane by lane the same operations: the
+// outcode in float, then the divide, viewport transform and snap in double.
+void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lanes) {
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+    const f32x16 distance[6] = {c[2] + c[3],      c[3] - c[2],      gx * c[3] + c[0],
+                                gx * c[3] - c[0], gy * c[3] + c[1], gy * c[3] - c[1]};
+    i32x16 code = {};
+    for (int p = 0; p < 6; ++p) code |= ~(distance[p] >= 0.0f) & (1 << p);
+    int32_t x[16], y[16];
+    float z[16], inv_w[16];
+    for (int h = 0; h < 2; ++h) {  // lanes 8h .. 8h + 7
+        auto half = [h](f32x16 v) {
+            const f32x16 moved = h == 0 ? v : __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7);
+            return __builtin_convertvector(__builtin_shufflevector(moved, moved, 0, 1, 2, 3, 4, 5, 6, 7), f64x8);
+        };
+        const f64x8 cx = half(c[0]), cy = half(c[1]), cz = half(c[2]), w = 1.0 / half(c[3]);
+        const i32x8 sx = snap8((cx * w * 0.5 + 0.5) * double(vp.width));
+        const i32x8 sy = snap8((0.5 - cy * w * 0.5) * double(vp.height));
+        const auto sz = __builtin_convertvector(cz * w, f32x8);
+        const auto sw = __builtin_convertvector(w, f32x8);
+        std::memcpy(x + 8 * h, &sx, sizeof sx);
+        std::memcpy(y + 8 * h, &sy, sizeof sy);
+        std::memcpy(z + 8 * h, &sz, sizeof sz);
+        std::memcpy(inv_w + 8 * h, &sw, sizeof sw);
+    }
+    for (int l = 0; l < lanes; ++l)
+        out[l] = code[l] != 0 ? ScreenVertex{0, 0, 0, 0, uint32_t(code[l])}
+                              : ScreenVertex{x[l], y[l], z[l], inv_w[l], 0};
+}
+
+// World and screen positions of vertices [first, last) of a mesh, 16 at a time: clip = M p in
+// float as the scalar row-by-row sum m0 x + m1 y + m2 z + m3, then screen16. position(i) is the
+// mesh position of stream vertex i.
+template <class Position>
+void transform_block(const float* m, Position position, size_t first, size_t last, const Viewport& vp, float* world,
+                     ScreenVertex* screen) {
+    for (size_t i = first; i < last; i += kVectorLanes) {
+        const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
+        f32x16 p[3] = {};  // lanes past `lanes` stay 0: w = m[15], computed and not stored
+        for (int l = 0; l < lanes; ++l) {
+            const Vec3& v = position(i + l);
+            p[0][l] = v.x, p[1][l] = v.y, p[2][l] = v.z;
+            float* w = world + 3 * (i + l);
+            w[0] = v.x, w[1] = v.y, w[2] = v.z;
+        }
+        f32x16 c[4];
+        for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
+        screen16(c, vp, screen + i, lanes);
+    }
+}
+
 }  // namespace
 
-// Fills s, reusing its buffers' capacity from an earlier frame.
+void transform_vertices(const float* m, const Vec3* positions, size_t n, const Viewport& vp, float* world,
+                        ScreenVertex* screen) {
+    transform_block(m, [positions](size_t i) -> const Vec3& { return positions[i]; }, 0, n, vp, world, screen);
+}
+
+namespace {
+
+// One mesh's place in the stream and what its vertices take.
+struct MeshPart {
+    const WorldMesh* mesh;
+    bool per_face, face_normals;
+    const Vec3* normals;             // the tessellator's, or the student's under normals_model_matrix
+    std::vector<Vec3> student_normals;
+    size_t vbase, tbase, nv;
+    int vertex_blocks, triangle_blocks;
+};
+
+struct StreamJob {
+    const FrameContext* fc;
+    const AttributeLayout* layout;
+    const Viewport* vp;
+    float m[16];
+    VertexStream* s;
+};
+
+// The geometric normal normalize((b - a) x (c - a)) of face t, as flat shading takes it.
+Vec3 face_normal(const WorldMesh& mesh, size_t t) {
+    const auto& tri = mesh.triangles[t];
+    const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
+    const Vec3 face = cross(bb - a, c - a);
+    const float len = length(face);
+    return len > 0 ? face / len : Vec3{0, 0, 0};
+}
+
+// Gouraud: light every vertex; flat: light each face once at its centroid with the face normal,
+// and give its three vertices that one result.
+void light_vertices(const StreamJob& job, const MeshPart& part, size_t first, size_t last, float* attr) {
+    const FrameContext& fc = *job.fc;
+    const AttributeLayout& layout = *job.layout;
+    const WorldMesh& mesh = *part.mesh;
+    const bool flat = fc.mode == ShadingMode::flat;
+    const int stride = layout.stride;
+    const int n = int(last - first);
+    Batch b;
+    b.resize(n, layout.per_light, layout.ambient >= 0);
+    for (int j = 0; j < n; ++j) {
+        const size_t i = first + j;
+        Vec3 p, nn;
+        if (flat) {
+            const auto& tri = mesh.triangles[i / 3];
+            const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
+            p = (a + bb + c) * (1.0f / 3.0f);
+            nn = face_normal(mesh, i / 3);
+        } else if (part.face_normals) {
+            p = mesh.positions[mesh.triangles[i / 3][i % 3]];  // Gouraud with flat_normals: each face's own vertices
+            nn = face_normal(mesh, i / 3);
+        } else {
+            p = mesh.positions[i];
+            nn = part.normals[i];
+        }
+        b.px[j] = p.x; b.py[j] = p.y; b.pz[j] = p.z;
+        b.nx[j] = nn.x; b.ny[j] = nn.y; b.nz[j] = nn.z;
+    }
+    view_and_facing(fc, b, 0, n);
+    if (fc.fixed_view) fix_view_vector(fc, b, 0, n);
+    if (fc.view_from_origin) view_vector_from_origin(b, 0, n);
+    light_points(fc, mesh.material, b, 0, n);
+    for (int j = 0; j < n; ++j) {
+        float* a = attr + stride * (first + j);
+        a[kAttrDiffuse] = b.dr[j]; a[kAttrDiffuse + 1] = b.dg[j]; a[kAttrDiffuse + 2] = b.db[j];
+        a[kAttrSpecular] = b.sr[j]; a[kAttrSpecular + 1] = b.sg[j]; a[kAttrSpecular + 2] = b.sb[j];
+        a[kAttrNormal] = b.nx[j]; a[kAttrNormal + 1] = b.ny[j]; a[kAttrNormal + 2] = b.nz[j];
+        for (int L = 0; L < layout.per_light; ++L)
+            for (int k = 0; k < kPerLightFloats; ++k) a[kAttrPerLight + kPerLightFloats * L + k] = b.light_array(L, k)[j];
+        if (layout.ambient >= 0) {
+            a[layout.ambient] = b.ar[j]; a[layout.ambient + 1] = b.ag[j]; a[layout.ambient + 2] = b.ab[j];
+        }
+    }
+}
+
+// Vertices [first, last) of a mesh: positions, attributes, plane values.
+void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
+    VertexStream& s = *job.s;
+    const WorldMesh& mesh = *part.mesh;
+    const int stride = s.stride;
+    float* world = &s.world[3 * part.vbase];
+    ScreenVertex* screen = &s.screen[part.vbase];
+    if (part.per_face)
+        transform_block(
+            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[mesh.triangles[i / 3][i % 3]]; }, first,
+            last, *job.vp, world, screen);
+    else
+        transform_block(
+            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, screen);
+    float* attr = &s.attr[size_t(stride) * part.vbase];
+    if (job.layout->lit_per_fragment && part.face_normals) {
+        for (size_t i = first; i < last; ++i) {
+            const Vec3 n = face_normal(mesh, i / 3);
+            float* a = attr + stride * i;
+            a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
+        }
+    } else if (job.layout->lit_per_fragment) {
+        for (size_t i = first; i < last; ++i) {
+            const Vec3& n = part.normals[i];
+            float* a = attr + stride * i;
+            a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
+        }
+    } else {
+        light_vertices(job, part, first, last, attr);
+    }
+    const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(stride);
+    float* values = &s.plane_values[values_per_vertex * part.vbase];
+    if (stride == 3) {
+        // Phong shading's one group, inline: plane_values (setup.cpp) is a call per vertex.
+        static_assert(kPlaneFirstAttribute + 3 <= kPlaneGroup);
+        for (size_t i = first; i < last; ++i) {
+            const ScreenVertex& v = screen[i];
+            const float* a = attr + 3 * i;
+            float* out = values + kPlaneGroup * i;
+            const float group[kPlaneGroup] = {v.z, v.inv_w, a[0] * v.inv_w, a[1] * v.inv_w, a[2] * v.inv_w};
+            std::memcpy(out, group, sizeof group);
+        }
+    } else {
+        for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
+    }
+}
+
+// Triangles [first, last) of a mesh: their stream vertex indices and material.
+void triangle_block(VertexStream& s, const MeshPart& part, size_t first, size_t last) {
+    const WorldMesh& mesh = *part.mesh;
+    uint32_t* out = &s.triangles[3 * part.tbase];
+    const uint32_t vbase = uint32_t(part.vbase);
+    if (part.per_face) {
+        for (size_t t = first; t < last; ++t)
+            for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + uint32_t(3 * t + k);
+    } else {
+        for (size_t t = first; t < last; ++t)
+            for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + mesh.triangles[t][k];
+    }
+    std::fill(&s.triangle_material[part.tbase + first], &s.triangle_material[part.tbase] + last, int32_t(mesh.material));
+}
+
+}  // namespace
+
+// Fills s, reusing its buffers' capacity from an earlier frame. One job over the pool for the
+// whole stream: blocks of vertices and blocks of triangles of every mesh.
 void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& meshes, const AttributeLayout& layout,
                          const Viewport& vp, int threads, VertexStream& s) {
     const Camera& cam = fc.scene->camera;
     const Mat4 view_projection = projection_matrix(cam) * view_matrix(cam);
-    float m[16];
-    for (int i = 0; i < 16; ++i) m[i] = float(view_projection.m[i]), s.view_projection[i] = view_projection.m[i];
+    StreamJob job{&fc, &layout, &vp, {}, &s};
+    for (int i = 0; i < 16; ++i) job.m[i] = float(view_projection.m[i]), s.view_projection[i] = view_projection.m[i];
     s.stride = layout.stride;
     const bool flat = fc.mode == ShadingMode::flat;
     // Three vertices per face: flat shading's, and the flat_normals mistake's on meshes whose
@@ -60,125 +280,51 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         const Shape& shape = fc.scene->objects[size_t(mesh.object)].shape;
         return std::holds_alternative<Sphere>(shape) || std::holds_alternative<TriangleMesh>(shape);
     };
+    std::vector<MeshPart> parts(meshes.size());
+    std::vector<int> first_item(meshes.size() + 1, 0);  // the job's items: each part's blocks in turn
     size_t vertices = 0, triangles = 0;
-    for (const WorldMesh& mesh : meshes) {
-        vertices += face_vertices(mesh) ? 3 * mesh.triangles.size() : mesh.positions.size();
+    for (size_t k = 0; k < meshes.size(); ++k) {
+        const WorldMesh& mesh = meshes[k];
+        MeshPart& part = parts[k];
+        part.mesh = &mesh;
+        part.per_face = face_vertices(mesh);
+        part.face_normals = part.per_face && !flat;
+        part.nv = part.per_face ? 3 * mesh.triangles.size() : mesh.positions.size();
+        part.normals = mesh.normals.data();
+        if (fc.normals_model_matrix) {
+            const Mat4& M = fc.scene->objects[size_t(mesh.object)].transform;
+            if (!conformal_transform(M)) {
+                part.student_normals = model_matrix_normals(M, mesh.normals, !layout.lit_per_fragment);
+                part.normals = part.student_normals.data();
+            }
+        }
+        part.vbase = vertices;
+        part.tbase = triangles;
+        part.vertex_blocks = int((part.nv + kVertexBlock - 1) / kVertexBlock);
+        part.triangle_blocks = int((mesh.triangles.size() + kTriangleBlock - 1) / kTriangleBlock);
+        first_item[k + 1] = first_item[k] + part.vertex_blocks + part.triangle_blocks;
+        vertices += part.nv;
         triangles += mesh.triangles.size();
     }
     s.world.resize(3 * vertices);
     s.screen.resize(vertices);
-    const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(layout.stride);
-    s.plane_values.resize(values_per_vertex * vertices);
+    s.plane_values.resize(size_t(kPlaneGroup) * plane_groups(layout.stride) * vertices);
     s.attr.resize(size_t(s.stride) * vertices);  // every vertex's attributes are written below
     s.triangles.resize(3 * triangles);
     s.triangle_material.resize(triangles);
 
-    size_t vbase = 0, tbase = 0;
-    for (const WorldMesh& mesh : meshes) {
-        // Positions the vertices of this mesh occupy in the stream: shared for smooth modes,
-        // three per face for flat shading (and flat_normals).
-        const bool per_face = face_vertices(mesh), face_normals = per_face && !flat;
-        const size_t nv = per_face ? 3 * mesh.triangles.size() : mesh.positions.size();
-        // The vertex normals the lighting takes: the tessellator's, or the student's under
-        // normals_model_matrix.
-        const Vec3* normals = mesh.normals.data();
-        std::vector<Vec3> student_normals;
-        if (fc.normals_model_matrix) {
-            const Mat4& M = fc.scene->objects[size_t(mesh.object)].transform;
-            if (!conformal_transform(M)) {
-                student_normals = model_matrix_normals(M, mesh.normals, !layout.lit_per_fragment);
-                normals = student_normals.data();
-            }
+    parallel_for(first_item.back(), threads, [&](int item, int) {
+        const size_t k = size_t(std::upper_bound(first_item.begin(), first_item.end(), item) - first_item.begin()) - 1;
+        const MeshPart& part = parts[k];
+        const int block = item - first_item[k];
+        if (block < part.vertex_blocks) {
+            const size_t first = size_t(block) * kVertexBlock;
+            vertex_block(job, part, first, std::min(part.nv, first + kVertexBlock));
+        } else {
+            const size_t first = size_t(block - part.vertex_blocks) * kTriangleBlock;
+            triangle_block(s, part, first, std::min(part.mesh->triangles.size(), first + kTriangleBlock));
         }
-        auto position_of = [&](size_t i) -> const Vec3& {
-            return per_face ? mesh.positions[mesh.triangles[i / 3][i % 3]] : mesh.positions[i];
-        };
-        // The geometric normal normalize((b - a) x (c - a)) of face t, as flat shading takes it.
-        auto face_normal = [&](size_t t) {
-            const auto& tri = mesh.triangles[t];
-            const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
-            const Vec3 face = cross(bb - a, c - a);
-            const float len = length(face);
-            return len > 0 ? face / len : Vec3{0, 0, 0};
-        };
-        for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-            for (int k = 0; k < 3; ++k)
-                s.triangles[3 * (tbase + t) + k] = uint32_t(vbase + (per_face ? 3 * t + k : mesh.triangles[t][k]));
-            s.triangle_material[tbase + t] = mesh.material;
-        }
-        constexpr size_t kBlock = 1024;  // ten blocks for the 20k scene's 10k vertices: two threads stay balanced
-        const int blocks = int((nv + kBlock - 1) / kBlock);
-        parallel_for(blocks, threads, [&](int block, int) {
-            const size_t first = block * kBlock, last = std::min(nv, first + kBlock);
-            for (size_t i = first; i < last; ++i) {
-                const Vec3& p = position_of(i);
-                float* w = &s.world[3 * (vbase + i)];
-                w[0] = p.x, w[1] = p.y, w[2] = p.z;
-                float c[4];
-                for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p.x + m[4 * r + 1] * p.y + m[4 * r + 2] * p.z + m[4 * r + 3];
-                s.screen[vbase + i] = screen_vertex(c, vp);
-            }
-            float* attr = &s.attr[size_t(s.stride) * vbase];
-            if (layout.lit_per_fragment && face_normals) {
-                for (size_t i = first; i < last; ++i) {
-                    float* a = attr + s.stride * i;
-                    const Vec3 n = face_normal(i / 3);
-                    a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
-                }
-            } else if (layout.lit_per_fragment) {
-                for (size_t i = first; i < last; ++i) {
-                    float* a = attr + s.stride * i;
-                    const Vec3& n = normals[i];
-                    a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
-                }
-            } else {
-                // Gouraud: light every vertex; flat: light each face once at its centroid with the
-                // face normal, and give its three vertices that one result.
-                const int n = int(last - first);
-                Batch b;
-                b.resize(n, layout.per_light, layout.ambient >= 0);
-                for (int j = 0; j < n; ++j) {
-                    const size_t i = first + j;
-                    Vec3 p, nn;
-                    if (flat) {
-                        const auto& tri = mesh.triangles[i / 3];
-                        const Vec3 &a = mesh.positions[tri[0]], &bb = mesh.positions[tri[1]], &c = mesh.positions[tri[2]];
-                        p = (a + bb + c) * (1.0f / 3.0f);
-                        nn = face_normal(i / 3);
-                    } else if (face_normals) {
-                        p = position_of(i);  // Gouraud with flat_normals: each face's own vertices
-                        nn = face_normal(i / 3);
-                    } else {
-                        p = mesh.positions[i];
-                        nn = normals[i];
-                    }
-                    b.px[j] = p.x; b.py[j] = p.y; b.pz[j] = p.z;
-                    b.nx[j] = nn.x; b.ny[j] = nn.y; b.nz[j] = nn.z;
-                }
-                view_and_facing(fc, b, 0, n);
-                if (fc.fixed_view) fix_view_vector(fc, b, 0, n);
-                if (fc.view_from_origin) view_vector_from_origin(b, 0, n);
-                light_points(fc, mesh.material, b, 0, n);
-                for (int j = 0; j < n; ++j) {
-                    float* a = attr + s.stride * (first + j);
-                    a[kAttrDiffuse] = b.dr[j]; a[kAttrDiffuse + 1] = b.dg[j]; a[kAttrDiffuse + 2] = b.db[j];
-                    a[kAttrSpecular] = b.sr[j]; a[kAttrSpecular + 1] = b.sg[j]; a[kAttrSpecular + 2] = b.sb[j];
-                    a[kAttrNormal] = b.nx[j]; a[kAttrNormal + 1] = b.ny[j]; a[kAttrNormal + 2] = b.nz[j];
-                    for (int L = 0; L < layout.per_light; ++L)
-                        for (int k = 0; k < kPerLightFloats; ++k)
-                            a[kAttrPerLight + kPerLightFloats * L + k] = b.light_array(L, k)[j];
-                    if (layout.ambient >= 0) {
-                        a[layout.ambient] = b.ar[j]; a[layout.ambient + 1] = b.ag[j]; a[layout.ambient + 2] = b.ab[j];
-                    }
-                }
-            }
-            for (size_t i = first; i < last; ++i)
-                plane_values(s.screen[vbase + i], attr + s.stride * i, s.stride,
-                             &s.plane_values[values_per_vertex * (vbase + i)]);
-        });
-        vbase += nv;
-        tbase += mesh.triangles.size();
-    }
+    });
 }
 
 }  // namespace phongref
