@@ -4,6 +4,7 @@
 #include <memory>
 #include <vector>
 
+#include "base/huge_pages.h"
 #include "base/parallel.h"
 #include "shading/simd.h"
 
@@ -12,14 +13,14 @@ namespace phongref::bench {
 namespace {
 
 // Slices handed out by the pool: many more than threads, so a slow-to-wake worker cannot leave
-// the pass to one core; each is 256 KiB per array, long enough to keep the prefetchers streaming.
+// the pass to one core; each is 1 MiB per array, long enough to keep the prefetchers streaming.
 constexpr int kSlices = 256;
 constexpr size_t kSlice = kStreamElements / kSlices;
 constexpr int kFmaChains = 12;
 constexpr int kFmaItemsPerThread = 8;
 
 struct Arrays {
-    LineVector<double> a, b, c;
+    BigVector<double> a, b, c;  // huge pages: 768 MiB of 4 KiB first touches would take seconds here
     Arrays() : a(kStreamElements), b(kStreamElements), c(kStreamElements) {
         // First touch on the pool's threads, as the passes will use them.
         parallel_for(kSlices, 2, [&](int s, int) {

@@ -9,9 +9,10 @@ namespace phongref::bench {
 
 enum class StreamKernel { copy, scale, add, triad };
 
-// Doubles per array: 3 arrays of 64 MiB, 192 MiB in all, far beyond any cache of this machine
-// (whose last-level cache is at most a few tens of MiB), so every pass streams from memory.
-inline constexpr size_t kStreamElements = size_t(1) << 23;
+// Doubles per array: 3 arrays of 256 MiB, 768 MiB in all: beyond every cache this VM reports
+// (getconf LEVEL3_CACHE_SIZE: 508 MiB for the socket; a core's own share is far smaller), so
+// every pass streams from memory.
+inline constexpr size_t kStreamElements = size_t(1) << 25;
 
 // Bytes a pass counts, as STREAM counts them (reads + writes, no write-allocate): copy and scale
 // 16 per element, add and triad 24.
