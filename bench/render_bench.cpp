@@ -222,6 +222,9 @@ private:
             if (n == frame_counts().end()) continue;
             bench::StageWork work[bench::kStages];
             bench::frame_work(n->second, work);
+            const bench::FrameCounts& c = n->second;
+            std::printf("%-26s counts: %.0f vertices, %.0f triangles, %.0f drawn, %.0f fragments, %.0f shaded, %.0f pixels\n",
+                        f.label, c.vertices, c.triangles, c.drawn, c.fragments, c.shaded, c.pixels);
             for (int t = 1; t <= 2; ++t) {
                 const std::string run = std::string(f.run) + "/threads:" + std::to_string(t) + "/real_time";
                 const auto ms = ms_.find(run);

@@ -95,24 +95,38 @@ void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lane
                               : ScreenVertex{x[l], y[l], z[l], inv_w[l], 0};
 }
 
-// World and screen positions of vertices [first, last) of a mesh, 16 at a time: clip = M p in
-// float as the scalar row-by-row sum m0 x + m1 y + m2 z + m3, then screen16. position(i) is the
-// mesh position of stream vertex i.
+// Up to 16 vertices after the transform, before they go to the stream.
+struct Group {
+    float world[3 * kVectorLanes];
+    ScreenVertex screen[kVectorLanes];
+};
+
+// World and screen positions of vertices [i, i + lanes) of a mesh: clip = M p in float as the
+// scalar row-by-row sum m0 x + m1 y + m2 z + m3, then screen16. position(i) is the mesh
+// position of stream vertex i.
+template <class Position>
+[[gnu::always_inline]] inline void transform_group(const float* m, Position position, size_t i, int lanes,
+                                                   const Viewport& vp, Group& g) {
+    f32x16 p[3] = {};  // lanes past `lanes` stay 0: w = m[15], computed and not stored
+    for (int l = 0; l < lanes; ++l) {
+        const Vec3& v = position(i + l);
+        p[0][l] = v.x, p[1][l] = v.y, p[2][l] = v.z;
+        g.world[3 * l] = v.x, g.world[3 * l + 1] = v.y, g.world[3 * l + 2] = v.z;
+    }
+    f32x16 c[4];
+    for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
+    screen16(c, vp, g.screen, lanes);
+}
+
 template <class Position>
 void transform_block(const float* m, Position position, size_t first, size_t last, const Viewport& vp, float* world,
                      ScreenVertex* screen) {
+    Group g;
     for (size_t i = first; i < last; i += kVectorLanes) {
         const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
-        f32x16 p[3] = {};  // lanes past `lanes` stay 0: w = m[15], computed and not stored
-        for (int l = 0; l < lanes; ++l) {
-            const Vec3& v = position(i + l);
-            p[0][l] = v.x, p[1][l] = v.y, p[2][l] = v.z;
-            float* w = world + 3 * (i + l);
-            w[0] = v.x, w[1] = v.y, w[2] = v.z;
-        }
-        f32x16 c[4];
-        for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
-        screen16(c, vp, screen + i, lanes);
+        transform_group(m, position, i, lanes, vp, g);
+        std::memcpy(world + 3 * i, g.world, sizeof(float) * 3 * size_t(lanes));
+        std::memcpy(screen + i, g.screen, sizeof(ScreenVertex) * size_t(lanes));
     }
 }
 
@@ -198,11 +212,46 @@ void light_vertices(const StreamJob& job, const MeshPart& part, size_t first, si
     }
 }
 
+// Phong shading on shared vertices (the benchmarks' case), fused per group of 16: positions, the
+// normal as the attributes and the one group of plane values go out together, each written once.
+void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
+    VertexStream& s = *job.s;
+    const WorldMesh& mesh = *part.mesh;
+    float* world = &s.world[3 * part.vbase];
+    ScreenVertex* screen = &s.screen[part.vbase];
+    float* attr = &s.attr[3 * part.vbase];
+    float* values = &s.plane_values[size_t(kPlaneGroup) * part.vbase];
+    Group g;
+    float normal[3 * kVectorLanes];
+    float group_values[kPlaneGroup * kVectorLanes] = {};  // planes 5..7 stay 0 (plane_values' padding)
+    static_assert(kPlaneFirstAttribute + 3 <= kPlaneGroup);
+    for (size_t i = first; i < last; i += kVectorLanes) {
+        const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
+        transform_group(job.m, [&mesh](size_t k) -> const Vec3& { return mesh.positions[k]; }, i, lanes, *job.vp, g);
+        for (int l = 0; l < lanes; ++l) {
+            const Vec3& n = part.normals[i + l];
+            const ScreenVertex& v = g.screen[l];
+            normal[3 * l] = n.x, normal[3 * l + 1] = n.y, normal[3 * l + 2] = n.z;
+            float* out = group_values + kPlaneGroup * l;  // as plane_values (setup.cpp) fills them
+            out[kPlaneDepth] = v.z;
+            out[kPlaneInvW] = v.inv_w;
+            out[kPlaneFirstAttribute] = n.x * v.inv_w;
+            out[kPlaneFirstAttribute + 1] = n.y * v.inv_w;
+            out[kPlaneFirstAttribute + 2] = n.z * v.inv_w;
+        }
+        std::memcpy(world + 3 * i, g.world, sizeof(float) * 3 * size_t(lanes));
+        std::memcpy(screen + i, g.screen, sizeof(ScreenVertex) * size_t(lanes));
+        std::memcpy(attr + 3 * i, normal, sizeof(float) * 3 * size_t(lanes));
+        std::memcpy(values + kPlaneGroup * i, group_values, sizeof(float) * kPlaneGroup * size_t(lanes));
+    }
+}
+
 // Vertices [first, last) of a mesh: positions, attributes, plane values.
 void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
     const int stride = s.stride;
+    if (job.layout->lit_per_fragment && !part.per_face) return phong_block(job, part, first, last);
     float* world = &s.world[3 * part.vbase];
     ScreenVertex* screen = &s.screen[part.vbase];
     if (part.per_face)
@@ -213,15 +262,9 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
         transform_block(
             job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, screen);
     float* attr = &s.attr[size_t(stride) * part.vbase];
-    if (job.layout->lit_per_fragment && part.face_normals) {
+    if (job.layout->lit_per_fragment) {  // per face: flat_normals
         for (size_t i = first; i < last; ++i) {
             const Vec3 n = face_normal(mesh, i / 3);
-            float* a = attr + stride * i;
-            a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
-        }
-    } else if (job.layout->lit_per_fragment) {
-        for (size_t i = first; i < last; ++i) {
-            const Vec3& n = part.normals[i];
             float* a = attr + stride * i;
             a[kAttrPhongNormal] = n.x; a[kAttrPhongNormal + 1] = n.y; a[kAttrPhongNormal + 2] = n.z;
         }
@@ -230,19 +273,7 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     }
     const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(stride);
     float* values = &s.plane_values[values_per_vertex * part.vbase];
-    if (stride == 3) {
-        // Phong shading's one group, inline: plane_values (setup.cpp) is a call per vertex.
-        static_assert(kPlaneFirstAttribute + 3 <= kPlaneGroup);
-        for (size_t i = first; i < last; ++i) {
-            const ScreenVertex& v = screen[i];
-            const float* a = attr + 3 * i;
-            float* out = values + kPlaneGroup * i;
-            const float group[kPlaneGroup] = {v.z, v.inv_w, a[0] * v.inv_w, a[1] * v.inv_w, a[2] * v.inv_w};
-            std::memcpy(out, group, sizeof group);
-        }
-    } else {
-        for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
-    }
+    for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
 }
 
 // Triangles [first, last) of a mesh: their stream vertex indices and material.
