@@ -95,6 +95,14 @@ void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lane
                               : ScreenVertex{x[l], y[l], z[l], inv_w[l], 0};
 }
 
+// `lanes` items of Bytes each from a group to the stream; a whole group with a constant size, so
+// the copy is inline rather than a call to memcpy.
+template <size_t Bytes>
+[[gnu::always_inline]] inline void copy_lanes(void* to, const void* from, int lanes) {
+    if (lanes == kVectorLanes) std::memcpy(to, from, Bytes * kVectorLanes);
+    else std::memcpy(to, from, Bytes * size_t(lanes));
+}
+
 // Up to 16 vertices after the transform, before they go to the stream.
 struct Group {
     float world[3 * kVectorLanes];
@@ -125,8 +133,8 @@ void transform_block(const float* m, Position position, size_t first, size_t las
     for (size_t i = first; i < last; i += kVectorLanes) {
         const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
         transform_group(m, position, i, lanes, vp, g);
-        std::memcpy(world + 3 * i, g.world, sizeof(float) * 3 * size_t(lanes));
-        std::memcpy(screen + i, g.screen, sizeof(ScreenVertex) * size_t(lanes));
+        copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
+        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
     }
 }
 
@@ -239,10 +247,10 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
             out[kPlaneFirstAttribute + 1] = n.y * v.inv_w;
             out[kPlaneFirstAttribute + 2] = n.z * v.inv_w;
         }
-        std::memcpy(world + 3 * i, g.world, sizeof(float) * 3 * size_t(lanes));
-        std::memcpy(screen + i, g.screen, sizeof(ScreenVertex) * size_t(lanes));
-        std::memcpy(attr + 3 * i, normal, sizeof(float) * 3 * size_t(lanes));
-        std::memcpy(values + kPlaneGroup * i, group_values, sizeof(float) * kPlaneGroup * size_t(lanes));
+        copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
+        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
+        copy_lanes<3 * sizeof(float)>(attr + 3 * i, normal, lanes);
+        copy_lanes<kPlaneGroup * sizeof(float)>(values + kPlaneGroup * i, group_values, lanes);
     }
 }
 
