@@ -8,8 +8,8 @@
 #include <cstring>
 
 #include "base/parallel.h"
-#include "scene/camera.h"
 #include "render_api/mistakes.h"
+#include "scene/camera.h"
 
 namespace phongref {
 
@@ -50,8 +50,8 @@ using f32x8 = float __attribute__((vector_size(32)));
 // setup.cpp's bound on a snapped coordinate (2^28, where its edge functions stay exact).
 constexpr double kMaxSnapped = double(int64_t(1) << 28);
 
-// Vertices per block of the vertex stage and triangles per block of its index copy: ten vertex
-// blocks for the 20k scene's 10k vertices, so two threads stay balanced; both multiples of 16.
+// Vertices per block of the vertex stage (a multiple of 16) and triangles per block of its index
+// copy: ten vertex blocks for the 20k scene's 10k vertices, so two threads stay balanced.
 constexpr size_t kVertexBlock = 1024, kTriangleBlock = 4096;
 
 // setup.cpp's snap, eight lanes at a time: the nearest 1/256 of a sample, clamped to
@@ -76,9 +76,10 @@ void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lane
     int32_t x[16], y[16];
     float z[16], inv_w[16];
     for (int h = 0; h < 2; ++h) {  // lanes 8h .. 8h + 7
-        auto half = [h](f32x16 v) {
-            const f32x16 moved = h == 0 ? v : __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7);
-            return __builtin_convertvector(__builtin_shufflevector(moved, moved, 0, 1, 2, 3, 4, 5, 6, 7), f64x8);
+        auto half = [h](f32x16 v) {  // GCC makes this one conversion of a register half
+            f64x8 d;
+            for (int i = 0; i < 8; ++i) d[i] = double(v[8 * h + i]);
+            return d;
         };
         const f64x8 cx = half(c[0]), cy = half(c[1]), cz = half(c[2]), w = 1.0 / half(c[3]);
         const i32x8 sx = snap8((cx * w * 0.5 + 0.5) * double(vp.width));
