@@ -147,61 +147,83 @@ void store_planes(const PlaneVertex* v, int groups, int64_t area2, int32_t X0, i
     }
 }
 
-// The tiles a triangle's box touches, kept beside the chunk so binning never reads back the
-// records, which went out with streaming stores and are no longer in the cache.
+// Where a triangle's record goes in the bins, kept beside the chunk so binning never reads back
+// the records, which went out with streaming stores and are no longer in the cache. Most
+// triangles of a dense mesh lie in one tile: for them `tile` is that tile and binning is one
+// increment and one store. A triangle over several tiles has tile = kManyTiles and its tile
+// rectangle in the chunk's list of those.
 struct TileRect {
     int32_t x0, y0, x1, y1;
 };
+inline constexpr uint32_t kManyTiles = ~uint32_t(0);
+struct BinPlan {
+    std::vector<uint32_t> tile;   // per emitted triangle
+    std::vector<TileRect> rects;  // per triangle with tile == kManyTiles, in input order
+};
+
+// A sample-space coordinate (>= 0, inside the image) to its tile column or row. With one sample
+// per pixel, and any power-of-two --aa, the tile is 64 samples and this is a shift: the division
+// it replaces was a tenth of set-up.
+inline int32_t tile_of(int32_t v, const Viewport& vp) { return vp.tile == kTileSize ? v >> 6 : v / vp.tile; }
+static_assert(kTileSize == 1 << 6);
+
+// Whether a triangle whose sample box is at most 2 x 2 covers one of those samples. The edge
+// functions are evaluated once at the box's first sample and stepped exactly, as coverage
+// does, and the up to four results are combined without a branch: which of them a triangle of
+// a dense mesh passes is close to random, and mispredicted branches were a third of set-up.
+inline bool covers_a_sample_2x2(const PlaneVertex* v, const int32_t* bias, int32_t min_x, int32_t min_y, int32_t max_x,
+                                int32_t max_y) {
+    const int64_t half = kSubpixelOne / 2;
+    const int64_t X = int64_t(min_x) * kSubpixelOne + half, Y = int64_t(min_y) * kSubpixelOne + half;
+    int64_t e00[3], e10[3], e01[3], e11[3];
+    for (int k = 0; k < 3; ++k) {
+        const int j = (k + 1) % 3;
+        const int64_t ex = int64_t(v[j].x - v[k].x), ey = int64_t(v[j].y - v[k].y);
+        e00[k] = ex * (Y - v[k].y) - ey * (X - v[k].x) + bias[k];
+        e10[k] = e00[k] - ey * kSubpixelOne;
+        e01[k] = e00[k] + ex * kSubpixelOne;
+        e11[k] = e01[k] - ey * kSubpixelOne;
+    }
+    // A sample is covered where no edge function is negative: the sign bit of their OR is clear.
+    const int64_t out00 = e00[0] | e00[1] | e00[2], out10 = e10[0] | e10[1] | e10[2];
+    const int64_t out01 = e01[0] | e01[1] | e01[2], out11 = e11[0] | e11[1] | e11[2];
+    const int64_t wide = -int64_t(max_x > min_x), tall = -int64_t(max_y > min_y);  // all ones or 0
+    // A sample outside the box counts as outside: its OR is forced negative.
+    const int64_t all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
+    return all_out >= 0;
+}
 
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk, std::vector<TileRect>& rects) {
+                   SetupChunk& chunk, BinPlan& plan) {
     const int32_t x[3] = {in[0].x, in[1].x, in[2].x}, y[3] = {in[0].y, in[1].y, in[2].y};
     int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(y[1] - y[0]) * (x[2] - x[0]);
     if (area2 == 0) return;  // degenerate after snapping: covers no sample
     // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
-    int order[3] = {0, 1, 2};
-    if (area2 < 0) {
-        std::swap(order[1], order[2]);
-        area2 = -area2;
-    } else if (cull_back_faces) {
-        return;
-    }
+    if (area2 > 0 && cull_back_faces) return;
     // Samples whose centre (i + 1/2) lies within the snapped bounding box; most triangles of a
-    // dense mesh cover none and stop here, before their record is written.
+    // dense mesh cover none and stop here, before their record is written. ceil((b - 1/2) / 256)
+    // and floor((b - 1/2) / 256) as arithmetic shifts, which round towards -infinity.
     const int32_t bx0 = std::min({x[0], x[1], x[2]}), bx1 = std::max({x[0], x[1], x[2]});
     const int32_t by0 = std::min({y[0], y[1], y[2]}), by1 = std::max({y[0], y[1], y[2]});
     const int64_t half = kSubpixelOne / 2;
-    auto ceil_div = [](int64_t a, int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); };
-    auto floor_div = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
-    const int32_t min_x = int32_t(std::max<int64_t>(0, ceil_div(bx0 - half, kSubpixelOne)));
-    const int32_t min_y = int32_t(std::max<int64_t>(0, ceil_div(by0 - half, kSubpixelOne)));
-    const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, floor_div(bx1 - half, kSubpixelOne)));
-    const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, floor_div(by1 - half, kSubpixelOne)));
+    const int32_t min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    const int32_t min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, (bx1 - half) >> kSubpixelBits));
+    const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, (by1 - half) >> kSubpixelBits));
     if (min_x > max_x || min_y > max_y) return;
-    const PlaneVertex v[3] = {in[order[0]], in[order[1]], in[order[2]]};
+    // Stored with area2 > 0: a front face swaps its second and third vertices.
+    const bool front = area2 < 0;
+    const PlaneVertex v[3] = {in[0], front ? in[2] : in[1], front ? in[1] : in[2]};
+    area2 = front ? -area2 : area2;
     int32_t bias[3];
     for (int k = 0; k < 3; ++k) {
         const int j = (k + 1) % 3;
-        bias[k] = is_top_left(v[k].x, v[k].y, v[j].x, v[j].y) ? 0 : -1;
+        bias[k] = -int32_t(!is_top_left(v[k].x, v[k].y, v[j].x, v[j].y));
     }
     // Most triangles of a dense mesh span at most 2 x 2 sample centres: test those exactly
     // here, so one that covers none costs no planes, bins or coverage work.
-    if (max_x - min_x <= 1 && max_y - min_y <= 1) {
-        bool any = false;
-        for (int32_t sy = min_y; sy <= max_y && !any; ++sy)
-            for (int32_t sx = min_x; sx <= max_x && !any; ++sx) {
-                const int64_t X = int64_t(sx) * kSubpixelOne + half, Y = int64_t(sy) * kSubpixelOne + half;
-                bool inside = true;
-                for (int k = 0; k < 3; ++k) {
-                    const int j = (k + 1) % 3;
-                    const int64_t e = int64_t(v[j].x - v[k].x) * (Y - v[k].y) - int64_t(v[j].y - v[k].y) * (X - v[k].x);
-                    inside = inside && e + bias[k] >= 0;
-                }
-                any = inside;
-            }
-        if (!any) return;
-    }
-    SetupTriangle t;
+    if (max_x - min_x <= 1 && max_y - min_y <= 1 && !covers_a_sample_2x2(v, bias, min_x, min_y, max_x, max_y)) return;
+    alignas(64) SetupTriangle t;
     for (int k = 0; k < 3; ++k) {
         t.x[k] = v[k].x;
         t.y[k] = v[k].y;
@@ -212,7 +234,13 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     t.min_y = min_y;
     t.max_x = max_x;
     t.max_y = max_y;
-    rects.push_back({min_x / vp.tile, min_y / vp.tile, max_x / vp.tile, max_y / vp.tile});
+    const TileRect r{tile_of(min_x, vp), tile_of(min_y, vp), tile_of(max_x, vp), tile_of(max_y, vp)};
+    if (r.x0 == r.x1 && r.y0 == r.y1) {
+        plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
+    } else {
+        plan.tile.push_back(kManyTiles);
+        plan.rects.push_back(r);
+    }
     static_assert(sizeof(SetupTriangle) % 32 == 0);
     float* to = reinterpret_cast<float*>(&chunk.triangles.emplace_back());
     const float* from = reinterpret_cast<const float*>(&t);
@@ -222,18 +250,30 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     store_planes(v, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
 }
 
-void bin_triangles(const Viewport& vp, const std::vector<TileRect>& rects, SetupChunk& chunk) {
+// Counting sort of the chunk's triangles into tiles, input order kept within each tile.
+void bin_triangles(const Viewport& vp, const BinPlan& plan, SetupChunk& chunk) {
     const int tiles = vp.tiles_x * vp.tiles_y;
     chunk.bin_begin.assign(tiles + 1, 0);
-    for (const TileRect& r : rects)
+    uint32_t* count = chunk.bin_begin.data() + 1;
+    for (uint32_t t : plan.tile)
+        if (t != kManyTiles) ++count[t];
+    for (const TileRect& r : plan.rects)
         for (int ty = r.y0; ty <= r.y1; ++ty)
-            for (int tx = r.x0; tx <= r.x1; ++tx) ++chunk.bin_begin[ty * vp.tiles_x + tx + 1];
+            for (int tx = r.x0; tx <= r.x1; ++tx) ++count[ty * vp.tiles_x + tx];
     for (int i = 0; i < tiles; ++i) chunk.bin_begin[i + 1] += chunk.bin_begin[i];
     chunk.bin_items.resize(chunk.bin_begin[tiles]);
     std::vector<uint32_t> fill(chunk.bin_begin.begin(), chunk.bin_begin.end() - 1);
-    for (uint32_t i = 0; i < rects.size(); ++i)
-        for (int ty = rects[i].y0; ty <= rects[i].y1; ++ty)
-            for (int tx = rects[i].x0; tx <= rects[i].x1; ++tx) chunk.bin_items[fill[ty * vp.tiles_x + tx]++] = i;
+    uint32_t* items = chunk.bin_items.data();
+    const TileRect* rect = plan.rects.data();
+    for (uint32_t i = 0; i < plan.tile.size(); ++i) {
+        if (plan.tile[i] != kManyTiles) {
+            items[fill[plan.tile[i]]++] = i;
+            continue;
+        }
+        for (int ty = rect->y0; ty <= rect->y1; ++ty)
+            for (int tx = rect->x0; tx <= rect->x1; ++tx) items[fill[ty * vp.tiles_x + tx]++] = i;
+        ++rect;
+    }
 }
 
 // The perspective divide and viewport transform of a clip position inside the guard band.
@@ -275,8 +315,8 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     const int stride = s.stride;
     ClipPolygon poly;
     std::vector<float> clipped_values, attr_f;
-    std::vector<TileRect> rects;
-    rects.reserve(last - first);
+    BinPlan plan;
+    plan.tile.reserve(last - first);
     for (size_t t = first; t < last; ++t) {
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
@@ -287,7 +327,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
             PlaneVertex pv[3];
             for (int k = 0; k < 3; ++k) pv[k] = {sv[k]->x, sv[k]->y, &s.plane_values[nv * idx[k]]};
-            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, rects);
+            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, plan);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip in double, from the world
@@ -325,11 +365,11 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
             const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, rects);
+            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, plan);
         }
     }
     streaming_store_fence();  // the streaming stores above are visible before the tiles read them
-    bin_triangles(vp, rects, chunk);
+    bin_triangles(vp, plan, chunk);
 }
 
 }  // namespace phongref
