@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 #include "base/platform.h"  // the SIMD intrinsics on x86
@@ -121,16 +122,24 @@ using f32x8 = float __attribute__((vector_size(32)));
 // g . (P_k - P_0) = a_k - a_0 for k = 1, 2 by Cramer's rule, whose determinant is area2, and
 // the value is moved to the centre of sample (X0, Y0). Double keeps the cancellation in the
 // gradient of a thin triangle harmless.
-void store_planes(const PlaneVertex* v, int groups, int64_t area2, int32_t X0, int32_t Y0, float* out) {
-    const double dx1 = double(v[1].x) - v[0].x, dy1 = double(v[1].y) - v[0].y;
-    const double dx2 = double(v[2].x) - v[0].x, dy2 = double(v[2].y) - v[0].y;
+// Corners and plane values come as scalars (EdgeCorners), never as an array of vertex
+// structs: copying those with 16-byte moves and reading fields back stalled store-to-load
+// forwarding.
+struct EdgeCorners {
+    int32_t x0, y0, x1, y1, x2, y2;
+};
+
+void store_planes(const EdgeCorners& v, const float* const* values_of, int groups, int64_t area2, int32_t X0, int32_t Y0,
+                  float* out) {
+    const double dx1 = double(v.x1) - v.x0, dy1 = double(v.y1) - v.y0;
+    const double dx2 = double(v.x2) - v.x0, dy2 = double(v.y2) - v.y0;
     const double inv_area2 = 1.0 / double(area2);
-    const double ox = double(X0) * kSubpixelOne + kSubpixelOne / 2 - v[0].x;
-    const double oy = double(Y0) * kSubpixelOne + kSubpixelOne / 2 - v[0].y;
+    const double ox = double(X0) * kSubpixelOne + kSubpixelOne / 2 - v.x0;
+    const double oy = double(Y0) * kSubpixelOne + kSubpixelOne / 2 - v.y0;
     for (int g = 0; g < groups; ++g) {
         auto values = [&](int k) {
             f32x8 a;
-            __builtin_memcpy(&a, v[k].values + kPlaneGroup * g, sizeof a);
+            __builtin_memcpy(&a, values_of[k] + kPlaneGroup * g, sizeof a);
             return __builtin_convertvector(a, f64x8);
         };
         const f64x8 a0 = values(0), u = values(1) - a0, w = values(2) - a0;
@@ -171,15 +180,16 @@ static_assert(kTileSize == 1 << 6);
 // functions are evaluated once at the box's first sample and stepped exactly, as coverage
 // does, and the up to four results are combined without a branch: which of them a triangle of
 // a dense mesh passes is close to random, and mispredicted branches were a third of set-up.
-inline bool covers_a_sample_2x2(const PlaneVertex* v, const int32_t* bias, int32_t min_x, int32_t min_y, int32_t max_x,
+inline bool covers_a_sample_2x2(const EdgeCorners& c, const int32_t* bias, int32_t min_x, int32_t min_y, int32_t max_x,
                                 int32_t max_y) {
     const int64_t half = kSubpixelOne / 2;
     const int64_t X = int64_t(min_x) * kSubpixelOne + half, Y = int64_t(min_y) * kSubpixelOne + half;
+    const int32_t px[3] = {c.x0, c.x1, c.x2}, py[3] = {c.y0, c.y1, c.y2};
     int64_t e00[3], e10[3], e01[3], e11[3];
     for (int k = 0; k < 3; ++k) {
         const int j = (k + 1) % 3;
-        const int64_t ex = int64_t(v[j].x - v[k].x), ey = int64_t(v[j].y - v[k].y);
-        e00[k] = ex * (Y - v[k].y) - ey * (X - v[k].x) + bias[k];
+        const int64_t ex = int64_t(px[j] - px[k]), ey = int64_t(py[j] - py[k]);
+        e00[k] = ex * (Y - py[k]) - ey * (X - px[k]) + bias[k];
         e10[k] = e00[k] - ey * kSubpixelOne;
         e01[k] = e00[k] + ex * kSubpixelOne;
         e11[k] = e01[k] - ey * kSubpixelOne;
@@ -193,18 +203,34 @@ inline bool covers_a_sample_2x2(const PlaneVertex* v, const int32_t* bias, int32
     return all_out >= 0;
 }
 
+// The record's 64 bytes to a 64-byte-aligned address, built in registers (a record assembled
+// field by field on the stack and read back as vectors waited for store forwarding).
+inline void stream_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
+                          int32_t min_y, int32_t max_x, int32_t max_y) {
+    static_assert(sizeof(SetupTriangle) == 64 && offsetof(SetupTriangle, max_y) == 52);
+#ifdef __AVX__
+    const __m256i lo = _mm256_setr_epi32(c.x0, c.x1, c.x2, c.y0, c.y1, c.y2, bias[0], bias[1]);
+    const __m256i hi = _mm256_setr_epi32(bias[2], material, min_x, min_y, max_x, max_y, 0, 0);
+    _mm256_stream_si256(reinterpret_cast<__m256i*>(to), lo);
+    _mm256_stream_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+#else
+    *to = SetupTriangle{{c.x0, c.x1, c.x2}, {c.y0, c.y1, c.y2}, {bias[0], bias[1], bias[2]}, material,
+                        min_x, min_y, max_x, max_y};
+#endif
+}
+
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
                    SetupChunk& chunk, BinPlan& plan) {
-    const int32_t x[3] = {in[0].x, in[1].x, in[2].x}, y[3] = {in[0].y, in[1].y, in[2].y};
-    int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(y[1] - y[0]) * (x[2] - x[0]);
+    const int32_t ax = in[0].x, ay = in[0].y, bx = in[1].x, by = in[1].y, cx = in[2].x, cy = in[2].y;
+    int64_t area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
     if (area2 == 0) return;  // degenerate after snapping: covers no sample
     // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
     if (area2 > 0 && cull_back_faces) return;
     // Samples whose centre (i + 1/2) lies within the snapped bounding box; most triangles of a
     // dense mesh cover none and stop here, before their record is written. ceil((b - 1/2) / 256)
     // and floor((b - 1/2) / 256) as arithmetic shifts, which round towards -infinity.
-    const int32_t bx0 = std::min({x[0], x[1], x[2]}), bx1 = std::max({x[0], x[1], x[2]});
-    const int32_t by0 = std::min({y[0], y[1], y[2]}), by1 = std::max({y[0], y[1], y[2]});
+    const int32_t bx0 = std::min({ax, bx, cx}), bx1 = std::max({ax, bx, cx});
+    const int32_t by0 = std::min({ay, by, cy}), by1 = std::max({ay, by, cy});
     const int64_t half = kSubpixelOne / 2;
     const int32_t min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
     const int32_t min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
@@ -213,27 +239,13 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
     if (min_x > max_x || min_y > max_y) return;
     // Stored with area2 > 0: a front face swaps its second and third vertices.
     const bool front = area2 < 0;
-    const PlaneVertex v[3] = {in[0], front ? in[2] : in[1], front ? in[1] : in[2]};
+    const EdgeCorners c{ax, ay, front ? cx : bx, front ? cy : by, front ? bx : cx, front ? by : cy};
     area2 = front ? -area2 : area2;
-    int32_t bias[3];
-    for (int k = 0; k < 3; ++k) {
-        const int j = (k + 1) % 3;
-        bias[k] = -int32_t(!is_top_left(v[k].x, v[k].y, v[j].x, v[j].y));
-    }
+    const int32_t bias[3] = {-int32_t(!is_top_left(c.x0, c.y0, c.x1, c.y1)), -int32_t(!is_top_left(c.x1, c.y1, c.x2, c.y2)),
+                             -int32_t(!is_top_left(c.x2, c.y2, c.x0, c.y0))};
     // Most triangles of a dense mesh span at most 2 x 2 sample centres: test those exactly
     // here, so one that covers none costs no planes, bins or coverage work.
-    if (max_x - min_x <= 1 && max_y - min_y <= 1 && !covers_a_sample_2x2(v, bias, min_x, min_y, max_x, max_y)) return;
-    alignas(64) SetupTriangle t;
-    for (int k = 0; k < 3; ++k) {
-        t.x[k] = v[k].x;
-        t.y[k] = v[k].y;
-        t.bias[k] = bias[k];
-    }
-    t.material = material;
-    t.min_x = min_x;
-    t.min_y = min_y;
-    t.max_x = max_x;
-    t.max_y = max_y;
+    if (max_x - min_x <= 1 && max_y - min_y <= 1 && !covers_a_sample_2x2(c, bias, min_x, min_y, max_x, max_y)) return;
     const TileRect r{tile_of(min_x, vp), tile_of(min_y, vp), tile_of(max_x, vp), tile_of(max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
@@ -241,13 +253,11 @@ void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool c
         plan.tile.push_back(kManyTiles);
         plan.rects.push_back(r);
     }
-    static_assert(sizeof(SetupTriangle) % 32 == 0);
-    float* to = reinterpret_cast<float*>(&chunk.triangles.emplace_back());
-    const float* from = reinterpret_cast<const float*>(&t);
-    for (size_t k = 0; k < sizeof t / 32; ++k) stream_store(to + 8 * k, from + 8 * k);
+    stream_record(&chunk.triangles.emplace_back(), c, bias, material, min_x, min_y, max_x, max_y);
     const size_t at = chunk.planes.size();
     chunk.planes.resize(at + size_t(plane_floats(stride)));
-    store_planes(v, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
+    const float* values[3] = {in[0].values, front ? in[2].values : in[1].values, front ? in[1].values : in[2].values};
+    store_planes(c, values, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
 }
 
 // Counting sort of the chunk's triangles into tiles, input order kept within each tile.
