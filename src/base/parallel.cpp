@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <mutex>
 #include <vector>
 
@@ -18,8 +19,16 @@ struct Job {
     void* context = nullptr;
     void (*body)(void*, int, int) = nullptr;
     std::atomic<int> next{0};
-    std::atomic<int> running{0};  // helpers still inside this job
 };
+
+// Who is inside the current job: its generation in the high 32 bits, kClosed once the caller has
+// finished the items it could take, and the count of helpers inside in the low bits. A helper
+// enters only the generation it was woken for and only while the door is open, so the caller
+// waits for helpers that took part, never for one that had not started yet (one descheduled by
+// the VM, or still waking from sleep: on this 2-core VM under load that wait was a median 0.2 ms
+// per call, bench/README.md).
+constexpr uint64_t kClosed = uint64_t(1) << 31;
+constexpr uint64_t kInsideMask = kClosed - 1;
 
 void work_on(Job& job, int worker) {
     const FloatMode saved = float_mode();
@@ -57,14 +66,22 @@ public:
             job_.context = context;
             job_.body = body;
             job_.next.store(0);
-            job_.running.store(helpers);
-            if (helpers > 0) generation_.fetch_add(1, std::memory_order_release);
+            if (helpers > 0) {
+                const unsigned generation = generation_.load() + 1;
+                door_.store(uint64_t(generation) << 32);
+                generation_.store(generation, std::memory_order_release);
+            }
         }
-        if (helpers > 0) wake_.notify_all();
+        if (helpers == 0) return work_on(job_, 0);
+        wake_.notify_all();
         work_on(job_, 0);
-        // Helpers leave the job quickly once the counter runs out; wait for them so the job's
-        // context (on the caller's stack) outlives every use.
-        while (job_.running.load(std::memory_order_acquire) != 0) std::this_thread::yield();
+        // Close the door, then wait for the helpers inside, so that the job's context (on the
+        // caller's stack) outlives every use. Those leave quickly once the counter runs out.
+        door_.fetch_or(kClosed);
+        for (int spins = 0; (door_.load(std::memory_order_acquire) & kInsideMask) != 0; ++spins) {
+            if (spins < 2000) spin_pause();
+            else std::this_thread::yield();
+        }
     }
 
 private:
@@ -77,19 +94,29 @@ private:
             while (generation_.load(std::memory_order_acquire) == seen && std::chrono::steady_clock::now() < spin_until)
                 spin_pause();
             bool take_part;
+            unsigned generation;
             {
                 // The job's fields and its generation are read together, under the lock the
                 // caller publishes them with, so each generation is seen exactly once.
                 std::unique_lock<std::mutex> lock(mutex_);
                 wake_.wait(lock, [&] { return generation_.load() != seen; });
-                seen = generation_.load();
+                seen = generation = generation_.load();
                 if (shutdown_) return;
                 take_part = index < job_.threads;
             }
-            if (take_part) {
+            if (take_part && enter(generation)) {
                 work_on(job_, index);
-                job_.running.fetch_sub(1, std::memory_order_acq_rel);
+                door_.fetch_sub(1, std::memory_order_acq_rel);
             }
+        }
+    }
+
+    // Enters job `generation` if its door is still open.
+    bool enter(unsigned generation) {
+        uint64_t door = door_.load();
+        for (;;) {
+            if ((door >> 32) != generation || (door & kClosed)) return false;
+            if (door_.compare_exchange_weak(door, door + 1, std::memory_order_acq_rel)) return true;
         }
     }
 
@@ -108,6 +135,7 @@ private:
     std::mutex busy_, mutex_;
     std::condition_variable wake_;
     std::atomic<unsigned> generation_{0};
+    std::atomic<uint64_t> door_{0};
     bool shutdown_ = false;
     std::vector<std::thread> helpers_;
     Job job_;
