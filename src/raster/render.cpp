@@ -25,6 +25,9 @@ namespace {
 // balance two threads on the 20k-triangle benchmark. Chunks depend only on the triangle count,
 // never on the thread count.
 constexpr size_t kChunkTriangles = 2048;
+// Above kLargeFrameTriangles, chunks of kLargeChunkTriangles: each tile visits every chunk's bin,
+// and the 1M-triangle frame's 489 chunks made 250,000 bin look-ups.
+constexpr size_t kLargeFrameTriangles = 262144, kLargeChunkTriangles = 8192;
 
 // What the fragment stage interpolates per vertex. Phong shading: the normal, lit per fragment.
 // Gouraud and flat: the lit terms themselves (flat: constant over the face).
@@ -1126,12 +1129,13 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
     result.stats.vertex_seconds = lap();
 
     const size_t triangles = stream.triangle_material.size();
-    const size_t chunk_count = std::max<size_t>(1, (triangles + kChunkTriangles - 1) / kChunkTriangles);
+    const size_t chunk_triangles = triangles > kLargeFrameTriangles ? kLargeChunkTriangles : kChunkTriangles;
+    const size_t chunk_count = std::max<size_t>(1, (triangles + chunk_triangles - 1) / chunk_triangles);
     std::vector<SetupChunk>& chunks = buffers.chunks;
     chunks.resize(chunk_count);
     parallel_for(int(chunk_count), threads, [&](int c, int) {
-        setup_chunk(stream, vp, !scene.two_sided, size_t(c) * kChunkTriangles,
-                    std::min(triangles, size_t(c + 1) * kChunkTriangles), chunks[c]);
+        setup_chunk(stream, vp, !scene.two_sided, size_t(c) * chunk_triangles,
+                    std::min(triangles, size_t(c + 1) * chunk_triangles), chunks[c]);
     });
     result.stats.setup_seconds = lap();
 
