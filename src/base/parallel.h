@@ -1,8 +1,10 @@
 // A fork-join loop over a persistent pool of workers: items [0, count) handed out one at a time
-// from an atomic counter to `threads` workers (the calling thread among them). Each worker
-// flushes denormals to zero while it works, as the shading assumes (src/base/platform.h). What an item computes must
-// not depend on which worker runs it; that is what keeps images bit-identical for any thread
-// count. The pool outlives a call, so a frame's stages do not each pay for starting threads.
+// from an atomic counter to at most `threads` workers (the calling thread among them; a helper
+// that wakes after the caller has taken every item stays out, and the caller never waits for it).
+// Each worker flushes denormals to zero while it works, as the shading assumes
+// (src/base/platform.h). What an item computes must not depend on which worker runs it; that is
+// what keeps images bit-identical for any thread count. The pool outlives a call, so a frame's
+// stages do not each pay for starting threads.
 #pragma once
 #include <thread>
 
