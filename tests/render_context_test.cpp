@@ -70,6 +70,11 @@ TEST(RenderContext, HoldsTheFramesBuffersUntilItGoes) {
 // that nothing an earlier test rendered on this one is counted, after a warm-up render on
 // another thread (the thread pool and any first-use tables are made there, once per process).
 TEST(RenderContext, MemoryIsReleasedWhenTheContextGoes) {
+#if defined(__SANITIZE_ADDRESS__)
+    // ASan replaces glibc's allocator, and mallinfo2() then reports 0 for everything: the figure
+    // this test reads does not exist there (ASan's own leak checker covers the release instead).
+    GTEST_SKIP() << "mallinfo2() does not see ASan's allocator";
+#endif
     const Scene scene = sphere_scene(96, 64, 48);
     RenderOptions o;
     o.threads = 1;
