@@ -256,6 +256,15 @@ if(PHONGREF_BUILD_BENCH)
   target_compile_definitions(phongref_grade_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_grade_bench phongref)
+  # A shader class drawn by phongref-gl (docs/shader-assignments.md, "Speed").
+  add_executable(phongref_shader_grade_bench bench/shader_grade_bench.cpp)
+  target_link_libraries(phongref_shader_grade_bench PRIVATE phongref_shader_grade benchmark::benchmark)
+  target_compile_definitions(phongref_shader_grade_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    PHONGREF_CLI="$<TARGET_FILE:phongref>")
+  add_dependencies(phongref_shader_grade_bench phongref)
+  if(TARGET phongref-gl)
+    add_dependencies(phongref_shader_grade_bench phongref-gl)
+  endif()
 endif()
 
 # Fuzz targets for the scene loaders (tests/fuzz/README.md): their replay tests run in the normal

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -89,20 +90,45 @@ bool grading_spares_inputs(const GradeCommand& cmd, const Assignment& a) {
 // students' problem rows are in the grades it returns. `a` becomes what was graded: its scenes
 // and then its hidden ones.
 Expected<ClassGrade> grade_shaders(Assignment& a, const std::string& submissions, const GradeOptions& o, const std::string& tmpl,
-                                   std::vector<std::string>& summaries) {
+                                   const std::function<void(size_t)>& on_drawn, std::vector<std::string>& summaries,
+                                   std::vector<ShaderPasses>& passes) {
     auto gl = find_phongref_gl();
     if (!gl) return gl.error();
     ShaderGradeOptions so;
     so.grade = o;
     so.run.gl_host = *gl;
     so.work_dir = tmpl;
+    so.on_drawn = on_drawn;
     auto graded = grade_shader_class(a, submissions, so);
     std::error_code ec;
     fs::remove_all(tmpl, ec);
     if (!graded) return graded.error();
     a = std::move(graded->graded);
     summaries = std::move(graded->summaries);
+    passes = std::move(graded->passes);
     return std::move(graded->grades);
+}
+
+// A shader class's summary per student in grades.json (and so in students/SLUG.json):
+// "shaders": {"summary": "your shaders pass 2 of 2 lab scenes and 17 of 20 hidden scenes",
+// "lab_scenes", "lab_passed", "hidden_scenes", "hidden_passed"} (docs/shader-assignments.md).
+void add_shader_summaries(nlohmann::json& doc, const std::vector<std::string>& summaries, const std::vector<ShaderPasses>& passes) {
+    nlohmann::json& students = doc["students"];
+    for (size_t k = 0; k < students.size() && k < summaries.size() && k < passes.size(); ++k)
+        students[k]["shaders"] = {{"summary", summaries[k]},
+                                  {"lab_scenes", passes[k].lab},
+                                  {"lab_passed", passes[k].lab_passed},
+                                  {"hidden_scenes", passes[k].hidden},
+                                  {"hidden_passed", passes[k].hidden_passed}};
+}
+
+// The summary lines of a shader class's document, one per student (none for an image class).
+void print_shader_summaries(const nlohmann::json& doc) {
+    for (const auto& st : field(doc, "students", true)) {
+        const std::string line = text(field(st, "shaders"), "summary");
+        if (!line.empty())
+            std::printf("%s: %s\n", printable_text(st.value("id", std::string())).c_str(), printable_text(line).c_str());
+    }
 }
 
 int run_grade(const GradeCommand& cmd) {
@@ -143,10 +169,15 @@ int run_grade(const GradeCommand& cmd) {
     if (std::getenv("PHONGREF_GRADE_TIMES"))  // phase times on stderr, for profiling (docs/cli.md)
         o.on_phase_time = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
     // A shader assignment's hidden scenes are graded after its own (grade_shader_class).
-    const size_t scene_count = a->scenes.size() + size_t(a->submit == Submit::shaders ? a->hidden_scenes : 0);
+    const bool shaders = a->submit == Submit::shaders;
+    const size_t scene_count = a->scenes.size() + size_t(shaders ? a->hidden_scenes : 0);
+    // A unit is a (student, scene): half done when drawn (a shader class) or read, done when graded.
     o.on_listed = [&](size_t students) { progress.emplace(students * scene_count, !cmd.json && !cmd.quiet); };
+    const auto on_drawn = [&](size_t scenes) {
+        for (size_t k = 0; k < scenes; ++k) progress->rendered();
+    };
     o.on_graded = [&](const StudentGrade& student, size_t scene) {
-        progress->rendered();
+        if (!shaders) progress->rendered();
         if (scene + 1 < scene_count) return progress->counted();
         double score = 0, possible = 0;
         for (const SceneGrade& g : student.scenes) score += g.score, possible += g.possible;
@@ -155,13 +186,16 @@ int run_grade(const GradeCommand& cmd) {
         progress->finished(student.id, "", pts, "");
     };
     std::vector<std::string> summaries;  // shader assignments: one line per student
-    auto graded = a->submit == Submit::shaders ? grade_shaders(*a, cmd.submissions, o, (fs::path(work) / ".shader-work").string(), summaries) : grade_class(*a, cmd.submissions, o);
+    std::vector<ShaderPasses> passes;
+    auto graded = shaders ? grade_shaders(*a, cmd.submissions, o, (fs::path(work) / ".shader-work").string(), on_drawn, summaries, passes)
+                          : grade_class(*a, cmd.submissions, o);
     if (progress) progress->close();
     if (!graded) {
         report_error("grade: " + graded.error().message);
         return kBadInput;
     }
-    const nlohmann::json doc = class_doc(*a, *graded, o.shard_index, o.shard_count);
+    nlohmann::json doc = class_doc(*a, *graded, o.shard_index, o.shard_count);
+    if (shaders) add_shader_summaries(doc, summaries, passes);
     if (auto w = write_class_outputs(doc, work); !w) {
         report_error("grade: " + w.error().message);
         return kRuntime;
@@ -174,8 +208,7 @@ int run_grade(const GradeCommand& cmd) {
         std::printf("%s\n", doc.dump(2).c_str());
     } else {
         print_summary(doc);
-        for (size_t k = 0; k < summaries.size() && k < graded->students.size(); ++k)
-            std::printf("%s: %s\n", graded->students[k].id.c_str(), summaries[k].c_str());
+        print_shader_summaries(doc);
         std::printf("graded %zu students x %zu scenes in %.1f s; %s/index.html, gradebook.csv, students/\n", graded->students.size(),
                     a->scenes.size(), graded->seconds, printable_text(cmd.out_dir).c_str());
     }
@@ -227,8 +260,12 @@ int run_grade_merge(const GradeMergeCommand& cmd) {
         report_error("grade merge: " + w.error().message);
         return kRuntime;
     }
-    if (cmd.json) std::printf("%s\n", merged->dump(2).c_str());
-    else print_summary(*merged);
+    if (cmd.json) {
+        std::printf("%s\n", merged->dump(2).c_str());
+    } else {
+        print_summary(*merged);
+        print_shader_summaries(*merged);
+    }
     return kOk;
 }
 

@@ -111,9 +111,17 @@ Expected<int> run_process(const std::vector<std::string>& argv_in, const Process
     argv.push_back(nullptr);
     std::vector<std::string> env_s{"HOME=" + options.home};
     if (!options.tmpdir.empty()) env_s.push_back("TMPDIR=" + options.tmpdir);
+    env_s.insert(env_s.end(), options.environment.begin(), options.environment.end());
+    // An inherited entry is passed on unless one of the above sets its name.
+    const auto set_here = [&](const char* entry) {
+        const char* eq = std::strchr(entry, '=');
+        const size_t name = eq ? size_t(eq - entry) + 1 : std::strlen(entry);
+        for (const std::string& mine : env_s)
+            if (mine.compare(0, name, entry, name) == 0) return true;
+        return false;
+    };
     for (char** e = environ; *e; ++e)
-        if (std::strncmp(*e, "HOME=", 5) != 0 && (options.tmpdir.empty() || std::strncmp(*e, "TMPDIR=", 7) != 0))
-            env_s.emplace_back(*e);
+        if (!set_here(*e)) env_s.emplace_back(*e);
     std::vector<char*> envp;
     for (auto& e : env_s) envp.push_back(e.data());
     envp.push_back(nullptr);

@@ -36,6 +36,9 @@ struct ProcessOptions {
     std::string tmpdir;         // non-empty: the child's TMPDIR (replaces the inherited one), so
                                 // that what a killed child leaves there goes with its work folder
     std::string log_path;       // stdout and stderr go here (truncated first); stdin is /dev/null
+    // NAME=VALUE entries for the child's environment, each replacing an inherited one of that
+    // NAME (HOME and TMPDIR are the fields above).
+    std::vector<std::string> environment;
     double timeout_seconds = 0; // the child's process group is killed (SIGKILL) after this
     int poll_milliseconds = 5;  // how often the parent checks for exit and timeout
     // A child killed by a signal (other than the time limit's) returns 128 + the signal, as a

@@ -294,7 +294,7 @@ void set_fixed_state(const GlFolder& f) {
 }  // namespace
 
 GlJobObjects::~GlJobObjects() {
-    if (program) glDeleteProgram(program);
+    if (program && owns_program) glDeleteProgram(program);
     if (vao) glDeleteVertexArrays(1, &vao);
     if (vbo) glDeleteBuffers(1, &vbo);
     if (fbo) glDeleteFramebuffers(1, &fbo);
@@ -303,11 +303,63 @@ GlJobObjects::~GlJobObjects() {
     glGetError();  // what a failed job left queued is not the next job's
 }
 
-Expected<bool> prepare_job(const GlFolder& folder, GlJobObjects& objects) {
-    gl_ok("");  // errors left from before are not this job's
+void forget_program(ProgramCache& cache) {
+    if (cache.program) glDeleteProgram(cache.program);
+    cache = ProgramCache{};
+}
+
+namespace {
+
+// What a program is linked from: both sources and the attribute names in binding order, each
+// preceded by its length so that no two different inputs give one key.
+std::string program_key(const GlFolder& f) {
+    std::string key;
+    auto add = [&](const std::string& s) { key += std::to_string(s.size()) + ":" + s; };
+    add(f.vertex_source);
+    add(f.fragment_source);
+    for (const Attribute& a : f.attributes) add(a.name);
+    return key;
+}
+
+// The job's program: the cache's when its key matches (its uniforms put back as linked), else
+// a new link, which the cache then keeps in place of its last one.
+Expected<bool> job_program(const GlFolder& folder, GlJobObjects& objects, ProgramCache* cache) {
+    std::string key;
+    if (cache) {
+        key = program_key(folder);
+        if (cache->key == key) {
+            if (cache->failure) return *cache->failure;
+            objects.program = cache->program;
+            objects.owns_program = false;
+            glUseProgram(objects.program);
+            for (const auto& [location, value] : cache->linked) set_uniform(value);
+            return gl_ok("restoring the kept program's uniforms");
+        }
+        forget_program(*cache);
+    }
     objects.program = glCreateProgram();
-    if (auto ok = link(folder, objects.program); !ok) return ok;
+    auto linked = link(folder, objects.program);
+    if (cache) {
+        cache->key = std::move(key);
+        if (linked) {
+            cache->program = objects.program;
+            objects.owns_program = false;
+        } else {
+            cache->failure = linked.error();
+        }
+    }
+    return linked;
+}
+
+}  // namespace
+
+Expected<bool> prepare_job(const GlFolder& folder, GlJobObjects& objects, ProgramCache* cache) {
+    gl_ok("");  // errors left from before are not this job's
+    if (auto ok = job_program(folder, objects, cache); !ok) return ok;
     if (auto ok = bind_all(folder, objects); !ok) return ok;
+    // The values as linked of what this job binds, for the next job that takes the program.
+    if (cache && cache->program == objects.program)
+        for (const BoundUniform& u : objects.initial) cache->linked.emplace(u.location, u);
     if (auto ok = upload(folder, objects); !ok) return ok;
     return make_framebuffer(folder, objects);
 }

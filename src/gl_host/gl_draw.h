@@ -4,6 +4,9 @@
 // framebuffer. Not for: reading or checking the folder, or writing files (job.h).
 #pragma once
 #include <cstddef>
+#include <map>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "base/error.h"
@@ -19,9 +22,11 @@ struct BoundUniform {
 };
 
 // The OpenGL objects of one job, deleted with it, so that one job's program, buffers and
-// framebuffer never reach the next job of the process.
+// framebuffer never reach the next job of the process; only a program from the ProgramCache
+// outlives its job (owns_program false), with every uniform back as linked.
 struct GlJobObjects {
     unsigned program = 0, vao = 0, vbo = 0, fbo = 0, colour = 0, depth = 0;
+    bool owns_program = true;
     std::vector<BoundUniform> initial;  // every uniform any list names, as the program was linked
     std::vector<BoundUniform> global;   // scene.gl.json's "uniforms"
     std::vector<std::vector<BoundUniform>> passes, draws;
@@ -32,10 +37,25 @@ struct GlJobObjects {
     GlJobObjects& operator=(const GlJobObjects&) = delete;
 };
 
-// Compiles and links the program, matches every uniform list, uploads the geometry and makes the
-// framebuffer. Errors: "scene.frag does not compile: <driver log>", "passes[1].uniforms[0]:
-// 'u_kd' is a vec3 in the program, a float in scene.gl.json", "framebuffer incomplete: ...".
-Expected<bool> prepare_job(const GlFolder& folder, GlJobObjects& objects);
+// The last job's program, kept for the next job whose shader sources and attribute names are the
+// same, byte for byte: a student's pair drawn on the 30 scenes of an assignment is compiled once
+// (about 0.1 s of CPU each on llvmpipe; docs/shader-assignments.md, "Speed"). A compile or link
+// failure is kept too, and is the next such job's failure without compiling again. Before a
+// kept program is used again, every uniform an earlier job set is put back to its value as
+// linked, so that a job sees the program as a fresh link would give it.
+struct ProgramCache {
+    std::string key;                        // empty: nothing kept
+    unsigned program = 0;
+    std::optional<Error> failure;           // the key's compile or link error
+    std::map<int, BoundUniform> linked;     // by location: each uniform any job bound, as linked
+};
+void forget_program(ProgramCache& cache);   // deletes the kept program (with the context current)
+
+// Compiles and links the program (or takes the cache's, when given and its key matches), matches
+// every uniform list, uploads the geometry and makes the framebuffer. Errors: "scene.frag does not
+// compile: <driver log>", "passes[1].uniforms[0]: 'u_kd' is a vec3 in the program, a float in
+// scene.gl.json", "framebuffer incomplete: ...".
+Expected<bool> prepare_job(const GlFolder& folder, GlJobObjects& objects, ProgramCache* cache = nullptr);
 
 // Pass `pass` of the folder: the framebuffer cleared, the program's uniforms as linked, then the
 // global ones, then the pass's, each draw with its own uniforms for that draw only; the image

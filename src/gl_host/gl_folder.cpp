@@ -287,15 +287,16 @@ Expected<GlFolder> parse_gl_json(const std::string& text) {
     return f;
 }
 
-Expected<GlFolder> read_gl_folder(const std::string& dir) {
+Expected<GlFolder> read_gl_folder(const std::string& dir, const std::string& shaders_dir) {
     auto text = read_member(dir, "scene.gl.json", kMaxJsonBytes);
     if (!text) return text.error();
     auto folder = parse_gl_json(*text);
     if (!folder) return folder.error();
     GlFolder& f = *folder;
-    auto vert = read_shader(dir, "scene.vert");
+    const std::string& shaders = shaders_dir.empty() ? dir : shaders_dir;
+    auto vert = read_shader(shaders, "scene.vert");
     if (!vert) return vert.error();
-    auto frag = read_shader(dir, "scene.frag");
+    auto frag = read_shader(shaders, "scene.frag");
     if (!frag) return frag.error();
     f.vertex_source = std::move(*vert);
     f.fragment_source = std::move(*frag);

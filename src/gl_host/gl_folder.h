@@ -65,9 +65,10 @@ struct GlFolder {
     std::vector<Pass> passes;
 };
 
-// Reads DIR/scene.gl.json, DIR/scene.vert, DIR/scene.frag and DIR/geometry.bin. Errors name the
-// file and the place: "scene.gl.json: passes[2].name: ...", "geometry.bin: 1000 bytes, but ...".
-Expected<GlFolder> read_gl_folder(const std::string& dir);
+// Reads DIR/scene.gl.json, DIR/scene.vert, DIR/scene.frag and DIR/geometry.bin; the two shaders
+// from shaders_dir instead when it is not empty (phongref-gl --shaders). Errors name the file and
+// the place: "scene.gl.json: passes[2].name: ...", "geometry.bin: 1000 bytes, but ...".
+Expected<GlFolder> read_gl_folder(const std::string& dir, const std::string& shaders_dir = "");
 
 // The JSON part alone (for read_gl_folder, and for a test without files).
 Expected<GlFolder> parse_gl_json(const std::string& text);

@@ -18,7 +18,7 @@ namespace phongref::gl_host {
 namespace fs = std::filesystem;
 
 const char* const kUsage =
-    "usage: phongref-gl [--device auto|surfaceless|N] [--passes a,b,...] [--verbose] IN OUT [IN OUT ...]";
+    "usage: phongref-gl [--device auto|surfaceless|N] [--passes a,b,...] [--shaders DIR] [--verbose] IN OUT [IN OUT ...]";
 
 namespace {
 
@@ -72,9 +72,9 @@ Expected<bool> ensure_context(Host& host) {
 }
 
 // Draws and writes the passes under one OutputBatch: renamed together at the end, or removed.
-Expected<int> draw_and_write(const GlFolder& f, const std::vector<size_t>& passes, const std::string& out) {
+Expected<int> draw_and_write(Host& host, const GlFolder& f, const std::vector<size_t>& passes, const std::string& out) {
     GlJobObjects objects;
-    if (auto ok = prepare_job(f, objects); !ok) return ok.error();
+    if (auto ok = prepare_job(f, objects, &host.programs); !ok) return ok.error();
     OutputBatch batch;
     for (size_t k : passes) {
         auto image = draw_pass(f, objects, k);
@@ -85,10 +85,10 @@ Expected<int> draw_and_write(const GlFolder& f, const std::vector<size_t>& passe
     return int(passes.size());
 }
 
-Expected<int> run_job_or_throw(Host& host, const Job& job, const std::vector<std::string>& wanted) {
-    auto folder = read_gl_folder(job.in);
+Expected<int> run_job_or_throw(Host& host, const Job& job, const HostOptions& options) {
+    auto folder = read_gl_folder(job.in, options.shaders);
     if (!folder) return folder.error();
-    auto passes = selected_passes(*folder, wanted);
+    auto passes = selected_passes(*folder, options.passes);
     if (!passes) return passes.error();
     if (auto ok = ensure_context(host); !ok) return ok.error();
     std::error_code ec;
@@ -96,7 +96,7 @@ Expected<int> run_job_or_throw(Host& host, const Job& job, const std::vector<std
     if (!existed) fs::create_directories(job.out, ec);
     if (ec || !fs::is_directory(job.out, ec))
         return Error{job.out + ": cannot make the output folder" + (ec ? ": " + ec.message() : ": not a folder")};
-    auto written = draw_and_write(*folder, *passes, job.out);
+    auto written = draw_and_write(host, *folder, *passes, job.out);
     if (!written && !existed) fs::remove(job.out, ec);  // the folder made for this job, now empty
     return written;
 }
@@ -108,7 +108,7 @@ Expected<HostOptions> parse_command_line(const std::vector<std::string>& args) {
     std::vector<std::string> positional;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
-        const bool takes_value = a == "--device" || a == "--passes";
+        const bool takes_value = a == "--device" || a == "--passes" || a == "--shaders";
         if (takes_value && i + 1 >= args.size()) return Error{a + " needs a value"};
         if (a == "--device") {
             auto d = parse_device(args[++i]);
@@ -118,6 +118,9 @@ Expected<HostOptions> parse_command_line(const std::vector<std::string>& args) {
             auto p = parse_passes(args[++i]);
             if (!p) return p.error();
             o.passes = std::move(*p);
+        } else if (a == "--shaders") {
+            o.shaders = args[++i];
+            if (o.shaders.empty()) return Error{"--shaders needs a folder"};
         } else if (a == "--verbose") {
             o.verbose = true;
         } else if (a == "--help" || a == "-h") {
@@ -138,9 +141,9 @@ Expected<HostOptions> parse_command_line(const std::vector<std::string>& args) {
     return o;
 }
 
-Expected<int> run_job(Host& host, const Job& job, const std::vector<std::string>& passes) {
+Expected<int> run_job(Host& host, const Job& job, const HostOptions& options) {
     try {
-        return run_job_or_throw(host, job, passes);
+        return run_job_or_throw(host, job, options);
     } catch (const std::bad_alloc&) {
         // A folder within the limits can still ask for more than the caller's memory limit allows.
         return Error{"out of memory"};

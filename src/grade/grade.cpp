@@ -329,6 +329,18 @@ Expected<SubmissionEntries> list_submissions(const std::string& submissions) {
     return out;
 }
 
+std::vector<std::string> shard_folders(const SubmissionEntries& entries, int shard_index, int shard_count) {
+    std::vector<std::pair<std::string, std::string>> found;  // printable id, the name's bytes
+    for (const std::string& raw : entries.folders) found.push_back({printable_text(raw), raw});
+    // In the order reports show the names (byte order of the printable id, as grade merge sorts),
+    // two names that print alike in the order of their bytes.
+    std::sort(found.begin(), found.end());
+    std::vector<std::string> out;
+    for (size_t i = 0; i < found.size(); ++i)
+        if (shard_count > 0 && int(i % size_t(shard_count)) == shard_index) out.push_back(found[i].second);
+    return out;
+}
+
 namespace {
 
 // The students of this shard, each with a printable id and a slug, and the folder each is read
@@ -337,29 +349,17 @@ std::optional<Error> list_class(const Assignment& a, const std::string& submissi
                                 std::vector<std::string>& folders) {
     auto entries = list_submissions(submissions);
     if (!entries) return entries.error();
-    struct Found {
-        std::string id, raw, folder;  // printable id, the name's bytes, the folder's path
-    };
-    std::vector<Found> found;
-    for (const std::string& raw : entries->folders)
-        found.push_back({printable_text(raw), raw, (fs::path(submissions) / raw).string()});
     for (const std::string& raw : entries->others) cls.ignored.push_back(printable_text(raw));
-    // In the order reports show the names (byte order of the printable id, as grade merge sorts),
-    // two names that print alike in the order of their bytes.
-    std::sort(found.begin(), found.end(), [](const Found& x, const Found& y) {
-        return x.id != y.id ? x.id < y.id : x.raw < y.raw;
-    });
     std::sort(cls.ignored.begin(), cls.ignored.end());
     std::set<std::string> slugs;
-    for (size_t i = 0; i < found.size(); ++i) {
-        if (int(i % size_t(options.shard_count)) != options.shard_index) continue;
+    for (const std::string& raw : shard_folders(*entries, options.shard_index, options.shard_count)) {
         StudentGrade s;
-        s.id = found[i].id;
+        s.id = printable_text(raw);
         // Distinct names give distinct slugs but for a collision of two 64-bit hashes.
-        for (unsigned salt = 0; s.slug.empty() || !slugs.insert(s.slug).second; ++salt) s.slug = slug_of(found[i].raw, salt);
+        for (unsigned salt = 0; s.slug.empty() || !slugs.insert(s.slug).second; ++salt) s.slug = slug_of(raw, salt);
         s.scenes.resize(a.scenes.size());
         cls.students.push_back(std::move(s));
-        folders.push_back(found[i].folder);
+        folders.push_back((fs::path(submissions) / raw).string());
     }
     if (int64_t(cls.students.size()) * a.width * a.height > kMaxHeldPixels)
         return Error{submissions + ": " + std::to_string(cls.students.size()) + " students at " + std::to_string(a.width) + "x" +

@@ -82,6 +82,11 @@ struct SubmissionEntries {
 // stops at the first past it).
 Expected<SubmissionEntries> list_submissions(const std::string& submissions);
 
+// The student folders (raw names) of shard `shard_index` of `shard_count`, in the order grade_class
+// reports students (by the printable id, then by the name's bytes): what `--shard I/N` grades,
+// for a caller that prepares a shard's students before grading them (src/shader_grade).
+std::vector<std::string> shard_folders(const SubmissionEntries& entries, int shard_index, int shard_count);
+
 // Errors: the submissions folder cannot be listed, holds more than kMaxSubmissionEntries
 // entries, the run's students would hold more than kMaxHeldPixels, a shard is out of range, or
 // an image cannot be written.

@@ -19,9 +19,16 @@ namespace fs = std::filesystem;
 namespace {
 
 // One student's drawing of one scene as the image the assignment asks for: the total pass's
-// linear EXR, written by write_image by the image's extension (sRGB 8-bit for .png, linear for
-// .exr), which is the encoding the assignment's loader matched to the image name.
+// linear EXR, written by write_image by the image's extension (sRGB 8-bit for .png), which is the
+// encoding the assignment's loader matched to the image name. An .exr image is phongref-gl's
+// file itself (written by the same write_image), moved into place rather than decoded and
+// encoded again.
 std::string stage_image(const std::string& exr, const std::string& out) {
+    if (fs::path(out).extension() == ".exr") {
+        std::error_code ec;
+        fs::rename(exr, out, ec);
+        if (!ec) return "";
+    }
     auto img = read_image(exr);
     if (!img) return img.error().message;
     if (auto w = write_image(out, *img); !w) return w.error().message;
@@ -31,13 +38,51 @@ std::string stage_image(const std::string& exr, const std::string& out) {
 // A scene passes when its criteria give every point they can.
 bool passes(const SceneGrade& g) { return g.graded && g.possible > 0 && g.score >= g.possible; }
 
-std::string summary_line(const StudentGrade& st, size_t visible) {
-    size_t lab = 0, hidden = 0;
-    for (size_t si = 0; si < st.scenes.size(); ++si) (si < visible ? lab : hidden) += passes(st.scenes[si]) ? 1 : 0;
-    const size_t hidden_count = st.scenes.size() - visible;
-    std::string line = "your shaders pass " + std::to_string(lab) + " of " + std::to_string(visible) + " lab scenes";
-    if (hidden_count > 0) line += " and " + std::to_string(hidden) + " of " + std::to_string(hidden_count) + " hidden scenes";
+ShaderPasses count_passes(const StudentGrade& st, size_t visible) {
+    ShaderPasses p;
+    for (size_t si = 0; si < st.scenes.size(); ++si) {
+        const bool lab = si < visible, ok = passes(st.scenes[si]);
+        (lab ? p.lab : p.hidden) += 1;
+        (lab ? p.lab_passed : p.hidden_passed) += ok ? 1 : 0;
+    }
+    return p;
+}
+
+std::string summary_line(const ShaderPasses& p) {
+    std::string line = "your shaders pass " + std::to_string(p.lab_passed) + " of " + std::to_string(p.lab) + " lab scenes";
+    if (p.hidden > 0) line += " and " + std::to_string(p.hidden_passed) + " of " + std::to_string(p.hidden) + " hidden scenes";
     return line;
+}
+
+// Each student of `folders` (a shard's) drawn on every exported scene, students side by side on
+// `threads` workers (each only waits on its student's children), the drawings staged as
+// staged/STUDENT/IMAGE. runs[k][si]: what became of student k's pair on scene si.
+std::vector<std::vector<ShaderRun>> draw_class(const Assignment& a, const std::string& submissions,
+                                               const std::vector<std::string>& folders, const fs::path& work,
+                                               const ShaderRunOptions& ro, const ShaderGradeOptions& options) {
+    const fs::path exports = work / "export", staged = work / "class", drawn = work / "drawn";
+    std::vector<std::vector<ShaderRun>> runs(folders.size());
+    parallel_for(int(folders.size()), resolve_thread_count(options.grade.threads), [&](int item, int) {
+        const size_t k = size_t(item);
+        const fs::path src = fs::path(submissions) / folders[k];
+        std::vector<ShaderScene> scenes;
+        for (size_t si = 0; si < a.scenes.size(); ++si)
+            scenes.push_back({(exports / std::to_string(si)).string(), (drawn / std::to_string(k) / std::to_string(si)).string()});
+        runs[k] = run_student_shaders_on_scenes(scenes, (src / a.shaders.vertex).string(), (src / a.shaders.fragment).string(), ro);
+        for (size_t si = 0; si < a.scenes.size(); ++si) {
+            ShaderRun& r = runs[k][si];
+            if (r.outcome != ShaderOutcome::rendered) continue;
+            const std::string image = (staged / folders[k] / a.scenes[si].image).string();
+            if (std::string e = stage_image(fs::path(scenes[si].out_dir) / "total.exr", image); !e.empty()) {
+                r.outcome = ShaderOutcome::host_error;
+                r.message = "the drawing could not be staged: " + e;
+            }
+        }
+        std::error_code ec;
+        fs::remove_all(drawn / std::to_string(k), ec);
+        if (options.on_drawn) options.on_drawn(a.scenes.size());
+    });
+    return runs;
 }
 
 Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string& submissions, const ShaderGradeOptions& options);
@@ -79,11 +124,15 @@ Expected<ShaderClassGrade> grade_shader_class(const Assignment& a, const std::st
 namespace {
 Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string& submissions, const ShaderGradeOptions& options) {
     const Assignment& a = out.graded;
+    const GradeOptions& go = options.grade;
+    if (go.shard_count < 1 || go.shard_index < 0 || go.shard_index >= go.shard_count)
+        return Error{"--shard: expected I/N with 0 <= I < N"};
     auto listed = list_submissions(submissions);
     if (!listed) return listed.error();
-    // The shaders are read with O_NOFOLLOW by read_student_shader, so a folder that is a link
-    // to one (listed as grade_class lists it) cannot redirect them to a file elsewhere.
-    std::sort(listed->folders.begin(), listed->folders.end());
+    // Only this shard's students are drawn. The shaders are read with O_NOFOLLOW by
+    // read_student_shader, so a folder that is a link to one (listed as grade_class lists it)
+    // cannot redirect them to a file elsewhere.
+    const std::vector<std::string> folders = shard_folders(*listed, go.shard_index, go.shard_count);
     const fs::path work(options.work_dir), exports = work / "export", staged = work / "class", drawn = work / "drawn";
     std::error_code ec;
     for (const fs::path& p : {exports, staged, drawn})
@@ -96,28 +145,16 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
             return Error{a.scenes[si].file + ": " + w.error().message};
     ShaderRunOptions ro = options.run;
     ro.passes = {"total"};
-    const int n = int(listed->folders.size()), scenes = int(a.scenes.size());
-    for (const std::string& raw : listed->folders)
+    for (const std::string& raw : folders)
         if (fs::create_directory(staged / raw, ec); ec) return Error{(staged / raw).string() + ": cannot create: " + ec.message()};
-    std::vector<std::vector<ShaderRun>> runs(static_cast<size_t>(n), std::vector<ShaderRun>(static_cast<size_t>(scenes)));
-    // Each (student, scene) a child process of its own; the workers only wait on them.
-    parallel_for(n * scenes, resolve_thread_count(options.grade.threads), [&](int item, int) {
-        const size_t k = size_t(item / scenes), si = size_t(item % scenes);
-        const fs::path src = fs::path(submissions) / listed->folders[k];
-        const fs::path out = drawn / std::to_string(k) / std::to_string(si);
-        ShaderRun r = run_student_shaders((exports / std::to_string(si)).string(), (src / a.shaders.vertex).string(),
-                                          (src / a.shaders.fragment).string(), out.string(), ro);
-        if (r.outcome == ShaderOutcome::rendered) {
-            if (std::string e = stage_image((out / "total.exr").string(), (staged / listed->folders[k] / a.scenes[si].image).string());
-                !e.empty()) {
-                r.outcome = ShaderOutcome::host_error;
-                r.message = "the drawing could not be staged: " + e;
-            }
-        }
-        fs::remove_all(out, ec);
-        runs[k][si] = std::move(r);
-    });
-    auto graded = grade_class(a, staged.string(), options.grade);
+    if (go.on_listed) go.on_listed(folders.size());
+    const std::vector<std::vector<ShaderRun>> runs = draw_class(a, submissions, folders, work, ro, options);
+    // The staged folder holds this shard's students only: graded whole, as one shard of one.
+    GradeOptions whole = go;
+    whole.shard_index = 0;
+    whole.shard_count = 1;
+    whole.on_listed = nullptr;
+    auto graded = grade_class(a, staged.string(), whole);
     if (!graded) return graded.error();
     out.grades = std::move(*graded);
     for (const std::string& i : listed->others) out.grades.ignored.push_back(printable_text(i));
@@ -125,13 +162,14 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
     // The staged folders carry the students' raw names, so grade_class gave them the slugs it
     // gives an image class; matched back by slug (a salted slug, a 64-bit hash collision, by id).
     std::map<std::string, size_t> by_slug, by_id;
-    for (size_t k = 0; k < listed->folders.size(); ++k) {
-        by_slug[slug_of(listed->folders[k])] = k;
-        by_id[printable_text(listed->folders[k])] = k;
+    for (size_t k = 0; k < folders.size(); ++k) {
+        by_slug[slug_of(folders[k])] = k;
+        by_id[printable_text(folders[k])] = k;
     }
     for (StudentGrade& st : out.grades.students) {
         auto found = by_slug.find(st.slug);
-        out.summaries.push_back(summary_line(st, out.visible));
+        out.passes.push_back(count_passes(st, out.visible));
+        out.summaries.push_back(summary_line(out.passes.back()));
         if (found == by_slug.end() && (found = by_id.find(st.id)) == by_id.end()) continue;
         for (size_t si = 0; si < st.scenes.size(); ++si) {
             const ShaderRun& r = runs[found->second][si];

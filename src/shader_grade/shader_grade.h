@@ -3,6 +3,7 @@
 // grade_class, so every criterion and the diagnosis apply unchanged (docs/shader-assignments.md).
 // Not for: running one pair (shader_run.h) or grading images (grade/grade.h).
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -12,9 +13,19 @@
 namespace phongref {
 
 struct ShaderGradeOptions {
-    GradeOptions grade;    // for grade_class on the staged class
+    // For grade_class on the staged class. Its shard selects the students drawn (only those), its
+    // threads are also the students drawn at a time, and on_listed is called before the drawing.
+    GradeOptions grade;
     ShaderRunOptions run;  // phongref-gl, glslangValidator and the limits; passes are set here
     std::string work_dir;  // an empty or absent folder for the exports and the staged class (required)
+    // Called from the drawing threads (so it must be thread-safe) when a student's scenes are
+    // drawn or have failed: how many scenes, for progress.
+    std::function<void(size_t scenes)> on_drawn;
+};
+
+// How many of a student's scenes passed (scored every point they can), lab and hidden apart.
+struct ShaderPasses {
+    size_t lab = 0, lab_passed = 0, hidden = 0, hidden_passed = 0;
 };
 
 // What became of one student's shaders on one scene, for the students whose pair did not draw.
@@ -35,6 +46,7 @@ struct ShaderClassGrade {
     // Per student of grades.students: "your shaders pass 2 of 2 lab scenes and 17 of 20 hidden
     // scenes" (a scene passes when it scores all its possible points).
     std::vector<std::string> summaries;
+    std::vector<ShaderPasses> passes;  // the same in numbers, per student of grades.students
 };
 
 // The assignment's hidden scenes (hidden-scenes, hidden-seed): the generator's scenes 0, 1, ...

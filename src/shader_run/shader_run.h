@@ -16,12 +16,16 @@ namespace phongref {
 enum class ShaderOutcome { rendered, refused, nonportable, compile_error, timeout, memory, crashed, host_error };
 const char* shader_outcome_name(ShaderOutcome);  // "rendered", "compile-error", "host-error", ...
 
-// The limits' values and the reasons for them are in docs/shader-assignments.md.
+// The limits' values and the reasons for them are in docs/shader-assignments.md. One phongref-gl
+// child draws all of a student's scenes, so its limits are per student, not per scene.
 struct ShaderRunLimits {
     int64_t max_source_bytes = int64_t(1) << 20;          // per shader file, as phongref-gl's own limit
     int64_t cpu_seconds = 20;                             // RLIMIT_CPU of the phongref-gl child
     int64_t address_space_bytes = int64_t(2) << 30;       // RLIMIT_AS of the phongref-gl child
     double wall_seconds = 60;                             // the child's group is killed after this
+    // A child that crashes or runs out of memory on a scene is started again on the scenes after
+    // it, up to this many children per student in all; a timeout is not (the budget is spent).
+    int max_children = 3;
     int64_t validator_cpu_seconds = 10;                   // the same for glslangValidator
     int64_t validator_address_space_bytes = int64_t(1) << 30;
     double validator_wall_seconds = 30;
@@ -45,6 +49,20 @@ struct ShaderRun {
 // FIFO cannot redirect or block the read), a regular file by fstat, at most max_bytes read. Then
 // the source rules: no NUL byte, no #include or #extension directive. Errors name the file.
 Expected<std::string> read_student_shader(const std::string& path, int64_t max_bytes);
+
+// One scene of a student's run: an exported folder and the folder its EXRs go to.
+struct ShaderScene {
+    std::string exported_dir, out_dir;
+};
+
+// Draws each scene's exported folder with the student's pair, as run_student_shaders does one,
+// but with the pair read, checked and validated once, and every scene drawn by one contained
+// phongref-gl child (its limits those of the student's whole run). One ShaderRun per scene, in
+// order: a pair refused or not compiling is the same outcome on every scene; a child killed on a
+// scene leaves the scenes before it rendered, that scene its outcome, and the scenes after it to
+// the next child (ShaderRunLimits::max_children). Never fails.
+std::vector<ShaderRun> run_student_shaders_on_scenes(const std::vector<ShaderScene>& scenes, const std::string& vertex_path,
+                                                     const std::string& fragment_path, const ShaderRunOptions& options);
 
 // Draws `exported_dir` (a `phongref export --to glsl` folder: scene.gl.json, geometry.bin) with
 // the student's vertex and fragment shaders in place of scene.vert and scene.frag, writing
