@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
     // Freed large blocks (each job's framebuffer, read-back image and geometry) kept for the
     // next job instead of returned to the kernel: on this VM the first touch of a fresh page costs
     // about 20 us, a 256^2 job's ~3 MB of new pages some 15 ms (docs/shader-assignments.md, "Speed").
-    mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    // 32 MiB is the largest mmap threshold glibc accepts on 64-bit (a larger one is refused).
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
     Host host;
     host.device = options->device;
