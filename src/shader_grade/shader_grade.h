@@ -21,6 +21,7 @@ struct ShaderGradeOptions {
     // Called from the drawing threads (so it must be thread-safe) when a student's scenes are
     // drawn or have failed: how many scenes, for progress.
     std::function<void(size_t scenes)> on_drawn;
+    bool probes = true;    // probe each student who draws a scene but loses points on it (probes.h)
 };
 
 // How many of a student's scenes passed (scored every point they can), lab and hidden apart.
