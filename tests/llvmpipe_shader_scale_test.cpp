@@ -87,14 +87,29 @@ struct ShaderScale : ::testing::Test {
 std::string ShaderScale::dir;
 std::vector<std::string> ShaderScale::whole_children, ShaderScale::shard_children[2];
 
+// The children's lines without bob's probes: bob's skeleton draws and loses points, so it is
+// probed (docs/shader-assignments.md, "Probes"), and its probes must be one more child, with all
+// of them (the scene as it is and at least kd = 0 and ks = 0: more than the 2 grading scenes).
+std::vector<std::string> without_probes(std::vector<std::string> lines) {
+    int probe_children = 0;
+    std::erase_if(lines, [&](const std::string& l) {
+        const bool probes = l.rfind("marker-bob ", 0) == 0 && std::stoi(l.substr(11)) > 2;
+        probe_children += probes ? 1 : 0;
+        return probes;
+    });
+    EXPECT_EQ(probe_children, 1) << "bob's probes: one child for all of them";
+    return lines;
+}
+
 // Before: one child per (student, scene), and every shard drew every student.
 TEST_F(ShaderScale, OneChildPerStudentAndAShardDrawsOnlyItsOwn) {
     // alice, bob and dave draw both scenes in one child; carol's pair, which glslangValidator
     // refuses, is shown to the driver once, on the first scene (nonportable or compile-error).
-    EXPECT_EQ(whole_children, (std::vector<std::string>{"marker-alice 2", "marker-bob 2", "marker-carol 1", "marker-dave 2"}));
+    EXPECT_EQ(without_probes(whole_children),
+              (std::vector<std::string>{"marker-alice 2", "marker-bob 2", "marker-carol 1", "marker-dave 2"}));
     // In name order alice, bob, carol, dave: shard 1/2 is alice and carol, 2/2 bob and dave.
     EXPECT_EQ(shard_children[0], (std::vector<std::string>{"marker-alice 2", "marker-carol 1"}));
-    EXPECT_EQ(shard_children[1], (std::vector<std::string>{"marker-bob 2", "marker-dave 2"}));
+    EXPECT_EQ(without_probes(shard_children[1]), (std::vector<std::string>{"marker-bob 2", "marker-dave 2"}));
 }
 
 TEST_F(ShaderScale, ShardsMergedGradeAsOneRun) {
