@@ -57,9 +57,11 @@ struct ShaderClassGrade {
 // Named hidden-1, hidden-2, ...; the image name ends as the encoding asks (.png or .exr).
 Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a);
 
-// Errors: the class's, as grade_class's; the work folder or an export cannot be written. A
-// student's shaders failing is never an error: it is that student's ShaderProblem, and the
-// scene's image is missing, scored by the assignment's rule for a missing image.
+// Only the students of options.grade's shard are drawn and graded, each by one contained
+// phongref-gl child for all its scenes (run_student_shaders_on_scenes), options.grade.threads
+// students at a time. Errors: the class's, as grade_class's; the work folder or an export cannot
+// be written. A student's shaders failing is never an error: it is that student's ShaderProblem,
+// and the scene's image is missing, scored by the assignment's rule for a missing image.
 Expected<ShaderClassGrade> grade_shader_class(const Assignment& a, const std::string& submissions, const ShaderGradeOptions& options);
 
 }  // namespace phongref
