@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -408,38 +407,40 @@ std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const Pro
 }
 
 std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
-                                       const ShaderRunOptions& run, const std::string& work_dir, int threads) {
+                                       const ShaderRunOptions& run, const std::string& work_dir, int /*threads*/) {
     ShaderRunOptions ro = run;
     ro.passes = {"total"};
     // Drawing 0 is the scene as it is, drawing k + 1 probe k's scene (none for a switch that
-    // leaves the scene as it is). After a drawing fails, no other is started: a pair that loops
-    // on every switched scene costs the CPU limit a few times, not once per probe.
+    // leaves the scene as it is). After a drawing times out, no other is started: a pair that
+    // loops on every switched scene costs the CPU limit once, not once per probe.
     const size_t n = ps.probes.size() + 1;
     std::vector<Image> drawn(n);
     std::vector<std::string> why(n);
-    std::atomic<bool> failed{false};
-    parallel_for(int(n), resolve_thread_count(threads), [&](int item, int) {
-        const size_t k = size_t(item);
-        if (k > 0 && ps.probes[k - 1].same_scene) return;
+    // Every drawing by one contained child (run_student_shaders_on_scenes: the pair validated and
+    // compiled once, as for the grade's scenes), in order; a child that ends early leaves the
+    // drawings after it to the next child or to its outcome.
+    std::vector<ShaderScene> scenes;
+    std::vector<size_t> which;  // scenes[i] is drawing which[i]
+    for (size_t k = 0; k < n; ++k) {
+        if (k > 0 && ps.probes[k - 1].same_scene) continue;
         const std::string& folder = k == 0 ? ps.export_dir : ps.probes[k - 1].export_dir;
+        if (folder.empty()) why[k] = "the scene could not be exported: " + (k == 0 ? ps.export_error : ps.probes[k - 1].export_error);
+        else scenes.push_back({folder, (fs::path(work_dir) / std::to_string(k)).string()}), which.push_back(k);
+    }
+    const std::vector<ShaderRun> runs = run_student_shaders_on_scenes(scenes, vertex, fragment, ro);
+    for (size_t i = 0; i < scenes.size(); ++i) {
+        const size_t k = which[i];
+        const ShaderRun& r = runs[i];
         std::string& w = why[k];
-        if (failed.load()) w = "skipped after an earlier drawing failed";
-        else if (folder.empty()) w = "the scene could not be exported: " + (k == 0 ? ps.export_error : ps.probes[k - 1].export_error);
-        else {
-            const fs::path o = fs::path(work_dir) / std::to_string(k);
-            ShaderRun r = run_student_shaders(folder, vertex, fragment, o.string(), ro);
-            if (r.outcome != ShaderOutcome::rendered) w = std::string("your shaders: ") + shader_outcome_name(r.outcome) + ": " + r.message;
-            else if (auto im = read_image((o / "total.exr").string()); im) drawn[k] = std::move(*im);
-            else w = "the drawing could not be read: " + im.error().message;
-            std::error_code ec;
-            fs::remove_all(o, ec);
-            if (!w.empty()) failed.store(true);
-        }
+        if (r.outcome != ShaderOutcome::rendered) w = std::string("your shaders: ") + shader_outcome_name(r.outcome) + ": " + r.message;
+        else if (auto im = read_image((fs::path(scenes[i].out_dir) / "total.exr").string()); im) drawn[k] = std::move(*im);
+        else w = "the drawing could not be read: " + im.error().message;
+        std::error_code ec;
+        fs::remove_all(scenes[i].out_dir, ec);
         while (!w.empty() && (w.back() == '.' || w.back() == ' ')) w.pop_back();
-    });
-    // The items are handed out in order, so every drawing before the first that failed was made;
-    // which ones after it were is a matter of timing, so all of them count as skipped (the same
-    // report on any thread count).
+    }
+    // Every drawing after the first that failed counts as skipped (a crash restarts the child on
+    // the next one, but the report does not depend on how many children it took).
     for (size_t k = 0, first = n; k < n; ++k) {
         if (first == n && !why[k].empty()) first = k;
         else if (first < k && !(k > 0 && ps.probes[k - 1].same_scene)) why[k] = "skipped after an earlier drawing failed";
