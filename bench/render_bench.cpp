@@ -104,15 +104,18 @@ void frame(benchmark::State& state, const std::string& scene_name) {
 void BM_Sphere20k(benchmark::State& state) { frame(state, "sphere.json"); }
 void BM_Sphere1M(benchmark::State& state) { frame(state, "sphere_1m.json"); }
 
-// A whole process: start, load, tessellate, render, write the EXR.
-void BM_ProcessToExr(benchmark::State& state) {
-    const std::string out = "/tmp/phongref-bench-" + std::to_string(getpid()) + ".exr";
+// A whole process: start, load, tessellate, render, write the image (`ext`: .exr or .png, whose
+// encoding, sRGB and 8-bit zlib, is the process's last stage).
+void process_to(benchmark::State& state, const char* ext) {
+    const std::string out = "/tmp/phongref-bench-" + std::to_string(getpid()) + ext;
     const std::string cmd = std::string(PHONGREF_CLI) + " render " + PHONGREF_SOURCE_DIR +
                             "/reference_scenes/bench/sphere.json -q --threads 2 -o " + out;
     for (auto _ : state)
         if (std::system(cmd.c_str()) != 0) state.SkipWithError("phongref render failed");
     std::remove(out.c_str());
 }
+void BM_ProcessToExr(benchmark::State& state) { process_to(state, ".exr"); }
+void BM_ProcessToPng(benchmark::State& state) { process_to(state, ".png"); }
 
 // args: kernel (bench::StreamKernel), threads
 void BM_Stream(benchmark::State& state) {
@@ -144,6 +147,7 @@ BENCHMARK(BM_Sphere20k)->ArgNames({"w", "h", "threads"})
 BENCHMARK(BM_Sphere1M)->ArgNames({"w", "h", "threads"})->Args({1920, 1080, 1})->Args({1920, 1080, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ProcessToExr)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
+BENCHMARK(BM_ProcessToPng)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
 
 // The console table, then the targets' figures side by side: each frame time (the median when
 // --benchmark_repetitions is given), the speed-up from one to two threads, and the target.
@@ -164,14 +168,17 @@ public:
             const char *label, *one, *two;
             double target_ms;
         };
+        // Issue 25's goals (bench/README.md); the 25 s of the reference-comparison run is
+        // crossval_bench's.
         const Row rows[] = {
             {"20k triangles, 1920x1080", "BM_Sphere20k/w:1920/h:1080/threads:1/real_time",
-             "BM_Sphere20k/w:1920/h:1080/threads:2/real_time", 8},
+             "BM_Sphere20k/w:1920/h:1080/threads:2/real_time", 4},
             {"20k triangles, 512x512", "BM_Sphere20k/w:512/h:512/threads:1/real_time",
-             "BM_Sphere20k/w:512/h:512/threads:2/real_time", 2},
+             "BM_Sphere20k/w:512/h:512/threads:2/real_time", 1},
             {"1M triangles, 1920x1080", "BM_Sphere1M/w:1920/h:1080/threads:1/real_time",
-             "BM_Sphere1M/w:1920/h:1080/threads:2/real_time", 60},
+             "BM_Sphere1M/w:1920/h:1080/threads:2/real_time", 25},
             {"process to EXR, 1920x1080", nullptr, "BM_ProcessToExr/iterations:10/real_time", 250},
+            {"process to PNG, 1920x1080", nullptr, "BM_ProcessToPng/iterations:10/real_time", 80},
         };
         std::printf("\n%-28s %10s %10s %9s %10s\n", "figure", "1 thread", "2 threads", "speed-up", "target");
         for (const Row& row : rows) {
