@@ -11,14 +11,13 @@
 // fits) is reported with no change here. bench/README.md and docs/grading.md have the figures.
 #include <benchmark/benchmark.h>
 
-#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
 
-#include <sys/resource.h>
+#include "grade_run.h"
 
 #include "raster/render.h"
 #include "scene/load_scene.h"
@@ -151,31 +150,20 @@ int diagnosed_images(const std::string& grades) {
     return n;
 }
 
-// User + system CPU time of the waited-for child processes so far.
-double children_cpu_seconds() {
-    rusage u{};
-    getrusage(RUSAGE_CHILDREN, &u);
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
 void BM_GradeClass300x10(benchmark::State& state) {
     const std::string d = class_dir();
-    const std::string command = std::string("PHONGREF_GRADE_TIMES=1 '") + PHONGREF_CLI + "' grade " + d + "/assignment.toml " + d +
-                                "/class --out " + d + "/out --quiet > " + d + "/grade.log 2>&1";
     for (auto _ : state) {
-        fs::remove_all(d + "/out");
-        const auto t0 = std::chrono::steady_clock::now();
-        const double cpu0 = children_cpu_seconds();
-        if (std::system(command.c_str()) != 0) {
+        const bench::GradeRun run = bench::run_grade(PHONGREF_CLI, d);
+        if (!run.ok) {
             state.SkipWithError("phongref grade failed; see grade.log in the benchmark folder");
             return;
         }
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double s = run.seconds;
         state.SetIterationTime(s);
         state.counters["seconds_per_image"] = s / (kStudents * kScenes);
         // The grader's CPU time (user + system): on a shared machine the wall time depends on the
         // load, and this over the 2 cores bounds what an idle machine would take.
-        state.counters["grade_cpu_s"] = children_cpu_seconds() - cpu0;
+        state.counters["grade_cpu_s"] = run.cpu_seconds;
         const int diagnosed = diagnosed_images(d + "/out/grades.json");
         state.counters["diagnosed_images"] = diagnosed;
         for (const auto& [phase, seconds] : phase_seconds(d + "/grade.log")) {

@@ -14,14 +14,13 @@
 // sets another class size (for profiling a few students).
 #include <benchmark/benchmark.h>
 
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include <sys/resource.h>
+#include "grade_run.h"
 
 #include "base/text_file.h"
 #include "scene/write_scene.h"
@@ -145,31 +144,18 @@ const std::string& class_dir() {
     return dir;
 }
 
-// User + system CPU time of the waited-for child processes so far (phongref and, through it,
-// every phongref-gl and glslangValidator it waited for).
-double children_cpu_seconds() {
-    rusage u{};
-    getrusage(RUSAGE_CHILDREN, &u);
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
 void BM_GradeShaderClass(benchmark::State& state) {
     const std::string d = class_dir();
-    const std::string command = std::string("PHONGREF_GRADE_TIMES=1 '") + PHONGREF_CLI + "' grade " + d + "/assignment.toml " + d +
-                                "/class --out " + d + "/out --quiet > " + d + "/grade.log 2>&1";
     for (auto _ : state) {
-        fs::remove_all(d + "/out");
-        const auto t0 = std::chrono::steady_clock::now();
-        const double cpu0 = children_cpu_seconds();
-        if (std::system(command.c_str()) != 0) {
+        const bench::GradeRun run = bench::run_grade(PHONGREF_CLI, d);
+        if (!run.ok) {
             state.SkipWithError("phongref grade failed; see grade.log in the benchmark folder");
             return;
         }
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        state.SetIterationTime(s);
+        state.SetIterationTime(run.seconds);
         state.counters["students"] = student_count();
         state.counters["images"] = student_count() * (kVisible + kHidden);
-        state.counters["cpu_s"] = children_cpu_seconds() - cpu0;
+        state.counters["cpu_s"] = run.cpu_seconds;
     }
 }
 BENCHMARK(BM_GradeShaderClass)->UseManualTime()->Unit(benchmark::kSecond)->Iterations(1);
