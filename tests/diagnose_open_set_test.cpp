@@ -265,6 +265,65 @@ TEST(DiagnoseOpenSet, APairIsNamedWithOneDescriptionPerMistake) {
     expect_measured_wording(g, "pair");
 }
 
+// kd in place of ks (a held-out bug) on the lab scene two_lights at 64 x 64: kd 0.9 grey against
+// ks-ignored's 1 puts the specular within a tenth of ks-ignored's, and the one-pixel neighbourhood
+// of the band holds the difference on all 416 pixels where the two renders differ (docs/grading.md,
+// "Rates on shader submissions"). The image is drawn here by the bug's definition: phongref's
+// correct render of the scene with each material's ks replaced by its kd. The data cannot
+// determine whether ks was ignored or replaced, so nothing may be named; the feedback says why.
+// The rule is not a blanket refusal: the true ks-ignored image of the same scene lies outside the
+// band of kd in place of ks (its highlight saturates where 0.9 Ls S does not), so the data do
+// determine it and it is named, as on the sphere scene (kd (0.8, 0.3, 0.2), far from 1).
+TEST(DiagnoseOpenSet, AnImageTheDataCannotTellFromAnotherCoefficientIsNotNamed) {
+    auto a = load_assignment(test::source_dir() + "/examples/assignment/assignment.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    a->width = a->height = 64;
+    std::vector<AssignmentScene> kept;
+    for (AssignmentScene& s : a->scenes) {
+        if (s.name != "two_lights" && s.name != "sphere") continue;
+        s.scene.camera.width = s.scene.camera.height = 64;
+        for (Scene& alt : s.alternatives) alt.camera.width = alt.camera.height = 64;
+        kept.push_back(s);
+    }
+    ASSERT_EQ(kept.size(), 2u);
+    a->scenes = kept;
+    const std::string dir = test::make_temp_dir("open-set-coefficient");
+    for (const AssignmentScene& s : a->scenes) {
+        Scene kd_spec = s.scene;
+        for (Material& m : kd_spec.materials) m.ks = m.kd;
+        write_png(dir + "/kd-on-specular/" + s.image, render(kd_spec, RenderOptions{}).color);
+        RenderOptions o;
+        o.mistakes.add(Mistake::ks_ignored);
+        write_png(dir + "/ks-ignored/" + s.image, render(s.scene, o).color);
+    }
+    auto c = grade_class(*a, dir);
+    ASSERT_TRUE(c) << c.error().message;
+    auto scene_of = [&](const std::string& who, const std::string& name) -> const SceneGrade& {
+        for (const SceneGrade& g : student(*c, who).scenes)
+            if (g.scene == name) return g;
+        ADD_FAILURE() << name;
+        return student(*c, who).scenes[0];
+    };
+    for (const char* who : {"kd-on-specular"}) {
+        const SceneGrade& g = scene_of(who, "two_lights");
+        ASSERT_TRUE(g.diagnosis.has_value()) << who;
+        const Diagnosis& d = *g.diagnosis;
+        EXPECT_FALSE(d.diagnosed) << who << ": named as " << d.best_label;
+        EXPECT_EQ(d.undetermined_by, "the material's kd in place of ks") << who;
+        bool said = false;
+        for (const std::string& line : g.feedback) said = said || line.find("the image cannot determine which") != std::string::npos;
+        EXPECT_TRUE(said) << who;
+        expect_measured_wording(g, who);
+    }
+    for (const char* name : {"two_lights", "sphere"}) {
+        const SceneGrade& g = scene_of("ks-ignored", name);
+        ASSERT_TRUE(g.diagnosis.has_value()) << name;
+        EXPECT_TRUE(g.diagnosis->diagnosed && g.diagnosis->best_label == "ks-ignored") << name << ": " << g.diagnosis->best_label;
+        EXPECT_EQ(g.diagnosis->undetermined_by, "") << name;
+    }
+    fs::remove_all(dir);
+}
+
 // The rule itself: the relative margin is not enough, the overall tolerance bounds the share,
 // and no pixel may be a gross outlier of the variant's band.
 TEST(DiagnoseOpenSet, ExplainNeedsTheBandNoGrossPixelAndTheMargin) {

@@ -83,11 +83,12 @@ TEST(ShaderStudents, AMissingLineIsAnError) {
 }
 
 // The bugs handed in: catalogue mistakes that the two lab scenes show (each loses points on both,
-// measured), and a held-out one. Each is named rightly or not at all. Not kd-on-specular: at
-// 64 x 64 on two_lights (kd 0.9 grey, ks 0.5, so kd Ls S is within a tenth of ks-ignored's Ls S)
-// the grader names it ks-ignored, a known (c) that docs/grading.md reports.
+// measured), and two held-out ones. Each is named rightly or not at all. kd-on-specular at 64 x 64
+// on two_lights (kd 0.9 grey, ks 0.5, so kd Ls S is within a tenth of ks-ignored's Ls S) lies
+// inside ks-ignored's band everywhere and was named ks-ignored; the grader now finds that the
+// image cannot tell kd in place of ks from ks ignored and names neither (docs/grading.md).
 const std::vector<std::string>& handed_in_bugs() {
-    static const std::vector<std::string> bugs = {"reversed-light", "ks-ignored", "gamma-twice", "diffuse-capped"};
+    static const std::vector<std::string> bugs = {"reversed-light", "ks-ignored", "gamma-twice", "diffuse-capped", "kd-on-specular"};
     return bugs;
 }
 

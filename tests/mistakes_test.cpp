@@ -606,13 +606,17 @@ CheckStats check_against_hand(const Scene& scene, const Mistakes& mk) {
             }
         }
         // The colour: the sum of the terms, or after gamma_twice / gamma_missing that sum clamped
-        // to [0, 1], raised to 1/2.2 and/or decoded. Both curves increase, so the tolerance is
+        // to [0, 1], raised to 1/2.2 and/or decoded. gamma_twice alone is the shader's
+        // pow(c, 1/2.2) of docs/mistakes.md, which keeps a colour above 1 (a linear EXR stores
+        // it): clamped below at 0 only. Both curves increase, so the tolerance is
         // carried through them as an interval (the power's slope is unbounded at 0); the
         // renderer's float result adds 2e-7.
         Rgbd colour = e.colour, tol = e.tol_ambient + e.tol_diffuse + e.tol_specular;
         if (mk.has(Mistake::gamma_missing) || mk.has(Mistake::gamma_twice)) {
+            const double top = mk.has(Mistake::gamma_missing) ? 1.0 : INFINITY;
+            auto clamp = [&](double v) { return std::clamp(v, 0.0, top); };
             for (int c = 0; c < 3; ++c) {
-                double lo = clamp01(colour[c] - tol[c]), mid = clamp01(colour[c]), hi = clamp01(colour[c] + tol[c]);
+                double lo = clamp(colour[c] - tol[c]), mid = clamp(colour[c]), hi = clamp(colour[c] + tol[c]);
                 for (double* v : {&lo, &mid, &hi}) {
                     if (mk.has(Mistake::gamma_twice)) *v = std::pow(*v, 1 / 2.2);
                     if (mk.has(Mistake::gamma_missing)) *v = srgb_decode_ref(*v);
@@ -1218,6 +1222,31 @@ TEST(Mistakes, TheRenderCommandTakesThem) {
         EXPECT_NE(r.output.find(bad.says), std::string::npos) << r.output;
         EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
     }
+}
+
+// gamma-twice is the shader line of docs/mistakes.md, fragColor = pow(color, 1/2.2): where the
+// correct linear colour exceeds 1 (two_lights' highlights reach 1.23), the power does too, and a
+// linear EXR stores it. The variant clamped to 1 first, as an 8-bit file does, which left the
+// shader class's gamma-twice images on linear-exr 409-791 pixels grossly outside its band
+// (docs/grading.md, "Rates on shader submissions"). Checked against the correct render's own
+// pixels raised to 1/2.2 (float pow: 1e-6 relative).
+TEST(Mistakes, GammaTwiceKeepsAColourAboveOne) {
+    auto loaded = load_scene_file(test::source_dir() + "/examples/assignment/scenes/two_lights.json");
+    ASSERT_TRUE(loaded) << loaded.error().message;
+    Scene scene = *loaded;
+    scene.camera.width = scene.camera.height = 64;
+    RenderOptions o;
+    const Image correct = render(scene, o).color;
+    o.mistakes.add(Mistake::gamma_twice);
+    const Image twice = render(scene, o).color;
+    int above = 0;
+    for (size_t i = 0; i < correct.size(); ++i) {
+        const double c = correct.data()[i];
+        if (!(c > 1)) continue;
+        ++above;
+        EXPECT_NEAR(twice.data()[i], std::pow(c, 1 / 2.2), 1e-6 * std::pow(c, 1 / 2.2)) << i;
+    }
+    EXPECT_GT(above, 0);  // the scene must show it: some highlight channel above 1
 }
 
 }  // namespace

@@ -83,6 +83,10 @@ struct Diagnosis {
     // nothing either way, say). Their mistakes, each variant's list.
     std::vector<std::vector<Mistake>> equally;
     std::vector<std::string> equally_labels;
+    // A render the image fits as well as the best variant's that is not that variant: the data
+    // cannot determine the mistake, and nothing is named (undetermined_by, grade.cpp). Its
+    // description ("kd in place of ks"); empty when none was found.
+    std::string undetermined_by;
 };
 
 // The ranking and the relative margin. errors: band error of each variant, singles then pairs

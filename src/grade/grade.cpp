@@ -83,8 +83,9 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " +
                       std::string(d.pair ? "two mistakes" : "one mistake") + " injected (" + d.best_label + ") on all but " + share +
                       " of the compared surface (a mistake is named only within " + allowed + within + ") and nowhere more than " + widths +
-                      " outside it, and it is " + margin + "x nearer that render than the correct one. " +
-                      (d.pair ? "The mistakes:" : "The mistake:"));
+                      " outside it, and it is " + margin + "x nearer that render than the correct one. So your image is what " +
+                      "phongref draws with " + (d.pair ? "these mistakes" : "this mistake") + "; a different bug that draws the same " +
+                      "image on this scene cannot be told from it by this image. " + (d.pair ? "The mistakes:" : "The mistake:"));
         // One description per mistake, each its own item.
         for (size_t i = 0; i < d.best.size(); ++i)
             out.push_back((d.pair ? std::to_string(i + 1) + ". " : std::string()) + std::string(mistake_name(d.best[i])) + ": " +
@@ -96,6 +97,13 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
                           " your image as far outside their bands (band error within 1%), so the scene cannot tell " +
                           (d.equally_labels.size() == 1 ? "it" : "them") + " apart from " + d.best_label + ".");
         }
+        return;
+    }
+    if (!d.undetermined_by.empty()) {
+        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " + d.best_label + " on all but " +
+                      share + " of the compared surface and nowhere more than " + widths + " outside it, and it is " + margin +
+                      "x nearer that render than the correct one, but it lies as well inside the band of the render with " +
+                      d.undetermined_by + ": the image cannot determine which, so no mistake is named.");
         return;
     }
     if (is_shininess_factor(d) && d.explains && d.margin >= kClearMargin) {
@@ -124,6 +132,8 @@ std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene)
     for (const SubmissionProblem& p : g.problems) out.push_back(p.message + ".");
     if (!g.graded) {
         out.push_back("This image was not graded.");
+        // An image barred by its NaN or infinite pixels alone is still diagnosed (grade_image).
+        if (g.diagnosis) diagnosis_lines(g, out);
         return out;
     }
     for (const CriterionResult& c : g.criteria)
@@ -194,6 +204,62 @@ VariantErrors rank_pairs(const DiagnosisInputs& in, const std::vector<Variant>& 
     return out;
 }
 
+// A mistake that replaces a coefficient by a number (ks-ignored: the specular's coefficient is 1
+// where ks was asked) is determined by the image only when the image tells that number from the
+// other coefficients a shader has in the same place: the material's ka, kd and ke, the lines a
+// student writes in place of ks (kd-on-specular, docs/grading.md "Rates on shader submissions").
+// Each such render that differs from the variant's (a coefficient that is 1 on every used material
+// draws the variant's very image, and ks the correct one, which the margin already separates) and
+// explains the image by the same absolute test leaves the mistake undetermined. The band admits a
+// one-pixel shift, and where the specular changes faster than its scale's difference between
+// neighbouring pixels (a small highlight at 64 x 64) it holds both renders.
+struct CoefficientAlternative {
+    std::string description;
+    AssignmentScene scene;
+};
+
+std::vector<CoefficientAlternative> coefficient_alternatives(const AssignmentScene& scene, const Diagnosis& d) {
+    std::vector<CoefficientAlternative> out;
+    if (!d.diagnosed || !d.best_mistakes.has(Mistake::ks_ignored)) return out;
+    const Rgbd one{1, 1, 1};
+    const std::pair<const char*, Rgbd Material::*> in_place[] = {{"ka", &Material::ka}, {"kd", &Material::kd}, {"ke", &Material::ke}};
+    for (const auto& [name, k] : in_place) {
+        bool other = false, not_ks = false;
+        for (const Material& m : scene.scene.materials) other |= !(m.*k == one), not_ks |= !(m.*k == m.ks);
+        if (!other || !not_ks) continue;
+        CoefficientAlternative a{std::string("the material's ") + name + " in place of ks", scene};
+        for (Material& m : a.scene.scene.materials) m.ks = m.*k;
+        for (Scene& s : a.scene.alternatives) for (Material& m : s.materials) m.ks = m.*k;
+        out.push_back(std::move(a));
+    }
+    return out;
+}
+
+// Sets undetermined_by (and names nothing) where an alternative coefficient explains the image
+// as well as the named variant, by explain()'s test against that render's full band.
+void check_coefficients(const DiagnosisInputs& in, std::vector<Diagnosis>& out, double tolerance, double gross_tolerance) {
+    const SceneReference& ref = *in.ref;
+    for (size_t w = 0; w < in.images.size(); ++w) {
+        Diagnosis& d = out[w];
+        for (const CoefficientAlternative& a : coefficient_alternatives(*in.scene, d)) {
+            Mistakes rest = d.best_mistakes;
+            rest.remove(Mistake::ks_ignored);
+            const FullBand fb = full_band(a.scene, rest, in.encoding, ref.compared);
+            const Image& image = *in.images[w];
+            Diagnosis probe;
+            probe.margin = d.margin;
+            probe.best = d.best;
+            explain(probe, outside_share(count_outside_band(image, fb.band, ref.compared), ref.compared_pixels),
+                    naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
+                    count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
+            if (!probe.explains) continue;
+            d.undetermined_by = a.description;
+            d.diagnosed = false;
+            break;
+        }
+    }
+}
+
 }  // namespace
 
 std::vector<Diagnosis> decide_diagnoses(const DiagnosisInputs& in, const std::vector<Variant>& singles, const VariantErrors& single,
@@ -228,6 +294,7 @@ std::vector<Diagnosis> decide_diagnoses(const DiagnosisInputs& in, const std::ve
         explain(d, outside_share(outside, ref.compared_pixels), naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
                 count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
     }
+    check_coefficients(in, out, tolerance, gross_tolerance);
     return out;
 }
 
@@ -410,6 +477,21 @@ double possible_points(const SceneReference& ref) {
     return possible;
 }
 
+namespace {
+
+bool only_nonfinite_bars(const Submission& s, const Assignment& a) {
+    if (!s.image) return false;
+    bool nonfinite = false;
+    for (const SubmissionProblem& p : s.problems) {
+        if (a.rule(p.problem) != ProblemRule::zero) continue;
+        if (p.problem != ImageProblem::nonfinite) return false;
+        nonfinite = true;
+    }
+    return nonfinite;
+}
+
+}  // namespace
+
 ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submission sub, double possible, const std::string& image_folder) {
     ImageGrade out;
     SceneGrade& g = out.grade;
@@ -418,7 +500,17 @@ ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submissio
     g.problems = sub.problems;
     g.possible = possible;
     g.graded = gradable(sub, a);
-    if (!g.graded) return out;
+    if (!g.graded) {
+        // An image whose only bar to grading is NaN or infinite pixels (the `nonfinite` rule
+        // "zero") scores 0, but it is still evidence of what the student's shader draws: read
+        // with those pixels as 0, as an 8-bit window shows NaN and as phongref's variants draw
+        // specular-unclamped's NaN, it goes on to the diagnosis (docs/grading.md, "Problems").
+        if (only_nonfinite_bars(sub, a)) {
+            g.metrics = student_pass(ref, *sub.image, 0).metrics;
+            out.pending = std::move(*sub.image);
+        }
+        return out;
+    }
     // White at a difference of 0.1 in linear light: a tenth of full scale. Without an images
     // folder no heat map is written, so none is made.
     const StudentPass pass = student_pass(ref, *sub.image, image_folder.empty() ? 0 : 10);

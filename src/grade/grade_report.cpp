@@ -129,6 +129,7 @@ json scene_json(const SceneGrade& g) {
         dj["mistakes"] = json::array();
         for (Mistake m : d.best) dj["mistakes"].push_back(std::string(mistake_name(m)));
         dj["equally"] = d.equally_labels;
+        if (!d.undetermined_by.empty()) dj["undetermined_by"] = d.undetermined_by;
         dj["ranking"] = json::array();
         for (const auto& [label, e] : d.ranking) dj["ranking"].push_back({{"variant", label}, {"error", e}});
         s["diagnosis"] = dj;

@@ -1002,7 +1002,11 @@ void apply_gamma_mistakes(const FrameContext& fc, int threads, Image& color) {
     parallel_for(color.height(), threads, [&](int y, int) {
         float* c = color.data() + row * size_t(y);
         for (size_t i = 0; i < row; ++i) {
-            float v = std::isnan(c[i]) ? 0.0f : std::clamp(c[i], 0.0f, 1.0f);
+            // gamma_twice alone keeps a colour above 1: the shader's pow(c, 1/2.2) does, and a linear
+            // EXR stores it (an 8-bit file clamps it to 1 either way, as its encoder does). An
+            // 8-bit file with gamma_missing stores the clamped power, so that pair clamps first.
+            const float hi = fc.gamma_missing ? 1.0f : INFINITY;
+            float v = std::isnan(c[i]) ? 0.0f : std::clamp(c[i], 0.0f, hi);
             if (fc.gamma_twice) v = std::pow(v, 1.0f / 2.2f);
             if (fc.gamma_missing) v = srgb_decode(v);
             c[i] = v;
