@@ -544,6 +544,62 @@ TEST(Grade, BrokenSubmissionsAreNamedProblemsOfThatImage) {
     EXPECT_NE(csv.find("\"José Núñez, group 2\","), std::string::npos) << csv;
 }
 
+// specular-unclamped in a linear EXR: the shader's pow(negative, alpha) is NaN and the host
+// writes it unclamped, so the file holds NaN where phongref's variant draws black (0, as an 8-bit
+// window shows NaN). The nonfinite rule "zero" still gives the scene no points, but the image is
+// evidence of the bug and is diagnosed with those pixels as 0; the shader class had 5 such images
+// left unnamed (docs/grading.md, "Rates on shader submissions"). The NaN pixels are where the
+// variant is black and the correct render is not: exactly where the variant blackened a NaN.
+TEST(Grade, AnImageBarredByNaNAloneIsStillDiagnosed) {
+    Assignment a = load_example();
+    a.encoding = Encoding::linear_exr;
+    a.width = a.height = 64;
+    std::vector<AssignmentScene> kept;
+    for (AssignmentScene& s : a.scenes)
+        if (s.name == "two_lights") {
+            s.scene.camera.width = s.scene.camera.height = 64;
+            for (Scene& alt : s.alternatives) alt.camera.width = alt.camera.height = 64;
+            s.image = "two_lights.exr";
+            kept.push_back(s);
+        }
+    ASSERT_EQ(kept.size(), 1u);
+    a.scenes = kept;
+    ASSERT_EQ(a.rule(ImageProblem::nonfinite), ProblemRule::zero);
+    const AssignmentScene& s = a.scenes[0];
+    RenderOptions o;
+    o.mistakes.add(Mistake::specular_unclamped);
+    Image drawn = render(s.scene, o).color;
+    const Image correct = render(s.scene).color;
+    int nan_pixels = 0;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) {
+            bool black = true, lit = false;
+            for (int c = 0; c < 3; ++c) black = black && drawn.at(x, y, c) == 0, lit = lit || correct.at(x, y, c) > 0;
+            if (!black || !lit) continue;
+            ++nan_pixels;
+            for (int c = 0; c < 3; ++c) drawn.at(x, y, c) = NAN;
+        }
+    ASSERT_GT(nan_pixels, 0);  // the scene must show the NaN
+    const std::string dir = test::make_temp_dir("grade-nan-diagnosed");
+    fs::create_directories(dir + "/unclamped");
+    ASSERT_TRUE(write_image(dir + "/unclamped/two_lights.exr", drawn));
+    auto c = grade_class(a, dir);
+    ASSERT_TRUE(c) << c.error().message;
+    const SceneGrade& g = student(*c, "unclamped").scenes[0];
+    EXPECT_FALSE(g.graded);
+    EXPECT_EQ(g.score, 0);
+    ASSERT_TRUE(g.diagnosis.has_value());
+    EXPECT_TRUE(g.diagnosis->diagnosed && g.diagnosis->best_label == "specular-unclamped") << g.diagnosis->best_label;
+    bool not_graded = false, named = false;
+    for (const std::string& line : g.feedback) {
+        not_graded = not_graded || line == "This image was not graded.";
+        named = named || line.rfind("specular-unclamped: ", 0) == 0;
+    }
+    EXPECT_TRUE(not_graded);
+    EXPECT_TRUE(named);
+    fs::remove_all(dir);
+}
+
 // The same inputs give the same grades, byte for byte, with one thread or two.
 // The grader's one pass over a student's pixels (student_pass) against the definitions it
 // fuses: compare_images for the metrics, band_excess for the overall count and heat_map for the

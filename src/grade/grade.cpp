@@ -505,9 +505,13 @@ ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submissio
         // "zero") scores 0, but it is still evidence of what the student's shader draws: read
         // with those pixels as 0, as an 8-bit window shows NaN and as phongref's variants draw
         // specular-unclamped's NaN, it goes on to the diagnosis (docs/grading.md, "Problems").
+        // As for a graded image, only one that fails a criterion is diagnosed; the criteria
+        // decide that and are not kept, since the rule gives the scene no points.
         if (only_nonfinite_bars(sub, a)) {
-            g.metrics = student_pass(ref, *sub.image, 0).metrics;
-            out.pending = std::move(*sub.image);
+            const StudentPass pass = student_pass(ref, *sub.image, 0);
+            bool failed = false;
+            for (const CriterionResult& c : measure_criteria(ref, *sub.image, a.rubric, &pass)) failed = failed || c.verdict == Verdict::fail;
+            if (failed) g.metrics = pass.metrics, out.pending = std::move(*sub.image);
         }
         return out;
     }
