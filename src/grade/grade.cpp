@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include "base/parallel.h"
@@ -239,12 +240,17 @@ std::vector<CoefficientAlternative> coefficient_alternatives(const AssignmentSce
 // as well as the named variant, by explain()'s test against that render's full band.
 void check_coefficients(const DiagnosisInputs& in, std::vector<Diagnosis>& out, double tolerance, double gross_tolerance) {
     const SceneReference& ref = *in.ref;
+    std::map<std::string, FullBand> bands;  // by variant and alternative: rendered once per scene
     for (size_t w = 0; w < in.images.size(); ++w) {
         Diagnosis& d = out[w];
         for (const CoefficientAlternative& a : coefficient_alternatives(*in.scene, d)) {
-            Mistakes rest = d.best_mistakes;
-            rest.remove(Mistake::ks_ignored);
-            const FullBand fb = full_band(a.scene, rest, in.encoding, ref.compared);
+            const std::string key = d.best_label + "|" + a.description;
+            if (!bands.count(key)) {
+                Mistakes rest = d.best_mistakes;
+                rest.remove(Mistake::ks_ignored);
+                bands[key] = full_band(a.scene, rest, in.encoding, ref.compared);
+            }
+            const FullBand& fb = bands[key];
             const Image& image = *in.images[w];
             Diagnosis probe;
             probe.margin = d.margin;
