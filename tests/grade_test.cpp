@@ -583,6 +583,13 @@ TEST(Grade, AnImageBarredByNaNAloneIsStillDiagnosed) {
     const std::string dir = test::make_temp_dir("grade-nan-diagnosed");
     fs::create_directories(dir + "/unclamped");
     ASSERT_TRUE(write_image(dir + "/unclamped/two_lights.exr", drawn));
+    // The same pixels +inf instead: a window shows them white, not black, so reading them as 0
+    // would make up a match; that image is not diagnosed.
+    Image infinite = drawn;
+    for (size_t i = 0; i < infinite.size(); ++i)
+        if (std::isnan(infinite.data()[i])) infinite.data()[i] = INFINITY;
+    fs::create_directories(dir + "/infinite");
+    ASSERT_TRUE(write_image(dir + "/infinite/two_lights.exr", infinite));
     auto c = grade_class(a, dir);
     ASSERT_TRUE(c) << c.error().message;
     const SceneGrade& g = student(*c, "unclamped").scenes[0];
@@ -597,6 +604,9 @@ TEST(Grade, AnImageBarredByNaNAloneIsStillDiagnosed) {
     }
     EXPECT_TRUE(not_graded);
     EXPECT_TRUE(named);
+    const SceneGrade& inf = student(*c, "infinite").scenes[0];
+    EXPECT_FALSE(inf.graded);
+    EXPECT_FALSE(inf.diagnosis.has_value());
     fs::remove_all(dir);
 }
 

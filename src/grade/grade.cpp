@@ -485,8 +485,12 @@ double possible_points(const SceneReference& ref) {
 
 namespace {
 
+// NaN only: a NaN is what a window shows black and what phongref's variants draw black
+// (specular-unclamped), so 0 is its reading. An infinite value has no such reading (a window shows
+// +inf white): read as 0 it made an ambient-only variant hold a light-unnormalised image whose
+// lit pixels were +inf (the shader class's example hidden-1, docs/grading.md).
 bool only_nonfinite_bars(const Submission& s, const Assignment& a) {
-    if (!s.image) return false;
+    if (!s.image || s.infinite > 0) return false;
     bool nonfinite = false;
     for (const SubmissionProblem& p : s.problems) {
         if (a.rule(p.problem) != ProblemRule::zero) continue;

@@ -82,6 +82,7 @@ Submission read_submission(const std::string& root, const std::string& student_d
                 float v = image->at(x, y, ch < 3 ? 0 : c);
                 if (!std::isfinite(v)) {
                     ++nonfinite;
+                    s.infinite += std::isinf(v);
                     v = 0;
                 }
                 rgb.at(x, y, c) = v;

@@ -22,6 +22,7 @@ struct Submission {
     std::optional<Image> image;  // linear RGB at the assignment's size, when gradable
     std::vector<SubmissionProblem> problems;
     bool linear_file = false;    // the file held linear values (EXR), whatever the assignment asked
+    int64_t infinite = 0;        // of the non-finite values read as 0, those that were +-inf, not NaN
 };
 
 // The largest image read from a submission: four times the assignment's pixels (a student who
