@@ -86,7 +86,7 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
                       " of the compared surface (a mistake is named only within " + allowed + within + ") and nowhere more than " + widths +
                       " outside it, and it is " + margin + "x nearer that render than the correct one. So your image is what " +
                       "phongref draws with " + (d.pair ? "these mistakes" : "this mistake") + "; a different bug that draws the same " +
-                      "image on this scene cannot be told from it by this image. " + (d.pair ? "The mistakes:" : "The mistake:"));
+                      "image on this scene cannot be told from it by this image. " + (d.pair ? "What phongref's render of each does:" : "What phongref's render of it does:"));
         // One description per mistake, each its own item.
         for (size_t i = 0; i < d.best.size(); ++i)
             out.push_back((d.pair ? std::to_string(i + 1) + ". " : std::string()) + std::string(mistake_name(d.best[i])) + ": " +
