@@ -184,6 +184,23 @@ TEST(ImageIo, Png8ClampsAndQuantises) {
     EXPECT_EQ(r->at(3, 0), 1.0f);                 // clamped above
 }
 
+// An 8-bit PNG of many rows (the writer quantises one row at a time): every sample of every row
+// is its own value's code, round(255 * encode(v)), by the closed form above.
+TEST(ImageIo, Png8EveryRowHoldsItsOwnCodes) {
+    const std::string dir = phongref::test::make_temp_dir("png8rows");
+    Image im = ramp(37, 23, 3, -0.1f, 1.1f);
+    ASSERT_TRUE(phongref::write_image(dir + "/a.png", im));
+    auto r = phongref::read_image(dir + "/a.png", /*linear_png=*/true);
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_TRUE(r->width() == 37 && r->height() == 23 && r->channels() == 3);
+    for (size_t i = 0; i < im.size(); ++i) {
+        const double e = std::clamp(srgb_encode_ref(std::clamp(double(im.data()[i]), 0.0, 1.0)), 0.0, 1.0);
+        // Half a code from rounding, plus 1e-3 of a code for the float encode against the double
+        // closed form (a value within that of a half-code boundary may round either way).
+        ASSERT_NEAR(double(r->data()[i]) * 255, e * 255, 0.5 + 1e-3) << "index " << i;
+    }
+}
+
 // A palette PNG reads back (through libpng's expansion to RGB) as its palette's codes at each
 // pixel's index, decoded from sRGB; wrong sizes and indices past the palette are refused and
 // leave no file.

@@ -10,6 +10,7 @@
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <csetjmp>
+#include <functional>
 #include <cstdio>
 #include <mutex>
 
@@ -115,23 +116,24 @@ std::vector<std::string> exr_channel_names(int channels) {
 }
 
 
-// Quantises to an unsigned integer code, rounding to nearest: a value v in [0,1] becomes
-// round(v * max_code). NaN becomes 0 (clamping cannot order it).
+// Quantises samples [first, first + count) of the image to an unsigned integer code, rounding to
+// nearest: a value v in [0,1] becomes round(v * max_code). NaN becomes 0 (clamping cannot order
+// it). One row at a time: a whole 1080p image's codes (6 MB) would cost ~1500 first-touch page
+// faults per process, more than encoding them (bench/README.md, "The whole process").
 template <class T>
-std::vector<T> quantise_png(const Image& image, double max_code) {
-    std::vector<T> out(image.size());
+void quantise_png(const Image& image, double max_code, size_t first, size_t count, T* out) {
     const int ch = image.channels();
-    for (size_t i = 0; i < image.size(); ++i) {
+    for (size_t j = 0; j < count; ++j) {
+        const size_t i = first + j;
         float v = image.data()[i];
         if (max_code == 255 && !is_alpha_channel(int(i % size_t(ch)), ch)) {
-            out[i] = T(srgb_encode_8bit(v));
+            out[j] = T(srgb_encode_8bit(v));
             continue;
         }
         if (!is_alpha_channel(int(i % size_t(ch)), ch)) v = srgb_encode(v);
         double clamped = std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0);
-        out[i] = T(std::lround(clamped * max_code));
+        out[j] = T(std::lround(clamped * max_code));
     }
-    return out;
 }
 
 // Portable FloatMap (https://pauldebevec.com/Research/HDR/PFM/): "PF" (3 channels) or "Pf"
@@ -217,6 +219,9 @@ struct PngLayout {
     bool swap16 = false;  // 16-bit samples in host order, little-endian: libpng swaps them
     std::vector<png_color> palette;
     std::vector<png_const_bytep> rows;
+    // Instead of rows: row y's samples, made when libpng asks for them (the caller's state, so
+    // that nothing with a destructor lives between setjmp and longjmp).
+    const std::function<png_const_bytep(int y)>* make_row = nullptr;
 };
 
 // The libpng part of writing, apart from everything with a destructor: libpng reports errors by
@@ -247,7 +252,10 @@ bool encode_png(PngWriteState& state, const PngLayout& layout, bool& started) {
     png_set_filter(png, 0, layout.filter);  // one filter, not libpng's trial of all five per row
     png_write_info(png, info);
     if (layout.swap16) png_set_swap(png);
-    for (png_const_bytep row : layout.rows) png_write_row(png, row);
+    if (layout.make_row)
+        for (int y = 0; y < layout.height; ++y) png_write_row(png, (*layout.make_row)(y));
+    else
+        for (png_const_bytep row : layout.rows) png_write_row(png, row);
     png_write_end(png, nullptr);
     png_destroy_write_struct(&png, &info);
     return true;
@@ -274,19 +282,23 @@ bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& 
 // PNG: 8 or 16 bits, grey, grey + alpha, RGB or RGBA.
 bool write_png(const fs::path& path, const Image& image, bool png16, std::string& cause) {
     const int w = image.width(), h = image.height(), ch = image.channels();
-    std::vector<uint8_t> bytes8;
-    std::vector<uint16_t> bytes16;
-    if (png16) bytes16 = quantise_png<uint16_t>(image, 65535.0);
-    else bytes8 = quantise_png<uint8_t>(image, 255.0);
+    const size_t row_samples = size_t(w) * ch;
+    std::vector<uint8_t> bytes8(png16 ? 0 : row_samples);
+    std::vector<uint16_t> bytes16(png16 ? row_samples : 0);
+    const std::function<png_const_bytep(int)> make_row = [&](int y) -> png_const_bytep {
+        if (png16) {
+            quantise_png<uint16_t>(image, 65535.0, size_t(y) * row_samples, row_samples, bytes16.data());
+            return reinterpret_cast<png_const_bytep>(bytes16.data());
+        }
+        quantise_png<uint8_t>(image, 255.0, size_t(y) * row_samples, row_samples, bytes8.data());
+        return bytes8.data();
+    };
     static const int kColourType[5] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
                                        PNG_COLOR_TYPE_RGB_ALPHA};
     PngLayout layout;
     layout.width = w, layout.height = h, layout.depth = png16 ? 16 : 8, layout.colour_type = kColourType[ch];
     layout.swap16 = png16 && std::endian::native == std::endian::little;  // PNG stores 16-bit samples big-endian
-    const size_t row_samples = size_t(w) * ch;
-    for (int y = 0; y < h; ++y)
-        layout.rows.push_back(png16 ? reinterpret_cast<png_const_bytep>(bytes16.data() + y * row_samples)
-                                    : bytes8.data() + y * row_samples);
+    layout.make_row = &make_row;
     return write_png_file(path, layout, cause);
 }
 
