@@ -1,4 +1,5 @@
 // phongref: the command-line front end. Thin by design: parse, call the library, report.
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -67,10 +68,22 @@ void use_huge_pages(char** argv) {
     execv("/proc/self/exe", argv);  // returns only if it failed: then run as we are
 }
 
+// A frame allocates its set-up chunks' records and planes (~100-300 KB each, ~3 MB for 20k
+// triangles), which glibc's default 128 KiB threshold gives one fresh mmap each: 4 KiB pages,
+// ~800 first-touch faults (~15 ms) per frame in a fresh process. Served from the heaps instead,
+// with the heaps grown 8 MiB at a time, they land in the huge pages asked for above (mallopt(3);
+// bench/README.md, "The whole process (issue 25)", has the figures). Buffers of 2 MiB and more
+// still come 2 MiB-aligned from HugePageAllocator (src/base/huge_pages.h).
+void tune_malloc() {
+    mallopt(M_MMAP_THRESHOLD, 4 << 20);
+    mallopt(M_TOP_PAD, 8 << 20);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     use_huge_pages(argv);
+    tune_malloc();
     using namespace phongref::cli;
     CLI::App app{
         "phongref: the reference renderer for the classic Phong / Blinn-Phong local illumination model.\n"
