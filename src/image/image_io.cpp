@@ -66,6 +66,14 @@ struct Srgb8 {
     static constexpr uint32_t kFirstBucket = 0x3580;  // 2^-20 >> 16 (below it every code is 0)
     static constexpr uint32_t kLastBucket = 0x3F80;   // 1.0f >> 16
     uint8_t bucket_code[kLastBucket - kFirstBucket + 1];
+    // The code of linear, the same as slow_code(linear) for every float.
+    int code(float linear) const {
+        if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
+        if (linear >= 1.0f) return 255;
+        int c = bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - kFirstBucket];
+        while (c < 255 && linear >= up[c]) ++c;
+        return c;
+    }
     static int slow_code(float v) {
         const float e = srgb_encode(v);
         const double c = std::isnan(e) ? 0.0 : std::clamp(double(e), 0.0, 1.0);
@@ -123,14 +131,22 @@ std::vector<std::string> exr_channel_names(int channels) {
 template <class T>
 void quantise_png(const Image& image, double max_code, size_t first, size_t count, T* out) {
     const int ch = image.channels();
+    const float* in = image.data() + first;
+    bool alpha[4] = {};
+    for (int c = 0; c < ch && c < 4; ++c) alpha[c] = is_alpha_channel(c, ch);
+    // The table and the channel counted along, not looked up and divided per sample: the 8-bit
+    // 1080p image is 6.2M samples, and that took a fifth of the whole process's CPU time.
+    const Srgb8& table = srgb8();
+    int c = int(first % size_t(ch));
     for (size_t j = 0; j < count; ++j) {
-        const size_t i = first + j;
-        float v = image.data()[i];
-        if (max_code == 255 && !is_alpha_channel(int(i % size_t(ch)), ch)) {
-            out[j] = T(srgb_encode_8bit(v));
+        float v = in[j];
+        const bool is_alpha = alpha[c];
+        if (++c == ch) c = 0;
+        if (max_code == 255 && !is_alpha) {
+            out[j] = T(table.code(v));
             continue;
         }
-        if (!is_alpha_channel(int(i % size_t(ch)), ch)) v = srgb_encode(v);
+        if (!is_alpha) v = srgb_encode(v);
         double clamped = std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0);
         out[j] = T(std::lround(clamped * max_code));
     }
@@ -610,14 +626,7 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
     return image;
 }
 
-int srgb_encode_8bit(float linear) {
-    if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
-    if (linear >= 1.0f) return 255;
-    const Srgb8& t = srgb8();
-    int code = t.bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - Srgb8::kFirstBucket];
-    while (code < 255 && linear >= t.up[code]) ++code;
-    return code;
-}
+int srgb_encode_8bit(float linear) { return srgb8().code(linear); }
 
 float srgb_decode_8bit(int code) { return srgb8().decoded[std::clamp(code, 0, 255)]; }
 
