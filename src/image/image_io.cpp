@@ -4,6 +4,7 @@
 // function, or any comparison logic.
 #include <dlfcn.h>
 #include <png.h>
+#include <zlib.h>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -265,6 +266,10 @@ bool encode_png(PngWriteState& state, const PngLayout& layout, bool& started) {
     // zlib level 1 and one filter, for speed: a class writes thousands of these. With the table
     // sRGB encoder, a 512 x 512 write went from 57 to 20 ms (bench/README.md, grading).
     png_set_compression_level(png, 1);
+    // Run-length matches only (zlib's Z_RLE, RFC 1951 distance 1): on rendered images behind the
+    // Sub filter it is both faster than level 1's hash chains and smaller (the 1080p benchmark
+    // frame 209 KB against 277 KB, bench/README.md, "The whole process (issue 25)").
+    png_set_compression_strategy(png, Z_RLE);
     png_set_filter(png, 0, layout.filter);  // one filter, not libpng's trial of all five per row
     png_write_info(png, info);
     if (layout.swap16) png_set_swap(png);
