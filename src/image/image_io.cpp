@@ -72,6 +72,10 @@ struct Srgb8 {
         if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
         if (linear >= 1.0f) return 255;
         int c = bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - kFirstBucket];
+        // The first step without a branch (a bucket, 1/128 of an octave, spans less than one
+        // code, so this is almost always the last): the loop's unpredictable exit cost more than
+        // the table look-ups.
+        c += c < 255 && linear >= up[std::min(c, 254)];
         while (c < 255 && linear >= up[c]) ++c;
         return c;
     }
