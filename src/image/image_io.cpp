@@ -4,12 +4,14 @@
 // function, or any comparison logic.
 #include <dlfcn.h>
 #include <png.h>
+#include <zlib.h>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <csetjmp>
+#include <functional>
 #include <cstdio>
 #include <mutex>
 
@@ -65,6 +67,18 @@ struct Srgb8 {
     static constexpr uint32_t kFirstBucket = 0x3580;  // 2^-20 >> 16 (below it every code is 0)
     static constexpr uint32_t kLastBucket = 0x3F80;   // 1.0f >> 16
     uint8_t bucket_code[kLastBucket - kFirstBucket + 1];
+    // The code of linear, the same as slow_code(linear) for every float.
+    int code(float linear) const {
+        if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
+        if (linear >= 1.0f) return 255;
+        int c = bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - kFirstBucket];
+        // The first step without a branch (a bucket, 1/128 of an octave, spans less than one
+        // code, so this is almost always the last): the loop's unpredictable exit cost more than
+        // the table look-ups.
+        c += c < 255 && linear >= up[std::min(c, 254)];
+        while (c < 255 && linear >= up[c]) ++c;
+        return c;
+    }
     static int slow_code(float v) {
         const float e = srgb_encode(v);
         const double c = std::isnan(e) ? 0.0 : std::clamp(double(e), 0.0, 1.0);
@@ -115,23 +129,32 @@ std::vector<std::string> exr_channel_names(int channels) {
 }
 
 
-// Quantises to an unsigned integer code, rounding to nearest: a value v in [0,1] becomes
-// round(v * max_code). NaN becomes 0 (clamping cannot order it).
+// Quantises samples [first, first + count) of the image to an unsigned integer code, rounding to
+// nearest: a value v in [0,1] becomes round(v * max_code). NaN becomes 0 (clamping cannot order
+// it). One row at a time: a whole 1080p image's codes (6 MB) would cost ~1500 first-touch page
+// faults per process, more than encoding them (bench/README.md, "The whole process").
 template <class T>
-std::vector<T> quantise_png(const Image& image, double max_code) {
-    std::vector<T> out(image.size());
+void quantise_png(const Image& image, double max_code, size_t first, size_t count, T* out) {
     const int ch = image.channels();
-    for (size_t i = 0; i < image.size(); ++i) {
-        float v = image.data()[i];
-        if (max_code == 255 && !is_alpha_channel(int(i % size_t(ch)), ch)) {
-            out[i] = T(srgb_encode_8bit(v));
+    const float* in = image.data() + first;
+    bool alpha[4] = {};
+    for (int c = 0; c < ch && c < 4; ++c) alpha[c] = is_alpha_channel(c, ch);
+    // The table and the channel counted along, not looked up and divided per sample: the 8-bit
+    // 1080p image is 6.2M samples, and that took a fifth of the whole process's CPU time.
+    const Srgb8& table = srgb8();
+    int c = int(first % size_t(ch));
+    for (size_t j = 0; j < count; ++j) {
+        float v = in[j];
+        const bool is_alpha = alpha[c];
+        if (++c == ch) c = 0;
+        if (max_code == 255 && !is_alpha) {
+            out[j] = T(table.code(v));
             continue;
         }
-        if (!is_alpha_channel(int(i % size_t(ch)), ch)) v = srgb_encode(v);
+        if (!is_alpha) v = srgb_encode(v);
         double clamped = std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0);
-        out[i] = T(std::lround(clamped * max_code));
+        out[j] = T(std::lround(clamped * max_code));
     }
-    return out;
 }
 
 // Portable FloatMap (https://pauldebevec.com/Research/HDR/PFM/): "PF" (3 channels) or "Pf"
@@ -217,6 +240,9 @@ struct PngLayout {
     bool swap16 = false;  // 16-bit samples in host order, little-endian: libpng swaps them
     std::vector<png_color> palette;
     std::vector<png_const_bytep> rows;
+    // Instead of rows: row y's samples, made when libpng asks for them (the caller's state, so
+    // that nothing with a destructor lives between setjmp and longjmp).
+    const std::function<png_const_bytep(int y)>* make_row = nullptr;
 };
 
 // The libpng part of writing, apart from everything with a destructor: libpng reports errors by
@@ -244,10 +270,17 @@ bool encode_png(PngWriteState& state, const PngLayout& layout, bool& started) {
     // zlib level 1 and one filter, for speed: a class writes thousands of these. With the table
     // sRGB encoder, a 512 x 512 write went from 57 to 20 ms (bench/README.md, grading).
     png_set_compression_level(png, 1);
+    // Run-length matches only (zlib's Z_RLE, RFC 1951 distance 1): on rendered images behind the
+    // Sub filter it is both faster than level 1's hash chains and smaller (the 1080p benchmark
+    // frame 209 KB against 277 KB, bench/README.md, "The whole process (issue 25)").
+    png_set_compression_strategy(png, Z_RLE);
     png_set_filter(png, 0, layout.filter);  // one filter, not libpng's trial of all five per row
     png_write_info(png, info);
     if (layout.swap16) png_set_swap(png);
-    for (png_const_bytep row : layout.rows) png_write_row(png, row);
+    if (layout.make_row)
+        for (int y = 0; y < layout.height; ++y) png_write_row(png, (*layout.make_row)(y));
+    else
+        for (png_const_bytep row : layout.rows) png_write_row(png, row);
     png_write_end(png, nullptr);
     png_destroy_write_struct(&png, &info);
     return true;
@@ -274,19 +307,23 @@ bool write_png_file(const fs::path& path, const PngLayout& layout, std::string& 
 // PNG: 8 or 16 bits, grey, grey + alpha, RGB or RGBA.
 bool write_png(const fs::path& path, const Image& image, bool png16, std::string& cause) {
     const int w = image.width(), h = image.height(), ch = image.channels();
-    std::vector<uint8_t> bytes8;
-    std::vector<uint16_t> bytes16;
-    if (png16) bytes16 = quantise_png<uint16_t>(image, 65535.0);
-    else bytes8 = quantise_png<uint8_t>(image, 255.0);
+    const size_t row_samples = size_t(w) * ch;
+    std::vector<uint8_t> bytes8(png16 ? 0 : row_samples);
+    std::vector<uint16_t> bytes16(png16 ? row_samples : 0);
+    const std::function<png_const_bytep(int)> make_row = [&](int y) -> png_const_bytep {
+        if (png16) {
+            quantise_png<uint16_t>(image, 65535.0, size_t(y) * row_samples, row_samples, bytes16.data());
+            return reinterpret_cast<png_const_bytep>(bytes16.data());
+        }
+        quantise_png<uint8_t>(image, 255.0, size_t(y) * row_samples, row_samples, bytes8.data());
+        return bytes8.data();
+    };
     static const int kColourType[5] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
                                        PNG_COLOR_TYPE_RGB_ALPHA};
     PngLayout layout;
     layout.width = w, layout.height = h, layout.depth = png16 ? 16 : 8, layout.colour_type = kColourType[ch];
     layout.swap16 = png16 && std::endian::native == std::endian::little;  // PNG stores 16-bit samples big-endian
-    const size_t row_samples = size_t(w) * ch;
-    for (int y = 0; y < h; ++y)
-        layout.rows.push_back(png16 ? reinterpret_cast<png_const_bytep>(bytes16.data() + y * row_samples)
-                                    : bytes8.data() + y * row_samples);
+    layout.make_row = &make_row;
     return write_png_file(path, layout, cause);
 }
 
@@ -598,14 +635,7 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
     return image;
 }
 
-int srgb_encode_8bit(float linear) {
-    if (!(linear > 0x1p-20f)) return 0;  // NaN, negatives and values far below the first step
-    if (linear >= 1.0f) return 255;
-    const Srgb8& t = srgb8();
-    int code = t.bucket_code[(std::bit_cast<uint32_t>(linear) >> 16) - Srgb8::kFirstBucket];
-    while (code < 255 && linear >= t.up[code]) ++code;
-    return code;
-}
+int srgb_encode_8bit(float linear) { return srgb8().code(linear); }
 
 float srgb_decode_8bit(int code) { return srgb8().decoded[std::clamp(code, 0, 255)]; }
 
