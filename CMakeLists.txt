@@ -221,6 +221,8 @@ if(PHONGREF_BUILD_TESTS)
     endif()
     gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${PHONGREF_TEST_TIMEOUT} LABELS "${test_labels}")
   endforeach()
+  # The hidden scenes' kind keys: hidden_scenes only generates scenes, so no GL host.
+  target_link_libraries(hidden_kinds_test PRIVATE phongref_shader_grade)
   # tests/glsl_export_test.cpp checks the exported shaders with the Khronos reference compiler
   # (Debian's glslang-tools); without it that test fails, saying so.
   find_program(PHONGREF_GLSLANG_VALIDATOR glslangValidator)

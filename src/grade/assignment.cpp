@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -446,10 +447,31 @@ std::optional<Error> read_diagnosis(const Reader& r, const json& j, Assignment& 
     return std::nullopt;
 }
 
+// One of hidden-lights, hidden-objects, hidden-models: a non-empty list of distinct names of `known`.
+template <size_t N>
+std::optional<Error> read_kind_list(const Reader& r, const json& j, const char* key, const char* const (&known)[N],
+                                    std::vector<std::string>& out) {
+    if (!j.contains(key)) return std::nullopt;
+    const json& v = j[key];
+    std::string names;
+    for (const char* k : known) names += std::string(names.empty() ? "" : ", ") + "\"" + k + "\"";
+    if (!v.is_array() || v.empty()) return r.error(key, "expected a non-empty list of " + names);
+    for (size_t i = 0; i < v.size(); ++i) {
+        const std::string place = std::string(key) + "[" + std::to_string(i) + "]";
+        auto name = string_at(r, v[i], place);
+        if (!name) return name.error();
+        if (std::find(std::begin(known), std::end(known), *name) == std::end(known))
+            return r.error(place, "unknown kind; expected one of " + names);
+        if (std::find(out.begin(), out.end(), *name) != out.end()) return r.error(place, "listed twice");
+        out.push_back(*name);
+    }
+    return std::nullopt;
+}
+
 // hidden-scenes = N and hidden-seed = S (shader assignments only): N generated scenes of the
 // stream S (docs/shader-assignments.md, "Hidden scenes"); the seed is required with N > 0.
 std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) {
-    for (const char* key : {"hidden-scenes", "hidden-seed"})
+    for (const char* key : {"hidden-scenes", "hidden-seed", "hidden-lights", "hidden-objects", "hidden-models"})
         if (j.contains(key) && a.submit != Submit::shaders) return r.error(key, "only with submit = \"shaders\"");
     if (j.contains("hidden-scenes")) {
         const json& v = j["hidden-scenes"];
@@ -465,6 +487,9 @@ std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) 
     } else if (a.hidden_scenes > 0) {
         return r.error("hidden-seed", "missing: hidden-scenes > 0 needs the staff's seed");
     }
+    if (auto e = read_kind_list(r, j, "hidden-lights", kHiddenLightKinds, a.hidden_kinds.lights)) return *e;
+    if (auto e = read_kind_list(r, j, "hidden-objects", kHiddenObjectKinds, a.hidden_kinds.objects)) return *e;
+    if (auto e = read_kind_list(r, j, "hidden-models", kHiddenModelKinds, a.hidden_kinds.models)) return *e;
     return std::nullopt;
 }
 
@@ -472,8 +497,9 @@ std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) 
 // size and the meshes), rubric, rules, diagnosis. The first error ends the read.
 Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder, const ImportOptions& options) {
     if (!j.is_object()) return r.error("(top)", "expected a table of settings");
-    if (auto e = only_keys(r, j, "", {"title", "submit", "shaders", "hidden-scenes", "hidden-seed", "encoding", "width", "height",
-                                     "sphere-meshes", "scenes", "rubric", "rules", "diagnosis"}))
+    if (auto e = only_keys(r, j, "", {"title", "submit", "shaders", "hidden-scenes", "hidden-seed", "hidden-lights",
+                                     "hidden-objects", "hidden-models", "encoding", "width", "height", "sphere-meshes", "scenes",
+                                     "rubric", "rules", "diagnosis"}))
         return *e;
     Assignment a;
     a.path = r.file;

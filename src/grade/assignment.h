@@ -73,6 +73,15 @@ struct ShaderFiles {
     std::string vertex, fragment;  // plain file names in each student's folder
 };
 
+// hidden-lights: "point", "directional", "spot"; hidden-objects: "sphere", "box", "plane" (the
+// ground counts as a plane); hidden-models: "phong", "blinn-phong" (docs/shader-assignments.md).
+struct HiddenKinds {
+    std::vector<std::string> lights, objects, models;
+};
+inline constexpr const char* kHiddenLightKinds[] = {"point", "directional", "spot"};
+inline constexpr const char* kHiddenObjectKinds[] = {"sphere", "box", "plane"};
+inline constexpr const char* kHiddenModelKinds[] = {"phong", "blinn-phong"};
+
 struct Assignment {
     std::string title;
     Submit submit = Submit::images;
@@ -81,6 +90,9 @@ struct Assignment {
     // listed ones and reported apart (shader_grade.h); not in `scenes`.
     int hidden_scenes = 0;
     uint64_t hidden_seed = 0;
+    // The kinds the hidden scenes may hold (hidden-lights, hidden-objects, hidden-models), as the
+    // scene format names them; an empty list (the key absent) allows every kind.
+    HiddenKinds hidden_kinds;
     std::string path;    // the assignment file
     Encoding encoding = Encoding::srgb_png;
     int width = 512, height = 512;

@@ -88,19 +88,64 @@ std::vector<std::vector<ShaderRun>> draw_class(const Assignment& a, const std::s
 
 Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string& submissions, const ShaderGradeOptions& options);
 
+// The scene format's names of a scene's kinds, as hidden-lights, hidden-objects and
+// hidden-models list them (a mesh is "mesh", which no list allows: the hidden scenes have none).
+const char* light_kind(const Light& l) {
+    if (std::holds_alternative<PointLight>(l.kind)) return "point";
+    return std::holds_alternative<DirectionalLight>(l.kind) ? "directional" : "spot";
+}
+const char* object_kind(const Object& o) {
+    if (std::holds_alternative<Sphere>(o.shape)) return "sphere";
+    if (std::holds_alternative<Box>(o.shape)) return "box";
+    return std::holds_alternative<Quad>(o.shape) ? "plane" : "mesh";
+}
+const char* model_kind(const Material& m) { return m.model == SpecularModel::phong ? "phong" : "blinn-phong"; }
+
+// Every item's kind is in `allowed`, or `allowed` is empty (every kind).
+template <class T, class F>
+bool only_kinds(const std::vector<T>& items, const std::vector<std::string>& allowed, F kind) {
+    if (allowed.empty()) return true;
+    for (const T& item : items)
+        if (std::find(allowed.begin(), allowed.end(), kind(item)) == allowed.end()) return false;
+    return true;
+}
+bool has_allowed_kinds(const Scene& s, const HiddenKinds& k) {
+    return only_kinds(s.lights, k.lights, light_kind) && only_kinds(s.objects, k.objects, object_kind) &&
+           only_kinds(s.materials, k.models, model_kind);
+}
+
+// "hidden-lights, hidden-models": the kind keys the assignment sets, for the error that names them.
+std::string kind_keys(const HiddenKinds& k) {
+    std::string out;
+    for (auto [key, list] : {std::pair{"hidden-lights", &k.lights}, {"hidden-objects", &k.objects}, {"hidden-models", &k.models}})
+        if (!list->empty()) out += std::string(out.empty() ? "" : ", ") + key;
+    return out;
+}
+
 }  // namespace
 
 Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a) {
     std::vector<AssignmentScene> out;
+    const std::string keys = kind_keys(a.hidden_kinds);
     // Most draws have a perspective camera; a cap keeps a generator change from looping here.
-    const uint64_t max_index = uint64_t(a.hidden_scenes) * 20 + 100;
+    // With kind keys, a list the generator rarely meets (one light kind in scenes of several
+    // lights) is refused after 100 draws per scene rather than drawing on for minutes.
+    const uint64_t max_index = keys.empty() ? uint64_t(a.hidden_scenes) * 20 + 100 : uint64_t(a.hidden_scenes) * 100;
+    size_t perspective = 0;  // draws with a perspective camera, for the kind keys' error
     for (uint64_t i = 0; int(out.size()) < a.hidden_scenes; ++i) {
-        if (i >= max_index) return Error{a.path + ": hidden-seed: too few perspective scenes among the generator's first " + std::to_string(max_index)};
+        if (i >= max_index) {
+            if (keys.empty() || perspective < size_t(a.hidden_scenes))
+                return Error{a.path + ": hidden-seed: too few perspective scenes among the generator's first " + std::to_string(max_index)};
+            return Error{a.path + ": " + keys + ": " + std::to_string(max_index) + " generated scenes drew only " +
+                         std::to_string(out.size()) + " with these kinds (hidden-scenes = " + std::to_string(a.hidden_scenes) + ")"};
+        }
         const std::string name = "hidden-" + std::to_string(out.size() + 1);
         const std::string label = a.path + ": hidden-seed " + std::to_string(a.hidden_seed) + " scene " + std::to_string(i);
         auto scene = load_scene_text(random_scene_json(a.hidden_seed, i), label, "");
         if (!scene) return scene.error();
         if (!std::holds_alternative<PerspectiveCamera>(scene->camera.projection)) continue;
+        ++perspective;
+        if (!has_allowed_kinds(*scene, a.hidden_kinds)) continue;
         scene->camera.width = a.width;
         scene->camera.height = a.height;
         scene->shading = ShadingMode::phong;
