@@ -52,7 +52,9 @@ struct ShaderClassGrade {
 
 // The assignment's hidden scenes (hidden-scenes, hidden-seed): the generator's scenes 0, 1, ...
 // of the seed (random_scene_json, no OBJ meshes), skipping those with an orthographic camera (the
-// hand-out's interface gives the eye, not a view direction), at the assignment's size, with
+// hand-out's interface gives the eye, not a view direction) and those with a light, object or
+// material of a kind the assignment's hidden-lights, hidden-objects or hidden-models leaves out
+// (error after 100 x hidden-scenes indices with such a key), at the assignment's size, with
 // per-fragment (Phong) shading and two-sided lighting as the hand-out's shaders compute them.
 // Named hidden-1, hidden-2, ...; the image name ends as the encoding asks (.png or .exr).
 Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a);
