@@ -63,7 +63,6 @@ struct Student {
     std::string name, fragment;
     int scene;                         // the assignment's scene: 0 B, 1 A
     std::vector<std::string> probes;   // the probes run (all when empty), to keep the test short
-    int threads = 0;                   // drawings at a time (0: one per hardware thread)
     int64_t cpu_seconds = 20;          // ShaderRunLimits' default
 };
 
@@ -87,9 +86,9 @@ const std::vector<Student>& students() {
         {"nan-without-kd", edited("frag_color = vec4(colour, 1.0);",
                                   "frag_color = vec4(u_material.kd.r == 0.0 ? vec3(sqrt(-1.0 - p.x * p.x)) : colour, 1.0);"),
          1, {"kd = 0"}},
-        // 1 s of CPU per drawing (as llvmpipe_shader_grade_test's looping student), two at a time:
-        // ks = 0 is drawn beside the looping kd = 0 and must still count as skipped.
-        {"loops-without-kd", loops_without_kd(), 1, {"kd = 0", "ks = 0", "Ld = 0"}, 2, 1},
+        // 1 s of CPU (as llvmpipe_shader_grade_test's looping student): the drawings after the
+        // looping kd = 0 must count as skipped.
+        {"loops-without-kd", loops_without_kd(), 1, {"kd = 0", "ks = 0", "Ld = 0"}, 1},
         {"kd-specular-on-B", edited("specular += factor * u_material.ks", "specular += factor * u_material.kd"), 0,
          {"ks = 0", "Ls = 0", "shininess x 2"}},
     };
@@ -149,7 +148,7 @@ struct Probes : ::testing::Test {
         write_student(folder, st.fragment);
         ShaderRunOptions run = run_options();
         run.limits.cpu_seconds = st.cpu_seconds;
-        std::vector<ProbeResult>& got = done[name] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run, folder + "-work", st.threads);
+        std::vector<ProbeResult>& got = done[name] = probe_student(ps, folder + "/student.vert", folder + "/student.frag", run, folder + "-work");
         for (const ProbeResult& r : got) std::printf("%s: %s\n", name.c_str(), r.message.c_str());
         return got;
     }

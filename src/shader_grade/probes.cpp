@@ -7,7 +7,6 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <map>
 #include <set>
 
 #include "base/format.h"
@@ -407,7 +406,7 @@ std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const Pro
 }
 
 std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
-                                       const ShaderRunOptions& run, const std::string& work_dir, int /*threads*/) {
+                                       const ShaderRunOptions& run, const std::string& work_dir) {
     ShaderRunOptions ro = run;
     ro.passes = {"total"};
     // Drawing 0 is the scene as it is, drawing k + 1 probe k's scene (none for a switch that
@@ -474,12 +473,7 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
     const fs::path work(work_dir);
     std::error_code ec;
     if (fs::create_directories(work, ec); ec) return Error{work_dir + ": cannot create: " + ec.message()};
-    // Students matched to their folders as grade_shader_class matches them: by slug, else by id.
-    std::map<std::string, size_t> by_slug, by_id;
-    for (size_t k = 0; k < folders.size(); ++k) {
-        by_slug[slug_of(folders[k])] = k;
-        by_id[printable_text(folders[k])] = k;
-    }
+    const std::vector<size_t> folder_of = student_folders(out.grades, folders);
     struct Job {
         size_t student, scene, folder;
     };
@@ -487,14 +481,13 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
     std::set<size_t> scenes;
     for (size_t i = 0; i < out.grades.students.size(); ++i) {
         const StudentGrade& st = out.grades.students[i];
-        auto found = by_slug.find(st.slug);
-        if (found == by_slug.end() && (found = by_id.find(st.id)) == by_id.end()) continue;
+        if (folder_of[i] == kNoFolder) continue;
         for (size_t si = 0; si < st.scenes.size() && si < out.graded.scenes.size(); ++si) {
             const SceneGrade& g = st.scenes[si];
             const bool drawn = std::none_of(g.problems.begin(), g.problems.end(),
                                             [](const SubmissionProblem& p) { return p.problem == ImageProblem::missing; });
             if (!g.graded || !drawn || !(g.possible > 0) || g.score >= g.possible) continue;
-            jobs.push_back({i, si, found->second});
+            jobs.push_back({i, si, folder_of[i]});
             scenes.insert(si);
             break;  // one scene per student bounds the cost
         }
@@ -508,14 +501,13 @@ Expected<bool> probe_failing_students(ShaderClassGrade& out, const std::string& 
         std::vector<const Job*> here;
         for (const Job& j : jobs)
             if (j.scene == si) here.push_back(&j);
-        // Students in parallel; the workers left over draw each student's probes in parallel.
-        const int each = std::max(1, workers / int(here.size()));
+        // Students in parallel, each student's probes drawn one after another by its one child.
         parallel_for(int(here.size()), workers, [&](int item, int) {
             const Job& j = *here[size_t(item)];
             const fs::path src = fs::path(submissions) / folders[j.folder];
             SceneGrade& g = out.grades.students[j.student].scenes[j.scene];
             g.probes = probe_student(ps, (src / out.graded.shaders.vertex).string(), (src / out.graded.shaders.fragment).string(), run,
-                                     (work / ("student-" + std::to_string(j.folder))).string(), each);
+                                     (work / ("student-" + std::to_string(j.folder))).string());
             for (const ProbeResult& r : g.probes) g.feedback.push_back(r.message);
         });
         fs::remove_all(work / ("scene-" + std::to_string(si)), ec);

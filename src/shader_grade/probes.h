@@ -64,11 +64,10 @@ ProbeResult measure_probe(const ProbeScene& ps, const ProbeRender& pr, const Ima
 std::string probe_message(const ProbeScene& ps, const ProbeRender& pr, const ProbeResult& r);
 
 // Every probe of the scene on one student's pair: 1 + (probes that change the scene) drawings,
-// all by one contained phongref-gl child (run_student_shaders_on_scenes; `threads` is no longer
-// used), in `work_dir` (removed afterwards). A drawing that fails is that probe's "not-drawn"
+// all by one contained phongref-gl child (run_student_shaders_on_scenes), in `work_dir` (removed afterwards). A drawing that fails is that probe's "not-drawn"
 // result, and every drawing after it counts as skipped.
 std::vector<ProbeResult> probe_student(const ProbeScene& ps, const std::string& vertex, const std::string& fragment,
-                                       const ShaderRunOptions& run, const std::string& work_dir, int threads = 1);
+                                       const ShaderRunOptions& run, const std::string& work_dir);
 
 // After grading: for each student whose shaders drew a scene and lost points on it, the first
 // such scene (the assignment's own before the hidden ones) is probed, its results stored in

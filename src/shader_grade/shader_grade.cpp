@@ -124,6 +124,21 @@ std::string kind_keys(const HiddenKinds& k) {
 
 }  // namespace
 
+std::vector<size_t> student_folders(const ClassGrade& grades, const std::vector<std::string>& folders) {
+    std::map<std::string, size_t> by_slug, by_id;
+    for (size_t k = 0; k < folders.size(); ++k) {
+        by_slug[slug_of(folders[k])] = k;
+        by_id[printable_text(folders[k])] = k;
+    }
+    std::vector<size_t> out;
+    for (const StudentGrade& st : grades.students) {
+        if (auto slug = by_slug.find(st.slug); slug != by_slug.end()) out.push_back(slug->second);
+        else if (auto id = by_id.find(st.id); id != by_id.end()) out.push_back(id->second);
+        else out.push_back(kNoFolder);
+    }
+    return out;
+}
+
 Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a) {
     std::vector<AssignmentScene> out;
     const std::string keys = kind_keys(a.hidden_kinds);
@@ -205,20 +220,14 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
     out.grades = std::move(*graded);
     for (const std::string& i : listed->others) out.grades.ignored.push_back(printable_text(i));
     std::sort(out.grades.ignored.begin(), out.grades.ignored.end());
-    // The staged folders carry the students' raw names, so grade_class gave them the slugs it
-    // gives an image class; matched back by slug (a salted slug, a 64-bit hash collision, by id).
-    std::map<std::string, size_t> by_slug, by_id;
-    for (size_t k = 0; k < folders.size(); ++k) {
-        by_slug[slug_of(folders[k])] = k;
-        by_id[printable_text(folders[k])] = k;
-    }
-    for (StudentGrade& st : out.grades.students) {
-        auto found = by_slug.find(st.slug);
+    const std::vector<size_t> folder_of = student_folders(out.grades, folders);
+    for (size_t i = 0; i < out.grades.students.size(); ++i) {
+        StudentGrade& st = out.grades.students[i];
         out.passes.push_back(count_passes(st, out.visible));
         out.summaries.push_back(summary_line(out.passes.back()));
-        if (found == by_slug.end() && (found = by_id.find(st.id)) == by_id.end()) continue;
+        if (folder_of[i] == kNoFolder) continue;
         for (size_t si = 0; si < st.scenes.size(); ++si) {
-            const ShaderRun& r = runs[found->second][si];
+            const ShaderRun& r = runs[folder_of[i]][si];
             if (r.outcome == ShaderOutcome::rendered) continue;
             out.problems.push_back({st.id, a.scenes[si].name, r.outcome, r.message});
             // The report's "missing image" line, with the shaders' outcome as its reason.

@@ -50,6 +50,13 @@ struct ShaderClassGrade {
     std::vector<ShaderPasses> passes;  // the same in numbers, per student of grades.students
 };
 
+// For each of grades.students, the index in `folders` (the submissions' raw names) of its
+// folder: matched by slug (grade_class gave the staged folders, which carry the raw names, the
+// slugs it gives an image class: a salted slug, a 64-bit hash collision, is matched by id), or
+// kNoFolder when neither matches.
+inline constexpr size_t kNoFolder = size_t(-1);
+std::vector<size_t> student_folders(const ClassGrade& grades, const std::vector<std::string>& folders);
+
 // The assignment's hidden scenes (hidden-scenes, hidden-seed): the generator's scenes 0, 1, ...
 // of the seed (random_scene_json, no OBJ meshes), skipping those with an orthographic camera (the
 // hand-out's interface gives the eye, not a view direction) and those with a light, object or
