@@ -103,6 +103,20 @@ std::set<CriterionKind> specific(Mistake m) {
         case Mistake::gamma_twice: return {C::overall, C::ambient, C::term_colours, C::highlight_size};
         case Mistake::shininess_scaled: return {C::highlight_size};
         case Mistake::ld_ls_swapped: return {C::term_colours};
+        case Mistake::reflect_wrong_sign:
+        case Mistake::half_vector_minus_view:
+        case Mistake::view_from_origin: return {C::highlight_position, C::highlight_size, C::specular_model};
+        case Mistake::per_vertex_lighting: return {C::overall, C::highlight_position, C::highlight_size, C::falloff};
+        case Mistake::eye_space_world_lights: return {C::highlight_position, C::falloff, C::overall};
+        case Mistake::normals_model_matrix: return {C::falloff, C::highlight_position, C::highlight_size, C::overall};
+        // Ls where ks Ls belongs: term-colours measures the rows' channel ratios, which a grey ks
+        // (every material of the example) leaves as they are, so only the image as a whole shows it.
+        case Mistake::ks_ignored: return {};
+        case Mistake::spot_exponent_ignored:
+        case Mistake::cutoff_as_angle: return {};  // the spot's cone and falloff: no criterion of its own
+        case Mistake::specular_unclamped: return {C::outliers, C::overall, C::highlight_size};
+        case Mistake::emission_missing:
+        case Mistake::ambient_per_light: return {C::ambient, C::overall, C::term_colours};
     }
     return {};
 }
