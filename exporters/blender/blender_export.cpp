@@ -12,6 +12,7 @@
 #include "base/format.h"
 #include "base/text_file.h"
 #include "shading/phong.h"
+#include "shading/roughness.h"
 
 namespace phongref {
 
@@ -79,7 +80,7 @@ struct Writer {
 // close to (n.h)^(4a) near its peak (the angle between r and v is twice that between n and h).
 double blender_glossy_roughness(const Material& m) {
     const double e = m.model == SpecularModel::phong ? 4.0 * m.shininess : m.shininess;
-    return std::pow(2.0 / (e + 2.0), 0.25);
+    return roughness_from_shininess(e);
 }
 
 namespace {

@@ -25,18 +25,6 @@ namespace phongref {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-double shininess_from_roughness(double roughness) {
-    const double r = std::clamp(roughness, 0.0, 1.0);
-    const double alpha = r * r;  // glTF's roughness is perceptual: alpha = roughness^2
-    if (alpha <= 0) return kMaxMappedShininess;
-    return std::clamp(2 / (alpha * alpha) - 2, 0.0, kMaxMappedShininess);
-}
-
-double roughness_from_shininess(double shininess) {
-    const double alpha = std::sqrt(2 / (std::max(shininess, 0.0) + 2));
-    return std::sqrt(alpha);
-}
-
 double gltf_intensity_to_colour_scale() { return 1 / (kLumensPerWatt * M_PI); }
 
 namespace {

@@ -4,10 +4,12 @@
 // derives. A file phongref wrote carries the exact model in `extras.phongref` and reads back
 // unchanged. Not for: writing glTF (exporters/gltf/).
 #pragma once
+
 #include <cstdint>
 #include <string>
 
 #include "scene/import_scene.h"
+#include "shading/roughness.h"
 
 namespace phongref {
 
@@ -19,12 +21,7 @@ inline constexpr int64_t kMaxGltfFileBytes = int64_t(4) << 30;       // a .glb o
 
 Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportOptions& options = {});
 
-// The Blinn-Phong exponent whose lobe matches a GGX/Trowbridge-Reitz lobe of glTF roughness r
-// (alpha = r^2): n = 2 / alpha^2 - 2 (Walter et al. 2007, "Microfacet Models for Refraction
-// through Rough Surfaces", eq. 33, the Beckmann-Phong correspondence), at most kMaxMappedShininess.
-double shininess_from_roughness(double roughness);
-double roughness_from_shininess(double shininess);  // its inverse (written for other viewers)
-inline constexpr double kMaxMappedShininess = 10000;
+// shininess_from_roughness and roughness_from_shininess: shading/roughness.h.
 
 // KHR_lights_punctual intensity (cd for point and spot, lux for directional) to phongref's
 // light colour: colour * intensity / (683 pi). docs/convert.md derives it from Blender 3.4's
