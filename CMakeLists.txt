@@ -186,14 +186,28 @@ if(PHONGREF_BUILD_TESTS)
   # Seconds a test may take. The sanitiser preset raises it: ASan runs phongref 2-5x slower, and
   # the signal sweeps (34 runs each) then take longer than 600 s on a loaded 2-core machine.
   set(PHONGREF_TEST_TIMEOUT 600 CACHE STRING "ctest timeout per test, in seconds")
+  # tests/support.cpp compiled once for every test target (it was once per target: 68 copies).
+  add_library(phongref_test_support STATIC tests/support.cpp)
+  target_link_libraries(phongref_test_support PUBLIC nlohmann_json::nlohmann_json GTest::gtest)
+  target_compile_definitions(phongref_test_support PRIVATE
+    PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    PHONGREF_CLI="$<TARGET_FILE:phongref>")
   foreach(test_source ${test_sources})
     get_filename_component(test_name ${test_source} NAME_WE)
-    add_executable(${test_name} ${test_source} tests/support.cpp)
-    target_link_libraries(${test_name} PRIVATE phongref_study phongref_grade GTest::gtest_main)
+    add_executable(${test_name} ${test_source})
     target_compile_definitions(${test_name} PRIVATE
       PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       PHONGREF_CLI="$<TARGET_FILE:phongref>")
-    add_dependencies(${test_name} phongref)
+    # The portable tests (below) include the layers up to the renderer, the analytic reference and
+    # the exporters, and run no CLI: linked to those alone, another compiler's build of them
+    # (.ci/run's Clang stage, the aarch64 preset) compiles neither the grader nor the CLI.
+    if(test_name MATCHES "^(render|parallel|platform|conformance|stability|tessellate|scene_load|compare)_test$")
+      target_link_libraries(${test_name} PRIVATE phongref_test_support phongref_analytic phongref_compare
+        phongref_raster phongref_exporters GTest::gtest_main)
+    else()
+      target_link_libraries(${test_name} PRIVATE phongref_test_support phongref_study phongref_grade GTest::gtest_main)
+      add_dependencies(${test_name} phongref)
+    endif()
     # Generated scenes against the external renderers carry a label of their own
     # (`ctest -L random`, `ctest -LE random`); they run in the normal suite too.
     set(test_labels "")
