@@ -57,21 +57,12 @@ svg{border:1px solid #ddd;background:#fff;margin:0 .8em .8em 0}
 #broken{display:none;color:#b00020;font-weight:bold}
 )CSS";
 
-// The status of a kind of check in one report, as the summary table shows it.
+// The status of a kind of check in one report, as the summary table shows it (kind_status).
 std::string kind_cell(const json& r, const std::string& kind) {
-    bool any = false, pass = false, fail = false;
-    double share = 0;
-    for (const json& c : field(r, "checks", true)) {
-        if (text(c, "check") != kind) continue;
-        any = true;
-        const std::string s = text(c, "status");
-        pass = pass || s == "pass";
-        fail = fail || s == "fail";
-        if (s != "not measurable") share = std::max(share, number(c, "threshold_share", INFINITY));
-    }
-    if (!any) return "<td class=na>-</td>";
-    if (!pass && !fail) return "<td class=na>n/a</td>";
-    return std::string("<td class=") + (fail ? "FAIL>FAIL " : "PASS>PASS ") + fmt(share, "%.2f") + "</td>";
+    const KindStatus k = kind_status(r, kind);
+    if (!k.any) return "<td class=na>-</td>";
+    if (!k.pass && !k.fail) return "<td class=na>n/a</td>";
+    return std::string("<td class=") + (k.fail ? "FAIL>FAIL " : "PASS>PASS ") + fmt(k.share, "%.2f") + "</td>";
 }
 
 // I_external / I_phongref against n.l: Lambert's law in both is the line at 1; the band is the

@@ -3,6 +3,7 @@
 #pragma once
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <initializer_list>
 #include <string>
 #include <utility>
@@ -60,6 +61,38 @@ inline std::string wrong_element(const nlohmann::json& j, const std::string& whe
     for (size_t i = 0; i < a.size(); ++i)
         if (std::string w = wrong_value(a[i], where + key + "[" + std::to_string(i) + "]", kind); !w.empty()) return w;
     return {};
+}
+
+// A check's share of its threshold: a number, or "inf" (JSON has no infinity); 0 when missing.
+inline double threshold_share(const nlohmann::json& check) {
+    auto it = check.find("threshold_share");
+    if (it == check.end()) return 0;
+    if (it->is_number()) return it->get<double>();
+    return it->is_string() && it->get<std::string>() == "inf" ? INFINITY : 0;
+}
+
+// One kind of check ("image", "falloff", "highlights") over a report's checks, as the summary
+// table and the page show it: FAIL if any failed, else PASS if any passed, else n/a if all were
+// not measurable, else "-" (the renderer has no such check for the scene). `share` is the largest
+// share of a threshold among the measured checks, `deciding` the check that has it.
+struct KindStatus {
+    bool any = false, pass = false, fail = false;
+    double share = 0;
+    const nlohmann::json* deciding = nullptr;
+};
+inline KindStatus kind_status(const nlohmann::json& report, const std::string& kind) {
+    KindStatus k;
+    for (const nlohmann::json& c : field(report, "checks", true)) {
+        if (text(c, "check") != kind) continue;
+        k.any = true;
+        const std::string s = text(c, "status");
+        if (s == "not measurable") continue;
+        k.pass = k.pass || s == "pass";
+        k.fail = k.fail || s == "fail";
+        const double v = threshold_share(c);
+        if (!k.deciding || v > k.share) k.deciding = &c, k.share = v;
+    }
+    return k;
 }
 
 }  // namespace phongref

@@ -16,14 +16,6 @@ namespace {
 
 using nlohmann::json;
 
-
-double share_of(const json& check) {
-    auto it = check.find("threshold_share");
-    if (it == check.end()) return 0;
-    if (it->is_number()) return it->get<double>();
-    return it->is_string() && it->get<std::string>() == "inf" ? INFINITY : 0;
-}
-
 std::string verdict(const json& r) {
     if (!text(r, "error").empty()) return "ERROR";
     return r.value("passed", false) ? "PASS" : "FAIL";
@@ -36,26 +28,14 @@ std::string fixed(double v, int digits) {
     return b;
 }
 
-// The table's cell for one kind of check: FAIL if any failed, else PASS if any passed, else n/a
-// if all were not measurable, else "-" (the renderer has no such check for the scene); with the
-// largest share of a threshold.
+// The table's cell for one kind of check (kind_status); *deciding becomes its deciding check
+// when that has the larger share.
 std::string cell(const json& r, const std::string& kind, const json** deciding) {
-    bool any = false, pass = false, fail = false;
-    double share = 0;
-    for (const json& c : field(r, "checks", true)) {
-        if (text(c, "check") != kind) continue;
-        any = true;
-        const std::string s = text(c, "status");
-        if (s == "not measurable") continue;
-        pass = pass || s == "pass";
-        fail = fail || s == "fail";
-        const double v = share_of(c);
-        if (!*deciding || v > share_of(**deciding)) *deciding = &c;
-        share = std::max(share, v);
-    }
-    if (!any) return "-";
-    if (!pass && !fail) return "n/a";
-    return std::string(fail ? "FAIL " : "PASS ") + fixed(share, 2);
+    const KindStatus k = kind_status(r, kind);
+    if (k.deciding && (!*deciding || k.share > threshold_share(**deciding))) *deciding = k.deciding;
+    if (!k.any) return "-";
+    if (!k.pass && !k.fail) return "n/a";
+    return std::string(k.fail ? "FAIL " : "PASS ") + fixed(k.share, 2);
 }
 
 std::string clip(std::string s, size_t n) {
@@ -193,7 +173,7 @@ std::string summary_table(const json& doc) {
             row.falloff = cell(r, "falloff", &d_falloff);
             row.highlights = cell(r, "highlights", &d_highlights);
             for (const json* d : {d_image, d_falloff, d_highlights})
-                if (d && (!deciding || share_of(*d) > share_of(*deciding))) deciding = d;
+                if (d && (!deciding || threshold_share(*d) > threshold_share(*deciding))) deciding = d;
             if (!field(r, "failures", true).empty()) row.worst = r["failures"][0].get<std::string>();
             else if (deciding) row.worst = text(*deciding, "name") + ": " + text(*deciding, "worst");
         } else {
