@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "grade/diagnose.h"
 #include "grade/grade.h"
 #include "image/image.h"
 #include "render_api/mistakes.h"
@@ -137,6 +138,7 @@ struct Bug {
 struct ClassIds {
     const ClassGrade* students = nullptr;  // the independent students: correct ones and one per bug
     const ClassGrade* variants = nullptr;  // phongref's variants, "phongref-NAME" (the same class for images)
+    const std::vector<AssignmentScene>* scenes = nullptr;  // the graded scenes, in the classes' order
     std::vector<std::string> correct;      // per rates.correct, its student's id
     std::string student_prefix;            // a bug's student is prefix + name
     std::string scene_prefix;              // before scene names in the tables ("generated/")
@@ -195,6 +197,10 @@ std::string count_class(const ClassIds& ids, const std::vector<Bug>& bugs, Rates
                 }
             }
             const bool named = g.diagnosis && g.diagnosis->diagnosed;
+            if (!named && b.known && si < ids.scenes->size() && mistake_only_scales_a_term((*ids.scenes)[si].scene, *b.known)) {
+                ++r.only_a_scale;
+                continue;
+            }
             if (!named) {
                 ++r.unnamed;
                 if (!r.open_set) r.unnamed_where.push_back(ids.scene_prefix + g.scene + ": " + why_unnamed(g));
@@ -285,6 +291,7 @@ std::string run_assignment(const Assignment& a, const std::string& dir, const Ra
     if (!c) return c.error().message;
     ClassIds ids;
     ids.students = ids.variants = &*c;
+    ids.scenes = &a.scenes;
     for (const CorrectWay& w : correct_ways()) ids.correct.push_back(folder("correct-", w.name));
     ids.student_prefix = "glsl-";
     ids.tables_dir = root;
@@ -325,6 +332,7 @@ std::string run_shader_assignment(const Assignment& a, const std::string& dir, c
     ClassIds ids;
     ids.students = &g->grades;
     ids.variants = &*v;
+    ids.scenes = &g->graded.scenes;
     ids.correct = {"correct"};
     ids.student_prefix = "shader-";
     ids.scene_prefix = prefix;
@@ -415,11 +423,11 @@ std::string rates_markdown(const Rates& r) {
         std::snprintf(b, sizeof b, "%d (%.0f%%)", n, 100.0 * n / of);
         return std::string(b);
     };
-    s << "| bug | kind | shows in | lost points | (a) named correctly | (b) left unnamed | (c) named as something else |\n";
-    s << "|---|---|---|---|---|---|---|\n";
+    s << "| bug | kind | shows in | lost points | only as a term's scale | (a) named correctly | (b) left unnamed | (c) named as something else |\n";
+    s << "|---|---|---|---|---|---|---|---|\n";
     for (const MistakeRate& m : r.mistakes) {
         if (!m.not_writable.empty()) {
-            s << "| " << m.name << " | " << m.kind << " | cannot be written: " << cell(m.not_writable) << " | | | | |\n";
+            s << "| " << m.name << " | " << m.kind << " | cannot be written: " << cell(m.not_writable) << " | | | | | |\n";
             continue;
         }
         std::string wrong = pct(m.named_wrong, m.shows);
@@ -428,8 +436,11 @@ std::string rates_markdown(const Rates& r) {
             for (const auto& [label, n] : m.wrong_names) names += (names.empty() ? "" : "; ") + label + " " + std::to_string(n);
             wrong += ": " + cell(names);
         }
+        // (a) and (b) are shares of the images that can show the formula; (c) of all that show it.
+        const int formula = m.shows - m.only_a_scale;
         s << "| " << m.name << " | " << m.kind << " | " << m.shows << " of " << m.images << " | " << m.lost_points << " | "
-          << (m.open_set ? std::string("n/a") : pct(m.named_right, m.shows)) << " | " << pct(m.unnamed, m.shows) << " | " << wrong
+          << (m.open_set ? std::string("n/a") : std::to_string(m.only_a_scale)) << " | "
+          << (m.open_set ? std::string("n/a") : pct(m.named_right, formula)) << " | " << pct(m.unnamed, formula) << " | " << wrong
           << " |\n";
     }
     bool any = false;

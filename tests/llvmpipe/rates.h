@@ -41,6 +41,10 @@ struct MistakeRate {
     int shows = 0;               // images where it shows (see docs/grading.md)
     int lost_points = 0;         // of those, the ones that lost a point
     int named_right = 0, unnamed = 0, named_wrong = 0;  // (a), (b), (c)
+    // Unnamed images of scenes that show the mistake only as one term's scale, which the grader
+    // does not name by design (diagnose.h, mistake_only_scales_a_term): apart from (a) and (b),
+    // whose shares are of the images that can show the formula.
+    int only_a_scale = 0;
     std::map<std::string, int> wrong_names;             // what (c) named, how often
     std::string first_wrong;     // the first (c): scene and the diagnosis's label
     std::vector<std::string> wrong_where;  // every (c): scene, label, share outside, margin
