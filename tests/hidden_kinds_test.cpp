@@ -43,6 +43,10 @@ TEST(HiddenKinds, BadValuesNameTheKey) {
         {"hidden-objects = [\"sphere\", 3]\n", "hidden-objects[1]"},
         {"hidden-models = [\"Phong\"]\n", "hidden-models[0]"},           // names are case-sensitive
         {"hidden-models = []\n", "hidden-models"},
+        {"hidden-shading = [\"gouraud\"]\n", "hidden-shading"},  // one mode, not a list: one pair computes one
+        {"hidden-shading = \"Gouraud\"\n", "hidden-shading"},    // case-sensitive, as the scene format's names
+        {"hidden-shading = 1\n", "hidden-shading"},
+        {"hidden-sides = \"both\"\n", "hidden-sides"},
     };
     for (const auto& [extra, place] : cases) {
         auto a = load(dir, "hidden-scenes = 2\nhidden-seed = 1\n" + extra);
@@ -156,6 +160,46 @@ TEST(HiddenKinds, EveryKindListedDrawsTheScenesOfNoKey) {
     for (size_t i = 0; i < p->size(); ++i) {
         EXPECT_EQ((*p)[i].file, (*l)[i].file);  // the same generator index
         EXPECT_TRUE((*p)[i].scene == (*l)[i].scene) << (*p)[i].file;
+    }
+    fs::remove_all(dir);
+}
+
+// hidden-shading and hidden-sides: "gouraud", "flat" and "one" draw the generator's own scenes of
+// that mode, unchanged but for the size (rebuilt here from the generator); "phong" and "two" draw
+// what no key draws. Fails before the keys existed: they were unknown keys.
+TEST(HiddenKinds, ShadingAndSidesKeysDrawTheGeneratorsScenesOfThatMode) {
+    const std::string dir = test::make_temp_dir("hidden_kinds");
+    const std::string base = "hidden-scenes = 3\nhidden-seed = 2026\n";
+    struct Case {
+        std::string key;
+        ShadingMode shading;
+        bool two_sided;
+        bool filters;  // false: forced on every perspective scene, as with no key
+        bool by_shading;  // the key filters the shading mode (else it is forced to phong)
+    };
+    const std::vector<Case> cases = {{"hidden-shading = \"gouraud\"\n", ShadingMode::gouraud, true, true, true},
+                                     {"hidden-shading = \"flat\"\n", ShadingMode::flat, true, true, true},
+                                     {"hidden-sides = \"one\"\n", ShadingMode::phong, false, true, false},
+                                     {"hidden-shading = \"phong\"\nhidden-sides = \"two\"\n", ShadingMode::phong, true, false, false}};
+    for (const Case& c : cases) {
+        auto a = load(dir, base + c.key);
+        ASSERT_TRUE(a) << a.error().message;
+        auto h = hidden_scenes(*a);
+        ASSERT_TRUE(h) << c.key << h.error().message;
+        ASSERT_EQ(h->size(), 3u) << c.key;
+        size_t k = 0;
+        for (uint64_t i = 0; k < h->size() && i < 400; ++i) {
+            auto s = load_scene_text(random_scene_json(2026, i), "scene " + std::to_string(i), "");
+            ASSERT_TRUE(s) << s.error().message;
+            if (!std::holds_alternative<PerspectiveCamera>(s->camera.projection)) continue;
+            if (c.filters && ((c.by_shading && s->shading != c.shading) || s->two_sided != c.two_sided)) continue;
+            s->camera.width = s->camera.height = 32;
+            s->shading = c.shading;
+            s->two_sided = c.two_sided;
+            EXPECT_TRUE((*h)[k].scene == *s) << c.key << "hidden scene " << k << " is not generator scene " << i;
+            ++k;
+        }
+        EXPECT_EQ(k, h->size()) << c.key;
     }
     fs::remove_all(dir);
 }

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -152,6 +153,78 @@ TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
         // held-out one never is.
         if (!held_out) {
             EXPECT_GE(named_right, 2) << b;
+        }
+    }
+    fs::remove_all(dir);
+}
+
+// `from` replaced by `to` in `text`, every occurrence; at least one must be there (the pair's
+// lines this test edits).
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+    EXPECT_NE(text.find(from), std::string::npos) << from;
+    for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) text.replace(at, from.size(), to);
+    return text;
+}
+
+// A Gouraud lab and a flat lab (hidden-shading): student_shaders/per_vertex, the correct lighting
+// per vertex, and the same lit once per triangle at a_centroid with flat varyings, lose no point
+// on a lab scene of their mode and on the hidden scenes of hidden-shading, while the correct
+// per-pixel pair handed in beside the Gouraud one loses points on its hidden scenes, so the key
+// decides what is drawn. Fails before hidden-shading: an unknown key, and every hidden scene was per pixel.
+TEST(ShaderStudents, PerVertexPairsPassTheHiddenScenesOfTheirShadingMode) {
+    const std::string dir = test::make_temp_dir("shader_students_modes");
+    const std::string vert = test::read_text(shaders_dir() + "/per_vertex.vert"), frag = test::read_text(shaders_dir() + "/per_vertex.frag");
+    for (const char* d : {"/gouraud/class/mode", "/flat/class/mode"}) fs::create_directories(dir + d);
+    test::write_text(dir + "/gouraud/class/mode/student.vert", vert);
+    test::write_text(dir + "/gouraud/class/mode/student.frag", frag);
+    std::string flat_vert = replaced(vert, "in vec3 a_normal;", "in vec3 a_normal;\nin vec3 a_centroid;");
+    flat_vert = replaced(flat_vert, "vec3 position = world.xyz;", "vec3 position = (u_model * vec4(a_centroid, 1.0)).xyz;");
+    test::write_text(dir + "/flat/class/mode/student.vert", replaced(flat_vert, "\nout vec3 v_", "\nflat out vec3 v_"));
+    test::write_text(dir + "/flat/class/mode/student.frag", replaced(frag, "\nin vec3 v_", "\nflat in vec3 v_"));
+    const std::string sphere = test::read_text(test::source_dir() + "/examples/assignment/scenes/sphere.json");
+    ASSERT_EQ(sphere.substr(0, 1), "{");  // the scene's own keys follow; "shading" is put first
+    for (const std::string mode : {"gouraud", "flat"}) {
+        const std::string at = dir + "/" + mode;
+        ASSERT_TRUE(write_shader_student(*find_shader_student("correct"), shaders_dir(), at + "/class/correct"));
+        test::write_text(at + "/sphere.json", "{\n  \"shading\": \"" + mode + "\"," + sphere.substr(1));
+        // One lab scene and three hidden ones at 64 x 64 with the example's rubric, as above.
+        test::write_text(at + "/a.toml",
+                         "title = \"modes\"\nsubmit = \"shaders\"\nhidden-scenes = 3\nhidden-seed = 11\nhidden-shading = \"" + mode +
+                             "\"\nencoding = \"srgb-png\"\nwidth = 64\nheight = 64\n"
+                             "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n"
+                             "[[scenes]]\nfile = \"sphere.json\"\nimage = \"sphere.png\"\n"
+                             "[rubric]\noverall = { points = 4, tolerance = 0.01 }\nfalloff = 1\nhighlight-position = 1\n"
+                             "highlight-size = 1\nambient = 1\nspecular-model = 1\nterm-colours = 1\n");
+        auto a = load_assignment(at + "/a.toml");
+        ASSERT_TRUE(a) << a.error().message;
+        ShaderGradeOptions o;
+        o.run.gl_host = PHONGREF_GL_HOST;
+        o.run.validator = validator();
+        o.work_dir = at + "/work";
+        o.probes = false;  // the grade is what is asserted
+        auto g = grade_shader_class(*a, at + "/class", o);
+        ASSERT_TRUE(g) << g.error().message;
+        ASSERT_EQ(g->graded.scenes.size(), 4u);
+        ASSERT_TRUE(g->problems.empty()) << g->problems[0].message;
+        const StudentGrade* pair = find_student(g->grades, "mode");
+        const StudentGrade* per_pixel = find_student(g->grades, "correct");
+        ASSERT_TRUE(pair && per_pixel);
+        for (const SceneGrade& s : pair->scenes) {
+            EXPECT_TRUE(s.graded) << mode << " " << s.scene;
+            EXPECT_GT(s.possible, 0) << s.scene;  // a scene that gives no point proves nothing
+            EXPECT_EQ(s.score, s.possible) << mode << " " << s.scene;
+        }
+        size_t hidden_lost = 0;
+        for (size_t si = 1; si < per_pixel->scenes.size(); ++si) {
+            hidden_lost += per_pixel->scenes[si].score < per_pixel->scenes[si].possible;
+            std::printf("%s: per-pixel pair on %s: %g of %g\n", mode.c_str(), per_pixel->scenes[si].scene.c_str(),
+                        per_pixel->scenes[si].score, per_pixel->scenes[si].possible);
+        }
+        // Flat scenes give a per-pixel pair the face normals, so it differs from flat shading
+        // only in where v and l are taken (the fragment, not the centroid): measured, within the
+        // tolerances on these three scenes at 64 x 64, so only the Gouraud run must lose points.
+        if (mode == "gouraud") {
+            EXPECT_GT(hidden_lost, 0u) << mode << ": the per-pixel pair passes every hidden scene: the key would decide nothing";
         }
     }
     fs::remove_all(dir);

@@ -468,10 +468,25 @@ std::optional<Error> read_kind_list(const Reader& r, const json& j, const char* 
     return std::nullopt;
 }
 
+// hidden-shading, hidden-sides: one name of `known` (a string, not a list: one pair computes one
+// shading mode and one facing rule, and nothing in its uniforms says which a scene asks for).
+template <size_t N>
+std::optional<Error> read_kind_one(const Reader& r, const json& j, const char* key, const char* const (&known)[N], std::string& out) {
+    if (!j.contains(key)) return std::nullopt;
+    std::string names;
+    for (const char* k : known) names += std::string(names.empty() ? "" : ", ") + "\"" + k + "\"";
+    const json& v = j[key];
+    if (!v.is_string()) return r.error(key, "expected one of " + names + " (one name: the hand-out's shaders compute one)");
+    const std::string name = v.get<std::string>();
+    if (std::find(std::begin(known), std::end(known), name) == std::end(known)) return r.error(key, "unknown kind; expected one of " + names);
+    out = name;
+    return std::nullopt;
+}
+
 // hidden-scenes = N and hidden-seed = S (shader assignments only): N generated scenes of the
 // stream S (docs/shader-assignments.md, "Hidden scenes"); the seed is required with N > 0.
 std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) {
-    for (const char* key : {"hidden-scenes", "hidden-seed", "hidden-lights", "hidden-objects", "hidden-models"})
+    for (const char* key : {"hidden-scenes", "hidden-seed", "hidden-lights", "hidden-objects", "hidden-models", "hidden-shading", "hidden-sides"})
         if (j.contains(key) && a.submit != Submit::shaders) return r.error(key, "only with submit = \"shaders\"");
     if (j.contains("hidden-scenes")) {
         const json& v = j["hidden-scenes"];
@@ -490,6 +505,8 @@ std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) 
     if (auto e = read_kind_list(r, j, "hidden-lights", kHiddenLightKinds, a.hidden_kinds.lights)) return *e;
     if (auto e = read_kind_list(r, j, "hidden-objects", kHiddenObjectKinds, a.hidden_kinds.objects)) return *e;
     if (auto e = read_kind_list(r, j, "hidden-models", kHiddenModelKinds, a.hidden_kinds.models)) return *e;
+    if (auto e = read_kind_one(r, j, "hidden-shading", kHiddenShadingModes, a.hidden_kinds.shading)) return *e;
+    if (auto e = read_kind_one(r, j, "hidden-sides", kHiddenSides, a.hidden_kinds.sides)) return *e;
     return std::nullopt;
 }
 
@@ -498,7 +515,7 @@ std::optional<Error> read_hidden(const Reader& r, const json& j, Assignment& a) 
 Expected<Assignment> read_assignment(const Reader& r, const json& j, const fs::path& folder, const ImportOptions& options) {
     if (!j.is_object()) return r.error("(top)", "expected a table of settings");
     if (auto e = only_keys(r, j, "", {"title", "submit", "shaders", "hidden-scenes", "hidden-seed", "hidden-lights",
-                                     "hidden-objects", "hidden-models", "encoding", "width", "height", "sphere-meshes", "scenes",
+                                     "hidden-objects", "hidden-models", "hidden-shading", "hidden-sides", "encoding", "width", "height", "sphere-meshes", "scenes",
                                      "rubric", "rules", "diagnosis"}))
         return *e;
     Assignment a;

@@ -77,10 +77,16 @@ struct ShaderFiles {
 // ground counts as a plane); hidden-models: "phong", "blinn-phong" (docs/shader-assignments.md).
 struct HiddenKinds {
     std::vector<std::string> lights, objects, models;
+    // hidden-shading, hidden-sides: the one shading mode and facing rule the hand-out's pair
+    // computes (the pair is told neither, so one value each, not a list); empty: "phong" and
+    // "two", every generated scene drawn so (docs/shader-assignments.md).
+    std::string shading, sides;
 };
 inline constexpr const char* kHiddenLightKinds[] = {"point", "directional", "spot"};
 inline constexpr const char* kHiddenObjectKinds[] = {"sphere", "box", "plane"};
 inline constexpr const char* kHiddenModelKinds[] = {"phong", "blinn-phong"};
+inline constexpr const char* kHiddenShadingModes[] = {"phong", "gouraud", "flat"};
+inline constexpr const char* kHiddenSides[] = {"two", "one"};
 
 struct Assignment {
     std::string title;

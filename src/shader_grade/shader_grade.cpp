@@ -109,16 +109,26 @@ bool only_kinds(const std::vector<T>& items, const std::vector<std::string>& all
         if (std::find(allowed.begin(), allowed.end(), kind(item)) == allowed.end()) return false;
     return true;
 }
+// hidden-shading "gouraud" or "flat" and hidden-sides "one" keep the generator's own scenes of
+// that mode (it adapts a per-vertex scene's first light to it, so forcing the mode on a scene
+// drawn for per-pixel shading could leave a large quad black); "phong" and "two" (or the key
+// absent) are forced on every scene, as before the keys: per-pixel, two-sided lighting suits any.
+bool per_vertex_mode(const HiddenKinds& k) { return k.shading == "gouraud" || k.shading == "flat"; }
 bool has_allowed_kinds(const Scene& s, const HiddenKinds& k) {
+    if (per_vertex_mode(k) && s.shading != (k.shading == "flat" ? ShadingMode::flat : ShadingMode::gouraud)) return false;
+    if (k.sides == "one" && s.two_sided) return false;
     return only_kinds(s.lights, k.lights, light_kind) && only_kinds(s.objects, k.objects, object_kind) &&
            only_kinds(s.materials, k.models, model_kind);
 }
 
-// "hidden-lights, hidden-models": the kind keys the assignment sets, for the error that names them.
+// "hidden-lights, hidden-models": the kind keys the assignment sets (hidden-shading and
+// hidden-sides when they filter), for the error that names them.
 std::string kind_keys(const HiddenKinds& k) {
     std::string out;
     for (auto [key, list] : {std::pair{"hidden-lights", &k.lights}, {"hidden-objects", &k.objects}, {"hidden-models", &k.models}})
         if (!list->empty()) out += std::string(out.empty() ? "" : ", ") + key;
+    if (per_vertex_mode(k)) out += std::string(out.empty() ? "" : ", ") + "hidden-shading";
+    if (k.sides == "one") out += std::string(out.empty() ? "" : ", ") + "hidden-sides";
     return out;
 }
 
@@ -163,8 +173,8 @@ Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a) {
         if (!has_allowed_kinds(*scene, a.hidden_kinds)) continue;
         scene->camera.width = a.width;
         scene->camera.height = a.height;
-        scene->shading = ShadingMode::phong;
-        scene->two_sided = true;
+        if (!per_vertex_mode(a.hidden_kinds)) scene->shading = ShadingMode::phong;
+        if (a.hidden_kinds.sides != "one") scene->two_sided = true;
         out.push_back({name, label, name + (a.encoding == Encoding::srgb_png ? ".png" : ".exr"), std::move(*scene), {}});
     }
     return out;

@@ -62,7 +62,9 @@ std::vector<size_t> student_folders(const ClassGrade& grades, const std::vector<
 // hand-out's interface gives the eye, not a view direction) and those with a light, object or
 // material of a kind the assignment's hidden-lights, hidden-objects or hidden-models leaves out
 // (error after 100 x hidden-scenes indices with such a key), at the assignment's size, with
-// per-fragment (Phong) shading and two-sided lighting as the hand-out's shaders compute them.
+// per-fragment (Phong) shading and two-sided lighting as the hand-out's shaders compute them,
+// unless hidden-shading ("gouraud", "flat") or hidden-sides ("one") names another: then only the
+// generator's scenes drawn so.
 // Named hidden-1, hidden-2, ...; the image name ends as the encoding asks (.png or .exr).
 Expected<std::vector<AssignmentScene>> hidden_scenes(const Assignment& a);
 
