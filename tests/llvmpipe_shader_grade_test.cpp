@@ -5,6 +5,13 @@
 // Not for: one contained run (llvmpipe_shader_run_test) or image classes (grade_test).
 #include <gtest/gtest.h>
 
+#include <pty.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -190,6 +197,100 @@ TEST(ShaderGradeCommand, GradesAShaderClass) {
     EXPECT_EQ(r.exit_code, 0) << r.output;
     EXPECT_NE(r.output.find("correct: your shaders pass 2 of 2 lab scenes and 1 of 1 hidden scenes"), std::string::npos) << r.output;
     EXPECT_TRUE(fs::exists(dir + "/out/grades.json"));
+    fs::remove_all(dir);
+}
+
+// A shell command line run with stdin, stdout and stderr a pseudo-terminal (forkpty(3)), as
+// `phongref grade` runs at a staff member's terminal: what it wrote there, and its exit status.
+test::CommandResult run_on_terminal(const std::string& command_line) {
+    test::CommandResult out;
+    int master = -1;
+    const pid_t pid = forkpty(&master, nullptr, nullptr, nullptr);
+    if (pid < 0) return out;
+    if (pid == 0) {
+        execl("/bin/sh", "sh", "-c", command_line.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    char buffer[4096];
+    for (;;) {
+        const ssize_t n = read(master, buffer, sizeof buffer);
+        if (n > 0) out.output.append(buffer, size_t(n));
+        else if (n < 0 && errno == EINTR) continue;
+        else break;  // EIO: the child side closed
+    }
+    close(master);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    out.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return out;
+}
+
+// The progress bar (src/cli/progress.h) counts (student, scene) units: on a terminal its counts
+// never pass students x scenes and never fall, its last drawing is that total with the bar full,
+// and it is cleared before the table; with stderr not a terminal (stdout one or not) nothing is
+// drawn (no carriage return, no escape sequence), only one line per student, the last at the total. A class of two
+// correct students (no probes) on the 2 lab scenes and 1 hidden scene at 64 x 64: 6 units.
+TEST(ShaderGradeCommand, ProgressCountsEachStudentsScenes) {
+    const std::string dir = test::make_temp_dir("shader_grade_progress");
+    const std::string frag = test::read_text(test::source_dir() + "/tests/llvmpipe/shader_solution.frag");
+    write_student(dir + "/class/ann", example("student.vert"), frag);
+    write_student(dir + "/class/bob", example("student.vert"), frag);
+    test::write_text(dir + "/a.toml", assignment_text("hidden-scenes = 1\nhidden-seed = 5\n"));
+    const std::string command = "PHONGREF_GL=" + test::quoted(PHONGREF_GL_HOST) + " " + test::quoted_cli() + " grade " +
+                                test::quoted(dir + "/a.toml") + " " + test::quoted(dir + "/class") + " --out ";
+    const size_t total = 2 * 3;
+
+    auto tty = run_on_terminal(command + test::quoted(dir + "/tty"));
+    ASSERT_EQ(tty.exit_code, 0) << tty.output;
+    // Each drawing is "\r\033[K[bar] N/T done  ...": read N, T and the bar off each.
+    std::vector<size_t> counts;
+    std::string last_bar;
+    for (size_t at = tty.output.find("\r\033[K["); at != std::string::npos; at = tty.output.find("\r\033[K[", at + 1)) {
+        const size_t open = at + 4, close = tty.output.find(']', open);
+        ASSERT_NE(close, std::string::npos);
+        size_t n = 0, t = 0;
+        ASSERT_EQ(std::sscanf(tty.output.c_str() + close + 1, " %zu/%zu done", &n, &t), 2) << tty.output.substr(at, 80);
+        EXPECT_EQ(t, total);
+        if (!counts.empty()) {
+            EXPECT_GE(n, counts.back()) << "the count fell";
+        }
+        counts.push_back(n);
+        last_bar = tty.output.substr(open + 1, close - open - 1);
+    }
+    ASSERT_FALSE(counts.empty()) << "no bar drawn on a terminal:\n" << tty.output;
+    EXPECT_EQ(counts.back(), total);
+    EXPECT_EQ(last_bar, std::string(30, '#'));  // 30: Progress's bar width; full when every unit is drawn and graded
+    // Cleared after the last drawing, before the table and the students' lines.
+    const size_t cleared = tty.output.find("\r\033[K", tty.output.rfind("\r\033[K[") + 1);
+    ASSERT_NE(cleared, std::string::npos);
+    EXPECT_NE(tty.output.find("ann: your shaders pass", cleared), std::string::npos) << tty.output;
+
+    // stdout a terminal, stderr (where the bar goes) a file: the bar is not drawn on either.
+    auto half = run_on_terminal(command + test::quoted(dir + "/half") + " 2>" + test::quoted(dir + "/stderr.txt"));
+    ASSERT_EQ(half.exit_code, 0) << half.output;
+    const std::string half_err = test::read_text(dir + "/stderr.txt");
+    EXPECT_EQ(half_err.find('\r'), std::string::npos) << half_err;
+    EXPECT_EQ(half_err.find('\033'), std::string::npos) << half_err;
+    EXPECT_EQ(half.output.find('\033'), std::string::npos) << half.output;
+    EXPECT_NE(half_err.find("[6/6] "), std::string::npos) << half_err;  // the lines instead, the last at the total
+
+    // stderr and stdout not a terminal: test::run reads both through a pipe.
+    auto piped = test::run(command + test::quoted(dir + "/piped"));
+    ASSERT_EQ(piped.exit_code, 0) << piped.output;
+    EXPECT_EQ(piped.output.find('\r'), std::string::npos) << piped.output;
+    EXPECT_EQ(piped.output.find('\033'), std::string::npos) << piped.output;
+    std::vector<size_t> lines;
+    for (size_t at = 0; at < piped.output.size();) {
+        const size_t end = std::min(piped.output.find('\n', at), piped.output.size());
+        size_t n = 0, t = 0;
+        if (std::sscanf(piped.output.substr(at, end - at).c_str(), "[%zu/%zu]", &n, &t) == 2) {
+            EXPECT_EQ(t, total);
+            lines.push_back(n);
+        }
+        at = end + 1;
+    }
+    ASSERT_EQ(lines.size(), 2u) << piped.output;  // one per student, when its last scene is graded
+    EXPECT_EQ(lines.back(), total);
     fs::remove_all(dir);
 }
 
