@@ -322,5 +322,94 @@ TEST(GradeFit, GradeClassReportsTheFitOfAFailingImage) {
     fs::remove_all(dir);
 }
 
+// glsl_pow_log_error against pow emulated with every error GLSL 4.60 (4.7.1) allows taken to
+// its limit, each sign tried: log2 off by 2^-21 in [0.5, 2] (3 ULP of log2 x outside), the
+// product off by half an ULP, exp2 off by (3 + 2|t|) ULP. The bound must hold for every choice
+// and, near the highlight's peak (c in [0.9, 1)), be reached within a factor 2 (a bound that
+// loose would hide the floor). Written from the standard's table, not from fit.cpp's sum.
+TEST(GlslPowFloor, BoundsAPowWithTheLargestAllowedErrors) {
+    const double ulp = std::ldexp(1.0, -23);
+    for (double alpha : {1.0, 8.0, 32.0, 100.0}) {
+        const PowLogError e = glsl_pow_log_error(alpha);
+        for (double c : {0.02, 0.3, 0.49, 0.5, 0.7, 0.9, 0.95, 0.99, 0.999}) {
+            const double L = std::log2(c), lnS = alpha * L * std::log(2.0);
+            double worst = 0;
+            for (int sl : {-1, 1})
+                for (int sm : {-1, 1})
+                    for (int se : {-1, 1}) {
+                        const double log_error = c >= 0.5 ? std::ldexp(1.0, -21) : 3 * ulp * std::abs(L);
+                        const double t = alpha * (L + sl * log_error) * (1 + sm * ulp / 2);
+                        const double lnS_drawn = t * std::log(2.0) + std::log1p(se * (3 + 2 * std::abs(t)) * ulp);
+                        worst = std::max(worst, std::abs(lnS_drawn - lnS));
+                    }
+            const double bound = e.uniform + e.exponent * std::abs(lnS);
+            EXPECT_LE(worst, bound * (1 + 1e-9)) << "alpha " << alpha << " c " << c;  // 1e-9: double rounding of the emulation
+            if (c >= 0.9) {
+                EXPECT_GE(worst, 0.5 * bound) << "alpha " << alpha << " c " << c;
+            }
+        }
+    }
+}
+
+// shininess_pow_floor against its closed form: samples S = c^(f alpha0) of one c, linear, so
+// J = dS/df = S alpha0 ln c and the uniform error's dI = uniform S; least squares reads that as
+// a factor change of uniform / (alpha0 |ln c|) (ln S = f alpha0 ln c), and the exponent part adds
+// f x exponent.
+TEST(GlslPowFloor, FloorIsTheClosedFormOnOneCosine) {
+    const double f = 4, alpha0 = 8, c = 0.97, uniform = 1.1e-5, exponent = 7.6e-7;
+    std::vector<double> J, dI;
+    for (int i = 0; i < 50; ++i) {
+        const double S = std::pow(c, f * alpha0) * (1 + 0.01 * i);  // brightness varies, c does not
+        J.push_back(S * alpha0 * std::log(c));
+        dI.push_back(uniform * S);
+    }
+    const double expected = f * exponent + uniform / (alpha0 * std::abs(std::log(c)));
+    EXPECT_NEAR(shininess_pow_floor(f, exponent, J, dI), expected, 1e-12 * expected);  // 1e-12: double sums of 50 terms
+    EXPECT_EQ(shininess_pow_floor(f, exponent, std::vector<double>(3, 0.0), dI), f * exponent);  // no J: the exponent part alone
+}
+
+// The shininess-scaled student of the shader rates (docs/grading.md, "Rates on shader
+// submissions"): shininess x 4 on each scene of the shader example (linear EXR, 256^2), drawn
+// with a pow whose error is as large as GLSL allows in the direction that moves the fit most
+// (every specular scaled by e^uniform at the fitted alpha and the exponent by 1 - exponent: both
+// read as a smaller factor), handed in as float EXR as phongref-gl writes it. The fit must hold
+// 4 within 3 sigma. Without the floor, measured: sphere (alpha 4 x 40) 3.99978 +- 0.000028 and
+// floor (4 x 20) 3.99989 +- 0.000030 missed it (7.9 and 3.7 sigma); two_lights (4 x 8) held it,
+// 3.999952 +- 0.000033, its statistical sigma already above what pow may move it there.
+TEST(GlslPowFloor, ShininessFourDrawnWithAnAllowedPowErrorFitsFourWithin3Sigma) {
+    auto a = load_assignment(test::source_dir() + "/examples/shader-assignment/assignment.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    ASSERT_EQ(a->encoding, Encoding::linear_exr);
+    for (const AssignmentScene& s : a->scenes) {
+        double alpha = 0;  // the scene's one specular shininess, times 4
+        for (const Material& m : s.scene.materials) alpha = std::max(alpha, 4 * m.shininess);
+        const PowLogError e = glsl_pow_log_error(alpha);
+        Scene drawn = s.scene;
+        for (Material& m : drawn.materials) m.ks = m.ks * std::exp(glsl_pow_log_error(4 * m.shininess).uniform);
+        RenderOptions o;
+        o.mistakes.add(Mistake::shininess_scaled);
+        o.mistakes.shininess_factor = 4 * (1 - e.exponent);
+        const Image student = render(drawn, o).color;  // float, as the host's EXR
+        const SceneReference ref = make_reference(s, a->encoding, a->rubric);
+        Diagnosis d;  // as the diagnosis names it: the discrete factor 4, from which the fit starts
+        d.best_mistakes.add(Mistake::shininess_scaled);
+        d.best_mistakes.shininess_factor = 4;
+        d.best = {Mistake::shininess_scaled};
+        d.best_label = "shininess-scaled";
+        const FitReport r = fit_image(s, ref, student, &d, overall_tolerance(a->rubric));
+        const FitResult* fitted = nullptr;
+        for (const FitResult& f : r.tried)
+            if (f.group == FitGroup::shininess && f.start != "correct") fitted = &f;
+        ASSERT_NE(fitted, nullptr) << s.name;
+        const FitParameter& p = fitted->parameters[0];
+        std::printf("%s: fitted %.7f +- %.3g (alpha %g, uniform %.3g, exponent %.3g)\n", s.name.c_str(), p.value, p.sigma, alpha,
+                    e.uniform, e.exponent);
+        ASSERT_TRUE(p.determined) << s.name;
+        EXPECT_LE(std::abs(p.value - 4), 3 * p.sigma) << s.name << ": " << p.value << " +- " << p.sigma;
+        // Still a measurement: a sigma of a thousandth would let any factor near 4 pass.
+        EXPECT_LT(p.sigma, 1e-3) << s.name;
+    }
+}
+
 }  // namespace
 }  // namespace phongref

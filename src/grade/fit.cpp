@@ -601,6 +601,34 @@ FitResult fit_from_passes(const Job& job, const Spec& spec, const std::string& s
     return fr;
 }
 
+// The shininess factor's sigma raised to the floor GLSL's pow allows (glsl_pow_log_error): the
+// residuals and the file's rounding cannot show a deterministic difference between the
+// student's driver's pow and phongref's, which the fit then reads as a factor (a factor 4 fitted
+// 3.99988 +- 0.000036 on an llvmpipe image: docs/grading.md, "Rates on shader submissions").
+// J by a forward difference of the fit's step, dI from each material's specular scaled by
+// 1 + 100 x the uniform bound (divided by 100 again: a change well above the re-shade's float
+// rounding, in the image's linear range).
+void apply_pow_floor(const Job& job, const Spec& spec, const Model& f, const Bounds& b, FitResult& fr) {
+    const double x = fr.parameters[0].value, h = b.step[0];
+    std::vector<float> at, stepped, scaled;
+    f({x}, at);
+    f({x + h}, stepped);
+    Scene sc = job.scene.scene;
+    Mistakes m;
+    apply(spec, {x}, sc, m);
+    constexpr double kScale = 100;
+    for (Material& mat : sc.materials) mat.ks = mat.ks * (1 + kScale * glsl_pow_log_error(x * mat.shininess).uniform);
+    re_shade(sc, m, *job.surface, job.px.size(), job.ref.encoding, scaled);
+    fr.trials += 3;
+    std::vector<double> J(at.size()), dI(at.size());
+    for (size_t i = 0; i < at.size(); ++i) {
+        J[i] = (double(stepped[i]) - double(at[i])) / h;
+        dI[i] = (double(scaled[i]) - double(at[i])) / kScale;
+    }
+    const double floor = shininess_pow_floor(x, glsl_pow_log_error(x).exponent, J, dI);
+    fr.parameters[0].sigma = std::max(fr.parameters[0].sigma, floor);
+}
+
 // Shininess, attenuation and light position change the lighting: each trial is a render of a
 // changed copy of the scene (the tessellation reused), so the lighting stays the shading code's.
 FitResult fit_by_render(const Job& job, const Spec& spec, const std::string& start_label, const StartRender& sr) {
@@ -662,6 +690,7 @@ FitResult fit_by_render(const Job& job, const Spec& spec, const std::string& sta
         return fr;
     }
     levenberg_marquardt(f, x0, b, job.target, job.ref.encoding, fr);
+    if (spec.group == FitGroup::shininess && fr.parameters[0].determined) apply_pow_floor(job, spec, f, b, fr);
     if (spec.group == FitGroup::light_position)
         for (FitParameter& p : fr.parameters) p.value += p.asked;  // an offset fitted, a position reported
     return fr;
@@ -696,6 +725,24 @@ bool any_differs(const FitResult& fr) {
 }
 
 }  // namespace
+
+PowLogError glsl_pow_log_error(double alpha) {
+    const double ulp = std::ldexp(1.0, -23);  // a float's ULP relative to its value, at most
+    PowLogError e;
+    // ln S' - ln S = ln 2 (y e_log + t e_mul) + exp2's relative error, t = y log2 x = log2 S:
+    // e_log <= 2^-21 absolute in [0.5, 2] (uniform: ln 2 alpha 2^-21), else 3 ULP of log2 x
+    // (3 ulp |ln S|, taken for every x: a bound); e_mul <= half an ULP (ulp / 2 |ln S|);
+    // exp2: (3 + 2 |t|) ULP = 3 ulp + 2 ulp |ln S| / ln 2.
+    e.uniform = std::log(2.0) * std::abs(alpha) * std::ldexp(1.0, -21) + 3 * ulp;
+    e.exponent = 3 * ulp + ulp / 2 + 2 * ulp / std::log(2.0);
+    return e;
+}
+
+double shininess_pow_floor(double factor, double exponent, const std::vector<double>& J, const std::vector<double>& dI) {
+    double jj = 0, jd = 0;
+    for (size_t i = 0; i < J.size() && i < dI.size(); ++i) jj += J[i] * J[i], jd += J[i] * dI[i];
+    return std::abs(factor) * exponent + (jj > 0 ? std::abs(jd) / jj : 0.0);
+}
 
 // What every fit of a scene shares, formed once per scene: the samples, the tessellation, the
 // samples' surface for the re-shade and the correct start's terms.

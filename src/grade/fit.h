@@ -88,6 +88,23 @@ FitReport fit_image(const FitScene& scene, const Image& student, const Diagnosis
 FitReport fit_image(const AssignmentScene& scene, const SceneReference& ref, const Image& student, const Diagnosis* diagnosis,
                     double tolerance, double gross_tolerance = default_tolerance(CriterionKind::outliers));
 
+// GLSL's allowed error in pow(x, y) for the shininess fit's floor (docs/grading.md, "Fits": "A
+// floor from GLSL's pow"). GLSL 4.60, 4.7.1 "Range and Precision": pow is inherited from
+// exp2(y * log2(x)); log2 to an absolute 2^-21 inside [0.5, 2] and 3 ULP outside, the product
+// correctly rounded, exp2 to (3 + 2|t|) ULP. So |ln S' - ln S| <= uniform + exponent |ln S|, S
+// = x^alpha: `uniform` a scale of S (the log's absolute error times alpha, and exp2's 3 ULP),
+// `exponent` a relative change of alpha (the log's 3 ULP, the product's rounding, exp2's 2|t|).
+struct PowLogError {
+    double uniform = 0, exponent = 0;
+};
+PowLogError glsl_pow_log_error(double alpha);
+// The floor under the shininess factor's sigma that pow's allowed error puts there, for a fit of
+// `factor` whose Jacobian column (d image / d factor, one value per residual) is J: the exponent
+// part is a factor change of factor x exponent (ln S = factor alpha0 ln c); the uniform part, a
+// change dI of the image (each material's specular scaled by 1 + uniform at its fitted alpha),
+// is what least squares makes of it, |J.dI| / |J|^2. The two bounds add (the worst case).
+double shininess_pow_floor(double factor, double exponent, const std::vector<double>& J, const std::vector<double>& dI);
+
 // One sentence per fitted value of the named fit that differs from what the scene asks for by
 // more than 3 sigma, with its figure and uncertainty; empty when no fit is named.
 std::vector<std::string> fit_sentences(const FitReport& report, const Scene& scene);
