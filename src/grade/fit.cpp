@@ -609,7 +609,7 @@ FitResult fit_from_passes(const Job& job, const Spec& spec, const std::string& s
 // 1 + 100 x the uniform bound (divided by 100 again: a change well above the re-shade's float
 // rounding, in the image's linear range).
 void apply_pow_floor(const Job& job, const Spec& spec, const Model& f, const Bounds& b, FitResult& fr) {
-    const double x = fr.parameters[0].value, h = b.step[0];
+    const double x = fr.parameters[0].value, h = x + b.step[0] > b.hi[0] ? -b.step[0] : b.step[0];  // as jacobian() steps
     std::vector<float> at, stepped, scaled;
     f({x}, at);
     f({x + h}, stepped);
@@ -625,7 +625,7 @@ void apply_pow_floor(const Job& job, const Spec& spec, const Model& f, const Bou
         J[i] = (double(stepped[i]) - double(at[i])) / h;
         dI[i] = (double(scaled[i]) - double(at[i])) / kScale;
     }
-    const double floor = shininess_pow_floor(x, glsl_pow_log_error(x).exponent, J, dI);
+    const double floor = shininess_pow_floor(x, glsl_pow_log_error(1).exponent, J, dI);  // the exponent part: the same for every alpha
     fr.parameters[0].sigma = std::max(fr.parameters[0].sigma, floor);
 }
 
