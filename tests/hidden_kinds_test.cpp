@@ -188,6 +188,8 @@ TEST(HiddenKinds, ShadingAndSidesKeysDrawTheGeneratorsScenesOfThatMode) {
         ASSERT_TRUE(h) << c.key << h.error().message;
         ASSERT_EQ(h->size(), 3u) << c.key;
         size_t k = 0;
+        // 400 draws: the grader's own bound for 3 scenes with a filtering key is 300, so the
+        // scenes it drew lie within them.
         for (uint64_t i = 0; k < h->size() && i < 400; ++i) {
             auto s = load_scene_text(random_scene_json(2026, i), "scene " + std::to_string(i), "");
             ASSERT_TRUE(s) << s.error().message;
