@@ -4,6 +4,7 @@
 // submissions folder, 4 when the outputs cannot be written.
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -187,6 +188,8 @@ int run_grade(const GradeCommand& cmd) {
     };
     std::vector<std::string> summaries;  // shader assignments: one line per student
     std::vector<ShaderPasses> passes;
+    // The whole command's time: graded->seconds is the grading alone, without a shader class's drawing.
+    const auto start = std::chrono::steady_clock::now();
     auto graded = shaders ? grade_shaders(*a, cmd.submissions, o, (fs::path(work) / ".shader-work").string(), on_drawn, summaries, passes)
                           : grade_class(*a, cmd.submissions, o);
     if (progress) progress->close();
@@ -209,8 +212,9 @@ int run_grade(const GradeCommand& cmd) {
     } else {
         print_summary(doc);
         print_shader_summaries(doc);
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         std::printf("graded %zu students x %zu scenes in %.1f s; %s/index.html, gradebook.csv, students/\n", graded->students.size(),
-                    a->scenes.size(), graded->seconds, printable_text(cmd.out_dir).c_str());
+                    scene_count, seconds, printable_text(cmd.out_dir).c_str());
     }
     return kOk;
 }
