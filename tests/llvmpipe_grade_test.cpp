@@ -18,6 +18,7 @@
 #include "raster/render.h"
 #include "scene/import_scene.h"
 #include "scene/load_scene.h"
+#include "llvmpipe/student_mistakes.h"
 #include "scenegen/random_scene.h"
 #include "support.h"
 
@@ -175,6 +176,86 @@ TEST(LlvmpipeGrade, CorrectGlslRenderLosesNoPointsAndMistakesAreDiagnosed) {
             EXPECT_FALSE(d.pair) << m.flag << " " << g.scene << ": a single mistake diagnosed as the pair " << d.best_label;
         }
         EXPECT_TRUE(shown) << m.flag << ": no scene " << m.shown_in << " in the example";
+    }
+}
+
+// specular-unclamped in both forms students write a spot light's loop in, on the example's
+// `floor`, whose spot light leaves lit floor outside its cone where r.v < 0: glsl_render's
+// `if (outside) continue;` (the light skipped there, so those pixels are lit as in the correct
+// image) and, with --spot-factor, `spot * (diffuse + specular)` (the NaN times the spot factor 0
+// is NaN, black). Either is named specular-unclamped; the correct render and every held-out
+// bug drawn on the same scene are named nothing. Before phongref drew the first form, the grader
+// left it unnamed (docs/grading.md, "Why the independent images differed from the variants").
+TEST(LlvmpipeGrade, SpecularUnclampedIsNamedInBothFormsOfTheSpotLoop) {
+    auto loaded = load_assignment(example());
+    ASSERT_TRUE(loaded) << loaded.error().message;
+    Assignment a = *loaded;
+    std::erase_if(a.scenes, [](const AssignmentScene& s) { return scene_key(s) != "floor"; });
+    ASSERT_EQ(a.scenes.size(), 1u) << "the example has no scene floor";
+    const AssignmentScene& floor = a.scenes[0];
+    const std::string dir = test::make_temp_dir("llvmpipe-spot-forms");
+    const std::string root = dir + "/class";
+    std::vector<std::pair<std::string, std::string>> students = {
+        {"correct", ""},
+        {"correct-spot-factor", "--spot-factor"},
+        {"skips-light", "--mistake specular-unclamped"},
+        {"spot-factor", "--mistake specular-unclamped --spot-factor"},
+    };
+    for (const glsl_render::StudentMistake& m : glsl_render::student_mistakes())
+        if (m.held_out) students.push_back({"held-out-" + m.name, "--mistake " + m.name});
+    for (const auto& [id, extra] : students) {
+        const auto r = render_glsl(a, floor, root + "/" + id + "/" + floor.image, {extra});
+        ASSERT_EQ(r.exit_code, 0) << id << ": " << r.output;
+    }
+    // The scene shows the difference between the two forms: pixels black in one, lit in the
+    // other. Without such pixels the two students below would be one student drawn twice.
+    auto image = [&](const std::string& id) {
+        auto im = read_image(root + "/" + id + "/" + floor.image);
+        EXPECT_TRUE(im) << id << ": " << im.error().message;
+        return im ? *im : Image();
+    };
+    const Image skips = image("skips-light"), factor = image("spot-factor");
+    const Image correct = image("correct"), correct_factor = image("correct-spot-factor");
+    ASSERT_TRUE(same_shape(skips, factor) && same_shape(correct, correct_factor) && same_shape(skips, correct));
+    int64_t black_in_factor_only = 0, factor_differs_from_correct = 0;
+    auto black = [](const Image& im, int x, int y) { return im.at(x, y, 0) == 0 && im.at(x, y, 1) == 0 && im.at(x, y, 2) == 0; };
+    for (int y = 0; y < skips.height(); ++y)
+        for (int x = 0; x < skips.width(); ++x) {
+            black_in_factor_only += black(factor, x, y) && !black(skips, x, y);
+            for (int ch = 0; ch < 3; ++ch)
+                factor_differs_from_correct += correct_factor.at(x, y, ch) != correct.at(x, y, ch);
+        }
+    std::printf("floor: %lld pixels black in the spot-factor form and lit in the skipping one\n", (long long)black_in_factor_only);
+    // 1% of the floor's 256 x 256 pixels: well above the one pixel the naming share allows
+    // either form's band to leave outside (the independent class measured 3,574, 5.5%).
+    EXPECT_GT(black_in_factor_only, 655);
+    // Both ways of writing the cone are correct code: without the mistake they draw one image,
+    // bit for bit (0 x a finite term is 0), so only the NaN tells the forms apart.
+    EXPECT_EQ(factor_differs_from_correct, 0);
+
+    auto c = grade_class(a, root);
+    ASSERT_TRUE(c) << c.error().message;
+    ASSERT_EQ(c->students.size(), students.size());
+    for (const char* id : {"correct", "correct-spot-factor"}) {
+        const SceneGrade& g = student(*c, id).scenes.at(0);
+        EXPECT_DOUBLE_EQ(g.score, g.possible) << id;
+        EXPECT_FALSE(g.diagnosis && g.diagnosis->diagnosed) << id << ": named " << g.diagnosis->best_label;
+    }
+    for (const char* id : {"skips-light", "spot-factor"}) {
+        const SceneGrade& g = student(*c, id).scenes.at(0);
+        EXPECT_LT(g.score, g.possible) << id << ": no points lost";
+        ASSERT_TRUE(g.diagnosis.has_value()) << id << ": not diagnosed";
+        const Diagnosis& d = *g.diagnosis;
+        std::printf("%s: %g of %g; nearest %s, %.4g%% outside its band (naming share %.4g%%), margin %.3g, named %d\n", id,
+                    g.score, g.possible, d.best_label.c_str(), 100 * d.share_outside, 100 * d.share_tolerance, d.margin,
+                    int(d.diagnosed));
+        EXPECT_TRUE(d.diagnosed) << id << ": nearest " << d.best_label << ", " << 100 * d.share_outside << "% outside its band";
+        EXPECT_EQ(d.best, std::vector<Mistake>{Mistake::specular_unclamped}) << id << ": " << d.best_label;
+    }
+    for (const auto& [id, extra] : students) {
+        if (id.rfind("held-out-", 0) != 0) continue;
+        const SceneGrade& g = student(*c, id).scenes.at(0);
+        EXPECT_FALSE(g.diagnosis && g.diagnosis->diagnosed) << id << ": named " << g.diagnosis->best_label;
     }
 }
 

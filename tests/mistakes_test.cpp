@@ -142,7 +142,7 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
         // Light geometry, where the student's shader has the light.
         Vec3d l;
         double att = 1, spot = 1, d_spot = 0, cos_spot = 1;
-        bool attenuated = false, is_spot = false;
+        bool attenuated = false, is_spot = false, beyond_cone = false;
         if (const auto* dl = std::get_if<DirectionalLight>(&light.kind)) {
             const Vec3d dir = has(Mistake::light_in_view_space) ? eye_direction(view, dl->direction) : dl->direction;
             l = -dir;
@@ -174,6 +174,7 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
                 const double exponent = has(Mistake::spot_exponent_ignored) ? 0 : s.exponent;
                 if (std::abs(cos_spot - cos_cut) < kEdge) e.near_edge = true;
                 spot = cos_spot >= cos_cut ? std::pow(clamp01(cos_spot), exponent) : 0;
+                beyond_cone = !(cos_spot >= cos_cut);
                 d_spot = cos_spot >= cos_cut ? power_spread(cos_spot, exponent, kCosine) : 0;
             }
         }
@@ -188,6 +189,8 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
         // The student's pow runs for a black specular row too: 0 x NaN (specular_unclamped) and
         // 0 x inf (the unnormalised half vector's power past float's range) are NaN.
         const bool overflows = has(Mistake::unnormalised_half_vector) && !phong_model && alpha >= 128;
+        // skip_outside_cone: `if (outside) continue;`, so no NaN of this light reaches the point.
+        const bool reached = !(mk.skip_outside_cone && beyond_cone);
         const bool power = has_specular || has(Mistake::specular_unclamped) || overflows;
         const bool reversed = has(Mistake::reversed_light) && (has_diffuse || power);
         const Vec3d lr = reversed ? -l : l;
@@ -219,7 +222,7 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
                     // kernels' log2 and the cosine's own error move that edge.
                     const double y = alpha * std::log2(c), dy = alpha * (kSpecularCosine / (c * std::log(2.0)) + 1e-5);
                     if (std::abs(y - 128) < dy) e.near_edge = true;
-                    if (y >= 128)
+                    if (y >= 128 && reached)
                         for (int ch = 0; ch < 3; ++ch)
                             if (srow[ch] == 0) e.undefined[size_t(ch)] = true;
                 }
@@ -233,7 +236,7 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
             }
             if (has(Mistake::specular_unclamped)) {
                 if (std::abs(c) < kEdge) e.near_edge = true;
-                if (c < 0) e.undefined = {true, true, true};
+                if (c < 0 && reached) e.undefined = {true, true, true};
             }
         }
         const Rgbd specular = has_specular ? scale(srow, factor * S) : Rgbd{};
@@ -861,6 +864,47 @@ TEST(Mistakes, SpecularUnclampedBlackensWhereTheSpecularRowIsBlack) {
                          wrong.at(x, y, 0) + wrong.at(x, y, 1) + wrong.at(x, y, 2) == 0;
     // Not vacuous: the matte Phong ball's lit side has r.v < 0 away from the mirror direction.
     EXPECT_GT(blackened, 100);
+}
+
+// The two forms of a spot light's loop (mistake_forms): `spot * (diffuse + specular)` carries
+// the NaN outside the cone (0 x NaN), `if (outside) continue;` leaves the light out there. The
+// independent GLSL student wrote the second and was left unnamed on the example's floor
+// (docs/grading.md, "Why the independent images differed from the variants").
+TEST(Mistakes, SpecularUnclampedHasASecondFormWhereASpotLightSkipsOutsideItsCone) {
+    // The spot alone: with the others, their own r.v < 0 blackens the same pixels in both forms.
+    Scene scene = sphere_scene();
+    std::erase_if(scene.lights, [](const Light& l) { return l.name != "spot"; });
+    const std::vector<Mistakes> forms = mistake_forms(scene, single(Mistake::specular_unclamped));
+    ASSERT_EQ(forms.size(), 2u);
+    EXPECT_FALSE(forms[0].skip_outside_cone);
+    EXPECT_TRUE(forms[1].skip_outside_cone);
+    // No spot light, or no NaN: one form, and no second render for a grader to make.
+    EXPECT_EQ(mistake_forms(plane_scene(), single(Mistake::specular_unclamped)).size(), 1u);
+    EXPECT_EQ(mistake_forms(scene, single(Mistake::swapped_model)).size(), 1u);
+    EXPECT_EQ(mistake_forms(scene, Mistakes{}).size(), 1u);
+    // The hand model skips the spot light beyond its cone.
+    EXPECT_GT(check_against_hand(scene, forms[1]).compared, 1500);  // as the other hand checks on this scene
+    RenderOptions a, b;
+    a.mistakes = forms[0];
+    b.mistakes = forms[1];
+    const Image in_a = render(scene, a).color, in_b = render(scene, b).color;
+    auto black = [](const Image& im, int x, int y) { return im.at(x, y, 0) == 0 && im.at(x, y, 1) == 0 && im.at(x, y, 2) == 0; };
+    int only_in_a = 0, otherwise_different = 0;
+    for (int y = 0; y < in_a.height(); ++y)
+        for (int x = 0; x < in_a.width(); ++x) {
+            const bool differ = in_a.at(x, y, 0) != in_b.at(x, y, 0) || in_a.at(x, y, 1) != in_b.at(x, y, 1) ||
+                                in_a.at(x, y, 2) != in_b.at(x, y, 2);
+            if (!differ) continue;
+            if (black(in_a, x, y)) ++only_in_a;
+            else ++otherwise_different;
+        }
+    std::printf("sphere scene, the spot alone: %d pixels black in the first form only\n", only_in_a);
+    // Skipping takes NaN away and nothing else: the forms differ only where the first is black.
+    EXPECT_EQ(otherwise_different, 0);
+    // Not vacuous: the spot's cone edge crosses the matte Phong ground, whose r.v < 0 for the
+    // spot on lit ground outside the cone (479 of the 6,912 pixels when written); 20 is more than
+    // the pixels along the cone's edge, where float rounding alone could flip the cone test.
+    EXPECT_GT(only_in_a, 20);
 }
 
 // unnormalised_half_vector where the power passes float's range (2^128) and ks Ls has a black

@@ -86,8 +86,16 @@ Band variant_band(const Scene& scene, const Variant& v, Encoding encoding) {
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding, RenderContext& context) {
     RenderOptions o;
     o.threads = 1;
-    o.mistakes = v.mistakes;
-    return make_band(render(scene, o, context).color, encoding);
+    Band band;
+    // A variant the scene draws in two forms (mistake_forms) ranks by the union of their bands:
+    // the student wrote one of them; the absolute test then takes each form on its own.
+    for (const Mistakes& form : mistake_forms(scene, v.mistakes)) {
+        o.mistakes = form;
+        Band b = make_band(render(scene, o, context).color, encoding);
+        if (band.lo.size() == 0) band = std::move(b);
+        else widen_band(band, b);
+    }
+    return band;
 }
 
 double band_error(const Image& student, const Band& band, const Image& compared, int64_t* outside) {

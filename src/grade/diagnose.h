@@ -34,8 +34,10 @@ std::vector<Variant> single_variants(const Scene& scene, const std::vector<doubl
 // left out and applied twice).
 std::vector<Variant> pair_variants(const std::vector<Variant>& singles);
 // The variant's band for ranking: make_band of its 1-sample render (measure.h), one render per
-// variant. The absolute test takes the variant's full band instead, built as the correct
-// render's (tolerance_band), for the one variant that would be named.
+// variant, or for a variant this scene draws in two forms (mistake_forms, render.h: a spot
+// light's NaN outside its cone or not) the union of both forms' bands. The absolute test takes
+// the variant's full band instead, built as the correct render's (tolerance_band), for the one
+// variant that would be named, for each form on its own.
 // With a context, its buffers are reused from the caller's last render (render.h).
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding);
 Band variant_band(const Scene& scene, const Variant& v, Encoding encoding, RenderContext& context);

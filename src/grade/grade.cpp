@@ -205,6 +205,35 @@ VariantErrors rank_pairs(const DiagnosisInputs& in, const std::vector<Variant>& 
     return out;
 }
 
+// The full band of each form `mistakes` takes on this scene (mistake_forms): one for most
+// variants, two where a spot light's NaN reaches outside its cone in one form and not the other.
+std::vector<FullBand> full_bands(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image& compared) {
+    std::vector<FullBand> out;
+    for (const Mistakes& form : mistake_forms(scene.scene, mistakes)) out.push_back(full_band(scene, form, encoding, compared));
+    return out;
+}
+
+// explain() against each form's full band (forms[i] the band of form_mistakes[i]): a student
+// writes one of the forms, so the image is explained when one form explains it on its own, not
+// by a mix of them; d then reports that form's figures and mistakes, and otherwise the nearest
+// form's (the fewest pixels outside).
+void explain_by_forms(Diagnosis& d, const Image& image, const std::vector<const FullBand*>& forms,
+                      const std::vector<Mistakes>& form_mistakes, const SceneReference& ref, double tolerance, double gross_tolerance) {
+    std::optional<Diagnosis> chosen;
+    for (size_t i = 0; i < forms.size(); ++i) {
+        const FullBand& fb = *forms[i];
+        Diagnosis probe = d;
+        probe.best_mistakes = form_mistakes[i];
+        explain(probe, outside_share(count_outside_band(image, fb.band, ref.compared), ref.compared_pixels),
+                naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
+                count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
+        if (!chosen || (probe.explains && !chosen->explains) ||
+            (probe.explains == chosen->explains && probe.share_outside < chosen->share_outside))
+            chosen = std::move(probe);
+    }
+    if (chosen) d = std::move(*chosen);
+}
+
 // A mistake that replaces a coefficient by a number (ks-ignored: the specular's coefficient is 1
 // where ks was asked) is determined by the image only when the image tells that number from the
 // other coefficients a shader has in the same place: the material's ka, kd and ke, the lines a
@@ -240,7 +269,8 @@ std::vector<CoefficientAlternative> coefficient_alternatives(const AssignmentSce
 // as well as the named variant, by explain()'s test against that render's full band.
 void check_coefficients(const DiagnosisInputs& in, std::vector<Diagnosis>& out, double tolerance, double gross_tolerance) {
     const SceneReference& ref = *in.ref;
-    std::map<std::string, FullBand> bands;  // by variant and alternative: rendered once per scene
+    // By variant and alternative, each form's: rendered once per scene.
+    std::map<std::string, std::pair<std::vector<Mistakes>, std::vector<FullBand>>> bands;
     for (size_t w = 0; w < in.images.size(); ++w) {
         Diagnosis& d = out[w];
         for (const CoefficientAlternative& a : coefficient_alternatives(*in.scene, d)) {
@@ -248,16 +278,15 @@ void check_coefficients(const DiagnosisInputs& in, std::vector<Diagnosis>& out, 
             if (!bands.count(key)) {
                 Mistakes rest = d.best_mistakes;
                 rest.remove(Mistake::ks_ignored);
-                bands[key] = full_band(a.scene, rest, in.encoding, ref.compared);
+                bands[key] = {mistake_forms(a.scene.scene, rest), full_bands(a.scene, rest, in.encoding, ref.compared)};
             }
-            const FullBand& fb = bands[key];
-            const Image& image = *in.images[w];
+            const auto& [forms, fbs] = bands[key];
+            std::vector<const FullBand*> pointers;
+            for (const FullBand& fb : fbs) pointers.push_back(&fb);
             Diagnosis probe;
             probe.margin = d.margin;
             probe.best = d.best;
-            explain(probe, outside_share(count_outside_band(image, fb.band, ref.compared), ref.compared_pixels),
-                    naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
-                    count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
+            explain_by_forms(probe, *in.images[w], pointers, forms, ref, tolerance, gross_tolerance);
             if (!probe.explains) continue;
             d.undetermined_by = a.description;
             d.diagnosed = false;
@@ -287,18 +316,23 @@ std::vector<Diagnosis> decide_diagnoses(const DiagnosisInputs& in, const std::ve
             full_labels.push_back(d.best_label), full_mistakes.push_back(d.best_mistakes);
         out.push_back(std::move(d));
     }
-    // The absolute test, against the best variant's band built as the correct render's.
-    std::vector<FullBand> full(full_labels.size());
-    parallel_for(int(full_labels.size()), in.threads,
-                 [&](int k, int) { full[size_t(k)] = full_band(*in.scene, full_mistakes[size_t(k)], in.encoding, ref.compared); });
+    // The absolute test, against the best variant's band built as the correct render's, for each
+    // form the variant takes on this scene (mistake_forms), all of them in parallel.
+    std::vector<std::pair<size_t, Mistakes>> jobs;  // (index in full_labels, form)
+    for (size_t k = 0; k < full_mistakes.size(); ++k)
+        for (const Mistakes& form : mistake_forms(in.scene->scene, full_mistakes[k])) jobs.push_back({k, form});
+    std::vector<FullBand> full(jobs.size());
+    parallel_for(int(jobs.size()), in.threads,
+                 [&](int j, int) { full[size_t(j)] = full_band(*in.scene, jobs[size_t(j)].second, in.encoding, ref.compared); });
     for (size_t w = 0; w < in.images.size(); ++w) {
         Diagnosis& d = out[w];
         if (d.best.empty()) continue;
-        const FullBand& fb = full[size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin())];
-        const Image& image = *in.images[w];
-        const int64_t outside = count_outside_band(image, fb.band, ref.compared);
-        explain(d, outside_share(outside, ref.compared_pixels), naming_share(fb.sampling_share, ref.compared_pixels, tolerance),
-                count_gross(image, fb.band, fb.unresolved, ref.compared, gross_tolerance), gross_tolerance);
+        const size_t k = size_t(std::find(full_labels.begin(), full_labels.end(), d.best_label) - full_labels.begin());
+        std::vector<const FullBand*> forms;
+        std::vector<Mistakes> form_mistakes;
+        for (size_t j = 0; j < jobs.size(); ++j)
+            if (jobs[j].first == k) forms.push_back(&full[j]), form_mistakes.push_back(jobs[j].second);
+        explain_by_forms(d, *in.images[w], forms, form_mistakes, ref, tolerance, gross_tolerance);
     }
     check_coefficients(in, out, tolerance, gross_tolerance);
     return out;

@@ -1206,17 +1206,12 @@ int64_t count_outside_band(const Image& image, const Band& band, const Image& co
     return n;
 }
 
-namespace {
-
-// band becomes the union of band and other, pixel by pixel.
 void widen_band(Band& band, const Band& other) {
     for (size_t k = 0; k < band.lo.size(); ++k) {
         band.lo.data()[k] = std::min(band.lo.data()[k], other.lo.data()[k]);
         band.hi.data()[k] = std::max(band.hi.data()[k], other.hi.data()[k]);
     }
 }
-
-}  // namespace
 
 Band tolerance_band(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image* one_sample,
                     Image* supersampled) {

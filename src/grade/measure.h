@@ -37,6 +37,8 @@ Image displayable(const Image& linear, Encoding encoding);
 // for EXR.
 double quantisation(double v, Encoding encoding);
 Band make_band(const Image& linear, Encoding encoding);
+// band becomes the union of band and other, pixel by pixel.
+void widen_band(Band& band, const Band& other);
 // The tolerance band of phongref's render of the scene with `mistakes` injected (none: the
 // correct render's band, SceneReference::band): make_band of 1 sample per pixel, of 4 x 4
 // samples and of each alternative drawing of the scene at 1 sample, joined pixel by pixel.

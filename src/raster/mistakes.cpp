@@ -254,4 +254,19 @@ bool mistake_changes_scene(const Scene& scene, Mistake mistake, const RenderOpti
     return true;
 }
 
+std::vector<Mistakes> mistake_forms(const Scene& scene, const Mistakes& mistakes) {
+    Mistakes skipping = mistakes;
+    skipping.skip_outside_cone = true;
+    // make_kernel_light's own decision, so that the second form exists exactly where the kernels
+    // draw it differently (a light's kind and the mistakes' NaN do not depend on the camera).
+    for (const Material* m : used_materials(scene))
+        for (const Light& light : scene.lights)
+            if (make_kernel_light(light, *m, skipping).skip_outside_cone) {
+                Mistakes other = mistakes;
+                other.skip_outside_cone = !mistakes.skip_outside_cone;
+                return {mistakes, other};
+            }
+    return {mistakes};
+}
+
 }  // namespace phongref

@@ -48,4 +48,10 @@ RenderResult render(const Scene& scene, const std::vector<WorldMesh>& meshes, co
 // mistake, what a scene needs to show it.
 bool mistake_changes_scene(const Scene& scene, Mistake m, const RenderOptions& options = {});
 
+// The ways of writing `mistakes` that draw different images of this scene: the mistakes as
+// given and, where a spot light's terms can be NaN for a used material, the same with
+// Mistakes::skip_outside_cone set (the two forms of the light loop, docs/mistakes.md). One entry
+// for every other scene, so that a grader renders a second form only where it can differ.
+std::vector<Mistakes> mistake_forms(const Scene& scene, const Mistakes& mistakes);
+
 }  // namespace phongref

@@ -82,6 +82,7 @@ KernelLight make_kernel_light(const Light& light, const Material& m, const Mista
     k.specular_unclamped = mistakes.has(Mistake::specular_unclamped) && k.specular != KernelSpecular::none;
     k.overflow_nan = k.unnormalised_half_vector && overflows &&
                      (specular[0] == 0 || specular[1] == 0 || specular[2] == 0);
+    k.skip_outside_cone = mistakes.skip_outside_cone && k.kind == KernelLightKind::spot && k.may_be_undefined();
     const Rgbd ka_La = m.ka * light.colours.La;
     for (int c = 0; c < 3; ++c) k.ka_La[c] = float(ka_La[c]);
     // att_i spot_i is 1 everywhere for directional and unattenuated point lights.
@@ -123,8 +124,10 @@ struct Terms16 {
 
 // specular_unclamped: GLSL's pow(x, y) is exp2(y log2(x)), undefined for x < 0 and NaN on Mesa;
 // the NaN goes through every product and sum of the pixel (docs/mistakes.md).
-[[gnu::always_inline]] inline f32x16 undefined_below_zero(f32x16 base, f32x16 S) {
-    return base < 0.0f ? f32x16{} + std::numeric_limits<float>::quiet_NaN() : S;
+// reached: the lanes the student's loop gets to (skip_outside_cone: inside the cone; outside it
+// the power stays finite and the spot factor 0 makes the terms 0).
+[[gnu::always_inline]] inline f32x16 undefined_below_zero(f32x16 base, f32x16 S, i32x16 reached) {
+    return (base < 0.0f) & reached ? f32x16{} + std::numeric_limits<float>::quiet_NaN() : S;
 }
 
 // Every `if constexpr` is decided at compile time for one instantiation, so a term the light
@@ -135,6 +138,7 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
 [[gnu::always_inline]] inline Terms16 shade16(const KernelLight& L, const Points16& P) {
     const f32x16 zero = {}, one = zero + 1.0f;
     f32x16 lx, ly, lz, factor = one;
+    [[maybe_unused]] i32x16 reached = i32x16{} - 1;  // Mistaken only: where a NaN may reach (skip_outside_cone)
     if constexpr (Kind == KernelLightKind::directional) {
         lx = zero + L.l[0];
         ly = zero + L.l[1];
@@ -156,7 +160,10 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
             // The cone on the chord |l + s|^2, not on -l.s (phong.h spot_chord2_max: float has no
             // resolution left in -l.s near the axis).
             const f32x16 cx = lx + L.spot_axis[0], cy = ly + L.spot_axis[1], cz = lz + L.spot_axis[2];
-            factor = inside_spot_chord(cx * cx + cy * cy + cz * cz, L.spot_chord2_max) ? factor * spot : zero;
+            const auto inside = inside_spot_chord(cx * cx + cy * cy + cz * cz, L.spot_chord2_max);
+            factor = inside ? factor * spot : zero;
+            if constexpr (Mistaken)
+                if (L.skip_outside_cone) reached = inside;
         }
     }
     Terms16 t;
@@ -191,12 +198,12 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
                     const f32x16 n_dot_sum = P.nx * hx + P.ny * hy + P.nz * hz;
                     i32x16 overflow;
                     f32x16 S = unnormalised_half_power(L, n_dot_sum > 0.0f ? n_dot_sum : zero, overflow);
-                    if (L.specular_unclamped) S = undefined_below_zero(n_dot_sum, S);
+                    if (L.specular_unclamped) S = undefined_below_zero(n_dot_sum, S, reached);
                     const f32x16 specular = factor * S;
                     t.specular = L.highlight_behind ? specular : (lit ? specular : zero);
                     if (L.overflow_nan) {
                         const f32x16 nan = zero + std::numeric_limits<float>::quiet_NaN();
-                        const i32x16 where = L.highlight_behind ? overflow : (lit & overflow);
+                        const i32x16 where = (L.highlight_behind ? overflow : (lit & overflow)) & reached;
                         t.overflow_nan = where ? nan : zero;
                     }
                     return t;
@@ -210,7 +217,7 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
         c = clamp_cosine(c);
         f32x16 S = L.shininess_int >= 0 ? pow_int(c, uint32_t(L.shininess_int)) : fast_pow01(c, L.shininess);
         if constexpr (Mistaken) {
-            if (L.specular_unclamped) S = undefined_below_zero(base, S);
+            if (L.specular_unclamped) S = undefined_below_zero(base, S, reached);
             const f32x16 specular = factor * S;
             t.specular = L.highlight_behind ? specular : (lit ? specular : zero);
         } else {

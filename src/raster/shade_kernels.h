@@ -60,6 +60,8 @@ struct KernelLight {
     // unnormalised_half_vector with a shininess whose power can pass float's range (2^128) and a
     // black channel of ks_Ls: the student's ks * Ls * inf is NaN in that channel.
     bool overflow_nan = false;
+    // Mistakes::skip_outside_cone for a spot light with may_be_undefined(): its NaN only inside the cone.
+    bool skip_outside_cone = false;
     float ka_La[3] = {0, 0, 0};
     bool mistaken() const {
         return unclamped_n_dot_l || highlight_behind || reversed_light || unnormalised_half_vector || attenuated_ambient ||

@@ -63,6 +63,11 @@ static_assert(kMistakeCount <= 32, "widen Mistakes::set");
 struct Mistakes {
     uint32_t set = 0;              // bit int(m) for each mistake m
     double shininess_factor = 1;   // shininess_scaled only: finite, >= 0
+    // How the student's loop leaves a spot light out beyond its cone, which shows only where that
+    // light's terms are NaN (specular_unclamped, unnormalised_half_vector's overflow): false, the
+    // OpenGL 1.x form `spot * (diffuse + specular)` with spot = 0 there, and 0 x NaN is NaN; true,
+    // `if (outside) continue;`, the light skipped there (docs/mistakes.md, specular-unclamped).
+    bool skip_outside_cone = false;
     static constexpr uint32_t bit(Mistake m) { return uint32_t(1) << unsigned(m); }
     constexpr bool has(Mistake m) const { return (set & bit(m)) != 0; }
     constexpr Mistakes& add(Mistake m) { set |= bit(m); return *this; }

@@ -6,7 +6,7 @@
 // phongref's rasteriser did not make.
 //
 //   glsl_render SCENE OUT.png [--size WxH] [--shading phong|gouraud|flat] [--mistake NAME]...
-//               [--samples N] [--shift DX,DY] [--mirror] [--allow-outside] [--verbose]
+//               [--samples N] [--shift DX,DY] [--mirror] [--spot-factor] [--allow-outside] [--verbose]
 //
 // --samples N draws into an N-sample framebuffer (llvmpipe's standard MSAA pattern, the shader
 // run once per pixel), resolved to one value per pixel with glBlitFramebuffer, as a student's
@@ -16,6 +16,9 @@
 // pixel off, 0.5,0.5 one that samples at pixel corners instead of centres. --mirror draws the
 // scene mirrored in x and y and mirrors the image back: the same pixel centres, with GL's
 // top-left fill rule acting as a bottom-right one (ties on shared edges go the other way).
+// --spot-factor writes a spot light's cone as a factor, 0 outside it, that multiplies the
+// light's terms (`spot * (diffuse + specular)`, the OpenGL 1.x form) instead of skipping the light
+// there (`continue`): the same image unless the terms are NaN (specular-unclamped).
 //
 // Mistakes: --mistake NAME writes the GLSL line a student gets wrong instead of the right one
 // (student_mistakes.h lists the names: the catalogue's of docs/mistakes.md, and a held-out set
@@ -61,7 +64,7 @@ struct Options {
     std::string scene, output;
     int width = 0, height = 0;  // 0: the scene's
     std::optional<ShadingMode> shading;
-    std::set<std::string> mistakes;  // the MISTAKE_* defines
+    std::set<std::string> mistakes;  // the MISTAKE_* and HELD_OUT_* defines, and SPOT_AS_FACTOR
     int samples = 0;                 // > 0: multisampled framebuffer, resolved by glBlitFramebuffer
     double shift_x = 0, shift_y = 0; // the image moved by this many pixels
     bool mirror = false;             // drawn mirrored in x and y (the other fill rule)
@@ -72,7 +75,7 @@ struct Options {
 
 const char* kUsage =
     "usage: glsl_render SCENE OUT.png [--size WxH] [--shading phong|gouraud|flat] [--samples N] [--mistake NAME]... "
-    "[--shift DX,DY] [--mirror] [--allow-outside] [--verbose]";
+    "[--shift DX,DY] [--mirror] [--spot-factor] [--allow-outside] [--verbose]";
 
 std::string mistake_names() {
     std::string all;
@@ -123,6 +126,8 @@ Options parse(int argc, char** argv) {
                 fail(2, "--shift " + s + ": expected DX,DY in pixels, each -16 to 16");
         } else if (a == "--mirror") {
             o.mirror = true;
+        } else if (a == "--spot-factor") {
+            o.mistakes.insert("SPOT_AS_FACTOR");
         } else if (a == "--allow-outside") {
             o.allow_outside = true;
         } else if (a == "--verbose") {

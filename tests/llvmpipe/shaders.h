@@ -226,9 +226,14 @@ vec3 lighting(vec3 p, vec3 n, vec3 v) {
             if (uLights[i].type == SPOT_LIGHT) {
                 float spotCos = dot(-L, lightDirection(i));
 #ifdef MISTAKE_CUTOFF_AS_ANGLE
-                if (spotCos < uLights[i].cutoff) continue;      // dot(-L, S) < radians(cutoff)
+                bool outside = spotCos < uLights[i].cutoff;     // dot(-L, S) < radians(cutoff)
 #else
-                if (spotCos < uLights[i].cosCutoff) continue;   // outside the cone
+                bool outside = spotCos < uLights[i].cosCutoff;  // outside the cone
+#endif
+#ifdef SPOT_AS_FACTOR
+                if (outside) factor = 0.0;          // spot = 0: the terms are still computed, times 0
+#else
+                if (outside) continue;
 #endif
 #ifndef MISTAKE_SPOT_EXPONENT_IGNORED
                 factor *= powSafe(clamp(spotCos, 0.0, 1.0), uLights[i].exponent);
