@@ -44,6 +44,17 @@ using f32x8 = float __attribute__((vector_size(32)));
 constexpr int kLanes = 8;
 constexpr int32_t kNoMaterial = -1;
 
+// Whether some lane of a comparison's result is set.
+[[gnu::always_inline]] inline bool any_lane(i32x8 m) {
+#ifdef __AVX__
+    return !_mm256_testz_si256(__m256i(m), __m256i(m));
+#else
+    for (int i = 0; i < kLanes; ++i)
+        if (m[i]) return true;
+    return false;
+#endif
+}
+
 // Interleaves 16 lanes of r, g and b into rgbrgb... and stores the first n pixels of them;
 // `stream`: to memory that is not read again while rendering.
 inline void store_rgb(float* out, int n, f32x16 r, f32x16 g, f32x16 b, [[maybe_unused]] bool stream) {
@@ -137,10 +148,12 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
     const int x0 = std::max(t.min_x, tx0), x1 = std::min(t.max_x, tx1);
     const int y0 = std::max(t.min_y, ty0), y1 = std::min(t.max_y, ty1);
     if (x0 > x1 || y0 > y1) return;
-    // Runs start on a multiple of 8 within the tile row. Lanes left of x0 or right of x1 are
-    // tested too: the edge functions are exact everywhere, so they cover only what the
-    // triangle covers.
-    const int run0 = (x0 - tx0) & ~(kLanes - 1), run1 = x1 - tx0;
+    // Runs start at x0, or as far left as keeps the last one inside the tile row: a box up to 8
+    // samples wide takes one run per row wherever it lies (aligned runs took 1.3 per row at
+    // 512 x 512). Lanes left of x0 or right of x1 are tested too: the edge functions are exact
+    // everywhere, so they cover only what the triangle covers.
+    const int runs = (x1 - x0) / kLanes + 1;
+    const int run0 = std::min(x0 - tx0, kTileSize - kLanes * runs), run1 = run0 + kLanes * (runs - 1);
     const int64_t half = kSubpixelOne / 2;
     const int64_t X = int64_t(tx0 + run0) * kSubpixelOne + half, Y = int64_t(y0) * kSubpixelOne + half;
     const i64x8 lane = {0, 1, 2, 3, 4, 5, 6, 7};
@@ -177,6 +190,13 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
             const f32x8 z = row_c[0] + step_x[0] * dx;
             const f32x8 depth = load<f32x8>(&ts.depth[at]);
             const i32x8 pass = inside & (z < depth);
+            // Most runs write nothing (512 x 512: 73%; a sphere's far side behind its near side,
+            // lanes of the run outside the triangle).
+            if (!any_lane(pass)) {
+                e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
+                dx += float(kLanes);
+                continue;
+            }
             store(&ts.depth[at], pass ? z : depth);
             store(&ts.material[at], pass ? material : load<i32x8>(&ts.material[at]));
             for (int k = 0; k < plane_n; ++k) {
