@@ -184,34 +184,51 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
         f32x8 dx = dx0;
         const size_t at_row = size_t(y - ty0) * kTileSize;
         for (int r = run0; r <= run1; r += kLanes) {
-            const i32x8 inside = __builtin_convertvector((e0 | e1 | e2) >= 0, i32x8);
             const size_t at = at_row + r;
-            if constexpr (CountCoverage) store(&ts.coverage[at], load<i32x8>(&ts.coverage[at]) - inside);
             const f32x8 z = row_c[0] + step_x[0] * dx;
-            const f32x8 depth = load<f32x8>(&ts.depth[at]);
-            const i32x8 pass = inside & (z < depth);
-            // Most runs write nothing (512 x 512: 73%; a sphere's far side behind its near side,
-            // lanes of the run outside the triangle).
-            if (!any_lane(pass)) {
-                e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
-                dx += float(kLanes);
-                continue;
-            }
-            store(&ts.depth[at], pass ? z : depth);
-            store(&ts.material[at], pass ? material : load<i32x8>(&ts.material[at]));
-            for (int k = 0; k < plane_n; ++k) {
-                float* buffer = &ts.planes[size_t(k) * kTileSamples + at];
-                f32x8 value;
+            auto value = [&](int k) __attribute__((always_inline)) {
                 if constexpr (Planes > 0) {
-                    value = row_c[1 + k] + step_x[1 + k] * dx;
+                    return row_c[1 + k] + step_x[1 + k] * dx;
                 } else {
                     const float* q = plane_at(planes, 1 + k);
-                    value = (q[0] + q[2 * kPlaneGroup] * dy) + q[kPlaneGroup] * dx;
+                    return (q[0] + q[2 * kPlaneGroup] * dy) + q[kPlaneGroup] * dx;
                 }
-                store(buffer, pass ? value : load<f32x8>(buffer));
+            };
+            auto next_run = [&]() __attribute__((always_inline)) {
+                e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
+                dx += float(kLanes);
+            };
+            // Most runs write nothing (512 x 512: 73%; a sphere's far side behind its near side,
+            // lanes of the run outside the triangle), so the stores are skipped where no lane passes.
+#ifdef __AVX512VL__
+            if constexpr (!CountCoverage) {
+                // In mask registers, with stores of the passing lanes only: no blends, and no
+                // load of the materials (512 x 512 tiles -4% against blended stores).
+                const __mmask8 pass = _mm512_cmpge_epi64_mask(__m512i(e0 | e1 | e2), _mm512_setzero_si512()) &
+                                      _mm256_cmp_ps_mask(__m256(z), _mm256_loadu_ps(&ts.depth[at]), _CMP_LT_OQ);
+                if (pass) {
+                    _mm256_mask_storeu_ps(&ts.depth[at], pass, __m256(z));
+                    _mm256_mask_storeu_epi32(&ts.material[at], pass, __m256i(material));
+                    for (int k = 0; k < plane_n; ++k)
+                        _mm256_mask_storeu_ps(&ts.planes[size_t(k) * kTileSamples + at], pass, __m256(value(k)));
+                }
+                next_run();
+                continue;
             }
-            e0 += run_step[0]; e1 += run_step[1]; e2 += run_step[2];
-            dx += float(kLanes);
+#endif
+            const i32x8 inside = __builtin_convertvector((e0 | e1 | e2) >= 0, i32x8);
+            if constexpr (CountCoverage) store(&ts.coverage[at], load<i32x8>(&ts.coverage[at]) - inside);
+            const f32x8 depth = load<f32x8>(&ts.depth[at]);
+            const i32x8 pass = inside & (z < depth);
+            if (any_lane(pass)) {
+                store(&ts.depth[at], pass ? z : depth);
+                store(&ts.material[at], pass ? material : load<i32x8>(&ts.material[at]));
+                for (int k = 0; k < plane_n; ++k) {
+                    float* buffer = &ts.planes[size_t(k) * kTileSamples + at];
+                    store(buffer, pass ? value(k) : load<f32x8>(buffer));
+                }
+            }
+            next_run();
         }
         row[0] += step_y[0]; row[1] += step_y[1]; row[2] += step_y[2];
     }
