@@ -219,45 +219,142 @@ inline void stream_record(SetupTriangle* to, const EdgeCorners& c, const int32_t
 #endif
 }
 
-void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk, BinPlan& plan) {
-    const int32_t ax = in[0].x, ay = in[0].y, bx = in[1].x, by = in[1].y, cx = in[2].x, cy = in[2].y;
-    int64_t area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
-    if (area2 == 0) return;  // degenerate after snapping: covers no sample
-    // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
-    if (area2 > 0 && cull_back_faces) return;
-    // Samples whose centre (i + 1/2) lies within the snapped bounding box; most triangles of a
-    // dense mesh cover none and stop here, before their record is written. ceil((b - 1/2) / 256)
+// A snapped triangle's shape as set-up tests it: area2 (stored sign), the covered sample box
+// (inclusive, inside the image), its corners reordered so area2 > 0, and the top-left biases.
+struct TriangleShape {
+    int64_t area2;         // as snapped: < 0 for a front face
+    int32_t min_x, min_y, max_x, max_y;
+    EdgeCorners c;         // area2 > 0 order: a front face swaps its second and third vertices
+    int32_t bias[3];
+    bool front;
+};
+
+inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx, int32_t cy,
+                                    const Viewport& vp) {
+    TriangleShape s;
+    s.area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
+    // Samples whose centre (i + 1/2) lies within the snapped bounding box: ceil((b - 1/2) / 256)
     // and floor((b - 1/2) / 256) as arithmetic shifts, which round towards -infinity.
     const int32_t bx0 = std::min({ax, bx, cx}), bx1 = std::max({ax, bx, cx});
     const int32_t by0 = std::min({ay, by, cy}), by1 = std::max({ay, by, cy});
     const int64_t half = kSubpixelOne / 2;
-    const int32_t min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
-    const int32_t min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
-    const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, (bx1 - half) >> kSubpixelBits));
-    const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, (by1 - half) >> kSubpixelBits));
-    if (min_x > max_x || min_y > max_y) return;
-    // Stored with area2 > 0: a front face swaps its second and third vertices.
-    const bool front = area2 < 0;
-    const EdgeCorners c{ax, ay, front ? cx : bx, front ? cy : by, front ? bx : cx, front ? by : cy};
-    area2 = front ? -area2 : area2;
-    const int32_t bias[3] = {-int32_t(!is_top_left(c.x0, c.y0, c.x1, c.y1)), -int32_t(!is_top_left(c.x1, c.y1, c.x2, c.y2)),
-                             -int32_t(!is_top_left(c.x2, c.y2, c.x0, c.y0))};
-    // Most triangles of a dense mesh span at most 2 x 2 sample centres: test those exactly
-    // here, so one that covers none costs no planes, bins or coverage work.
-    if (max_x - min_x <= 1 && max_y - min_y <= 1 && !covers_a_sample_2x2(c, bias, min_x, min_y, max_x, max_y)) return;
-    const TileRect r{tile_of(min_x, vp), tile_of(min_y, vp), tile_of(max_x, vp), tile_of(max_y, vp)};
+    s.min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    s.min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    s.max_x = int32_t(std::min<int64_t>(vp.width - 1, (bx1 - half) >> kSubpixelBits));
+    s.max_y = int32_t(std::min<int64_t>(vp.height - 1, (by1 - half) >> kSubpixelBits));
+    // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
+    s.front = s.area2 < 0;
+    s.c = EdgeCorners{ax, ay, s.front ? cx : bx, s.front ? cy : by, s.front ? bx : cx, s.front ? by : cy};
+    s.bias[0] = -int32_t(!is_top_left(s.c.x0, s.c.y0, s.c.x1, s.c.y1));
+    s.bias[1] = -int32_t(!is_top_left(s.c.x1, s.c.y1, s.c.x2, s.c.y2));
+    s.bias[2] = -int32_t(!is_top_left(s.c.x2, s.c.y2, s.c.x0, s.c.y0));
+    return s;
+}
+
+// Whether set-up keeps a triangle: not degenerate after snapping, not a culled back face, a
+// non-empty sample box, and, for a box of at most 2 x 2 sample centres (most triangles of a
+// dense mesh), one of those samples covered. Combined without branches: which triangles of a
+// dense mesh pass is close to random, and each test taken as a branch was mispredicted often.
+inline bool keeps_triangle(const TriangleShape& s, bool cull_back_faces) {
+    const bool small = (s.max_x - s.min_x <= 1) & (s.max_y - s.min_y <= 1);
+    const bool covers = covers_a_sample_2x2(s.c, s.bias, s.min_x, s.min_y, s.max_x, s.max_y);
+    return (s.area2 != 0) & !(s.area2 > 0 && cull_back_faces) & (s.min_x <= s.max_x) & (s.min_y <= s.max_y) &
+           (!small | covers);
+}
+
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+// keeps_triangle for the eight triangles t .. t + 7 of the stream at once (one int64 lane
+// each, the same integer operations, so the same decisions) and the rule for those crossing
+// the clip volume (kept for the clipper unless wholly outside one plane): bit i of the result
+// is triangle t + i. Per triangle this is a tenth of the scalar test's instructions.
+using i64x8 = int64_t __attribute__((vector_size(64)));
+using i32x8 = int32_t __attribute__((vector_size(32)));
+using u32x8 = uint32_t __attribute__((vector_size(32)));
+using i32x16 = int32_t __attribute__((vector_size(64)));
+inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, bool cull_back_faces) {
+    static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 && offsetof(ScreenVertex, outcode) == 16);
+    // The 24 indices of the eight triangles from three loads, vertex k of lane i being index
+    // 3 i + k; the vertices' x and y as one 8-byte gather, their outcodes as a 4-byte one.
+    i32x8 part[3];
+    __builtin_memcpy(part, &s.triangles[3 * t], sizeof part);
+    const i32x16 first16 = __builtin_shufflevector(part[0], part[1], 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const i32x16 last8 = __builtin_shufflevector(part[2], part[2], 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7);
+    const i32x8 vertex_of[3] = {__builtin_shufflevector(first16, last8, 0, 3, 6, 9, 12, 15, 18, 21),
+                                __builtin_shufflevector(first16, last8, 1, 4, 7, 10, 13, 16, 19, 22),
+                                __builtin_shufflevector(first16, last8, 2, 5, 8, 11, 14, 17, 20, 23)};
+    const int* screen = reinterpret_cast<const int*>(s.screen.data());
+    i64x8 x[3], y[3], out_any = {}, out_all = ~i64x8{};
+    for (int k = 0; k < 3; ++k) {
+        const i64x8 vertex = __builtin_convertvector(u32x8(vertex_of[k]), i64x8);
+        const __m512i at = __m512i(vertex + (vertex << 2));  // 5 ints per ScreenVertex
+        const i64x8 xy = i64x8(_mm512_mask_i64gather_epi64(_mm512_setzero_si512(), 0xff, at, screen, 4));
+        x[k] = (xy << 32) >> 32;  // the low int32, sign-extended (x86 is little-endian)
+        y[k] = xy >> 32;
+        const __m256i code = _mm512_mask_i64gather_epi32(_mm256_setzero_si256(), 0xff, at, screen + 4, 4);
+        out_any |= __builtin_convertvector(u32x8(code), i64x8);
+        out_all &= __builtin_convertvector(u32x8(code), i64x8);
+    }
+    const i64x8 ax = x[0], ay = y[0], bx = x[1], by = y[1], cx = x[2], cy = y[2];
+    const i64x8 area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+    auto vmin = [](i64x8 a, i64x8 b) { return a < b ? a : b; };
+    auto vmax = [](i64x8 a, i64x8 b) { return a > b ? a : b; };
+    const i64x8 zero = {}, half = zero + kSubpixelOne / 2;
+    const i64x8 min_x = vmax(zero, (vmin(ax, vmin(bx, cx)) - half + (kSubpixelOne - 1)) >> kSubpixelBits);
+    const i64x8 min_y = vmax(zero, (vmin(ay, vmin(by, cy)) - half + (kSubpixelOne - 1)) >> kSubpixelBits);
+    const i64x8 max_x = vmin(zero + (vp.width - 1), (vmax(ax, vmax(bx, cx)) - half) >> kSubpixelBits);
+    const i64x8 max_y = vmin(zero + (vp.height - 1), (vmax(ay, vmax(by, cy)) - half) >> kSubpixelBits);
+    const i64x8 front = area2 < 0;
+    const i64x8 px[3] = {ax, front ? cx : bx, front ? bx : cx}, py[3] = {ay, front ? cy : by, front ? by : cy};
+    // covers_a_sample_2x2, lane by lane; bias -1 where an edge is not top-left (is_top_left).
+    const i64x8 X = min_x * kSubpixelOne + half, Y = min_y * kSubpixelOne + half;
+    i64x8 out00 = zero, out10 = zero, out01 = zero, out11 = zero;
+    for (int k = 0; k < 3; ++k) {
+        const int j = (k + 1) % 3;
+        const i64x8 top_left = ((py[k] == py[j]) & (px[j] > px[k])) | (py[j] < py[k]);
+        const i64x8 ex = px[j] - px[k], ey = py[j] - py[k];
+        const i64x8 e00 = ex * (Y - py[k]) - ey * (X - px[k]) + ~top_left;
+        const i64x8 e10 = e00 - ey * kSubpixelOne, e01 = e00 + ex * kSubpixelOne, e11 = e01 - ey * kSubpixelOne;
+        out00 |= e00;
+        out10 |= e10;
+        out01 |= e01;
+        out11 |= e11;
+    }
+    const i64x8 wide = max_x > min_x, tall = max_y > min_y;
+    const i64x8 all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
+    const i64x8 small = (max_x - min_x <= 1) & (max_y - min_y <= 1);
+    const i64x8 culled = cull_back_faces ? area2 > 0 : zero;
+    const i64x8 inside_kept =
+        (area2 != 0) & ~culled & (min_x <= max_x) & (min_y <= max_y) & (~small | (all_out >= 0));
+    const i64x8 kept = out_any == 0 ? inside_kept : out_all == 0;
+    return _mm512_movepi64_mask(__m512i(kept));
+}
+#endif
+
+// Record, planes and bin plan of a triangle keeps_triangle accepted.
+void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride, const Viewport& vp,
+               int32_t material, SetupChunk& chunk, BinPlan& plan) {
+    const TileRect r{tile_of(s.min_x, vp), tile_of(s.min_y, vp), tile_of(s.max_x, vp), tile_of(s.max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
     } else {
         plan.tile.push_back(kManyTiles);
         plan.rects.push_back(r);
     }
-    stream_record(&chunk.triangles.emplace_back(), c, bias, material, min_x, min_y, max_x, max_y);
+    stream_record(&chunk.triangles.emplace_back(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y);
     const size_t at = chunk.planes.size();
     chunk.planes.resize(at + size_t(plane_floats(stride)));
-    const float* values[3] = {in[0].values, front ? in[2].values : in[1].values, front ? in[1].values : in[2].values};
-    store_planes(c, values, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
+    const float* values[3] = {vertex_values[0], s.front ? vertex_values[2] : vertex_values[1],
+                              s.front ? vertex_values[1] : vertex_values[2]};
+    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, &chunk.planes[at]);
+}
+
+// A triangle of a clipped polygon's fan: tested and, if kept, emitted.
+void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
+                   SetupChunk& chunk, BinPlan& plan) {
+    const TriangleShape s = triangle_shape(in[0].x, in[0].y, in[1].x, in[1].y, in[2].x, in[2].y, vp);
+    if (!keeps_triangle(s, cull_back_faces)) return;
+    const float* values[3] = {in[0].values, in[1].values, in[2].values};
+    emit_kept(s, values, stride, vp, material, chunk, plan);
 }
 
 // Counting sort of the chunk's triangles into tiles, input order kept within each tile.
@@ -327,17 +424,42 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     std::vector<float> clipped_values, attr_f;
     BinPlan plan;
     plan.tile.reserve(last - first);
-    for (size_t t = first; t < last; ++t) {
+    // Pass 1, without a branch per triangle: the triangles set-up keeps (those wholly inside
+    // the clip volume tested in full, those crossing it kept for the clipper), in input order.
+    std::vector<uint32_t> kept(last - first);
+    size_t kept_count = 0;
+    size_t t = first;
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (; t + 8 <= last; t += 8) {
+        const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
+        _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
+                                         _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
+        kept_count += size_t(__builtin_popcount(mask));
+    }
+#endif
+    for (; t < last; ++t) {
+        const uint32_t* idx = &s.triangles[3 * t];
+        const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+        const uint32_t any_out = v0.outcode | v1.outcode | v2.outcode;
+        const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
+        const bool keep = any_out == 0 ? keeps_triangle(shape, cull_back_faces)
+                                       : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
+        kept[kept_count] = uint32_t(t);
+        kept_count += keep;
+    }
+    const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+    for (size_t n = 0; n < kept_count; ++n) {
+        const size_t t = kept[n];
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
-        if (o0 & o1 & o2) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
-            const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
-            PlaneVertex pv[3];
-            for (int k = 0; k < 3; ++k) pv[k] = {sv[k]->x, sv[k]->y, &s.plane_values[nv * idx[k]]};
-            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, plan);
+            const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
+            const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
+                                      &s.plane_values[nv * idx[2]]};
+            emit_kept(shape, values, stride, vp, material, chunk, plan);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip in double, from the world
@@ -357,7 +479,6 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
         if (poly.count < 3) continue;
         PlaneVertex pv[kMaxPolygon + 1];
-        const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
         clipped_values.resize(nv * poly.count);
         attr_f.resize(size_t(stride));
         for (int k = 0; k < poly.count; ++k) {
