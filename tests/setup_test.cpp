@@ -101,20 +101,44 @@ std::vector<Tri> triangles_around_borders(int tile, int tiles_x, int tiles_y, un
     return out;
 }
 
-void expect_bins_follow_boxes(const Viewport& vp, unsigned seed) {
-    const std::vector<Tri> tris = triangles_around_borders(vp.tile, vp.tiles_x, vp.tiles_y, seed);
-    const VertexStream s = stream_of(tris);
+// What set-up is given besides the triangles: back faces culled, a range of the stream that
+// starts and ends off the multiples of 8 (set-up tests eight triangles at a time, the rest one by
+// one), and every `outside_every`-th triangle wholly outside one clip plane (all three outcodes
+// share a bit; 0: none).
+struct SetupCase {
+    bool cull_back_faces = false;
+    size_t skip_first = 0, skip_last = 0;
+    size_t outside_every = 0;
+};
+
+void expect_bins_follow_boxes(const Viewport& vp, unsigned seed, const SetupCase& sc = {}) {
+    std::vector<Tri> all = triangles_around_borders(vp.tile, vp.tiles_x, vp.tiles_y, seed);
+    // Where back faces are culled, the last eight (some of them tested one by one, after the
+    // last whole group of eight) are large triangles of alternating orientation: each is kept
+    // exactly when it is a front face.
+    for (int j = 0; sc.cull_back_faces && j < 8; ++j) {
+        const int32_t b = (10 + 3 * j) * 256, e = b + 20 * 256;
+        all.push_back(j % 2 ? Tri{{b, e, b}, {b, b, e}} : Tri{{b, b, e}, {b, e, b}});
+    }
+    VertexStream s = stream_of(all);
+    for (size_t i = 0; sc.outside_every && i < all.size(); i += sc.outside_every)
+        for (int k = 0; k < 3; ++k) s.screen[3 * i + k].outcode = (1u << 3) | (k == 1 ? 1u << 4 : 0u);
     SetupChunk chunk;
-    setup_chunk(s, vp, false, 0, tris.size(), chunk);
+    setup_chunk(s, vp, sc.cull_back_faces, sc.skip_first, all.size() - sc.skip_last, chunk);
+    const std::vector<Tri> tris(all.begin() + sc.skip_first, all.end() - sc.skip_last);
 
     // Which triangles are kept, in input order: a nonzero snapped area and a non-empty box, and,
-    // for a box of at most 2 x 2 samples, a covered sample (a larger box is kept untested).
+    // for a box of at most 2 x 2 samples, a covered sample (a larger box is kept untested); where
+    // back faces are culled, only front faces (counter-clockwise in NDC, y up: area2 < 0 in y-down
+    // samples); never one wholly outside a clip plane.
     std::vector<size_t> kept;
     for (size_t i = 0; i < tris.size(); ++i) {
         const Tri& t = tris[i];
         const int64_t area2 = int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
         const Box b = sample_box(t, vp.width, vp.height);
         if (area2 == 0 || b.x0 > b.x1 || b.y0 > b.y1) continue;
+        if (sc.cull_back_faces && area2 > 0) continue;
+        if (sc.outside_every && (i + sc.skip_first) % sc.outside_every == 0) continue;
         bool keep = b.x1 - b.x0 > 1 || b.y1 - b.y0 > 1;
         for (int64_t j = b.y0; j <= b.y1 && !keep; ++j)
             for (int64_t i2 = b.x0; i2 <= b.x1 && !keep; ++i2) keep = covers_sample(t, i2, j);
@@ -170,6 +194,21 @@ TEST(Setup, BinsOfTrianglesAtTileBordersAreTheTilesTheirBoxesOverlap) {
 
 // 63-sample tiles (--aa 3): tile indices by division.
 TEST(Setup, BinsFollowBoxesWithTilesOfSixtyThreeSamples) { expect_bins_follow_boxes(viewport(315, 190, 63), 3); }
+
+// The same rules with back faces culled, on ranges whose ends fall everywhere in a group of
+// eight (so the triangles tested one by one after the last whole group are some of each kind),
+// and with triangles wholly outside a clip plane among the others.
+TEST(Setup, CullingRangesAndOutsideTrianglesKeepTheSameRules) {
+    for (size_t skip_last = 0; skip_last < 8; ++skip_last) {
+        SetupCase sc;
+        sc.cull_back_faces = skip_last % 2 == 0;
+        sc.skip_first = 3;
+        sc.skip_last = skip_last;
+        sc.outside_every = 5 + skip_last % 3;
+        SCOPED_TRACE(testing::Message() << "skip_last " << skip_last);
+        expect_bins_follow_boxes(viewport(300, 200, kTileSize), unsigned(4 + skip_last), sc);
+    }
+}
 
 }  // namespace
 }  // namespace phongref
