@@ -106,13 +106,26 @@ inline int32_t snap(double v) {
     return int32_t(s);
 }
 
-// 32 bytes to a 32-byte-aligned address, bypassing the cache where the machine can.
-inline void stream_store(float* to, const void* from) {
+// Copies `bytes` (a multiple of 32) to a 32-byte-aligned address, bypassing the cache where the
+// machine can, in whole 64-byte lines where the address allows: this memory was last read by
+// whichever thread ran its tiles, and taking the lines back from that core's cache cost set-up as
+// much as its arithmetic.
+inline void stream_copy(void* to, const void* from, size_t bytes) {
+    char* d = static_cast<char*>(to);
+    const char* f = static_cast<const char*>(from);
 #ifdef __AVX__
-    _mm256_stream_ps(to, _mm256_loadu_ps(static_cast<const float*>(from)));
-#else
-    std::memcpy(to, from, 32);
+    if (bytes >= 32 && reinterpret_cast<uintptr_t>(d) % 64 != 0) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(d), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)));
+        d += 32, f += 32, bytes -= 32;
+    }
+#ifdef __AVX512F__
+    for (; bytes >= 64; d += 64, f += 64, bytes -= 64)
+        _mm512_stream_si512(reinterpret_cast<__m512i*>(d), _mm512_loadu_si512(f));
 #endif
+    for (; bytes >= 32; d += 32, f += 32, bytes -= 32)
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(d), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)));
+#endif
+    std::memcpy(d, f, bytes);
 }
 
 using f64x8 = double __attribute__((vector_size(64)));
@@ -147,12 +160,10 @@ void store_planes(const EdgeCorners& v, const float* const* values_of, int group
         const f32x8 c = __builtin_convertvector(a0 + gx * ox + gy * oy, f32x8);
         const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
         const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
-        // Streaming stores: this memory was last read by whichever thread ran its tiles, and
-        // taking the lines back from that core's cache cost set-up as much as its arithmetic.
-        float* o = out + 3 * kPlaneGroup * g;
-        stream_store(o, &c);
-        stream_store(o + kPlaneGroup, &sx);
-        stream_store(o + 2 * kPlaneGroup, &sy);
+        float* o = out + 3 * kPlaneGroup * g;  // the staging batch (Staged), in L1
+        __builtin_memcpy(o, &c, sizeof c);
+        __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
+        __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
     }
 }
 
@@ -205,19 +216,45 @@ inline bool covers_a_sample_2x2(const EdgeCorners& c, const int32_t* bias, int32
 
 // The record's 64 bytes to a 64-byte-aligned address, built in registers (a record assembled
 // field by field on the stack and read back as vectors waited for store forwarding).
-inline void stream_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
-                          int32_t min_y, int32_t max_x, int32_t max_y) {
+inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
+                         int32_t min_y, int32_t max_x, int32_t max_y) {
     static_assert(sizeof(SetupTriangle) == 64 && offsetof(SetupTriangle, max_y) == 52);
 #ifdef __AVX__
     const __m256i lo = _mm256_setr_epi32(c.x0, c.x1, c.x2, c.y0, c.y1, c.y2, bias[0], bias[1]);
     const __m256i hi = _mm256_setr_epi32(bias[2], material, min_x, min_y, max_x, max_y, 0, 0);
-    _mm256_stream_si256(reinterpret_cast<__m256i*>(to), lo);
-    _mm256_stream_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(to), lo);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
 #else
     *to = SetupTriangle{{c.x0, c.x1, c.x2}, {c.y0, c.y1, c.y2}, {bias[0], bias[1], bias[2]}, material,
                         min_x, min_y, max_x, max_y};
 #endif
 }
+
+// Records and planes are built in a batch that stays in L1 and go to the chunk a batch at a time
+// with streaming stores of whole cache lines: written one triangle at a time, the 32-byte streaming
+// stores were half of emitting a triangle.
+struct Staged {
+    static constexpr int kBatch = 32;  // a batch's planes are whole lines: 32 x 96 bytes per group
+    SetupChunk& chunk;
+    int floats;  // plane_floats(stride)
+    int n = 0;
+    alignas(64) SetupTriangle records[kBatch];
+    BigVector<float> planes;
+    Staged(SetupChunk& c, int plane_floats) : chunk(c), floats(plane_floats), planes(size_t(kBatch) * plane_floats) {}
+    SetupTriangle* record() { return &records[n]; }
+    float* plane_slot() { return &planes[size_t(n) * floats]; }
+    void done() {
+        if (++n == kBatch) flush();
+    }
+    void flush() {
+        const size_t r = chunk.triangles.size(), p = chunk.planes.size();
+        chunk.triangles.resize(r + n);
+        chunk.planes.resize(p + size_t(n) * floats);
+        stream_copy(&chunk.triangles[r], records, size_t(n) * sizeof(SetupTriangle));
+        stream_copy(&chunk.planes[p], planes.data(), size_t(n) * floats * sizeof(float));
+        n = 0;
+    }
+};
 
 // A snapped triangle's shape as set-up tests it: area2 (stored sign), the covered sample box
 // (inclusive, inside the image), its corners reordered so area2 > 0, and the top-left biases.
@@ -332,7 +369,7 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
 
 // Record, planes and bin plan of a triangle keeps_triangle accepted.
 void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride, const Viewport& vp,
-               int32_t material, SetupChunk& chunk, BinPlan& plan) {
+               int32_t material, Staged& out, BinPlan& plan) {
     const TileRect r{tile_of(s.min_x, vp), tile_of(s.min_y, vp), tile_of(s.max_x, vp), tile_of(s.max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
@@ -340,21 +377,20 @@ void emit_kept(const TriangleShape& s, const float* const* vertex_values, int st
         plan.tile.push_back(kManyTiles);
         plan.rects.push_back(r);
     }
-    stream_record(&chunk.triangles.emplace_back(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y);
-    const size_t at = chunk.planes.size();
-    chunk.planes.resize(at + size_t(plane_floats(stride)));
+    store_record(out.record(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y);
     const float* values[3] = {vertex_values[0], s.front ? vertex_values[2] : vertex_values[1],
                               s.front ? vertex_values[1] : vertex_values[2]};
-    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, &chunk.planes[at]);
+    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot());
+    out.done();
 }
 
 // A triangle of a clipped polygon's fan: tested and, if kept, emitted.
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk, BinPlan& plan) {
+                   Staged& out, BinPlan& plan) {
     const TriangleShape s = triangle_shape(in[0].x, in[0].y, in[1].x, in[1].y, in[2].x, in[2].y, vp);
     if (!keeps_triangle(s, cull_back_faces)) return;
     const float* values[3] = {in[0].values, in[1].values, in[2].values};
-    emit_kept(s, values, stride, vp, material, chunk, plan);
+    emit_kept(s, values, stride, vp, material, out, plan);
 }
 
 // Counting sort of the chunk's triangles into tiles, input order kept within each tile.
@@ -449,6 +485,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         kept_count += keep;
     }
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+    Staged staged(chunk, plane_floats(stride));
     for (size_t n = 0; n < kept_count; ++n) {
         const size_t t = kept[n];
         const uint32_t* idx = &s.triangles[3 * t];
@@ -459,7 +496,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
             const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
                                       &s.plane_values[nv * idx[2]]};
-            emit_kept(shape, values, stride, vp, material, chunk, plan);
+            emit_kept(shape, values, stride, vp, material, staged, plan);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip in double, from the world
@@ -496,9 +533,10 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
             const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, plan);
+            emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
         }
     }
+    staged.flush();
     streaming_store_fence();  // the streaming stores above are visible before the tiles read them
     bin_triangles(vp, plan, chunk);
 }
