@@ -290,14 +290,20 @@ inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t 
 
 // Whether set-up keeps a triangle: not degenerate after snapping, not a culled back face, a
 // non-empty sample box, and, for a box of at most 2 x 2 sample centres (most triangles of a
-// dense mesh), one of those samples covered. Combined without branches: which triangles of a
-// dense mesh pass is close to random, and each test taken as a branch was mispredicted often.
+// dense mesh), one of those samples covered (the exact test, so that one covering none costs no
+// planes, bins or coverage work).
 inline bool keeps_triangle(const TriangleShape& s, bool cull_back_faces) {
-    const bool small = (s.max_x - s.min_x <= 1) & (s.max_y - s.min_y <= 1);
-    const bool covers = covers_a_sample_2x2(s.c, s.bias, s.min_x, s.min_y, s.max_x, s.max_y);
-    return (s.area2 != 0) & !(s.area2 > 0 && cull_back_faces) & (s.min_x <= s.max_x) & (s.min_y <= s.max_y) &
-           (!small | covers);
+    if (s.area2 == 0 || (s.area2 > 0 && cull_back_faces) || s.min_x > s.max_x || s.min_y > s.max_y) return false;
+    const bool small = s.max_x - s.min_x <= 1 && s.max_y - s.min_y <= 1;
+    return !small || covers_a_sample_2x2(s.c, s.bias, s.min_x, s.min_y, s.max_x, s.max_y);
 }
+
+// Chunks of at least this many triangles are tested eight at a time in a first pass (keeps_8)
+// before any record is made. render.cpp makes such chunks only for frames above 262,144
+// triangles, dense meshes where about half the triangles cover no sample and the tests taken
+// one by one were mispredicted branches; on the 20k-triangle frame (96% kept, chunks of 2048)
+// the first pass cost more than it saved (bench/README.md, issue 25).
+inline constexpr size_t kFirstPassTriangles = 4096;
 
 #if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
 // keeps_triangle for the eight triangles t .. t + 7 of the stream at once (one int64 lane
@@ -340,28 +346,31 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
     const i64x8 min_y = vmax(zero, (vmin(ay, vmin(by, cy)) - half + (kSubpixelOne - 1)) >> kSubpixelBits);
     const i64x8 max_x = vmin(zero + (vp.width - 1), (vmax(ax, vmax(bx, cx)) - half) >> kSubpixelBits);
     const i64x8 max_y = vmin(zero + (vp.height - 1), (vmax(ay, vmax(by, cy)) - half) >> kSubpixelBits);
-    const i64x8 front = area2 < 0;
-    const i64x8 px[3] = {ax, front ? cx : bx, front ? bx : cx}, py[3] = {ay, front ? cy : by, front ? by : cy};
-    // covers_a_sample_2x2, lane by lane; bias -1 where an edge is not top-left (is_top_left).
-    const i64x8 X = min_x * kSubpixelOne + half, Y = min_y * kSubpixelOne + half;
-    i64x8 out00 = zero, out10 = zero, out01 = zero, out11 = zero;
-    for (int k = 0; k < 3; ++k) {
-        const int j = (k + 1) % 3;
-        const i64x8 top_left = ((py[k] == py[j]) & (px[j] > px[k])) | (py[j] < py[k]);
-        const i64x8 ex = px[j] - px[k], ey = py[j] - py[k];
-        const i64x8 e00 = ex * (Y - py[k]) - ey * (X - px[k]) + ~top_left;
-        const i64x8 e10 = e00 - ey * kSubpixelOne, e01 = e00 + ex * kSubpixelOne, e11 = e01 - ey * kSubpixelOne;
-        out00 |= e00;
-        out10 |= e10;
-        out01 |= e01;
-        out11 |= e11;
-    }
-    const i64x8 wide = max_x > min_x, tall = max_y > min_y;
-    const i64x8 all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
     const i64x8 small = (max_x - min_x <= 1) & (max_y - min_y <= 1);
     const i64x8 culled = cull_back_faces ? area2 > 0 : zero;
-    const i64x8 inside_kept =
-        (area2 != 0) & ~culled & (min_x <= max_x) & (min_y <= max_y) & (~small | (all_out >= 0));
+    i64x8 inside_kept = (area2 != 0) & ~culled & (min_x <= max_x) & (min_y <= max_y);
+    // covers_a_sample_2x2, lane by lane, where a lane is small; bias -1 where an edge is not
+    // top-left (is_top_left). Groups of large triangles (coarse meshes) skip it.
+    if (_mm512_movepi64_mask(__m512i(small & inside_kept & (out_any == 0))) != 0) {
+        const i64x8 front = area2 < 0;
+        const i64x8 px[3] = {ax, front ? cx : bx, front ? bx : cx}, py[3] = {ay, front ? cy : by, front ? by : cy};
+        const i64x8 X = min_x * kSubpixelOne + half, Y = min_y * kSubpixelOne + half;
+        i64x8 out00 = zero, out10 = zero, out01 = zero, out11 = zero;
+        for (int k = 0; k < 3; ++k) {
+            const int j = (k + 1) % 3;
+            const i64x8 top_left = ((py[k] == py[j]) & (px[j] > px[k])) | (py[j] < py[k]);
+            const i64x8 ex = px[j] - px[k], ey = py[j] - py[k];
+            const i64x8 e00 = ex * (Y - py[k]) - ey * (X - px[k]) + ~top_left;
+            const i64x8 e10 = e00 - ey * kSubpixelOne, e01 = e00 + ex * kSubpixelOne, e11 = e01 - ey * kSubpixelOne;
+            out00 |= e00;
+            out10 |= e10;
+            out01 |= e01;
+            out11 |= e11;
+        }
+        const i64x8 wide = max_x > min_x, tall = max_y > min_y;
+        const i64x8 all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
+        inside_kept &= ~small | (all_out >= 0);
+    }
     const i64x8 kept = out_any == 0 ? inside_kept : out_all == 0;
     return _mm512_movepi64_mask(__m512i(kept));
 }
@@ -460,40 +469,47 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     std::vector<float> clipped_values, attr_f;
     BinPlan plan;
     plan.tile.reserve(last - first);
-    // Pass 1, without a branch per triangle: the triangles set-up keeps (those wholly inside
-    // the clip volume tested in full, those crossing it kept for the clipper), in input order.
-    std::vector<uint32_t> kept(last - first);
+    // Pass 1 on large chunks, without a branch per triangle: the triangles set-up keeps (those
+    // wholly inside the clip volume tested in full, those crossing it kept for the clipper), in
+    // input order. Smaller chunks test each triangle in the loop below.
+    std::vector<uint32_t> kept;
     size_t kept_count = 0;
-    size_t t = first;
+    const bool first_pass = last - first >= kFirstPassTriangles;
+    if (first_pass) {
+        kept.resize(last - first);
+        size_t t = first;
 #if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
-    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    for (; t + 8 <= last; t += 8) {
-        const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
-        _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
-                                         _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
-        kept_count += size_t(__builtin_popcount(mask));
-    }
+        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        for (; t + 8 <= last; t += 8) {
+            const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
+            _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
+                                             _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
+            kept_count += size_t(__builtin_popcount(mask));
+        }
 #endif
-    for (; t < last; ++t) {
-        const uint32_t* idx = &s.triangles[3 * t];
-        const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
-        const uint32_t any_out = v0.outcode | v1.outcode | v2.outcode;
-        const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
-        const bool keep = any_out == 0 ? keeps_triangle(shape, cull_back_faces)
-                                       : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
-        kept[kept_count] = uint32_t(t);
-        kept_count += keep;
+        for (; t < last; ++t) {
+            const uint32_t* idx = &s.triangles[3 * t];
+            const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+            const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
+                                  ? keeps_triangle(triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp), cull_back_faces)
+                                  : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
+            kept[kept_count] = uint32_t(t);
+            kept_count += keep;
+        }
     }
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
     Staged staged(chunk, plane_floats(stride));
-    for (size_t n = 0; n < kept_count; ++n) {
-        const size_t t = kept[n];
+    const size_t count = first_pass ? kept_count : last - first;
+    for (size_t n = 0; n < count; ++n) {
+        const size_t t = first_pass ? kept[n] : first + n;
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
+        if (!first_pass && (o0 & o1 & o2)) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
             const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
+            if (!first_pass && !keeps_triangle(shape, cull_back_faces)) continue;
             const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
                                       &s.plane_values[nv * idx[2]]};
             emit_kept(shape, values, stride, vp, material, staged, plan);
