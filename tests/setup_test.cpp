@@ -195,8 +195,8 @@ TEST(Setup, BinsOfTrianglesAtTileBordersAreTheTilesTheirBoxesOverlap) {
 // 63-sample tiles (--aa 3): tile indices by division.
 TEST(Setup, BinsFollowBoxesWithTilesOfSixtyThreeSamples) { expect_bins_follow_boxes(viewport(315, 190, 63), 3); }
 
-// The same rules with back faces culled, on ranges whose ends fall everywhere in a group of
-// eight (so the triangles tested one by one after the last whole group are some of each kind),
+// The same rules with back faces culled, on ranges of over 4096 triangles whose ends fall
+// everywhere in a group of eight (so the triangles tested one by one after the last whole group are some of each kind),
 // and with triangles wholly outside a clip plane among the others.
 TEST(Setup, CullingRangesAndOutsideTrianglesKeepTheSameRules) {
     for (size_t skip_last = 0; skip_last < 8; ++skip_last) {
@@ -207,6 +207,17 @@ TEST(Setup, CullingRangesAndOutsideTrianglesKeepTheSameRules) {
         sc.outside_every = 5 + skip_last % 3;
         SCOPED_TRACE(testing::Message() << "skip_last " << skip_last);
         expect_bins_follow_boxes(viewport(300, 200, kTileSize), unsigned(4 + skip_last), sc);
+    }
+    // A range of under 4096 triangles, which set-up tests one by one in a single pass (setup.cpp,
+    // kFirstPassTriangles), with and without culling.
+    for (bool cull : {true, false}) {
+        SetupCase sc;
+        sc.cull_back_faces = cull;
+        sc.skip_first = 3;
+        sc.skip_last = 3000;
+        sc.outside_every = 6;
+        SCOPED_TRACE(testing::Message() << "single pass, cull " << cull);
+        expect_bins_follow_boxes(viewport(300, 200, kTileSize), 12, sc);
     }
 }
 

@@ -142,8 +142,8 @@ struct EdgeCorners {
     int32_t x0, y0, x1, y1, x2, y2;
 };
 
-void store_planes(const EdgeCorners& v, const float* const* values_of, int groups, int64_t area2, int32_t X0, int32_t Y0,
-                  float* out) {
+[[gnu::always_inline]] inline void store_planes(const EdgeCorners& v, const float* const* values_of, int groups, int64_t area2, int32_t X0, int32_t Y0,
+                  float* out, bool stream) {
     const double dx1 = double(v.x1) - v.x0, dy1 = double(v.y1) - v.y0;
     const double dx2 = double(v.x2) - v.x0, dy2 = double(v.y2) - v.y0;
     const double inv_area2 = 1.0 / double(area2);
@@ -160,10 +160,16 @@ void store_planes(const EdgeCorners& v, const float* const* values_of, int group
         const f32x8 c = __builtin_convertvector(a0 + gx * ox + gy * oy, f32x8);
         const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
         const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
-        float* o = out + 3 * kPlaneGroup * g;  // the staging batch (Staged), in L1
-        __builtin_memcpy(o, &c, sizeof c);
-        __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
-        __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        float* o = out + 3 * kPlaneGroup * g;
+        if (stream) {  // straight to the chunk (Staged)
+            stream_copy(o, &c, sizeof c);
+            stream_copy(o + kPlaneGroup, &sx, sizeof sx);
+            stream_copy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        } else {  // to a staging batch in L1
+            __builtin_memcpy(o, &c, sizeof c);
+            __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
+            __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        }
     }
 }
 
@@ -217,36 +223,56 @@ inline bool covers_a_sample_2x2(const EdgeCorners& c, const int32_t* bias, int32
 // The record's 64 bytes to a 64-byte-aligned address, built in registers (a record assembled
 // field by field on the stack and read back as vectors waited for store forwarding).
 inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
-                         int32_t min_y, int32_t max_x, int32_t max_y) {
+                         int32_t min_y, int32_t max_x, int32_t max_y, bool stream) {
     static_assert(sizeof(SetupTriangle) == 64 && offsetof(SetupTriangle, max_y) == 52);
 #ifdef __AVX__
     const __m256i lo = _mm256_setr_epi32(c.x0, c.x1, c.x2, c.y0, c.y1, c.y2, bias[0], bias[1]);
     const __m256i hi = _mm256_setr_epi32(bias[2], material, min_x, min_y, max_x, max_y, 0, 0);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(to), lo);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    if (stream) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(to), lo);
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    } else {
+        _mm256_store_si256(reinterpret_cast<__m256i*>(to), lo);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    }
 #else
+    (void)stream;
     *to = SetupTriangle{{c.x0, c.x1, c.x2}, {c.y0, c.y1, c.y2}, {bias[0], bias[1], bias[2]}, material,
                         min_x, min_y, max_x, max_y};
 #endif
 }
 
-// Records and planes are built in a batch that stays in L1 and go to the chunk a batch at a time
-// with streaming stores of whole cache lines: written one triangle at a time, the 32-byte streaming
-// stores were half of emitting a triangle.
+// Where records and planes go. Batched (large chunks): built in a batch that stays in L1 and
+// copied to the chunk a batch at a time with streaming stores of whole cache lines; written one
+// triangle at a time with 32-byte streaming stores, the stores were half of emitting a triangle
+// of the 1M-triangle frame. Direct (smaller chunks): streamed to the chunk per triangle, which
+// measured faster there (bench/README.md, issue 25).
+template <bool kBatched>
 struct Staged {
     static constexpr int kBatch = 32;  // a batch's planes are whole lines: 32 x 96 bytes per group
+    static constexpr bool stream = !kBatched;  // the stores of one triangle
     SetupChunk& chunk;
     int floats;  // plane_floats(stride)
     int n = 0;
-    alignas(64) SetupTriangle records[kBatch];
+    alignas(64) SetupTriangle records[kBatched ? kBatch : 1];
     BigVector<float> planes;
-    Staged(SetupChunk& c, int plane_floats) : chunk(c), floats(plane_floats), planes(size_t(kBatch) * plane_floats) {}
-    SetupTriangle* record() { return &records[n]; }
-    float* plane_slot() { return &planes[size_t(n) * floats]; }
+    Staged(SetupChunk& c, int plane_floats)
+        : chunk(c), floats(plane_floats), planes(kBatched ? size_t(kBatch) * plane_floats : 0) {}
+    SetupTriangle* record() {
+        if constexpr (kBatched) return &records[n];
+        return &chunk.triangles.emplace_back();
+    }
+    float* plane_slot() {
+        if constexpr (kBatched) return &planes[size_t(n) * floats];
+        const size_t at = chunk.planes.size();
+        chunk.planes.resize(at + size_t(floats));
+        return &chunk.planes[at];
+    }
     void done() {
-        if (++n == kBatch) flush();
+        if (kBatched && ++n == kBatch) flush();
     }
     void flush() {
+        if constexpr (!kBatched) return;
         const size_t r = chunk.triangles.size(), p = chunk.planes.size();
         chunk.triangles.resize(r + n);
         chunk.planes.resize(p + size_t(n) * floats);
@@ -266,7 +292,7 @@ struct TriangleShape {
     bool front;
 };
 
-inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx, int32_t cy,
+[[gnu::always_inline]] inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx, int32_t cy,
                                     const Viewport& vp) {
     TriangleShape s;
     s.area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
@@ -377,8 +403,9 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
 #endif
 
 // Record, planes and bin plan of a triangle keeps_triangle accepted.
-void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride, const Viewport& vp,
-               int32_t material, Staged& out, BinPlan& plan) {
+template <class Out>
+[[gnu::always_inline]] inline void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride, const Viewport& vp,
+               int32_t material, Out& out, BinPlan& plan) {
     const TileRect r{tile_of(s.min_x, vp), tile_of(s.min_y, vp), tile_of(s.max_x, vp), tile_of(s.max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
@@ -386,16 +413,17 @@ void emit_kept(const TriangleShape& s, const float* const* vertex_values, int st
         plan.tile.push_back(kManyTiles);
         plan.rects.push_back(r);
     }
-    store_record(out.record(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y);
+    store_record(out.record(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y, out.stream);
     const float* values[3] = {vertex_values[0], s.front ? vertex_values[2] : vertex_values[1],
                               s.front ? vertex_values[1] : vertex_values[2]};
-    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot());
+    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot(), out.stream);
     out.done();
 }
 
 // A triangle of a clipped polygon's fan: tested and, if kept, emitted.
+template <class Out>
 void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   Staged& out, BinPlan& plan) {
+                   Out& out, BinPlan& plan) {
     const TriangleShape s = triangle_shape(in[0].x, in[0].y, in[1].x, in[1].y, in[2].x, in[2].y, vp);
     if (!keeps_triangle(s, cull_back_faces)) return;
     const float* values[3] = {in[0].values, in[1].values, in[2].values};
@@ -457,59 +485,30 @@ ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
     return project(c, vp);
 }
 
-void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
-                 SetupChunk& chunk) {
-    chunk.triangles.clear();
-    chunk.planes.clear();
-    chunk.triangles.reserve(last - first);
-    chunk.planes.reserve((last - first) * size_t(plane_floats(s.stride)));
-    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+namespace {
+
+// Records, planes and bin plan of triangles [first, last) (kFirstPass: of the kept[0 ..
+// kept_count) that the first pass kept, already tested), clipping those that cross the clip volume.
+template <bool kFirstPass>
+void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
+                const uint32_t* kept, size_t kept_count, SetupChunk& chunk, BinPlan& plan) {
     const int stride = s.stride;
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     ClipPolygon poly;
     std::vector<float> clipped_values, attr_f;
-    BinPlan plan;
-    plan.tile.reserve(last - first);
-    // Pass 1 on large chunks, without a branch per triangle: the triangles set-up keeps (those
-    // wholly inside the clip volume tested in full, those crossing it kept for the clipper), in
-    // input order. Smaller chunks test each triangle in the loop below.
-    std::vector<uint32_t> kept;
-    size_t kept_count = 0;
-    const bool first_pass = last - first >= kFirstPassTriangles;
-    if (first_pass) {
-        kept.resize(last - first);
-        size_t t = first;
-#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
-        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        for (; t + 8 <= last; t += 8) {
-            const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
-            _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
-                                             _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
-            kept_count += size_t(__builtin_popcount(mask));
-        }
-#endif
-        for (; t < last; ++t) {
-            const uint32_t* idx = &s.triangles[3 * t];
-            const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
-            const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
-                                  ? keeps_triangle(triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp), cull_back_faces)
-                                  : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
-            kept[kept_count] = uint32_t(t);
-            kept_count += keep;
-        }
-    }
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
-    Staged staged(chunk, plane_floats(stride));
-    const size_t count = first_pass ? kept_count : last - first;
+    Staged<kFirstPass> staged(chunk, plane_floats(stride));
+    const size_t count = kFirstPass ? kept_count : last - first;
     for (size_t n = 0; n < count; ++n) {
-        const size_t t = first_pass ? kept[n] : first + n;
+        const size_t t = kFirstPass ? kept[n] : first + n;
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
-        if (!first_pass && (o0 & o1 & o2)) continue;  // wholly outside one plane
+        if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
             const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
-            if (!first_pass && !keeps_triangle(shape, cull_back_faces)) continue;
+            if (!kFirstPass && !keeps_triangle(shape, cull_back_faces)) continue;
             const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
                                       &s.plane_values[nv * idx[2]]};
             emit_kept(shape, values, stride, vp, material, staged, plan);
@@ -553,6 +552,50 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         }
     }
     staged.flush();
+}
+
+}  // namespace
+
+void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
+                 SetupChunk& chunk) {
+    chunk.triangles.clear();
+    chunk.planes.clear();
+    chunk.triangles.reserve(last - first);
+    chunk.planes.reserve((last - first) * size_t(plane_floats(s.stride)));
+    BinPlan plan;
+    plan.tile.reserve(last - first);
+    // Pass 1 on large chunks, without a branch per triangle: the triangles set-up keeps (those
+    // wholly inside the clip volume tested in full, those crossing it kept for the clipper), in
+    // input order. Smaller chunks test each triangle in the loop below.
+    std::vector<uint32_t> kept;
+    size_t kept_count = 0;
+    const bool first_pass = last - first >= kFirstPassTriangles;
+    if (first_pass) {
+        kept.resize(last - first);
+        size_t t = first;
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        for (; t + 8 <= last; t += 8) {
+            const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
+            _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
+                                             _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
+            kept_count += size_t(__builtin_popcount(mask));
+        }
+#endif
+        for (; t < last; ++t) {
+            const uint32_t* idx = &s.triangles[3 * t];
+            const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+            const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
+                                  ? keeps_triangle(triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp), cull_back_faces)
+                                  : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
+            kept[kept_count] = uint32_t(t);
+            kept_count += keep;
+        }
+    }
+    if (first_pass)
+        emit_range<true>(s, vp, cull_back_faces, first, last, kept.data(), kept_count, chunk, plan);
+    else
+        emit_range<false>(s, vp, cull_back_faces, first, last, nullptr, 0, chunk, plan);
     streaming_store_fence();  // the streaming stores above are visible before the tiles read them
     bin_triangles(vp, plan, chunk);
 }
