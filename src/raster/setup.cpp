@@ -142,8 +142,9 @@ struct EdgeCorners {
     int32_t x0, y0, x1, y1, x2, y2;
 };
 
-[[gnu::always_inline]] inline void store_planes(const EdgeCorners& v, const float* const* values_of, int groups, int64_t area2, int32_t X0, int32_t Y0,
-                  float* out, bool stream) {
+// `stream`: straight to the chunk with streaming stores, else to a staging batch (Staged).
+[[gnu::always_inline]] inline void store_planes(const EdgeCorners& v, const float* const* values_of, int groups,
+                                                int64_t area2, int32_t X0, int32_t Y0, float* out, bool stream) {
     const double dx1 = double(v.x1) - v.x0, dy1 = double(v.y1) - v.y0;
     const double dx2 = double(v.x2) - v.x0, dy2 = double(v.y2) - v.y0;
     const double inv_area2 = 1.0 / double(area2);
@@ -161,11 +162,11 @@ struct EdgeCorners {
         const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
         const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
         float* o = out + 3 * kPlaneGroup * g;
-        if (stream) {  // straight to the chunk (Staged)
+        if (stream) {
             stream_copy(o, &c, sizeof c);
             stream_copy(o + kPlaneGroup, &sx, sizeof sx);
             stream_copy(o + 2 * kPlaneGroup, &sy, sizeof sy);
-        } else {  // to a staging batch in L1
+        } else {
             __builtin_memcpy(o, &c, sizeof c);
             __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
             __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
@@ -292,8 +293,8 @@ struct TriangleShape {
     bool front;
 };
 
-[[gnu::always_inline]] inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx, int32_t cy,
-                                    const Viewport& vp) {
+[[gnu::always_inline]] inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx,
+                                                          int32_t cy, const Viewport& vp) {
     TriangleShape s;
     s.area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
     // Samples whose centre (i + 1/2) lies within the snapped bounding box: ceil((b - 1/2) / 256)
@@ -335,18 +336,20 @@ inline constexpr size_t kFirstPassTriangles = 4096;
 // keeps_triangle for the eight triangles t .. t + 7 of the stream at once (one int64 lane
 // each, the same integer operations, so the same decisions) and the rule for those crossing
 // the clip volume (kept for the clipper unless wholly outside one plane): bit i of the result
-// is triangle t + i. Per triangle this is a tenth of the scalar test's instructions.
+// is triangle t + i.
 using i64x8 = int64_t __attribute__((vector_size(64)));
 using i32x8 = int32_t __attribute__((vector_size(32)));
 using u32x8 = uint32_t __attribute__((vector_size(32)));
 using i32x16 = int32_t __attribute__((vector_size(64)));
 inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, bool cull_back_faces) {
-    static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 && offsetof(ScreenVertex, outcode) == 16);
+    static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 &&
+                  offsetof(ScreenVertex, outcode) == 16);
     // The 24 indices of the eight triangles from three loads, vertex k of lane i being index
     // 3 i + k; the vertices' x and y as one 8-byte gather, their outcodes as a 4-byte one.
     i32x8 part[3];
     __builtin_memcpy(part, &s.triangles[3 * t], sizeof part);
-    const i32x16 first16 = __builtin_shufflevector(part[0], part[1], 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const i32x16 first16 =
+        __builtin_shufflevector(part[0], part[1], 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
     const i32x16 last8 = __builtin_shufflevector(part[2], part[2], 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7);
     const i32x8 vertex_of[3] = {__builtin_shufflevector(first16, last8, 0, 3, 6, 9, 12, 15, 18, 21),
                                 __builtin_shufflevector(first16, last8, 1, 4, 7, 10, 13, 16, 19, 22),
@@ -404,8 +407,8 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
 
 // Record, planes and bin plan of a triangle keeps_triangle accepted.
 template <class Out>
-[[gnu::always_inline]] inline void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride, const Viewport& vp,
-               int32_t material, Out& out, BinPlan& plan) {
+[[gnu::always_inline]] inline void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride,
+                                             const Viewport& vp, int32_t material, Out& out, BinPlan& plan) {
     const TileRect r{tile_of(s.min_x, vp), tile_of(s.min_y, vp), tile_of(s.max_x, vp), tile_of(s.max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
@@ -416,7 +419,8 @@ template <class Out>
     store_record(out.record(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y, out.stream);
     const float* values[3] = {vertex_values[0], s.front ? vertex_values[2] : vertex_values[1],
                               s.front ? vertex_values[1] : vertex_values[2]};
-    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot(), out.stream);
+    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot(),
+                 out.stream);
     out.done();
 }
 
@@ -585,8 +589,9 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         for (; t < last; ++t) {
             const uint32_t* idx = &s.triangles[3 * t];
             const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+            const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
             const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
-                                  ? keeps_triangle(triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp), cull_back_faces)
+                                  ? keeps_triangle(shape, cull_back_faces)
                                   : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
             kept[kept_count] = uint32_t(t);
             kept_count += keep;
