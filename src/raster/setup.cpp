@@ -106,13 +106,26 @@ inline int32_t snap(double v) {
     return int32_t(s);
 }
 
-// 32 bytes to a 32-byte-aligned address, bypassing the cache where the machine can.
-inline void stream_store(float* to, const void* from) {
+// Copies `bytes` (a multiple of 32) to a 32-byte-aligned address, bypassing the cache where the
+// machine can, in whole 64-byte lines where the address allows: this memory was last read by
+// whichever thread ran its tiles, and taking the lines back from that core's cache cost set-up as
+// much as its arithmetic.
+inline void stream_copy(void* to, const void* from, size_t bytes) {
+    char* d = static_cast<char*>(to);
+    const char* f = static_cast<const char*>(from);
 #ifdef __AVX__
-    _mm256_stream_ps(to, _mm256_loadu_ps(static_cast<const float*>(from)));
-#else
-    std::memcpy(to, from, 32);
+    if (bytes >= 32 && reinterpret_cast<uintptr_t>(d) % 64 != 0) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(d), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)));
+        d += 32, f += 32, bytes -= 32;
+    }
+#ifdef __AVX512F__
+    for (; bytes >= 64; d += 64, f += 64, bytes -= 64)
+        _mm512_stream_si512(reinterpret_cast<__m512i*>(d), _mm512_loadu_si512(f));
 #endif
+    for (; bytes >= 32; d += 32, f += 32, bytes -= 32)
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(d), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)));
+#endif
+    std::memcpy(d, f, bytes);
 }
 
 using f64x8 = double __attribute__((vector_size(64)));
@@ -129,8 +142,9 @@ struct EdgeCorners {
     int32_t x0, y0, x1, y1, x2, y2;
 };
 
-void store_planes(const EdgeCorners& v, const float* const* values_of, int groups, int64_t area2, int32_t X0, int32_t Y0,
-                  float* out) {
+// `stream`: straight to the chunk with streaming stores, else to a staging batch (Staged).
+[[gnu::always_inline]] inline void store_planes(const EdgeCorners& v, const float* const* values_of, int groups,
+                                                int64_t area2, int32_t X0, int32_t Y0, float* out, bool stream) {
     const double dx1 = double(v.x1) - v.x0, dy1 = double(v.y1) - v.y0;
     const double dx2 = double(v.x2) - v.x0, dy2 = double(v.y2) - v.y0;
     const double inv_area2 = 1.0 / double(area2);
@@ -147,12 +161,16 @@ void store_planes(const EdgeCorners& v, const float* const* values_of, int group
         const f32x8 c = __builtin_convertvector(a0 + gx * ox + gy * oy, f32x8);
         const f32x8 sx = __builtin_convertvector(gx * double(kSubpixelOne), f32x8);
         const f32x8 sy = __builtin_convertvector(gy * double(kSubpixelOne), f32x8);
-        // Streaming stores: this memory was last read by whichever thread ran its tiles, and
-        // taking the lines back from that core's cache cost set-up as much as its arithmetic.
         float* o = out + 3 * kPlaneGroup * g;
-        stream_store(o, &c);
-        stream_store(o + kPlaneGroup, &sx);
-        stream_store(o + 2 * kPlaneGroup, &sy);
+        if (stream) {
+            stream_copy(o, &c, sizeof c);
+            stream_copy(o + kPlaneGroup, &sx, sizeof sx);
+            stream_copy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        } else {
+            __builtin_memcpy(o, &c, sizeof c);
+            __builtin_memcpy(o + kPlaneGroup, &sx, sizeof sx);
+            __builtin_memcpy(o + 2 * kPlaneGroup, &sy, sizeof sy);
+        }
     }
 }
 
@@ -205,59 +223,215 @@ inline bool covers_a_sample_2x2(const EdgeCorners& c, const int32_t* bias, int32
 
 // The record's 64 bytes to a 64-byte-aligned address, built in registers (a record assembled
 // field by field on the stack and read back as vectors waited for store forwarding).
-inline void stream_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
-                          int32_t min_y, int32_t max_x, int32_t max_y) {
+inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t* bias, int32_t material, int32_t min_x,
+                         int32_t min_y, int32_t max_x, int32_t max_y, bool stream) {
     static_assert(sizeof(SetupTriangle) == 64 && offsetof(SetupTriangle, max_y) == 52);
 #ifdef __AVX__
     const __m256i lo = _mm256_setr_epi32(c.x0, c.x1, c.x2, c.y0, c.y1, c.y2, bias[0], bias[1]);
     const __m256i hi = _mm256_setr_epi32(bias[2], material, min_x, min_y, max_x, max_y, 0, 0);
-    _mm256_stream_si256(reinterpret_cast<__m256i*>(to), lo);
-    _mm256_stream_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    if (stream) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(to), lo);
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    } else {
+        _mm256_store_si256(reinterpret_cast<__m256i*>(to), lo);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(to) + 1, hi);
+    }
 #else
+    (void)stream;
     *to = SetupTriangle{{c.x0, c.x1, c.x2}, {c.y0, c.y1, c.y2}, {bias[0], bias[1], bias[2]}, material,
                         min_x, min_y, max_x, max_y};
 #endif
 }
 
-void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
-                   SetupChunk& chunk, BinPlan& plan) {
-    const int32_t ax = in[0].x, ay = in[0].y, bx = in[1].x, by = in[1].y, cx = in[2].x, cy = in[2].y;
-    int64_t area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
-    if (area2 == 0) return;  // degenerate after snapping: covers no sample
-    // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
-    if (area2 > 0 && cull_back_faces) return;
-    // Samples whose centre (i + 1/2) lies within the snapped bounding box; most triangles of a
-    // dense mesh cover none and stop here, before their record is written. ceil((b - 1/2) / 256)
+// Where records and planes go. Batched (large chunks): built in a batch that stays in L1 and
+// copied to the chunk a batch at a time with streaming stores of whole cache lines; written one
+// triangle at a time with 32-byte streaming stores, the stores were half of emitting a triangle
+// of the 1M-triangle frame. Direct (smaller chunks): streamed to the chunk per triangle, which
+// measured faster there (bench/README.md, issue 25).
+template <bool kBatched>
+struct Staged {
+    static constexpr int kBatch = 32;  // a batch's planes are whole lines: 32 x 96 bytes per group
+    static constexpr bool stream = !kBatched;  // the stores of one triangle
+    SetupChunk& chunk;
+    int floats;  // plane_floats(stride)
+    int n = 0;
+    alignas(64) SetupTriangle records[kBatched ? kBatch : 1];
+    BigVector<float> planes;
+    Staged(SetupChunk& c, int plane_floats)
+        : chunk(c), floats(plane_floats), planes(kBatched ? size_t(kBatch) * plane_floats : 0) {}
+    SetupTriangle* record() {
+        if constexpr (kBatched) return &records[n];
+        return &chunk.triangles.emplace_back();
+    }
+    float* plane_slot() {
+        if constexpr (kBatched) return &planes[size_t(n) * floats];
+        const size_t at = chunk.planes.size();
+        chunk.planes.resize(at + size_t(floats));
+        return &chunk.planes[at];
+    }
+    void done() {
+        if (kBatched && ++n == kBatch) flush();
+    }
+    void flush() {
+        if constexpr (!kBatched) return;
+        const size_t r = chunk.triangles.size(), p = chunk.planes.size();
+        chunk.triangles.resize(r + n);
+        chunk.planes.resize(p + size_t(n) * floats);
+        stream_copy(&chunk.triangles[r], records, size_t(n) * sizeof(SetupTriangle));
+        stream_copy(&chunk.planes[p], planes.data(), size_t(n) * floats * sizeof(float));
+        n = 0;
+    }
+};
+
+// A snapped triangle's shape as set-up tests it: area2 (stored sign), the covered sample box
+// (inclusive, inside the image), its corners reordered so area2 > 0, and the top-left biases.
+struct TriangleShape {
+    int64_t area2;         // as snapped: < 0 for a front face
+    int32_t min_x, min_y, max_x, max_y;
+    EdgeCorners c;         // area2 > 0 order: a front face swaps its second and third vertices
+    int32_t bias[3];
+    bool front;
+};
+
+[[gnu::always_inline]] inline TriangleShape triangle_shape(int32_t ax, int32_t ay, int32_t bx, int32_t by, int32_t cx,
+                                                          int32_t cy, const Viewport& vp) {
+    TriangleShape s;
+    s.area2 = int64_t(bx - ax) * (cy - ay) - int64_t(by - ay) * (cx - ax);
+    // Samples whose centre (i + 1/2) lies within the snapped bounding box: ceil((b - 1/2) / 256)
     // and floor((b - 1/2) / 256) as arithmetic shifts, which round towards -infinity.
     const int32_t bx0 = std::min({ax, bx, cx}), bx1 = std::max({ax, bx, cx});
     const int32_t by0 = std::min({ay, by, cy}), by1 = std::max({ay, by, cy});
     const int64_t half = kSubpixelOne / 2;
-    const int32_t min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
-    const int32_t min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
-    const int32_t max_x = int32_t(std::min<int64_t>(vp.width - 1, (bx1 - half) >> kSubpixelBits));
-    const int32_t max_y = int32_t(std::min<int64_t>(vp.height - 1, (by1 - half) >> kSubpixelBits));
-    if (min_x > max_x || min_y > max_y) return;
-    // Stored with area2 > 0: a front face swaps its second and third vertices.
-    const bool front = area2 < 0;
-    const EdgeCorners c{ax, ay, front ? cx : bx, front ? cy : by, front ? bx : cx, front ? by : cy};
-    area2 = front ? -area2 : area2;
-    const int32_t bias[3] = {-int32_t(!is_top_left(c.x0, c.y0, c.x1, c.y1)), -int32_t(!is_top_left(c.x1, c.y1, c.x2, c.y2)),
-                             -int32_t(!is_top_left(c.x2, c.y2, c.x0, c.y0))};
-    // Most triangles of a dense mesh span at most 2 x 2 sample centres: test those exactly
-    // here, so one that covers none costs no planes, bins or coverage work.
-    if (max_x - min_x <= 1 && max_y - min_y <= 1 && !covers_a_sample_2x2(c, bias, min_x, min_y, max_x, max_y)) return;
-    const TileRect r{tile_of(min_x, vp), tile_of(min_y, vp), tile_of(max_x, vp), tile_of(max_y, vp)};
+    s.min_x = int32_t(std::max<int64_t>(0, (bx0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    s.min_y = int32_t(std::max<int64_t>(0, (by0 - half + kSubpixelOne - 1) >> kSubpixelBits));
+    s.max_x = int32_t(std::min<int64_t>(vp.width - 1, (bx1 - half) >> kSubpixelBits));
+    s.max_y = int32_t(std::min<int64_t>(vp.height - 1, (by1 - half) >> kSubpixelBits));
+    // Counter-clockwise in NDC (y up) is a front face; in y-down sample space it has area2 < 0.
+    s.front = s.area2 < 0;
+    s.c = EdgeCorners{ax, ay, s.front ? cx : bx, s.front ? cy : by, s.front ? bx : cx, s.front ? by : cy};
+    s.bias[0] = -int32_t(!is_top_left(s.c.x0, s.c.y0, s.c.x1, s.c.y1));
+    s.bias[1] = -int32_t(!is_top_left(s.c.x1, s.c.y1, s.c.x2, s.c.y2));
+    s.bias[2] = -int32_t(!is_top_left(s.c.x2, s.c.y2, s.c.x0, s.c.y0));
+    return s;
+}
+
+// Whether set-up keeps a triangle: not degenerate after snapping, not a culled back face, a
+// non-empty sample box, and, for a box of at most 2 x 2 sample centres (most triangles of a
+// dense mesh), one of those samples covered (the exact test, so that one covering none costs no
+// planes, bins or coverage work).
+inline bool keeps_triangle(const TriangleShape& s, bool cull_back_faces) {
+    if (s.area2 == 0 || (s.area2 > 0 && cull_back_faces) || s.min_x > s.max_x || s.min_y > s.max_y) return false;
+    const bool small = s.max_x - s.min_x <= 1 && s.max_y - s.min_y <= 1;
+    return !small || covers_a_sample_2x2(s.c, s.bias, s.min_x, s.min_y, s.max_x, s.max_y);
+}
+
+// Chunks of at least this many triangles are tested eight at a time in a first pass (keeps_8)
+// before any record is made. render.cpp makes such chunks only for frames above 262,144
+// triangles, dense meshes where about half the triangles cover no sample and the tests taken
+// one by one were mispredicted branches; on the 20k-triangle frame (96% kept, chunks of 2048)
+// the first pass cost more than it saved (bench/README.md, issue 25).
+inline constexpr size_t kFirstPassTriangles = 4096;
+
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+// keeps_triangle for the eight triangles t .. t + 7 of the stream at once (one int64 lane
+// each, the same integer operations, so the same decisions) and the rule for those crossing
+// the clip volume (kept for the clipper unless wholly outside one plane): bit i of the result
+// is triangle t + i.
+using i64x8 = int64_t __attribute__((vector_size(64)));
+using i32x8 = int32_t __attribute__((vector_size(32)));
+using u32x8 = uint32_t __attribute__((vector_size(32)));
+using i32x16 = int32_t __attribute__((vector_size(64)));
+inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, bool cull_back_faces) {
+    static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 &&
+                  offsetof(ScreenVertex, outcode) == 16);
+    // The 24 indices of the eight triangles from three loads, vertex k of lane i being index
+    // 3 i + k; the vertices' x and y as one 8-byte gather, their outcodes as a 4-byte one.
+    i32x8 part[3];
+    __builtin_memcpy(part, &s.triangles[3 * t], sizeof part);
+    const i32x16 first16 =
+        __builtin_shufflevector(part[0], part[1], 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const i32x16 last8 = __builtin_shufflevector(part[2], part[2], 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7);
+    const i32x8 vertex_of[3] = {__builtin_shufflevector(first16, last8, 0, 3, 6, 9, 12, 15, 18, 21),
+                                __builtin_shufflevector(first16, last8, 1, 4, 7, 10, 13, 16, 19, 22),
+                                __builtin_shufflevector(first16, last8, 2, 5, 8, 11, 14, 17, 20, 23)};
+    const int* screen = reinterpret_cast<const int*>(s.screen.data());
+    i64x8 x[3], y[3], out_any = {}, out_all = ~i64x8{};
+    for (int k = 0; k < 3; ++k) {
+        const i64x8 vertex = __builtin_convertvector(u32x8(vertex_of[k]), i64x8);
+        const __m512i at = __m512i(vertex + (vertex << 2));  // 5 ints per ScreenVertex
+        const i64x8 xy = i64x8(_mm512_mask_i64gather_epi64(_mm512_setzero_si512(), 0xff, at, screen, 4));
+        x[k] = (xy << 32) >> 32;  // the low int32, sign-extended (x86 is little-endian)
+        y[k] = xy >> 32;
+        const __m256i code = _mm512_mask_i64gather_epi32(_mm256_setzero_si256(), 0xff, at, screen + 4, 4);
+        out_any |= __builtin_convertvector(u32x8(code), i64x8);
+        out_all &= __builtin_convertvector(u32x8(code), i64x8);
+    }
+    const i64x8 ax = x[0], ay = y[0], bx = x[1], by = y[1], cx = x[2], cy = y[2];
+    const i64x8 area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+    auto vmin = [](i64x8 a, i64x8 b) { return a < b ? a : b; };
+    auto vmax = [](i64x8 a, i64x8 b) { return a > b ? a : b; };
+    const i64x8 zero = {}, half = zero + kSubpixelOne / 2;
+    const i64x8 min_x = vmax(zero, (vmin(ax, vmin(bx, cx)) - half + (kSubpixelOne - 1)) >> kSubpixelBits);
+    const i64x8 min_y = vmax(zero, (vmin(ay, vmin(by, cy)) - half + (kSubpixelOne - 1)) >> kSubpixelBits);
+    const i64x8 max_x = vmin(zero + (vp.width - 1), (vmax(ax, vmax(bx, cx)) - half) >> kSubpixelBits);
+    const i64x8 max_y = vmin(zero + (vp.height - 1), (vmax(ay, vmax(by, cy)) - half) >> kSubpixelBits);
+    const i64x8 small = (max_x - min_x <= 1) & (max_y - min_y <= 1);
+    const i64x8 culled = cull_back_faces ? area2 > 0 : zero;
+    i64x8 inside_kept = (area2 != 0) & ~culled & (min_x <= max_x) & (min_y <= max_y);
+    // covers_a_sample_2x2, lane by lane, where a lane is small; bias -1 where an edge is not
+    // top-left (is_top_left). Groups of large triangles (coarse meshes) skip it.
+    if (_mm512_movepi64_mask(__m512i(small & inside_kept & (out_any == 0))) != 0) {
+        const i64x8 front = area2 < 0;
+        const i64x8 px[3] = {ax, front ? cx : bx, front ? bx : cx}, py[3] = {ay, front ? cy : by, front ? by : cy};
+        const i64x8 X = min_x * kSubpixelOne + half, Y = min_y * kSubpixelOne + half;
+        i64x8 out00 = zero, out10 = zero, out01 = zero, out11 = zero;
+        for (int k = 0; k < 3; ++k) {
+            const int j = (k + 1) % 3;
+            const i64x8 top_left = ((py[k] == py[j]) & (px[j] > px[k])) | (py[j] < py[k]);
+            const i64x8 ex = px[j] - px[k], ey = py[j] - py[k];
+            const i64x8 e00 = ex * (Y - py[k]) - ey * (X - px[k]) + ~top_left;
+            const i64x8 e10 = e00 - ey * kSubpixelOne, e01 = e00 + ex * kSubpixelOne, e11 = e01 - ey * kSubpixelOne;
+            out00 |= e00;
+            out10 |= e10;
+            out01 |= e01;
+            out11 |= e11;
+        }
+        const i64x8 wide = max_x > min_x, tall = max_y > min_y;
+        const i64x8 all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
+        inside_kept &= ~small | (all_out >= 0);
+    }
+    const i64x8 kept = out_any == 0 ? inside_kept : out_all == 0;
+    return _mm512_movepi64_mask(__m512i(kept));
+}
+#endif
+
+// Record, planes and bin plan of a triangle keeps_triangle accepted.
+template <class Out>
+[[gnu::always_inline]] inline void emit_kept(const TriangleShape& s, const float* const* vertex_values, int stride,
+                                             const Viewport& vp, int32_t material, Out& out, BinPlan& plan) {
+    const TileRect r{tile_of(s.min_x, vp), tile_of(s.min_y, vp), tile_of(s.max_x, vp), tile_of(s.max_y, vp)};
     if (r.x0 == r.x1 && r.y0 == r.y1) {
         plan.tile.push_back(uint32_t(r.y0 * vp.tiles_x + r.x0));
     } else {
         plan.tile.push_back(kManyTiles);
         plan.rects.push_back(r);
     }
-    stream_record(&chunk.triangles.emplace_back(), c, bias, material, min_x, min_y, max_x, max_y);
-    const size_t at = chunk.planes.size();
-    chunk.planes.resize(at + size_t(plane_floats(stride)));
-    const float* values[3] = {in[0].values, front ? in[2].values : in[1].values, front ? in[1].values : in[2].values};
-    store_planes(c, values, plane_groups(stride), area2, min_x, min_y, &chunk.planes[at]);
+    store_record(out.record(), s.c, s.bias, material, s.min_x, s.min_y, s.max_x, s.max_y, out.stream);
+    const float* values[3] = {vertex_values[0], s.front ? vertex_values[2] : vertex_values[1],
+                              s.front ? vertex_values[1] : vertex_values[2]};
+    store_planes(s.c, values, plane_groups(stride), s.front ? -s.area2 : s.area2, s.min_x, s.min_y, out.plane_slot(),
+                 out.stream);
+    out.done();
+}
+
+// A triangle of a clipped polygon's fan: tested and, if kept, emitted.
+template <class Out>
+void emit_triangle(const PlaneVertex* in, int stride, const Viewport& vp, bool cull_back_faces, int32_t material,
+                   Out& out, BinPlan& plan) {
+    const TriangleShape s = triangle_shape(in[0].x, in[0].y, in[1].x, in[1].y, in[2].x, in[2].y, vp);
+    if (!keeps_triangle(s, cull_back_faces)) return;
+    const float* values[3] = {in[0].values, in[1].values, in[2].values};
+    emit_kept(s, values, stride, vp, material, out, plan);
 }
 
 // Counting sort of the chunk's triangles into tiles, input order kept within each tile.
@@ -315,29 +489,33 @@ ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
     return project(c, vp);
 }
 
-void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
-                 SetupChunk& chunk) {
-    chunk.triangles.clear();
-    chunk.planes.clear();
-    chunk.triangles.reserve(last - first);
-    chunk.planes.reserve((last - first) * size_t(plane_floats(s.stride)));
-    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+namespace {
+
+// Records, planes and bin plan of triangles [first, last) (kFirstPass: of the kept[0 ..
+// kept_count) that the first pass kept, already tested), clipping those that cross the clip volume.
+template <bool kFirstPass>
+void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
+                const uint32_t* kept, size_t kept_count, SetupChunk& chunk, BinPlan& plan) {
     const int stride = s.stride;
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     ClipPolygon poly;
     std::vector<float> clipped_values, attr_f;
-    BinPlan plan;
-    plan.tile.reserve(last - first);
-    for (size_t t = first; t < last; ++t) {
+    const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+    Staged<kFirstPass> staged(chunk, plane_floats(stride));
+    const size_t count = kFirstPass ? kept_count : last - first;
+    for (size_t n = 0; n < count; ++n) {
+        const size_t t = kFirstPass ? kept[n] : first + n;
         const uint32_t* idx = &s.triangles[3 * t];
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
-        if (o0 & o1 & o2) continue;  // wholly outside one plane
+        if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
         if ((o0 | o1 | o2) == 0) {
-            const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
-            PlaneVertex pv[3];
-            for (int k = 0; k < 3; ++k) pv[k] = {sv[k]->x, sv[k]->y, &s.plane_values[nv * idx[k]]};
-            emit_triangle(pv, stride, vp, cull_back_faces, material, chunk, plan);
+            const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
+            if (!kFirstPass && !keeps_triangle(shape, cull_back_faces)) continue;
+            const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
+                                      &s.plane_values[nv * idx[2]]};
+            emit_kept(shape, values, stride, vp, material, staged, plan);
             continue;
         }
         // Crosses the near or far plane or the guard band: clip in double, from the world
@@ -357,7 +535,6 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
         if (poly.count < 3) continue;
         PlaneVertex pv[kMaxPolygon + 1];
-        const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
         clipped_values.resize(nv * poly.count);
         attr_f.resize(size_t(stride));
         for (int k = 0; k < poly.count; ++k) {
@@ -375,9 +552,55 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
         }
         for (int k = 1; k + 1 < poly.count; ++k) {
             const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, chunk, plan);
+            emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
         }
     }
+    staged.flush();
+}
+
+}  // namespace
+
+void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
+                 SetupChunk& chunk) {
+    chunk.triangles.clear();
+    chunk.planes.clear();
+    chunk.triangles.reserve(last - first);
+    chunk.planes.reserve((last - first) * size_t(plane_floats(s.stride)));
+    BinPlan plan;
+    plan.tile.reserve(last - first);
+    // Pass 1 on large chunks, without a branch per triangle: the triangles set-up keeps (those
+    // wholly inside the clip volume tested in full, those crossing it kept for the clipper), in
+    // input order. Smaller chunks test each triangle in the loop below.
+    std::vector<uint32_t> kept;
+    size_t kept_count = 0;
+    const bool first_pass = last - first >= kFirstPassTriangles;
+    if (first_pass) {
+        kept.resize(last - first);
+        size_t t = first;
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        for (; t + 8 <= last; t += 8) {
+            const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
+            _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
+                                             _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
+            kept_count += size_t(__builtin_popcount(mask));
+        }
+#endif
+        for (; t < last; ++t) {
+            const uint32_t* idx = &s.triangles[3 * t];
+            const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+            const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
+            const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
+                                  ? keeps_triangle(shape, cull_back_faces)
+                                  : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
+            kept[kept_count] = uint32_t(t);
+            kept_count += keep;
+        }
+    }
+    if (first_pass)
+        emit_range<true>(s, vp, cull_back_faces, first, last, kept.data(), kept_count, chunk, plan);
+    else
+        emit_range<false>(s, vp, cull_back_faces, first, last, nullptr, 0, chunk, plan);
     streaming_store_fence();  // the streaming stores above are visible before the tiles read them
     bin_triangles(vp, plan, chunk);
 }
