@@ -302,13 +302,15 @@ TEST(BatchRun, CtrlCStopsTheRunAndStillWritesTheReport) {
     }
     // Ctrl-C once the good scene's POV-Ray is done, whatever the machine's speed: the event is
     // its images written (lambert_sphere1.png, the first of its passes, exists) and its process
-    // gone (no child of phongref renders lambert_sphere.pov). Its report is made after the
-    // batch's last POV-Ray, so no progress line can say so.
+    // gone (no child of phongref renders lambert_sphere.pov, not even as a zombie: until
+    // phongref has reaped it, its runner still counts it as running, and a Ctrl-C then interrupts
+    // it, as a loaded machine showed). Its report is made after the batch's last POV-Ray, so no
+    // progress line can say so.
     const std::string first_image = out + "/lambert_sphere/povray/files/lambert_sphere1.png";
     auto good_done = [&] {
         if (!fs::exists(first_image)) return false;
         for (const test::ProcessInfo& p : test::all_processes())
-            if (p.ppid == pid && p.state != 'Z' && p.cmdline.find("lambert_sphere.pov") != std::string::npos) return false;
+            if (p.ppid == pid && (p.state == 'Z' || p.cmdline.find("lambert_sphere.pov") != std::string::npos)) return false;
         return true;
     };
     int status = 0;

@@ -12,7 +12,7 @@
 #include "base/format.h"
 #include "base/text_file.h"
 #include "shading/phong.h"
-#include "shading/roughness.h"
+#include "scene/roughness.h"
 
 namespace phongref {
 

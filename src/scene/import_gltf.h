@@ -9,7 +9,7 @@
 #include <string>
 
 #include "scene/import_scene.h"
-#include "shading/roughness.h"
+#include "scene/roughness.h"
 
 namespace phongref {
 
@@ -21,7 +21,7 @@ inline constexpr int64_t kMaxGltfFileBytes = int64_t(4) << 30;       // a .glb o
 
 Expected<ImportedScene> import_gltf_scene(const std::string& path, const ImportOptions& options = {});
 
-// shininess_from_roughness and roughness_from_shininess: shading/roughness.h.
+// shininess_from_roughness and roughness_from_shininess: scene/roughness.h.
 
 // KHR_lights_punctual intensity (cd for point and spot, lux for directional) to phongref's
 // light colour: colour * intensity / (683 pi). docs/convert.md derives it from Blender 3.4's

@@ -1,5 +1,5 @@
 // The correspondence between a microfacet roughness and the Blinn-Phong shininess, written once
-// for the glTF loader and exporter and the Blender exporter. Not for: shading (phong.h).
+// for the glTF loader and exporter and the Blender exporter. Not for: shading (shading/phong.h).
 #pragma once
 
 #include <algorithm>
