@@ -134,5 +134,35 @@ TEST(RenderContext, AnyContextRendersTheSameBits) {
     }
 }
 
+// The vertex stage keeps the last frame's triangle materials when the meshes' triangle counts and
+// materials repeat (raster/vertex_stage.cpp): a frame of the same meshes with the materials
+// swapped must draw the new ones, as a fresh context does.
+TEST(RenderContext, SameMeshesWithOtherMaterialsDrawTheNewOnes) {
+    auto scene_with = [](const char* sphere, const char* ground) {
+        const std::string json = std::string(R"({"image": {"width": 64, "height": 48},
+          "camera": {"type": "perspective", "eye": [0, 1, 5], "target": [0, 0, 0], "fov_y": 40, "near": 0.5, "far": 50},
+          "lights": [{"type": "point", "position": [3, 4, 5], "Ld": [1, 1, 1], "Ls": [1, 1, 1]}],
+          "materials": {"red": {"kd": [0.8, 0.1, 0.1], "ks": [0.5, 0.5, 0.5], "shininess": 40},
+                        "blue": {"kd": [0.1, 0.1, 0.8], "ks": [0, 0, 0], "shininess": 8}},
+          "objects": [{"type": "sphere", "material": ")") + sphere + R"(", "center": [0, 0, 0], "radius": 1,
+                       "segments": 32, "rings": 16},
+                      {"type": "plane", "material": ")" + ground + R"(", "center": [0, -1, 0], "normal": [0, 1, 0],
+                       "size": [6, 6]}]})";
+        auto s = load_scene_text(json, "render_context_test.json", test::source_dir());
+        if (!s) ADD_FAILURE() << s.error().message;
+        return s ? s.value() : Scene{};
+    };
+    const Scene first = scene_with("red", "blue"), swapped = scene_with("blue", "red");
+    RenderOptions o;
+    o.threads = 2;
+    RenderContext context;
+    const RenderResult before = render(first, o, context);
+    const RenderResult reused = render(swapped, o, context);
+    const RenderResult fresh = render(swapped, o);
+    EXPECT_TRUE(same_bits(fresh.color, reused.color)) << "the context's frame kept the last frame's materials";
+    // The swap must show, or the comparison above could not tell a stale frame from a right one.
+    EXPECT_FALSE(same_bits(before.color, fresh.color));
+}
+
 }  // namespace
 }  // namespace phongref

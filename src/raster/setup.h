@@ -3,6 +3,7 @@
 // records for the coverage stage (raster/render.cpp); knows nothing of pixels' colours.
 #pragma once
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "base/huge_pages.h"
@@ -56,18 +57,44 @@ struct ScreenVertex {
     uint32_t outcode = 0;
 };
 
+// An array of the vertex stream that set-up reads through operator[]: items [0, viewed) from a
+// mesh's own array that holds the same values (build_vertex_stream), the others from the
+// stream's own buffer, at the same index. A view of a mesh lasts for the frame it was built in.
+// Copies are refused: a copy's view could point at the original's buffer.
+template <class T, class Storage>
+struct StreamArray {
+    using value_type = T;
+    Storage own;
+    const T* view = nullptr;
+    size_t viewed = 0;
+    StreamArray() = default;
+    StreamArray(StreamArray&&) noexcept = default;
+    StreamArray& operator=(StreamArray&&) noexcept = default;
+    StreamArray(const StreamArray&) = delete;
+    StreamArray& operator=(const StreamArray&) = delete;
+    const T& operator[](size_t i) const { return i < viewed ? view[i] : own.data()[i]; }
+    size_t capacity() const { return own.capacity(); }
+    void push_back(const T& v) { own.push_back(v); }  // a stream built item by item (tests)
+};
+
 // Every vertex of the scene after the vertex stage: world position, screen position, `stride`
 // attribute floats, and the values its triangles' planes pass through there. The clipper
 // recomputes a clipped triangle's clip positions in double from the world positions.
+// world and attr view the first mesh's positions and normals where it is drawn with shared
+// vertices, triangles the mesh's indices where it is the only mesh (the same values; the copies
+// were up to 24 of the vertex stage's 54 MB of writes on the 1M-triangle frame, bench/README.md).
 struct VertexStream {
     int stride = 0;
     double view_projection[16] = {};   // world to clip, row-major
-    BigVector<float> world;            // x y z per vertex
+    StreamArray<float, BigVector<float>> world;  // x y z per vertex
     BigVector<ScreenVertex> screen;    // per vertex
-    BigVector<float> attr;             // stride floats per vertex
+    StreamArray<float, BigVector<float>> attr;   // stride floats per vertex
     BigVector<float> plane_values;     // kPlaneGroup plane_groups(stride) floats per vertex
-    std::vector<uint32_t> triangles;   // 3 vertex indices per triangle
+    StreamArray<uint32_t, std::vector<uint32_t>> triangles;  // 3 vertex indices per triangle
     std::vector<int32_t> triangle_material;
+    // (triangle count, material) per mesh that triangle_material was last filled for: its values
+    // are the materials of those runs, so a frame of the same runs leaves it as it is.
+    std::vector<std::pair<size_t, int>> material_runs;
 };
 
 // One chunk of input triangles after set-up, with their planes and tile bins. Aligned to a

@@ -134,7 +134,7 @@ void transform_block(const float* m, Position position, size_t first, size_t las
     for (size_t i = first; i < last; i += kVectorLanes) {
         const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
         transform_group(m, position, i, lanes, vp, g);
-        copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
+        if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
         copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
     }
 }
@@ -164,6 +164,13 @@ struct StreamJob {
     const Viewport* vp;
     float m[16];
     VertexStream* s;
+    // The stream's own buffers, written for stream vertices from world_viewed and attr_viewed on
+    // (the earlier ones are the first mesh's own, VertexStream); triangles null where viewed.
+    float* world = nullptr;
+    float* attr = nullptr;
+    uint32_t* triangles = nullptr;
+    size_t world_viewed = 0, attr_viewed = 0;
+    bool fill_materials = true;  // false: triangle_material holds this frame's already
 };
 
 // The geometric normal normalize((b - a) x (c - a)) of face t, as flat shading takes it.
@@ -226,9 +233,9 @@ void light_vertices(const StreamJob& job, const MeshPart& part, size_t first, si
 void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
-    float* world = &s.world[3 * part.vbase];
+    float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
     ScreenVertex* screen = &s.screen[part.vbase];
-    float* attr = &s.attr[3 * part.vbase];
+    float* attr = part.vbase < job.attr_viewed ? nullptr : job.attr + 3 * part.vbase;
     float* values = &s.plane_values[size_t(kPlaneGroup) * part.vbase];
     Group g;
     float normal[3 * kVectorLanes];
@@ -248,9 +255,9 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
             out[kPlaneFirstAttribute + 1] = n.y * v.inv_w;
             out[kPlaneFirstAttribute + 2] = n.z * v.inv_w;
         }
-        copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
+        if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
         copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
-        copy_lanes<3 * sizeof(float)>(attr + 3 * i, normal, lanes);
+        if (attr) copy_lanes<3 * sizeof(float)>(attr + 3 * i, normal, lanes);
         copy_lanes<kPlaneGroup * sizeof(float)>(values + kPlaneGroup * i, group_values, lanes);
     }
 }
@@ -261,7 +268,7 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     const WorldMesh& mesh = *part.mesh;
     const int stride = s.stride;
     if (job.layout->lit_per_fragment && !part.per_face) return phong_block(job, part, first, last);
-    float* world = &s.world[3 * part.vbase];
+    float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
     ScreenVertex* screen = &s.screen[part.vbase];
     if (part.per_face)
         transform_block(
@@ -270,7 +277,7 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     else
         transform_block(
             job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, screen);
-    float* attr = &s.attr[size_t(stride) * part.vbase];
+    float* attr = job.attr + size_t(stride) * part.vbase;  // owned: these attributes are not the mesh's
     if (job.layout->lit_per_fragment) {  // per face: flat_normals
         for (size_t i = first; i < last; ++i) {
             const Vec3 n = face_normal(mesh, i / 3);
@@ -286,18 +293,22 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
 }
 
 // Triangles [first, last) of a mesh: their stream vertex indices and material.
-void triangle_block(VertexStream& s, const MeshPart& part, size_t first, size_t last) {
+void triangle_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
+    VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
-    uint32_t* out = &s.triangles[3 * part.tbase];
+    uint32_t* out = job.triangles ? job.triangles + 3 * part.tbase : nullptr;
     const uint32_t vbase = uint32_t(part.vbase);
-    if (part.per_face) {
+    if (!out) {  // the stream views the mesh's indices: only the material is the stream's
+    } else if (part.per_face) {
         for (size_t t = first; t < last; ++t)
             for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + uint32_t(3 * t + k);
     } else {
         for (size_t t = first; t < last; ++t)
             for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + mesh.triangles[t][k];
     }
-    std::fill(&s.triangle_material[part.tbase + first], &s.triangle_material[part.tbase] + last, int32_t(mesh.material));
+    if (job.fill_materials)
+        std::fill(&s.triangle_material[part.tbase + first], &s.triangle_material[part.tbase] + last,
+                  int32_t(mesh.material));
 }
 
 }  // namespace
@@ -346,12 +357,40 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         vertices += part.nv;
         triangles += mesh.triangles.size();
     }
-    s.world.resize(3 * vertices);
     s.screen.resize(vertices);
     s.plane_values.resize(size_t(kPlaneGroup) * plane_groups(layout.stride) * vertices);
-    s.attr.resize(size_t(s.stride) * vertices);  // every vertex's attributes are written below
-    s.triangles.resize(3 * triangles);
+    // The materials repeat the last frame's when its meshes had the same triangle counts and
+    // materials (a renderer drawing one scene frame after frame): on the 1M-triangle frame 4 MB
+    // of writes less, and as much read for ownership.
+    std::vector<std::pair<size_t, int>> runs(meshes.size());
+    for (size_t k = 0; k < meshes.size(); ++k) runs[k] = {meshes[k].triangles.size(), meshes[k].material};
+    job.fill_materials = s.triangle_material.size() != triangles || runs != s.material_runs;
     s.triangle_material.resize(triangles);
+    s.material_runs = std::move(runs);
+    // The first mesh's stream vertex i is its vertex i when its vertices are shared, so the
+    // stream views its positions (and, lit per fragment with the mesh's own normals, its normals)
+    // rather than copy them; if it is the only mesh, its indices too. The copies are writes, and
+    // the stage's writes bound it on two threads (bench/README.md). Every other item is written
+    // into the stream's own buffers below.
+    static_assert(sizeof(Vec3) == 3 * sizeof(float) && sizeof(meshes[0].triangles[0]) == 3 * sizeof(uint32_t));
+    const bool first_shared = !parts.empty() && !parts[0].per_face;
+    s.world.view = first_shared ? reinterpret_cast<const float*>(meshes[0].positions.data()) : nullptr;
+    s.world.viewed = first_shared ? 3 * parts[0].nv : 0;
+    const bool normals_viewed = first_shared && layout.lit_per_fragment && parts[0].normals == meshes[0].normals.data();
+    s.attr.view = normals_viewed ? reinterpret_cast<const float*>(meshes[0].normals.data()) : nullptr;
+    s.attr.viewed = normals_viewed ? 3 * parts[0].nv : 0;
+    const bool indices_viewed = first_shared && parts.size() == 1;
+    s.triangles.view = indices_viewed ? reinterpret_cast<const uint32_t*>(meshes[0].triangles.data()) : nullptr;
+    s.triangles.viewed = indices_viewed ? 3 * triangles : 0;
+    // Owned buffers span the whole stream; their viewed part is never written (nor touched).
+    s.world.own.resize(3 * vertices);
+    s.attr.own.resize(size_t(s.stride) * vertices);
+    s.triangles.own.resize(indices_viewed ? 0 : 3 * triangles);
+    job.world = s.world.own.data();
+    job.attr = s.attr.own.data();
+    job.triangles = indices_viewed ? nullptr : s.triangles.own.data();
+    job.world_viewed = s.world.viewed / 3;
+    job.attr_viewed = s.attr.viewed / 3;
 
     parallel_for(first_item.back(), threads, [&](int item, int) {
         const size_t k = size_t(std::upper_bound(first_item.begin(), first_item.end(), item) - first_item.begin()) - 1;
@@ -362,7 +401,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
             vertex_block(job, part, first, std::min(part.nv, first + kVertexBlock));
         } else {
             const size_t first = size_t(block - part.vertex_blocks) * kTriangleBlock;
-            triangle_block(s, part, first, std::min(part.mesh->triangles.size(), first + kTriangleBlock));
+            triangle_block(job, part, first, std::min(part.mesh->triangles.size(), first + kTriangleBlock));
         }
     });
 }
