@@ -491,15 +491,67 @@ ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
 
 namespace {
 
+// The clipper's buffers, kept over a chunk so that each clipped triangle reuses them.
+struct ClipScratch {
+    ClipPolygon poly;
+    std::vector<float> clipped_values, attr_f;
+};
+
+// A triangle crossing the near or far plane or the guard band (outcodes `planes`): clipped in
+// double from the world positions, the polygon fanned, each fan triangle tested and emitted.
+template <class Out>
+[[gnu::noinline]] void clip_and_emit(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
+                                     const uint32_t* idx, const ScreenVertex* const* sv, int planes,
+                                     int32_t material, ClipScratch& scratch, Out& staged, BinPlan& plan) {
+    const int stride = s.stride;
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+    const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+    ClipPolygon& poly = scratch.poly;
+    std::vector<float>& clipped_values = scratch.clipped_values;
+    std::vector<float>& attr_f = scratch.attr_f;
+    poly.count = 3;
+    for (int k = 0; k < 3; ++k) {
+        ClipVertex& cv = poly.v[k];
+        cv.v.resize(size_t(4 + stride));
+        cv.source = k;
+        const float* w = &s.world[3 * idx[k]];
+        const double* m = s.view_projection;
+        for (int r = 0; r < 4; ++r)
+            cv.v[r] = m[4 * r] * w[0] + m[4 * r + 1] * w[1] + m[4 * r + 2] * w[2] + m[4 * r + 3];
+        const float* a = &s.attr[size_t(stride) * idx[k]];
+        for (int j = 0; j < stride; ++j) cv.v[4 + j] = a[j];
+    }
+    clip_polygon(poly, stride, planes, gx, gy);
+    if (poly.count < 3) return;
+    PlaneVertex pv[kMaxPolygon + 1];
+    clipped_values.resize(nv * poly.count);
+    attr_f.resize(size_t(stride));
+    for (int k = 0; k < poly.count; ++k) {
+        const ClipVertex& cv = poly.v[k];
+        // A vertex of the triangle inside every plane keeps the position and values its
+        // neighbours share (the vertex stage's), so that the mesh stays watertight.
+        if (cv.source >= 0 && sv[cv.source]->outcode == 0) {
+            pv[k] = {sv[cv.source]->x, sv[cv.source]->y, &s.plane_values[nv * idx[cv.source]]};
+            continue;
+        }
+        const ScreenVertex p = project(cv.v.data(), vp);
+        for (int j = 0; j < stride; ++j) attr_f[j] = float(cv.v[4 + j]);
+        plane_values(p, attr_f.data(), stride, &clipped_values[nv * k]);
+        pv[k] = {p.x, p.y, &clipped_values[nv * k]};
+    }
+    for (int k = 1; k + 1 < poly.count; ++k) {
+        const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
+        emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
+    }
+}
+
 // Records, planes and bin plan of triangles [first, last) (kFirstPass: of the kept[0 ..
 // kept_count) that the first pass kept, already tested), clipping those that cross the clip volume.
 template <bool kFirstPass>
 void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
                 const uint32_t* kept, size_t kept_count, SetupChunk& chunk, BinPlan& plan) {
     const int stride = s.stride;
-    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
-    ClipPolygon poly;
-    std::vector<float> clipped_values, attr_f;
+    ClipScratch clip;
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
     Staged<kFirstPass> staged(chunk, plane_floats(stride));
     const size_t count = kFirstPass ? kept_count : last - first;
@@ -518,42 +570,9 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
             emit_kept(shape, values, stride, vp, material, staged, plan);
             continue;
         }
-        // Crosses the near or far plane or the guard band: clip in double, from the world
-        // position, then fan the polygon.
-        poly.count = 3;
-        for (int k = 0; k < 3; ++k) {
-            ClipVertex& cv = poly.v[k];
-            cv.v.resize(size_t(4 + stride));
-            cv.source = k;
-            const float* w = &s.world[3 * idx[k]];
-            const double* m = s.view_projection;
-            for (int r = 0; r < 4; ++r)
-                cv.v[r] = m[4 * r] * w[0] + m[4 * r + 1] * w[1] + m[4 * r + 2] * w[2] + m[4 * r + 3];
-            const float* a = &s.attr[size_t(stride) * idx[k]];
-            for (int j = 0; j < stride; ++j) cv.v[4 + j] = a[j];
-        }
-        clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
-        if (poly.count < 3) continue;
-        PlaneVertex pv[kMaxPolygon + 1];
-        clipped_values.resize(nv * poly.count);
-        attr_f.resize(size_t(stride));
-        for (int k = 0; k < poly.count; ++k) {
-            const ClipVertex& cv = poly.v[k];
-            // A vertex of the triangle inside every plane keeps the position and values its
-            // neighbours share (the vertex stage's), so that the mesh stays watertight.
-            if (cv.source >= 0 && sv[cv.source]->outcode == 0) {
-                pv[k] = {sv[cv.source]->x, sv[cv.source]->y, &s.plane_values[nv * idx[cv.source]]};
-                continue;
-            }
-            const ScreenVertex p = project(cv.v.data(), vp);
-            for (int j = 0; j < stride; ++j) attr_f[j] = float(cv.v[4 + j]);
-            plane_values(p, attr_f.data(), stride, &clipped_values[nv * k]);
-            pv[k] = {p.x, p.y, &clipped_values[nv * k]};
-        }
-        for (int k = 1; k + 1 < poly.count; ++k) {
-            const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
-        }
+        // Crosses the near or far plane or the guard band (rare): out of line, so that its
+        // locals do not take the registers of the loop above (set-up spilled to the stack).
+        clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, staged, plan);
     }
     staged.flush();
 }
