@@ -221,5 +221,58 @@ TEST(Setup, CullingRangesAndOutsideTrianglesKeepTheSameRules) {
     }
 }
 
+// A chunk of the single pass whose clipped triangles make more records than it has input
+// triangles (setup.cpp sizes a chunk's records to its input count and grows them from there).
+// Each triangle encloses the guard-band square in clip space (view_projection the identity, w 1),
+// so the clipper cuts it to that square, at least two fan triangles, each over the whole image;
+// N copies (material i for copy i) must give N times one copy's records, in input order.
+TEST(Setup, ClippedFansBeyondTheInputCountKeepEveryRecordInOrder) {
+    const Viewport vp = viewport(128, 128, kTileSize);
+    const float G = float(kGuardBandSamples / vp.width);  // the guard band's half width in NDC
+    auto stream_of_copies = [&](int copies) {
+        VertexStream s;
+        s.stride = 3;
+        for (int r = 0; r < 4; ++r) s.view_projection[5 * r] = 1.0;
+        const size_t nv = size_t(kPlaneGroup) * plane_groups(s.stride);
+        // Outcode bits (setup.cpp, plane_distance): 4 x < -G w, 8 x > G w, 16 y < -G w, 32 y > G w.
+        const float xy[3][2] = {{-10 * G, -10 * G}, {10 * G, -10 * G}, {0, 10 * G}};
+        const uint32_t code[3] = {4 | 16, 8 | 16, 32};
+        for (int c = 0; c < copies; ++c) {
+            for (int k = 0; k < 3; ++k) {
+                ScreenVertex v{};
+                v.outcode = code[k];
+                s.triangles.push_back(uint32_t(s.screen.size()));
+                s.screen.push_back(v);
+                for (size_t i = 0; i < nv; ++i) s.plane_values.push_back(0.0f);
+                s.world.insert(s.world.end(), {xy[k][0], xy[k][1], 0.0f});
+                for (int i = 0; i < 3; ++i) s.attr.push_back(float(k));
+            }
+            s.triangle_material.push_back(c);
+        }
+        return s;
+    };
+    SetupChunk one;
+    setup_chunk(stream_of_copies(1), vp, false, 0, 1, one);
+    // A square is not one triangle: the fan has two or more, so the copies outgrow their count.
+    ASSERT_GE(one.triangles.size(), 2u);
+    constexpr int kCopies = 300;  // under 4096: the single pass; more than the 64 records it starts with
+    SetupChunk many;
+    setup_chunk(stream_of_copies(kCopies), vp, false, 0, kCopies, many);
+    const size_t per = one.triangles.size();
+    ASSERT_EQ(many.triangles.size(), kCopies * per);
+    ASSERT_EQ(many.planes.size(), many.triangles.size() * size_t(plane_floats(3)));
+    for (size_t r = 0; r < many.triangles.size(); ++r) {
+        const SetupTriangle& got = many.triangles[r];
+        const SetupTriangle& want = one.triangles[r % per];
+        EXPECT_EQ(got.material, int32_t(r / per)) << "record " << r;
+        EXPECT_EQ(std::vector<int32_t>(got.x, got.x + 3), std::vector<int32_t>(want.x, want.x + 3)) << "record " << r;
+        EXPECT_EQ(std::vector<int32_t>(got.y, got.y + 3), std::vector<int32_t>(want.y, want.y + 3)) << "record " << r;
+        EXPECT_EQ(got.min_x, 0);  // each fan triangle spans the image
+        EXPECT_EQ(got.max_y, vp.height - 1);
+    }
+    for (size_t i = 0; i < many.planes.size(); ++i)
+        ASSERT_EQ(many.planes[i], one.planes[i % one.planes.size()]) << "plane float " << i;
+}
+
 }  // namespace
 }  // namespace phongref

@@ -249,31 +249,59 @@ inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t*
 // of the 1M-triangle frame. Direct (smaller chunks): streamed to the chunk per triangle, which
 // measured faster there (bench/README.md, issue 25).
 template <bool kBatched>
-struct Staged {
+struct Staged;
+
+// Direct: the chunk's vectors are sized to their capacity up front, written through these
+// pointers and trimmed to the n written at flush. Trivially copyable, so that emit_range can
+// keep it in registers: per-triangle emplace_back and resize reloaded the vectors' pointers
+// after every streaming store (a store through a vector type may alias them).
+template <>
+struct Staged<false> {
+    static constexpr bool stream = true;  // the stores of one triangle
+    SetupChunk* chunk;
+    int floats;  // plane_floats(stride)
+    size_t n = 0, capacity = 0;
+    SetupTriangle* record_base = nullptr;
+    float* plane_base = nullptr;
+    Staged(SetupChunk& c, int plane_floats) : chunk(&c), floats(plane_floats), n(c.triangles.size()) {
+        reserve(std::max<size_t>({c.triangles.capacity(), n, 64}));
+    }
+    void reserve(size_t triangles) {
+        capacity = triangles;
+        chunk->triangles.resize(capacity);  // default-initialised: nothing is written
+        chunk->planes.resize(capacity * size_t(floats));
+        record_base = chunk->triangles.data();
+        plane_base = chunk->planes.data();
+    }
+    SetupTriangle* record() {
+        if (n == capacity) reserve(2 * capacity);
+        return record_base + n;
+    }
+    float* plane_slot() { return plane_base + n * size_t(floats); }
+    void done() { ++n; }
+    void flush() {
+        chunk->triangles.resize(n);
+        chunk->planes.resize(n * size_t(floats));
+        capacity = n;
+    }
+};
+
+template <>
+struct Staged<true> {
     static constexpr int kBatch = 32;  // a batch's planes are whole lines: 32 x 96 bytes per group
-    static constexpr bool stream = !kBatched;  // the stores of one triangle
+    static constexpr bool stream = false;  // the stores of one triangle
     SetupChunk& chunk;
     int floats;  // plane_floats(stride)
     int n = 0;
-    alignas(64) SetupTriangle records[kBatched ? kBatch : 1];
+    alignas(64) SetupTriangle records[kBatch];
     BigVector<float> planes;
-    Staged(SetupChunk& c, int plane_floats)
-        : chunk(c), floats(plane_floats), planes(kBatched ? size_t(kBatch) * plane_floats : 0) {}
-    SetupTriangle* record() {
-        if constexpr (kBatched) return &records[n];
-        return &chunk.triangles.emplace_back();
-    }
-    float* plane_slot() {
-        if constexpr (kBatched) return &planes[size_t(n) * floats];
-        const size_t at = chunk.planes.size();
-        chunk.planes.resize(at + size_t(floats));
-        return &chunk.planes[at];
-    }
+    Staged(SetupChunk& c, int plane_floats) : chunk(c), floats(plane_floats), planes(size_t(kBatch) * plane_floats) {}
+    SetupTriangle* record() { return &records[n]; }
+    float* plane_slot() { return &planes[size_t(n) * floats]; }
     void done() {
-        if (kBatched && ++n == kBatch) flush();
+        if (++n == kBatch) flush();
     }
     void flush() {
-        if constexpr (!kBatched) return;
         const size_t r = chunk.triangles.size(), p = chunk.planes.size();
         chunk.triangles.resize(r + n);
         chunk.planes.resize(p + size_t(n) * floats);
@@ -572,7 +600,14 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
         }
         // Crosses the near or far plane or the guard band (rare): out of line, so that its
         // locals do not take the registers of the loop above (set-up spilled to the stack).
-        clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, staged, plan);
+        if constexpr (kFirstPass) {
+            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, staged, plan);
+        } else {
+            // A copy goes out of line, so that `staged` itself never has its address taken.
+            Staged<false> out = staged;
+            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, out, plan);
+            staged = out;
+        }
     }
     staged.flush();
 }
