@@ -249,31 +249,59 @@ inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t*
 // of the 1M-triangle frame. Direct (smaller chunks): streamed to the chunk per triangle, which
 // measured faster there (bench/README.md, issue 25).
 template <bool kBatched>
-struct Staged {
+struct Staged;
+
+// Direct: the chunk's vectors are sized to their capacity up front, written through these
+// pointers and trimmed to the n written at flush. Trivially copyable, so that emit_range can
+// keep it in registers: per-triangle emplace_back and resize reloaded the vectors' pointers
+// after every streaming store (a store through a vector type may alias them).
+template <>
+struct Staged<false> {
+    static constexpr bool stream = true;  // the stores of one triangle
+    SetupChunk* chunk;
+    int floats;  // plane_floats(stride)
+    size_t n = 0, capacity = 0;
+    SetupTriangle* record_base = nullptr;
+    float* plane_base = nullptr;
+    Staged(SetupChunk& c, int plane_floats) : chunk(&c), floats(plane_floats), n(c.triangles.size()) {
+        reserve(std::max<size_t>({c.triangles.capacity(), n, 64}));
+    }
+    void reserve(size_t triangles) {
+        capacity = triangles;
+        chunk->triangles.resize(capacity);  // default-initialised: nothing is written
+        chunk->planes.resize(capacity * size_t(floats));
+        record_base = chunk->triangles.data();
+        plane_base = chunk->planes.data();
+    }
+    SetupTriangle* record() {
+        if (n == capacity) reserve(2 * capacity);
+        return record_base + n;
+    }
+    float* plane_slot() { return plane_base + n * size_t(floats); }
+    void done() { ++n; }
+    void flush() {
+        chunk->triangles.resize(n);
+        chunk->planes.resize(n * size_t(floats));
+        capacity = n;
+    }
+};
+
+template <>
+struct Staged<true> {
     static constexpr int kBatch = 32;  // a batch's planes are whole lines: 32 x 96 bytes per group
-    static constexpr bool stream = !kBatched;  // the stores of one triangle
+    static constexpr bool stream = false;  // the stores of one triangle
     SetupChunk& chunk;
     int floats;  // plane_floats(stride)
     int n = 0;
-    alignas(64) SetupTriangle records[kBatched ? kBatch : 1];
+    alignas(64) SetupTriangle records[kBatch];
     BigVector<float> planes;
-    Staged(SetupChunk& c, int plane_floats)
-        : chunk(c), floats(plane_floats), planes(kBatched ? size_t(kBatch) * plane_floats : 0) {}
-    SetupTriangle* record() {
-        if constexpr (kBatched) return &records[n];
-        return &chunk.triangles.emplace_back();
-    }
-    float* plane_slot() {
-        if constexpr (kBatched) return &planes[size_t(n) * floats];
-        const size_t at = chunk.planes.size();
-        chunk.planes.resize(at + size_t(floats));
-        return &chunk.planes[at];
-    }
+    Staged(SetupChunk& c, int plane_floats) : chunk(c), floats(plane_floats), planes(size_t(kBatch) * plane_floats) {}
+    SetupTriangle* record() { return &records[n]; }
+    float* plane_slot() { return &planes[size_t(n) * floats]; }
     void done() {
-        if (kBatched && ++n == kBatch) flush();
+        if (++n == kBatch) flush();
     }
     void flush() {
-        if constexpr (!kBatched) return;
         const size_t r = chunk.triangles.size(), p = chunk.planes.size();
         chunk.triangles.resize(r + n);
         chunk.planes.resize(p + size_t(n) * floats);
@@ -491,15 +519,67 @@ ScreenVertex screen_vertex(const float* c, const Viewport& vp) {
 
 namespace {
 
+// The clipper's buffers, kept over a chunk so that each clipped triangle reuses them.
+struct ClipScratch {
+    ClipPolygon poly;
+    std::vector<float> clipped_values, attr_f;
+};
+
+// A triangle crossing the near or far plane or the guard band (outcodes `planes`): clipped in
+// double from the world positions, the polygon fanned, each fan triangle tested and emitted.
+template <class Out>
+[[gnu::noinline]] void clip_and_emit(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
+                                     const uint32_t* idx, const ScreenVertex* const* sv, int planes,
+                                     int32_t material, ClipScratch& scratch, Out& staged, BinPlan& plan) {
+    const int stride = s.stride;
+    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
+    const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
+    ClipPolygon& poly = scratch.poly;
+    std::vector<float>& clipped_values = scratch.clipped_values;
+    std::vector<float>& attr_f = scratch.attr_f;
+    poly.count = 3;
+    for (int k = 0; k < 3; ++k) {
+        ClipVertex& cv = poly.v[k];
+        cv.v.resize(size_t(4 + stride));
+        cv.source = k;
+        const float* w = &s.world[3 * idx[k]];
+        const double* m = s.view_projection;
+        for (int r = 0; r < 4; ++r)
+            cv.v[r] = m[4 * r] * w[0] + m[4 * r + 1] * w[1] + m[4 * r + 2] * w[2] + m[4 * r + 3];
+        const float* a = &s.attr[size_t(stride) * idx[k]];
+        for (int j = 0; j < stride; ++j) cv.v[4 + j] = a[j];
+    }
+    clip_polygon(poly, stride, planes, gx, gy);
+    if (poly.count < 3) return;
+    PlaneVertex pv[kMaxPolygon + 1];
+    clipped_values.resize(nv * poly.count);
+    attr_f.resize(size_t(stride));
+    for (int k = 0; k < poly.count; ++k) {
+        const ClipVertex& cv = poly.v[k];
+        // A vertex of the triangle inside every plane keeps the position and values its
+        // neighbours share (the vertex stage's), so that the mesh stays watertight.
+        if (cv.source >= 0 && sv[cv.source]->outcode == 0) {
+            pv[k] = {sv[cv.source]->x, sv[cv.source]->y, &s.plane_values[nv * idx[cv.source]]};
+            continue;
+        }
+        const ScreenVertex p = project(cv.v.data(), vp);
+        for (int j = 0; j < stride; ++j) attr_f[j] = float(cv.v[4 + j]);
+        plane_values(p, attr_f.data(), stride, &clipped_values[nv * k]);
+        pv[k] = {p.x, p.y, &clipped_values[nv * k]};
+    }
+    for (int k = 1; k + 1 < poly.count; ++k) {
+        const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
+        emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
+    }
+}
+
 // Records, planes and bin plan of triangles [first, last) (kFirstPass: of the kept[0 ..
 // kept_count) that the first pass kept, already tested), clipping those that cross the clip volume.
 template <bool kFirstPass>
 void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces, size_t first, size_t last,
                 const uint32_t* kept, size_t kept_count, SetupChunk& chunk, BinPlan& plan) {
     const int stride = s.stride;
-    const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
-    ClipPolygon poly;
-    std::vector<float> clipped_values, attr_f;
+    ClipScratch clip;
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
     Staged<kFirstPass> staged(chunk, plane_floats(stride));
     const size_t count = kFirstPass ? kept_count : last - first;
@@ -518,41 +598,15 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
             emit_kept(shape, values, stride, vp, material, staged, plan);
             continue;
         }
-        // Crosses the near or far plane or the guard band: clip in double, from the world
-        // position, then fan the polygon.
-        poly.count = 3;
-        for (int k = 0; k < 3; ++k) {
-            ClipVertex& cv = poly.v[k];
-            cv.v.resize(size_t(4 + stride));
-            cv.source = k;
-            const float* w = &s.world[3 * idx[k]];
-            const double* m = s.view_projection;
-            for (int r = 0; r < 4; ++r)
-                cv.v[r] = m[4 * r] * w[0] + m[4 * r + 1] * w[1] + m[4 * r + 2] * w[2] + m[4 * r + 3];
-            const float* a = &s.attr[size_t(stride) * idx[k]];
-            for (int j = 0; j < stride; ++j) cv.v[4 + j] = a[j];
-        }
-        clip_polygon(poly, stride, int(o0 | o1 | o2), gx, gy);
-        if (poly.count < 3) continue;
-        PlaneVertex pv[kMaxPolygon + 1];
-        clipped_values.resize(nv * poly.count);
-        attr_f.resize(size_t(stride));
-        for (int k = 0; k < poly.count; ++k) {
-            const ClipVertex& cv = poly.v[k];
-            // A vertex of the triangle inside every plane keeps the position and values its
-            // neighbours share (the vertex stage's), so that the mesh stays watertight.
-            if (cv.source >= 0 && sv[cv.source]->outcode == 0) {
-                pv[k] = {sv[cv.source]->x, sv[cv.source]->y, &s.plane_values[nv * idx[cv.source]]};
-                continue;
-            }
-            const ScreenVertex p = project(cv.v.data(), vp);
-            for (int j = 0; j < stride; ++j) attr_f[j] = float(cv.v[4 + j]);
-            plane_values(p, attr_f.data(), stride, &clipped_values[nv * k]);
-            pv[k] = {p.x, p.y, &clipped_values[nv * k]};
-        }
-        for (int k = 1; k + 1 < poly.count; ++k) {
-            const PlaneVertex fan[3] = {pv[0], pv[k], pv[k + 1]};
-            emit_triangle(fan, stride, vp, cull_back_faces, material, staged, plan);
+        // Crosses the near or far plane or the guard band (rare): out of line, so that its
+        // locals do not take the registers of the loop above (set-up spilled to the stack).
+        if constexpr (kFirstPass) {
+            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, staged, plan);
+        } else {
+            // A copy goes out of line, so that `staged` itself never has its address taken.
+            Staged<false> out = staged;
+            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, out, plan);
+            staged = out;
         }
     }
     staged.flush();
