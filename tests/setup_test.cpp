@@ -244,7 +244,7 @@ TEST(Setup, ClippedFansBeyondTheInputCountKeepEveryRecordInOrder) {
                 s.triangles.push_back(uint32_t(s.screen.size()));
                 s.screen.push_back(v);
                 for (size_t i = 0; i < nv; ++i) s.plane_values.push_back(0.0f);
-                s.world.insert(s.world.end(), {xy[k][0], xy[k][1], 0.0f});
+                for (float w : {xy[k][0], xy[k][1], 0.0f}) s.world.push_back(w);
                 for (int i = 0; i < 3; ++i) s.attr.push_back(float(k));
             }
             s.triangle_material.push_back(c);
