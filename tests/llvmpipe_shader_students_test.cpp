@@ -25,6 +25,12 @@ namespace fs = std::filesystem;
 
 std::string shaders_dir() { return test::source_dir() + "/tests/llvmpipe/student_shaders"; }
 
+// The assignment file's [shaders] table and the example's rubric, as the classes below use them.
+constexpr const char* kShaderFiles = "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n";
+constexpr const char* kExampleRubric =
+    "[rubric]\noverall = { points = 4, tolerance = 0.01 }\nfalloff = 1\nhighlight-position = 1\n"
+    "highlight-size = 1\nambient = 1\nspecular-model = 1\nterm-colours = 1\n";
+
 std::string validator() {
 #ifdef PHONGREF_GLSLANG_VALIDATOR
     return PHONGREF_GLSLANG_VALIDATOR;
@@ -106,12 +112,9 @@ TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
     const std::string scenes = test::source_dir() + "/examples/assignment/scenes/";
     test::write_text(dir + "/a.toml",
                      "title = \"students\"\nsubmit = \"shaders\"\nhidden-scenes = 1\nhidden-seed = 11\n"
-                     "encoding = \"srgb-png\"\nwidth = 64\nheight = 64\n"
-                     "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n"
+                     "encoding = \"srgb-png\"\nwidth = 64\nheight = 64\n" + std::string(kShaderFiles) +
                      "[[scenes]]\nfile = \"" + scenes + "sphere.json\"\nimage = \"sphere.png\"\n"
-                     "[[scenes]]\nfile = \"" + scenes + "two_lights.json\"\nimage = \"two_lights.png\"\n"
-                     "[rubric]\noverall = { points = 4, tolerance = 0.01 }\nfalloff = 1\nhighlight-position = 1\n"
-                     "highlight-size = 1\nambient = 1\nspecular-model = 1\nterm-colours = 1\n");
+                     "[[scenes]]\nfile = \"" + scenes + "two_lights.json\"\nimage = \"two_lights.png\"\n" + kExampleRubric);
     auto a = load_assignment(dir + "/a.toml");
     ASSERT_TRUE(a) << a.error().message;
     ShaderGradeOptions o;
@@ -190,11 +193,8 @@ TEST(ShaderStudents, PerVertexPairsPassTheHiddenScenesOfTheirShadingMode) {
         // One lab scene and three hidden ones at 64 x 64 with the example's rubric, as above.
         test::write_text(at + "/a.toml",
                          "title = \"modes\"\nsubmit = \"shaders\"\nhidden-scenes = 3\nhidden-seed = 11\nhidden-shading = \"" + mode +
-                             "\"\nencoding = \"srgb-png\"\nwidth = 64\nheight = 64\n"
-                             "[shaders]\nvertex = \"student.vert\"\nfragment = \"student.frag\"\n"
-                             "[[scenes]]\nfile = \"sphere.json\"\nimage = \"sphere.png\"\n"
-                             "[rubric]\noverall = { points = 4, tolerance = 0.01 }\nfalloff = 1\nhighlight-position = 1\n"
-                             "highlight-size = 1\nambient = 1\nspecular-model = 1\nterm-colours = 1\n");
+                             "\"\nencoding = \"srgb-png\"\nwidth = 64\nheight = 64\n" + kShaderFiles +
+                             "[[scenes]]\nfile = \"sphere.json\"\nimage = \"sphere.png\"\n" + kExampleRubric);
         auto a = load_assignment(at + "/a.toml");
         ASSERT_TRUE(a) << a.error().message;
         ShaderGradeOptions o;
