@@ -428,7 +428,7 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
         const i64x8 all_out = out00 & (out10 | ~wide) & (out01 | ~tall) & (out11 | ~(wide & tall));
         inside_kept &= ~small | (all_out >= 0);
     }
-    const i64x8 kept = out_any == 0 ? inside_kept : out_all == 0;
+    const i64x8 kept = out_any == 0 ? inside_kept : i64x8(out_all == 0);  // Clang types the comparison as long long lanes
     return _mm512_movepi64_mask(__m512i(kept));
 }
 #endif
