@@ -42,5 +42,38 @@ TEST(LlvmpipeRates, HeldOutBugsAreNeverNamedAndCorrectRendersLoseNothing) {
     EXPECT_GE(losing, 5);
 }
 
+// The table's shares (docs/grading.md, "Rates on an independent class"): (a) and (b) are of the
+// images that can show the formula, so a scene where a mistake is only a term's scale (counted
+// apart) neither counts against (a) nor hides a (c), whose share stays one of every image.
+TEST(LlvmpipeRates, SharesOfTheFormulaLeaveOutScenesWhereAMistakeIsOnlyATermsScale) {
+    Rates r;
+    MistakeRate m;
+    m.name = "ambient-per-light";
+    m.kind = "catalogue";
+    m.images = 24;
+    m.shows = 12;
+    m.only_a_scale = 4;  // 12 - 4 = 8 images can show the formula
+    m.named_right = 6;
+    m.unnamed = 1;
+    m.named_wrong = 1;
+    r.mistakes.push_back(m);
+    const std::string t = rates_markdown(r);
+    // 6 of 8 is 75%, 1 of 8 is 12.5% (printed as 12 or 13 by %.0f's rounding of the binary
+    // 12.5, so the cell is matched up to its digit), and (c) 1 of all 12 showing is 8%.
+    EXPECT_NE(t.find("| ambient-per-light | catalogue | 12 of 24 | 0 | 4 | 6 (75%) | 1 (1"), std::string::npos) << t;
+    EXPECT_NE(t.find("%) | 1 (8%) |"), std::string::npos) << t;
+
+    // A held-out bug has no formula phongref knows: no scale column and no (a).
+    MistakeRate h = m;
+    h.name = "held";
+    h.kind = "held out";
+    h.open_set = true;
+    h.only_a_scale = 0;
+    h.named_right = 0;
+    r.mistakes = {h};
+    EXPECT_NE(rates_markdown(r).find("| held | held out | 12 of 24 | 0 | n/a | n/a | 1 (8%) | 1 (8%) |"), std::string::npos)
+        << rates_markdown(r);
+}
+
 }  // namespace
 }  // namespace phongref
