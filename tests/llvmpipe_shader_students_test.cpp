@@ -39,6 +39,15 @@ std::string validator() {
 #endif
 }
 
+// Grading with this build's phongref-gl and the reference compiler, scratch files in `work`.
+ShaderGradeOptions grade_options(const std::string& work) {
+    ShaderGradeOptions o;
+    o.run.gl_host = PHONGREF_GL_HOST;
+    o.run.validator = validator();
+    o.work_dir = work;
+    return o;
+}
+
 // Every bug of student_mistakes.h has its shader student, in the same order, after the correct
 // one; each writable one differs from the correct pair, and the reference compiler accepts it
 // (a bug that does not compile would be a compile-error row, not a measurement of the grader).
@@ -117,10 +126,7 @@ TEST(ShaderStudents, HandedInTheCorrectPairLosesNothingAndNoBugIsMisnamed) {
                      "[[scenes]]\nfile = \"" + scenes + "two_lights.json\"\nimage = \"two_lights.png\"\n" + kExampleRubric);
     auto a = load_assignment(dir + "/a.toml");
     ASSERT_TRUE(a) << a.error().message;
-    ShaderGradeOptions o;
-    o.run.gl_host = PHONGREF_GL_HOST;
-    o.run.validator = validator();
-    o.work_dir = dir + "/work";
+    const ShaderGradeOptions o = grade_options(dir + "/work");
     auto g = grade_shader_class(*a, cls, o);
     ASSERT_TRUE(g) << g.error().message;
     ASSERT_EQ(g->graded.scenes.size(), 3u);
@@ -197,10 +203,7 @@ TEST(ShaderStudents, PerVertexPairsPassTheHiddenScenesOfTheirShadingMode) {
                              "[[scenes]]\nfile = \"sphere.json\"\nimage = \"sphere.png\"\n" + kExampleRubric);
         auto a = load_assignment(at + "/a.toml");
         ASSERT_TRUE(a) << a.error().message;
-        ShaderGradeOptions o;
-        o.run.gl_host = PHONGREF_GL_HOST;
-        o.run.validator = validator();
-        o.work_dir = at + "/work";
+        ShaderGradeOptions o = grade_options(at + "/work");
         o.probes = false;  // the grade is what is asserted
         auto g = grade_shader_class(*a, at + "/class", o);
         ASSERT_TRUE(g) << g.error().message;
