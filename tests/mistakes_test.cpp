@@ -55,7 +55,6 @@ constexpr double kHalfVectorCap = 18446744073709551616.0;
 double clamp01(double x) { return std::min(std::max(x, 0.0), 1.0); }
 
 // IEC 61966-2-1, written out here rather than taken from image.h.
-double srgb_encode_ref(double l) { return l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1 / 2.4) - 0.055; }
 double srgb_decode_ref(double e) { return e <= 0.04045 ? e / 12.92 : std::pow((e + 0.055) / 1.055, 2.4); }
 
 // gluLookAt's frame, by hand: forward, right = forward x up, up' = right x forward.
@@ -1253,10 +1252,30 @@ TEST(Mistakes, TheRenderCommandTakesThem) {
     ASSERT_TRUE(image);
     EXPECT_EQ(image.value(), render(loaded.value(), o).color);
 
+    // The spot loop's second form (docs/mistakes.md, specular-unclamped): the library's render
+    // with skip_outside_cone, and not form A's, which the spot light's scene tells apart.
+    // The example's floor: 3,574 pixels black in form A only (docs/mistakes.md).
+    const std::string spot = test::source_dir() + "/examples/assignment/scenes/floor.json";
+    auto spot_scene = load_scene_file(spot);
+    ASSERT_TRUE(spot_scene);
+    auto skip = test::run(test::cli_path() + " render " + spot + " -q -o " + dir + "/b.exr --mistake specular-unclamped --skip-outside-cone");
+    ASSERT_EQ(skip.exit_code, 0) << skip.output;
+    RenderOptions form_b;
+    form_b.mistakes.add(Mistake::specular_unclamped);
+    form_b.mistakes.skip_outside_cone = true;
+    RenderOptions form_a = form_b;
+    form_a.mistakes.skip_outside_cone = false;
+    auto b_image = read_image(dir + "/b.exr");
+    ASSERT_TRUE(b_image);
+    ASSERT_EQ(mistake_forms(*spot_scene, form_a.mistakes).size(), 2u) << "the scene must show the two forms";
+    EXPECT_EQ(b_image.value(), render(*spot_scene, form_b).color);
+    EXPECT_FALSE(b_image.value() == render(*spot_scene, form_a).color);
+
     struct Bad {
         std::string args, says;
     };
-    for (const Bad& bad : {Bad{"--mistake nope", "nope"}, Bad{"--mistake swapped_model", "swapped_model"},
+    for (const Bad& bad : {Bad{"--mistake nope", "nope"}, Bad{"--skip-outside-cone", "--mistake specular-unclamped"},
+                           Bad{"--mistake gamma-twice --skip-outside-cone", "--skip-outside-cone"}, Bad{"--mistake swapped_model", "swapped_model"},
                            Bad{"--shininess-factor 2", "shininess-scaled"},
                            Bad{"--mistake shininess-scaled", "--shininess-factor"},
                            Bad{"--mistake shininess-scaled --shininess-factor -1", "-1"},

@@ -26,7 +26,8 @@ struct RenderCommand {
     std::vector<std::string> mistake_names;
     double shininess_factor = 1;
     bool shininess_factor_given = false;
-    Mistakes mistakes;  // from the two above
+    bool skip_outside_cone = false;
+    Mistakes mistakes;  // from the three above
 };
 
 // --mistake NAME (repeatable) and --shininess-factor X into a Mistakes; false after reporting.
@@ -58,6 +59,13 @@ bool parse_mistakes(RenderCommand& cmd) {
         }
         cmd.mistakes.shininess_factor = f;
     }
+    // The loop's second form (docs/mistakes.md, specular-unclamped) only changes the mistakes
+    // whose terms can be NaN at a spot light.
+    if (cmd.skip_outside_cone && !cmd.mistakes.has(Mistake::specular_unclamped) && !cmd.mistakes.has(Mistake::unnormalised_half_vector)) {
+        report_error("--skip-outside-cone needs --mistake specular-unclamped or --mistake unnormalised-half-vector");
+        return false;
+    }
+    cmd.mistakes.skip_outside_cone = cmd.skip_outside_cone;
     if (cmd.analytic && !cmd.mistakes.empty()) {
         report_error("--mistake is an option of the rasteriser; --analytic renders the model as specified");
         return false;
@@ -221,6 +229,9 @@ void add_render_command(CLI::App& app, Action& action) {
                                                  "With --mistake shininess-scaled: the factor on every shininess")
                                       // 1e12: the scene loader's bound on any number it reads
                                       ->check(number_in(0, 1e12));
+    sub->add_flag("--skip-outside-cone", cmd->skip_outside_cone,
+                  "With --mistake specular-unclamped or unnormalised-half-vector: the light loop skips a spot "
+                  "light outside its cone (`continue`), so its NaN stays inside the cone");
     sub->add_flag("-q,--quiet", cmd->quiet, "Print nothing on success");
     sub->callback([cmd, factor_option, &action] {
         action = [cmd, factor_option] {
