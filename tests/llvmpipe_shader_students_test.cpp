@@ -233,5 +233,79 @@ TEST(ShaderStudents, PerVertexPairsPassTheHiddenScenesOfTheirShadingMode) {
     fs::remove_all(dir);
 }
 
+// One pair drew every scene, so a mistake named on one scene must hold on the others
+// (grade/consistency.h). On the example shader assignment two held-out bugs draw, on one hidden
+// scene each, exactly what a catalogue mistake draws (docs/grading.md, "Rates on shader
+// submissions"): directional-specular-negated on hidden-2 (its one light is directional, and
+// reflecting the light's own direction is reflect-wrong-sign) and attenuation-d-squared on
+// hidden-1 (a spot light 5,800 units away: 1/d^2 and a cosine compared with radians both leave
+// the ambient alone). Both were named there before the check. The catalogue students of those
+// mistakes keep their names on those scenes: their other scenes hold the same render.
+TEST(ShaderStudents, ANameTheStudentsOtherScenesContradictIsWithdrawn) {
+    const std::string dir = test::make_temp_dir("shader_students_across");
+    const std::string cls = dir + "/class";
+    const std::vector<std::string> held_out = {"directional-specular-negated", "attenuation-d-squared"};
+    const std::vector<std::string> named_as = {"reflect-wrong-sign", "cutoff-as-angle"};
+    for (const std::vector<std::string>* list : {&held_out, &named_as})
+        for (const std::string& b : *list) {
+            auto w = write_shader_student(*find_shader_student(b), shaders_dir(), cls + "/" + b);
+            ASSERT_TRUE(w) << w.error().message;
+        }
+    auto a = load_assignment(test::source_dir() + "/examples/shader-assignment/assignment.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    ShaderGradeOptions o = grade_options(dir + "/work");
+    o.probes = false;  // the names are what is asserted
+    auto g = grade_shader_class(*a, cls, o);
+    ASSERT_TRUE(g) << g.error().message;
+    auto scene_of = [&](const StudentGrade& st, const std::string& name) -> const SceneGrade* {
+        for (const SceneGrade& sc : st.scenes)
+            if (sc.scene == name) return &sc;
+        return nullptr;
+    };
+    const std::vector<std::string> where = {"hidden-2", "hidden-1"};
+    for (size_t i = 0; i < held_out.size(); ++i) {
+        const StudentGrade* st = find_student(g->grades, held_out[i]);
+        ASSERT_NE(st, nullptr);
+        for (const SceneGrade& sc : st->scenes)
+            EXPECT_FALSE(sc.diagnosis && sc.diagnosis->diagnosed) << held_out[i] << " on " << sc.scene << " named " << sc.diagnosis->best_label;
+        const SceneGrade* there = scene_of(*st, where[i]);
+        ASSERT_NE(there, nullptr);
+        ASSERT_TRUE(there->diagnosis) << held_out[i] << " on " << where[i] << ": not diagnosed at all";
+        const Diagnosis& d = *there->diagnosis;
+        // The scene alone still fits the catalogue mistake: the name is withdrawn by another scene.
+        EXPECT_EQ(d.best_label, named_as[i]);
+        ASSERT_FALSE(d.ruled_out.empty()) << held_out[i] << " on " << where[i];
+        const Diagnosis::Contradiction& c = d.ruled_out[0];
+        std::printf("%s on %s: %s ruled out by %s, %.3g%% outside (allowed %.3g%%), %lld pixels grossly\n", held_out[i].c_str(),
+                    where[i].c_str(), c.label.c_str(), c.scene.c_str(), 100 * c.share_outside, 100 * c.share_tolerance,
+                    static_cast<long long>(c.gross_pixels));
+        EXPECT_EQ(c.label, named_as[i]);
+        EXPECT_NE(c.scene, where[i]);
+        // The figure that withdraws it: the other image fails the overall or outliers test.
+        EXPECT_TRUE(c.share_outside > c.share_tolerance || c.gross_pixels > 0) << c.share_outside << " " << c.gross_pixels;
+        bool said = false;
+        for (const std::string& f : there->feedback) said |= f.find("does not account for what your shaders do") != std::string::npos;
+        EXPECT_TRUE(said) << held_out[i];
+
+        const StudentGrade* real = find_student(g->grades, named_as[i]);
+        ASSERT_NE(real, nullptr);
+        const SceneGrade* real_there = scene_of(*real, where[i]);
+        ASSERT_NE(real_there, nullptr);
+        ASSERT_TRUE(real_there->diagnosis);
+        EXPECT_TRUE(real_there->diagnosis->diagnosed) << named_as[i] << " on " << where[i];
+        EXPECT_EQ(real_there->diagnosis->best_label, named_as[i]);
+        // A catalogue student's name is never withdrawn (a variant the scene could not tell from
+        // it may be ruled out, and the name stays).
+        for (const SceneGrade& sc : real->scenes) {
+            if (!sc.diagnosis || sc.diagnosis->ruled_out.empty()) continue;
+            for (const std::string& f : sc.feedback) std::printf("%s on %s: %s\n", named_as[i].c_str(), sc.scene.c_str(), f.c_str());
+            EXPECT_TRUE(sc.diagnosis->diagnosed && sc.diagnosis->best_label == named_as[i])
+                    << named_as[i] << " on " << sc.scene << ": " << sc.diagnosis->best_label << ", ruled out "
+                    << sc.diagnosis->ruled_out[0].label << " by " << sc.diagnosis->ruled_out[0].scene;
+        }
+    }
+    fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace phongref

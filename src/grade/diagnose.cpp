@@ -145,6 +145,7 @@ Diagnosis diagnose(double error_correct, const std::vector<Variant>& singles, co
         if (&pool_v[i] != best && pool_e[i] <= best_error * 1.01 + kErrorFloor) {
             d.equally.push_back(pool_v[i].list);
             d.equally_labels.push_back(pool_v[i].label);
+            d.equally_mistakes.push_back(pool_v[i].mistakes);
         }
     d.best_label = best->label;
     d.best = best->list;

@@ -7,6 +7,7 @@
 // docs/grading.md, "Diagnosis".
 // Not for: scoring (measure.h).
 #pragma once
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,10 +86,24 @@ struct Diagnosis {
     // nothing either way, say). Their mistakes, each variant's list.
     std::vector<std::vector<Mistake>> equally;
     std::vector<std::string> equally_labels;
+    std::vector<Mistakes> equally_mistakes;
     // A render the image fits as well as the best variant's that is not that variant: the data
     // cannot determine the mistake, and nothing is named (undetermined_by, grade.cpp). Its
     // description ("kd in place of ks"); empty when none was found.
     std::string undetermined_by;
+    // Where every scene was drawn by one program (a shader submission): the variants of this
+    // scene (the best and those equally near) that another scene of the same student rules out,
+    // its image lying outside that variant's render of it (check_names_across_scenes,
+    // grade/consistency.h). With the best among them, diagnosed is false unless one equally near
+    // explains this image on its own, which then is the best.
+    struct Contradiction {
+        std::string label;  // the variant ruled out
+        std::string scene;  // by the student's image of this scene
+        double share_outside = NAN, share_tolerance = NAN;  // of its compared pixels, outside the variant's full band
+        int64_t gross_pixels = -1;                          // more than gross_tolerance band widths outside it
+        double gross_tolerance = NAN;
+    };
+    std::vector<Contradiction> ruled_out;
 };
 
 // The ranking and the relative margin. errors: band error of each variant, singles then pairs

@@ -1,6 +1,7 @@
 #include "grade/grade.h"
 
 #include "grade/grade_stages.h"
+#include "grade/consistency.h"
 
 #include <algorithm>
 #include <chrono>
@@ -69,6 +70,17 @@ std::string fmt_line(const char* f, Args... args) {
     return b;
 }
 
+// Why another scene of the same shaders rules a variant out, with its figures.
+std::string ruled_out_words(const Diagnosis::Contradiction& c) {
+    std::string there = fmt("%.3g%%", 100 * c.share_outside) + " of its compared surface (the overall criterion allows " +
+                        fmt("%.3g%%", 100 * c.share_tolerance) + ")";
+    if (c.gross_pixels > 0)
+        there += " and " + std::to_string(c.gross_pixels) + (c.gross_pixels == 1 ? " pixel lies" : " pixels lie") +
+                 fmt(" more than %g band widths outside it", c.gross_tolerance);
+    return "But your shaders also drew " + c.scene + ", and there your image lies outside the band of phongref's render with " + c.label +
+           " on " + there + ".";
+}
+
 // The diagnosis in words: a mistake is named only when it explains the image (diagnose.h), and
 // every sentence gives its figure and where it was measured.
 void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
@@ -98,6 +110,21 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
                           " your image as far outside their bands (band error within 1%), so the scene cannot tell " +
                           (d.equally_labels.size() == 1 ? "it" : "them") + " apart from " + d.best_label + ".");
         }
+        // Variants this scene could not tell from the name, which another scene of the same
+        // shaders ruled out (check_names_across_scenes).
+        for (const Diagnosis::Contradiction& c : d.ruled_out)
+            out.push_back("This scene alone could not tell " + c.label + " from it. " + ruled_out_words(c) + " So " + c.label +
+                          " is not what your shaders do.");
+        return;
+    }
+    if (!d.diagnosed && !d.ruled_out.empty() && d.ruled_out[0].label == d.best_label) {
+        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " + d.best_label + " on all but " +
+                      share + " of the compared surface and nowhere more than " + widths + " outside it, and it is " + margin +
+                      "x nearer that render than the correct one. " + ruled_out_words(d.ruled_out[0]) + " One program drew both, so " +
+                      d.best_label + " does not account for what your shaders do, and no mistake is named.");
+        for (size_t i = 1; i < d.ruled_out.size(); ++i)
+            out.push_back("Of the mistakes this scene cannot tell from it, " + d.ruled_out[i].label + " is ruled out as well. " +
+                          ruled_out_words(d.ruled_out[i]));
         return;
     }
     if (!d.undetermined_by.empty()) {
@@ -126,8 +153,8 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
                   fmt(" at pixel (%.0f, ", double(g.metrics.worst_x)) + fmt("%.0f).", double(g.metrics.worst_y)));
 }
 
-// What a student reads first: each problem with the image, each failed criterion's
-// measurement, then the diagnosis.
+}  // namespace
+
 std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene) {
     std::vector<std::string> out;
     for (const SubmissionProblem& p : g.problems) out.push_back(p.message + ".");
@@ -146,7 +173,6 @@ std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene)
     return out;
 }
 
-}  // namespace
 
 // ---- the diagnosis of one scene, in stages ---------------------------------------------------
 
@@ -205,18 +231,15 @@ VariantErrors rank_pairs(const DiagnosisInputs& in, const std::vector<Variant>& 
     return out;
 }
 
-// The full band of each form `mistakes` takes on this scene (mistake_forms): one for most
-// variants, two where a spot light's NaN reaches outside its cone in one form and not the other.
+}  // namespace
+
 std::vector<FullBand> full_bands(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image& compared) {
     std::vector<FullBand> out;
     for (const Mistakes& form : mistake_forms(scene.scene, mistakes)) out.push_back(full_band(scene, form, encoding, compared));
     return out;
 }
 
-// explain() against each form's full band (forms[i] the band of form_mistakes[i]): a student
-// writes one of the forms, so the image is explained when one form explains it on its own, not
-// by a mix of them; d then reports that form's figures and mistakes, and otherwise the nearest
-// form's (the fewest pixels outside).
+// One form's explanation is enough (grade_stages.h).
 void explain_by_forms(Diagnosis& d, const Image& image, const std::vector<const FullBand*>& forms,
                       const std::vector<Mistakes>& form_mistakes, const SceneReference& ref, double tolerance, double gross_tolerance) {
     std::optional<Diagnosis> chosen;
@@ -233,6 +256,8 @@ void explain_by_forms(Diagnosis& d, const Image& image, const std::vector<const 
     }
     if (chosen) d = std::move(*chosen);
 }
+
+namespace {
 
 // A mistake that replaces a coefficient by a number (ks-ignored: the specular's coefficient is 1
 // where ks was asked) is determined by the image only when the image tells that number from the
@@ -629,6 +654,7 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
     const int threads = resolve_thread_count(options.threads);
     for (size_t si = 0; si < a.scenes.size(); ++si)
         if (auto e = grade_scene(a, si, submissions, folders, options, threads, cls)) return *e;
+    if (options.one_program) check_names_across_scenes(a, submissions, folders, cls.students, threads);
     for (StudentGrade& s : cls.students)
         for (const SceneGrade& g : s.scenes) {
             s.score += g.score;

@@ -82,6 +82,9 @@ struct GradeOptions {
     // fits) and one with the cost of its fits, for profiling (docs/grading.md, "Fits"). The CLI
     // prints them on stderr when PHONGREF_GRADE_TIMES is set (docs/cli.md).
     std::function<void(const std::string& line)> on_phase_time;
+    // Every scene of a student was drawn by one program (a shader submission): a named mistake
+    // must then hold on the student's other scenes too (check_names_across_scenes, consistency.h).
+    bool one_program = false;
 };
 
 // Limits of a run (docs/grading.md, "Limits"), checked when the submissions folder is listed,

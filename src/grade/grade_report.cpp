@@ -130,6 +130,13 @@ json scene_json(const SceneGrade& g) {
         for (Mistake m : d.best) dj["mistakes"].push_back(std::string(mistake_name(m)));
         dj["equally"] = d.equally_labels;
         if (!d.undetermined_by.empty()) dj["undetermined_by"] = d.undetermined_by;
+        if (!d.ruled_out.empty()) {
+            dj["ruled_out"] = json::array();
+            for (const Diagnosis::Contradiction& c : d.ruled_out)
+                dj["ruled_out"].push_back({{"variant", c.label}, {"scene", c.scene}, {"share_outside", number_or_text(c.share_outside)},
+                                           {"share_tolerance", number_or_text(c.share_tolerance)}, {"gross_pixels", c.gross_pixels},
+                                           {"gross_tolerance", number_or_text(c.gross_tolerance)}});
+        }
         dj["ranking"] = json::array();
         for (const auto& [label, e] : d.ranking) dj["ranking"].push_back({{"variant", label}, {"error", e}});
         s["diagnosis"] = dj;

@@ -54,6 +54,22 @@ struct VariantErrors {
 std::vector<std::vector<size_t>> wanted_pairs(const std::vector<Variant>& singles, const std::vector<Variant>& pairs,
                                               const VariantErrors& single);
 
+// The full band of each form `mistakes` takes on this scene (mistake_forms): one for most
+// variants, two where a spot light's NaN reaches outside its cone in one form and not the other.
+std::vector<FullBand> full_bands(const AssignmentScene& scene, const Mistakes& mistakes, Encoding encoding, const Image& compared);
+
+// explain() against each form's full band (forms[i] the band of form_mistakes[i]): a student
+// writes one of the forms, so the image is explained when one form explains it on its own, not
+// by a mix of them; d then reports that form's figures and mistakes, and otherwise the nearest
+// form's (the fewest pixels outside). tolerance: the rubric's overall tolerance (naming_share
+// takes the share allowed from it).
+void explain_by_forms(Diagnosis& d, const Image& image, const std::vector<const FullBand*>& forms,
+                      const std::vector<Mistakes>& form_mistakes, const SceneReference& ref, double tolerance, double gross_tolerance);
+
+// What a student reads first about a scene: each problem with the image, each failed
+// criterion's measurement, then the diagnosis and the fits.
+std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene);
+
 // Each image's diagnosis from the ranked variants (single: [v][w]; pair: [w][p], INFINITY where
 // not rendered), with the absolute test (explain): settled by the 1-sample band where that
 // already passes, otherwise against the best variant's full tolerance band (rendered once per

@@ -225,6 +225,7 @@ Expected<ShaderClassGrade> grade_scenes(ShaderClassGrade& out, const std::string
     whole.shard_index = 0;
     whole.shard_count = 1;
     whole.on_listed = nullptr;
+    whole.one_program = true;  // one student's pair drew every scene
     auto graded = grade_class(a, staged.string(), whole);
     if (!graded) return graded.error();
     out.grades = std::move(*graded);

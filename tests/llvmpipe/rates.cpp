@@ -123,6 +123,11 @@ std::string why_unnamed(const SceneGrade& g) {
                   d.best_label.c_str(), 100 * d.share_outside, d.margin);
     std::string why = b;
     if (d.gross_pixels > 0) why += ", " + std::to_string(d.gross_pixels) + " pixels grossly outside it";
+    if (!d.ruled_out.empty() && d.ruled_out[0].label == d.best_label) {
+        std::snprintf(b, sizeof b, "; ruled out by %s (%.2f%% outside its band there)", d.ruled_out[0].scene.c_str(),
+                      100 * d.ruled_out[0].share_outside);
+        why += b;
+    }
     return why;
 }
 
