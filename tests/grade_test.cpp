@@ -598,7 +598,9 @@ TEST(Grade, AnImageBarredByNaNAloneIsStillDiagnosed) {
     fs::create_directories(dir + "/unclamped");
     ASSERT_TRUE(write_image(dir + "/unclamped/two_lights.exr", drawn));
     // The same pixels +inf instead: a window shows them white, not black, so reading them as 0
-    // would make up a match; that image is not diagnosed.
+    // would make up a match (specular-unclamped's). The infinities are kept for the diagnosis,
+    // and no variant draws +inf there, so nothing is named; before they were kept the image was
+    // not diagnosed at all.
     Image infinite = drawn;
     for (size_t i = 0; i < infinite.size(); ++i)
         if (std::isnan(infinite.data()[i])) infinite.data()[i] = INFINITY;
@@ -620,8 +622,86 @@ TEST(Grade, AnImageBarredByNaNAloneIsStillDiagnosed) {
     EXPECT_TRUE(named);
     const SceneGrade& inf = student(*c, "infinite").scenes[0];
     EXPECT_FALSE(inf.graded);
-    EXPECT_FALSE(inf.diagnosis.has_value());
+    EXPECT_EQ(inf.score, 0);
+    ASSERT_TRUE(inf.diagnosis.has_value());
+    EXPECT_FALSE(inf.diagnosis->diagnosed) << "named " << inf.diagnosis->best_label;
+    // Its nearest variant leaves the infinite pixels outside its band.
+    EXPECT_GT(inf.diagnosis->share_outside, 0) << inf.diagnosis->best_label;
+    // The fit does not read the infinities as numbers: at 64 x 64 it samples every compared pixel.
+    ASSERT_TRUE(inf.fit.has_value());
+    EXPECT_FALSE(inf.fit->named);
+    EXPECT_TRUE(inf.fit->tried.empty());
+    EXPECT_NE(inf.fit->not_fitted.find("infinite"), std::string::npos) << inf.fit->not_fitted;
     fs::remove_all(dir);
+}
+
+// compare.h's rule in the bands: equal infinities differ by 0, so +inf lies inside a band only
+// where the band reaches +inf (a render drawing +inf at or next to the pixel), never in a finite
+// one, and nothing lies in a band edge that is NaN. make_band keeps an infinity as its own edge
+// (its half-float step, inf x 2^-11, made the edge inf - inf = NaN before).
+TEST(Grade, AnInfinityLiesOnlyInABandThatReachesIt) {
+    EXPECT_EQ(excess_beyond_finite(INFINITY, 1.0f, INFINITY), 0.0f);
+    EXPECT_EQ(excess_beyond_finite(INFINITY, 1.0f, 2.0f), INFINITY);
+    EXPECT_EQ(excess_beyond_finite(-INFINITY, 1.0f, INFINITY), INFINITY);
+    EXPECT_EQ(excess_beyond_finite(NAN, -INFINITY, INFINITY), INFINITY);
+    EXPECT_EQ(excess_beyond_finite(0.5f, NAN, 1.0f), INFINITY);
+    EXPECT_EQ(excess_beyond_finite(0.5f, INFINITY, INFINITY), INFINITY);  // finite where the band is +inf
+    Image linear(5, 5, 3);
+    for (size_t i = 0; i < linear.size(); ++i) linear.data()[i] = 0.5f;
+    for (int y = 1; y <= 3; ++y)
+        for (int x = 1; x <= 3; ++x)
+            for (int c = 0; c < 3; ++c) linear.at(x, y, c) = INFINITY;
+    const Band band = make_band(linear, Encoding::linear_exr);
+    EXPECT_EQ(band.lo.at(2, 2, 0), INFINITY);  // every neighbour +inf
+    EXPECT_EQ(band.hi.at(0, 0, 0), INFINITY);  // a +inf neighbour
+    EXPECT_LT(band.lo.at(0, 0, 0), 0.5f);
+    Image student = linear;
+    EXPECT_EQ(pixel_band_excess(student, band, 2 * 5 + 2), 0.0f);
+    student.at(2, 2, 1) = 0.5f;  // finite where every drawing of the render is +inf
+    EXPECT_EQ(pixel_band_excess(student, band, 2 * 5 + 2), INFINITY);
+    student.at(0, 0, 0) = INFINITY;  // +inf next to the render's +inf: inside
+    EXPECT_EQ(pixel_band_excess(student, band, 0), 0.0f);
+    const Band finite = make_band(Image(5, 5, 3), Encoding::linear_exr);
+    EXPECT_EQ(pixel_band_excess(student, finite, 0), INFINITY);
+    // Through an 8-bit encoding +inf shows as 1, as the window shows it: the band is finite.
+    const Band png = make_band(linear, Encoding::srgb_png);
+    EXPECT_TRUE(std::isfinite(png.lo.at(2, 2, 0)) && std::isfinite(png.hi.at(2, 2, 0)));
+}
+
+// An EXR with +inf over a highlight, measured by every criterion: each figure is a number or an
+// infinity with its reason, never NaN, and the highlight criteria say the image is infinite there
+// rather than measuring a centre from inf - inf weights (before: a centre at the first infinite
+// pixel in scan order and a width of 0).
+TEST(Grade, CriteriaOnInfinitePixelsSayWhatTheyCannotMeasure) {
+    Assignment a = load_example();
+    a.encoding = Encoding::linear_exr;
+    for (const AssignmentScene& scene : a.scenes) {
+        if (scene.name != "two_lights") continue;
+        const SceneReference ref = make_reference(scene, a.encoding, a.rubric);
+        ASSERT_FALSE(ref.highlights.empty());  // the scene must have a highlight to cover
+        Image im = render(scene.scene).color;
+        const auto& h = ref.highlights[0];
+        int covered = 0;
+        for (int y = 0; y < im.height(); ++y)
+            for (int x = 0; x < im.width(); ++x)
+                if (std::hypot(x + 0.5 - h.x, y + 0.5 - h.y) < 3) {
+                    for (int c = 0; c < 3; ++c) im.at(x, y, c) = INFINITY;
+                    ++covered;
+                }
+        ASSERT_GT(covered, 0);
+        bool position_said = false;
+        for (const CriterionResult& r : measure_criteria(ref, im, a.rubric)) {
+            EXPECT_FALSE(std::isnan(r.figure)) << criterion_name(r.kind) << ": " << r.detail;
+            if (r.kind == CriterionKind::highlight_position) {
+                EXPECT_EQ(r.verdict, Verdict::fail);
+                position_said = r.reason.find("your image is infinite at") != std::string::npos;
+                EXPECT_TRUE(position_said) << r.reason;
+            }
+        }
+        EXPECT_TRUE(position_said);
+        return;
+    }
+    FAIL() << "no two_lights scene";
 }
 
 // The same inputs give the same grades, byte for byte, with one thread or two.

@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "grade/assignment.h"
+#include "image/image.h"
 #include "llvmpipe/shader_students.h"
 #include "llvmpipe/student_mistakes.h"
 #include "shader_grade/shader_grade.h"
@@ -227,6 +229,71 @@ TEST(ShaderStudents, PerVertexPairsPassTheHiddenScenesOfTheirShadingMode) {
             EXPECT_GT(hidden_lost, 0u) << mode << ": the per-pixel pair passes every hidden scene: the key would decide nothing";
         }
     }
+    fs::remove_all(dir);
+}
+
+// The example shader assignment's hidden-1 (seed 2026, linear EXR): a spot light at d ~ 5,800 and
+// a Blinn-Phong material of shininess 413. The unnormalised-half-vector student's
+// pow(dot(N, L + V), alpha) passes FLT_MAX and is +inf, which the host writes to the EXR; the
+// light-unnormalised student's lit pixels are +inf too (an unnormalised L of length 5,800 times
+// kd Ld). Both images are barred (`nonfinite`, "zero") and diagnosed with the infinities kept:
+// phongref's variant draws +inf where GLSL's pow overflows, so the first is named; read as 0 the
+// second was named as the ambient-only image (attenuated-ambient + cutoff-as-angle) before, and no
+// variant draws its +inf. Before the infinities were kept neither image was diagnosed (and the
+// rates left unnormalised-half-vector 17 of 18, docs/grading.md "Rates on shader submissions").
+TEST(ShaderStudents, AnImageWithInfinitiesIsDiagnosedOnlyByARenderThatDrawsThem) {
+    const std::string dir = test::make_temp_dir("shader_students_inf");
+    const std::string cls = dir + "/class";
+    const std::vector<std::string> names = {"correct", "unnormalised-half-vector", "light-unnormalised"};
+    for (const std::string& n : names) {
+        auto w = write_shader_student(*find_shader_student(n), shaders_dir(), cls + "/" + n);
+        ASSERT_TRUE(w) << w.error().message;
+    }
+    // 128 x 128, not the example's 256: a quarter of the pixels, and the overflow still covers
+    // a disc of the floor (counted below).
+    test::write_text(dir + "/a.toml", "title = \"inf\"\nsubmit = \"shaders\"\nhidden-scenes = 1\nhidden-seed = 2026\n"
+                                      "encoding = \"linear-exr\"\nwidth = 128\nheight = 128\n" + std::string(kShaderFiles) +
+                                      kExampleRubric);
+    auto a = load_assignment(dir + "/a.toml");
+    ASSERT_TRUE(a) << a.error().message;
+    ASSERT_EQ(a->rule(ImageProblem::nonfinite), ProblemRule::zero);
+    ShaderGradeOptions o;
+    o.run.gl_host = PHONGREF_GL_HOST;
+    o.run.validator = validator();
+    o.work_dir = dir + "/work";
+    o.probes = false;  // the diagnosis is what is asserted
+    auto g = grade_shader_class(*a, cls, o);
+    ASSERT_TRUE(g) << g.error().message;
+    ASSERT_EQ(g->graded.scenes.size(), 1u);
+    ASSERT_TRUE(g->problems.empty()) << g->problems[0].message;
+    // The drawings as staged: the two bugs' hold +inf (not vacuous), the correct one none.
+    for (const std::string& n : names) {
+        auto im = read_image(o.work_dir + "/class/" + n + "/hidden-1.exr");
+        ASSERT_TRUE(im) << im.error().message;
+        int64_t infinite = 0;
+        for (size_t i = 0; i < im->size(); ++i) infinite += std::isinf(im->data()[i]);
+        std::printf("%s: %lld infinite values\n", n.c_str(), static_cast<long long>(infinite));
+        if (n == "correct") {
+            EXPECT_EQ(infinite, 0);
+        } else {
+            EXPECT_GT(infinite, 0) << n;
+        }
+    }
+    const SceneGrade& right = find_student(g->grades, "correct")->scenes[0];
+    EXPECT_TRUE(right.graded);
+    EXPECT_GT(right.possible, 0);  // a scene that gives no point proves nothing
+    EXPECT_EQ(right.score, right.possible);
+    const SceneGrade& half = find_student(g->grades, "unnormalised-half-vector")->scenes[0];
+    EXPECT_FALSE(half.graded);
+    EXPECT_EQ(half.score, 0);
+    ASSERT_TRUE(half.diagnosis.has_value());
+    EXPECT_TRUE(half.diagnosis->diagnosed) << half.diagnosis->best_label << ", " << 100 * half.diagnosis->share_outside << "% outside";
+    EXPECT_EQ(half.diagnosis->best_label, "unnormalised-half-vector");
+    const SceneGrade& light = find_student(g->grades, "light-unnormalised")->scenes[0];
+    EXPECT_FALSE(light.graded);
+    ASSERT_TRUE(light.diagnosis.has_value());  // diagnosed, so the test below is not vacuous
+    EXPECT_FALSE(light.diagnosis->diagnosed) << "named " << light.diagnosis->best_label;
+    EXPECT_FALSE(light.fit && light.fit->named) << "a fit named";
     fs::remove_all(dir);
 }
 

@@ -47,7 +47,8 @@ constexpr double kRelative = 8e-6;
 // A cosine this close to a discontinuity (n.l = 0 where the lit test switches a term, the spot
 // cone's edge) may fall on either side: such a pixel is not compared (counted, and bounded).
 constexpr double kEdge = 20 * kCosine;
-// 2^64, where the kernels stop the unnormalised half vector's power (docs/mistakes.md).
+// 2^64, where the kernels stop the unnormalised half vector's power when lighting per vertex
+// (docs/mistakes.md); per fragment it is float's, +inf past FLT_MAX.
 constexpr double kHalfVectorCap = 18446744073709551616.0;
 
 // ---- The mistaken model, written out ---------------------------------------------------------------
@@ -113,8 +114,10 @@ Rgbd scale(Rgbd c, double s) { return {c.r * s, c.g * s, c.b * s}; }
 Rgbd plus(Rgbd a, double s) { return {a.r + s, a.g + s, a.b + s}; }
 
 // The model of docs/shading.md with the mistakes of docs/mistakes.md, at point p with the normal n
-// the rasteriser used (after its facing rule) and the true unit direction to the eye.
-Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d v_true, const Mistakes& mk) {
+// the rasteriser used (after its facing rule) and the true unit direction to the eye. per_vertex:
+// lit at a vertex or face centre (Gouraud, flat), where the unnormalised half vector's power
+// stops at 2^64; per fragment it is float's, +inf where float's pow passes FLT_MAX.
+Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d v_true, const Mistakes& mk, bool per_vertex) {
     const View view = make_view(scene.camera);
     auto has = [&](Mistake x) { return mk.has(x); };
     Vec3d v = has(Mistake::fixed_view_vector) && view.perspective ? -view.forward : v_true;
@@ -215,13 +218,17 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
                 dS = power_spread(c, alpha, kSpecularCosine);
             } else if (has(Mistake::unnormalised_half_vector)) {
                 c = dot(n, sum);  // no 1/|l + v|, no clamp at 1
-                S = std::min(std::pow(std::max(c, 0.0), alpha), kHalfVectorCap);
-                dS = power_spread(c, alpha, kSpecularCosine, INFINITY, kHalfVectorCap);
+                const double cap = per_vertex ? kHalfVectorCap : INFINITY;
+                S = std::min(std::pow(std::max(c, 0.0), alpha), cap);
+                dS = power_spread(c, alpha, kSpecularCosine, INFINITY, cap);
                 if (overflows && c > 0) {
                     // float's pow is inf from alpha log2(c) = 128 on (FLT_MAX < 2^128); the
-                    // kernels' log2 and the cosine's own error move that edge.
+                    // kernels' log2 and the cosine's own error move that edge. Per fragment the
+                    // float products ks Ls att S may pass FLT_MAX a little before it: within 8
+                    // octaves of the edge (factors up to 256) either may hold.
                     const double y = alpha * std::log2(c), dy = alpha * (kSpecularCosine / (c * std::log(2.0)) + 1e-5);
-                    if (std::abs(y - 128) < dy) e.near_edge = true;
+                    if (std::abs(y - 128) < dy || (!per_vertex && y > 120 - dy && y < 128)) e.near_edge = true;
+                    if (y >= 128 && !per_vertex) S = INFINITY, dS = 0;
                     if (y >= 128 && reached)
                         for (int ch = 0; ch < 3; ++ch)
                             if (srow[ch] == 0) e.undefined[size_t(ch)] = true;
@@ -239,8 +246,13 @@ Expect hand_model(const Scene& scene, const Material& m, Vec3d p, Vec3d n, Vec3d
                 if (c < 0 && reached) e.undefined = {true, true, true};
             }
         }
-        const Rgbd specular = has_specular ? scale(srow, factor * S) : Rgbd{};
-        const Rgbd tol_s = scale(abs_rgb(specular), kRelative) + scale(abs_rgb(srow), att * (spot * dS + S * d_spot + dS * d_spot));
+        // Outside a spot's cone the factor is 0 and so is the term, also for S = +inf.
+        Rgbd specular = has_specular && factor > 0 ? scale(srow, factor * S) : Rgbd{};
+        Rgbd tol_s = scale(abs_rgb(specular), kRelative) + scale(abs_rgb(srow), att * (spot * dS + S * d_spot + dS * d_spot));
+        if (std::isinf(S)) {  // +inf exactly where ks Ls is not black; a black channel is undefined (above)
+            for (int ch = 0; ch < 3; ++ch) specular[ch] = specular[ch] > 0 ? INFINITY : 0;
+            tol_s = {};
+        }
         e.diffuse += diffuse;
         e.specular += specular;
         e.tol_diffuse += tol_d;
@@ -493,7 +505,7 @@ CheckStats check_interpolated(const Scene& scene, const Mistakes& mk) {
         auto at = [&](Vec3d p, Vec3d n) {
             const Vec3d v = view.perspective ? normalize(view.eye - p) : -view.forward;
             if (scene.two_sided && dot(n, v) < 0) n = -n;
-            return hand_model(scene, *px.material, p, n, v, mk);
+            return hand_model(scene, *px.material, p, n, v, mk, true);
         };
         std::vector<Expect> e;
         if (flat) {
@@ -562,7 +574,7 @@ CheckStats check_against_hand(const Scene& scene, const Mistakes& mk) {
     const std::string what = describe(mk);
     auto near3 = [&](Rgbd actual, Rgbd expected, Rgbd tol, const char* term, const Pixel& px) {
         for (int c = 0; c < 3; ++c) {
-            const double err = std::abs(actual[c] - expected[c]);
+            const double err = actual[c] == expected[c] ? 0.0 : std::abs(actual[c] - expected[c]);  // +inf equals +inf
             st.worst_ratio = std::max(st.worst_ratio, err / tol[c]);
             if (!(err <= tol[c])) {
                 ADD_FAILURE() << what << ": " << term << " channel " << c << " at pixel " << px.x << "," << px.y << ": "
@@ -587,7 +599,7 @@ CheckStats check_against_hand(const Scene& scene, const Mistakes& mk) {
                           << " (tolerance " << tol_n << ")";
             return st;
         }
-        const Expect e = hand_model(scene, *px.material, px.p, n, px.v_true, mk);
+        const Expect e = hand_model(scene, *px.material, px.p, n, px.v_true, mk, false);
         if (e.near_edge) {
             ++st.near_edge;
             continue;

@@ -57,9 +57,20 @@ float fast_srgb_encode(float v) {
     return table[size_t(i)] + f * (table[size_t(i) + 1] - table[size_t(i)]);
 }
 
+// A non-finite value is 0 (NaN, as GL writes it to a unorm), except +inf in an 8-bit file, which
+// saturates (an EXR's infinity is never fitted: fit_image leaves such samples' fits out).
 float encoded(float linear, Encoding e) {
+    if (e == Encoding::srgb_png && linear == INFINITY) return 1;
     if (!std::isfinite(linear)) return 0;
     return e == Encoding::srgb_png ? fast_srgb_encode(linear) : linear;
+}
+
+// How many of the samples' values are not finite.
+size_t infinite_samples(const Image& image, const std::vector<uint32_t>& px) {
+    size_t n = 0;
+    for (uint32_t p : px)
+        for (size_t c = 0; c < 3; ++c) n += !std::isfinite(image.data()[3 * size_t(p) + c]);
+    return n;
 }
 
 // The power law a student applies in place of the sRGB curve, as the grader reads the file back:
@@ -530,6 +541,7 @@ RenderOptions trial_options(const Mistakes& m) {
 struct StartRender {
     std::vector<float> terms, colour;
     bool rendered = false;
+    size_t infinite = 0;  // values of the colour at the samples that are not finite (before encoding)
 };
 
 StartRender start_render(const Job& job, const Mistakes& m, RenderContext& context) {
@@ -553,6 +565,7 @@ StartRender start_render(const Job& job, const Mistakes& m, RenderContext& conte
             sr.terms[9 * i + 6 + size_t(c)] = from->passes.specular.data()[at];
         }
     gather(from->color, job.px, job.ref.encoding, sr.colour);
+    sr.infinite = infinite_samples(from->color, job.px);
     return sr;
 }
 
@@ -799,6 +812,14 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
     FitReport report;
     report.tolerance = tolerance;
     report.gross_tolerance = gross_tolerance;
+    // An infinite value has no residual a least-squares fit can take (inf - inf): read as 0 it
+    // would be fitted as a value the image does not hold.
+    if (const size_t inf = infinite_samples(student, px); inf > 0) {
+        report.not_fitted = "your image is infinite at " + std::to_string(inf) + " of the " + std::to_string(3 * px.size()) +
+                            " values the fits sample, and a least-squares fit needs finite values";
+        report.seconds = cpu() - t0;
+        return report;
+    }
     std::vector<float> target;
     gather(student, px, ref.encoding, target);
     const Job job{scene, ref, fs.meshes, px, target, fs.surface ? &*fs.surface : nullptr};
@@ -809,6 +830,13 @@ FitReport fit_image(const FitScene& fs, const Image& student, const Diagnosis* d
     for (const auto& [mistakes, label] : starts) {
         const StartRender sr = mistakes.empty() ? fs.correct : start_render(job, mistakes, context);
         report.renders += sr.rendered && !mistakes.empty();
+        // An EXR render that is infinite at samples the image holds finite: no fitted number of it
+        // can reach the image there, and its residuals would be read from 0 (encoded()).
+        if (sr.infinite > 0 && ref.encoding == Encoding::linear_exr) {
+            report.start_not_fitted = "the fits from " + label + " were not made: its render is infinite at " + std::to_string(sr.infinite) +
+                                      " of the " + std::to_string(3 * px.size()) + " values the fits sample, where your image is finite";
+            continue;
+        }
         for (FitGroup g : {FitGroup::transfer, FitGroup::colours}) report.tried.push_back(fit_from_passes(job, {g, -1, mistakes}, label, sr));
         if (specular) report.tried.push_back(fit_by_render(job, {FitGroup::shininess, -1, mistakes}, label, sr));
         for (size_t l = 0; l < scene.scene.lights.size(); ++l) {
@@ -890,6 +918,7 @@ std::string num(double v) { return format_figure(v, "%g"); }
 
 std::vector<std::string> fit_sentences(const FitReport& report, const Scene& scene) {
     std::vector<std::string> out;
+    if (!report.not_fitted.empty()) out.push_back("Fit: none made: " + report.not_fitted + ".");
     if (report.tried.empty()) return out;
     if (!report.named) {
         // What the fits measured, named nothing: how many of each outcome.

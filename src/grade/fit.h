@@ -53,6 +53,10 @@ struct FitReport {
     double tolerance = 0;  // the overall tolerance the absolute test used
     double gross_tolerance = 0;  // and its outliers tolerance (band widths)
     double seconds = 0;  // the fit's thread CPU time (not in the reports: it differs run to run)
+    // Why no fit was made (the image is infinite at some of the samples: a least-squares fit needs
+    // finite values), or empty; and why the nearest mistake's fits were not made (its render is
+    // infinite there: the unnormalised half vector's power past float's range), or empty.
+    std::string not_fitted, start_not_fitted;
 };
 
 // Levenberg-Marquardt's limits (Nocedal and Wright, Numerical Optimization, 2nd ed., ch. 10.3;

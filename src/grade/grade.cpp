@@ -519,12 +519,13 @@ double possible_points(const SceneReference& ref) {
 
 namespace {
 
-// NaN only: a NaN is what a window shows black and what phongref's variants draw black
-// (specular-unclamped), so 0 is its reading. An infinite value has no such reading (a window shows
-// +inf white): read as 0 it made an ambient-only variant hold a light-unnormalised image whose
-// lit pixels were +inf (the shader class's example hidden-1, docs/grading.md).
+// NaN and infinities: a NaN is what a window shows black and what phongref's variants draw black
+// (specular-unclamped), so 0 is its reading; an infinity is kept as itself (Submission::
+// with_infinities), which only a render drawing that infinity there holds (measure.h,
+// excess_beyond_finite): read as 0, +inf made an ambient-only variant hold a light-unnormalised
+// image whose lit pixels were +inf (the shader class's example hidden-1, docs/grading.md).
 bool only_nonfinite_bars(const Submission& s, const Assignment& a) {
-    if (!s.image || s.infinite > 0) return false;
+    if (!s.image) return false;
     bool nonfinite = false;
     for (const SubmissionProblem& p : s.problems) {
         if (a.rule(p.problem) != ProblemRule::zero) continue;
@@ -547,15 +548,17 @@ ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submissio
     if (!g.graded) {
         // An image whose only bar to grading is NaN or infinite pixels (the `nonfinite` rule
         // "zero") scores 0, but it is still evidence of what the student's shader draws: read
-        // with those pixels as 0, as an 8-bit window shows NaN and as phongref's variants draw
-        // specular-unclamped's NaN, it goes on to the diagnosis (docs/grading.md, "Problems").
+        // with NaN as 0, as an 8-bit window shows NaN and as phongref's variants draw
+        // specular-unclamped's NaN, and infinities kept, it goes on to the diagnosis
+        // (docs/grading.md, "Problems").
         // As for a graded image, only one that fails a criterion is diagnosed; the criteria
         // decide that and are not kept, since the rule gives the scene no points.
         if (only_nonfinite_bars(sub, a)) {
-            const StudentPass pass = student_pass(ref, *sub.image, 0);
+            Image& seen = sub.with_infinities ? *sub.with_infinities : *sub.image;
+            const StudentPass pass = student_pass(ref, seen, 0);
             bool failed = false;
-            for (const CriterionResult& c : measure_criteria(ref, *sub.image, a.rubric, &pass)) failed = failed || c.verdict == Verdict::fail;
-            if (failed) g.metrics = pass.metrics, out.pending = std::move(*sub.image);
+            for (const CriterionResult& c : measure_criteria(ref, seen, a.rubric, &pass)) failed = failed || c.verdict == Verdict::fail;
+            if (failed) g.metrics = pass.metrics, out.pending = std::move(seen);
         }
         return out;
     }
@@ -570,7 +573,8 @@ ImageGrade grade_image(const SceneReference& ref, const Assignment& a, Submissio
     }
     g.metrics = pass.metrics;
     if (!image_folder.empty()) out.write_error = write_student_images(sub, pass, image_folder, ref.scene->name);
-    if (failed) out.pending = std::move(*sub.image);
+    // The diagnosis sees infinities as themselves, the criteria above the values as graded (0).
+    if (failed) out.pending = std::move(sub.with_infinities ? *sub.with_infinities : *sub.image);
     return out;
 }
 

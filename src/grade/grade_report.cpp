@@ -71,7 +71,10 @@ json fit_json(const FitReport& r) {
                          {"share_outside", number_or_text(f.share_outside)}, {"share_tolerance", number_or_text(f.share_tolerance)},
                          {"gross_pixels", f.gross_pixels}, {"explains", f.explains}, {"note", f.note}, {"parameters", params}});
     }
-    return {{"named", r.named ? json(*r.named) : json()}, {"renders", r.renders}, {"tolerance", r.tolerance}, {"gross_tolerance", r.gross_tolerance}, {"tried", tried}};
+    json out = {{"named", r.named ? json(*r.named) : json()}, {"renders", r.renders}, {"tolerance", r.tolerance}, {"gross_tolerance", r.gross_tolerance}, {"tried", tried}};
+    if (!r.not_fitted.empty()) out["not_fitted"] = r.not_fitted;
+    if (!r.start_not_fitted.empty()) out["start_not_fitted"] = r.start_not_fitted;
+    return out;
 }
 
 // A shader submission's probes (grade.h, ProbeResult; docs/shader-assignments.md, "Probes").

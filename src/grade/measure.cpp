@@ -51,10 +51,13 @@ double median_and_se(std::vector<double>& v, double& se) {
     return m;
 }
 
+// A value the encoding cannot show as itself: an 8-bit PNG's saturated code, and in any encoding
+// a non-finite value (an EXR's +inf from a power past float's range): no law is measured on it.
 bool clipped(const Image& im, int x, int y, Encoding e) {
-    if (e != Encoding::srgb_png) return false;
-    for (int c = 0; c < 3; ++c)
-        if (im.at(x, y, c) >= 1.0f - 1.0f / 512) return true;
+    for (int c = 0; c < 3; ++c) {
+        const float v = im.at(x, y, c);
+        if (!std::isfinite(v) || (e == Encoding::srgb_png && v >= 1.0f - 1.0f / 512)) return true;
+    }
     return false;
 }
 
@@ -168,13 +171,17 @@ CriterionResult overall(Student& st, CriterionResult r) {
 // How far outside the band pixel p lies beyond the detail its samples leave unresolved, in band
 // widths: per channel (excess - SceneReference::unresolved) / (hi - lo), the width at least one
 // quantisation step plus 2 kBandSlack; the largest of the three, 0 within; infinite for a
-// non-finite value.
+// non-finite value outside (excess_beyond_finite) and for a finite one where the band is an
+// infinity.
 float gross_widths(const Band& band, const Image& unresolved, const Image& s, size_t p) {
     float r = 0;
     for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
         const float v = s.data()[c];
-        if (!(v - v == 0)) return INFINITY;
         const float lo = band.lo.data()[c], hi = band.hi.data()[c];
+        if (!(v - v == 0) || !(lo - lo == 0) || !(hi - hi == 0)) {
+            if (excess_beyond_finite(v, lo, hi) > 0) return INFINITY;
+            continue;
+        }
         const float e = std::max(lo - v, v - hi) - unresolved.data()[p];
         if (e > 0) r = std::max(r, e / (hi - lo));
     }
@@ -191,7 +198,10 @@ double outside_in_units(const Image& s, const Band& band, size_t p, Encoding enc
     double worst = 0;
     for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
         const float v = s.data()[c];
-        if (!std::isfinite(v)) return INFINITY;
+        if (!std::isfinite(v) || !std::isfinite(band.lo.data()[c]) || !std::isfinite(band.hi.data()[c])) {
+            if (excess_beyond_finite(v, band.lo.data()[c], band.hi.data()[c]) > 0) return INFINITY;
+            continue;
+        }
         const float edge = v < band.lo.data()[c] ? band.lo.data()[c] : v > band.hi.data()[c] ? band.hi.data()[c] : v;
         double d = std::abs(double(v) - double(edge));
         if (encoding == Encoding::srgb_png)
@@ -585,6 +595,7 @@ struct Blob {
     double x = 0, y = 0, peak = 0, width = 0;
     int core_pixels = 0;   // pixels above half the maximum
     bool cut = false;      // the core touches the disc's rim or a pixel off the surface
+    int infinite = 0;      // usable pixels of the disc whose value is not finite: then nothing is measured
 };
 
 // usable: surface pixels whose ambient + diffuse range is at most `noise` (a twentieth of the
@@ -604,9 +615,13 @@ Blob measure_blob(const Image& e, const Image& surface, const Image& ad_range, d
     };
     PixelXY top;
     for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x)
-            if (usable(x, y) && e.at(x, y) > b.peak) b.peak = e.at(x, y), top = {x, y};
-    if (!(b.peak > 0)) return b;
+        for (int x = x0; x <= x1; ++x) {
+            if (!usable(x, y)) continue;
+            if (!std::isfinite(e.at(x, y))) ++b.infinite;
+            else if (e.at(x, y) > b.peak) b.peak = e.at(x, y), top = {x, y};
+        }
+    // An infinite value has no centroid or width (inf - inf weights): the blob is not measured.
+    if (b.infinite > 0 || !(b.peak > 0)) return b;
     b.found = true;
     // The lobe is the 8-connected region around the brightest pixel above a level, so that
     // another highlight or an edge's residue elsewhere in the disc does not join it.
@@ -798,8 +813,13 @@ const std::vector<HighlightMatch>& matches_of(Student& st, std::vector<std::stri
     return st.matches;
 }
 
-// What was looked for where a highlight of phongref's has none of the student's.
+// What was looked for where a highlight of phongref's has none of the student's (or where the
+// student's image is infinite in its disc, which has no centre or width).
 std::string missing_highlight(const SceneReference& ref, const HighlightMatch& h) {
+    if (h.student.infinite > 0)
+        return "your image is infinite at " + std::to_string(h.student.infinite) + (h.student.infinite == 1 ? " pixel" : " pixels") +
+               fmt(" within %.0f px of the highlight of ", h.radius) + light_label(ref.scene->scene, h.light) +
+               fmt(" at (%.1f, %.1f), where a highlight's centre and width cannot be measured", h.ref.x, h.ref.y);
     return "your image has no highlight of at least a quarter of phongref's peak (" + fmt("%.3g", 0.25 * h.ref.peak) +
            fmt(" in luminance) within %.0f px of the highlight of ", h.radius) + light_label(ref.scene->scene, h.light) +
            fmt(" at (%.1f, %.1f)", h.ref.x, h.ref.y);
@@ -820,7 +840,7 @@ CriterionResult highlight_position(Student& st, CriterionResult r) {
         if (!h.student.found) {
             r.verdict = Verdict::fail;
             r.figure = INFINITY;
-            r.detail = where + ": no highlight found near it";
+            r.detail = where + (h.student.infinite > 0 ? ": your image is infinite near it" : ": no highlight found near it");
             r.reason = missing_highlight(ref, h);
             continue;
         }
@@ -858,11 +878,13 @@ CriterionResult highlight_size(Student& st, CriterionResult r) {
             r.verdict = Verdict::fail;
             r.figure = INFINITY;
             worst = INFINITY;
-            r.detail = where + (h.student.found ? ": your highlight is cut, its width not measured" : ": no highlight found near it");
+            r.detail = where + (h.student.found       ? ": your highlight is cut, its width not measured"
+                                : h.student.infinite ? ": your image is infinite near it"
+                                                     : ": no highlight found near it");
             r.reason = h.student.found ? "the core of your highlight near " + where +
                                              " (above half its peak) reaches within 1 px of a silhouette, an edge of the diffuse term or the rim of the" +
                                              fmt(" %.0f px disc it is measured in, so its width cannot be measured", h.radius)
-                                       : missing_highlight(ref, h) + ", so its width cannot be measured";
+                                       : missing_highlight(ref, h) + (h.student.infinite > 0 ? "" : ", so its width cannot be measured");
             continue;
         }
         const double rel = h.student.width / h.ref.width - 1;
@@ -1151,6 +1173,10 @@ namespace {
 
 // v - quantisation(v) and v + quantisation(v), without computing the quantisation twice.
 void widen(double v, Encoding encoding, float& lo, float& hi) {
+    if (!std::isfinite(v)) {  // an infinity is its own band (excess_beyond_finite), NaN holds nothing
+        lo = hi = float(v);
+        return;
+    }
     if (encoding == Encoding::linear_exr) {
         lo = float(v - std::abs(v) * 0x1p-11 - kBandSlack);
         hi = float(v + std::abs(v) * 0x1p-11 + kBandSlack);
@@ -1191,6 +1217,12 @@ Band make_band(const Image& linear, Encoding encoding) {
             }
     }
     return band;
+}
+
+float excess_beyond_finite(float v, float lo, float hi) {
+    if (std::isnan(v) || std::isnan(lo) || std::isnan(hi)) return INFINITY;
+    if (std::isinf(v)) return (v > 0 ? hi == v : lo == v) ? 0.0f : INFINITY;
+    return std::max({0.0f, lo - v, v - hi});  // a finite v beyond an infinite edge: infinitely far
 }
 
 Image band_excess(const Image& image, const Band& band) {

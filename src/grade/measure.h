@@ -49,16 +49,27 @@ Band tolerance_band(const AssignmentScene& scene, const Mistakes& mistakes, Enco
 // What a correct student hands in of a linear render: the 8-bit sRGB codes of a PNG read back,
 // or an EXR's half floats (11 significant bits).
 Image handed_in(const Image& linear, Encoding encoding);
+// How far v lies outside [lo, hi] where the plain difference cannot say (compare.h's rule: equal
+// values, infinities too, differ by 0, a non-finite one by inf): an infinity lies inside only a
+// band that reaches it, which only a render that draws that infinity next to the pixel has (the
+// unnormalised half vector's power past float's range, docs/mistakes.md); NaN lies outside every
+// band, and a band edge that is NaN holds nothing.
+float excess_beyond_finite(float v, float lo, float hi);
 // Per pixel, the largest distance of any channel of `image` outside the band (0 inside; a
-// non-finite value is infinitely far).
+// non-finite value as excess_beyond_finite says).
 Image band_excess(const Image& image, const Band& band);
 // The same at pixel index p (y * width + x) of a 3-channel image.
 inline float pixel_band_excess(const Image& image, const Band& band, size_t p) {
     float e = 0;
     for (size_t c = 3 * p; c < 3 * p + 3; ++c) {
-        const float v = image.data()[c];
-        if (!(v - v == 0)) return INFINITY;  // NaN or infinite
-        e = std::max({e, band.lo.data()[c] - v, v - band.hi.data()[c]});
+        const float v = image.data()[c], lo = band.lo.data()[c], hi = band.hi.data()[c];
+        const float below = lo - v, above = v - hi;
+        if (below <= 0 && above <= 0) continue;  // inside, all finite
+        if (below - below == 0 && above - above == 0) {
+            e = std::max(e, std::max(below, above));
+            continue;
+        }
+        e = std::max(e, excess_beyond_finite(v, lo, hi));
     }
     return e;
 }

@@ -89,6 +89,14 @@ Submission read_submission(const std::string& root, const std::string& student_d
             }
     if (nonfinite > 0)
         problem(ImageProblem::nonfinite, scene.image + " holds " + std::to_string(nonfinite) + " NaN or infinite values (graded as 0)");
+    if (s.infinite > 0) {
+        Image kept = rgb;
+        for (int y = 0; y < a.height; ++y)
+            for (int x = 0; x < a.width; ++x)
+                for (int c = 0; c < 3; ++c)
+                    if (const float v = image->at(x, y, ch < 3 ? 0 : c); std::isinf(v)) kept.at(x, y, c) = v;
+        s.with_infinities = std::move(kept);
+    }
     s.image = std::move(rgb);
     return s;
 }

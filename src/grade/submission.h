@@ -23,6 +23,10 @@ struct Submission {
     std::vector<SubmissionProblem> problems;
     bool linear_file = false;    // the file held linear values (EXR), whatever the assignment asked
     int64_t infinite = 0;        // of the non-finite values read as 0, those that were +-inf, not NaN
+    // When the file held infinite values: the image with them kept (NaN still read as 0), which
+    // is what the diagnosis and fits measure. Read as 0, +inf (a window shows it white) made an
+    // ambient-only variant hold a lit image (docs/grading.md, "An image barred by NaN or infinity").
+    std::optional<Image> with_infinities;
 };
 
 // The largest image read from a submission: four times the assignment's pixels (a student who

@@ -678,6 +678,7 @@ FrameContext make_context(const Scene& scene, const RenderOptions& options) {
         std::vector<KernelLight> ks;
         for (const Light& light : lights) {
             ks.push_back(make_kernel_light(light, m, mistakes));
+            ks.back().cap_overflow = fc.mode != ShadingMode::phong;
             if (ks.back().attenuated_ambient) fc.ambient_per_point = true;
             if (ks.back().may_be_undefined()) fc.undefined_terms = true;
         }

@@ -104,22 +104,26 @@ struct Terms16 {
 };
 
 // The unnormalised half vector's power: n.(l + v) reaches 2, where fast_pow01 (x <= 1) does not
-// go. 2^y for y > 0 as 1 / 2^-y keeps fast_exp2's range; past 2^126 that is 1/0 = inf, and S
-// stops at 2^64 so that the image stays finite (GLSL's pow gives inf, an 8-bit image 1).
-// overflow: the lanes where GLSL's float pow, exp2(y log2(x)), passes FLT_MAX (y >= 128) and
-// is inf; times a black channel of ks Ls that is NaN (docs/mistakes.md).
+// go. 2^y for y > 0 as 1 / 2^-y keeps fast_exp2's range, and from y = 126 (where 2^-y would be
+// denormal, which fast_exp2 flushes) as 4 / 2^(2 - y). overflow: the lanes where GLSL's float
+// pow, exp2(y log2(x)), passes FLT_MAX (y >= 128); there S is +inf, as GLSL has it, and times a
+// black channel of ks Ls that is NaN (docs/mistakes.md). Lit per vertex (L.cap_overflow) S stops
+// at 2^64 instead, so that the image stays finite: an infinite vertex value interpolates to NaN.
 [[gnu::always_inline]] inline f32x16 unnormalised_half_power(const KernelLight& L, f32x16 x, i32x16& overflow) {
     constexpr float kCap = 18446744073709551616.0f;  // 2^64, docs/mistakes.md
+    constexpr float kInf = std::numeric_limits<float>::infinity();
     f32x16 S;
     if (L.shininess_int >= 0) {
         S = pow_int(x, uint32_t(L.shininess_int));
         overflow = S > std::numeric_limits<float>::max();
     } else {
         const f32x16 y = L.shininess * fast_log2(x);
-        S = y > 0.0f ? 1.0f / fast_exp2(-y) : fast_exp2(y);
+        S = y >= 126.0f ? 4.0f / fast_exp2(2.0f - y) : (y > 0.0f ? 1.0f / fast_exp2(-y) : fast_exp2(y));
         overflow = y >= kFloatPowerOverflowLog2;
+        S = overflow ? f32x16{} + kInf : S;
     }
-    return S > kCap ? f32x16{} + kCap : S;
+    if (L.cap_overflow) return S > kCap ? f32x16{} + kCap : S;
+    return S;
 }
 
 // specular_unclamped: GLSL's pow(x, y) is exp2(y log2(x)), undefined for x < 0 and NaN on Mesa;
@@ -199,7 +203,8 @@ template <KernelLightKind Kind, KernelSpecular Spec, bool Attenuated, bool Mista
                     i32x16 overflow;
                     f32x16 S = unnormalised_half_power(L, n_dot_sum > 0.0f ? n_dot_sum : zero, overflow);
                     if (L.specular_unclamped) S = undefined_below_zero(n_dot_sum, S, reached);
-                    const f32x16 specular = factor * S;
+                    // Outside a spot's cone the factor is 0, and so is the term (0 x inf would be NaN).
+                    const f32x16 specular = factor > 0.0f ? factor * S : zero;
                     t.specular = L.highlight_behind ? specular : (lit ? specular : zero);
                     if (L.overflow_nan) {
                         const f32x16 nan = zero + std::numeric_limits<float>::quiet_NaN();
@@ -264,7 +269,7 @@ void shade_loop(const KernelLight& L, const PointBatch& P, int n, const TermOutp
             add(out.sg, L.ks_Ls[1] * t.specular);
             add(out.sb, L.ks_Ls[2] * t.specular);
             if constexpr (Mistaken) {
-                // ks Ls * inf: NaN in a black channel (the others stay at the capped power).
+                // ks Ls * inf: NaN in a black channel (the others are +inf, or the capped power per vertex).
                 if (L.overflow_nan) {
                     float* s[3] = {out.sr, out.sg, out.sb};
                     for (int c = 0; c < 3; ++c)

@@ -62,6 +62,9 @@ struct KernelLight {
     bool overflow_nan = false;
     // Mistakes::skip_outside_cone for a spot light with may_be_undefined(): its NaN only inside the cone.
     bool skip_outside_cone = false;
+    // Lit per vertex (Gouraud, flat; make_context sets it): the unnormalised half vector's power
+    // stops at 2^64 rather than being +inf where float's pow overflows (shade_kernels.cpp).
+    bool cap_overflow = false;
     float ka_La[3] = {0, 0, 0};
     bool mistaken() const {
         return unclamped_n_dot_l || highlight_behind || reversed_light || unnormalised_half_vector || attenuated_ambient ||
