@@ -250,10 +250,11 @@ TEST(ShaderStudents, AnImageWithInfinitiesIsDiagnosedOnlyByARenderThatDrawsThem)
         ASSERT_TRUE(w) << w.error().message;
     }
     // 128 x 128, not the example's 256: a quarter of the pixels, and the overflow still covers
-    // a disc of the floor (counted below).
+    // a disc of the floor (counted below). An assignment has a lab scene: the example's sphere.
+    const std::string scenes = test::source_dir() + "/examples/assignment/scenes/";
     test::write_text(dir + "/a.toml", "title = \"inf\"\nsubmit = \"shaders\"\nhidden-scenes = 1\nhidden-seed = 2026\n"
                                       "encoding = \"linear-exr\"\nwidth = 128\nheight = 128\n" + std::string(kShaderFiles) +
-                                      kExampleRubric);
+                                      "[[scenes]]\nfile = \"" + scenes + "sphere.json\"\nimage = \"sphere.exr\"\n" + kExampleRubric);
     auto a = load_assignment(dir + "/a.toml");
     ASSERT_TRUE(a) << a.error().message;
     ASSERT_EQ(a->rule(ImageProblem::nonfinite), ProblemRule::zero);
@@ -264,7 +265,8 @@ TEST(ShaderStudents, AnImageWithInfinitiesIsDiagnosedOnlyByARenderThatDrawsThem)
     o.probes = false;  // the diagnosis is what is asserted
     auto g = grade_shader_class(*a, cls, o);
     ASSERT_TRUE(g) << g.error().message;
-    ASSERT_EQ(g->graded.scenes.size(), 1u);
+    ASSERT_EQ(g->graded.scenes.size(), 2u);
+    ASSERT_EQ(g->graded.scenes[1].name, "hidden-1");
     ASSERT_TRUE(g->problems.empty()) << g->problems[0].message;
     // The drawings as staged: the two bugs' hold +inf (not vacuous), the correct one none.
     for (const std::string& n : names) {
@@ -279,17 +281,17 @@ TEST(ShaderStudents, AnImageWithInfinitiesIsDiagnosedOnlyByARenderThatDrawsThem)
             EXPECT_GT(infinite, 0) << n;
         }
     }
-    const SceneGrade& right = find_student(g->grades, "correct")->scenes[0];
+    const SceneGrade& right = find_student(g->grades, "correct")->scenes[1];
     EXPECT_TRUE(right.graded);
     EXPECT_GT(right.possible, 0);  // a scene that gives no point proves nothing
     EXPECT_EQ(right.score, right.possible);
-    const SceneGrade& half = find_student(g->grades, "unnormalised-half-vector")->scenes[0];
+    const SceneGrade& half = find_student(g->grades, "unnormalised-half-vector")->scenes[1];
     EXPECT_FALSE(half.graded);
     EXPECT_EQ(half.score, 0);
     ASSERT_TRUE(half.diagnosis.has_value());
     EXPECT_TRUE(half.diagnosis->diagnosed) << half.diagnosis->best_label << ", " << 100 * half.diagnosis->share_outside << "% outside";
     EXPECT_EQ(half.diagnosis->best_label, "unnormalised-half-vector");
-    const SceneGrade& light = find_student(g->grades, "light-unnormalised")->scenes[0];
+    const SceneGrade& light = find_student(g->grades, "light-unnormalised")->scenes[1];
     EXPECT_FALSE(light.graded);
     ASSERT_TRUE(light.diagnosis.has_value());  // diagnosed, so the test below is not vacuous
     EXPECT_FALSE(light.diagnosis->diagnosed) << "named " << light.diagnosis->best_label;

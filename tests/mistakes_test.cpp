@@ -765,6 +765,12 @@ bool all_finite(const Image& im) {
         if (!std::isfinite(im.data()[i])) return false;
     return true;
 }
+// Finite, or +inf where `inf_allowed`; never NaN or -inf.
+bool finite_or_plus_inf(const Image& im, bool inf_allowed) {
+    for (size_t i = 0; i < im.size(); ++i)
+        if (!std::isfinite(im.data()[i]) && !(inf_allowed && im.data()[i] == INFINITY)) return false;
+    return true;
+}
 
 // ---- Names --------------------------------------------------------------------------------------------
 
@@ -1164,7 +1170,9 @@ TEST(Mistakes, EachCatalogueMistakeHasTheSceneItCannotShow) {
 
 TEST(Mistakes, NoMistakeOrPairGivesNaNOrInf) {
     // The sphere scene, and one with the stiff cases: a light on the surface with a = 0
-    // (1/0 there), shininess 5000 and 0.05, a spot exponent of 0.
+    // (1/0 there), shininess 5000 and 0.05, a spot exponent of 0. The one +inf: the unnormalised
+    // half vector's power past float's range, lit per fragment, as GLSL's pow gives it (per
+    // vertex it stops at 2^64: an interpolated infinity would be NaN).
     Scene stiff = sphere_scene();
     stiff.materials[0].shininess = 5000;
     stiff.materials[1].shininess = 0.05;
@@ -1183,12 +1191,14 @@ TEST(Mistakes, NoMistakeOrPairGivesNaNOrInf) {
                     o.shading = mode;
                     const RenderResult r = render(scene, o);
                     const RenderPasses& p = r.passes;
-                    bool finite = all_finite(r.color) && all_finite(p.ambient) && all_finite(p.diffuse) &&
-                                  all_finite(p.specular) && all_finite(p.normal);
+                    const bool inf = mk.has(Mistake::unnormalised_half_vector) && mode == ShadingMode::phong &&
+                                     !mk.has(Mistake::per_vertex_lighting);
+                    bool finite = finite_or_plus_inf(r.color, inf) && all_finite(p.ambient) && all_finite(p.diffuse) &&
+                                  finite_or_plus_inf(p.specular, inf) && all_finite(p.normal);
                     for (size_t L = 0; L < scene.lights.size(); ++L)
-                        finite = finite && all_finite(p.diffuse_light[L]) && all_finite(p.specular_light[L]) &&
+                        finite = finite && all_finite(p.diffuse_light[L]) && finite_or_plus_inf(p.specular_light[L], inf) &&
                                  all_finite(p.lambert_light[L]);
-                    ASSERT_TRUE(finite) << describe(mk);
+                    ASSERT_TRUE(finite) << describe(mk) << (mode == ShadingMode::phong ? " (Phong)" : " (Gouraud)");
                 }
             }
 }
