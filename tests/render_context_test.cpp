@@ -164,5 +164,46 @@ TEST(RenderContext, SameMeshesWithOtherMaterialsDrawTheNewOnes) {
     EXPECT_FALSE(same_bits(before.color, fresh.color));
 }
 
+// Set-up reads each mesh's indices in place with the mesh's first stream vertex added
+// (TriangleIndices, raster/setup.h), where the vertex stage used to copy the indices of every
+// frame with more than one mesh. A scene of two meshes must draw as the one mesh made of both
+// (the same vertices and triangles in the same order, the second's indices shifted), and its
+// context must hold no more than that one mesh's, which views its indices (before, the two-mesh
+// context held 140 KB more for these 2210 triangles).
+TEST(RenderContext, TwoMeshesDrawAsTheirMergedMeshAndHoldNoCopyOfTheirIndices) {
+    const Scene base = sphere_scene(96, 64, 48);
+    ASSERT_EQ(base.objects.size(), 2u);
+    ASSERT_TRUE(base.objects[0].transform == base.objects[1].transform);  // one transform serves the merged mesh
+    ASSERT_EQ(base.objects[0].material, base.objects[1].material);
+    Scene split = base, merged = base;
+    TriangleMesh both;
+    size_t triangles = 0;
+    for (size_t k = 0; k < 2; ++k) {
+        const TriangleMesh m = tessellate(base.objects[k].shape);
+        split.objects[k].shape = m;
+        const uint32_t offset = uint32_t(both.positions.size());
+        both.positions.insert(both.positions.end(), m.positions.begin(), m.positions.end());
+        both.normals.insert(both.normals.end(), m.normals.begin(), m.normals.end());
+        for (const auto& t : m.triangles) both.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+        triangles += m.triangles.size();
+    }
+    merged.objects.resize(1);
+    merged.objects[0].shape = both;
+    RenderOptions o;
+    o.threads = 2;
+    RenderContext split_context, merged_context;
+    const RenderResult a = render(split, o, split_context), b = render(merged, o, merged_context);
+    EXPECT_TRUE(same_bits(a.color, b.color)) << "the second mesh's triangles did not reach its own vertices";
+    // The second mesh (the ground) must show, or a pair of frames that both lost it could pass:
+    // it fills the lowest quarter of the view (1523 of those 1536 pixels lit as measured), so
+    // half of that quarter is a margin that only a lost ground falls below.
+    size_t lit = 0;
+    for (int y = a.color.height() * 3 / 4; y < a.color.height(); ++y)
+        for (int x = 0; x < a.color.width(); ++x) lit += a.color.at(x, y, 0) > 0.0f;
+    EXPECT_GT(lit, size_t(a.color.width() * a.color.height() / 8));
+    EXPECT_EQ(held_bytes(split_context), held_bytes(merged_context))
+        << "the two-mesh frame holds " << triangles << " triangles' indices again";
+}
+
 }  // namespace
 }  // namespace phongref

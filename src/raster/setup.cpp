@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 
 #include "base/platform.h"  // the SIMD intrinsics on x86
@@ -369,13 +370,15 @@ using i64x8 = int64_t __attribute__((vector_size(64)));
 using i32x8 = int32_t __attribute__((vector_size(32)));
 using u32x8 = uint32_t __attribute__((vector_size(32)));
 using i32x16 = int32_t __attribute__((vector_size(64)));
-inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, bool cull_back_faces) {
+// tri: triangle t's three indices in its run, offset: the run's vertex offset.
+inline uint32_t keeps_8(const VertexStream& s, const uint32_t* tri, uint32_t offset, const Viewport& vp,
+                        bool cull_back_faces) {
     static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 &&
                   offsetof(ScreenVertex, outcode) == 16);
     // The 24 indices of the eight triangles from three loads, vertex k of lane i being index
     // 3 i + k; the vertices' x and y as one 8-byte gather, their outcodes as a 4-byte one.
     i32x8 part[3];
-    __builtin_memcpy(part, &s.triangles[3 * t], sizeof part);
+    __builtin_memcpy(part, tri, sizeof part);
     const i32x16 first16 =
         __builtin_shufflevector(part[0], part[1], 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
     const i32x16 last8 = __builtin_shufflevector(part[2], part[2], 0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6, 7);
@@ -385,7 +388,7 @@ inline uint32_t keeps_8(const VertexStream& s, size_t t, const Viewport& vp, boo
     const int* screen = reinterpret_cast<const int*>(s.screen.data());
     i64x8 x[3], y[3], out_any = {}, out_all = ~i64x8{};
     for (int k = 0; k < 3; ++k) {
-        const i64x8 vertex = __builtin_convertvector(u32x8(vertex_of[k]), i64x8);
+        const i64x8 vertex = __builtin_convertvector(u32x8(vertex_of[k]) + offset, i64x8);
         const __m512i at = __m512i(vertex + (vertex << 2));  // 5 ints per ScreenVertex
         const i64x8 xy = i64x8(_mm512_mask_i64gather_epi64(_mm512_setzero_si512(), 0xff, at, screen, 4));
         x[k] = (xy << 32) >> 32;  // the low int32, sign-extended (x86 is little-endian)
@@ -573,6 +576,40 @@ template <class Out>
     }
 }
 
+// The index runs (TriangleIndices) of a stream walked in triangle order, from a chunk's first
+// triangle on.
+struct RunCursor {
+    const IndexRun* next;  // the run after `run`, or `end`
+    const IndexRun* end;
+    IndexRun run;
+    size_t run_end;  // the first triangle past `run`
+    RunCursor(const TriangleIndices& ti, size_t first) {
+        if (ti.runs.empty()) {
+            next = end = nullptr;
+            run = IndexRun{0, ti.own.data(), 0};
+            run_end = SIZE_MAX;
+            return;
+        }
+        end = ti.runs.data() + ti.runs.size();
+        // The last run starting at or before `first` (empty runs before it skipped).
+        next = std::upper_bound(ti.runs.data(), end, first, [](size_t t, const IndexRun& r) { return t < r.first; });
+        run = next[-1];
+        run_end = next == end ? SIZE_MAX : next->first;
+    }
+    // Moves to the run holding triangle t (at or after the current one).
+    [[gnu::always_inline]] void seek(size_t t) {
+        while (t >= run_end) {
+            run = *next++;
+            run_end = next == end ? SIZE_MAX : next->first;
+        }
+    }
+    // Triangle t's stream vertex indices (t in the current run).
+    [[gnu::always_inline]] void indices(size_t t, uint32_t* idx) const {
+        const uint32_t* raw = run.indices + 3 * (t - run.first);
+        for (int k = 0; k < 3; ++k) idx[k] = raw[k] + run.vertex_offset;
+    }
+};
+
 // Records, planes and bin plan of triangles [first, last) (kFirstPass: of the kept[0 ..
 // kept_count) that the first pass kept, already tested), clipping those that cross the clip volume.
 template <bool kFirstPass>
@@ -583,9 +620,12 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
     Staged<kFirstPass> staged(chunk, plane_floats(stride));
     const size_t count = kFirstPass ? kept_count : last - first;
+    RunCursor runs(s.triangles, first);
     for (size_t n = 0; n < count; ++n) {
         const size_t t = kFirstPass ? kept[n] : first + n;
-        const uint32_t* idx = &s.triangles[3 * t];
+        runs.seek(t);
+        uint32_t idx[3];
+        runs.indices(t, idx);
         const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
         if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
@@ -630,25 +670,32 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
     const bool first_pass = last - first >= kFirstPassTriangles;
     if (first_pass) {
         kept.resize(last - first);
-        size_t t = first;
+        // Run by run: eight triangles at a time within a run, the rest one by one.
+        RunCursor runs(s.triangles, first);
+        for (size_t t = first; t < last;) {
+            runs.seek(t);
+            const size_t run_last = std::min(last, runs.run_end);
 #if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
-        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        for (; t + 8 <= last; t += 8) {
-            const uint32_t mask = keeps_8(s, t, vp, cull_back_faces);
-            _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
-                                             _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
-            kept_count += size_t(__builtin_popcount(mask));
-        }
+            const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+            for (; t + 8 <= run_last; t += 8) {
+                const uint32_t mask = keeps_8(s, runs.run.indices + 3 * (t - runs.run.first), runs.run.vertex_offset,
+                                              vp, cull_back_faces);
+                _mm256_mask_compressstoreu_epi32(&kept[kept_count], __mmask8(mask),
+                                                 _mm256_add_epi32(_mm256_set1_epi32(int32_t(t)), lane));
+                kept_count += size_t(__builtin_popcount(mask));
+            }
 #endif
-        for (; t < last; ++t) {
-            const uint32_t* idx = &s.triangles[3 * t];
-            const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
-            const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
-            const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
-                                  ? keeps_triangle(shape, cull_back_faces)
-                                  : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
-            kept[kept_count] = uint32_t(t);
-            kept_count += keep;
+            for (; t < run_last; ++t) {
+                uint32_t idx[3];
+                runs.indices(t, idx);
+                const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+                const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
+                const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
+                                      ? keeps_triangle(shape, cull_back_faces)
+                                      : (v0.outcode & v1.outcode & v2.outcode) == 0;  // not wholly outside one plane
+                kept[kept_count] = uint32_t(t);
+                kept_count += keep;
+            }
         }
     }
     if (first_pass)

@@ -77,12 +77,33 @@ struct StreamArray {
     void push_back(const T& v) { own.push_back(v); }  // a stream built item by item (tests)
 };
 
+// Triangles [first, next run's first) of the stream take their stream vertex indices from
+// `indices`: triangle first + i has vertices indices[3 i + k] + vertex_offset.
+struct IndexRun {
+    size_t first = 0;
+    const uint32_t* indices = nullptr;
+    uint32_t vertex_offset = 0;
+};
+
+// The stream's triangles' vertex indices, as runs in triangle order: a mesh drawn with shared
+// vertices is read in place with its first stream vertex as the offset (copying its indices was
+// 12 of the vertex stage's writes on the 1M-triangle frame, bench/README.md), a mesh drawn with
+// three vertices per face from `own`. A view lasts for the frame it was built in. No runs: `own`
+// holds every triangle's indices (a stream built item by item, as the tests build it).
+struct TriangleIndices {
+    using value_type = uint32_t;
+    std::vector<uint32_t> own;
+    std::vector<IndexRun> runs;
+    size_t capacity() const { return own.capacity(); }
+    void push_back(uint32_t v) { own.push_back(v); }
+};
+
 // Every vertex of the scene after the vertex stage: world position, screen position, `stride`
 // attribute floats, and the values its triangles' planes pass through there. The clipper
 // recomputes a clipped triangle's clip positions in double from the world positions.
 // world and attr view the first mesh's positions and normals where it is drawn with shared
-// vertices, triangles the mesh's indices where it is the only mesh (the same values; the copies
-// were up to 24 of the vertex stage's 54 MB of writes on the 1M-triangle frame, bench/README.md).
+// vertices, triangles every such mesh's indices (the same values; the copies were up to 24 of the
+// vertex stage's 54 MB of writes on the 1M-triangle frame, bench/README.md).
 struct VertexStream {
     int stride = 0;
     double view_projection[16] = {};   // world to clip, row-major
@@ -90,7 +111,7 @@ struct VertexStream {
     BigVector<ScreenVertex> screen;    // per vertex
     StreamArray<float, BigVector<float>> attr;   // stride floats per vertex
     BigVector<float> plane_values;     // kPlaneGroup plane_groups(stride) floats per vertex
-    StreamArray<uint32_t, std::vector<uint32_t>> triangles;  // 3 vertex indices per triangle
+    TriangleIndices triangles;         // 3 vertex indices per triangle
     std::vector<int32_t> triangle_material;
     // (triangle count, material) per mesh that triangle_material was last filled for: its values
     // are the materials of those runs, so a frame of the same runs leaves it as it is.

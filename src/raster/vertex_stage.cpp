@@ -155,6 +155,7 @@ struct MeshPart {
     const Vec3* normals;             // the tessellator's, or the student's under normals_model_matrix
     std::vector<Vec3> student_normals;
     size_t vbase, tbase, nv;
+    size_t own_base;                 // per face: its first triangle in the stream's own indices
     int vertex_blocks, triangle_blocks;
 };
 
@@ -165,7 +166,8 @@ struct StreamJob {
     float m[16];
     VertexStream* s;
     // The stream's own buffers, written for stream vertices from world_viewed and attr_viewed on
-    // (the earlier ones are the first mesh's own, VertexStream); triangles null where viewed.
+    // (the earlier ones are the first mesh's own, VertexStream); triangles: the indices of the
+    // meshes drawn per face (the others are viewed in place).
     float* world = nullptr;
     float* attr = nullptr;
     uint32_t* triangles = nullptr;
@@ -292,19 +294,16 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
 }
 
-// Triangles [first, last) of a mesh: their stream vertex indices and material.
+// Triangles [first, last) of a mesh: their material, and their stream vertex indices where the
+// mesh is drawn per face (a mesh with shared vertices is read in place, TriangleIndices).
 void triangle_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
-    uint32_t* out = job.triangles ? job.triangles + 3 * part.tbase : nullptr;
-    const uint32_t vbase = uint32_t(part.vbase);
-    if (!out) {  // the stream views the mesh's indices: only the material is the stream's
-    } else if (part.per_face) {
+    if (part.per_face) {
+        uint32_t* out = job.triangles + 3 * part.own_base;
+        const uint32_t vbase = uint32_t(part.vbase);
         for (size_t t = first; t < last; ++t)
             for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + uint32_t(3 * t + k);
-    } else {
-        for (size_t t = first; t < last; ++t)
-            for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + mesh.triangles[t][k];
     }
     if (job.fill_materials)
         std::fill(&s.triangle_material[part.tbase + first], &s.triangle_material[part.tbase] + last,
@@ -333,7 +332,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     };
     std::vector<MeshPart> parts(meshes.size());
     std::vector<int> first_item(meshes.size() + 1, 0);  // the job's items: each part's blocks in turn
-    size_t vertices = 0, triangles = 0;
+    size_t vertices = 0, triangles = 0, own_triangles = 0;
     for (size_t k = 0; k < meshes.size(); ++k) {
         const WorldMesh& mesh = meshes[k];
         MeshPart& part = parts[k];
@@ -351,6 +350,8 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         }
         part.vbase = vertices;
         part.tbase = triangles;
+        part.own_base = own_triangles;
+        if (part.per_face) own_triangles += mesh.triangles.size();
         part.vertex_blocks = int((part.nv + kVertexBlock - 1) / kVertexBlock);
         part.triangle_blocks = int((mesh.triangles.size() + kTriangleBlock - 1) / kTriangleBlock);
         first_item[k + 1] = first_item[k] + part.vertex_blocks + part.triangle_blocks;
@@ -369,7 +370,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     s.material_runs = std::move(runs);
     // The first mesh's stream vertex i is its vertex i when its vertices are shared, so the
     // stream views its positions (and, lit per fragment with the mesh's own normals, its normals)
-    // rather than copy them; if it is the only mesh, its indices too. The copies are writes, and
+    // rather than copy them, and every mesh with shared vertices its indices. The copies are writes, and
     // the stage's writes bound it on two threads (bench/README.md). Every other item is written
     // into the stream's own buffers below.
     static_assert(sizeof(Vec3) == 3 * sizeof(float) && sizeof(meshes[0].triangles[0]) == 3 * sizeof(uint32_t));
@@ -379,16 +380,21 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     const bool normals_viewed = first_shared && layout.lit_per_fragment && parts[0].normals == meshes[0].normals.data();
     s.attr.view = normals_viewed ? reinterpret_cast<const float*>(meshes[0].normals.data()) : nullptr;
     s.attr.viewed = normals_viewed ? 3 * parts[0].nv : 0;
-    const bool indices_viewed = first_shared && parts.size() == 1;
-    s.triangles.view = indices_viewed ? reinterpret_cast<const uint32_t*>(meshes[0].triangles.data()) : nullptr;
-    s.triangles.viewed = indices_viewed ? 3 * triangles : 0;
+    s.triangles.own.resize(3 * own_triangles);
+    s.triangles.runs.resize(parts.size());
+    for (size_t k = 0; k < parts.size(); ++k) {
+        const MeshPart& part = parts[k];
+        s.triangles.runs[k] = part.per_face
+                                  ? IndexRun{part.tbase, s.triangles.own.data() + 3 * part.own_base, 0}
+                                  : IndexRun{part.tbase, reinterpret_cast<const uint32_t*>(part.mesh->triangles.data()),
+                                             uint32_t(part.vbase)};
+    }
     // Owned buffers span the whole stream; their viewed part is never written (nor touched).
     s.world.own.resize(3 * vertices);
     s.attr.own.resize(size_t(s.stride) * vertices);
-    s.triangles.own.resize(indices_viewed ? 0 : 3 * triangles);
     job.world = s.world.own.data();
     job.attr = s.attr.own.data();
-    job.triangles = indices_viewed ? nullptr : s.triangles.own.data();
+    job.triangles = s.triangles.own.data();
     job.world_viewed = s.world.viewed / 3;
     job.attr_viewed = s.attr.viewed / 3;
 
