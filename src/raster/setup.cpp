@@ -373,8 +373,8 @@ using i32x16 = int32_t __attribute__((vector_size(64)));
 // tri: triangle t's three indices in its run, offset: the run's vertex offset.
 inline uint32_t keeps_8(const VertexStream& s, const uint32_t* tri, uint32_t offset, const Viewport& vp,
                         bool cull_back_faces) {
-    static_assert(sizeof(ScreenVertex) == 20 && offsetof(ScreenVertex, y) == 4 &&
-                  offsetof(ScreenVertex, outcode) == 16);
+    static_assert(sizeof(StreamVertex) == 12 && offsetof(StreamVertex, y) == 4 &&
+                  offsetof(StreamVertex, outcode) == 8);
     // The 24 indices of the eight triangles from three loads, vertex k of lane i being index
     // 3 i + k; the vertices' x and y as one 8-byte gather, their outcodes as a 4-byte one.
     i32x8 part[3];
@@ -389,11 +389,11 @@ inline uint32_t keeps_8(const VertexStream& s, const uint32_t* tri, uint32_t off
     i64x8 x[3], y[3], out_any = {}, out_all = ~i64x8{};
     for (int k = 0; k < 3; ++k) {
         const i64x8 vertex = __builtin_convertvector(u32x8(vertex_of[k]) + offset, i64x8);
-        const __m512i at = __m512i(vertex + (vertex << 2));  // 5 ints per ScreenVertex
+        const __m512i at = __m512i(vertex + (vertex << 1));  // 3 ints per StreamVertex
         const i64x8 xy = i64x8(_mm512_mask_i64gather_epi64(_mm512_setzero_si512(), 0xff, at, screen, 4));
         x[k] = (xy << 32) >> 32;  // the low int32, sign-extended (x86 is little-endian)
         y[k] = xy >> 32;
-        const __m256i code = _mm512_mask_i64gather_epi32(_mm256_setzero_si256(), 0xff, at, screen + 4, 4);
+        const __m256i code = _mm512_mask_i64gather_epi32(_mm256_setzero_si256(), 0xff, at, screen + 2, 4);
         out_any |= __builtin_convertvector(u32x8(code), i64x8);
         out_all &= __builtin_convertvector(u32x8(code), i64x8);
     }
@@ -532,7 +532,7 @@ struct ClipScratch {
 // double from the world positions, the polygon fanned, each fan triangle tested and emitted.
 template <class Out>
 [[gnu::noinline]] void clip_and_emit(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
-                                     const uint32_t* idx, const ScreenVertex* const* sv, int planes,
+                                     const uint32_t* idx, const StreamVertex* const* sv, int planes,
                                      int32_t material, ClipScratch& scratch, Out& staged, BinPlan& plan) {
     const int stride = s.stride;
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
@@ -626,7 +626,7 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
         runs.seek(t);
         uint32_t idx[3];
         runs.indices(t, idx);
-        const ScreenVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
+        const StreamVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
         const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
         if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
         const int32_t material = s.triangle_material[t];
@@ -688,7 +688,7 @@ void setup_chunk(const VertexStream& s, const Viewport& vp, bool cull_back_faces
             for (; t < run_last; ++t) {
                 uint32_t idx[3];
                 runs.indices(t, idx);
-                const ScreenVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
+                const StreamVertex &v0 = s.screen[idx[0]], &v1 = s.screen[idx[1]], &v2 = s.screen[idx[2]];
                 const TriangleShape shape = triangle_shape(v0.x, v0.y, v1.x, v1.y, v2.x, v2.y, vp);
                 const bool keep = (v0.outcode | v1.outcode | v2.outcode) == 0
                                       ? keeps_triangle(shape, cull_back_faces)

@@ -57,6 +57,16 @@ struct ScreenVertex {
     uint32_t outcode = 0;
 };
 
+// What set-up reads of a vertex: ScreenVertex without z and 1/w, which reach set-up as the
+// vertex's plane values. 12 bytes where ScreenVertex has 20: on the 1M-triangle frame 4 MB fewer
+// writes in the vertex stage and a smaller spread of set-up's gathers (bench/README.md, issue 25).
+struct StreamVertex {
+    int32_t x = 0, y = 0;  // sample space, 1/256 of a sample
+    uint32_t outcode = 0;
+    StreamVertex() = default;
+    StreamVertex(const ScreenVertex& v) : x(v.x), y(v.y), outcode(v.outcode) {}  // NOLINT: a narrowing view
+};
+
 // An array of the vertex stream that set-up reads through operator[]: items [0, viewed) from a
 // mesh's own array that holds the same values (build_vertex_stream), the others from the
 // stream's own buffer, at the same index. A view of a mesh lasts for the frame it was built in.
@@ -108,7 +118,7 @@ struct VertexStream {
     int stride = 0;
     double view_projection[16] = {};   // world to clip, row-major
     StreamArray<float, BigVector<float>> world;  // x y z per vertex
-    BigVector<ScreenVertex> screen;    // per vertex
+    BigVector<StreamVertex> screen;    // per vertex
     StreamArray<float, BigVector<float>> attr;   // stride floats per vertex
     BigVector<float> plane_values;     // kPlaneGroup plane_groups(stride) floats per vertex
     TriangleIndices triangles;         // 3 vertex indices per triangle

@@ -65,9 +65,18 @@ inline i32x8 snap8(f64x8 v) {
     return __builtin_convertvector(s, i32x8);
 }
 
+// Up to 16 vertices after the transform, before they go to the stream: the stream's part of
+// their ScreenVertex (x, y, outcode) and its z and 1/w (0 where the outcode is not).
+struct Group {
+    float world[3 * kVectorLanes];
+    StreamVertex point[kVectorLanes];
+    float z[kVectorLanes], inv_w[kVectorLanes];
+    ScreenVertex screen(int l) const { return {point[l].x, point[l].y, z[l], inv_w[l], point[l].outcode}; }
+};
+
 // screen_vertex (setup.cpp) of 16 clip positions, lane by lane the same operations: the
 // outcode in float, then the divide, viewport transform and snap in double.
-void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lanes) {
+void screen16(const f32x16 c[4], const Viewport& vp, Group& g, int lanes) {
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     const f32x16 distance[6] = {c[2] + c[3],      c[3] - c[2],      gx * c[3] + c[0],
                                 gx * c[3] - c[0], gy * c[3] + c[1], gy * c[3] - c[1]};
@@ -91,9 +100,13 @@ void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lane
         std::memcpy(z + 8 * h, &sz, sizeof sz);
         std::memcpy(inv_w + 8 * h, &sw, sizeof sw);
     }
-    for (int l = 0; l < lanes; ++l)
-        out[l] = code[l] != 0 ? ScreenVertex{0, 0, 0, 0, uint32_t(code[l])}
-                              : ScreenVertex{x[l], y[l], z[l], inv_w[l], 0};
+    for (int l = 0; l < lanes; ++l) {
+        const bool inside = code[l] == 0;
+        g.point[l] = inside ? StreamVertex(ScreenVertex{x[l], y[l], 0, 0, 0})
+                            : StreamVertex(ScreenVertex{0, 0, 0, 0, uint32_t(code[l])});
+        g.z[l] = inside ? z[l] : 0.0f;
+        g.inv_w[l] = inside ? inv_w[l] : 0.0f;
+    }
 }
 
 // `lanes` items of Bytes each from a group to the stream; a whole group with a constant size, so
@@ -103,12 +116,6 @@ template <size_t Bytes>
     if (lanes == kVectorLanes) std::memcpy(to, from, Bytes * kVectorLanes);
     else std::memcpy(to, from, Bytes * size_t(lanes));
 }
-
-// Up to 16 vertices after the transform, before they go to the stream.
-struct Group {
-    float world[3 * kVectorLanes];
-    ScreenVertex screen[kVectorLanes];
-};
 
 // World and screen positions of vertices [i, i + lanes) of a mesh: clip = M p in float as the
 // scalar row-by-row sum m0 x + m1 y + m2 z + m3, then screen16. position(i) is the mesh
@@ -124,18 +131,22 @@ template <class Position>
     }
     f32x16 c[4];
     for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
-    screen16(c, vp, g.screen, lanes);
+    screen16(c, vp, g, lanes);
 }
 
+// Vertices [first, last): world positions to world + 3 i (if not null), the stream's part of
+// their ScreenVertex to points + i (if not null), the whole ScreenVertex to full + (i - first).
 template <class Position>
 void transform_block(const float* m, Position position, size_t first, size_t last, const Viewport& vp, float* world,
-                     ScreenVertex* screen) {
+                     StreamVertex* points, ScreenVertex* full) {
     Group g;
     for (size_t i = first; i < last; i += kVectorLanes) {
         const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
         transform_group(m, position, i, lanes, vp, g);
         if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
-        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
+        if (points) copy_lanes<sizeof(StreamVertex)>(points + i, g.point, lanes);
+        if (full)
+            for (int l = 0; l < lanes; ++l) full[i - first + size_t(l)] = g.screen(l);
     }
 }
 
@@ -143,7 +154,7 @@ void transform_block(const float* m, Position position, size_t first, size_t las
 
 void transform_vertices(const float* m, const Vec3* positions, size_t n, const Viewport& vp, float* world,
                         ScreenVertex* screen) {
-    transform_block(m, [positions](size_t i) -> const Vec3& { return positions[i]; }, 0, n, vp, world, screen);
+    transform_block(m, [positions](size_t i) -> const Vec3& { return positions[i]; }, 0, n, vp, world, nullptr, screen);
 }
 
 namespace {
@@ -236,7 +247,7 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
     float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
-    ScreenVertex* screen = &s.screen[part.vbase];
+    StreamVertex* screen = &s.screen[part.vbase];
     float* attr = part.vbase < job.attr_viewed ? nullptr : job.attr + 3 * part.vbase;
     float* values = &s.plane_values[size_t(kPlaneGroup) * part.vbase];
     Group g;
@@ -248,17 +259,17 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
         transform_group(job.m, [&mesh](size_t k) -> const Vec3& { return mesh.positions[k]; }, i, lanes, *job.vp, g);
         for (int l = 0; l < lanes; ++l) {
             const Vec3& n = part.normals[i + l];
-            const ScreenVertex& v = g.screen[l];
+            const float inv_w = g.inv_w[l];
             normal[3 * l] = n.x, normal[3 * l + 1] = n.y, normal[3 * l + 2] = n.z;
             float* out = group_values + kPlaneGroup * l;  // as plane_values (setup.cpp) fills them
-            out[kPlaneDepth] = v.z;
-            out[kPlaneInvW] = v.inv_w;
-            out[kPlaneFirstAttribute] = n.x * v.inv_w;
-            out[kPlaneFirstAttribute + 1] = n.y * v.inv_w;
-            out[kPlaneFirstAttribute + 2] = n.z * v.inv_w;
+            out[kPlaneDepth] = g.z[l];
+            out[kPlaneInvW] = inv_w;
+            out[kPlaneFirstAttribute] = n.x * inv_w;
+            out[kPlaneFirstAttribute + 1] = n.y * inv_w;
+            out[kPlaneFirstAttribute + 2] = n.z * inv_w;
         }
         if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
-        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
+        copy_lanes<sizeof(StreamVertex)>(screen + i, g.point, lanes);
         if (attr) copy_lanes<3 * sizeof(float)>(attr + 3 * i, normal, lanes);
         copy_lanes<kPlaneGroup * sizeof(float)>(values + kPlaneGroup * i, group_values, lanes);
     }
@@ -271,14 +282,16 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     const int stride = s.stride;
     if (job.layout->lit_per_fragment && !part.per_face) return phong_block(job, part, first, last);
     float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
-    ScreenVertex* screen = &s.screen[part.vbase];
+    StreamVertex* points = &s.screen[part.vbase];
+    ScreenVertex screen[kVertexBlock];  // z and 1/w for the plane values below; vertex first + i at i
     if (part.per_face)
         transform_block(
             job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[mesh.triangles[i / 3][i % 3]]; }, first,
-            last, *job.vp, world, screen);
+            last, *job.vp, world, points, screen);
     else
         transform_block(
-            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, screen);
+            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, points,
+            screen);
     float* attr = job.attr + size_t(stride) * part.vbase;  // owned: these attributes are not the mesh's
     if (job.layout->lit_per_fragment) {  // per face: flat_normals
         for (size_t i = first; i < last; ++i) {
@@ -291,7 +304,8 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     }
     const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(stride);
     float* values = &s.plane_values[values_per_vertex * part.vbase];
-    for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
+    for (size_t i = first; i < last; ++i)
+        plane_values(screen[i - first], attr + stride * i, stride, values + values_per_vertex * i);
 }
 
 // Triangles [first, last) of a mesh: their material, and their stream vertex indices where the
