@@ -78,7 +78,7 @@ void frame(benchmark::State& state, const std::string& scene_name) {
     options.shading = ShadingMode::phong;
     double tiles = 0, setup = 0, vertex = 0;
     // Least of each over the iterations too: on a shared machine the mean carries other jobs' time.
-    double vertex_min = INFINITY, setup_min = INFINITY, frame_min = INFINITY;
+    double vertex_min = INFINITY, setup_min = INFINITY, tiles_min = INFINITY, frame_min = INFINITY;
     // Frames drawn one after another reuse one context's buffers, as a long-running renderer's.
     RenderContext context;
     count_frame(p, counts_key(scene_name, p.scene.camera.width, p.scene.camera.height));
@@ -90,6 +90,7 @@ void frame(benchmark::State& state, const std::string& scene_name) {
         vertex += r.stats.vertex_seconds;
         vertex_min = std::min(vertex_min, r.stats.vertex_seconds);
         setup_min = std::min(setup_min, r.stats.setup_seconds);
+        tiles_min = std::min(tiles_min, r.stats.tiles_seconds);
         frame_min = std::min(frame_min, r.stats.seconds);
     }
     const double n = double(state.iterations());
@@ -100,6 +101,7 @@ void frame(benchmark::State& state, const std::string& scene_name) {
     state.counters["tiles_ms"] = tiles / n * 1e3;
     state.counters["vertex_min_ms"] = vertex_min * 1e3;
     state.counters["setup_min_ms"] = setup_min * 1e3;
+    state.counters["tiles_min_ms"] = tiles_min * 1e3;
     state.counters["frame_min_ms"] = frame_min * 1e3;
 }
 
