@@ -86,16 +86,16 @@ void fma_pass(int threads, int iterations) {
 }
 
 void frame_work(const FrameCounts& n, StageWork out[kStages]) {
-    // Per vertex: reads position and normal (24 B); writes world position, ScreenVertex, normal and
-    // its 8 plane values (12 + 20 + 12 + 32 B). Per triangle: reads 3 indices, writes them and the
-    // material (12 + 16 B). Lane ops per vertex: clip position 16, outcode 17, the divide, snap
-    // and depth in double 20 (x2), plane values 3.
-    out[0] = {"vertex", n.vertices * (24 + 76) + n.triangles * (12 + 16), n.vertices * 76};
-    // Reads each triangle's indices and material (16 B) and each vertex's screen position and
-    // plane values once (52 B); writes each drawn triangle's record, planes and one bin entry
+    // Per vertex: reads position and normal (24 B); writes world position, StreamVertex, normal and
+    // its 8 plane values (12 + 12 + 12 + 32 B). Per triangle: writes the material (4 B; set-up
+    // reads the indices in place). Lane ops per vertex: clip position 16, outcode 17, the divide,
+    // snap and depth in double 20 (x2), plane values 3.
+    out[0] = {"vertex", n.vertices * (24 + 68) + n.triangles * 4, n.vertices * 76};
+    // Reads each triangle's indices and material (16 B) and each vertex's StreamVertex and plane
+    // values once (12 + 32 B); writes each drawn triangle's record, planes and one bin entry
     // (64 + 96 + 4 B). Lane ops: 50 per triangle (outcodes, area, orientation, box), 300 per
     // drawn triangle (one group of 8 planes in double, 136 lane ops x2, and its edges).
-    out[1] = {"set-up", n.triangles * 16 + n.vertices * 52 + n.drawn * 164, n.triangles * 50 + n.drawn * 300};
+    out[1] = {"set-up", n.triangles * 16 + n.vertices * 44 + n.drawn * 164, n.triangles * 50 + n.drawn * 300};
     // Reads each drawn triangle's record, planes and bin entry once. Lane ops: 23 per coverage
     // fragment (edges and depth in int64 and float, four planes evaluated), 45 per shaded sample
     // (inputs, view vector, facing, the sum) and 45 per light for Blinn-Phong from a point light.

@@ -620,33 +620,48 @@ void emit_range(const VertexStream& s, const Viewport& vp, bool cull_back_faces,
     const size_t nv = size_t(kPlaneGroup) * plane_groups(stride);
     Staged<kFirstPass> staged(chunk, plane_floats(stride));
     const size_t count = kFirstPass ? kept_count : last - first;
+    // Run by run (TriangleIndices), so that the loop over a run's triangles holds only its
+    // indices' address and vertex offset.
     RunCursor runs(s.triangles, first);
-    for (size_t n = 0; n < count; ++n) {
-        const size_t t = kFirstPass ? kept[n] : first + n;
-        runs.seek(t);
-        uint32_t idx[3];
-        runs.indices(t, idx);
-        const StreamVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
-        const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
-        if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
-        const int32_t material = s.triangle_material[t];
-        if ((o0 | o1 | o2) == 0) {
-            const TriangleShape shape = triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
-            if (!kFirstPass && !keeps_triangle(shape, cull_back_faces)) continue;
-            const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
-                                      &s.plane_values[nv * idx[2]]};
-            emit_kept(shape, values, stride, vp, material, staged, plan);
-            continue;
-        }
-        // Crosses the near or far plane or the guard band (rare): out of line, so that its
-        // locals do not take the registers of the loop above (set-up spilled to the stack).
-        if constexpr (kFirstPass) {
-            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, staged, plan);
-        } else {
-            // A copy goes out of line, so that `staged` itself never has its address taken.
-            Staged<false> out = staged;
-            clip_and_emit(s, vp, cull_back_faces, idx, sv, int(o0 | o1 | o2), material, clip, out, plan);
-            staged = out;
+    for (size_t n = 0; n < count;) {
+        runs.seek(kFirstPass ? kept[n] : first + n);
+        const size_t run_end = runs.run_end;
+        const size_t n_end = kFirstPass ? size_t(std::lower_bound(kept + n, kept + count, run_end) - kept)
+                                        : std::min(count, run_end - first);
+        const uint32_t* run_indices = runs.run.indices;
+        const size_t run_first = runs.run.first;
+        const uint32_t offset = runs.run.vertex_offset;
+        for (; n < n_end; ++n) {
+            const size_t t = kFirstPass ? kept[n] : first + n;
+            const uint32_t* raw = run_indices + 3 * (t - run_first);
+            const uint32_t idx[3] = {raw[0] + offset, raw[1] + offset, raw[2] + offset};
+            const StreamVertex* sv[3] = {&s.screen[idx[0]], &s.screen[idx[1]], &s.screen[idx[2]]};
+            const uint32_t o0 = sv[0]->outcode, o1 = sv[1]->outcode, o2 = sv[2]->outcode;
+            if (!kFirstPass && (o0 & o1 & o2)) continue;  // wholly outside one plane
+            const int32_t material = s.triangle_material[t];
+            if ((o0 | o1 | o2) == 0) {
+                const TriangleShape shape =
+                    triangle_shape(sv[0]->x, sv[0]->y, sv[1]->x, sv[1]->y, sv[2]->x, sv[2]->y, vp);
+                if (!kFirstPass && !keeps_triangle(shape, cull_back_faces)) continue;
+                const float* values[3] = {&s.plane_values[nv * idx[0]], &s.plane_values[nv * idx[1]],
+                                          &s.plane_values[nv * idx[2]]};
+                emit_kept(shape, values, stride, vp, material, staged, plan);
+                continue;
+            }
+            // Crosses the near or far plane or the guard band (rare): out of line, so that its
+            // locals do not take the registers of the loop above (set-up spilled to the stack),
+            // with copies of the indices and vertices, whose addresses the loop never takes.
+            const uint32_t clip_idx[3] = {idx[0], idx[1], idx[2]};
+            const StreamVertex* clip_sv[3] = {sv[0], sv[1], sv[2]};
+            if constexpr (kFirstPass) {
+                clip_and_emit(s, vp, cull_back_faces, clip_idx, clip_sv, int(o0 | o1 | o2), material, clip, staged,
+                              plan);
+            } else {
+                // A copy goes out of line, so that `staged` itself never has its address taken.
+                Staged<false> out = staged;
+                clip_and_emit(s, vp, cull_back_faces, clip_idx, clip_sv, int(o0 | o1 | o2), material, clip, out, plan);
+                staged = out;
+            }
         }
     }
     staged.flush();
