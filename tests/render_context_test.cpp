@@ -169,7 +169,7 @@ TEST(RenderContext, SameMeshesWithOtherMaterialsDrawTheNewOnes) {
 // frame with more than one mesh. A scene of two meshes must draw as the one mesh made of both
 // (the same vertices and triangles in the same order, the second's indices shifted), and its
 // context must hold no more than that one mesh's, which views its indices (before, the two-mesh
-// context held 140 KB more for these 2210 triangles).
+// context held 26,520 bytes more: the copy, 12 bytes for each of the 2210 triangles).
 TEST(RenderContext, TwoMeshesDrawAsTheirMergedMeshAndHoldNoCopyOfTheirIndices) {
     const Scene base = sphere_scene(96, 64, 48);
     ASSERT_EQ(base.objects.size(), 2u);
@@ -189,11 +189,16 @@ TEST(RenderContext, TwoMeshesDrawAsTheirMergedMeshAndHoldNoCopyOfTheirIndices) {
     }
     merged.objects.resize(1);
     merged.objects[0].shape = both;
+    // One thread: a context holds tile scratch for each worker that took part in its frame, which
+    // on two threads depends on the scheduler (a helper that wakes late takes no tile).
     RenderOptions o;
-    o.threads = 2;
+    o.threads = 1;
     RenderContext split_context, merged_context;
     const RenderResult a = render(split, o, split_context), b = render(merged, o, merged_context);
     EXPECT_TRUE(same_bits(a.color, b.color)) << "the second mesh's triangles did not reach its own vertices";
+    RenderOptions two = o;
+    two.threads = 2;  // set-up's chunks on two threads: the same image
+    EXPECT_TRUE(same_bits(render(split, two).color, b.color));
     // The second mesh (the ground) must show, or a pair of frames that both lost it could pass:
     // it fills the lowest quarter of the view (1523 of those 1536 pixels lit as measured), so
     // half of that quarter is a margin that only a lost ground falls below.
