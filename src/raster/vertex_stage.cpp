@@ -65,9 +65,18 @@ inline i32x8 snap8(f64x8 v) {
     return __builtin_convertvector(s, i32x8);
 }
 
+// Up to 16 vertices after the transform, before they go to the stream: the stream's part of
+// their ScreenVertex (x, y, outcode) and its z and 1/w (0 where the outcode is not).
+struct Group {
+    float world[3 * kVectorLanes];
+    StreamVertex point[kVectorLanes];
+    float z[kVectorLanes], inv_w[kVectorLanes];
+    ScreenVertex screen(int l) const { return {point[l].x, point[l].y, z[l], inv_w[l], point[l].outcode}; }
+};
+
 // screen_vertex (setup.cpp) of 16 clip positions, lane by lane the same operations: the
 // outcode in float, then the divide, viewport transform and snap in double.
-void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lanes) {
+void screen16(const f32x16 c[4], const Viewport& vp, Group& g, int lanes) {
     const float gx = float(kGuardBandSamples / vp.width), gy = float(kGuardBandSamples / vp.height);
     const f32x16 distance[6] = {c[2] + c[3],      c[3] - c[2],      gx * c[3] + c[0],
                                 gx * c[3] - c[0], gy * c[3] + c[1], gy * c[3] - c[1]};
@@ -91,9 +100,13 @@ void screen16(const f32x16 c[4], const Viewport& vp, ScreenVertex* out, int lane
         std::memcpy(z + 8 * h, &sz, sizeof sz);
         std::memcpy(inv_w + 8 * h, &sw, sizeof sw);
     }
-    for (int l = 0; l < lanes; ++l)
-        out[l] = code[l] != 0 ? ScreenVertex{0, 0, 0, 0, uint32_t(code[l])}
-                              : ScreenVertex{x[l], y[l], z[l], inv_w[l], 0};
+    for (int l = 0; l < lanes; ++l) {
+        const bool inside = code[l] == 0;
+        g.point[l] = inside ? StreamVertex(ScreenVertex{x[l], y[l], 0, 0, 0})
+                            : StreamVertex(ScreenVertex{0, 0, 0, 0, uint32_t(code[l])});
+        g.z[l] = inside ? z[l] : 0.0f;
+        g.inv_w[l] = inside ? inv_w[l] : 0.0f;
+    }
 }
 
 // `lanes` items of Bytes each from a group to the stream; a whole group with a constant size, so
@@ -103,12 +116,6 @@ template <size_t Bytes>
     if (lanes == kVectorLanes) std::memcpy(to, from, Bytes * kVectorLanes);
     else std::memcpy(to, from, Bytes * size_t(lanes));
 }
-
-// Up to 16 vertices after the transform, before they go to the stream.
-struct Group {
-    float world[3 * kVectorLanes];
-    ScreenVertex screen[kVectorLanes];
-};
 
 // World and screen positions of vertices [i, i + lanes) of a mesh: clip = M p in float as the
 // scalar row-by-row sum m0 x + m1 y + m2 z + m3, then screen16. position(i) is the mesh
@@ -124,18 +131,22 @@ template <class Position>
     }
     f32x16 c[4];
     for (int r = 0; r < 4; ++r) c[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
-    screen16(c, vp, g.screen, lanes);
+    screen16(c, vp, g, lanes);
 }
 
+// Vertices [first, last): world positions to world + 3 i (if not null), the stream's part of
+// their ScreenVertex to points + i (if not null), the whole ScreenVertex to full + (i - first).
 template <class Position>
 void transform_block(const float* m, Position position, size_t first, size_t last, const Viewport& vp, float* world,
-                     ScreenVertex* screen) {
+                     StreamVertex* points, ScreenVertex* full) {
     Group g;
     for (size_t i = first; i < last; i += kVectorLanes) {
         const int lanes = int(std::min<size_t>(kVectorLanes, last - i));
         transform_group(m, position, i, lanes, vp, g);
         if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
-        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
+        if (points) copy_lanes<sizeof(StreamVertex)>(points + i, g.point, lanes);
+        if (full)
+            for (int l = 0; l < lanes; ++l) full[i - first + size_t(l)] = g.screen(l);
     }
 }
 
@@ -143,7 +154,7 @@ void transform_block(const float* m, Position position, size_t first, size_t las
 
 void transform_vertices(const float* m, const Vec3* positions, size_t n, const Viewport& vp, float* world,
                         ScreenVertex* screen) {
-    transform_block(m, [positions](size_t i) -> const Vec3& { return positions[i]; }, 0, n, vp, world, screen);
+    transform_block(m, [positions](size_t i) -> const Vec3& { return positions[i]; }, 0, n, vp, world, nullptr, screen);
 }
 
 namespace {
@@ -155,6 +166,7 @@ struct MeshPart {
     const Vec3* normals;             // the tessellator's, or the student's under normals_model_matrix
     std::vector<Vec3> student_normals;
     size_t vbase, tbase, nv;
+    size_t own_base;                 // per face: its first triangle in the stream's own indices
     int vertex_blocks, triangle_blocks;
 };
 
@@ -165,7 +177,8 @@ struct StreamJob {
     float m[16];
     VertexStream* s;
     // The stream's own buffers, written for stream vertices from world_viewed and attr_viewed on
-    // (the earlier ones are the first mesh's own, VertexStream); triangles null where viewed.
+    // (the earlier ones are the first mesh's own, VertexStream); triangles: the indices of the
+    // meshes drawn per face (the others are viewed in place).
     float* world = nullptr;
     float* attr = nullptr;
     uint32_t* triangles = nullptr;
@@ -234,7 +247,7 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
     float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
-    ScreenVertex* screen = &s.screen[part.vbase];
+    StreamVertex* screen = &s.screen[part.vbase];
     float* attr = part.vbase < job.attr_viewed ? nullptr : job.attr + 3 * part.vbase;
     float* values = &s.plane_values[size_t(kPlaneGroup) * part.vbase];
     Group g;
@@ -246,17 +259,17 @@ void phong_block(const StreamJob& job, const MeshPart& part, size_t first, size_
         transform_group(job.m, [&mesh](size_t k) -> const Vec3& { return mesh.positions[k]; }, i, lanes, *job.vp, g);
         for (int l = 0; l < lanes; ++l) {
             const Vec3& n = part.normals[i + l];
-            const ScreenVertex& v = g.screen[l];
+            const float inv_w = g.inv_w[l];
             normal[3 * l] = n.x, normal[3 * l + 1] = n.y, normal[3 * l + 2] = n.z;
             float* out = group_values + kPlaneGroup * l;  // as plane_values (setup.cpp) fills them
-            out[kPlaneDepth] = v.z;
-            out[kPlaneInvW] = v.inv_w;
-            out[kPlaneFirstAttribute] = n.x * v.inv_w;
-            out[kPlaneFirstAttribute + 1] = n.y * v.inv_w;
-            out[kPlaneFirstAttribute + 2] = n.z * v.inv_w;
+            out[kPlaneDepth] = g.z[l];
+            out[kPlaneInvW] = inv_w;
+            out[kPlaneFirstAttribute] = n.x * inv_w;
+            out[kPlaneFirstAttribute + 1] = n.y * inv_w;
+            out[kPlaneFirstAttribute + 2] = n.z * inv_w;
         }
         if (world) copy_lanes<3 * sizeof(float)>(world + 3 * i, g.world, lanes);
-        copy_lanes<sizeof(ScreenVertex)>(screen + i, g.screen, lanes);
+        copy_lanes<sizeof(StreamVertex)>(screen + i, g.point, lanes);
         if (attr) copy_lanes<3 * sizeof(float)>(attr + 3 * i, normal, lanes);
         copy_lanes<kPlaneGroup * sizeof(float)>(values + kPlaneGroup * i, group_values, lanes);
     }
@@ -269,14 +282,16 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     const int stride = s.stride;
     if (job.layout->lit_per_fragment && !part.per_face) return phong_block(job, part, first, last);
     float* world = part.vbase < job.world_viewed ? nullptr : job.world + 3 * part.vbase;
-    ScreenVertex* screen = &s.screen[part.vbase];
+    StreamVertex* points = &s.screen[part.vbase];
+    ScreenVertex screen[kVertexBlock];  // z and 1/w for the plane values below; vertex first + i at i
     if (part.per_face)
         transform_block(
             job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[mesh.triangles[i / 3][i % 3]]; }, first,
-            last, *job.vp, world, screen);
+            last, *job.vp, world, points, screen);
     else
         transform_block(
-            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, screen);
+            job.m, [&mesh](size_t i) -> const Vec3& { return mesh.positions[i]; }, first, last, *job.vp, world, points,
+            screen);
     float* attr = job.attr + size_t(stride) * part.vbase;  // owned: these attributes are not the mesh's
     if (job.layout->lit_per_fragment) {  // per face: flat_normals
         for (size_t i = first; i < last; ++i) {
@@ -289,22 +304,20 @@ void vertex_block(const StreamJob& job, const MeshPart& part, size_t first, size
     }
     const size_t values_per_vertex = size_t(kPlaneGroup) * plane_groups(stride);
     float* values = &s.plane_values[values_per_vertex * part.vbase];
-    for (size_t i = first; i < last; ++i) plane_values(screen[i], attr + stride * i, stride, values + values_per_vertex * i);
+    for (size_t i = first; i < last; ++i)
+        plane_values(screen[i - first], attr + stride * i, stride, values + values_per_vertex * i);
 }
 
-// Triangles [first, last) of a mesh: their stream vertex indices and material.
+// Triangles [first, last) of a mesh: their material, and their stream vertex indices where the
+// mesh is drawn per face (a mesh with shared vertices is read in place, TriangleIndices).
 void triangle_block(const StreamJob& job, const MeshPart& part, size_t first, size_t last) {
     VertexStream& s = *job.s;
     const WorldMesh& mesh = *part.mesh;
-    uint32_t* out = job.triangles ? job.triangles + 3 * part.tbase : nullptr;
-    const uint32_t vbase = uint32_t(part.vbase);
-    if (!out) {  // the stream views the mesh's indices: only the material is the stream's
-    } else if (part.per_face) {
+    if (part.per_face) {
+        uint32_t* out = job.triangles + 3 * part.own_base;
+        const uint32_t vbase = uint32_t(part.vbase);
         for (size_t t = first; t < last; ++t)
             for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + uint32_t(3 * t + k);
-    } else {
-        for (size_t t = first; t < last; ++t)
-            for (int k = 0; k < 3; ++k) out[3 * t + k] = vbase + mesh.triangles[t][k];
     }
     if (job.fill_materials)
         std::fill(&s.triangle_material[part.tbase + first], &s.triangle_material[part.tbase] + last,
@@ -333,7 +346,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     };
     std::vector<MeshPart> parts(meshes.size());
     std::vector<int> first_item(meshes.size() + 1, 0);  // the job's items: each part's blocks in turn
-    size_t vertices = 0, triangles = 0;
+    size_t vertices = 0, triangles = 0, own_triangles = 0;
     for (size_t k = 0; k < meshes.size(); ++k) {
         const WorldMesh& mesh = meshes[k];
         MeshPart& part = parts[k];
@@ -351,6 +364,8 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         }
         part.vbase = vertices;
         part.tbase = triangles;
+        part.own_base = own_triangles;
+        if (part.per_face) own_triangles += mesh.triangles.size();
         part.vertex_blocks = int((part.nv + kVertexBlock - 1) / kVertexBlock);
         part.triangle_blocks = int((mesh.triangles.size() + kTriangleBlock - 1) / kTriangleBlock);
         first_item[k + 1] = first_item[k] + part.vertex_blocks + part.triangle_blocks;
@@ -369,7 +384,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     s.material_runs = std::move(runs);
     // The first mesh's stream vertex i is its vertex i when its vertices are shared, so the
     // stream views its positions (and, lit per fragment with the mesh's own normals, its normals)
-    // rather than copy them; if it is the only mesh, its indices too. The copies are writes, and
+    // rather than copy them, and every mesh with shared vertices its indices. The copies are writes, and
     // the stage's writes bound it on two threads (bench/README.md). Every other item is written
     // into the stream's own buffers below.
     static_assert(sizeof(Vec3) == 3 * sizeof(float) && sizeof(meshes[0].triangles[0]) == 3 * sizeof(uint32_t));
@@ -379,16 +394,21 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
     const bool normals_viewed = first_shared && layout.lit_per_fragment && parts[0].normals == meshes[0].normals.data();
     s.attr.view = normals_viewed ? reinterpret_cast<const float*>(meshes[0].normals.data()) : nullptr;
     s.attr.viewed = normals_viewed ? 3 * parts[0].nv : 0;
-    const bool indices_viewed = first_shared && parts.size() == 1;
-    s.triangles.view = indices_viewed ? reinterpret_cast<const uint32_t*>(meshes[0].triangles.data()) : nullptr;
-    s.triangles.viewed = indices_viewed ? 3 * triangles : 0;
+    s.triangles.own.resize(3 * own_triangles);
+    s.triangles.runs.resize(parts.size());
+    for (size_t k = 0; k < parts.size(); ++k) {
+        const MeshPart& part = parts[k];
+        s.triangles.runs[k] = part.per_face
+                                  ? IndexRun{part.tbase, s.triangles.own.data() + 3 * part.own_base, 0}
+                                  : IndexRun{part.tbase, reinterpret_cast<const uint32_t*>(part.mesh->triangles.data()),
+                                             uint32_t(part.vbase)};
+    }
     // Owned buffers span the whole stream; their viewed part is never written (nor touched).
     s.world.own.resize(3 * vertices);
     s.attr.own.resize(size_t(s.stride) * vertices);
-    s.triangles.own.resize(indices_viewed ? 0 : 3 * triangles);
     job.world = s.world.own.data();
     job.attr = s.attr.own.data();
-    job.triangles = indices_viewed ? nullptr : s.triangles.own.data();
+    job.triangles = s.triangles.own.data();
     job.world_viewed = s.world.viewed / 3;
     job.attr_viewed = s.attr.viewed / 3;
 
