@@ -3,13 +3,18 @@
 // (image/oiio/oiio_read.cpp says why). Not for: colour management beyond the sRGB transfer
 // function, or any comparison logic.
 #include <dlfcn.h>
+#include <unistd.h>
 #include <png.h>
 #include <zlib.h>
 
+#include <Iex.h>
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfIO.h>
+#include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfVersion.h>
 #include <csetjmp>
 #include <functional>
 #include <cstdio>
@@ -590,6 +595,93 @@ int read_png(FILE* f, int64_t max_pixels, bool linear_png, Image& image, ImageFi
     return 1;
 }
 
+// An EXR file's bytes held in memory, for OpenEXR to read (OpenEXR's IStream: read throws at
+// the end of the bytes, as its file stream does at the end of a file).
+class ExrBytes : public Imf::IStream {
+public:
+    ExrBytes(const std::string& name, const std::vector<char>& bytes) : Imf::IStream(name.c_str()), bytes_(bytes) {}
+    bool isMemoryMapped() const override { return true; }
+    bool read(char c[], int n) override {
+        std::memcpy(c, take(n), size_t(n));
+        return at_ < bytes_.size();
+    }
+    char* readMemoryMapped(int n) override { return const_cast<char*>(take(n)); }
+    uint64_t tellg() override { return at_; }
+    void seekg(uint64_t pos) override { at_ = pos; }
+
+private:
+    const char* take(int n) {
+        if (n < 0 || at_ > bytes_.size() || bytes_.size() - at_ < uint64_t(n)) throw Iex::InputExc("unexpected end of file");
+        const char* p = bytes_.data() + at_;
+        at_ += uint64_t(n);
+        return p;
+    }
+    const std::vector<char>& bytes_;
+    uint64_t at_ = 0;
+};
+
+// An EXR of the one layout phongref writes its renders in (write_exr: one part of scanlines, the
+// channels R, G and B as 32-bit FLOAT, the data window the display window from (0, 0)), read by
+// OpenEXR directly on the calling thread: through OpenImageIO a 256 x 256 image cost about 5 ms
+// of CPU, mostly OpenEXR's thread pool handing scanlines to its workers and back, which for the
+// 9000 drawings of a shader class was some 40 s (docs/shader-assignments.md, "Speed"). The pixels
+// are the file's floats either way (OpenImageIO converts FLOAT to FLOAT by copying, and orders
+// R, G, B as here). Any other file, or one that does not read, is OpenImageIO's (false), so its
+// result and messages are unchanged; `size` is the file's size when opened.
+bool read_plain_exr(int fd, int64_t size, int64_t max_pixels, Image& image, ImageFileInfo& file) {
+    if (size < 8 || size > int64_t(INT32_MAX)) return false;
+    std::vector<char> bytes(size_t(size) + 1);
+    size_t got = 0;
+    while (got < bytes.size()) {
+        const ssize_t n = pread(fd, bytes.data() + got, bytes.size() - got, off_t(got));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        got += size_t(n);
+    }
+    if (got != size_t(size)) return false;  // it grew or shrank since it was opened: OpenImageIO's to read
+    bytes.resize(got);
+    int magic = 0;
+    std::memcpy(&magic, bytes.data(), 4);
+    if (magic != Imf::MAGIC) return false;
+    try {
+        ExrBytes stream("exr", bytes);
+        Imf::InputFile in(stream, 0);  // 0: no thread pool
+        const int version = in.version();
+        if (Imf::isTiled(version) || Imf::isMultiPart(version) || Imf::isNonImage(version) || !in.isComplete()) return false;
+        const Imf::Header& h = in.header();
+        const Imath::Box2i dw = h.dataWindow();
+        if (dw != h.displayWindow() || dw.min.x != 0 || dw.min.y != 0) return false;
+        const int64_t w = int64_t(dw.max.x) + 1, ht = int64_t(dw.max.y) + 1;
+        if (w <= 0 || ht <= 0 || w * ht > max_pixels) return false;
+        int channels = 0;
+        for (auto c = h.channels().begin(); c != h.channels().end(); ++c, ++channels) {
+            const std::string name = c.name();
+            if ((name != "R" && name != "G" && name != "B") || c.channel().type != Imf::FLOAT || c.channel().xSampling != 1 ||
+                c.channel().ySampling != 1)
+                return false;
+        }
+        if (channels != 3) return false;
+        Image out(int(w), int(ht), 3);
+        Imf::FrameBuffer frame;
+        char* base = reinterpret_cast<char*>(out.data());
+        const char* names[3] = {"R", "G", "B"};
+        for (int c = 0; c < 3; ++c)
+            frame.insert(names[c], Imf::Slice(Imf::FLOAT, base + sizeof(float) * size_t(c), sizeof(float) * 3, sizeof(float) * 3 * size_t(w)));
+        in.setFrameBuffer(frame);
+        in.readPixels(0, int(ht) - 1);
+        image = std::move(out);
+    } catch (const std::exception&) {
+        return false;
+    }
+    file.format = "openexr";  // as OpenImageIO names it
+    file.width = image.width();
+    file.height = image.height();
+    file.channels = 3;
+    file.bits = 32;
+    file.is_float = true;
+    return true;
+}
+
 }  // namespace
 
 Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileInfo* info, int64_t max_pixels) {
@@ -598,6 +690,7 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
     // its descriptor.
     auto opened = open_regular_file(path, max_image_file_bytes(max_pixels));
     if (!opened) return opened.error();
+    const int64_t size = opened->size();
     std::unique_ptr<FILE, int (*)(FILE*)> f(fdopen(opened->fd(), "rb"), &std::fclose);
     if (!f) return Error{path + ": cannot open: " + std::strerror(errno)};
     opened->release();  // closed with f
@@ -610,6 +703,8 @@ Expected<Image> read_image(const std::string& path, bool linear_png, ImageFileIn
         const int png = read_png(f.get(), max_pixels, linear_png, image, file, cause);
         if (png == 1) return image;
         if (png == 0) return Error{path + ": " + cause};
+        if (read_plain_exr(fileno(f.get()), size, max_pixels, image, file)) return image;
+        file = {};
     }
     auto reader = oiio_reader();
     if (!reader) return Error{path + ": " + reader.error().message};
