@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include <cmath>
 #include <filesystem>
@@ -113,6 +115,58 @@ TEST(ImageIo, ExrKeepsExactFloats) {
         for (size_t i = 0; i < im.size(); ++i)
             ASSERT_EQ(r->data()[i], im.data()[i]) << "channels " << channels << " index " << i;
     }
+}
+
+// A three-channel EXR as phongref writes its renders (and phongref-gl a student's drawing) is read
+// by OpenEXR directly, not through OpenImageIO: the same floats to the bit, NaN, infinities, -0
+// and subnormals included (a shader's NaN is graded as the problem it is), and the same file
+// description the grader checks (format, size, channels, 32-bit float).
+TEST(ImageIo, RenderLayoutExrReadsEveryBitAndItsDescription) {
+    const std::string dir = phongref::test::make_temp_dir("exrplain");
+    Image im = ramp(9, 4, 3, -2.0f, 3.0f);
+    im.at(0, 0, 0) = std::nanf("");
+    im.at(1, 0, 1) = INFINITY;
+    im.at(2, 0, 2) = -INFINITY;
+    im.at(3, 0, 0) = -0.0f;
+    im.at(4, 0, 1) = 1e-41f;  // subnormal in float
+    const std::string path = dir + "/total.exr";
+    ASSERT_TRUE(phongref::write_image(path, im));
+    phongref::ImageFileInfo info;
+    auto r = phongref::read_image(path, false, &info);
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_EQ(r->width(), 9);
+    ASSERT_EQ(r->height(), 4);
+    ASSERT_EQ(r->channels(), 3);
+    for (size_t i = 0; i < im.size(); ++i)
+        ASSERT_EQ(std::bit_cast<uint32_t>(r->data()[i]), std::bit_cast<uint32_t>(im.data()[i])) << "index " << i;
+    EXPECT_EQ(info.format, "openexr");
+    EXPECT_EQ(info.width, 9);
+    EXPECT_EQ(info.height, 4);
+    EXPECT_EQ(info.channels, 3);
+    EXPECT_EQ(info.bits, 32);
+    EXPECT_TRUE(info.is_float);
+    EXPECT_FALSE(info.too_large);
+    // Larger than the caller's pixel limit: refused from the header, and said so.
+    phongref::ImageFileInfo small;
+    auto refused = phongref::read_image(path, false, &small, 35);
+    ASSERT_FALSE(refused);
+    EXPECT_TRUE(small.too_large);
+    EXPECT_EQ(refused.error().message.rfind(path + ": ", 0), 0u) << refused.error().message;
+}
+
+// A render-layout EXR cut short in its pixels is an error of one line naming the file, never a
+// partial image (the fast path declines it, and OpenImageIO's reader says why).
+TEST(ImageIo, TruncatedRenderLayoutExrIsOneLineError) {
+    const std::string dir = phongref::test::make_temp_dir("exrcut");
+    const std::string path = dir + "/total.exr";
+    ASSERT_TRUE(phongref::write_image(path, ramp(16, 16, 3, 0.0f, 1.0f)));
+    // 16 x 16 x 3 floats are 3 KiB of the file: cutting 1 KiB off its end leaves the header and
+    // the offset table whole and a third of the pixels missing.
+    fs::resize_file(path, fs::file_size(path) - 1024);
+    auto r = phongref::read_image(path);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().message.rfind(path + ": ", 0), 0u) << r.error().message;
+    EXPECT_EQ(r.error().message.find('\n'), std::string::npos) << r.error().message;
 }
 
 TEST(ImageIo, PfmKeepsExactFloats) {

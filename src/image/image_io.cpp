@@ -667,8 +667,27 @@ bool read_plain_exr(int fd, int64_t size, int64_t max_pixels, Image& image, Imag
         const char* names[3] = {"R", "G", "B"};
         for (int c = 0; c < 3; ++c)
             frame.insert(names[c], Imf::Slice(Imf::FLOAT, base + sizeof(float) * size_t(c), sizeof(float) * 3, sizeof(float) * 3 * size_t(w)));
-        in.setFrameBuffer(frame);
-        in.readPixels(0, int(ht) - 1);
+        if (h.compression() == Imf::NO_COMPRESSION && std::endian::native == std::endian::little) {
+            // Uncompressed, each scanline's block is its channels one after the other in the
+            // channel list's (name) order, B, G, R, each w little-endian floats (OpenEXR file
+            // layout, "Scan Line Blocks"): copied here, interleaved, which OpenEXR's general
+            // per-sample conversion did at about 1 ms per 256 x 256 image.
+            const size_t row = size_t(w);
+            for (int y = 0; y < int(ht); ++y) {
+                const char* data = nullptr;
+                int bytes = 0;
+                in.rawPixelData(y, data, bytes);
+                if (bytes != int(12 * row)) return false;
+                float* dst = out.data() + size_t(y) * row * 3;
+                for (int c = 0; c < 3; ++c) {  // B, G, R in the block; R, G, B in the image
+                    const char* plane = data + size_t(c) * 4 * row;
+                    for (size_t x = 0; x < row; ++x) std::memcpy(dst + 3 * x + size_t(2 - c), plane + 4 * x, 4);
+                }
+            }
+        } else {
+            in.setFrameBuffer(frame);
+            in.readPixels(0, int(ht) - 1);
+        }
         image = std::move(out);
     } catch (const std::exception&) {
         return false;
