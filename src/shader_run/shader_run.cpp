@@ -283,7 +283,10 @@ ChildRun run_child(const fs::path& work, size_t from, size_t count, const std::s
                               lim.cpu_seconds, lim.address_space_bytes, lim.wall_seconds);
     // Mesa's on-disk shader cache is the user's (getpwuid's home, not HOME): a student's program
     // is not written there, and no student's drawing is made cheaper by another's.
-    c.process.environment = {"MESA_SHADER_CACHE_DISABLE=true"};
+    // LP_NUM_THREADS=0: llvmpipe rasterises on the child's own thread. The grader already runs
+    // one child per core (--threads), and each child's default rasteriser threads (one per core)
+    // only added hand-offs between them on a 256 x 256 scene (docs/shader-assignments.md, "Speed").
+    c.process.environment = {"MESA_SHADER_CACHE_DISABLE=true", "LP_NUM_THREADS=0"};
     c.status = run_process(argv, c.process);
     const std::string log = read_all(c.process.log_path);
     // The student's file names are put back after the lines are cut: a name may hold a newline.
