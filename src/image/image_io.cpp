@@ -620,16 +620,20 @@ private:
     uint64_t at_ = 0;
 };
 
-// An EXR of the one layout phongref writes its renders in (write_exr: one part of scanlines, the
-// channels R, G and B as 32-bit FLOAT, the data window the display window from (0, 0)), read by
-// OpenEXR directly on the calling thread: through OpenImageIO a 256 x 256 image cost about 5 ms
-// of CPU, mostly OpenEXR's thread pool handing scanlines to its workers and back, which for the
-// 9000 drawings of a shader class was some 40 s (docs/shader-assignments.md, "Speed"). The pixels
+// An EXR of the one layout phongref writes its renders in (write_exr: one part of uncompressed
+// scanlines, the channels R, G and B as 32-bit FLOAT, the data window the display window from
+// (0, 0)), read by
+// OpenEXR directly on the calling thread: through OpenImageIO a 256 x 256 image cost 8.6 ms of
+// CPU (one reader alone), mostly OpenEXR's thread pool handing scanlines to its workers and back,
+// and this 0.32 ms, for the 9000 drawings of a shader class (bench/README.md, "Grading a shader
+// class"). The pixels
 // are the file's floats either way (OpenImageIO converts FLOAT to FLOAT by copying, and orders
 // R, G, B as here). Any other file, or one that does not read, is OpenImageIO's (false), so its
 // result and messages are unchanged; `size` is the file's size when opened.
 bool read_plain_exr(int fd, int64_t size, int64_t max_pixels, Image& image, ImageFileInfo& file) {
     if (size < 8 || size > int64_t(INT32_MAX)) return false;
+    int magic = 0;  // the EXR magic number first: any other format is not read twice
+    if (pread(fd, &magic, 4, 0) != 4 || magic != Imf::MAGIC) return false;
     std::vector<char> bytes(size_t(size) + 1);
     size_t got = 0;
     while (got < bytes.size()) {
@@ -640,9 +644,6 @@ bool read_plain_exr(int fd, int64_t size, int64_t max_pixels, Image& image, Imag
     }
     if (got != size_t(size)) return false;  // it grew or shrank since it was opened: OpenImageIO's to read
     bytes.resize(got);
-    int magic = 0;
-    std::memcpy(&magic, bytes.data(), 4);
-    if (magic != Imf::MAGIC) return false;
     try {
         ExrBytes stream("exr", bytes);
         Imf::InputFile in(stream, 0);  // 0: no thread pool
@@ -661,32 +662,23 @@ bool read_plain_exr(int fd, int64_t size, int64_t max_pixels, Image& image, Imag
                 return false;
         }
         if (channels != 3) return false;
+        // Uncompressed, each scanline's block is its channels one after the other in the channel
+        // list's (name) order, B, G, R, each w little-endian floats (OpenEXR file layout, "Scan
+        // Line Blocks"): copied here, interleaved, which OpenEXR's general per-sample conversion
+        // did at about 1 ms per 256 x 256 image. A compressed file is OpenImageIO's.
+        if (h.compression() != Imf::NO_COMPRESSION || std::endian::native != std::endian::little) return false;
         Image out(int(w), int(ht), 3);
-        Imf::FrameBuffer frame;
-        char* base = reinterpret_cast<char*>(out.data());
-        const char* names[3] = {"R", "G", "B"};
-        for (int c = 0; c < 3; ++c)
-            frame.insert(names[c], Imf::Slice(Imf::FLOAT, base + sizeof(float) * size_t(c), sizeof(float) * 3, sizeof(float) * 3 * size_t(w)));
-        if (h.compression() == Imf::NO_COMPRESSION && std::endian::native == std::endian::little) {
-            // Uncompressed, each scanline's block is its channels one after the other in the
-            // channel list's (name) order, B, G, R, each w little-endian floats (OpenEXR file
-            // layout, "Scan Line Blocks"): copied here, interleaved, which OpenEXR's general
-            // per-sample conversion did at about 1 ms per 256 x 256 image.
-            const size_t row = size_t(w);
-            for (int y = 0; y < int(ht); ++y) {
-                const char* data = nullptr;
-                int bytes = 0;
-                in.rawPixelData(y, data, bytes);
-                if (bytes != int(12 * row)) return false;
-                float* dst = out.data() + size_t(y) * row * 3;
-                for (int c = 0; c < 3; ++c) {  // B, G, R in the block; R, G, B in the image
-                    const char* plane = data + size_t(c) * 4 * row;
-                    for (size_t x = 0; x < row; ++x) std::memcpy(dst + 3 * x + size_t(2 - c), plane + 4 * x, 4);
-                }
+        const size_t row = size_t(w);
+        for (int y = 0; y < int(ht); ++y) {
+            const char* data = nullptr;
+            int block = 0;
+            in.rawPixelData(y, data, block);
+            if (block != int(12 * row)) return false;
+            float* dst = out.data() + size_t(y) * row * 3;
+            for (int c = 0; c < 3; ++c) {  // B, G, R in the block; R, G, B in the image
+                const char* plane = data + size_t(c) * 4 * row;
+                for (size_t x = 0; x < row; ++x) std::memcpy(dst + 3 * x + size_t(2 - c), plane + 4 * x, 4);
             }
-        } else {
-            in.setFrameBuffer(frame);
-            in.readPixels(0, int(ht) - 1);
         }
         image = std::move(out);
     } catch (const std::exception&) {
