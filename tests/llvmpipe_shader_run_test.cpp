@@ -155,6 +155,11 @@ TEST_F(ContainedRun, TheWallClockKillsTheGroup) {
 
 // 400 MB of private array per invocation: llvmpipe allocates it and runs out of the address space.
 TEST_F(ContainedRun, AHugeArrayRunsOutOfMemory) {
+#if defined(__SANITIZE_ADDRESS__)
+    // AddressSanitizer's shadow memory is address space RLIMIT_AS counts: an ASan-built
+    // phongref-gl runs without that limit (shader_run.cpp), so it cannot run out of it.
+    GTEST_SKIP() << "no address-space limit on an AddressSanitizer build's phongref-gl";
+#endif
     const std::string v = dir + "/huge.vert", f = dir + "/huge.frag";
     test::write_text(v, skeleton("student.vert"));
     test::write_text(f, frag_with("float a[100000000]; a[int(gl_FragCoord.x)] = 1.0; frag_color = vec4(a[int(gl_FragCoord.y)]); return;"));

@@ -658,7 +658,12 @@ Expected<ClassGrade> grade_class(const Assignment& a, const std::string& submiss
     const int threads = resolve_thread_count(options.threads);
     for (size_t si = 0; si < a.scenes.size(); ++si)
         if (auto e = grade_scene(a, si, submissions, folders, options, threads, cls)) return *e;
-    if (options.one_program) check_names_across_scenes(a, submissions, folders, cls.students, threads);
+    if (options.one_program) {
+        const std::string every = "(every scene)";
+        PhaseClock clock{&options, &every};
+        check_names_across_scenes(a, submissions, folders, cls.students, threads);
+        clock.lap("names-across-scenes");
+    }
     for (StudentGrade& s : cls.students)
         for (const SceneGrade& g : s.scenes) {
             s.score += g.score;

@@ -79,7 +79,8 @@ struct GradeOptions {
     std::string images_dir;
     // Non-empty: called from the calling thread with one line per phase of each scene as it ends
     // ("grade: <scene> <phase> <seconds> s", the phases reference, students, singles, pairs and
-    // fits) and one with the cost of its fits, for profiling (docs/grading.md, "Fits"). The CLI
+    // fits; for a shader class one "grade: (every scene) names-across-scenes" line at the end)
+    // and one with the cost of its fits, for profiling (docs/grading.md, "Fits"). The CLI
     // prints them on stderr when PHONGREF_GRADE_TIMES is set (docs/cli.md).
     std::function<void(const std::string& line)> on_phase_time;
     // Every scene of a student was drawn by one program (a shader submission): a named mistake

@@ -121,6 +121,22 @@ ShaderRun outcome(ShaderOutcome o, std::string message) {
     return r;
 }
 
+// phongref-gl is this build's own program. Built with AddressSanitizer (the debug-asan preset) it
+// reserves some 16 TB of shadow address space as it starts, which RLIMIT_AS counts, so it could
+// not start under any limit: there it runs without one (its CPU time and wall clock are still
+// limited), and the test of the `memory` outcome is skipped. Release builds always set it.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 ProcessOptions child_options(const std::string& label, const std::string& work, const std::string& log, int64_t cpu,
                              int64_t as, double wall) {
     ProcessOptions p;
@@ -280,7 +296,7 @@ ChildRun run_child(const fs::path& work, size_t from, size_t count, const std::s
     for (size_t k = from; k < from + count; ++k) argv.insert(argv.end(), {"e/" + std::to_string(k), "out/" + std::to_string(k)});
     ChildRun c;
     c.process = child_options("phongref-gl", work.string(), (work / ("gl-" + std::to_string(from) + ".log")).string(),
-                              lim.cpu_seconds, lim.address_space_bytes, lim.wall_seconds);
+                              lim.cpu_seconds, kAddressSanitizer ? 0 : lim.address_space_bytes, lim.wall_seconds);
     // Mesa's on-disk shader cache is the user's (getpwuid's home, not HOME): a student's program
     // is not written there, and no student's drawing is made cheaper by another's.
     // LP_NUM_THREADS=0: llvmpipe rasterises on the child's own thread. The grader already runs
