@@ -77,35 +77,55 @@ std::optional<Contradiction> test_image(const Image& image, const SceneReference
     return nearest;
 }
 
-// Scene t's tests, each job's result in order. The reference and each variant's bands are made
-// once for the scene; the full bands only when some image leaves the ranking band.
+// Whether the variant draws scene t differently from the correct render at all: a variant of
+// mistakes none of which can change the scene (mistake_changes_scene) draws the correct image
+// bit for bit (docs/mistakes.md), and its full band is the reference's.
+bool changes_scene(const Scene& scene, const Alternative& v) {
+    RenderOptions o;
+    o.mistakes = v.mistakes;
+    for (Mistake m : v.list)
+        if (mistake_changes_scene(scene, m, o)) return true;
+    return false;
+}
+
+// Scene t's tests of the jobs `wanted` picks, each job's result in order (nullopt for the others).
+// The reference is made once for the scene and each variant's bands once; a variant that
+// cannot change the scene is tested against the reference's band, and the others' full bands
+// are built only when some image leaves their ranking band.
+template <class Wanted>
 std::vector<std::optional<Contradiction>> test_scene(const Assignment& a, size_t t, const std::string& submissions,
                                                      const std::vector<std::string>& folders,
                                                      const std::vector<std::vector<Alternative>>& alternatives,
-                                                     const std::vector<Job>& jobs) {
+                                                     const std::vector<Job>& jobs, Wanted wanted) {
     const AssignmentScene& scene = a.scenes[t];
-    const SceneReference ref = make_reference(scene, a.encoding, a.rubric);
+    std::vector<std::optional<Contradiction>> out(jobs.size());
+    std::optional<SceneReference> ref;
     const double tolerance = overall_tolerance(a.rubric), gross_tolerance = outliers_tolerance(a.rubric);
     struct Bands {
         Band ranking;
         std::optional<std::vector<FullBand>> full;
     };
     std::map<std::string, Bands> bands;
-    std::vector<std::optional<Contradiction>> out(jobs.size());
     for (size_t j = 0; j < jobs.size(); ++j) {
         const Alternative& v = alternatives[jobs[j].student][jobs[j].alternative];
+        if (!wanted(jobs[j], v)) continue;
         const Submission sub = read_submission(submissions, folders[jobs[j].student], scene, a);
         // Infinite pixels read as 0 would make up differences: no evidence.
         if (!sub.image || sub.infinite > 0) continue;
-        auto [it, fresh] = bands.try_emplace(v.label);
-        if (fresh) it->second.ranking = variant_band(scene.scene, Variant{v.mistakes, v.list, v.label}, a.encoding);
-        // Nothing outside the ranking band (the 1-sample render's, which every form's full band
-        // contains): held without building the full bands.
-        int64_t outside = 0;
-        band_error(*sub.image, it->second.ranking, ref.compared, &outside);
-        if (outside == 0) continue;
-        if (!it->second.full) it->second.full = full_bands(scene, v.mistakes, a.encoding, ref.compared);
-        out[j] = test_image(*sub.image, ref, *it->second.full, tolerance, gross_tolerance);
+        if (!ref) ref = make_reference(scene, a.encoding, a.rubric);
+        if (!changes_scene(scene.scene, v)) {
+            out[j] = test_image(*sub.image, *ref, {FullBand{ref->band, ref->unresolved, 0}}, tolerance, gross_tolerance);
+        } else {
+            auto [it, fresh] = bands.try_emplace(v.label);
+            if (fresh) it->second.ranking = variant_band(scene.scene, Variant{v.mistakes, v.list, v.label}, a.encoding);
+            // Nothing outside the ranking band (the 1-sample render's, which every form's full
+            // band contains): held without building the full bands.
+            int64_t outside = 0;
+            band_error(*sub.image, it->second.ranking, ref->compared, &outside);
+            if (outside == 0) continue;
+            if (!it->second.full) it->second.full = full_bands(scene, v.mistakes, a.encoding, ref->compared);
+            out[j] = test_image(*sub.image, *ref, *it->second.full, tolerance, gross_tolerance);
+        }
         if (out[j]) out[j]->label = v.label;
     }
     return out;
@@ -177,20 +197,26 @@ void check_names_across_scenes(const Assignment& a, const std::string& submissio
                 jobs[t].push_back({k, j});
             }
     }
-    std::vector<std::vector<std::optional<Contradiction>>> results(a.scenes.size());
-    std::vector<size_t> tested;
-    for (size_t t = 0; t < jobs.size(); ++t)
-        if (!jobs[t].empty()) tested.push_back(t);
-    parallel_for(int(tested.size()), threads, [&](int i, int) {
-        const size_t t = tested[size_t(i)];
-        results[t] = test_scene(a, t, submissions, folders, alternatives, jobs[t]);
-    });
     // Per student, each ruled-out variant with the first scene (in the assignment's order) that
-    // rules it out.
+    // rules it out. First the tests that need no render of the variant (scenes it cannot change),
+    // then the others, only for the variants those left standing.
     std::vector<std::map<std::string, Contradiction>> ruled_out(students.size());
-    for (size_t t = 0; t < jobs.size(); ++t)
-        for (size_t j = 0; j < jobs[t].size(); ++j)
-            if (results[t][j]) ruled_out[jobs[t][j].student].try_emplace(results[t][j]->label, *results[t][j]);
+    for (const bool cheap : {true, false}) {
+        std::vector<std::vector<std::optional<Contradiction>>> results(a.scenes.size());
+        std::vector<size_t> tested;
+        for (size_t t = 0; t < jobs.size(); ++t)
+            if (!jobs[t].empty()) tested.push_back(t);
+        parallel_for(int(tested.size()), threads, [&](int i, int) {
+            const size_t t = tested[size_t(i)];
+            const Scene& scene = a.scenes[t].scene;
+            results[t] = test_scene(a, t, submissions, folders, alternatives, jobs[t], [&](const Job& job, const Alternative& v) {
+                return !ruled_out[job.student].count(v.label) && cheap != changes_scene(scene, v);
+            });
+        });
+        for (size_t t = 0; t < jobs.size(); ++t)
+            for (size_t j = 0; j < jobs[t].size(); ++j)
+                if (results[t][j]) ruled_out[jobs[t][j].student].try_emplace(results[t][j]->label, *results[t][j]);
+    }
     std::vector<size_t> changed;
     for (size_t k = 0; k < students.size(); ++k)
         if (!ruled_out[k].empty()) changed.push_back(k);
