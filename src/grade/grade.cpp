@@ -92,6 +92,12 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
     const std::string share = fmt("%.3g%%", 100 * d.share_outside), allowed = fmt("%.3g%%", 100 * d.share_tolerance);
     const std::string margin = fmt("%.3g", d.margin), widths = fmt("%g band widths", d.gross_tolerance);
     const std::string within = ", what phongref's own renders of that mistake at other sample positions leave, at least one pixel";
+    // The measured holding of a variant named nothing for a reason the sentence goes on to give.
+    const auto inside = [&](const std::string& variant) {
+        return "Diagnosis: your image lies inside the tolerance band of phongref's render with " + variant + " on all but " + share +
+               " of the compared surface and nowhere more than " + widths + " outside it, and it is " + margin +
+               "x nearer that render than the correct one";
+    };
     if (d.diagnosed) {
         out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " +
                       std::string(d.pair ? "two mistakes" : "one mistake") + " injected (" + d.best_label + ") on all but " + share +
@@ -118,9 +124,7 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         return;
     }
     if (!d.diagnosed && !d.ruled_out.empty() && d.ruled_out[0].label == d.best_label) {
-        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " + d.best_label + " on all but " +
-                      share + " of the compared surface and nowhere more than " + widths + " outside it, and it is " + margin +
-                      "x nearer that render than the correct one. " + ruled_out_words(d.ruled_out[0]) + " One program drew both, so " +
+        out.push_back(inside(d.best_label) + ". " + ruled_out_words(d.ruled_out[0]) + " One program drew both, so " +
                       d.best_label + " does not account for what your shaders do, and no mistake is named.");
         for (size_t i = 1; i < d.ruled_out.size(); ++i)
             out.push_back("Of the mistakes this scene cannot tell from it, " + d.ruled_out[i].label + " is ruled out as well. " +
@@ -128,17 +132,13 @@ void diagnosis_lines(const SceneGrade& g, std::vector<std::string>& out) {
         return;
     }
     if (!d.undetermined_by.empty()) {
-        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with " + d.best_label + " on all but " +
-                      share + " of the compared surface and nowhere more than " + widths + " outside it, and it is " + margin +
-                      "x nearer that render than the correct one, but it lies as well inside the band of the render with " +
+        out.push_back(inside(d.best_label) + ", but it lies as well inside the band of the render with " +
                       d.undetermined_by + ": the image cannot determine which, so no mistake is named.");
         return;
     }
     if (is_shininess_factor(d) && d.explains && d.margin >= kClearMargin) {
-        out.push_back("Diagnosis: your image lies inside the tolerance band of phongref's render with every shininess scaled (" +
-                      d.best_label + ") on all but " + share + " of the compared surface and nowhere more than " + widths +
-                      " outside it, and it is " + margin + "x nearer that render than the correct one. A shininess is a number, so "
-                      "the fit below measures it rather than naming a factor.");
+        out.push_back(inside("every shininess scaled (" + d.best_label + ")") +
+                      ". A shininess is a number, so the fit below measures it rather than naming a factor.");
         return;
     }
     std::string why = "Diagnosis: no known mistake explains your image. The nearest, " + d.best_label + ", leaves " + share +
@@ -172,7 +172,6 @@ std::vector<std::string> feedback_lines(const SceneGrade& g, const Scene& scene)
     if (out.empty()) out.push_back("Every criterion passed.");
     return out;
 }
-
 
 // ---- the diagnosis of one scene, in stages ---------------------------------------------------
 
