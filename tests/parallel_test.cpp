@@ -1,9 +1,11 @@
 // The fork-join pool the rasteriser's stages run on: every item exactly once, worker indices
 // within the thread count, denormals flushed inside and restored after, and two callers at
-// once (the pool busy) both served.
+// once (the pool busy) both served; each worker starts on a share of its own.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -50,6 +52,60 @@ TEST(Parallel, TwoCallersAtOnceAreBothServed) {
     other.join();
     EXPECT_EQ(sum_a.load(), 50L * 199 * 200 / 2);
     EXPECT_EQ(sum_b.load(), 50L * 199 * 200 / 2);
+}
+
+// A frame's stages count on worker w running the same items every frame (bench/README.md, "Each
+// worker's own share"): [count w / T, count (w + 1) / T) first, in order, and only then what the
+// others left. To see it without timing luck, every worker's first item waits until all T are
+// inside: none can have taken another's items before then, so each must have begun at its own
+// share's start.
+TEST(Parallel, EachWorkerBeginsWithItsOwnShareAndTakesItInOrder) {
+    for (int threads : {2, 3, 4}) {
+        constexpr int kCount = 1000;
+        std::vector<std::vector<int>> taken(static_cast<size_t>(threads));
+        std::mutex mutex;
+        std::atomic<int> inside{0};
+        std::atomic<bool> timed_out{false};
+        parallel_for(kCount, threads, [&](int item, int worker) {
+            bool first;
+            {
+                std::lock_guard<std::mutex> lock(mutex);
+                first = taken[size_t(worker)].empty();
+                taken[size_t(worker)].push_back(item);
+            }
+            if (!first) return;
+            inside.fetch_add(1);
+            // 60 s: a helper thread that has not run for that long would be a hung pool, not a
+            // busy machine; the test then fails instead of hanging.
+            const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+            while (inside.load() < threads) {
+                if (std::chrono::steady_clock::now() > deadline) {
+                    timed_out = true;
+                    break;
+                }
+                std::this_thread::yield();
+            }
+        });
+        ASSERT_FALSE(timed_out.load()) << threads << " threads: not every worker took part";
+        for (int w = 0; w < threads; ++w) {
+            const int begin = kCount * w / threads, end = kCount * (w + 1) / threads;
+            const std::vector<int>& mine = taken[size_t(w)];
+            ASSERT_FALSE(mine.empty()) << "worker " << w << " of " << threads;
+            EXPECT_EQ(mine.front(), begin) << "worker " << w << " of " << threads;
+            // Its own share's items come first and in increasing order; whatever follows is
+            // another share's.
+            size_t k = 0;
+            for (; k < mine.size() && mine[k] >= begin && mine[k] < end; ++k) {
+                if (k > 0) {
+                    EXPECT_LT(mine[k - 1], mine[k]) << "worker " << w << " of " << threads;
+                }
+            }
+            for (; k < mine.size(); ++k) {
+                EXPECT_TRUE(mine[k] < begin || mine[k] >= end)
+                    << "worker " << w << " of " << threads << " went back to its own share for item " << mine[k];
+            }
+        }
+    }
 }
 
 }  // namespace

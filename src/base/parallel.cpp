@@ -14,12 +14,29 @@ namespace phongref {
 
 namespace {
 
+// Each worker owns an equal share of the items, [first_item(w), first_item(w + 1)), and takes
+// them in order before it takes what is left of the others' shares. A frame's stages hand out
+// the same items to the same worker frame after frame, so what a worker's items write (a
+// vertex block, a set-up chunk) stays in its own core's cache instead of being fetched from the
+// other core's, while a worker that is late or never wakes leaves its share to the others
+// (two threads: the 512 x 512 frame 1.08 -> 0.96 ms, 1M triangles 24.4 -> 21.7 ms; bench/README.md,
+// "Each worker's own share"). With more workers than kMaxShares, worker w begins at share
+// w % kMaxShares.
+constexpr int kMaxShares = 64;
+
+struct alignas(64) Share {
+    std::atomic<int> next{0};
+    int end = 0;
+};
+
 struct Job {
     int count = 0, threads = 0;
     void* context = nullptr;
     void (*body)(void*, int, int) = nullptr;
-    std::atomic<int> next{0};
+    Share shares[kMaxShares];
 };
+
+int first_item(int count, int threads, int w) { return int(int64_t(count) * w / threads); }
 
 // Who is inside the current job: its generation in the high 32 bits, kClosed once the caller has
 // finished the items it could take, and the count of helpers inside in the low bits. A helper
@@ -30,10 +47,22 @@ struct Job {
 constexpr uint64_t kClosed = uint64_t(1) << 31;
 constexpr uint64_t kInsideMask = kClosed - 1;
 
+void set_shares(Job& job) {
+    const int shares = std::min(job.threads, kMaxShares);
+    for (int w = 0; w < shares; ++w) {
+        job.shares[w].next.store(first_item(job.count, shares, w), std::memory_order_relaxed);
+        job.shares[w].end = first_item(job.count, shares, w + 1);
+    }
+}
+
 void work_on(Job& job, int worker) {
     const FloatMode saved = float_mode();
     flush_denormals();
-    for (int i; (i = job.next.fetch_add(1, std::memory_order_relaxed)) < job.count;) job.body(job.context, i, worker);
+    const int shares = std::min(job.threads, kMaxShares);
+    for (int k = 0; k < shares; ++k) {
+        Share& share = job.shares[(worker + k) % shares];
+        for (int i; (i = share.next.fetch_add(1, std::memory_order_relaxed)) < share.end;) job.body(job.context, i, worker);
+    }
     set_float_mode(saved);
 }
 
@@ -65,7 +94,7 @@ public:
             job_.threads = helpers + 1;
             job_.context = context;
             job_.body = body;
-            job_.next.store(0);
+            set_shares(job_);
             if (helpers > 0) {
                 const unsigned generation = generation_.load() + 1;
                 door_.store(uint64_t(generation) << 32);
@@ -126,6 +155,8 @@ private:
         job.context = context;
         job.body = body;
         const int n = std::max(1, std::min(threads, count));
+        job.threads = n;
+        set_shares(job);
         std::vector<std::thread> pool;
         for (int t = 1; t < n; ++t) pool.emplace_back([&job, t] { work_on(job, t); });
         work_on(job, 0);

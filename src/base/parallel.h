@@ -1,6 +1,8 @@
 // A fork-join loop over a persistent pool of workers: items [0, count) handed out one at a time
-// from an atomic counter to at most `threads` workers (the calling thread among them; a helper
-// that wakes after the caller has taken every item stays out, and the caller never waits for it).
+// to at most `threads` workers (the calling thread among them; a helper that wakes after the
+// caller has taken every item stays out, and the caller never waits for it). Worker w of T takes
+// the items of its own share, [count w / T, count (w + 1) / T), in order, then what is left of
+// the others': a stage called frame after frame gives each worker the same items.
 // Each worker flushes denormals to zero while it works, as the shading assumes
 // (src/base/platform.h). What an item computes must not depend on which worker runs it; that is
 // what keeps images bit-identical for any thread count. The pool outlives a call, so a frame's
