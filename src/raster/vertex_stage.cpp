@@ -344,9 +344,23 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         const Shape& shape = fc.scene->objects[size_t(mesh.object)].shape;
         return std::holds_alternative<Sphere>(shape) || std::holds_alternative<TriangleMesh>(shape);
     };
+    // The materials repeat the last frame's when its meshes had the same triangle counts and
+    // materials (a renderer drawing one scene frame after frame): on the 1M-triangle frame 4 MB
+    // of writes less, and as much read for ownership.
+    size_t triangles = 0;
+    std::vector<std::pair<size_t, int>> runs(meshes.size());
+    for (size_t k = 0; k < meshes.size(); ++k) {
+        runs[k] = {meshes[k].triangles.size(), meshes[k].material};
+        triangles += meshes[k].triangles.size();
+    }
+    job.fill_materials = s.triangle_material.size() != triangles || runs != s.material_runs;
+    s.triangle_material.resize(triangles);
+    s.material_runs = std::move(runs);
+
     std::vector<MeshPart> parts(meshes.size());
     std::vector<int> first_item(meshes.size() + 1, 0);  // the job's items: each part's blocks in turn
-    size_t vertices = 0, triangles = 0, own_triangles = 0;
+    size_t vertices = 0, own_triangles = 0;
+    triangles = 0;
     for (size_t k = 0; k < meshes.size(); ++k) {
         const WorldMesh& mesh = meshes[k];
         MeshPart& part = parts[k];
@@ -367,21 +381,17 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
         part.own_base = own_triangles;
         if (part.per_face) own_triangles += mesh.triangles.size();
         part.vertex_blocks = int((part.nv + kVertexBlock - 1) / kVertexBlock);
-        part.triangle_blocks = int((mesh.triangles.size() + kTriangleBlock - 1) / kTriangleBlock);
+        // Triangle blocks only where they have something to write: items that do nothing would
+        // still count in each worker's share of the job (base/parallel.h) and unbalance it.
+        part.triangle_blocks = part.per_face || job.fill_materials
+                                   ? int((mesh.triangles.size() + kTriangleBlock - 1) / kTriangleBlock)
+                                   : 0;
         first_item[k + 1] = first_item[k] + part.vertex_blocks + part.triangle_blocks;
         vertices += part.nv;
         triangles += mesh.triangles.size();
     }
     s.screen.resize(vertices);
     s.plane_values.resize(size_t(kPlaneGroup) * plane_groups(layout.stride) * vertices);
-    // The materials repeat the last frame's when its meshes had the same triangle counts and
-    // materials (a renderer drawing one scene frame after frame): on the 1M-triangle frame 4 MB
-    // of writes less, and as much read for ownership.
-    std::vector<std::pair<size_t, int>> runs(meshes.size());
-    for (size_t k = 0; k < meshes.size(); ++k) runs[k] = {meshes[k].triangles.size(), meshes[k].material};
-    job.fill_materials = s.triangle_material.size() != triangles || runs != s.material_runs;
-    s.triangle_material.resize(triangles);
-    s.material_runs = std::move(runs);
     // The first mesh's stream vertex i is its vertex i when its vertices are shared, so the
     // stream views its positions (and, lit per fragment with the mesh's own normals, its normals)
     // rather than copy them, and every mesh with shared vertices its indices. The copies are writes, and
