@@ -143,7 +143,7 @@ struct EdgeCorners {
     int32_t x0, y0, x1, y1, x2, y2;
 };
 
-// `stream`: with streaming stores, else ordinary ones (Staged says which).
+// `stream`: straight to the chunk with streaming stores, else to a staging batch (Staged).
 [[gnu::always_inline]] inline void store_planes(const EdgeCorners& v, const float* const* values_of, int groups,
                                                 int64_t area2, int32_t X0, int32_t Y0, float* out, bool stream) {
     const double dx1 = double(v.x1) - v.x0, dy1 = double(v.y1) - v.y0;
@@ -247,11 +247,8 @@ inline void store_record(SetupTriangle* to, const EdgeCorners& c, const int32_t*
 // Where records and planes go. Batched (large chunks): built in a batch that stays in L1 and
 // copied to the chunk a batch at a time with streaming stores of whole cache lines; written one
 // triangle at a time with 32-byte streaming stores, the stores were half of emitting a triangle
-// of the 1M-triangle frame. Direct (smaller chunks): written to the chunk per triangle with
-// ordinary stores, so that the tiles find them in the caches. That lost while any worker could
-// set up any chunk (the lines came back from the other core, which had read them last frame);
-// now each worker sets up the same chunks every frame (base/parallel.h), and 512 x 512 on two
-// threads went 0.91 -> 0.866 ms (bench/README.md, "Each worker's own share").
+// of the 1M-triangle frame. Direct (smaller chunks): streamed to the chunk per triangle, which
+// measured faster there (bench/README.md, issue 25).
 template <bool kBatched>
 struct Staged;
 
@@ -261,7 +258,7 @@ struct Staged;
 // after every streaming store (a store through a vector type may alias them).
 template <>
 struct Staged<false> {
-    static constexpr bool stream = false;  // the stores of one triangle
+    static constexpr bool stream = true;  // the stores of one triangle
     SetupChunk* chunk;
     int floats;  // plane_floats(stride)
     size_t n = 0, capacity = 0;
