@@ -254,6 +254,9 @@ if(PHONGREF_BUILD_BENCH)
   target_compile_definitions(phongref_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     PHONGREF_CLI="$<TARGET_FILE:phongref>")
   add_dependencies(phongref_bench phongref)
+  # Per-frame stage percentiles, for comparing two builds (bench/README.md).
+  add_executable(phongref_frame_times bench/frame_times.cpp)
+  target_link_libraries(phongref_frame_times PRIVATE phongref_raster)
   add_executable(phongref_crossval_bench bench/crossval_bench.cpp)
   target_link_libraries(phongref_crossval_bench PRIVATE benchmark::benchmark)
   target_compile_definitions(phongref_crossval_bench PRIVATE PHONGREF_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
