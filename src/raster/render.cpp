@@ -177,9 +177,16 @@ void cover_triangle(const SetupTriangle& t, const float* planes, int runtime_pla
     constexpr int kHeld = 1 + Planes;
     float row_c[kHeld], step_x[kHeld];
     for (int k = 0; k < kHeld; ++k) step_x[k] = plane_at(planes, k)[kPlaneGroup];
+    // The held planes lie in the first group, so their row values are one vector multiply-add,
+    // lane for lane the scalar c + gy dy (the same expression, contracted or not alike).
+    static_assert(kHeld <= kPlaneGroup);
+    f32x8 c_group, gy_group;
+    __builtin_memcpy(&c_group, plane_at(planes, 0), sizeof c_group);
+    __builtin_memcpy(&gy_group, plane_at(planes, 0) + 2 * kPlaneGroup, sizeof gy_group);
     for (int y = y0; y <= y1; ++y) {
         const float dy = float(y - t.min_y);
-        for (int k = 0; k < kHeld; ++k) row_c[k] = plane_at(planes, k)[0] + plane_at(planes, k)[2 * kPlaneGroup] * dy;
+        const f32x8 row_group = c_group + gy_group * dy;
+        for (int k = 0; k < kHeld; ++k) row_c[k] = row_group[k];
         i64x8 e0 = row[0] + lane_step[0], e1 = row[1] + lane_step[1], e2 = row[2] + lane_step[2];
         f32x8 dx = dx0;
         const size_t at_row = size_t(y - ty0) * kTileSize;
