@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <random>
 #include <thread>
+#include <vector>
 
 #include "compare/compare.h"
 #include "compare/highlights.h"
@@ -580,6 +583,31 @@ TEST(Shading, PowIntMatchesStdPowToItsConditioning) {
     for (int i = 0; i < 16; ++i) x[i] = 0.5f + 0.03f * float(i);
     const f32x16 v = pow_int(x, 37u);
     for (int i = 0; i < 16; ++i) EXPECT_EQ(v[i], pow_int(x[i], 37u));
+}
+
+// Images stay bit-identical only if pow_int multiplies exactly as the textbook loop does
+// (fast_pow.h); that loop, written out here, is the reference, over every exponent pow_int
+// takes and bases from 0 to 1 (where the fragment loops call it), NaN and infinity included.
+TEST(Shading, PowIntRoundsAsTheTextbookRepeatedSquaring) {
+    auto textbook = [](float x, uint32_t n) {
+        float result = 1.0f;
+        while (n != 0) {
+            if (n & 1u) result *= x;
+            n >>= 1;
+            if (n != 0) x *= x;
+        }
+        return result;
+    };
+    std::vector<float> bases = {0.0f, -0.0f, 1.0f, std::nextafter(1.0f, 0.0f), std::numeric_limits<float>::denorm_min(),
+                                INFINITY, std::numeric_limits<float>::quiet_NaN()};
+    for (int k = 1; k < 1000; ++k) bases.push_back(float(k) / 1000.0f + 1e-4f * float(k % 7));
+    int64_t differing = 0;
+    for (uint32_t n = 0; n <= 4096; ++n)
+        for (float x : bases) {
+            const float got = pow_int(x, n), want = textbook(x, n);
+            differing += std::memcmp(&got, &want, sizeof got) != 0;
+        }
+    EXPECT_EQ(differing, 0);
 }
 
 TEST(Shading, VectorisedKernelsMatchTheScalarModel) {

@@ -65,13 +65,19 @@ inline int repeated_squaring_exponent(double e) { return e >= 0 && e <= 4096 && 
 
 // x^n by repeated squaring: about log2 n + popcount n multiplications, each rounded once, so
 // the relative error stays near n ulp (the conditioning of x^n itself), with 0^0 = 1.
+// The products are those of the textbook loop (result = 1; per bit from the lowest: result *= x
+// where the bit is set, x *= x while bits are left), in its order, but the first is taken as
+// x itself, 1 x being x exactly: one multiplication and the loop's control for the low zero bits
+// fewer. That matters to the fragment loops, where the squarings are the longest chain of
+// dependent operations (shininess 64: six squarings, a seventh multiplication before).
 template <class F>
 [[gnu::always_inline]] inline F pow_int(F x, uint32_t n) {
-    F result = splat<F>(1.0f);
-    while (n != 0) {
+    if (n == 0) return splat<F>(1.0f);
+    for (; (n & 1u) == 0; n >>= 1) x *= x;
+    F result = x;
+    while ((n >>= 1) != 0) {
+        x *= x;
         if (n & 1u) result *= x;
-        n >>= 1;
-        if (n != 0) x *= x;
     }
     return result;
 }
