@@ -19,8 +19,8 @@ namespace {
 // the same items to the same worker frame after frame, so what a worker's items write (a
 // vertex block, a set-up chunk) stays in its own core's cache instead of being fetched from the
 // other core's, while a worker that is late or never wakes leaves its share to the others
-// (two threads: the 512 x 512 frame 1.08 -> 0.96 ms, 1M triangles 24.4 -> 21.7 ms; bench/README.md,
-// "Each worker's own share"). With more workers than kMaxShares, worker w begins at share
+// (two threads, per-frame medians: the 512 x 512 frame 1.07 -> 0.93 ms, 1M triangles 24.1 -> 20.8
+// ms; bench/README.md, "Each worker's own share"). With more workers than kMaxShares, worker w begins at share
 // w % kMaxShares.
 constexpr int kMaxShares = 64;
 

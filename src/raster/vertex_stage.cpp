@@ -359,8 +359,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
 
     std::vector<MeshPart> parts(meshes.size());
     std::vector<int> first_item(meshes.size() + 1, 0);  // the job's items: each part's blocks in turn
-    size_t vertices = 0, own_triangles = 0;
-    triangles = 0;
+    size_t vertices = 0, own_triangles = 0, first_triangle = 0;
     for (size_t k = 0; k < meshes.size(); ++k) {
         const WorldMesh& mesh = meshes[k];
         MeshPart& part = parts[k];
@@ -377,7 +376,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
             }
         }
         part.vbase = vertices;
-        part.tbase = triangles;
+        part.tbase = first_triangle;
         part.own_base = own_triangles;
         if (part.per_face) own_triangles += mesh.triangles.size();
         part.vertex_blocks = int((part.nv + kVertexBlock - 1) / kVertexBlock);
@@ -388,7 +387,7 @@ void build_vertex_stream(const FrameContext& fc, const std::vector<WorldMesh>& m
                                    : 0;
         first_item[k + 1] = first_item[k] + part.vertex_blocks + part.triangle_blocks;
         vertices += part.nv;
-        triangles += mesh.triangles.size();
+        first_triangle += mesh.triangles.size();
     }
     s.screen.resize(vertices);
     s.plane_values.resize(size_t(kPlaneGroup) * plane_groups(layout.stride) * vertices);
