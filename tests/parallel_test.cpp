@@ -27,7 +27,8 @@ void expect_each_item_once(int count, int threads) {
 }
 
 TEST(Parallel, EveryItemRunsExactlyOnceForAnyThreadCount) {
-    for (int threads : {1, 2, 3, 4, 8})
+    // 100: more workers than the pool has shares (kMaxShares, parallel.cpp), so some share theirs.
+    for (int threads : {1, 2, 3, 4, 8, 100})
         for (int count : {0, 1, 2, 7, 1000}) expect_each_item_once(count, threads);
 }
 
