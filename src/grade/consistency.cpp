@@ -201,11 +201,11 @@ void check_names_across_scenes(const Assignment& a, const std::string& submissio
     // rules it out. First the tests that need no render of the variant (scenes it cannot change),
     // then the others, only for the variants those left standing.
     std::vector<std::map<std::string, Contradiction>> ruled_out(students.size());
+    std::vector<size_t> tested;
+    for (size_t t = 0; t < jobs.size(); ++t)
+        if (!jobs[t].empty()) tested.push_back(t);
     for (const bool cheap : {true, false}) {
         std::vector<std::vector<std::optional<Contradiction>>> results(a.scenes.size());
-        std::vector<size_t> tested;
-        for (size_t t = 0; t < jobs.size(); ++t)
-            if (!jobs[t].empty()) tested.push_back(t);
         parallel_for(int(tested.size()), threads, [&](int i, int) {
             const size_t t = tested[size_t(i)];
             const Scene& scene = a.scenes[t].scene;
